@@ -1,0 +1,521 @@
+"""Steady-swimming metrics of a simulated run: speed, turning, power (FORMULATION section 7).
+
+The rule, in order:
+
+1. **Segment.** Metrics describe one schedule segment: by default the *last* one (a plain
+   gait is a single endless segment), or the one named by ``segment=``.
+2. **Stroboscopic samples.** The centre of mass (CoM) and the heading are sampled once per
+   gait cycle, at the times where the accumulated gait phase ``result.phase`` crosses a
+   multiple of 2 pi, by cubic Hermite interpolation of the recorded CoM and its velocity
+   (the heading and its rate likewise). Sampling at one phase of the undulation removes
+   its bias. If the phase does not advance (C_omega = 0) the samples are taken every
+   ``1 / f`` instead and the metrics say so in ``note``.
+3. **Transient.** Samples before ``segment start + min_time_s`` are discarded. Of the
+   rest, the steady window starts at the first cycle from which every following
+   cycle-to-cycle change of the cycle speed (and of the cycle heading rate) stays within
+   ``settle_tol`` times its scale (the median cycle value, floored at
+   ``SPEED_FLOOR_M_S`` / ``ANGULAR_FLOOR_RAD_S`` so a robot at rest is not held to a
+   relative test on noise). ``steady`` is true when that window holds at least
+   ``MIN_STEADY_CYCLES`` cycles; otherwise every cycle after ``min_time_s`` is used and
+   ``steady`` is false.
+4. **Values** over the window ``[t_a, t_b]`` (whole cycles):
+
+   - ``speed_m_s``: stroboscopic path length / (t_b - t_a);
+   - ``velocity_along_heading_m_s``: sum of cycle displacements projected on the cycle's
+     mean heading, / (t_b - t_a); negative when swimming tail first;
+   - ``angular_velocity_rad_s``: (psi(t_b) - psi(t_a)) / (t_b - t_a), counter-clockwise
+     positive, psi the unwrapped mean nodal angle;
+   - ``turning_radius_m``: Taubin circle fit of the stroboscopic CoM samples, or +inf with
+     ``is_straight`` when the heading turns less than ``straight_angle_deg`` over the
+     window (a near-straight path gives a huge, noisy radius otherwise);
+   - ``mean_power_w`` (net actuator power, from the cumulative work),
+     ``mean_positive_power_w`` (mean of max(P, 0) over the recorded samples), the mean
+     fluid and damping dissipation and the rate of change of kinetic + strain energy;
+     ``power_balance_error_rel`` is how far actuator power misses their sum;
+   - ``cost_of_transport``: mean_power_w / (m g speed_m_s);
+   - ``head_amplitude_m``, ``tail_amplitude_m``: half the peak-to-peak lateral excursion
+     of the head (tail) node per cycle, averaged over cycles; lateral means normal to the
+     cycle-mean heading, measured from the stroboscopic CoM path (linear between samples).
+
+A run that did not finish ok yields :func:`failed_metrics`: its status and message,
+NaN values, ``steady`` false.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import NamedTuple
+
+import numpy as np
+
+from .gait import as_schedule
+
+__all__ = [
+    "CircleFit",
+    "MetricsError",
+    "SteadyMetrics",
+    "METRIC_UNITS",
+    "METRIC_COLUMNS",
+    "DEFAULT_MIN_TIME_S",
+    "DEFAULT_SETTLE_TOL",
+    "DEFAULT_STRAIGHT_ANGLE_DEG",
+    "MIN_STEADY_CYCLES",
+    "fit_circle_taubin",
+    "fit_circle_kasa",
+    "stroboscopic_samples",
+    "steady_metrics",
+    "failed_metrics",
+]
+
+#: Standard gravity (m/s^2) for the cost of transport.
+G_M_S2 = 9.80665
+#: Start-up time (s) after a segment starts that is always discarded.
+DEFAULT_MIN_TIME_S = 3.0
+#: Largest cycle-to-cycle change, relative to the median cycle value, of a settled run.
+DEFAULT_SETTLE_TOL = 0.02
+#: A window over which the heading turns less than this (deg) counts as straight.
+DEFAULT_STRAIGHT_ANGLE_DEG = 10.0
+#: A steady window needs at least this many whole gait cycles.
+MIN_STEADY_CYCLES = 3
+#: Speed scale floor (m/s): below it the settle test is absolute, and the cost of
+#: transport is undefined (NaN).
+SPEED_FLOOR_M_S = 1e-3
+#: Heading-rate scale floor (rad/s) for the settle test.
+ANGULAR_FLOOR_RAD_S = 1e-3
+
+#: Every metric key, in ``as_dict`` order, with its unit ("" for flags and text, "1" for
+#: dimensionless numbers). The sweep writer stores these units in the Parquet schema.
+METRIC_UNITS: dict[str, str] = {
+    "status": "",
+    "message": "",
+    "failed_at_s": "s",
+    "steady": "",
+    "is_straight": "",
+    "speed_m_s": "m/s",
+    "velocity_along_heading_m_s": "m/s",
+    "angular_velocity_rad_s": "rad/s",
+    "turning_radius_m": "m",
+    "heading_change_deg": "deg",
+    "circle_fit_rms_m": "m",
+    "path_length_m": "m",
+    "mean_power_w": "W",
+    "mean_positive_power_w": "W",
+    "mean_fluid_power_w": "W",
+    "mean_damping_power_w": "W",
+    "mean_energy_rate_w": "W",
+    "power_balance_error_rel": "1",
+    "cost_of_transport": "1",
+    "head_amplitude_m": "m",
+    "tail_amplitude_m": "m",
+    "cycle_speed_spread_rel": "1",
+    "gait_frequency_hz": "Hz",
+    "n_cycles_used": "1",
+    "transient_s": "s",
+    "window_start_s": "s",
+    "window_end_s": "s",
+    "segment_index": "1",
+    "segment_label": "",
+    "note": "",
+}
+#: The metric keys alone, in order.
+METRIC_COLUMNS: tuple[str, ...] = tuple(METRIC_UNITS)
+
+
+class MetricsError(ValueError):
+    """Invalid arguments to a metrics function; the message names the argument."""
+
+
+# ------------------------------------------------------------------------ circle fits
+class CircleFit(NamedTuple):
+    """A fitted circle: centre ``(x_c, y_c)`` (m), ``radius`` (m; +inf for collinear
+    points) and the RMS geometric residual ``rms`` (m)."""
+
+    x_c: float
+    y_c: float
+    radius: float
+    rms: float
+
+
+def _points(x, y) -> tuple[np.ndarray, np.ndarray]:
+    x = np.asarray(x, dtype=float).ravel()
+    y = np.asarray(y, dtype=float).ravel()
+    if x.shape != y.shape:
+        raise MetricsError(f"circle fit: x and y must have the same length (got {x.size} and {y.size})")
+    if x.size < 3:
+        raise MetricsError(f"circle fit needs at least 3 points (got {x.size})")
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        raise MetricsError("circle fit: x and y must be finite")
+    return x, y
+
+
+def _finish(x, y, xm, ym, a, b, c, d) -> CircleFit:
+    """Circle from the algebraic parameters of a(x^2+y^2) + b x + c y + d = 0 (centred)."""
+    scale = max(float(np.max(np.hypot(x - xm, y - ym))), np.finfo(float).tiny)
+    # A vanishing quadratic coefficient is a straight line: the radius is infinite.
+    if abs(a) * scale < 1e-12 * math.hypot(b, c):
+        return CircleFit(math.nan, math.nan, math.inf, math.nan)
+    xc, yc = -b / (2 * a), -c / (2 * a)
+    r = math.sqrt(max(b * b + c * c - 4 * a * d, 0.0)) / (2 * abs(a))
+    resid = np.hypot(x - xm - xc, y - ym - yc) - r
+    return CircleFit(float(xc + xm), float(yc + ym), float(r), float(np.sqrt(np.mean(resid**2))))
+
+
+def fit_circle_taubin(x, y) -> CircleFit:
+    """Taubin algebraic circle fit (nearly unbiased on short arcs).
+
+    The points are centred on their centroid first. Taubin's fit minimises
+    sum (a z_i + b x_i + c y_i + d)^2 subject to the gradient-weighted constraint
+    4 a^2 mean(z) + b^2 + c^2 = 1 (z = x^2 + y^2); with ``d = -a mean(z)`` this is the
+    smallest right singular vector of ``[(z - mean z) / (2 sqrt(mean z)), x, y]``
+    (Chernov, *Circular and Linear Regression*, 2010, section 5.9; his ``TaubinSVD``).
+
+    Parameters
+    ----------
+    x, y : array_like
+        Point coordinates (m), at least 3 points.
+
+    Returns
+    -------
+    CircleFit
+        Centre, radius (+inf for collinear points) and RMS geometric residual (m).
+    """
+    x, y = _points(x, y)
+    xm, ym = float(np.mean(x)), float(np.mean(y))
+    u, v = x - xm, y - ym
+    z = u * u + v * v
+    zm = float(np.mean(z))
+    if zm == 0.0:
+        raise MetricsError("circle fit: all points coincide")
+    root = 2.0 * math.sqrt(zm)
+    _, _, vt = np.linalg.svd(np.column_stack([(z - zm) / root, u, v]), full_matrices=False)
+    p = vt[-1]
+    a = p[0] / root
+    return _finish(x, y, xm, ym, a, p[1], p[2], -zm * a)
+
+
+def fit_circle_kasa(x, y) -> CircleFit:
+    """Kasa algebraic circle fit: least squares of x^2 + y^2 + b x + c y + d = 0.
+
+    Kept for comparison: it is biased towards small radii on partial arcs
+    (FORMULATION section 7), so the metrics use :func:`fit_circle_taubin`.
+    """
+    x, y = _points(x, y)
+    xm, ym = float(np.mean(x)), float(np.mean(y))
+    u, v = x - xm, y - ym
+    design = np.column_stack([u, v, np.ones_like(u)])
+    (b, c, d), *_ = np.linalg.lstsq(design, -(u * u + v * v), rcond=None)
+    return _finish(x, y, xm, ym, 1.0, b, c, d)
+
+
+# -------------------------------------------------------------------------- the result
+@dataclass(frozen=True)
+class SteadyMetrics:
+    """Steady-swimming metrics of one run (see the module docstring for the rule).
+
+    Field names carry units; :data:`METRIC_UNITS` lists them. ``status`` and
+    ``message`` are the simulation's; ``note`` says why a metric is missing or which
+    fallback was taken; ``segment_index`` is -1 for a failed run.
+    """
+
+    status: str
+    message: str
+    failed_at_s: float
+    steady: bool
+    is_straight: bool
+    speed_m_s: float
+    velocity_along_heading_m_s: float
+    angular_velocity_rad_s: float
+    turning_radius_m: float
+    heading_change_deg: float
+    circle_fit_rms_m: float
+    path_length_m: float
+    mean_power_w: float
+    mean_positive_power_w: float
+    mean_fluid_power_w: float
+    mean_damping_power_w: float
+    mean_energy_rate_w: float
+    power_balance_error_rel: float
+    cost_of_transport: float
+    head_amplitude_m: float
+    tail_amplitude_m: float
+    cycle_speed_spread_rel: float
+    gait_frequency_hz: float
+    n_cycles_used: int
+    transient_s: float
+    window_start_s: float
+    window_end_s: float
+    segment_index: int
+    segment_label: str
+    note: str
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    def as_dict(self) -> dict:
+        """Flat ``{key: float | int | bool | str}`` in :data:`METRIC_COLUMNS` order."""
+        return asdict(self)
+
+
+assert tuple(f.name for f in fields(SteadyMetrics)) == METRIC_COLUMNS
+
+_NUMBER_FIELDS = tuple(f.name for f in fields(SteadyMetrics) if f.type == "float")
+
+
+def failed_metrics(status: str, *, message: str = "", failed_at_s: float = math.nan,
+                   segment_index: int = -1, segment_label: str = "", note: str = "") -> SteadyMetrics:
+    """Metrics of a run that produced no usable steady state: every number NaN.
+
+    Parameters
+    ----------
+    status : str
+        The run's status (``"diverged"``, ``"newton_failed"``, or a sweep's own label
+        such as ``"error"``).
+    message, failed_at_s : optional
+        The run's message and the simulated time (s) at which it failed.
+    """
+    values = {name: math.nan for name in _NUMBER_FIELDS}
+    values["failed_at_s"] = float(failed_at_s)
+    return SteadyMetrics(
+        status=str(status), message=str(message), steady=False, is_straight=False, n_cycles_used=0,
+        segment_index=int(segment_index), segment_label=str(segment_label), note=str(note), **values,
+    )
+
+
+# ------------------------------------------------------------------ stroboscopic samples
+class Strobe(NamedTuple):
+    """CoM (m) and heading (rad) sampled at times ``t`` (s), once per gait cycle."""
+
+    t: np.ndarray
+    com: np.ndarray
+    heading: np.ndarray
+    phase_locked: bool
+
+
+def _hermite(t, f, df, tq):
+    """Cubic Hermite interpolation of samples ``f`` with derivatives ``df`` at ``tq``."""
+    i = np.clip(np.searchsorted(t, tq, side="right") - 1, 0, t.size - 2)
+    h = t[i + 1] - t[i]
+    s = (tq - t[i]) / h
+    s2, s3 = s * s, s * s * s
+    h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
+    if f.ndim > 1:
+        h00, h10, h01, h11, h = (a[:, None] for a in (h00, h10, h01, h11, h))
+    return h00 * f[i] + h10 * h * df[i] + h01 * f[i + 1] + h11 * h * df[i + 1]
+
+
+def stroboscopic_samples(result, t_start: float, t_end: float) -> Strobe:
+    """The CoM and heading once per gait cycle inside ``[t_start, t_end]`` (s).
+
+    Sample times are where ``result.phase`` crosses a multiple of 2 pi (linear in the
+    phase between records, exact inside a schedule segment). When the phase advances
+    less than one cycle over the interval (C_omega = 0), samples are spaced ``1 / f``
+    from ``t_start`` instead and ``phase_locked`` is false.
+    """
+    t = np.asarray(result.t, dtype=float)
+    phase = np.asarray(result.phase, dtype=float)
+    lo, hi = max(t_start, t[0]), min(t_end, t[-1])
+    p_lo, p_hi = np.interp([lo, hi], t, phase)
+    k = np.arange(math.ceil(p_lo / (2 * math.pi) - 1e-12), math.floor(p_hi / (2 * math.pi) + 1e-12) + 1)
+    if k.size >= 2:
+        target = 2 * math.pi * k
+        # The phase never decreases (C_omega >= 0); the first record reaching the
+        # target and its predecessor bracket the crossing.
+        j = np.clip(np.searchsorted(phase, target, side="left"), 1, t.size - 1)
+        p0, p1 = phase[j - 1], phase[j]
+        w = np.where(p1 > p0, (target - p0) / np.where(p1 > p0, p1 - p0, 1.0), 1.0)
+        ts = np.clip(t[j - 1] + w * (t[j] - t[j - 1]), lo, hi)
+        locked = True
+    else:
+        f = float(result.frequency_hz)
+        period = 1.0 / f if f > 0 else 1.0
+        ts = lo + period * np.arange(int(math.floor((hi - lo) / period + 1e-9)) + 1)
+        locked = False
+    com = _hermite(t, np.asarray(result.com, float), np.asarray(result.com_velocity, float), ts)
+    heading_rate = np.mean(np.asarray(result.nodes_rate, float)[:, :, 2], axis=1)
+    heading = _hermite(t, np.asarray(result.heading, float), heading_rate, ts)
+    return Strobe(ts, com, heading, locked)
+
+
+# ------------------------------------------------------------------------- the metrics
+def _settled_from(values: np.ndarray, floor: float, tol: float) -> int:
+    """First index from which every successive change of ``values`` is within tolerance."""
+    if values.size < 2:
+        return 0
+    scale = max(float(np.median(np.abs(values))), floor)
+    bad = np.flatnonzero(np.abs(np.diff(values)) > tol * scale)
+    return 0 if bad.size == 0 else int(bad[-1]) + 1
+
+
+def _lateral_amplitude(t, node_xy, strobe: Strobe, i0: int, i1: int) -> float:
+    """Mean over cycles of half the peak-to-peak excursion normal to the mean heading."""
+    amps = []
+    for k in range(i0, i1):
+        ta, tb = strobe.t[k], strobe.t[k + 1]
+        m = (t >= ta) & (t <= tb)
+        if np.count_nonzero(m) < 3:
+            continue
+        s = (t[m] - ta) / (tb - ta)
+        ref = strobe.com[k] + s[:, None] * (strobe.com[k + 1] - strobe.com[k])
+        psi = 0.5 * (strobe.heading[k] + strobe.heading[k + 1])
+        normal = np.array([-math.sin(psi), math.cos(psi)])
+        lateral = (node_xy[m] - ref) @ normal
+        amps.append(0.5 * (lateral.max() - lateral.min()))
+    return float(np.mean(amps)) if amps else math.nan
+
+
+def steady_metrics(
+    result,
+    *,
+    segment: int | None = None,
+    min_time_s: float = DEFAULT_MIN_TIME_S,
+    settle_tol: float = DEFAULT_SETTLE_TOL,
+    straight_angle_deg: float = DEFAULT_STRAIGHT_ANGLE_DEG,
+) -> SteadyMetrics:
+    """Steady-swimming metrics of a simulated run (FORMULATION section 7).
+
+    Parameters
+    ----------
+    result : eelsweep.simulate.Result
+        The run. One that did not finish ok gives :func:`failed_metrics` with its status.
+    segment : int, optional
+        Schedule segment to measure (Python indexing, so -1 is the last). Default: the
+        last segment; a plain gait has one segment.
+    min_time_s : float
+        Time (s) after the segment starts that is always discarded as transient.
+    settle_tol : float
+        Largest relative cycle-to-cycle change of the cycle speed and heading rate in the
+        steady window.
+    straight_angle_deg : float
+        A window over which the heading turns less than this (deg) is straight: the
+        turning radius is +inf and ``is_straight`` is true.
+
+    Returns
+    -------
+    SteadyMetrics
+
+    Raises
+    ------
+    MetricsError
+        For a bad argument, or a segment the run never reached.
+    """
+    for name, value in (("min_time_s", min_time_s), ("settle_tol", settle_tol), ("straight_angle_deg", straight_angle_deg)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+            raise MetricsError(f"steady_metrics {name} must be a non-negative finite number (got {value!r})")
+    schedule = as_schedule(result.gait)
+    n_seg = len(schedule.segments)
+    if segment is None:
+        segment = n_seg - 1
+    if isinstance(segment, bool) or not isinstance(segment, (int, np.integer)) or not -n_seg <= segment < n_seg:
+        raise MetricsError(f"steady_metrics segment must be an integer in [{-n_seg}, {n_seg - 1}] for this schedule (got {segment!r})")
+    segment = int(segment) % n_seg
+    label = schedule.segments[segment].label or f"segment {segment}"
+    if not result.ok:
+        return failed_metrics(result.status, message=result.message, failed_at_s=result.failed_at,
+                              segment_index=segment, segment_label=label, note="the simulation did not finish ok")
+
+    t = np.asarray(result.t, dtype=float)
+    seg_start = float(schedule.boundaries_s[segment])
+    seg_end = min(float(schedule.boundaries_s[segment + 1]), float(t[-1]))
+    if seg_start >= t[-1]:
+        raise MetricsError(
+            f"steady_metrics segment {segment} ({label}) starts at {seg_start:g} s but the run ends at "
+            f"{t[-1]:g} s: lengthen the duration or pick an earlier segment"
+        )
+
+    def missing(note: str) -> SteadyMetrics:
+        return failed_metrics(result.status, message=result.message, segment_index=segment, segment_label=label, note=note)
+
+    if seg_start + min_time_s >= seg_end:
+        return missing(f"the measured span ({seg_end - seg_start:g} s) is not longer than min_time_s ({min_time_s:g} s)")
+    strobe = stroboscopic_samples(result, seg_start + min_time_s, seg_end)
+    if strobe.t.size < 2:
+        return missing("fewer than 2 gait cycles after the transient")
+    notes = [] if strobe.phase_locked else ["gait phase frozen (C_omega = 0): sampled every 1/f"]
+
+    dt_cyc = np.diff(strobe.t)
+    step = np.diff(strobe.com, axis=0)
+    cyc_speed = np.hypot(step[:, 0], step[:, 1]) / dt_cyc
+    cyc_turn = np.diff(strobe.heading) / dt_cyc
+    k0 = max(_settled_from(cyc_speed, SPEED_FLOOR_M_S, settle_tol), _settled_from(cyc_turn, ANGULAR_FLOOR_RAD_S, settle_tol))
+    steady = cyc_speed.size - k0 >= MIN_STEADY_CYCLES
+    if not steady:
+        k0 = 0
+        notes.append(f"not settled to {settle_tol:g} within {MIN_STEADY_CYCLES} cycles: all cycles after min_time_s used")
+    i0, i1 = k0, strobe.t.size - 1  # strobe sample indices bounding the window
+    ta, tb = float(strobe.t[i0]), float(strobe.t[i1])
+    span = tb - ta
+    steps = step[i0:i1]
+    path = float(np.sum(np.hypot(steps[:, 0], steps[:, 1])))
+    speed = path / span
+    mid_heading = 0.5 * (strobe.heading[i0:i1] + strobe.heading[i0 + 1 : i1 + 1])
+    along = float(np.sum(steps[:, 0] * np.cos(mid_heading) + steps[:, 1] * np.sin(mid_heading))) / span
+    turned = float(strobe.heading[i1] - strobe.heading[i0])
+    omega = turned / span
+    turned_deg = abs(math.degrees(turned))
+    window_speeds = cyc_speed[i0:i1]
+    spread = float((window_speeds.max() - window_speeds.min()) / max(float(np.mean(window_speeds)), SPEED_FLOOR_M_S))
+
+    radius, rms, straight = math.inf, math.nan, True
+    if turned_deg >= straight_angle_deg:
+        if i1 - i0 + 1 >= 3:
+            fit = fit_circle_taubin(strobe.com[i0 : i1 + 1, 0], strobe.com[i0 : i1 + 1, 1])
+            radius, rms, straight = fit.radius, fit.rms, not math.isfinite(fit.radius)
+        else:
+            radius, straight = math.nan, False
+            notes.append("too few samples for a circle fit")
+
+    def mean_rate(series) -> float:
+        a, b = np.interp([ta, tb], t, np.asarray(series, dtype=float))
+        return float(b - a) / span
+
+    p_act = mean_rate(result.work_actuator)
+    p_fluid = mean_rate(result.work_fluid)
+    p_damp = mean_rate(result.work_damping)
+    p_energy = mean_rate(np.asarray(result.kinetic_energy) + np.asarray(result.strain_energy))
+    balance = abs(p_act - (p_fluid + p_damp + p_energy)) / max(abs(p_act), abs(p_fluid), 1e-12)
+    inside = (t >= ta) & (t <= tb)
+    if np.count_nonzero(inside) >= 2:
+        ti = t[inside]
+        p_pos = float(np.trapezoid(np.maximum(np.asarray(result.power, float)[inside], 0.0), ti) / (ti[-1] - ti[0]))
+    else:
+        p_pos = math.nan
+    cot = p_act / (result.total_mass * G_M_S2 * speed) if speed > SPEED_FLOOR_M_S else math.nan
+
+    nodes = np.asarray(result.nodes, dtype=float)
+    head_amp = _lateral_amplitude(t, nodes[:, -1, :2], strobe, i0, i1)
+    tail_amp = _lateral_amplitude(t, nodes[:, 0, :2], strobe, i0, i1)
+
+    return SteadyMetrics(
+        status=result.status,
+        message=result.message,
+        failed_at_s=math.nan,
+        steady=bool(steady),
+        is_straight=bool(straight),
+        speed_m_s=speed,
+        velocity_along_heading_m_s=along,
+        angular_velocity_rad_s=omega,
+        turning_radius_m=float(radius),
+        heading_change_deg=turned_deg,
+        circle_fit_rms_m=float(rms),
+        path_length_m=path,
+        mean_power_w=p_act,
+        mean_positive_power_w=p_pos,
+        mean_fluid_power_w=p_fluid,
+        mean_damping_power_w=p_damp,
+        mean_energy_rate_w=p_energy,
+        power_balance_error_rel=float(balance),
+        cost_of_transport=float(cot),
+        head_amplitude_m=head_amp,
+        tail_amplitude_m=tail_amp,
+        cycle_speed_spread_rel=spread,
+        gait_frequency_hz=(i1 - i0) / span if strobe.phase_locked else math.nan,
+        n_cycles_used=int(i1 - i0),
+        transient_s=ta - seg_start,
+        window_start_s=ta,
+        window_end_s=tb,
+        segment_index=segment,
+        segment_label=label,
+        note="; ".join(notes),
+    )
