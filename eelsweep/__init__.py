@@ -1,0 +1,19 @@
+"""eelsweep: simulate and sweep an eel-inspired soft swimming robot.
+
+Physics after Jiang & Campbell, "Modeling and Control of an Eel-Inspired Soft Robot for
+Design Optimization"; the decisions the paper leaves open are in the README.
+"""
+
+from .design import ACTUATOR_LAYOUTS, TAPER_PRESETS, Design, DesignError
+from .gait import GAIT_PRESETS, Gait, GaitError, Schedule, Segment, actuator_torques, gait_preset
+from .modal import modal_frequencies
+from .simulate import Damping, Fluid, Result, SimulationError, simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ACTUATOR_LAYOUTS", "TAPER_PRESETS", "Design", "DesignError",
+    "GAIT_PRESETS", "Gait", "GaitError", "Schedule", "Segment", "actuator_torques", "gait_preset",
+    "modal_frequencies",
+    "Damping", "Fluid", "Result", "SimulationError", "simulate",
+]

@@ -1,0 +1,278 @@
+"""Robot geometry and materials: the per-element arrays the structural model needs.
+
+Conventions (FORMULATION section 1): ``n_elements`` Euler-Bernoulli elements of equal
+length ``l = L / n_elements``; node 0 is the **tail**, node ``n_elements`` the **head**;
+the undeformed body lies on the x axis, centred on the origin, head towards +x.
+Element ``e`` joins nodes ``e`` and ``e + 1``. Actuator 1 (index 0 in arrays) is at the
+head, as in the paper.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+__all__ = ["Design", "DesignError", "TAPER_PRESETS", "ACTUATOR_LAYOUTS"]
+
+
+class DesignError(ValueError):
+    """An invalid design parameter; the message names the field and the fix."""
+
+
+#: The 11 head/tail radius-factor pairs of the paper's Table IV, keyed by their label.
+#: The table's "1.45/0.45" is read as 1.45/0.55 (h + t = 2 keeps mean radius and surface
+#: area fixed, which every other row satisfies).
+TAPER_PRESETS: dict[str, tuple[float, float]] = {
+    f"{h:.2f}/{2.0 - h:.2f}": (h, round(2.0 - h, 10))
+    for h in (1.50, 1.45, 1.40, 1.35, 1.30, 1.25, 1.20, 1.15, 1.10, 1.05, 1.00)
+}
+
+#: ``authors``: each actuator puts +tau on the theta DOF of the two tail-side nodes of its
+#: section and -tau on the two head-side nodes (the authors' code); ``end_couple``: +tau
+#: at the section's tail-end node and -tau at its head-end node.
+ACTUATOR_LAYOUTS = ("authors", "end_couple")
+
+_PER_ELEMENT = (
+    "element_radius_m",
+    "element_density_kg_m3",
+    "element_youngs_modulus_pa",
+    "element_added_mass_kg",
+)
+
+
+def _positive(name: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise DesignError(f"Design.{name} must be a number (got {value!r})") from None
+    if not math.isfinite(v) or v <= 0.0:
+        raise DesignError(f"Design.{name} must be a positive finite number (got {value!r})")
+    return v
+
+
+@dataclass(frozen=True)
+class Design:
+    """Shape, material and actuator layout of the robot.
+
+    Parameters
+    ----------
+    n_elements, n_actuators : int
+        Finite elements and torque actuators; each actuator spans
+        ``n_elements // n_actuators`` contiguous elements, so the first must be a
+        multiple of the second.
+    length_m, radius_m, density_kg_m3, youngs_modulus_pa : float
+        Rod length, mean cross-section radius, material density and Young's modulus
+        (paper Table I: 1 m, 0.05 m, 1200 kg/m^3, 1e6 Pa).
+    head_ratio, tail_ratio : float
+        Radius factors at the head and at the tail; the radius tapers linearly between
+        them along the body (paper Table IV, FORMULATION section 1). Each element takes
+        the radius at its midpoint.
+    element_radius_m, element_density_kg_m3, element_youngs_modulus_pa : sequence, optional
+        Per-element values (tail to head, ``n_elements`` long) that override the uniform
+        ones: material degradation, repairs, a stiffer head. A given radius array
+        replaces the taper.
+    element_added_mass_kg : sequence, optional
+        Extra mass carried by each element (batteries, fouling), spread along it.
+    actuator_layout : {"authors", "end_couple"}
+        How an actuator's internal torque couple is applied (see ``ACTUATOR_LAYOUTS``).
+    """
+
+    n_elements: int = 20
+    n_actuators: int = 5
+    length_m: float = 1.0
+    radius_m: float = 0.05
+    density_kg_m3: float = 1200.0
+    youngs_modulus_pa: float = 1.0e6
+    head_ratio: float = 1.0
+    tail_ratio: float = 1.0
+    element_radius_m: tuple[float, ...] | None = None
+    element_density_kg_m3: tuple[float, ...] | None = None
+    element_youngs_modulus_pa: tuple[float, ...] | None = None
+    element_added_mass_kg: tuple[float, ...] | None = None
+    actuator_layout: str = "authors"
+
+    def __post_init__(self):
+        for name in ("n_elements", "n_actuators"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise DesignError(f"Design.{name} must be a positive integer (got {value!r})")
+            object.__setattr__(self, name, int(value))
+        if self.n_elements % self.n_actuators:
+            raise DesignError(
+                f"Design.n_elements ({self.n_elements}) must be a multiple of "
+                f"Design.n_actuators ({self.n_actuators}): every actuator spans the same "
+                f"number of elements; try n_elements={self.n_actuators * max(1, round(self.n_elements / self.n_actuators))}"
+            )
+        for name in ("length_m", "radius_m", "density_kg_m3", "youngs_modulus_pa", "head_ratio", "tail_ratio"):
+            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+        for name in _PER_ELEMENT:
+            value = getattr(self, name)
+            if value is None:
+                continue
+            arr = np.asarray(value, dtype=float).ravel() if np.ndim(value) else None
+            if arr is None or arr.size != self.n_elements:
+                got = "a scalar" if arr is None else f"{arr.size} values"
+                raise DesignError(
+                    f"Design.{name} must hold one value per element ({self.n_elements}, tail to head); got {got}"
+                )
+            if not np.all(np.isfinite(arr)):
+                raise DesignError(f"Design.{name} must be finite everywhere")
+            lowest_allowed_is_zero = name == "element_added_mass_kg"
+            if np.any(arr < 0.0) if lowest_allowed_is_zero else np.any(arr <= 0.0):
+                bound = "non-negative" if lowest_allowed_is_zero else "positive"
+                bad = int(np.flatnonzero(arr < 0.0 if lowest_allowed_is_zero else arr <= 0.0)[0])
+                raise DesignError(f"Design.{name} must be {bound} (element {bad} is {arr[bad]!r})")
+            object.__setattr__(self, name, tuple(float(x) for x in arr))
+        if self.actuator_layout not in ACTUATOR_LAYOUTS:
+            raise DesignError(
+                f"Design.actuator_layout must be one of {', '.join(ACTUATOR_LAYOUTS)} (got {self.actuator_layout!r})"
+            )
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def from_taper(cls, label: str, **overrides) -> "Design":
+        """One of the paper's Table IV designs by its label, e.g. ``"1.25/0.75"``."""
+        key = label.strip()
+        if key not in TAPER_PRESETS:
+            try:
+                h, t = (float(x) for x in key.split("/"))
+                key = f"{h:.2f}/{t:.2f}"
+            except ValueError:
+                pass
+        if key not in TAPER_PRESETS:
+            raise DesignError(f"unknown taper preset {label!r}; choose one of {', '.join(TAPER_PRESETS)}")
+        h, t = TAPER_PRESETS[key]
+        return cls(head_ratio=h, tail_ratio=t, **overrides)
+
+    def replace(self, **changes) -> "Design":
+        """A copy with some fields changed (validated again)."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        values.update(changes)
+        return type(self)(**values)
+
+    # ------------------------------------------------------------------ derived arrays
+    @property
+    def n_nodes(self) -> int:
+        return self.n_elements + 1
+
+    @property
+    def n_dof(self) -> int:
+        return 3 * self.n_nodes
+
+    @property
+    def element_length_m(self) -> float:
+        return self.length_m / self.n_elements
+
+    @property
+    def elements_per_actuator(self) -> int:
+        return self.n_elements // self.n_actuators
+
+    def _array(self, name: str, default) -> np.ndarray:
+        value = getattr(self, name)
+        if value is None:
+            return np.full(self.n_elements, float(default)) if np.isscalar(default) else np.asarray(default, float)
+        return np.array(value, dtype=float)
+
+    @property
+    def radius(self) -> np.ndarray:
+        """Element radii (m), tail to head: the taper evaluated at element midpoints."""
+        s = (np.arange(self.n_elements) + 0.5) / self.n_elements
+        taper = self.tail_ratio + (self.head_ratio - self.tail_ratio) * s
+        return self._array("element_radius_m", self.radius_m * taper)
+
+    @property
+    def area(self) -> np.ndarray:
+        """Cross-section areas A = pi r^2 (m^2)."""
+        return np.pi * self.radius**2
+
+    @property
+    def second_moment(self) -> np.ndarray:
+        """Second moments of area I = pi r^4 / 4 (m^4)."""
+        return np.pi * self.radius**4 / 4.0
+
+    @property
+    def density(self) -> np.ndarray:
+        return self._array("element_density_kg_m3", self.density_kg_m3)
+
+    @property
+    def youngs_modulus(self) -> np.ndarray:
+        return self._array("element_youngs_modulus_pa", self.youngs_modulus_pa)
+
+    @property
+    def added_mass(self) -> np.ndarray:
+        return self._array("element_added_mass_kg", 0.0)
+
+    @property
+    def mass_per_length(self) -> np.ndarray:
+        """Linear density rho A plus any added mass spread over the element (kg/m)."""
+        return self.density * self.area + self.added_mass / self.element_length_m
+
+    @property
+    def axial_stiffness(self) -> np.ndarray:
+        """EA (N)."""
+        return self.youngs_modulus * self.area
+
+    @property
+    def bending_stiffness(self) -> np.ndarray:
+        """EI (N m^2)."""
+        return self.youngs_modulus * self.second_moment
+
+    @property
+    def lateral_area(self) -> np.ndarray:
+        """Element side surface s = 2 pi r l (m^2)."""
+        return 2.0 * np.pi * self.radius * self.element_length_m
+
+    @property
+    def node_lateral_area(self) -> np.ndarray:
+        """Drag area of each node (m^2): one element's side surface per node.
+
+        End nodes take their element's area, interior nodes the mean of their two
+        neighbours (equal to one element's area on a uniform body, as the authors' code).
+        """
+        s = self.lateral_area
+        out = np.empty(self.n_nodes)
+        out[0], out[-1] = s[0], s[-1]
+        out[1:-1] = 0.5 * (s[:-1] + s[1:])
+        return out
+
+    @property
+    def head_frontal_area(self) -> float:
+        """Effective head area for axial drag: a quarter of the head cross-section (m^2)."""
+        return 0.25 * float(self.area[-1])
+
+    @property
+    def total_mass(self) -> float:
+        return float(np.sum(self.mass_per_length) * self.element_length_m)
+
+    @property
+    def volume(self) -> float:
+        return float(np.sum(self.area) * self.element_length_m)
+
+    @property
+    def surface_area(self) -> float:
+        return float(np.sum(self.lateral_area))
+
+    @property
+    def reference_positions(self) -> np.ndarray:
+        """Undeformed node x coordinates (m), tail (-L/2) to head (+L/2)."""
+        return np.linspace(-0.5 * self.length_m, 0.5 * self.length_m, self.n_nodes)
+
+    def actuator_matrix(self) -> np.ndarray:
+        """Map actuator torques to nodal moments: ``moments = B @ tau``, shape (n_nodes, n_act).
+
+        Column ``j`` is actuator ``j`` in paper order (0 = head). Every column sums to
+        zero: the actuators are internal couples and apply no net moment.
+        """
+        m = self.elements_per_actuator
+        B = np.zeros((self.n_nodes, self.n_actuators))
+        for j in range(self.n_actuators):
+            first = (self.n_actuators - 1 - j) * m  # tail-end node of the section
+            if self.actuator_layout == "end_couple":
+                B[first, j], B[first + m, j] = 1.0, -1.0
+            else:
+                half = (m + 1) // 2
+                B[first : first + half, j] = 1.0
+                B[first + m - half + 1 : first + m + 1, j] = -1.0
+        return B

@@ -1,0 +1,71 @@
+"""Hydrodynamics: quadratic normal drag on every node and axial drag on the head.
+
+FORMULATION section 4 (paper eqs. for F_Dside and F_Dhead)::
+
+    node i:  F_i = -c_i sign(V_i . n_i) (V_i . n_i)^2 n_i,   n_i = (-sin th_i, cos th_i)
+    head:    F_h = -c_h sign(V_h . e_r) (V_h . e_r)^2 e_r,   e_r = (cos th_h, sin th_h)
+
+with ``c_i = C_D rho_f s_i / 2`` (``s_i`` one element's side area) and
+``c_h = C_D rho_f (A_head / 4) / 2``. Shear drag is neglected (high Reynolds number).
+The force is C^1 in V; its velocity Jacobian ``-2 c |V . n| n n^T`` goes into the Newton
+tangent (the dependence on theta through ``n`` is left out: it only slows Newton).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .design import Design
+
+__all__ = ["drag_coefficients"]
+
+
+def drag_coefficients(design: Design, drag_coefficient: float, density_kg_m3: float) -> tuple[np.ndarray, float]:
+    """Per-node normal drag factors ``c_i`` (kg/m) and the head's axial factor ``c_h``."""
+    half = 0.5 * drag_coefficient * density_kg_m3
+    return half * design.node_lateral_area, half * design.head_frontal_area
+
+
+# ----------------------------------------------------------------------------- kernels
+@njit(cache=True)
+def _drag_forces(q, v, node_c, head_c, f, band, jac_scale, with_tangent):
+    """Add the drag forces into ``f`` (n_dof,); return the dissipated power (W, >= 0).
+
+    With ``with_tangent`` also adds ``jac_scale * (-dF/dV)`` into the lower band ``band``:
+    a 2 x 2 block on each node's (x, y), so the bandwidth is untouched.
+    """
+    n_nodes = node_c.shape[0]
+    dissipated = 0.0
+    for i in range(n_nodes):
+        o = 3 * i
+        th = q[o + 2]
+        nx = -math.sin(th)
+        ny = math.cos(th)
+        vn = v[o] * nx + v[o + 1] * ny
+        g = node_c[i] * abs(vn)
+        f[o] -= g * vn * nx
+        f[o + 1] -= g * vn * ny
+        dissipated += g * vn * vn
+        if with_tangent:
+            k = 2.0 * jac_scale * g
+            band[0, o] += k * nx * nx
+            band[1, o] += k * nx * ny
+            band[0, o + 1] += k * ny * ny
+    o = 3 * (n_nodes - 1)
+    th = q[o + 2]
+    ex = math.cos(th)
+    ey = math.sin(th)
+    vr = v[o] * ex + v[o + 1] * ey
+    g = head_c * abs(vr)
+    f[o] -= g * vr * ex
+    f[o + 1] -= g * vr * ey
+    dissipated += g * vr * vr
+    if with_tangent:
+        k = 2.0 * jac_scale * g
+        band[0, o] += k * ex * ex
+        band[1, o] += k * ex * ey
+        band[0, o + 1] += k * ey * ey
+    return dissipated

@@ -1,0 +1,352 @@
+"""Control law: the travelling torque wave with offset, its presets and schedules.
+
+For actuator ``j`` (0 = head, paper order) in schedule segment ``s`` (FORMULATION
+section 5)::
+
+    tau_j(t) = e_j * (C_A[s] * A_j * sin(Phi(t) + phi_j[s]) + C_O[s] * O_j)
+    Phi(t)   = 2 pi f * integral_0^t C_omega(t') dt'
+
+The phase ``Phi`` is accumulated, so changing ``C_omega`` between segments never jumps
+the wave. Forward swimming has ``phi_j = -j * phase_step`` (the head leads, the wave runs
+head to tail); ``reverse`` negates the phase steps; ``brake`` negates them and flips the
+amplitude ratio head <-> tail (paper Demo 2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+__all__ = [
+    "Gait",
+    "GaitError",
+    "Segment",
+    "Schedule",
+    "GaitTable",
+    "GAIT_PRESETS",
+    "DIRECTIONS",
+    "gait_preset",
+    "SCHEDULE_PRESETS",
+    "schedule_preset",
+    "as_schedule",
+    "pack_gait",
+    "actuator_torques",
+]
+
+DIRECTIONS = ("forward", "reverse", "brake")
+
+
+class GaitError(ValueError):
+    """An invalid gait or schedule parameter; the message names the field."""
+
+
+def _finite(owner: str, name: str, value, *, low=None, high=None) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise GaitError(f"{owner}.{name} must be a number (got {value!r})") from None
+    if not math.isfinite(v):
+        raise GaitError(f"{owner}.{name} must be finite (got {value!r})")
+    if (low is not None and v < low) or (high is not None and v > high):
+        raise GaitError(f"{owner}.{name} must lie in [{low}, {high}] (got {value!r})")
+    return v
+
+
+def _vector(owner: str, name: str, value, *, low=None, high=None) -> tuple[float, ...]:
+    arr = np.atleast_1d(np.asarray(value, dtype=float)) if value is not None else np.empty(0)
+    if arr.ndim != 1 or arr.size == 0:
+        raise GaitError(f"{owner}.{name} must be a non-empty list of numbers, one per actuator (got {value!r})")
+    if not np.all(np.isfinite(arr)):
+        raise GaitError(f"{owner}.{name} must be finite (got {value!r})")
+    if (low is not None and np.any(arr < low)) or (high is not None and np.any(arr > high)):
+        raise GaitError(f"{owner}.{name} values must lie in [{low}, {high}] (got {list(arr)})")
+    return tuple(float(x) for x in arr)
+
+
+@dataclass(frozen=True)
+class Gait:
+    """Travelling-wave torque gait (per-actuator arrays in paper order, 0 = head).
+
+    Parameters
+    ----------
+    amplitudes_nm : sequence of float
+        Torque amplitude ratio ``A_j`` (N m). Paper Table III: [20, 20, 16, 4, 4].
+    frequency_hz : float
+        Oscillation frequency ``f`` (Hz); the wave is ``sin(2 pi f C_omega t + phi_j)``.
+    phase_step_rad : float
+        Phase lag between neighbouring actuators (rad); paper: 2 pi / 5.
+    offsets_nm : sequence of float
+        Torque offset ratio ``O_j`` (N m); paper: [3.5, 5.5, 6.5, 6.5, 3.5].
+    c_a, c_omega, c_o : float
+        Amplitude, frequency and offset multipliers ``C_A``, ``C_omega``, ``C_O``.
+    functionality : sequence of float, optional
+        Actuator functionality ``e_j`` in [0, 1] (1 = healthy, 0 = failed).
+    direction : {"forward", "reverse", "brake"}
+    """
+
+    amplitudes_nm: tuple[float, ...] = (20.0, 20.0, 16.0, 4.0, 4.0)
+    frequency_hz: float = 1.5
+    phase_step_rad: float = 2.0 * math.pi / 5.0
+    offsets_nm: tuple[float, ...] = (3.5, 5.5, 6.5, 6.5, 3.5)
+    c_a: float = 1.0
+    c_omega: float = 1.0
+    c_o: float = 0.0
+    functionality: tuple[float, ...] | None = None
+    direction: str = "forward"
+
+    def __post_init__(self):
+        set_ = object.__setattr__
+        set_(self, "amplitudes_nm", _vector("Gait", "amplitudes_nm", self.amplitudes_nm))
+        n = len(self.amplitudes_nm)
+        set_(self, "offsets_nm", _vector("Gait", "offsets_nm", self.offsets_nm))
+        if len(self.offsets_nm) != n:
+            raise GaitError(f"Gait.offsets_nm has {len(self.offsets_nm)} values; amplitudes_nm has {n}: give one per actuator")
+        set_(self, "frequency_hz", _finite("Gait", "frequency_hz", self.frequency_hz, low=0.0))
+        set_(self, "phase_step_rad", _finite("Gait", "phase_step_rad", self.phase_step_rad))
+        for name in ("c_a", "c_omega", "c_o"):
+            set_(self, name, _finite("Gait", name, getattr(self, name)))
+        if self.c_omega < 0:
+            raise GaitError("Gait.c_omega must be >= 0: swim backwards with direction='reverse' instead")
+        e = (1.0,) * n if self.functionality is None else _vector("Gait", "functionality", self.functionality, low=0.0, high=1.0)
+        if len(e) != n:
+            raise GaitError(f"Gait.functionality has {len(e)} values; the gait has {n} actuators")
+        set_(self, "functionality", e)
+        if self.direction not in DIRECTIONS:
+            raise GaitError(f"Gait.direction must be one of {', '.join(DIRECTIONS)} (got {self.direction!r})")
+
+    @property
+    def n_actuators(self) -> int:
+        return len(self.amplitudes_nm)
+
+    def replace(self, **changes) -> "Gait":
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        values.update(changes)
+        return type(self)(**values)
+
+    def schedule(self, duration_s: float = math.inf) -> "Schedule":
+        """This gait as a one-segment schedule."""
+        seg = Segment(duration_s, self.c_a, self.c_omega, self.c_o, self.direction)
+        return Schedule(self, (seg,))
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One schedule segment: hold ``(C_A, C_omega, C_O, direction)`` for ``duration_s``."""
+
+    duration_s: float
+    c_a: float = 1.0
+    c_omega: float = 1.0
+    c_o: float = 0.0
+    direction: str = "forward"
+    label: str = ""
+
+    def __post_init__(self):
+        d = float(self.duration_s)
+        if not d > 0.0:
+            raise GaitError(f"Segment.duration_s must be positive (got {self.duration_s!r})")
+        object.__setattr__(self, "duration_s", d)
+        for name in ("c_a", "c_omega", "c_o"):
+            object.__setattr__(self, name, _finite("Segment", name, getattr(self, name)))
+        if self.c_omega < 0:
+            raise GaitError("Segment.c_omega must be >= 0: swim backwards with direction='reverse' instead")
+        if self.direction not in DIRECTIONS:
+            raise GaitError(f"Segment.direction must be one of {', '.join(DIRECTIONS)} (got {self.direction!r})")
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """A base gait (ratios, frequency, functionality) driven through segments in turn.
+
+    The last segment is held for the rest of the run whatever its duration.
+    """
+
+    gait: Gait
+    segments: tuple[Segment, ...]
+
+    def __post_init__(self):
+        if not isinstance(self.gait, Gait):
+            raise GaitError("Schedule.gait must be a Gait")
+        segs = tuple(self.segments)
+        if not segs or not all(isinstance(s, Segment) for s in segs):
+            raise GaitError("Schedule.segments must be a non-empty sequence of Segment")
+        object.__setattr__(self, "segments", segs)
+
+    @property
+    def n_actuators(self) -> int:
+        return self.gait.n_actuators
+
+    @property
+    def duration_s(self) -> float:
+        """Total scheduled time (s)."""
+        return float(sum(s.duration_s for s in self.segments))
+
+    @property
+    def boundaries_s(self) -> np.ndarray:
+        """Start time of every segment and the end of the last (s)."""
+        return np.concatenate([[0.0], np.cumsum([s.duration_s for s in self.segments])])
+
+
+# -------------------------------------------------------------------------- presets
+_PAPER = dict(amplitudes_nm=(20.0, 20.0, 16.0, 4.0, 4.0), frequency_hz=1.5,
+              phase_step_rad=2.0 * math.pi / 5.0, offsets_nm=(3.5, 5.5, 6.5, 6.5, 3.5))
+_AUTHORS = dict(amplitudes_nm=(20.0, 20.0, 16.0, 4.0, 4.0), frequency_hz=1.5,
+                phase_step_rad=2.0 * math.pi / (1.33 * 5.0), offsets_nm=(1.5, 5.5, 6.5, 6.5, 3.5))
+
+#: Named gaits: the paper's Table III set and the authors' code set (FORMULATION section 5).
+GAIT_PRESETS: dict[str, dict] = {
+    "paper": dict(_PAPER),
+    "paper_turning": dict(_PAPER, c_o=1.0),
+    "authors_straight": dict(_AUTHORS, c_a=1.0, c_omega=1.0, c_o=0.0),
+    "authors_turning": dict(_AUTHORS, c_a=0.8, c_omega=1.0, c_o=0.5),
+    "authors_low_angle_turn": dict(_AUTHORS, c_a=0.8, c_omega=1.0, c_o=0.3),
+    "authors_high_angle_turn": dict(_AUTHORS, c_a=0.8, c_omega=1.0, c_o=0.8),
+}
+
+
+def gait_preset(name: str, **overrides) -> Gait:
+    """A named gait from ``GAIT_PRESETS`` with optional field overrides."""
+    if name not in GAIT_PRESETS:
+        raise GaitError(f"unknown gait preset {name!r}; choose one of {', '.join(GAIT_PRESETS)}")
+    return Gait(**{**GAIT_PRESETS[name], **overrides})
+
+
+#: Named schedules: the paper's demonstrations, segments in order. The base gait (ratios,
+#: frequency, phase step, functionality) comes from :func:`schedule_preset`'s ``gait``.
+#: Demo 1 is Table V; Demo 2 is Table VI, whose braking segment negates the phase steps
+#: and flips the amplitude ratio head <-> tail (the table's footnote). The paper's figure
+#: captions give 15 s a segment (Demo 1) and 12/4/4/10 s (Demo 2); the tables win.
+SCHEDULE_PRESETS: dict[str, tuple[Segment, ...]] = {
+    "demo1": (
+        Segment(7.0, c_a=1.0, c_omega=1.0, c_o=0.0, direction="forward", label="straight"),
+        Segment(7.0, c_a=1.0, c_omega=1.0, c_o=-0.2, direction="forward", label="slight left turn"),
+        Segment(7.0, c_a=0.75, c_omega=1.0, c_o=1.0, direction="forward", label="hard right turn"),
+    ),
+    "demo2": (
+        Segment(12.0, c_a=1.0, c_omega=1.0, c_o=0.0, direction="forward", label="accelerate"),
+        Segment(4.0, c_a=0.0, c_omega=0.0, c_o=0.0, direction="forward", label="cruise"),
+        Segment(3.55, c_a=1.0, c_omega=1.0, c_o=0.0, direction="brake", label="brake"),
+        Segment(10.45, c_a=0.0, c_omega=0.0, c_o=0.0, direction="forward", label="stopped"),
+    ),
+}
+
+
+def schedule_preset(name: str, gait: Gait | str = "paper", **gait_overrides) -> Schedule:
+    """A named schedule from ``SCHEDULE_PRESETS`` driving a base gait.
+
+    Parameters
+    ----------
+    name : str
+        Key of ``SCHEDULE_PRESETS`` (``"demo1"``, ``"demo2"``).
+    gait : Gait or str, optional
+        The base gait (amplitude and offset ratios, frequency, phase step,
+        functionality), or the name of a gait preset. Its own ``c_a``, ``c_omega``,
+        ``c_o`` and ``direction`` are ignored: the segments set them.
+    **gait_overrides
+        Field overrides applied to the base gait, e.g. ``functionality=(1, 1, 0.5, 1, 1)``.
+
+    Returns
+    -------
+    Schedule
+    """
+    if name not in SCHEDULE_PRESETS:
+        raise GaitError(f"unknown schedule preset {name!r}; choose one of {', '.join(SCHEDULE_PRESETS)}")
+    if isinstance(gait, str):
+        base = gait_preset(gait, **gait_overrides)
+    elif isinstance(gait, Gait):
+        base = gait.replace(**gait_overrides) if gait_overrides else gait
+    else:
+        raise GaitError(f"schedule_preset gait must be a Gait or a gait preset name (got {type(gait).__name__})")
+    return Schedule(base, SCHEDULE_PRESETS[name])
+
+
+def as_schedule(gait: Gait | Schedule) -> Schedule:
+    """A schedule for either input: a plain gait becomes one endless segment."""
+    if isinstance(gait, Schedule):
+        return gait
+    if isinstance(gait, Gait):
+        return gait.schedule()
+    raise GaitError(f"expected a Gait or a Schedule, got {type(gait).__name__}")
+
+
+# -------------------------------------------------------------------------- kernel table
+class GaitTable(NamedTuple):
+    """A schedule flattened for the kernels (segments x actuators, paper order).
+
+    ``t_start[s]``: segment start (s); ``phase_start[s]``: accumulated phase there (rad);
+    ``omega[s]``: phase rate 2 pi f C_omega (rad/s); ``amplitude``, ``phase``, ``offset``
+    (n_seg, n_act): the effective ``e_j C_A A_j``, ``phi_j`` and ``e_j C_O O_j``.
+    """
+
+    t_start: np.ndarray
+    phase_start: np.ndarray
+    omega: np.ndarray
+    amplitude: np.ndarray
+    phase: np.ndarray
+    offset: np.ndarray
+
+
+def pack_gait(gait: Gait | Schedule) -> GaitTable:
+    """Flatten a gait or schedule into the arrays the time-loop kernel reads."""
+    schedule = gait.schedule() if isinstance(gait, Gait) else gait
+    if not isinstance(schedule, Schedule):
+        raise GaitError(f"expected a Gait or a Schedule, got {type(gait).__name__}")
+    base = schedule.gait
+    A = np.asarray(base.amplitudes_nm)
+    O = np.asarray(base.offsets_nm)
+    e = np.asarray(base.functionality)
+    j = np.arange(base.n_actuators)
+    n_seg = len(schedule.segments)
+    t_start = schedule.boundaries_s[:-1].copy()
+    omega = np.array([2.0 * math.pi * base.frequency_hz * s.c_omega for s in schedule.segments])
+    durations = np.diff(schedule.boundaries_s)
+    phase_start = np.concatenate([[0.0], np.cumsum(omega[:-1] * durations[:-1])])
+    amplitude = np.empty((n_seg, base.n_actuators))
+    phase = np.empty_like(amplitude)
+    offset = np.empty_like(amplitude)
+    for s, seg in enumerate(schedule.segments):
+        sign = 1.0 if seg.direction == "forward" else -1.0
+        ratio = A[::-1] if seg.direction == "brake" else A
+        amplitude[s] = e * seg.c_a * ratio
+        phase[s] = -sign * j * base.phase_step_rad
+        offset[s] = e * seg.c_o * O
+    return GaitTable(t_start, phase_start, omega, amplitude, phase, offset)
+
+
+def actuator_torques(gait: Gait | Schedule, t) -> np.ndarray:
+    """Actuator torques (N m) at times ``t``: shape ``(len(t), n_act)``."""
+    table = pack_gait(gait)
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    out = np.empty((t.size, table.amplitude.shape[1]))
+    for i, ti in enumerate(t):
+        _torques(table, ti, out[i])
+    return out
+
+
+# ----------------------------------------------------------------------------- kernels
+@njit(cache=True)
+def _segment_at(table, t):
+    """Index of the schedule segment active at time ``t`` (the last one holds on)."""
+    s = 0
+    while s + 1 < table.t_start.shape[0] and t >= table.t_start[s + 1]:
+        s += 1
+    return s
+
+
+@njit(cache=True)
+def _phase_at(table, s, t):
+    """Accumulated gait phase Phi(t) (rad) inside segment ``s``."""
+    return table.phase_start[s] + table.omega[s] * (t - table.t_start[s])
+
+
+@njit(cache=True)
+def _torques(table, t, out):
+    """Fill ``out[j]`` with tau_j(t) (N m) for every actuator; returns the segment index."""
+    s = _segment_at(table, t)
+    big_phi = _phase_at(table, s, t)
+    for j in range(out.shape[0]):
+        out[j] = table.amplitude[s, j] * math.sin(big_phi + table.phase[s, j]) + table.offset[s, j]
+    return s

@@ -1,0 +1,435 @@
+"""The time loop: fixed-step Newmark / generalized-alpha with Newton on a banded system.
+
+Equation of motion (both models)::
+
+    M a + f_damp(q, v) + f_int(q) = f_fluid(q, v) + f_act(t)
+
+Generalized-alpha (Chung & Hulbert 1993) evaluates it at the alpha levels
+``a_m = (1 - alpha_m) a_{n+1} + alpha_m a_n`` and ``x_f = (1 - alpha_f) x_{n+1} + alpha_f x_n``
+with the Newmark update ``a_{n+1} = (q_{n+1} - q_n - dt v_n) / (beta dt^2) - (1/(2 beta) - 1) a_n``,
+``v_{n+1} = v_n + dt ((1 - gamma) a_n + gamma a_{n+1})``. Plain Newmark average acceleration
+is ``alpha_m = alpha_f = 0``, ``beta = 1/4``, ``gamma = 1/2``.
+
+Newton iterates on the step increment ``d = q_{n+1} - q_n`` (not on ``q_{n+1}``, so absolute
+positions far from the origin lose no digits in ``a``) with the tangent
+``S = (1 - alpha_m) M / (beta dt^2) + (1 - alpha_f) [gamma / (beta dt) (C + C_fluid) + K_t]``.
+
+* corotational model: ``q`` is absolute; ``S`` is assembled and factored every iteration.
+* linear model: ``q`` holds displacements in a floating body frame with pose
+  ``(X, Y, psi)``; ``M``, ``K`` and ``C`` are constant, so ``S`` without the fluid term is
+  factored once per run (modified Newton: the fluid Jacobian is ~1e-3 of ``S`` at
+  dt = 1e-3, so it converges in a few iterations). After every step the frame is
+  re-zeroed: the nodes' mean displacement and mean rotation move into the pose, and
+  positions, velocities and accelerations are re-expressed in the new frame (the
+  authors' code rotates the positions only; rotating the rates too is what keeps the
+  re-zeroing a mere change of inertial frame).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from .banded import _band_cholesky, _band_cholesky_solve, _band_matvec_add
+from .beam import _corotational_forces
+from .fluid import _drag_forces
+from .gait import _phase_at, _segment_at, _torques
+
+__all__ = ["Structure", "Stepper", "Records", "CODE_OK", "CODE_DIVERGED", "CODE_NEWTON_FAILED"]
+
+MODEL_COROTATIONAL = 0
+MODEL_LINEAR = 1
+CODE_OK = 0
+CODE_DIVERGED = 1
+CODE_NEWTON_FAILED = 2
+
+
+class Structure(NamedTuple):
+    """The rod, packed for the kernel (arrays float64, contiguous).
+
+    ``mass``, ``stiffness``, ``damping`` are lower bands (see :mod:`eelsweep.banded`);
+    ``stiffness`` and ``damping`` are used by the linear model only (the corotational
+    model computes both per element, with ``kv_alpha`` its Kelvin-Voigt coefficient).
+    ``com_x``, ``com_y`` are the mass-matrix row sums over the x and y DOFs: the centre
+    of mass is ``(com_x . p, com_y . p) / total_mass`` for nodal positions ``p``.
+    """
+
+    model: int
+    element_length: float
+    axial_stiffness: np.ndarray
+    bending_stiffness: np.ndarray
+    kv_alpha: float
+    mass: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    x_ref: np.ndarray
+    com_x: np.ndarray
+    com_y: np.ndarray
+    total_mass: float
+    node_drag: np.ndarray
+    head_drag: float
+    actuator: np.ndarray
+
+
+class Stepper(NamedTuple):
+    """Integrator constants and Newton controls."""
+
+    dt: float
+    beta: float
+    gamma: float
+    alpha_m: float
+    alpha_f: float
+    step_tol: float
+    residual_tol: float
+    max_iterations: int
+    divergence_limit: float
+
+
+class Records(NamedTuple):
+    """Preallocated outputs, one row per recorded sample."""
+
+    t: np.ndarray
+    nodes: np.ndarray
+    nodes_rate: np.ndarray
+    com: np.ndarray
+    com_velocity: np.ndarray
+    heading: np.ndarray
+    phase: np.ndarray
+    segment: np.ndarray
+    torque: np.ndarray
+    power: np.ndarray
+    work_actuator: np.ndarray
+    work_fluid: np.ndarray
+    work_damping: np.ndarray
+    kinetic_energy: np.ndarray
+    strain_energy: np.ndarray
+
+
+# ----------------------------------------------------------------------------- kernels
+@njit(cache=True)
+def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, band, k_scale, c_scale, with_tangent, rows, work):
+    """Fill internal, damping and external forces at state (q, v, t); optionally the tangent.
+
+    Returns ``(strain energy, fluid dissipation, segment)``. ``work`` (n_dof,) is scratch.
+    """
+    n = q.shape[0]
+    for k in range(n):
+        f_int[k] = 0.0
+        f_damp[k] = 0.0
+        f_ext[k] = 0.0
+    if st.model == MODEL_COROTATIONAL:
+        energy = _corotational_forces(
+            q, v, st.element_length, st.axial_stiffness, st.bending_stiffness, st.kv_alpha,
+            f_int, f_damp, band, k_scale, c_scale, with_tangent, rows,
+        )
+    else:
+        _band_matvec_add(st.stiffness, q, 1.0, f_int)
+        _band_matvec_add(st.damping, v, 1.0, f_damp)
+        energy = 0.0
+        for k in range(n):
+            energy += 0.5 * q[k] * f_int[k]
+    dissipated = _drag_forces(q, v, st.node_drag, st.head_drag, f_ext, band, c_scale, with_tangent)
+    seg = _torques(gait, t, tau)
+    n_nodes = st.actuator.shape[0]
+    for i in range(n_nodes):
+        m = 0.0
+        for j in range(tau.shape[0]):
+            m += st.actuator[i, j] * tau[j]
+        f_ext[3 * i + 2] += m
+    return energy, dissipated, seg
+
+
+@njit(cache=True)
+def _actuator_power(st, tau, v):
+    """Actuator power sum_j tau_j (B_j . theta_rates) (W)."""
+    p = 0.0
+    for i in range(st.actuator.shape[0]):
+        m = 0.0
+        for j in range(tau.shape[0]):
+            m += st.actuator[i, j] * tau[j]
+        p += m * v[3 * i + 2]
+    return p
+
+
+@njit(cache=True)
+def _dot(a, b):
+    s = 0.0
+    for k in range(a.shape[0]):
+        s += a[k] * b[k]
+    return s
+
+
+@njit(cache=True)
+def _mass_moment(st, w, x_offset):
+    """``(com_x . w, com_y . w)``: mass-weighted sums of a nodal vector, ``x_offset`` added to x."""
+    sx = 0.0
+    sy = 0.0
+    for k in range(w.shape[0]):
+        wk = w[k]
+        if k % 3 == 0 and x_offset:
+            wk += st.x_ref[k // 3]
+        sx += st.com_x[k] * wk
+        sy += st.com_y[k] * wk
+    return sx, sy
+
+
+@njit(cache=True)
+def _rezero_frame(st, q, v, a, pose):
+    """Move the nodes' mean displacement and rotation into ``pose`` (linear model).
+
+    The nodes are re-expressed exactly in the new frame, but the consistent mass couples
+    y with theta, so its centre of mass and momentum do not rotate exactly with them
+    (a drift of ~1 mm/s with internal actuation alone). A frame change must not move the
+    centre of mass nor change the momentum, so a uniform translation of positions,
+    velocities and accelerations (a rigid mode: no strain) restores both exactly.
+    """
+    n_nodes = st.x_ref.shape[0]
+    m = st.total_mass
+    ux = 0.0
+    uy = 0.0
+    th = 0.0
+    for i in range(n_nodes):
+        ux += q[3 * i]
+        uy += q[3 * i + 1]
+        th += q[3 * i + 2]
+    ux /= n_nodes
+    uy /= n_nodes
+    th /= n_nodes
+    c = math.cos(pose[2])
+    s = math.sin(pose[2])
+    pose[0] += c * ux - s * uy
+    pose[1] += s * ux + c * uy
+    pose[2] += th
+    cb = math.cos(th)
+    sb = math.sin(th)
+    for w, is_position in ((q, True), (v, False), (a, False)):
+        bx, by = _mass_moment(st, w, is_position)
+        if is_position:
+            bx -= m * ux
+            by -= m * uy
+        for i in range(n_nodes):
+            o = 3 * i
+            wx = w[o] + (st.x_ref[i] - ux if is_position else 0.0)
+            wy = w[o + 1] - (uy if is_position else 0.0)
+            w[o] = cb * wx + sb * wy - (st.x_ref[i] if is_position else 0.0)
+            w[o + 1] = -sb * wx + cb * wy
+            if is_position:
+                w[o + 2] -= th
+        ax, ay = _mass_moment(st, w, is_position)
+        dx = (cb * bx + sb * by - ax) / m
+        dy = (-sb * bx + cb * by - ay) / m
+        for i in range(n_nodes):
+            w[3 * i] += dx
+            w[3 * i + 1] += dy
+
+
+@njit(cache=True)
+def _record(st, rec, r, t, q, v, pose, gait, tau, power, works, strain, mv):
+    """Write sample ``r``: absolute node states, centre of mass, energies, gait state."""
+    n_nodes = st.x_ref.shape[0]
+    linear = st.model == MODEL_LINEAR
+    c = math.cos(pose[2])
+    s = math.sin(pose[2])
+    cx = 0.0
+    cy = 0.0
+    vx = 0.0
+    vy = 0.0
+    heading = 0.0
+    for i in range(n_nodes):
+        o = 3 * i
+        px = q[o] + (st.x_ref[i] if linear else 0.0)
+        py = q[o + 1]
+        rec.nodes[r, i, 0] = pose[0] + c * px - s * py
+        rec.nodes[r, i, 1] = pose[1] + s * px + c * py
+        rec.nodes[r, i, 2] = pose[2] + q[o + 2]
+        rec.nodes_rate[r, i, 0] = c * v[o] - s * v[o + 1]
+        rec.nodes_rate[r, i, 1] = s * v[o] + c * v[o + 1]
+        rec.nodes_rate[r, i, 2] = v[o + 2]
+        heading += q[o + 2]
+        for k in range(3):
+            p = px if k == 0 else (py if k == 1 else q[o + 2])
+            cx += st.com_x[o + k] * p
+            cy += st.com_y[o + k] * p
+            vx += st.com_x[o + k] * v[o + k]
+            vy += st.com_y[o + k] * v[o + k]
+    m = st.total_mass
+    cx /= m
+    cy /= m
+    vx /= m
+    vy /= m
+    rec.com[r, 0] = pose[0] + c * cx - s * cy
+    rec.com[r, 1] = pose[1] + s * cx + c * cy
+    rec.com_velocity[r, 0] = c * vx - s * vy
+    rec.com_velocity[r, 1] = s * vx + c * vy
+    rec.heading[r] = pose[2] + heading / n_nodes
+    rec.t[r] = t
+    seg = _segment_at(gait, t)
+    rec.segment[r] = seg
+    rec.phase[r] = _phase_at(gait, seg, t)
+    for j in range(tau.shape[0]):
+        rec.torque[r, j] = tau[j]
+    rec.power[r] = power
+    rec.work_actuator[r] = works[0]
+    rec.work_fluid[r] = works[1]
+    rec.work_damping[r] = works[2]
+    for k in range(mv.shape[0]):
+        mv[k] = 0.0
+    _band_matvec_add(st.mass, v, 1.0, mv)
+    rec.kinetic_energy[r] = 0.5 * _dot(v, mv)
+    rec.strain_energy[r] = strain
+
+
+@njit(cache=True)
+def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
+    """Advance ``n_steps`` from state ``(q, v)`` (model coordinates; ``pose`` for linear).
+
+    Returns ``(status code, steps completed, samples written, Newton iterations)``.
+    Nothing is allocated per step: every work array is made once, here.
+    """
+    n = q.shape[0]
+    dt = sp.dt
+    c0 = 1.0 / (sp.beta * dt * dt)
+    c1 = sp.gamma / (sp.beta * dt)
+    am_ = sp.alpha_m
+    af_ = sp.alpha_f
+    k_scale = 1.0 - af_
+    c_scale = (1.0 - af_) * c1
+    m_scale = (1.0 - am_) * c0
+    linear = st.model == MODEL_LINEAR
+    w = max(st.mass.shape[0], st.damping.shape[0], st.stiffness.shape[0]) - 1
+    band = np.zeros((w + 1, n))
+    fixed = np.zeros((w + 1, n))  # linear model: the constant part of S, factored once
+    a = np.zeros(n)
+    d = np.zeros(n)
+    dq = np.zeros(n)
+    a_m = np.zeros(n)
+    a_new = np.zeros(n)
+    v_new = np.zeros(n)
+    qf = np.zeros(n)
+    vf = np.zeros(n)
+    res = np.zeros(n)
+    f_int = np.zeros(n)
+    f_damp = np.zeros(n)
+    f_ext = np.zeros(n)
+    mv = np.zeros(n)
+    rows = np.zeros((4, 6))
+    tau = np.zeros(st.actuator.shape[1])
+    works = np.zeros(3)  # actuator work, fluid and damping dissipation (J)
+
+    if linear:
+        _rezero_frame(st, q, v, a, pose)
+        for dd in range(st.mass.shape[0]):
+            for i in range(n - dd):
+                fixed[dd, i] += m_scale * st.mass[dd, i]
+        for dd in range(st.stiffness.shape[0]):
+            for i in range(n - dd):
+                fixed[dd, i] += k_scale * st.stiffness[dd, i]
+        for dd in range(st.damping.shape[0]):
+            for i in range(n - dd):
+                fixed[dd, i] += c_scale * st.damping[dd, i]
+        if not _band_cholesky(fixed):
+            return CODE_DIVERGED, 0, 0, 0
+
+    # initial acceleration from M a0 = f_ext - f_int - f_damp
+    strain, p_fluid, _ = _forces(st, q, v, 0.0, gait, tau, f_int, f_damp, f_ext, band, 0.0, 0.0, False, rows, mv)
+    for k in range(n):
+        a[k] = f_ext[k] - f_int[k] - f_damp[k]
+    for dd in range(st.mass.shape[0]):
+        for i in range(n - dd):
+            band[dd, i] = st.mass[dd, i]
+    for dd in range(st.mass.shape[0], w + 1):
+        for i in range(n):
+            band[dd, i] = 0.0
+    if not _band_cholesky(band):
+        return CODE_DIVERGED, 0, 0, 0
+    _band_cholesky_solve(band, a)
+    p_act = _actuator_power(st, tau, v)
+    p_damp = _dot(f_damp, v)
+    _record(st, rec, 0, 0.0, q, v, pose, gait, tau, p_act, works, strain, mv)
+    n_rec = 1
+    iterations = 0
+    p_fluid_old = p_fluid
+
+    for step in range(n_steps):
+        t_new = (step + 1) * dt
+        t_f = t_new - af_ * dt
+        for k in range(n):
+            d[k] = dt * v[k] + 0.5 * dt * dt * a[k]
+        converged = False
+        for it in range(sp.max_iterations):
+            iterations += 1
+            for k in range(n):
+                a_new[k] = c0 * (d[k] - dt * v[k]) - (0.5 / sp.beta - 1.0) * a[k]
+                v_new[k] = v[k] + dt * ((1.0 - sp.gamma) * a[k] + sp.gamma * a_new[k])
+                qf[k] = q[k] + k_scale * d[k]
+                vf[k] = k_scale * v_new[k] + af_ * v[k]
+                a_m[k] = (1.0 - am_) * a_new[k] + am_ * a[k]
+            assemble = not linear
+            if assemble:
+                for dd in range(st.mass.shape[0]):
+                    for i in range(n - dd):
+                        band[dd, i] = m_scale * st.mass[dd, i]
+                for dd in range(st.mass.shape[0], w + 1):
+                    for i in range(n):
+                        band[dd, i] = 0.0
+            strain, p_fluid, _ = _forces(
+                st, qf, vf, t_f, gait, tau, f_int, f_damp, f_ext, band, k_scale, c_scale, assemble, rows, mv
+            )
+            for k in range(n):
+                res[k] = f_int[k] + f_damp[k] - f_ext[k]
+            _band_matvec_add(st.mass, a_m, 1.0, res)
+            r_max = 0.0
+            for k in range(n):
+                r_max = max(r_max, abs(res[k]))
+            if not math.isfinite(r_max):
+                break
+            if r_max < sp.residual_tol:
+                converged = True
+                break
+            if linear:
+                factor = fixed
+            else:
+                if not _band_cholesky(band):
+                    break
+                factor = band
+            for k in range(n):
+                dq[k] = -res[k]
+            _band_cholesky_solve(factor, dq)
+            step_max = 0.0
+            for k in range(n):
+                d[k] += dq[k]
+                step_max = max(step_max, abs(dq[k]))
+            if step_max < sp.step_tol:
+                converged = True
+                break
+        # the accepted state, from the final increment
+        finite = True
+        for k in range(n):
+            a_new[k] = c0 * (d[k] - dt * v[k]) - (0.5 / sp.beta - 1.0) * a[k]
+            v[k] = v[k] + dt * ((1.0 - sp.gamma) * a[k] + sp.gamma * a_new[k])
+            a[k] = a_new[k]
+            q[k] += d[k]
+            if not (math.isfinite(q[k]) and math.isfinite(v[k]) and abs(q[k]) < sp.divergence_limit):
+                finite = False
+        if not finite:
+            return CODE_DIVERGED, step, n_rec, iterations
+        if not converged:
+            return CODE_NEWTON_FAILED, step, n_rec, iterations
+        # works over the step: trapezoidal rule on the powers of the last force evaluation
+        p_act_new = _actuator_power(st, tau, vf)
+        p_damp_new = _dot(f_damp, vf)
+        works[0] += 0.5 * dt * (p_act + p_act_new)
+        works[1] += 0.5 * dt * (p_fluid_old + p_fluid)
+        works[2] += 0.5 * dt * (p_damp + p_damp_new)
+        p_act = p_act_new
+        p_damp = p_damp_new
+        p_fluid_old = p_fluid
+        if linear:
+            _rezero_frame(st, q, v, a, pose)
+        if (step + 1) % record_every == 0:
+            _record(st, rec, n_rec, t_new, q, v, pose, gait, tau, p_act, works, strain, mv)
+            n_rec += 1
+    return CODE_OK, n_steps, n_rec, iterations

@@ -1,0 +1,92 @@
+"""Free-free modal analysis: natural frequencies, modes and the damping built on them."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg
+
+from . import tolerances
+from .beam import corotational_mass_matrix, linear_matrices
+from .design import Design
+
+__all__ = [
+    "modal_frequencies",
+    "free_free_modes",
+    "modal_damping_matrix",
+    "kelvin_voigt_coefficient",
+    "closed_form_bending_frequencies",
+    "closed_form_axial_frequencies",
+    "FREE_FREE_BETA_L",
+]
+
+#: Roots of cos(bL) cosh(bL) = 1: the free-free Euler-Bernoulli bending modes.
+FREE_FREE_BETA_L = (4.730040745, 7.853204624, 10.995607838, 14.137165491, 17.278759657)
+
+
+def free_free_modes(design: Design, model: str = "linear") -> tuple[np.ndarray, np.ndarray, int]:
+    """All natural frequencies (rad/s, ascending), mass-normalised modes and the rigid count.
+
+    ``model="linear"`` uses the paper's consistent matrices; ``"corotational"`` the
+    rotation-invariant mass of that model (its tangent stiffness at rest is the same K).
+    """
+    M, K = linear_matrices(design)
+    if model == "corotational":
+        M = corotational_mass_matrix(design)
+    elif model != "linear":
+        raise ValueError(f"model must be 'linear' or 'corotational' (got {model!r})")
+    omega2, phi = scipy.linalg.eigh(K, M)
+    # Rigid modes have omega^2 ~ 0 up to round-off of the size of the stiffest terms.
+    threshold = tolerances.RIGID_MODE_OMEGA2 * max(1.0, abs(omega2[-1])) ** 0.5
+    n_rigid = int(np.sum(omega2 < threshold))
+    return np.sqrt(np.clip(omega2, 0.0, None)), phi, n_rigid
+
+
+def modal_frequencies(design: Design | None = None, n: int = 5, *, model: str = "linear") -> np.ndarray:
+    """The first ``n`` elastic natural frequencies (rad/s) of the free-free rod.
+
+    The three rigid-body modes (two translations, one rotation) are left out.
+    """
+    design = Design() if design is None else design
+    omega, _, n_rigid = free_free_modes(design, model)
+    if n_rigid != 3:
+        raise RuntimeError(f"expected 3 rigid-body modes, found {n_rigid}: the stiffness matrix is inconsistent")
+    elastic = omega[n_rigid:]
+    if not 1 <= n <= elastic.size:
+        raise ValueError(f"n must lie in [1, {elastic.size}] for this design (got {n})")
+    return elastic[:n].copy()
+
+
+def modal_damping_matrix(design: Design, zeta: float) -> np.ndarray:
+    """``C = M Phi diag(2 zeta omega_k) Phi^T M`` over the elastic modes (linear model).
+
+    With ``Phi`` mass-normalised this is ``Phi^-T diag(2 zeta omega) Phi^-1`` of the
+    authors' code; rigid modes get no damping, so free drift and spin are untouched.
+    """
+    M, _ = linear_matrices(design)
+    omega, phi, n_rigid = free_free_modes(design, "linear")
+    mp = M @ phi[:, n_rigid:]
+    return (mp * (2.0 * zeta * omega[n_rigid:])) @ mp.T
+
+
+def kelvin_voigt_coefficient(design: Design, zeta: float) -> float:
+    """Stiffness-proportional coefficient ``alpha`` (s) giving ``zeta`` at the first bending mode.
+
+    Material damping ``C = alpha K`` damps mode ``k`` with ``zeta_k = alpha omega_k / 2``.
+    """
+    return 2.0 * zeta / float(modal_frequencies(design, 1)[0])
+
+
+def closed_form_bending_frequencies(design: Design, n: int = 3) -> np.ndarray:
+    """Euler-Bernoulli free-free bending frequencies (rad/s) of a uniform rod."""
+    ei = float(design.bending_stiffness[0])
+    mu = float(design.mass_per_length[0])
+    return np.array([bl**2 * math.sqrt(ei / (mu * design.length_m**4)) for bl in FREE_FREE_BETA_L[:n]])
+
+
+def closed_form_axial_frequencies(design: Design, n: int = 1) -> np.ndarray:
+    """Free-free axial frequencies ``k pi sqrt(EA / mu) / L`` (rad/s) of a uniform rod."""
+    ea = float(design.axial_stiffness[0])
+    mu = float(design.mass_per_length[0])
+    return np.array([k * math.pi * math.sqrt(ea / mu) / design.length_m for k in range(1, n + 1)])

@@ -1,0 +1,357 @@
+"""simulate(): validate the inputs, pack them for the time-loop kernel, return a Result."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import tolerances
+from .design import Design
+from .gait import Gait, Schedule, pack_gait
+
+__all__ = ["Fluid", "Damping", "Result", "SimulationError", "simulate", "MODELS", "INTEGRATORS", "STATUSES"]
+
+MODELS = ("corotational", "linear")
+INTEGRATORS = ("newmark", "generalized_alpha")
+DAMPING_KINDS = ("modal", "kelvin_voigt", "none")
+
+#: Kernel status codes and their names; anything but ``ok`` ended the run early.
+STATUSES = {0: "ok", 1: "diverged", 2: "newton_failed"}
+
+
+class SimulationError(ValueError):
+    """Invalid arguments to :func:`simulate`; the message names the argument."""
+
+
+@dataclass(frozen=True)
+class Fluid:
+    """Quadratic normal drag on every node plus axial drag on the head (FORMULATION s. 4).
+
+    ``drag_coefficient`` C_D (paper: 0.167) and ``density_kg_m3`` rho_f (water, 1000).
+    Pass ``fluid=None`` to :func:`simulate` to switch the fluid off.
+    """
+
+    drag_coefficient: float = 0.167
+    density_kg_m3: float = 1000.0
+
+    def __post_init__(self):
+        for name in ("drag_coefficient", "density_kg_m3"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise SimulationError(f"Fluid.{name} must be a non-negative finite number (got {v!r})")
+
+
+@dataclass(frozen=True)
+class Damping:
+    """Structural damping (FORMULATION section 3); never acts on rigid-body motion.
+
+    ``kind``: ``"modal"`` (damping ratio ``zeta`` on every elastic mode; linear model
+    only), ``"kelvin_voigt"`` (material damping proportional to the local deformation
+    rates, tuned to ``zeta`` at the first free-free bending mode; both models) or
+    ``"none"``.
+    """
+
+    kind: str = "modal"
+    zeta: float = 0.7
+
+    def __post_init__(self):
+        if self.kind not in DAMPING_KINDS:
+            raise SimulationError(f"Damping.kind must be one of {', '.join(DAMPING_KINDS)} (got {self.kind!r})")
+        if not (isinstance(self.zeta, (int, float)) and math.isfinite(self.zeta) and self.zeta >= 0):
+            raise SimulationError(f"Damping.zeta must be a non-negative finite number (got {self.zeta!r})")
+
+    @staticmethod
+    def default(model: str) -> "Damping":
+        """Modal zeta = 0.7 for the linear model, Kelvin-Voigt zeta = 0.7 for the corotational."""
+        return Damping("modal" if model == "linear" else "kelvin_voigt", 0.7)
+
+
+@dataclass
+class Result:
+    """A simulated trajectory, sampled every ``record_every`` steps (and at t = 0).
+
+    Arrays have one row per recorded sample; node arrays are ``(n_rec, n_nodes, 3)``
+    holding absolute ``(x, y, theta)`` (m, m, rad; node 0 = tail) and their rates.
+    Actuator arrays are in paper order (column 0 = head actuator). Cumulative works
+    are integrated at every step (trapezoidal rule), not only at recorded samples.
+    """
+
+    t: np.ndarray
+    nodes: np.ndarray
+    nodes_rate: np.ndarray
+    com: np.ndarray
+    com_velocity: np.ndarray
+    heading: np.ndarray
+    phase: np.ndarray
+    segment: np.ndarray
+    torque: np.ndarray
+    power: np.ndarray
+    work_actuator: np.ndarray
+    work_fluid: np.ndarray
+    work_damping: np.ndarray
+    kinetic_energy: np.ndarray
+    strain_energy: np.ndarray
+    status: str
+    failed_at: float
+    message: str
+    design: Design
+    gait: Gait | Schedule
+    model: str
+    damping: Damping
+    fluid: Fluid | None
+    dt: float
+    duration: float
+    n_steps: int
+    newton_iterations: int
+    wall_time_s: float
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def total_mass(self) -> float:
+        return self.design.total_mass
+
+    @property
+    def frequency_hz(self) -> float:
+        base = self.gait.gait if isinstance(self.gait, Schedule) else self.gait
+        return base.frequency_hz
+
+
+def _check_state(name: str, value, n_nodes: int) -> np.ndarray | None:
+    if value is None:
+        return None
+    arr = np.asarray(value, dtype=float)
+    if arr.size != 3 * n_nodes:
+        raise SimulationError(
+            f"{name} must hold (x, y, theta) for each of the {n_nodes} nodes: shape ({n_nodes}, 3) "
+            f"or ({3 * n_nodes},); got shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise SimulationError(f"{name} must be finite everywhere")
+    return np.ascontiguousarray(arr.reshape(-1))
+
+
+def _resolve_damping(damping, model: str) -> Damping:
+    if damping is None or damping == "default":
+        return Damping.default(model)
+    if isinstance(damping, str):
+        if damping not in DAMPING_KINDS:
+            raise SimulationError(f"damping must be one of default, {', '.join(DAMPING_KINDS)} or a Damping (got {damping!r})")
+        return Damping(damping, 0.7 if damping != "none" else 0.0)
+    if not isinstance(damping, Damping):
+        raise SimulationError(f"damping must be a string or a Damping (got {type(damping).__name__})")
+    return damping
+
+
+def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid | None):
+    """Pack a design for the time-loop kernel (see :class:`eelsweep.integrate.Structure`)."""
+    from .banded import to_band
+    from .beam import HALF_BANDWIDTH, corotational_mass_matrix, linear_matrices
+    from .fluid import drag_coefficients
+    from .integrate import MODEL_COROTATIONAL, MODEL_LINEAR, Structure
+    from .modal import kelvin_voigt_coefficient, modal_damping_matrix
+
+    M_lin, K = linear_matrices(design)
+    n = design.n_dof
+    kv_alpha = kelvin_voigt_coefficient(design, damping.zeta) if damping.kind == "kelvin_voigt" else 0.0
+    if model == "linear":
+        M = M_lin
+        if damping.kind == "modal":
+            C, wc = modal_damping_matrix(design, damping.zeta), n - 1
+        else:
+            C, wc = kv_alpha * K, HALF_BANDWIDTH
+        stiffness, damp = to_band(K, HALF_BANDWIDTH), to_band(C, wc)
+    else:
+        if damping.kind == "modal":
+            raise SimulationError(
+                "damping='modal' needs constant modes, which the corotational model does not have; "
+                "use 'kelvin_voigt' (its default) or 'none', or model='linear'"
+            )
+        M = corotational_mass_matrix(design)
+        stiffness = damp = np.zeros((1, n))
+    x_ref = design.reference_positions
+    com_x = M[0::3].sum(axis=0)
+    com_y = M[1::3].sum(axis=0)
+    if fluid is None:
+        node_drag, head_drag = np.zeros(design.n_nodes), 0.0
+    else:
+        node_drag, head_drag = drag_coefficients(design, fluid.drag_coefficient, fluid.density_kg_m3)
+    return Structure(
+        model=MODEL_LINEAR if model == "linear" else MODEL_COROTATIONAL,
+        element_length=design.element_length_m,
+        axial_stiffness=np.ascontiguousarray(design.axial_stiffness),
+        bending_stiffness=np.ascontiguousarray(design.bending_stiffness),
+        kv_alpha=float(kv_alpha),
+        mass=to_band(M, HALF_BANDWIDTH),
+        stiffness=stiffness,
+        damping=damp,
+        x_ref=np.ascontiguousarray(x_ref),
+        com_x=np.ascontiguousarray(com_x),
+        com_y=np.ascontiguousarray(com_y),
+        total_mass=float(com_x.sum()),
+        node_drag=np.ascontiguousarray(node_drag),
+        head_drag=float(head_drag),
+        actuator=np.ascontiguousarray(design.actuator_matrix()),
+    )
+
+
+def build_stepper(dt: float, integrator: str, rho_inf: float, max_newton_iterations: int):
+    """Integrator constants: Newmark average acceleration or generalized-alpha(rho_inf)."""
+    from .integrate import Stepper
+
+    if integrator == "newmark":
+        alpha_m = alpha_f = 0.0
+        beta, gamma = 0.25, 0.5
+    else:
+        alpha_m = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0)
+        alpha_f = rho_inf / (rho_inf + 1.0)
+        gamma = 0.5 - alpha_m + alpha_f
+        beta = 0.25 * (1.0 - alpha_m + alpha_f) ** 2
+    return Stepper(
+        dt=float(dt), beta=beta, gamma=gamma, alpha_m=alpha_m, alpha_f=alpha_f,
+        step_tol=tolerances.NEWTON_STEP_TOL, residual_tol=tolerances.NEWTON_RESIDUAL_TOL,
+        max_iterations=int(max_newton_iterations), divergence_limit=tolerances.DIVERGENCE_LIMIT,
+    )
+
+
+def _allocate_records(n_rec: int, n_nodes: int, n_act: int):
+    from .integrate import Records
+
+    z = lambda *shape: np.zeros(shape)  # noqa: E731
+    return Records(
+        t=z(n_rec), nodes=z(n_rec, n_nodes, 3), nodes_rate=z(n_rec, n_nodes, 3), com=z(n_rec, 2),
+        com_velocity=z(n_rec, 2), heading=z(n_rec), phase=z(n_rec), segment=np.zeros(n_rec, dtype=np.int64),
+        torque=z(n_rec, n_act), power=z(n_rec), work_actuator=z(n_rec), work_fluid=z(n_rec),
+        work_damping=z(n_rec), kinetic_energy=z(n_rec), strain_energy=z(n_rec),
+    )
+
+
+def simulate(
+    design: Design | None = None,
+    gait: Gait | Schedule | None = None,
+    *,
+    duration: float,
+    dt: float = 1e-3,
+    model: str = "corotational",
+    damping: Damping | str | None = None,
+    fluid: Fluid | None = Fluid(),
+    integrator: str = "newmark",
+    rho_inf: float = 1.0,
+    q0=None,
+    v0=None,
+    record_every: int = 10,
+    max_newton_iterations: int = tolerances.MAX_NEWTON_ITERATIONS,
+) -> Result:
+    """Simulate the robot swimming from ``q0`` (default: straight, at rest, on the x axis).
+
+    Parameters
+    ----------
+    design : Design, optional
+        Shape and material (default: the paper's robot).
+    gait : Gait or Schedule, optional
+        Control law (default: the paper's Table III gait, swimming straight).
+    duration : float
+        Simulated time (s); the run takes ``round(duration / dt)`` steps.
+    dt : float
+        Fixed time step (s).
+    model : {"corotational", "linear"}
+        Structural model (FORMULATION section 2).
+    damping : Damping, {"default", "modal", "kelvin_voigt", "none"}, optional
+        Structural damping; the default depends on the model (:meth:`Damping.default`).
+    fluid : Fluid or None
+        Drag model; ``None`` switches the fluid off.
+    integrator : {"newmark", "generalized_alpha"}
+        Newmark average acceleration, or generalized-alpha with spectral radius
+        ``rho_inf`` in [0, 1] at infinite frequency (1 is non-dissipative).
+    q0, v0 : array_like, optional
+        Initial absolute node states and rates, shape (n_nodes, 3) or (3 n_nodes,).
+    record_every : int
+        Record one sample every this many steps (t = 0 is always recorded).
+    max_newton_iterations : int
+        A step that has not converged after this many iterations ends the run.
+
+    Returns
+    -------
+    Result
+        The sampled trajectory; ``status`` is ``"ok"``, ``"diverged"`` (a non-finite or
+        runaway state) or ``"newton_failed"``, and a failed run keeps its samples up to
+        the failure, with ``failed_at`` the time of the failed step.
+    """
+    from .integrate import _run
+
+    design = Design() if design is None else design
+    gait = Gait() if gait is None else gait
+    if not isinstance(design, Design):
+        raise SimulationError(f"design must be a Design (got {type(design).__name__})")
+    if not isinstance(gait, (Gait, Schedule)):
+        raise SimulationError(f"gait must be a Gait or a Schedule (got {type(gait).__name__})")
+    if gait.n_actuators != design.n_actuators:
+        raise SimulationError(
+            f"the gait drives {gait.n_actuators} actuators but the design has {design.n_actuators}; "
+            "give one amplitude and offset per actuator"
+        )
+    if model not in MODELS:
+        raise SimulationError(f"model must be one of {', '.join(MODELS)} (got {model!r})")
+    if integrator not in INTEGRATORS:
+        raise SimulationError(f"integrator must be one of {', '.join(INTEGRATORS)} (got {integrator!r})")
+    for name, value in (("duration", duration), ("dt", dt)):
+        if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and value > 0):
+            raise SimulationError(f"{name} must be a positive finite number of seconds (got {value!r})")
+    if dt > duration:
+        raise SimulationError(f"dt ({dt}) must not exceed duration ({duration})")
+    if not (isinstance(rho_inf, (int, float)) and 0.0 <= rho_inf <= 1.0):
+        raise SimulationError(f"rho_inf must lie in [0, 1] (got {rho_inf!r})")
+    if isinstance(record_every, bool) or not isinstance(record_every, (int, np.integer)) or record_every < 1:
+        raise SimulationError(f"record_every must be a positive integer number of steps (got {record_every!r})")
+    if isinstance(max_newton_iterations, bool) or not isinstance(max_newton_iterations, (int, np.integer)) or max_newton_iterations < 1:
+        raise SimulationError(f"max_newton_iterations must be a positive integer (got {max_newton_iterations!r})")
+    if fluid is not None and not isinstance(fluid, Fluid):
+        raise SimulationError(f"fluid must be a Fluid or None (got {type(fluid).__name__})")
+    damping = _resolve_damping(damping, model)
+    n_nodes = design.n_nodes
+    q_init = _check_state("q0", q0, n_nodes)
+    v_init = _check_state("v0", v0, n_nodes)
+
+    structure = build_structure(design, model, damping, fluid)
+    stepper = build_stepper(dt, integrator, rho_inf, max_newton_iterations)
+    table = pack_gait(gait)
+    n_steps = int(round(duration / dt))
+    n_rec = n_steps // int(record_every) + 1
+    records = _allocate_records(n_rec, n_nodes, design.n_actuators)
+
+    if q_init is None:
+        q_init = np.zeros(3 * n_nodes)
+        q_init[0::3] = design.reference_positions
+    v_state = np.zeros(3 * n_nodes) if v_init is None else v_init.copy()
+    q_state = q_init.copy()
+    if model == "linear":  # displacements from the reference, in a frame at the origin
+        q_state[0::3] -= design.reference_positions
+    pose = np.zeros(3)
+
+    start = time.perf_counter()
+    code, steps_done, n_written, iterations = _run(
+        structure, stepper, table, q_state, v_state, pose, n_steps, int(record_every), records
+    )
+    wall = time.perf_counter() - start
+    status = STATUSES[int(code)]
+    if status == "ok":
+        failed_at, message = math.nan, ""
+    else:
+        failed_at = (steps_done + 1) * dt
+        message = {
+            "diverged": "the state became non-finite or ran away",
+            "newton_failed": f"Newton did not converge in {max_newton_iterations} iterations",
+        }[status] + f" at t = {failed_at:.6g} s (step {steps_done + 1}); try a smaller dt"
+    cut = slice(0, int(n_written))
+    arrays = {name: getattr(records, name)[cut] for name in records._fields}
+    return Result(
+        **arrays, status=status, failed_at=failed_at, message=message, design=design, gait=gait,
+        model=model, damping=damping, fluid=fluid, dt=float(dt), duration=float(duration),
+        n_steps=int(steps_done), newton_iterations=int(iterations), wall_time_s=wall,
+    )
