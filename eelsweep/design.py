@@ -123,7 +123,7 @@ class Design:
             if np.any(arr < 0.0) if lowest_allowed_is_zero else np.any(arr <= 0.0):
                 bound = "non-negative" if lowest_allowed_is_zero else "positive"
                 bad = int(np.flatnonzero(arr < 0.0 if lowest_allowed_is_zero else arr <= 0.0)[0])
-                raise DesignError(f"Design.{name} must be {bound} (element {bad} is {arr[bad]!r})")
+                raise DesignError(f"Design.{name} must be {bound} (element {bad} is {float(arr[bad])!r})")
             object.__setattr__(self, name, tuple(float(x) for x in arr))
         if self.actuator_layout not in ACTUATOR_LAYOUTS:
             raise DesignError(

@@ -110,10 +110,10 @@ class Records(NamedTuple):
 
 # ----------------------------------------------------------------------------- kernels
 @njit(cache=True)
-def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, band, k_scale, c_scale, with_tangent, rows, work):
+def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, band, k_scale, c_scale, with_tangent, rows):
     """Fill internal, damping and external forces at state (q, v, t); optionally the tangent.
 
-    Returns ``(strain energy, fluid dissipation, segment)``. ``work`` (n_dof,) is scratch.
+    Returns the power dissipated by the fluid (W).
     """
     n = q.shape[0]
     for k in range(n):
@@ -121,25 +121,22 @@ def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, band, k_scale, c_scale
         f_damp[k] = 0.0
         f_ext[k] = 0.0
     if st.model == MODEL_COROTATIONAL:
-        energy = _corotational_forces(
+        _corotational_forces(
             q, v, st.element_length, st.axial_stiffness, st.bending_stiffness, st.kv_alpha,
             f_int, f_damp, band, k_scale, c_scale, with_tangent, rows,
         )
     else:
         _band_matvec_add(st.stiffness, q, 1.0, f_int)
         _band_matvec_add(st.damping, v, 1.0, f_damp)
-        energy = 0.0
-        for k in range(n):
-            energy += 0.5 * q[k] * f_int[k]
     dissipated = _drag_forces(q, v, st.node_drag, st.head_drag, f_ext, band, c_scale, with_tangent)
-    seg = _torques(gait, t, tau)
+    _torques(gait, t, tau)
     n_nodes = st.actuator.shape[0]
     for i in range(n_nodes):
         m = 0.0
         for j in range(tau.shape[0]):
             m += st.actuator[i, j] * tau[j]
         f_ext[3 * i + 2] += m
-    return energy, dissipated, seg
+    return dissipated
 
 
 @njit(cache=True)
@@ -227,8 +224,11 @@ def _rezero_frame(st, q, v, a, pose):
 
 
 @njit(cache=True)
-def _record(st, rec, r, t, q, v, pose, gait, tau, power, works, strain, mv):
-    """Write sample ``r``: absolute node states, centre of mass, energies, gait state."""
+def _record(st, rec, r, t, q, v, pose, gait, tau, power, works, mv, scratch, rows):
+    """Write sample ``r``: absolute node states, centre of mass, energies, gait state.
+
+    ``mv``, ``scratch`` (n_dof,) and ``rows`` (4, 6) are overwritten.
+    """
     n_nodes = st.x_ref.shape[0]
     linear = st.model == MODEL_LINEAR
     c = math.cos(pose[2])
@@ -279,7 +279,17 @@ def _record(st, rec, r, t, q, v, pose, gait, tau, power, works, strain, mv):
         mv[k] = 0.0
     _band_matvec_add(st.mass, v, 1.0, mv)
     rec.kinetic_energy[r] = 0.5 * _dot(v, mv)
-    rec.strain_energy[r] = strain
+    for k in range(mv.shape[0]):
+        mv[k] = 0.0
+    if linear:
+        _band_matvec_add(st.stiffness, q, 0.5, mv)
+        rec.strain_energy[r] = _dot(q, mv)
+    else:
+        # forces into scratch; the band argument is not touched without the tangent
+        rec.strain_energy[r] = _corotational_forces(
+            q, v, st.element_length, st.axial_stiffness, st.bending_stiffness, 0.0,
+            mv, scratch, st.mass, 0.0, 0.0, False, rows,
+        )
 
 
 @njit(cache=True)
@@ -334,7 +344,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
             return CODE_DIVERGED, 0, 0, 0
 
     # initial acceleration from M a0 = f_ext - f_int - f_damp
-    strain, p_fluid, _ = _forces(st, q, v, 0.0, gait, tau, f_int, f_damp, f_ext, band, 0.0, 0.0, False, rows, mv)
+    p_fluid = _forces(st, q, v, 0.0, gait, tau, f_int, f_damp, f_ext, band, 0.0, 0.0, False, rows)
     for k in range(n):
         a[k] = f_ext[k] - f_int[k] - f_damp[k]
     for dd in range(st.mass.shape[0]):
@@ -348,7 +358,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
     _band_cholesky_solve(band, a)
     p_act = _actuator_power(st, tau, v)
     p_damp = _dot(f_damp, v)
-    _record(st, rec, 0, 0.0, q, v, pose, gait, tau, p_act, works, strain, mv)
+    _record(st, rec, 0, 0.0, q, v, pose, gait, tau, p_act, works, mv, f_int, rows)
     n_rec = 1
     iterations = 0
     p_fluid_old = p_fluid
@@ -375,9 +385,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
                 for dd in range(st.mass.shape[0], w + 1):
                     for i in range(n):
                         band[dd, i] = 0.0
-            strain, p_fluid, _ = _forces(
-                st, qf, vf, t_f, gait, tau, f_int, f_damp, f_ext, band, k_scale, c_scale, assemble, rows, mv
-            )
+            p_fluid = _forces(st, qf, vf, t_f, gait, tau, f_int, f_damp, f_ext, band, k_scale, c_scale, assemble, rows)
             for k in range(n):
                 res[k] = f_int[k] + f_damp[k] - f_ext[k]
             _band_matvec_add(st.mass, a_m, 1.0, res)
@@ -430,6 +438,6 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
         if linear:
             _rezero_frame(st, q, v, a, pose)
         if (step + 1) % record_every == 0:
-            _record(st, rec, n_rec, t_new, q, v, pose, gait, tau, p_act, works, strain, mv)
+            _record(st, rec, n_rec, t_new, q, v, pose, gait, tau, p_act, works, mv, f_int, rows)
             n_rec += 1
     return CODE_OK, n_steps, n_rec, iterations
