@@ -1,0 +1,158 @@
+"""Each fast kernel against a slow, obvious NumPy version (stumpy's naive-test habit)."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from eelsweep import Design
+from eelsweep.banded import _band_cholesky, _band_cholesky_solve, _band_matvec_add, from_band, to_band
+from eelsweep.beam import _corotational_forces, _wrap_angle, linear_element_stiffness
+from eelsweep.fluid import _drag_forces, drag_coefficients
+
+RNG = np.random.default_rng(20261214)
+
+
+def random_spd_band(n, w):
+    a = np.zeros((n, n))
+    for d in range(w + 1):
+        vals = RNG.standard_normal(n - d)
+        a += np.diag(vals, -d) + (np.diag(vals, d) if d else 0)
+    return a + (np.abs(a).sum(axis=1).max() + 1.0) * np.eye(n)  # diagonally dominant
+
+
+@pytest.mark.parametrize("n, w", [(63, 5), (12, 11), (30, 1)])
+def test_band_cholesky_solve_matches_dense(n, w):
+    a = random_spd_band(n, w)
+    band = to_band(a, w)
+    np.testing.assert_array_equal(from_band(band), a)
+    b = RNG.standard_normal(n)
+    factor = band.copy()
+    assert _band_cholesky(factor)
+    lower = np.tril(from_band(factor))  # from_band mirrors; keep the lower factor
+    np.testing.assert_allclose(lower, scipy.linalg.cholesky(a, lower=True), atol=1e-12)
+    x = b.copy()
+    _band_cholesky_solve(factor, x)
+    np.testing.assert_allclose(x, np.linalg.solve(a, b), rtol=1e-12, atol=1e-12)
+    out = np.ones(n)
+    _band_matvec_add(band, b, 2.0, out)
+    np.testing.assert_allclose(out, 1.0 + 2.0 * a @ b, rtol=1e-13)
+
+
+def test_band_cholesky_reports_indefinite():
+    band = to_band(np.diag([1.0, -1.0, 2.0]), 1)
+    assert not _band_cholesky(band)
+
+
+def test_wrap_angle():
+    for a in np.linspace(-40, 40, 97):
+        w = _wrap_angle(a)
+        assert -math.pi < w <= math.pi
+        assert math.isclose(math.remainder(a - w, 2 * math.pi), 0.0, abs_tol=1e-12)
+    assert _wrap_angle(math.pi) == pytest.approx(math.pi)
+
+
+def naive_corotational(q, v, l, ea, ei, alpha):
+    """The obvious per-element version of FORMULATION section 2, with NumPy matrices."""
+    n = q.size
+    f_int, f_damp, energy = np.zeros(n), np.zeros(n), 0.0
+    for e in range(ea.size):
+        idx = slice(3 * e, 3 * e + 6)
+        x1, y1, t1, x2, y2, t2 = q[idx]
+        ell = math.hypot(x2 - x1, y2 - y1)
+        beta = math.atan2(y2 - y1, x2 - x1)
+        c, s = math.cos(beta), math.sin(beta)
+        wrap = lambda a: math.pi - (math.pi - a) % (2 * math.pi)  # noqa: E731  into (-pi, pi]
+        local = np.array([(ell**2 - l**2) / (ell + l), wrap(t1 - beta), wrap(t2 - beta)])
+        D = np.zeros((3, 3))
+        D[0, 0] = ea[e] / l
+        D[1:, 1:] = ei[e] / l * np.array([[4, 2], [2, 4]])
+        B = np.array([
+            [-c, -s, 0, c, s, 0],
+            [-s / ell, c / ell, 1, s / ell, -c / ell, 0],
+            [-s / ell, c / ell, 0, s / ell, -c / ell, 1],
+        ])
+        f_int[idx] += B.T @ D @ local
+        f_damp[idx] += B.T @ (alpha * D @ (B @ v[idx]))
+        energy += 0.5 * local @ D @ local
+    return f_int, f_damp, energy
+
+
+def curled_state(n_el, l, turns=3.0):
+    n = 3 * (n_el + 1)
+    q = np.zeros(n)
+    q[0::3] = np.arange(n_el + 1) * l
+    q += 0.03 * RNG.standard_normal(n)
+    q[2::3] += 2 * math.pi * turns  # a body that has turned three times
+    return q, 0.5 * RNG.standard_normal(n)
+
+
+def test_corotational_forces_match_naive_and_tangent_matches_finite_differences():
+    n_el, l = 6, 0.2
+    ea = 1e3 * (1 + RNG.random(n_el))
+    ei = 1 + RNG.random(n_el)
+    q, v = curled_state(n_el, l)
+    n = q.size
+    rows = np.zeros((4, 6))
+
+    def fast(q, tangent=False, k_scale=1.0, c_scale=0.0, alpha=0.05):
+        f, g, band = np.zeros(n), np.zeros(n), np.zeros((6, n))
+        energy = _corotational_forces(q, v, l, ea, ei, alpha, f, g, band, k_scale, c_scale, tangent, rows)
+        return f, g, energy, from_band(band)
+
+    f, g, energy, _ = fast(q)
+    f_ref, g_ref, e_ref = naive_corotational(q, v, l, ea, ei, 0.05)
+    np.testing.assert_allclose(f, f_ref, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(g, g_ref, rtol=1e-10, atol=1e-10)
+    assert energy == pytest.approx(e_ref, rel=1e-12)
+
+    _, _, _, kt = fast(q, tangent=True)
+    h = 1e-6
+    fd = np.column_stack([(fast(q + h * ek)[0] - fast(q - h * ek)[0]) / (2 * h) for ek in np.eye(n)])
+    np.testing.assert_allclose(kt, fd, atol=1e-6 * np.abs(kt).max())
+    # the damping tangent added with c_scale is alpha B^T D B: f_damp is linear in v
+    _, _, _, kc = fast(q, tangent=True, k_scale=0.0, c_scale=1.0)
+    _, _, _, kk = fast(q, tangent=True, k_scale=1.0, c_scale=0.0)
+    dv = np.column_stack([naive_corotational(q, ek, l, ea, ei, 0.05)[1] for ek in np.eye(n)])
+    np.testing.assert_allclose(kc, dv, atol=1e-10 * np.abs(dv).max())
+    assert not np.allclose(kk, kc)
+
+
+def test_corotational_tangent_at_rest_is_the_linear_frame_stiffness():
+    l, ea, ei = 0.05, np.array([7854.0]), np.array([4.9])
+    q = np.array([0.0, 0, 0, l, 0, 0])
+    band = np.zeros((6, 6))
+    _corotational_forces(q, np.zeros(6), l, ea, ei, 0.0, np.zeros(6), np.zeros(6), band, 1.0, 0.0, True, np.zeros((4, 6)))
+    np.testing.assert_allclose(from_band(band), linear_element_stiffness(7854.0, 4.9, l), rtol=1e-12, atol=1e-9)
+
+
+def test_drag_forces_match_formula_and_jacobian():
+    d = Design.from_taper("1.25/0.75")
+    node_c, head_c = drag_coefficients(d, 0.167, 1000.0)
+    n = d.n_dof
+    q = np.zeros(n)
+    q[2::3] = RNG.uniform(-1, 1, d.n_nodes)
+    v = RNG.standard_normal(n)
+
+    def fast(v, jac_scale=0.0, tangent=False):
+        f, band = np.zeros(n), np.zeros((6, n))
+        p = _drag_forces(q, v, node_c, head_c, f, band, jac_scale, tangent)
+        return f, p, from_band(band)
+
+    f, p, _ = fast(v)
+    expected = np.zeros(n)
+    for i in range(d.n_nodes):
+        nrm = np.array([-math.sin(q[3 * i + 2]), math.cos(q[3 * i + 2])])
+        vn = v[3 * i : 3 * i + 2] @ nrm
+        expected[3 * i : 3 * i + 2] += -0.5 * 0.167 * 1000 * d.node_lateral_area[i] * np.sign(vn) * vn**2 * nrm
+    er = np.array([math.cos(q[-1]), math.sin(q[-1])])
+    vr = v[-3:-1] @ er
+    expected[-3:-1] += -0.5 * 0.167 * 1000 * (math.pi * d.radius[-1] ** 2 / 4) * np.sign(vr) * vr**2 * er
+    np.testing.assert_allclose(f, expected, rtol=1e-12, atol=1e-15)
+    assert p == pytest.approx(-(f @ v), rel=1e-12)  # dissipated power = -F . V >= 0
+    assert p > 0
+    _, _, jac = fast(v, 1.0, True)
+    h = 1e-6
+    fd = np.column_stack([-(fast(v + h * ek)[0] - fast(v - h * ek)[0]) / (2 * h) for ek in np.eye(n)])
+    np.testing.assert_allclose(jac, fd, atol=1e-6 * np.abs(jac).max())

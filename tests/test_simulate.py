@@ -1,0 +1,93 @@
+"""simulate(): result layout, failure statuses, and the messages of bad arguments."""
+
+import math
+
+import numpy as np
+import pytest
+
+from eelsweep import Damping, Design, Fluid, Gait, Schedule, Segment, SimulationError, simulate
+from eelsweep.gait import actuator_torques
+
+
+def test_result_layout_and_recorded_torques():
+    g = Gait(c_o=0.3)
+    r = simulate(gait=g, duration=0.5, dt=1e-3, record_every=25)
+    assert r.ok and r.status == "ok" and math.isnan(r.failed_at)
+    assert r.t.shape == (21,) and r.t[-1] == pytest.approx(0.5)
+    assert r.nodes.shape == r.nodes_rate.shape == (21, 21, 3)
+    assert r.com.shape == r.com_velocity.shape == (21, 2)
+    assert r.torque.shape == (21, 5)
+    np.testing.assert_allclose(r.torque, actuator_torques(g, r.t), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(r.phase, 2 * math.pi * 1.5 * r.t, rtol=1e-12)
+    assert r.n_steps == 500 and r.newton_iterations >= 500
+    # the heading is the mean nodal angle; the centre of mass sits between the nodes
+    np.testing.assert_allclose(r.heading, r.nodes[:, :, 2].mean(axis=1), atol=1e-12)
+    assert np.all(r.com[:, 0] > r.nodes[:, 0, 0]) and np.all(r.com[:, 0] < r.nodes[:, -1, 0])
+    assert np.all(np.diff(r.work_fluid) >= 0) and np.all(np.diff(r.work_damping) >= 0)
+
+
+def test_schedule_segments_are_recorded():
+    s = Schedule(Gait(), (Segment(0.2), Segment(0.2, c_a=0.5, c_omega=0.5, direction="reverse")))
+    r = simulate(gait=s, duration=0.4, record_every=20)
+    assert list(r.segment) == [0] * 10 + [1] * 11
+    rate = np.diff(r.phase) / np.diff(r.t)
+    np.testing.assert_allclose(rate[:10], 3 * math.pi)
+    np.testing.assert_allclose(rate[10:], 1.5 * math.pi)  # C_omega = 0.5, no jump in phase
+
+
+def test_initial_state_is_absolute_and_linear_matches_corotational_at_rest():
+    d = Design()
+    q0 = np.zeros((21, 3))
+    q0[:, 0] = d.reference_positions + 3.0
+    q0[:, 1] = -2.0
+    quiet = Gait(amplitudes_nm=[0] * 5, offsets_nm=[0] * 5)
+    for model in ("corotational", "linear"):
+        r = simulate(d, quiet, duration=0.1, model=model, q0=q0, record_every=100)
+        np.testing.assert_allclose(r.nodes[-1], q0, atol=1e-12)
+
+
+def test_a_blown_up_run_ends_with_its_status_not_an_exception():
+    g = Gait(amplitudes_nm=[2e6] * 5)
+    r = simulate(gait=g, duration=1.0, dt=0.05, record_every=1)
+    assert r.status in ("diverged", "newton_failed")
+    assert not r.ok and 0 < r.failed_at <= 1.0
+    assert "try a smaller dt" in r.message
+    assert len(r.t) <= int(round(r.failed_at / 0.05))  # only the samples before the failure
+    assert np.all(np.isfinite(r.nodes))
+
+
+def test_newton_limit_is_honoured():
+    r = simulate(duration=0.01, max_newton_iterations=1)
+    assert r.status == "newton_failed" and r.failed_at == pytest.approx(1e-3)
+    assert "Newton did not converge in 1 iterations" in r.message
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(duration=-1.0), r"duration must be a positive finite number of seconds \(got -1.0\)"),
+        (dict(duration=1.0, dt=0.0), r"dt must be a positive finite number of seconds"),
+        (dict(duration=0.01, dt=0.1), r"dt \(0.1\) must not exceed duration \(0.01\)"),
+        (dict(duration=1.0, model="rigid"), r"model must be one of corotational, linear \(got 'rigid'\)"),
+        (dict(duration=1.0, integrator="euler"), r"integrator must be one of newmark, generalized_alpha"),
+        (dict(duration=1.0, rho_inf=1.5), r"rho_inf must lie in \[0, 1\] \(got 1.5\)"),
+        (dict(duration=1.0, record_every=0), r"record_every must be a positive integer"),
+        (dict(duration=1.0, damping="viscous"), r"damping must be one of default, modal, kelvin_voigt, none"),
+        (dict(duration=1.0, damping="modal"), r"damping='modal' needs constant modes.*use 'kelvin_voigt'"),
+        (dict(duration=1.0, fluid="water"), r"fluid must be a Fluid or None \(got str\)"),
+        (dict(duration=1.0, q0=np.zeros(10)), r"q0 must hold \(x, y, theta\) for each of the 21 nodes.*got shape \(10,\)"),
+        (dict(duration=1.0, v0=np.full((21, 3), np.nan)), r"v0 must be finite everywhere"),
+        (dict(duration=1.0, gait=Gait(amplitudes_nm=[1, 2, 3], offsets_nm=[0, 0, 0])), r"the gait drives 3 actuators but the design has 5"),
+        (dict(duration=1.0, design="paper"), r"design must be a Design \(got str\)"),
+    ],
+)
+def test_simulate_errors_name_the_argument(kwargs, message):
+    with pytest.raises(SimulationError, match=message):
+        simulate(**kwargs)
+
+
+def test_parameter_group_errors():
+    with pytest.raises(SimulationError, match=r"Fluid.drag_coefficient must be a non-negative finite number"):
+        Fluid(drag_coefficient=-0.1)
+    with pytest.raises(SimulationError, match=r"Damping.kind must be one of modal, kelvin_voigt, none"):
+        Damping("rayleigh")
