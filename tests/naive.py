@@ -59,13 +59,16 @@ class NaiveResult:
 
     ``nodes`` / ``nodes_rate`` (n_steps + 1, n_nodes, 3): absolute x, y, theta (m, m, rad)
     and their rates. ``com`` / ``com_velocity`` (n_steps + 1, 2): centre of mass of the
-    piecewise-linear body with element masses ``mu_e l`` (m, m/s). ``heading``: mean
+    body as the model interpolates it (linear shapes for the corotational model, cubic
+    Hermite lateral shape for the linear model; m, m/s). ``heading``: mean
     absolute nodal theta (rad). ``torque`` (n_steps + 1, n_act): tau(t) (N m);
     ``power``: tau . (B^T theta_dot) (W). ``work_*``: cumulative trapezoidal works (J):
     done by the actuators, dissipated by the fluid (>= 0) and by structural damping
-    (>= 0). ``kinetic_energy`` = v^T M v / 2 with the model's own mass matrix,
+    (>= 0); the powers are taken at each converged step in the frame that step ran in
+    (before the linear model's re-zeroing). ``kinetic_energy`` = v^T M v / 2 with the model's own mass matrix,
     ``strain_energy`` the model's elastic energy (J). ``iterations`` (n_steps,) Newton
-    iterations per step.
+    iterations per step. ``final_state``: the model coordinates ``q``, ``v``, ``a`` at the
+    end (local ones and the frame ``pose`` (X, Y, psi) for the linear model).
     """
 
     t: np.ndarray
@@ -84,6 +87,7 @@ class NaiveResult:
     iterations: np.ndarray
     omega_1: float
     damping_alpha: float
+    final_state: dict
 
 
 # ----------------------------------------------------------------------------- pieces
@@ -338,6 +342,7 @@ def simulate_naive(
     fluid="default",
     integrator: str = "newmark",
     rho_inf: float = 1.0,
+    conserve_frame_momentum: bool = True,
 ) -> NaiveResult:
     """Run the reference simulator from rest in the straight configuration.
 
@@ -355,6 +360,13 @@ def simulate_naive(
     integrator : {"newmark", "generalized_alpha"}
     rho_inf : float
         Spectral radius at infinite frequency for generalized-alpha.
+    conserve_frame_momentum : bool
+        Linear model: after the plain re-zeroing (mean displacement and mean rotation
+        into the pose, nodes rotated into the new frame), translate the local
+        positions, velocities and accelerations uniformly so that the absolute centre of
+        mass, momentum and mass-weighted acceleration are what they were before it.
+        False gives the plain re-zeroing alone, which lets the centre of mass drift at
+        second order in the amplitude with internal actuation only.
     """
     if damping is None:
         kind, zeta = ("modal", 0.7) if model == "linear" else ("kelvin_voigt", 0.7)
@@ -387,13 +399,36 @@ def simulate_naive(
     c_side = 0.5 * cd * rho_f * design.node_lateral_area
     c_head = 0.5 * cd * rho_f * design.head_frontal_area
     X0 = design.reference_positions
-    # Node weights for the centre of mass of the piecewise-linear body: half of each
-    # adjacent element's mass.
     me = design.mass_per_length * design.element_length_m
-    w_node = np.zeros(n_nodes)
-    w_node[:-1] += 0.5 * me
-    w_node[1:] += 0.5 * me
-    w_node /= w_node.sum()
+    l_el = design.element_length_m
+    hermite = model == "linear"
+
+    def mass_mean(w, position):
+        """Mass-weighted mean (2,) of a nodal vector ``w`` in the model's own frame.
+
+        Per element, the mean of ``x`` is (x1 + x2) / 2 (linear axial shape). The mean of
+        ``y`` is (y1 + y2) / 2 for the corotational model's linear interpolation, and
+        (y1 + y2) / 2 + l (theta1 - theta2) / 12 for the linear model's cubic Hermite
+        shape (integrals of the Hermite functions over the element). ``position``: ``w``
+        holds the linear model's displacements, so the reference x is added.
+        """
+        wn = w.reshape(n_nodes, 3)
+        wx = wn[:, 0] + (X0 if (hermite and position) else 0.0)
+        c = np.zeros(2)
+        for e in range(design.n_elements):
+            c[0] += me[e] * 0.5 * (wx[e] + wx[e + 1])
+            c[1] += me[e] * 0.5 * (wn[e, 1] + wn[e + 1, 1])
+            if hermite:
+                c[1] += me[e] * l_el * (wn[e, 2] - wn[e + 1, 2]) / 12.0
+        return c / me.sum()
+
+    def centre_of_mass(q, v):
+        """Absolute centre of mass of the interpolated body (m) and its velocity (m/s)."""
+        c, cv = mass_mean(q, True), mass_mean(v, False)
+        if hermite:
+            R = _rot(pose[2])
+            return pose[:2] + R @ c, R @ cv
+        return c, cv
 
     n_steps = int(round(duration / dt))
 
@@ -428,7 +463,7 @@ def simulate_naive(
 
     q = mdl.initial()
     v = np.zeros(n_dof)
-    fint, _, fd, _, energy = mdl.forces(q, v)
+    fint, _, fd, _, _ = mdl.forces(q, v)
     ff, _ = fluid(q, v)
     fa, tau = f_act(0.0)
     a = np.linalg.solve(M, fa + ff - fd - fint)
@@ -443,21 +478,30 @@ def simulate_naive(
         p_damp=np.empty(shape),
         kinetic_energy=np.empty(shape),
         strain_energy=np.empty(shape),
+        com=np.empty(shape + (2,)),
+        com_velocity=np.empty(shape + (2,)),
     )
     iterations = np.zeros(n_steps, dtype=int)
 
-    def record(k, q, v, tau, ff, fd, energy):
-        pos, rate = absolute(q, v)
-        out["nodes"][k] = pos
-        out["nodes_rate"][k] = rate
+    def powers(k, q, v, tau):
+        """Actuator, fluid and damping powers at (q, v): in the frame the step ran in."""
+        _, _, fd, _, _ = mdl.forces(q, v)
+        ff, _ = fluid(q, v)
         out["torque"][k] = tau
         out["power"][k] = tau @ (Bact.T @ v[2::3])
         out["p_fluid"][k] = -ff @ v
         out["p_damp"][k] = fd @ v
-        out["kinetic_energy"][k] = 0.5 * v @ M @ v
-        out["strain_energy"][k] = energy
 
-    record(0, q, v, tau, ff, fd, energy)
+    def record(k, q, v):
+        pos, rate = absolute(q, v)
+        out["nodes"][k] = pos
+        out["nodes_rate"][k] = rate
+        out["com"][k], out["com_velocity"][k] = centre_of_mass(q, v)
+        out["kinetic_energy"][k] = 0.5 * v @ M @ v
+        out["strain_energy"][k] = mdl.forces(q, v)[4]
+
+    powers(0, q, v, tau)
+    record(0, q, v)
 
     for k in range(n_steps):
         t_alpha = (k + 1 - af) * dt
@@ -488,6 +532,8 @@ def simulate_naive(
         a = (qn - q_old - dt * v_old) / (beta * dt**2) - (0.5 / beta - 1.0) * a_old
         v = v_old + dt * ((1.0 - gamma) * a_old + gamma * a)
         q = qn
+        _, tau = f_act((k + 1) * dt)
+        powers(k + 1, q, v, tau)
 
         if model == "linear":
             # Re-zero the floating frame: move the mean displacement and rotation into
@@ -495,6 +541,7 @@ def simulate_naive(
             qq = q.reshape(n_nodes, 3).copy()
             vv = v.reshape(n_nodes, 3).copy()
             aa_ = a.reshape(n_nodes, 3).copy()
+            pose_old = pose.copy()
             ubar = qq[:, :2].mean(axis=0)
             tbar = qq[:, 2].mean()
             pose[:2] += _rot(pose[2]) @ ubar
@@ -506,13 +553,23 @@ def simulate_naive(
             qq[:, 2] -= tbar
             vv[:, :2] = vv[:, :2] @ Rm.T
             aa_[:, :2] = aa_[:, :2] @ Rm.T
-            q, v, a = qq.ravel(), vv.ravel(), aa_.ravel()
+            q_new, v_new, a_new = qq.ravel(), vv.ravel(), aa_.ravel()
+            if conserve_frame_momentum:
+                # The consistent mass couples y with theta, so the Hermite centre of mass,
+                # momentum and mass-weighted acceleration do not turn with the nodes; a
+                # uniform translation (a rigid mode: no strain, no damping) puts each
+                # back where it was in absolute terms, so the frame change is physically
+                # invisible.
+                R_old, R_new = _rot(pose_old[2]), _rot(pose[2])
+                for w_old, w_new, position in ((q, q_new, True), (v, v_new, False), (a, a_new, False)):
+                    before = R_old @ mass_mean(w_old, position) + (pose_old[:2] if position else 0.0)
+                    after = R_new @ mass_mean(w_new, position) + (pose[:2] if position else 0.0)
+                    shift = R_new.T @ (before - after)
+                    w_new[0::3] += shift[0]
+                    w_new[1::3] += shift[1]
+            q, v, a = q_new, v_new, a_new
 
-        t_new = (k + 1) * dt
-        fint, _, fd, _, energy = mdl.forces(q, v)
-        ff, _ = fluid(q, v)
-        _, tau = f_act(t_new)
-        record(k + 1, q, v, tau, ff, fd, energy)
+        record(k + 1, q, v)
 
     t = np.arange(n_steps + 1) * dt
 
@@ -526,8 +583,8 @@ def simulate_naive(
         t=t,
         nodes=nodes,
         nodes_rate=rates,
-        com=np.einsum("i,kij->kj", w_node, nodes[:, :, :2]),
-        com_velocity=np.einsum("i,kij->kj", w_node, rates[:, :, :2]),
+        com=out["com"],
+        com_velocity=out["com_velocity"],
         heading=nodes[:, :, 2].mean(axis=1),
         torque=out["torque"],
         power=out["power"],
@@ -539,4 +596,5 @@ def simulate_naive(
         iterations=iterations,
         omega_1=mdl.omega_1,
         damping_alpha=mdl.alpha,
+        final_state=dict(q=q.copy(), v=v.copy(), a=a.copy(), pose=pose.copy()),
     )
