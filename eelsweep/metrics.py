@@ -12,30 +12,37 @@ The rule, in order:
    ``1 / f`` instead and the metrics say so in ``note``.
 3. **Transient.** Samples before ``segment start + min_time_s`` are discarded. Of the
    rest, the steady window starts at the first cycle from which every following
-   cycle-to-cycle change of the cycle speed (and of the cycle heading rate) stays within
-   ``settle_tol`` times its scale (the median cycle value, floored at
-   ``SPEED_FLOOR_M_S`` / ``ANGULAR_FLOOR_RAD_S`` so a robot at rest is not held to a
-   relative test on noise). ``steady`` is true when that window holds at least
-   ``MIN_STEADY_CYCLES`` cycles; otherwise every cycle after ``min_time_s`` is used and
-   ``steady`` is false.
-4. **Values** over the window ``[t_a, t_b]`` (whole cycles):
+   cycle-to-cycle change of the cycle speed stays within ``settle_tol`` times the median
+   cycle speed U (floored at ``SPEED_FLOOR_M_S``), and every change of the cycle heading
+   rate within ``settle_tol`` times max(median |heading rate|, U / L). ``steady`` is true
+   when that window holds at least ``MIN_STEADY_CYCLES`` cycles; otherwise every cycle
+   after ``min_time_s`` is used and ``steady`` is false. ``transient_s`` is the time from
+   the segment start to the window start.
+4. **Phase average.** On a turning path the CoM sampled at phase 0 and at phase pi lie on
+   circles whose radii differ by the CoM's radial wobble (about 2 % at the paper's
+   gait), and which phase is "0" is an accident of the start. The kinematic values below
+   are therefore the mean over ``n_phases`` stroboscopic series at the phases
+   ``2 pi k + 2 pi i / n_phases`` inside the window (``n_phases=1``: phase 0 only).
+5. **Values** over the window ``[t_a, t_b]`` (whole cycles):
 
-   - ``speed_m_s``: stroboscopic path length / (t_b - t_a);
+   - ``speed_m_s``: stroboscopic path length / elapsed time;
    - ``velocity_along_heading_m_s``: sum of cycle displacements projected on the cycle's
-     mean heading, / (t_b - t_a); negative when swimming tail first;
-   - ``angular_velocity_rad_s``: (psi(t_b) - psi(t_a)) / (t_b - t_a), counter-clockwise
-     positive, psi the unwrapped mean nodal angle;
+     time-mean heading, / elapsed time; negative when swimming tail first;
+   - ``angular_velocity_rad_s``: heading change / elapsed time, counter-clockwise
+     positive, the heading being the unwrapped mean nodal angle;
    - ``turning_radius_m``: Taubin circle fit of the stroboscopic CoM samples, or +inf with
      ``is_straight`` when the heading turns less than ``straight_angle_deg`` over the
      window (a near-straight path gives a huge, noisy radius otherwise);
    - ``mean_power_w`` (net actuator power, from the cumulative work),
      ``mean_positive_power_w`` (mean of max(P, 0) over the recorded samples), the mean
      fluid and damping dissipation and the rate of change of kinetic + strain energy;
-     ``power_balance_error_rel`` is how far actuator power misses their sum;
-   - ``cost_of_transport``: mean_power_w / (m g speed_m_s);
+     ``power_balance_error_rel`` is how far actuator power misses their sum, relative to
+     the larger of the actuator power and the total dissipation;
+   - ``cost_of_transport``: mean_power_w / (m g speed_m_s), NaN below ``SPEED_FLOOR_M_S``;
    - ``head_amplitude_m``, ``tail_amplitude_m``: half the peak-to-peak lateral excursion
-     of the head (tail) node per cycle, averaged over cycles; lateral means normal to the
-     cycle-mean heading, measured from the stroboscopic CoM path (linear between samples).
+     of the head (tail) node per cycle, averaged over cycles, in the frame that moves with
+     the CoM and turns steadily with the heading (the cycle's time-mean heading, advanced
+     at the cycle's mean heading rate).
 
 A run that did not finish ok yields :func:`failed_metrics`: its status and message,
 NaN values, ``steady`` false.
@@ -60,6 +67,7 @@ __all__ = [
     "DEFAULT_MIN_TIME_S",
     "DEFAULT_SETTLE_TOL",
     "DEFAULT_STRAIGHT_ANGLE_DEG",
+    "DEFAULT_N_PHASES",
     "MIN_STEADY_CYCLES",
     "fit_circle_taubin",
     "fit_circle_kasa",
@@ -73,7 +81,7 @@ G_M_S2 = 9.80665
 #: Start-up time (s) after a segment starts that is always discarded.
 DEFAULT_MIN_TIME_S = 3.0
 #: Largest cycle-to-cycle change, relative to the median cycle value, of a settled run.
-DEFAULT_SETTLE_TOL = 0.02
+DEFAULT_SETTLE_TOL = 0.005
 #: A window over which the heading turns less than this (deg) counts as straight.
 DEFAULT_STRAIGHT_ANGLE_DEG = 10.0
 #: A steady window needs at least this many whole gait cycles.
@@ -81,8 +89,8 @@ MIN_STEADY_CYCLES = 3
 #: Speed scale floor (m/s): below it the settle test is absolute, and the cost of
 #: transport is undefined (NaN).
 SPEED_FLOOR_M_S = 1e-3
-#: Heading-rate scale floor (rad/s) for the settle test.
-ANGULAR_FLOOR_RAD_S = 1e-3
+#: Stroboscopic series (evenly spaced gait phases) averaged by the kinematic metrics.
+DEFAULT_N_PHASES = 8
 
 #: Every metric key, in ``as_dict`` order, with its unit ("" for flags and text, "1" for
 #: dimensionless numbers). The sweep writer stores these units in the Parquet schema.
@@ -204,7 +212,9 @@ def fit_circle_kasa(x, y) -> CircleFit:
     xm, ym = float(np.mean(x)), float(np.mean(y))
     u, v = x - xm, y - ym
     design = np.column_stack([u, v, np.ones_like(u)])
-    (b, c, d), *_ = np.linalg.lstsq(design, -(u * u + v * v), rcond=None)
+    (b, c, d), _, rank, _ = np.linalg.lstsq(design, -(u * u + v * v), rcond=None)
+    if rank < 3:  # collinear points: no circle, the line is the limit of infinite radius
+        return CircleFit(math.nan, math.nan, math.inf, math.nan)
     return _finish(x, y, xm, ym, 1.0, b, c, d)
 
 
@@ -305,32 +315,37 @@ def _hermite(t, f, df, tq):
     return h00 * f[i] + h10 * h * df[i] + h01 * f[i + 1] + h11 * h * df[i + 1]
 
 
-def stroboscopic_samples(result, t_start: float, t_end: float) -> Strobe:
+def stroboscopic_samples(result, t_start: float, t_end: float, *, phase_offset_rad: float = 0.0) -> Strobe:
     """The CoM and heading once per gait cycle inside ``[t_start, t_end]`` (s).
 
-    Sample times are where ``result.phase`` crosses a multiple of 2 pi (linear in the
-    phase between records, exact inside a schedule segment). When the phase advances
-    less than one cycle over the interval (C_omega = 0), samples are spaced ``1 / f``
-    from ``t_start`` instead and ``phase_locked`` is false.
+    Sample times are where ``result.phase`` crosses ``2 pi k + phase_offset_rad`` (linear
+    in the phase between records, exact inside a schedule segment); the CoM and heading
+    there come from cubic Hermite interpolation with their recorded rates. When the phase
+    advances less than one cycle over the interval (C_omega = 0), samples are spaced
+    ``1 / f`` apart instead and ``phase_locked`` is false.
     """
     t = np.asarray(result.t, dtype=float)
     phase = np.asarray(result.phase, dtype=float)
     lo, hi = max(t_start, t[0]), min(t_end, t[-1])
     p_lo, p_hi = np.interp([lo, hi], t, phase)
-    k = np.arange(math.ceil(p_lo / (2 * math.pi) - 1e-12), math.floor(p_hi / (2 * math.pi) + 1e-12) + 1)
-    if k.size >= 2:
-        target = 2 * math.pi * k
-        # The phase never decreases (C_omega >= 0); the first record reaching the
-        # target and its predecessor bracket the crossing.
-        j = np.clip(np.searchsorted(phase, target, side="left"), 1, t.size - 1)
+    two_pi = 2.0 * math.pi
+    first = math.ceil((p_lo - phase_offset_rad) / two_pi - 1e-9)
+    last = math.floor((p_hi - phase_offset_rad) / two_pi + 1e-9)
+    if p_hi - p_lo >= two_pi * (1.0 - 1e-9):
+        target = two_pi * np.arange(first, last + 1) + phase_offset_rad
+        # The phase never decreases (C_omega >= 0): the first record reaching the target
+        # and the one before it bracket the crossing.
+        j = np.clip(np.searchsorted(phase, target - 1e-12, side="left"), 1, t.size - 1)
         p0, p1 = phase[j - 1], phase[j]
-        w = np.where(p1 > p0, (target - p0) / np.where(p1 > p0, p1 - p0, 1.0), 1.0)
-        ts = np.clip(t[j - 1] + w * (t[j] - t[j - 1]), lo, hi)
+        rising = p1 > p0
+        w = np.where(rising, (target - p0) / np.where(rising, p1 - p0, 1.0), 1.0)
+        ts = np.clip(t[j - 1] + np.clip(w, 0.0, 1.0) * (t[j] - t[j - 1]), lo, hi)
         locked = True
     else:
         f = float(result.frequency_hz)
         period = 1.0 / f if f > 0 else 1.0
-        ts = lo + period * np.arange(int(math.floor((hi - lo) / period + 1e-9)) + 1)
+        shift = period * (phase_offset_rad / two_pi % 1.0)
+        ts = lo + shift + period * np.arange(int(math.floor((hi - lo - shift) / period + 1e-9)) + 1)
         locked = False
     com = _hermite(t, np.asarray(result.com, float), np.asarray(result.com_velocity, float), ts)
     heading_rate = np.mean(np.asarray(result.nodes_rate, float)[:, :, 2], axis=1)
@@ -339,28 +354,74 @@ def stroboscopic_samples(result, t_start: float, t_end: float) -> Strobe:
 
 
 # ------------------------------------------------------------------------- the metrics
-def _settled_from(values: np.ndarray, floor: float, tol: float) -> int:
-    """First index from which every successive change of ``values`` is within tolerance."""
+def _settled_from(values: np.ndarray, scale: float, tol: float) -> int:
+    """First index from which every successive change of ``values`` is within ``tol * scale``."""
     if values.size < 2:
         return 0
-    scale = max(float(np.median(np.abs(values))), floor)
     bad = np.flatnonzero(np.abs(np.diff(values)) > tol * scale)
     return 0 if bad.size == 0 else int(bad[-1]) + 1
 
 
-def _lateral_amplitude(t, node_xy, strobe: Strobe, i0: int, i1: int) -> float:
-    """Mean over cycles of half the peak-to-peak excursion normal to the mean heading."""
+class _Kinematics(NamedTuple):
+    speed: float
+    along: float
+    omega: float
+    radius: float
+    rms: float
+
+
+class _HeadingMean:
+    """Time-mean heading over any interval, from the running integral of the record."""
+
+    def __init__(self, t, heading):
+        self.t = t
+        self.integral = np.concatenate([[0.0], np.cumsum(0.5 * (heading[1:] + heading[:-1]) * np.diff(t))])
+
+    def over(self, ta, tb):
+        """Mean heading (rad) over each interval ``[ta[k], tb[k]]``."""
+        ia, ib = np.interp(ta, self.t, self.integral), np.interp(tb, self.t, self.integral)
+        return (ib - ia) / (tb - ta)
+
+
+def _kinematics(strobe: Strobe, mean_heading: _HeadingMean, fit: bool) -> _Kinematics:
+    """Speed, velocity along heading, heading rate and circle fit of one strobe series.
+
+    The velocity along the heading projects each cycle's displacement on the heading
+    averaged over that cycle: the heading at the sample instants carries the body's yaw
+    wobble at that phase.
+    """
+    span = float(strobe.t[-1] - strobe.t[0])
+    steps = np.diff(strobe.com, axis=0)
+    mid = mean_heading.over(strobe.t[:-1], strobe.t[1:])
+    speed = float(np.sum(np.hypot(steps[:, 0], steps[:, 1]))) / span
+    along = float(np.sum(steps[:, 0] * np.cos(mid) + steps[:, 1] * np.sin(mid))) / span
+    omega = float(strobe.heading[-1] - strobe.heading[0]) / span
+    radius = rms = math.nan
+    if fit and strobe.t.size >= 3:
+        circle = fit_circle_taubin(strobe.com[:, 0], strobe.com[:, 1])
+        radius, rms = circle.radius, circle.rms
+    return _Kinematics(speed, along, omega, radius, rms)
+
+
+def _lateral_amplitude(t, node_xy, com, strobe: Strobe, mean_heading: _HeadingMean) -> float:
+    """Mean over cycles of half the peak-to-peak lateral excursion of a node.
+
+    Lateral is measured in a frame that moves with the CoM and turns steadily with the
+    heading: within cycle ``k`` its angle is the cycle's mean heading plus the cycle's
+    mean heading rate times the time from mid-cycle. So the steady rotation of a turning
+    body does not count as undulation, while its yaw wobble does.
+    """
     amps = []
-    for k in range(i0, i1):
+    means = mean_heading.over(strobe.t[:-1], strobe.t[1:])
+    for k in range(strobe.t.size - 1):
         ta, tb = strobe.t[k], strobe.t[k + 1]
         m = (t >= ta) & (t <= tb)
         if np.count_nonzero(m) < 3:
             continue
-        s = (t[m] - ta) / (tb - ta)
-        ref = strobe.com[k] + s[:, None] * (strobe.com[k + 1] - strobe.com[k])
-        psi = 0.5 * (strobe.heading[k] + strobe.heading[k + 1])
-        normal = np.array([-math.sin(psi), math.cos(psi)])
-        lateral = (node_xy[m] - ref) @ normal
+        rate = (strobe.heading[k + 1] - strobe.heading[k]) / (tb - ta)
+        psi = means[k] + rate * (t[m] - 0.5 * (ta + tb))
+        rel = node_xy[m] - com[m]
+        lateral = -rel[:, 0] * np.sin(psi) + rel[:, 1] * np.cos(psi)
         amps.append(0.5 * (lateral.max() - lateral.min()))
     return float(np.mean(amps)) if amps else math.nan
 
@@ -372,6 +433,7 @@ def steady_metrics(
     min_time_s: float = DEFAULT_MIN_TIME_S,
     settle_tol: float = DEFAULT_SETTLE_TOL,
     straight_angle_deg: float = DEFAULT_STRAIGHT_ANGLE_DEG,
+    n_phases: int = DEFAULT_N_PHASES,
 ) -> SteadyMetrics:
     """Steady-swimming metrics of a simulated run (FORMULATION section 7).
 
@@ -385,11 +447,14 @@ def steady_metrics(
     min_time_s : float
         Time (s) after the segment starts that is always discarded as transient.
     settle_tol : float
-        Largest relative cycle-to-cycle change of the cycle speed and heading rate in the
-        steady window.
+        Largest cycle-to-cycle change of the cycle speed and heading rate in the steady
+        window, relative to their scales (module docstring).
     straight_angle_deg : float
         A window over which the heading turns less than this (deg) is straight: the
         turning radius is +inf and ``is_straight`` is true.
+    n_phases : int
+        Stroboscopic series taken at this many evenly spaced gait phases; the kinematic
+        metrics are their means (1 = sample at phase 0 only).
 
     Returns
     -------
@@ -401,8 +466,10 @@ def steady_metrics(
         For a bad argument, or a segment the run never reached.
     """
     for name, value in (("min_time_s", min_time_s), ("settle_tol", settle_tol), ("straight_angle_deg", straight_angle_deg)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+        if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
             raise MetricsError(f"steady_metrics {name} must be a non-negative finite number (got {value!r})")
+    if isinstance(n_phases, bool) or not isinstance(n_phases, (int, np.integer)) or n_phases < 1:
+        raise MetricsError(f"steady_metrics n_phases must be a positive integer (got {n_phases!r})")
     schedule = as_schedule(result.gait)
     n_seg = len(schedule.segments)
     if segment is None:
@@ -434,59 +501,73 @@ def steady_metrics(
         return missing("fewer than 2 gait cycles after the transient")
     notes = [] if strobe.phase_locked else ["gait phase frozen (C_omega = 0): sampled every 1/f"]
 
+    # Transient: the window starts where cycle speed and heading rate have settled.
     dt_cyc = np.diff(strobe.t)
     step = np.diff(strobe.com, axis=0)
     cyc_speed = np.hypot(step[:, 0], step[:, 1]) / dt_cyc
     cyc_turn = np.diff(strobe.heading) / dt_cyc
-    k0 = max(_settled_from(cyc_speed, SPEED_FLOOR_M_S, settle_tol), _settled_from(cyc_turn, ANGULAR_FLOOR_RAD_S, settle_tol))
+    speed_scale = max(float(np.median(cyc_speed)), SPEED_FLOOR_M_S)
+    # A heading rate is judged against U / L as well as its own size, so the noise of a
+    # straight swimmer's near-zero turn rate does not hold its window back forever.
+    turn_scale = max(float(np.median(np.abs(cyc_turn))), speed_scale / result.design.length_m)
+    k0 = max(_settled_from(cyc_speed, speed_scale, settle_tol), _settled_from(cyc_turn, turn_scale, settle_tol))
     steady = cyc_speed.size - k0 >= MIN_STEADY_CYCLES
     if not steady:
         k0 = 0
-        notes.append(f"not settled to {settle_tol:g} within {MIN_STEADY_CYCLES} cycles: all cycles after min_time_s used")
-    i0, i1 = k0, strobe.t.size - 1  # strobe sample indices bounding the window
+        notes.append(f"not settled to {settle_tol:g} over {MIN_STEADY_CYCLES} cycles: every cycle after min_time_s used")
+    i0, i1 = k0, strobe.t.size - 1
     ta, tb = float(strobe.t[i0]), float(strobe.t[i1])
     span = tb - ta
-    steps = step[i0:i1]
-    path = float(np.sum(np.hypot(steps[:, 0], steps[:, 1])))
-    speed = path / span
-    mid_heading = 0.5 * (strobe.heading[i0:i1] + strobe.heading[i0 + 1 : i1 + 1])
-    along = float(np.sum(steps[:, 0] * np.cos(mid_heading) + steps[:, 1] * np.sin(mid_heading))) / span
-    turned = float(strobe.heading[i1] - strobe.heading[i0])
-    omega = turned / span
-    turned_deg = abs(math.degrees(turned))
-    window_speeds = cyc_speed[i0:i1]
-    spread = float((window_speeds.max() - window_speeds.min()) / max(float(np.mean(window_speeds)), SPEED_FLOOR_M_S))
+    n_cycles = i1 - i0
+    window = Strobe(strobe.t[i0 : i1 + 1], strobe.com[i0 : i1 + 1], strobe.heading[i0 : i1 + 1], strobe.phase_locked)
+    spread = float(np.ptp(cyc_speed[i0:i1]) / max(float(np.mean(cyc_speed[i0:i1])), SPEED_FLOOR_M_S))
 
+    # Kinematics: the mean over stroboscopic series at evenly spaced phases, so the value
+    # does not depend on where in the undulation the gait phase happens to start.
+    turned_deg = abs(math.degrees(float(window.heading[-1] - window.heading[0])))
+    fit = turned_deg >= straight_angle_deg
+    series = [window]
+    if n_cycles >= 2:
+        for i in range(1, n_phases):
+            s = stroboscopic_samples(result, ta, tb, phase_offset_rad=2.0 * math.pi * i / n_phases)
+            if s.t.size >= 2:
+                series.append(s)
+    mean_heading = _HeadingMean(t, np.asarray(result.heading, dtype=float))
+    kin = [_kinematics(s, mean_heading, fit) for s in series]
+    speed = float(np.mean([k.speed for k in kin]))
+    along = float(np.mean([k.along for k in kin]))
+    omega = float(np.mean([k.omega for k in kin]))
     radius, rms, straight = math.inf, math.nan, True
-    if turned_deg >= straight_angle_deg:
-        if i1 - i0 + 1 >= 3:
-            fit = fit_circle_taubin(strobe.com[i0 : i1 + 1, 0], strobe.com[i0 : i1 + 1, 1])
-            radius, rms, straight = fit.radius, fit.rms, not math.isfinite(fit.radius)
-        else:
+    if fit:
+        radii = np.array([k.radius for k in kin])
+        if np.all(np.isnan(radii)):
             radius, straight = math.nan, False
             notes.append("too few samples for a circle fit")
+        else:
+            radius = float(np.nanmean(radii))
+            rms = float(np.nanmean([k.rms for k in kin]))
+            straight = not math.isfinite(radius)
 
-    def mean_rate(series) -> float:
-        a, b = np.interp([ta, tb], t, np.asarray(series, dtype=float))
+    def mean_rate(series_) -> float:
+        a, b = np.interp([ta, tb], t, np.asarray(series_, dtype=float))
         return float(b - a) / span
 
     p_act = mean_rate(result.work_actuator)
     p_fluid = mean_rate(result.work_fluid)
     p_damp = mean_rate(result.work_damping)
     p_energy = mean_rate(np.asarray(result.kinetic_energy) + np.asarray(result.strain_energy))
-    balance = abs(p_act - (p_fluid + p_damp + p_energy)) / max(abs(p_act), abs(p_fluid), 1e-12)
+    balance = abs(p_act - (p_fluid + p_damp + p_energy)) / max(abs(p_act), abs(p_fluid) + abs(p_damp), 1e-12)
     inside = (t >= ta) & (t <= tb)
     if np.count_nonzero(inside) >= 2:
         ti = t[inside]
-        p_pos = float(np.trapezoid(np.maximum(np.asarray(result.power, float)[inside], 0.0), ti) / (ti[-1] - ti[0]))
+        pos = np.maximum(np.asarray(result.power, float)[inside], 0.0)
+        p_pos = float(np.sum(0.5 * (pos[1:] + pos[:-1]) * np.diff(ti)) / (ti[-1] - ti[0]))
     else:
         p_pos = math.nan
     cot = p_act / (result.total_mass * G_M_S2 * speed) if speed > SPEED_FLOOR_M_S else math.nan
 
     nodes = np.asarray(result.nodes, dtype=float)
-    head_amp = _lateral_amplitude(t, nodes[:, -1, :2], strobe, i0, i1)
-    tail_amp = _lateral_amplitude(t, nodes[:, 0, :2], strobe, i0, i1)
-
+    com = np.asarray(result.com, dtype=float)
     return SteadyMetrics(
         status=result.status,
         message=result.message,
@@ -496,10 +577,10 @@ def steady_metrics(
         speed_m_s=speed,
         velocity_along_heading_m_s=along,
         angular_velocity_rad_s=omega,
-        turning_radius_m=float(radius),
+        turning_radius_m=radius,
         heading_change_deg=turned_deg,
-        circle_fit_rms_m=float(rms),
-        path_length_m=path,
+        circle_fit_rms_m=rms,
+        path_length_m=speed * span,
         mean_power_w=p_act,
         mean_positive_power_w=p_pos,
         mean_fluid_power_w=p_fluid,
@@ -507,11 +588,11 @@ def steady_metrics(
         mean_energy_rate_w=p_energy,
         power_balance_error_rel=float(balance),
         cost_of_transport=float(cot),
-        head_amplitude_m=head_amp,
-        tail_amplitude_m=tail_amp,
+        head_amplitude_m=_lateral_amplitude(t, nodes[:, -1, :2], com, window, mean_heading),
+        tail_amplitude_m=_lateral_amplitude(t, nodes[:, 0, :2], com, window, mean_heading),
         cycle_speed_spread_rel=spread,
-        gait_frequency_hz=(i1 - i0) / span if strobe.phase_locked else math.nan,
-        n_cycles_used=int(i1 - i0),
+        gait_frequency_hz=n_cycles / span if strobe.phase_locked else math.nan,
+        n_cycles_used=int(n_cycles),
         transient_s=ta - seg_start,
         window_start_s=ta,
         window_end_s=tb,

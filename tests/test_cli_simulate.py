@@ -1,0 +1,170 @@
+"""``eelsweep simulate``: happy paths in-process, output formats, figures, exit codes."""
+
+import argparse
+import importlib.util
+import json
+import re
+
+import numpy as np
+import pytest
+
+from eelsweep import commands_simulate
+from eelsweep.metrics import METRIC_COLUMNS
+
+FAST = ["--dt", "2e-3", "--min-time", "1"]
+
+
+def parser():
+    p = argparse.ArgumentParser(prog="eelsweep")
+    commands_simulate.register(p.add_subparsers(dest="command"))
+    return p
+
+
+def main(argv):
+    """``eelsweep.cli.main`` restricted to this command (the sweep command is not needed)."""
+    args = parser().parse_args(argv)
+    return args.func(args)
+
+
+def test_table_output(capsys):
+    assert main(["simulate", "--duration", "6", *FAST]) == 0
+    out, err = capsys.readouterr()
+    assert err == ""  # no progress line when stderr is not a terminal
+    lines = out.splitlines()
+    assert lines[0].startswith("paper on design 1.00/1.00, corotational model, kelvin_voigt damping: 3000 steps of 0.002 s")
+    assert lines[0].endswith("status ok")
+    rows = {line.split()[0]: line.split()[1:] for line in lines[1:]}
+    assert rows["status"] == ["ok"] and rows["is_straight"] == ["True"]
+    assert rows["turning_radius_m"] == ["inf", "m"]
+    assert rows["speed_m_s"][1] == "m/s" and float(rows["speed_m_s"][0]) > 0.3
+    assert rows["segment_label"] == ["segment", "0"]
+
+
+def test_json_output_parses_and_carries_every_metric(capsys):
+    assert main(["simulate", "--duration", "4", *FAST, "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert tuple(doc["metrics"]) == METRIC_COLUMNS
+    assert doc["metrics"]["status"] == "ok" and doc["metrics"]["is_straight"] is True
+    assert doc["metrics"]["turning_radius_m"] is None  # +inf has no strict-JSON spelling
+    assert doc["units"]["speed_m_s"] == "m/s"
+    assert doc["run"]["n_steps"] == 2000 and doc["run"]["model"] == "corotational"
+
+
+def test_gait_overrides_reach_the_simulation(capsys):
+    assert main(["simulate", "--duration", "8", *FAST, "--c-o", "-0.5", "--json"]) == 0
+    left = json.loads(capsys.readouterr().out)["metrics"]
+    assert left["angular_velocity_rad_s"] > 0.3 and left["turning_radius_m"] > 0.5
+    assert main(["simulate", "--duration", "6", *FAST, "--direction", "reverse", "--json"]) == 0
+    back = json.loads(capsys.readouterr().out)["metrics"]
+    assert back["velocity_along_heading_m_s"] < -0.2
+
+
+def test_options_build_the_design_and_gait():
+    args = parser().parse_args(["simulate", "--taper", "1.25/0.75", "--functionality", "1,1,0.5,1,0",
+                                "--c-a", "0.75", "--model", "linear", "--damping", "none", "--duration", "3"])
+    kw = commands_simulate.build_run(args)
+    assert (kw["design"].head_ratio, kw["design"].tail_ratio) == (1.25, 0.75)
+    assert kw["gait"].functionality == (1.0, 1.0, 0.5, 1.0, 0.0) and kw["gait"].c_a == 0.75
+    assert kw["model"] == "linear" and kw["damping"].kind == "none" and kw["duration"] == 3.0
+    sched = commands_simulate.build_run(parser().parse_args(["simulate", "--schedule", "demo2", "--preset", "authors_straight"]))
+    assert sched["duration"] == pytest.approx(30.0) and len(sched["gait"].segments) == 4
+    assert sched["gait"].gait.phase_step_rad == pytest.approx(2 * np.pi / (1.33 * 5))
+    default = commands_simulate.build_run(parser().parse_args(["simulate", "--model", "linear"]))
+    assert default["damping"].kind == "modal" and default["duration"] == commands_simulate.DEFAULT_DURATION_S
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--taper", "3/2"], r"unknown taper preset '3/2'; choose one of 1.50/0.50, "),
+        (["--preset", "fast"], r"--preset must be one of paper, paper_turning, .* \(got 'fast'\)"),
+        (["--schedule", "demo9"], r"--schedule must be one of demo1, demo2 \(got 'demo9'\)"),
+        (["--schedule", "demo1", "--c-a", "0.5"], r"--c-a cannot be combined with --schedule: the schedule's segments set it"),
+        (["--model", "fem"], r"--model must be one of corotational, linear \(got 'fem'\)"),
+        (["--direction", "up"], r"--direction must be one of forward, reverse, brake \(got 'up'\)"),
+        (["--functionality", "1,1,x"], r"--functionality must be comma-separated numbers in \[0, 1\], e.g. 1,1,0.5,1,1"),
+        (["--functionality", "1,1,2,1,1"], r"Gait.functionality values must lie in \[0.0, 1.0\]"),
+        (["--functionality", "1,1,1"], r"Gait.functionality has 3 values; the gait has 5 actuators"),
+        (["--n-elements", "21"], r"Design.n_elements \(21\) must be a multiple of Design.n_actuators \(5\)"),
+        (["--schedule", "demo1", "--segment", "3"], r"--segment must lie in \[-3, 2\] for this schedule \(got 3\)"),
+        (["--duration", "-1"], r"--duration must be a positive number of seconds \(got -1.0\)"),
+        (["--damping", "modal", "--duration", "0.01"], r"damping='modal' needs constant modes"),
+    ],
+)
+def test_bad_options_exit_2_with_one_line(capsys, argv, message):
+    assert main(["simulate", *argv]) == 2
+    out, err = capsys.readouterr()
+    assert out == ""
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith("eelsweep simulate: error: ")
+    assert re.search(message, err), err
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--dt", "abc"], "eelsweep simulate: error: argument --dt: invalid float value: 'abc' (see eelsweep simulate --help)\n"),
+        (["--json", "--c-a"], "eelsweep simulate: error: argument --c-a: expected one argument (see eelsweep simulate --help)\n"),
+    ],
+)
+def test_argparse_errors_are_one_line_too(capsys, argv, message):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["simulate", *argv])
+    assert exit_info.value.code == 2
+    assert capsys.readouterr().err == message
+
+
+def test_a_failed_simulation_exits_1_and_reports_its_status(capsys):
+    assert main(["simulate", "--duration", "1", "--dt", "0.05"]) == 1
+    out = capsys.readouterr().out  # far too coarse a step: the first one fails
+    rows = {line.split()[0]: line.split()[1:] for line in out.splitlines()[1:]}
+    status = rows["status"][0]
+    assert status in ("diverged", "newton_failed") and out.splitlines()[0].endswith(f"status {status}")
+    assert rows["speed_m_s"][0] == "nan" and rows["failed_at_s"][:2] == ["0.05", "s"]
+    assert " ".join(rows["message"]).endswith("try a smaller dt")
+
+
+def test_progress_line_on_request(capsys):
+    assert main(["simulate", "--duration", "1", "--dt", "2e-3", "--min-time", "0", "--progress"]) == 0
+    assert "simulating 1 s (500 steps)" in capsys.readouterr().err
+
+
+def test_plot_writes_the_paper_style_figure(tmp_path, capsys):
+    png = tmp_path / "demo1.png"
+    assert main(["simulate", "--schedule", "demo1", *FAST, "--plot", str(png)]) == 0
+    assert f"wrote {png}" in capsys.readouterr().out
+    data = png.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 30_000
+    import matplotlib.image
+
+    img = matplotlib.image.imread(png)[:, :, :3]
+    assert img.shape[0] > 400 and img.shape[1] > 400
+    # Each of the three segments is drawn in the paper's colour (blue, green, red).
+    for hex_colour in ("#1f77b4", "#2ca02c", "#d62728"):
+        rgb = np.array([int(hex_colour[i : i + 2], 16) for i in (1, 3, 5)]) / 255.0
+        assert np.any(np.all(np.abs(img - rgb) < 0.02, axis=2)), hex_colour
+
+
+def test_animate_writes_a_gif(tmp_path, capsys):
+    gif = tmp_path / "run.gif"
+    assert main(["simulate", "--duration", "2", "--dt", "2e-3", "--min-time", "0", "--animate", str(gif)]) == 0
+    assert "frames" in capsys.readouterr().out
+    from PIL import Image
+
+    with Image.open(gif) as im:
+        assert im.format == "GIF" and im.n_frames == 16  # 2 s at 15 fps shown 2x faster
+
+
+def test_unwritable_plot_path_is_a_bad_option(tmp_path, capsys):
+    target = tmp_path / "missing-dir" / "x.png"
+    assert main(["simulate", "--duration", "1", "--dt", "2e-3", "--min-time", "0", "--plot", str(target)]) == 2
+    assert capsys.readouterr().err.startswith("eelsweep simulate: error: could not write the figure: ")
+
+
+@pytest.mark.skipif(importlib.util.find_spec("eelsweep.sweep.commands") is None,
+                    reason="eelsweep.sweep.commands (the sibling command) has not landed yet")
+def test_the_real_cli_main_runs_simulate(capsys):
+    from eelsweep.cli import main as cli_main
+
+    assert cli_main(["simulate", "--duration", "2", *FAST, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["metrics"]["status"] == "ok"
