@@ -1,0 +1,141 @@
+"""One case, run inside a worker: build the objects, simulate, measure, return a flat row.
+
+A worker receives a :class:`Chunk` of cases (several per task, so the per-task cost of
+shipping work between processes is shared), warms the Numba kernels up once per process
+(so compile time never lands in a case's ``wall_time_s``) and returns one row per case.
+Nothing a case does can stop the chunk: a simulation that fails is a row with its status
+(``diverged``, ``newton_failed``), an exception is a row with status ``error`` and the
+last line of the traceback in ``error``.
+
+Fault injection (tests only): :func:`eelsweep.sweep.run_sweep` reads the environment
+variable ``EELSWEEP_FAULT_EXIT_CASES`` (comma-separated case indices) when it starts and
+passes it to the workers; a worker that reaches one of those cases calls ``os._exit(1)``,
+dying exactly as a segfaulting worker would. Never set it outside tests.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+import traceback
+from dataclasses import dataclass
+
+from ..design import Design
+from ..gait import SCHEDULE_PRESETS, Gait, Schedule, Segment
+from ..metrics import METRIC_UNITS, failed_metrics, steady_metrics
+from ..simulate import Damping, Fluid, simulate
+
+__all__ = ["Chunk", "build_objects", "run_chunk", "run_case", "failed_row", "metric_columns", "FAULT_ENV"]
+
+#: Environment variable naming case indices whose worker must die (fault injection).
+FAULT_ENV = "EELSWEEP_FAULT_EXIT_CASES"
+
+_DESIGN_FIELDS = ("n_elements", "n_actuators", "length_m", "radius_m", "density_kg_m3", "youngs_modulus_pa",
+                  "head_ratio", "tail_ratio", "actuator_layout", "element_radius_m", "element_density_kg_m3",
+                  "element_youngs_modulus_pa", "element_added_mass_kg")
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """A task for one worker: cases as ``(case_index, case_id, inputs)`` tuples."""
+
+    cases: tuple[tuple[int, str, dict], ...]
+    fault_exit: frozenset = frozenset()
+
+
+def build_objects(inputs: dict):
+    """The real objects of a case: ``(design, gait_or_schedule, simulate_kwargs, metric_kwargs)``.
+
+    Raises the objects' own errors (``DesignError``, ``GaitError``, ``SimulationError``).
+    """
+    design = Design(**{k: (tuple(inputs[k]) if isinstance(inputs.get(k), list) else inputs[k])
+                       for k in _DESIGN_FIELDS if inputs.get(k) is not None})
+    n = inputs["n_actuators"]
+    scale = inputs["amplitude_scale_nm"]
+    gait_kwargs = dict(
+        amplitudes_nm=tuple(inputs[f"A_{j}"] * scale for j in range(1, n + 1)),
+        offsets_nm=tuple(inputs[f"O_{j}"] for j in range(1, n + 1)),
+        functionality=tuple(inputs[f"e_{j}"] for j in range(1, n + 1)),
+        frequency_hz=inputs["frequency_hz"],
+        phase_step_rad=inputs["phase_step_rad"],
+    )
+    segments_json = inputs.get("segments") or ""
+    if segments_json:
+        gait = Gait(**gait_kwargs)
+        schedule = inputs.get("schedule", "")
+        segments = SCHEDULE_PRESETS[schedule] if schedule in SCHEDULE_PRESETS else tuple(
+            Segment(**seg) for seg in json.loads(segments_json))
+        gait = Schedule(gait, tuple(segments))
+    else:
+        gait = Gait(**gait_kwargs, c_a=inputs["c_a"], c_omega=inputs["c_omega"], c_o=inputs["c_o"],
+                    direction=inputs["direction"])
+    fluid = Fluid(inputs["drag_coefficient"], inputs["fluid_density_kg_m3"]) if inputs["fluid"] else None
+    sim = dict(duration=inputs["duration"], dt=inputs["dt"], model=inputs["model"],
+               damping=Damping(inputs["damping"], inputs["damping_zeta"]), fluid=fluid,
+               integrator=inputs["integrator"], rho_inf=inputs["rho_inf"], record_every=inputs["record_every"])
+    metric_kwargs = {k.split(".", 1)[1]: v for k, v in inputs.items() if k.startswith("metrics.") and v is not None}
+    return design, gait, sim, metric_kwargs
+
+
+def metric_columns() -> list[tuple[str, str, str]]:
+    """``(name, unit, kind)`` of every metric column; kind is float, int, bool or str."""
+    sample = failed_metrics("ok").as_dict()
+    kinds = {bool: "bool", int: "int", float: "float", str: "str"}
+    return [(name, METRIC_UNITS.get(name, ""), kinds[type(sample[name])]) for name in sample]
+
+
+def _last_line(exc: BaseException) -> str:
+    return traceback.format_exception_only(type(exc), exc)[-1].strip()
+
+
+def failed_row(index: int, cid: str, inputs: dict, status: str, error: str, wall_time_s: float = math.nan) -> dict:
+    """The row of a case that produced no metrics (status ``error``, ``worker_died``, ...)."""
+    metrics = failed_metrics(status, message=error).as_dict()
+    return _row(index, cid, inputs, metrics, error, wall_time_s)
+
+
+def _row(index, cid, inputs, metrics: dict, error: str, wall_time_s: float) -> dict:
+    row = {"case_id": cid, "case_index": index, "status": metrics["status"], "error": error}
+    row.update(inputs)
+    row.update((k, v) for k, v in metrics.items() if k != "status")
+    row["wall_time_s"] = wall_time_s
+    return row
+
+
+_WARM: set = set()
+
+
+def _warm_up(design, gait, sim: dict) -> None:
+    """Run three steps once per process and kernel variant so Numba compiles (or loads
+    its cache) outside any case's timing."""
+    key = (sim["model"], sim["integrator"], sim["damping"].kind, sim["fluid"] is None)
+    if key in _WARM:
+        return
+    _WARM.add(key)
+    try:
+        simulate(design, gait, **{**sim, "duration": 3 * sim["dt"], "record_every": 1})
+    except Exception:  # the case itself will report whatever is wrong
+        pass
+
+
+def run_case(index: int, cid: str, inputs: dict, fault_exit=frozenset()) -> dict:
+    """Simulate one case and return its row; never raises for a problem of the case."""
+    if index in fault_exit:
+        os._exit(1)  # fault injection: die like a crashed worker (see the module docstring)
+    try:
+        design, gait, sim, metric_kwargs = build_objects(inputs)
+        _warm_up(design, gait, sim)
+        t0 = time.perf_counter()
+        result = simulate(design, gait, **sim)
+        metrics = steady_metrics(result, **metric_kwargs).as_dict()
+        wall = time.perf_counter() - t0
+    except Exception as exc:  # a bad case must not stop the sweep
+        return failed_row(index, cid, inputs, "error", _last_line(exc))
+    return _row(index, cid, inputs, metrics, "", wall)
+
+
+def run_chunk(chunk: Chunk) -> list[dict]:
+    """Run every case of ``chunk`` in order; the worker-side entry point."""
+    return [run_case(i, cid, inputs, chunk.fault_exit) for i, cid, inputs in chunk.cases]

@@ -1,0 +1,164 @@
+"""``eelsweep plan | run | show``: thin command-line wrappers over the sweep library.
+
+Exit codes: 0 done (a sweep whose cases diverged still succeeded: those are rows),
+1 a runtime failure (directory in use, scheduler unreachable), 2 an invalid spec or
+option (one line on stderr, no traceback), 130 interrupted (completed rows are saved;
+rerun the same command to resume).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+
+from .params import SpecError
+from .runner import BACKENDS, estimate, run_sweep
+from .spec import load_spec
+from .store import SweepError, load
+
+__all__ = ["register", "plan_command", "run_command", "show_command"]
+
+
+def _fmt_duration(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.1f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+def _error(msg: str, code: int) -> int:
+    print(f"eelsweep: error: {msg}", file=sys.stderr)
+    return code
+
+
+def plan_command(args) -> int:
+    try:
+        spec = load_spec(args.spec)
+    except SpecError as exc:
+        return _error(str(exc), 2)
+    axes = " x ".join(f"{a.label} ({len(a)})" for a in spec.axes) or "no axes: the base case alone"
+    print(f"{spec.name}: {spec.n_cases} case(s) = {axes}")
+    print(f"  {spec.n_steps} time steps in all; spec hash {spec.hash}")
+    if not args.no_calibrate:
+        print("  calibrating on case 0 (the first use compiles the kernels) ...", file=sys.stderr, flush=True)
+    est = estimate(spec, args.jobs, calibrate=not args.no_calibrate)
+    print(f"  estimated run time on {args.jobs} job(s): {_fmt_duration(est.seconds)} "
+          f"({est.steps_per_s:.0f} steps/s per job, {est.source})")
+    return 0
+
+
+def run_command(args) -> int:
+    # A polite kill (SIGTERM) saves completed rows like Ctrl-C does.
+    def _term(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, _term)
+    try:
+        summary = run_sweep(args.spec, args.out, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
+                            chunk_size=args.chunk_size, restart=args.restart, progress=not args.no_progress,
+                            flush_seconds=args.flush_seconds, compact=not args.no_compact)
+    except SpecError as exc:
+        return _error(str(exc), 2)
+    except SweepError as exc:
+        return _error(str(exc), 1)
+    except KeyboardInterrupt:
+        print(f"eelsweep: interrupted; completed cases are saved in {args.out}: rerun the same command to resume",
+              file=sys.stderr)
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    print(summary.describe())
+    if summary.tasks_lost:
+        print(f"  {summary.tasks_lost} task(s) lost a worker; their cases were retried (status worker_died marks "
+              "any case whose worker died when run alone)")
+    print(f"  load with: eelsweep.load({str(args.out)!r})  or  pandas.read_parquet({str(args.out)!r})")
+    return 0
+
+
+def _cell(value) -> str:
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else f"{value:.4g}"
+    return str(value)
+
+
+def show_command(args) -> int:
+    try:
+        df = load(args.dir)
+    except SweepError as exc:
+        return _error(str(exc), 1)
+    n_cases = df.attrs.get("n_cases", len(df))
+    meta = df.attrs.get("eelsweep", {})
+    print(f"{meta.get('spec_name', args.dir)}: {len(df)}/{n_cases} cases in {args.dir}")
+    for status, n in df["status"].value_counts().items():
+        print(f"  {status:<14} {n}")
+    if args.by not in df.columns:
+        numeric = [c for c, u in df.attrs["units"].items() if u and c in df.columns and df[c].dtype.kind == "f"]
+        from .params import suggest
+
+        return _error(f"--by {args.by!r} is not a column{suggest(args.by, numeric)}", 2)
+    inputs = [c for c in df.attrs["inputs"] if df[c].astype(str).nunique() > 1]
+    ranked = df[df[args.by].notna()].sort_values(args.by, ascending=args.ascending, kind="stable").head(args.top)
+    if ranked.empty:
+        print(f"no case has a value of {args.by}")
+        return 0
+    unit = df.attrs["units"].get(args.by, "")
+    order = "lowest" if args.ascending else "highest"
+    print(f"{order} {args.by}{f' ({unit})' if unit else ''}:")
+    cols = ["case_index", *inputs, args.by, "status"]
+    table = [[_cell(v) for v in row] for row in ranked[cols].itertuples(index=False)]
+    widths = [max(len(c), *(len(r[i]) for r in table)) for i, c in enumerate(cols)]
+    print("  " + "  ".join(c.rjust(w) for c, w in zip(cols, widths)))
+    for r in table:
+        print("  " + "  ".join(v.rjust(w) for v, w in zip(r, widths)))
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add ``plan``, ``run`` and ``show`` to the ``eelsweep`` command line."""
+    p = subparsers.add_parser("plan", help="validate a sweep spec; print its case count and estimated run time",
+                              description="Validate SPEC, print the number of cases and an estimated run time "
+                                          "(from a short timed run of case 0).")
+    p.add_argument("spec", metavar="SPEC", help="sweep spec (TOML), e.g. sweeps/quickstart.toml")
+    p.add_argument("--jobs", "-j", type=int, default=1, help="workers to estimate for (default 1)")
+    p.add_argument("--no-calibrate", action="store_true", help="use the documented steps/s figure instead of timing case 0")
+    p.set_defaults(func=plan_command)
+
+    r = subparsers.add_parser("run", help="run a sweep into a results directory (resumes if interrupted)",
+                              description="Run every case of SPEC not yet in --out; rows go to Parquet part files. "
+                                          "Rerun the same command to resume an interrupted sweep.")
+    r.add_argument("spec", metavar="SPEC", help="sweep spec (TOML)")
+    r.add_argument("--out", "-o", required=True, metavar="DIR", help="results directory (created)")
+    r.add_argument("--jobs", "-j", type=int, default=1, help="worker processes (default 1)")
+    r.add_argument("--backend", choices=BACKENDS, default="loky", help="loky (local processes, default), dask, serial")
+    r.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://127.0.0.1:8786 "
+                                                           "(with --backend dask; default: a local cluster)")
+    r.add_argument("--chunk-size", type=int, metavar="K", help="cases per task (default: about 2 s of work each)")
+    r.add_argument("--restart", action="store_true", help="discard earlier results in DIR (also of another spec)")
+    r.add_argument("--flush-seconds", type=float, default=10.0, metavar="S",
+                   help="write finished rows at least every S seconds (default 10; 0 = after every task)")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--no-compact", action="store_true", help="keep the part files instead of one results.parquet")
+    r.set_defaults(func=run_command)
+
+    s = subparsers.add_parser("show", help="summarise a results directory: counts by status, best cases",
+                              description="Print case counts by status and the best cases by a metric.")
+    s.add_argument("dir", metavar="DIR", help="results directory of eelsweep run")
+    s.add_argument("--by", default="speed_m_s", help="metric to rank by (default speed_m_s)")
+    s.add_argument("--top", type=int, default=5, help="rows to show (default 5)")
+    s.add_argument("--ascending", action="store_true", help="smallest first (e.g. --by turning_radius_m)")
+    s.set_defaults(func=show_command)
+
+
+def main(argv=None) -> int:
+    """Run these commands without the rest of the CLI: ``python -m eelsweep.sweep.commands``."""
+    parser = argparse.ArgumentParser(prog="eelsweep")
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

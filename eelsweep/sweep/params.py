@@ -1,0 +1,302 @@
+"""The flat parameter vocabulary of sweep specs: names, types, units, ranges, defaults.
+
+Every parameter a spec may set in ``[base]`` or vary along an axis has one flat name
+here. The same names are the input columns of the results table, so what a user writes
+is what they later filter on. Per-actuator values use numbered names (1 = head, as in the
+paper): ``A_1 .. A_n`` amplitude ratios, ``O_1 .. O_n`` offsets, ``e_1 .. e_n``
+functionality. Metric options are ``metrics.<name>``, one per keyword of
+:func:`eelsweep.metrics.steady_metrics`.
+"""
+
+from __future__ import annotations
+
+import difflib
+import inspect
+import math
+import re
+from dataclasses import MISSING, dataclass, fields
+
+from ..design import ACTUATOR_LAYOUTS, TAPER_PRESETS, Design
+from ..gait import DIRECTIONS, GAIT_PRESETS, SCHEDULE_PRESETS, Gait
+from ..metrics import steady_metrics
+from ..simulate import DAMPING_KINDS, INTEGRATORS, MODELS
+
+__all__ = [
+    "Param",
+    "PARAMETERS",
+    "AMPLITUDE_RATIO_RANGE",
+    "DEFAULT_AMPLITUDE_SCALE_NM",
+    "SpecError",
+    "lookup",
+    "suggest",
+    "check_value",
+    "actuator_param",
+]
+
+
+class SpecError(ValueError):
+    """An invalid sweep spec; the message names the field (``base.dt``, ``axes[1].values``)."""
+
+
+#: Amplitude ratios ``A_j`` live in this interval (the paper swept A_j in [0, 5]).
+AMPLITUDE_RATIO_RANGE = (0.0, 5.0)
+#: Default ``amplitude_scale_nm``: torque amplitude = A_j * scale. With 4 N m the paper's
+#: amplitudes [20, 20, 16, 4, 4] N m are the ratios [5, 5, 4, 1, 1].
+DEFAULT_AMPLITUDE_SCALE_NM = 4.0
+
+
+@dataclass(frozen=True)
+class Param:
+    """One sweepable parameter.
+
+    ``kind`` is ``float``, ``int``, ``str``, ``bool``, ``floats`` (a list of numbers) or
+    ``segments`` (a list of schedule-segment tables). ``low``/``high`` bound numbers (and
+    every entry of ``floats``); ``low_open`` makes ``low`` exclusive. ``choices`` lists the
+    valid strings. ``column`` is false for aliases that only feed other columns.
+    """
+
+    name: str
+    kind: str
+    unit: str
+    doc: str
+    group: str
+    default: object = None
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    choices: tuple[str, ...] | None = None
+    column: bool = True
+    preset: bool = False  # ``values = "all"`` on an axis expands to every choice
+
+    def describe_range(self) -> str:
+        lo = "-inf" if self.low is None else f"{self.low:g}"
+        hi = "inf" if self.high is None else f"{self.high:g}"
+        return f"{'(' if self.low_open else '['}{lo}, {hi}]"
+
+
+def _design_default(name):
+    return {f.name: f.default for f in fields(Design)}[name]
+
+
+def _gait_default(name):
+    f = {f.name: f for f in fields(Gait)}[name]
+    return f.default if f.default is not MISSING else None
+
+
+_P = Param
+PARAMETERS: dict[str, Param] = {
+    p.name: p
+    for p in (
+        # ------------------------------------------------------------------ design
+        _P("taper", "str", "", "head/tail radius factors as a Table IV label, e.g. '1.25/0.75' (sets head_ratio, tail_ratio)",
+           "design", choices=tuple(TAPER_PRESETS), preset=True),
+        _P("head_ratio", "float", "1", "radius factor at the head", "design", _design_default("head_ratio"), low=0.0, low_open=True),
+        _P("tail_ratio", "float", "1", "radius factor at the tail", "design", _design_default("tail_ratio"), low=0.0, low_open=True),
+        _P("n_elements", "int", "1", "finite elements", "design", _design_default("n_elements"), low=1),
+        _P("n_actuators", "int", "1", "torque actuators", "design", _design_default("n_actuators"), low=1),
+        _P("length_m", "float", "m", "rod length", "design", _design_default("length_m"), low=0.0, low_open=True),
+        _P("radius_m", "float", "m", "mean cross-section radius", "design", _design_default("radius_m"), low=0.0, low_open=True),
+        _P("density_kg_m3", "float", "kg/m^3", "material density", "design", _design_default("density_kg_m3"), low=0.0, low_open=True),
+        _P("youngs_modulus_pa", "float", "Pa", "Young's modulus", "design", _design_default("youngs_modulus_pa"), low=0.0, low_open=True),
+        _P("actuator_layout", "str", "", "how an actuator applies its couple", "design", _design_default("actuator_layout"),
+           choices=ACTUATOR_LAYOUTS),
+        _P("element_radius_m", "floats", "m", "per-element radii, tail to head (replace the taper)", "design", low=0.0, low_open=True),
+        _P("element_density_kg_m3", "floats", "kg/m^3", "per-element densities, tail to head", "design", low=0.0, low_open=True),
+        _P("element_youngs_modulus_pa", "floats", "Pa", "per-element Young's moduli, tail to head", "design", low=0.0, low_open=True),
+        _P("element_added_mass_kg", "floats", "kg", "extra mass per element, tail to head", "design", low=0.0),
+        # -------------------------------------------------------------------- gait
+        _P("gait", "str", "", "gait preset supplying every gait field not set explicitly", "gait", "paper",
+           choices=tuple(GAIT_PRESETS), preset=True),
+        _P("schedule", "str", "", "schedule preset: segments that set c_a, c_omega, c_o, direction over time", "gait",
+           choices=tuple(SCHEDULE_PRESETS), preset=True),
+        _P("segments", "segments", "", "inline schedule: list of {duration_s, c_a, c_omega, c_o, direction, label}", "gait"),
+        _P("frequency_hz", "float", "Hz", "oscillation frequency f", "gait", low=0.0),
+        _P("phase_step_rad", "float", "rad", "phase lag between neighbouring actuators", "gait"),
+        _P("c_a", "float", "1", "amplitude multiplier C_A", "gait"),
+        _P("c_omega", "float", "1", "frequency multiplier C_omega", "gait", low=0.0),
+        _P("c_o", "float", "1", "offset multiplier C_O", "gait"),
+        _P("direction", "str", "", "swimming direction", "gait", choices=DIRECTIONS),
+        _P("amplitude_scale_nm", "float", "N m", "torque amplitude of a unit ratio: amplitude_j = A_j * scale", "gait",
+           DEFAULT_AMPLITUDE_SCALE_NM, low=0.0, low_open=True),
+        _P("amplitudes_nm", "floats", "N m", "torque amplitudes, head first (sets A_j = amplitude / amplitude_scale_nm)",
+           "gait", column=False),
+        _P("offsets_nm", "floats", "N m", "torque offsets, head first (sets O_j)", "gait", column=False),
+        _P("functionality", "floats", "1", "actuator functionality in [0, 1], head first (sets e_j)", "gait",
+           low=0.0, high=1.0, column=False),
+        # --------------------------------------------------------------- simulation
+        _P("model", "str", "", "structural model", "simulation", "corotational", choices=MODELS),
+        _P("damping", "str", "", "structural damping kind; 'default' = modal for linear, kelvin_voigt for corotational",
+           "simulation", "default", choices=(*DAMPING_KINDS, "default")),
+        _P("damping_zeta", "float", "1", "damping ratio zeta", "simulation", 0.7, low=0.0),
+        _P("integrator", "str", "", "time integrator", "simulation", "newmark", choices=INTEGRATORS),
+        _P("rho_inf", "float", "1", "generalized-alpha spectral radius (1 = Newmark)", "simulation", 1.0, low=0.0, high=1.0),
+        _P("fluid", "bool", "", "false switches the fluid off", "simulation", True),
+        _P("drag_coefficient", "float", "1", "drag coefficient C_D", "simulation", 0.167, low=0.0),
+        _P("fluid_density_kg_m3", "float", "kg/m^3", "fluid density", "simulation", 1000.0, low=0.0),
+        _P("duration", "float", "s", "simulated time", "simulation", 20.0, low=0.0, low_open=True),
+        _P("dt", "float", "s", "time step", "simulation", 1e-3, low=0.0, low_open=True),
+        _P("record_every", "int", "1", "record every this many steps", "simulation", 10, low=1),
+    )
+}
+
+# Per-actuator parameters (j = 1 is the head actuator).
+_ACTUATOR_RE = re.compile(r"^(A|O|e)_([1-9][0-9]*)$")
+_ACTUATOR_KIND = {
+    "A": ("1", "amplitude ratio of actuator {j} (torque amplitude = A_{j} * amplitude_scale_nm)", *AMPLITUDE_RATIO_RANGE),
+    "O": ("N m", "torque offset of actuator {j}", None, None),
+    "e": ("1", "functionality of actuator {j} (1 healthy, 0 failed)", 0.0, 1.0),
+}
+
+
+def actuator_param(name: str) -> tuple[str, int] | None:
+    """``("A", 3)`` for ``"A_3"``; None for any other name."""
+    m = _ACTUATOR_RE.match(name)
+    return (m.group(1), int(m.group(2))) if m else None
+
+
+# Metric options: every keyword of steady_metrics, so the spec follows the metrics module.
+_METRIC_SUFFIX_UNITS = (("_deg", "deg"), ("_s", "s"), ("_m", "m"), ("_hz", "Hz"))
+
+
+def _metric_params() -> dict[str, Param]:
+    out = {}
+    for name, p in inspect.signature(steady_metrics).parameters.items():
+        if p.kind is not inspect.Parameter.KEYWORD_ONLY:
+            continue
+        default = None if p.default is inspect.Parameter.empty else p.default
+        kind = "int" if default is None or (isinstance(default, int) and not isinstance(default, bool)) else (
+            "bool" if isinstance(default, bool) else "float" if isinstance(default, float) else "str")
+        unit = next((u for suffix, u in _METRIC_SUFFIX_UNITS if name.endswith(suffix)), "1" if kind in ("int", "float") else "")
+        low = 0.0 if kind == "float" else None
+        out[f"metrics.{name}"] = Param(f"metrics.{name}", kind, unit, f"steady_metrics option {name}", "metrics",
+                                       default, low=low)
+    return out
+
+
+PARAMETERS.update(_metric_params())
+
+
+def lookup(name: str) -> Param | None:
+    """The parameter called ``name`` (including ``A_3``-style names), or None."""
+    if name in PARAMETERS:
+        return PARAMETERS[name]
+    act = actuator_param(name)
+    if act is None:
+        return None
+    letter, j = act
+    unit, doc, lo, hi = _ACTUATOR_KIND[letter]
+    return Param(name, "float", unit, doc.format(j=j), "gait", low=lo, high=hi)
+
+
+def suggest(name: str, candidates) -> str:
+    """``"; did you mean 'x'?"`` for the closest candidate, or an empty string."""
+    close = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def _param_names_for_suggestion() -> list[str]:
+    return [*PARAMETERS, *(f"{k}_{j}" for k in "AOe" for j in range(1, 6))]
+
+
+def unknown_param(name: str, where: str) -> SpecError:
+    return SpecError(f"{where}: unknown parameter {name!r}{suggest(name, _param_names_for_suggestion())}")
+
+
+def _type_name(value) -> str:
+    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "a list",
+            dict: "a table"}.get(type(value), type(value).__name__)
+
+
+def _number(p: Param, value, where: str, *, integer: bool) -> float | int:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        want = "an integer" if integer else "a number"
+        raise SpecError(f"{where}: {p.name} must be {want} (got {_type_name(value)} {value!r})")
+    if integer and not isinstance(value, int):
+        raise SpecError(f"{where}: {p.name} must be an integer (got {value!r})")
+    if not math.isfinite(value):
+        raise SpecError(f"{where}: {p.name} must be finite (got {value!r})")
+    below = p.low is not None and (value <= p.low if p.low_open else value < p.low)
+    above = p.high is not None and value > p.high
+    if below or above:
+        if p.low is not None and p.high is None:
+            rule = f"> {p.low:g}" if p.low_open else f">= {p.low:g}"
+            raise SpecError(f"{where}: {p.name} must be {rule} (got {value!r})")
+        raise SpecError(f"{where}: {p.name} must lie in {p.describe_range()} (got {value!r})")
+    return int(value) if integer else float(value)
+
+
+_SEGMENT_KEYS = ("duration_s", "c_a", "c_omega", "c_o", "direction", "label")
+
+
+def check_value(name: str, value, where: str):
+    """Validate one value of parameter ``name`` and return it normalised.
+
+    Numbers become ``float`` (or ``int``), lists become tuples, preset labels are checked
+    against their presets. Raises :class:`SpecError` naming ``where`` and the parameter.
+    """
+    p = lookup(name)
+    if p is None:
+        raise unknown_param(name, where)
+    if p.kind == "float":
+        return _number(p, value, where, integer=False)
+    if p.kind == "int":
+        return _number(p, value, where, integer=True)
+    if p.kind == "bool":
+        if not isinstance(value, bool):
+            raise SpecError(f"{where}: {p.name} must be true or false (got {_type_name(value)} {value!r})")
+        return value
+    if p.kind == "str":
+        if not isinstance(value, str):
+            raise SpecError(f"{where}: {p.name} must be a string (got {_type_name(value)} {value!r})")
+        if name == "taper":
+            return _taper_label(value, where)
+        if p.choices is not None and value not in p.choices:
+            raise SpecError(f"{where}: {p.name} {value!r} is not one of {', '.join(p.choices)}{suggest(value, p.choices)}")
+        return value
+    if p.kind == "floats":
+        if not isinstance(value, list) or not value:
+            raise SpecError(f"{where}: {p.name} must be a non-empty list of numbers (got {_type_name(value)} {value!r})")
+        return tuple(_number(p, v, f"{where}[{i}]", integer=False) for i, v in enumerate(value))
+    if p.kind == "segments":
+        return _segments(value, where)
+    raise AssertionError(p.kind)  # pragma: no cover
+
+
+def _taper_label(value: str, where: str) -> str:
+    key = value.strip()
+    if key in TAPER_PRESETS:
+        return key
+    try:
+        h, t = (float(x) for x in key.split("/"))
+        if f"{h:.2f}/{t:.2f}" in TAPER_PRESETS:
+            return f"{h:.2f}/{t:.2f}"
+    except ValueError:
+        pass
+    raise SpecError(f"{where}: taper {value!r} is not one of {', '.join(TAPER_PRESETS)}{suggest(key, TAPER_PRESETS)}"
+                    " (set head_ratio and tail_ratio for any other taper)")
+
+
+def _segments(value, where: str) -> tuple[tuple[tuple[str, object], ...], ...]:
+    if not isinstance(value, list) or not value:
+        raise SpecError(f"{where}: segments must be a non-empty list of tables (got {_type_name(value)})")
+    out = []
+    for i, seg in enumerate(value):
+        w = f"{where}[{i}]"
+        if not isinstance(seg, dict):
+            raise SpecError(f"{w}: a segment must be a table like {{duration_s = 5.0, c_a = 1.0}}")
+        for key in seg:
+            if key not in _SEGMENT_KEYS:
+                raise SpecError(f"{w}: unknown segment key {key!r}{suggest(key, _SEGMENT_KEYS)}")
+        if "duration_s" not in seg:
+            raise SpecError(f"{w}: a segment needs duration_s")
+        duration = Param("duration_s", "float", "s", "segment duration", "gait", low=0.0, low_open=True)
+        clean = {"duration_s": _number(duration, seg["duration_s"], f"{w}.duration_s", integer=False)}
+        for key in ("c_a", "c_omega", "c_o", "direction"):
+            if key in seg:
+                clean[key] = check_value(key, seg[key], f"{w}.{key}")
+        if "label" in seg:
+            if not isinstance(seg["label"], str):
+                raise SpecError(f"{w}.label: must be a string")
+            clean["label"] = seg["label"]
+        out.append(tuple(clean.items()))
+    return tuple(out)

@@ -1,0 +1,467 @@
+"""Run a sweep: ship chunks of cases to workers, stream rows to Parquet, survive crashes.
+
+The coordinator (the process calling :func:`run_sweep`) expands the grid lazily, skips
+cases whose ``case_id`` already has a row in the results directory, and hands the rest
+to workers in chunks of ``chunk_size`` cases. Workers return rows; the coordinator alone
+writes them, buffering at most ``flush_seconds`` of results before each atomic part
+file, so memory stays bounded and a ``kill -9`` loses at most that much work.
+
+Worker death (a segfault, ``os._exit``, the OOM killer) never loses the sweep. Every
+case of a task whose worker died is retried alone; a case whose single-case task dies
+again is run once more with nothing else in flight, and if its worker dies then too its
+row gets status ``worker_died``. Innocent cases that shared a broken pool are thus
+re-run, and the guilty one is identified without guessing.
+
+Backends: ``loky`` (local processes, the default), ``dask`` (a Dask distributed
+scheduler given by address, or a LocalCluster on 127.0.0.1), and ``serial`` (in this
+process; for debugging, no crash isolation). All run the same worker function on the
+same inputs, so the table is identical whatever the backend and ``jobs``.
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import concurrent.futures as cf
+import logging
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .case import FAULT_ENV, Chunk, build_objects, failed_row, run_chunk
+from .spec import Spec, load_spec
+from .store import META_KEY, ResultsDir, SweepError, build_schema, provenance
+
+__all__ = ["run_sweep", "RunSummary", "estimate", "Estimate", "BACKENDS", "STEPS_PER_S"]
+
+BACKENDS = ("loky", "dask", "serial")
+#: Time steps per second of one worker, for estimates without calibration and for
+#: choosing chunk sizes (measured on the 2-core CI machine: ~12k steps/s, linear and
+#: corotational alike, 21 nodes; taken a little low so estimates err long).
+STEPS_PER_S = 10_000.0
+#: Aim for tasks of about this much work (s): long enough that shipping a task costs
+#: well under 1 % of it, short enough for a live progress bar and even load.
+TARGET_TASK_S = 2.0
+#: A completed sweep of at most this many cases is compacted into results.parquet.
+COMPACT_MAX_ROWS = 200_000
+# Workers run one case at a time on one core; BLAS threads would only oversubscribe it.
+_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class RunSummary:
+    """What a call to :func:`run_sweep` did."""
+
+    out_dir: Path
+    n_cases: int
+    n_done_before: int
+    n_run: int
+    counts: dict = field(default_factory=dict)  # status -> rows, over the whole table
+    wall_time_s: float = 0.0
+    jobs: int = 1
+    backend: str = "loky"
+    chunk_size: int = 1
+    tasks_lost: int = 0  # tasks whose worker process died (their cases were retried)
+
+    @property
+    def complete(self) -> bool:
+        return sum(self.counts.values()) >= self.n_cases
+
+    def describe(self) -> str:
+        statuses = ", ".join(f"{n} {s}" for s, n in sorted(self.counts.items(), key=lambda kv: -kv[1])) or "none"
+        done = f"{sum(self.counts.values())}/{self.n_cases} cases ({statuses})"
+        ran = f"ran {self.n_run}, {self.n_done_before} already done"
+        return f"{done}; {ran}; {self.wall_time_s:.1f} s on {self.jobs} {self.backend} job(s) -> {self.out_dir}"
+
+
+class _WorkerDied(Exception):
+    pass
+
+
+# ------------------------------------------------------------------------ backends
+class _Serial:
+    """Runs each task in this process at submission (no parallelism, no isolation)."""
+
+    name, workers, max_in_flight = "serial", 1, 1
+
+    def submit(self, chunk):
+        fut = cf.Future()
+        try:
+            fut.set_result(run_chunk(chunk))
+        except Exception as exc:
+            fut.set_exception(exc)
+        return fut
+
+    def wait(self, futures, timeout):
+        return [f for f in futures if f.done()]
+
+    def result(self, fut):
+        return fut.result()
+
+    def recover(self):
+        pass
+
+    def close(self, interrupted=False):
+        pass
+
+
+class _Loky:
+    """A loky process pool (joblib's), reused across sweeps; rebuilt after a crash."""
+
+    name = "loky"
+
+    def __init__(self, jobs: int):
+        from joblib.externals.loky import get_reusable_executor
+        from joblib.externals.loky.process_executor import BrokenProcessPool
+
+        self._get = get_reusable_executor
+        self._broken = (BrokenProcessPool, cf.process.BrokenProcessPool)
+        self.workers = jobs
+        # One task per worker in flight: a crash then takes down at most `jobs` tasks,
+        # and none that had not started.
+        self.max_in_flight = jobs
+        self.recover()
+
+    def recover(self):
+        self.executor = self._get(max_workers=self.workers, timeout=120, env=_THREAD_ENV)
+
+    def submit(self, chunk):
+        try:
+            return self.executor.submit(run_chunk, chunk)
+        except self._broken + (RuntimeError,):
+            self.recover()
+            return self.executor.submit(run_chunk, chunk)
+
+    def wait(self, futures, timeout):
+        return cf.wait(futures, timeout=timeout, return_when=cf.FIRST_COMPLETED).done
+
+    def result(self, fut):
+        try:
+            return fut.result()
+        except self._broken as exc:
+            raise _WorkerDied(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
+
+    def close(self, interrupted=False):
+        if interrupted:
+            self.executor.shutdown(wait=False, kill_workers=True)
+
+
+class _Dask:
+    """Tasks on a Dask distributed scheduler: ``scheduler`` or a loopback LocalCluster."""
+
+    name = "dask"
+
+    def __init__(self, jobs: int, scheduler: str | None):
+        try:
+            import dask
+            import distributed
+        except ImportError:
+            raise SweepError("the dask backend needs dask[distributed]: pip install 'eelsweep[dask]'") from None
+        self._distributed = distributed
+        self.cluster = None
+        if scheduler:
+            try:
+                self.client = distributed.Client(scheduler, timeout="15s")
+            except (OSError, TimeoutError) as exc:
+                raise SweepError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+            self.client.wait_for_workers(1, timeout=60)
+        else:
+            # allowed-failures = 0: our own retry ladder isolates crashing cases, so the
+            # scheduler need not rerun a task on fresh workers before reporting it.
+            with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+                self.cluster = distributed.LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
+                                                        host="127.0.0.1", dashboard_address=None,
+                                                        silence_logs=logging.ERROR, env=dict(_THREAD_ENV))
+            self.client = distributed.Client(self.cluster)
+        info = self.client.scheduler_info()["workers"]
+        self.workers = max(1, sum(w.get("nthreads", 1) for w in info.values()))
+        self.max_in_flight = 2 * self.workers
+
+    def submit(self, chunk):
+        return self.client.submit(run_chunk, chunk, pure=False)
+
+    def wait(self, futures, timeout):
+        try:
+            return self._distributed.wait(list(futures), timeout=timeout, return_when="FIRST_COMPLETED").done
+        except TimeoutError:
+            return []
+
+    def result(self, fut):
+        try:
+            return fut.result()
+        except self._distributed.KilledWorker as exc:
+            raise _WorkerDied(f"KilledWorker: {exc}") from None
+        finally:
+            fut.release()
+
+    def recover(self):
+        pass
+
+    def close(self, interrupted=False):
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def _backend(name: str, jobs: int, scheduler: str | None):
+    if name == "loky":
+        return _Loky(jobs)
+    if name == "dask":
+        return _Dask(jobs, scheduler)
+    if name == "serial":
+        return _Serial()
+    raise SweepError(f"unknown backend {name!r}; choose one of {', '.join(BACKENDS)}")
+
+
+def _fault_cases() -> frozenset:
+    raw = os.environ.get(FAULT_ENV, "").strip()
+    if not raw:
+        return frozenset()
+    try:
+        return frozenset(int(x) for x in raw.split(",") if x.strip())
+    except ValueError:
+        raise SweepError(f"{FAULT_ENV} must be comma-separated case indices (got {raw!r})") from None
+
+
+def auto_chunk_size(spec: Spec, n_todo: int, workers: int) -> int:
+    """Cases per task: about TARGET_TASK_S of work, but at least 4 tasks per worker."""
+    per_case_s = spec.n_steps / max(spec.n_cases, 1) / STEPS_PER_S
+    by_time = max(1, round(TARGET_TASK_S / max(per_case_s, 1e-6)))
+    by_balance = max(1, math.ceil(n_todo / (4 * workers)))
+    return int(min(by_time, by_balance))
+
+
+# --------------------------------------------------------------------------- run
+def run_sweep(
+    spec: Spec | str | os.PathLike,
+    out_dir: str | os.PathLike,
+    *,
+    jobs: int = 1,
+    backend: str = "loky",
+    scheduler: str | None = None,
+    chunk_size: int | None = None,
+    restart: bool = False,
+    progress: bool = False,
+    flush_seconds: float = 10.0,
+    compact: bool = True,
+) -> RunSummary:
+    """Run every case of a sweep not yet in ``out_dir``; write rows as Parquet parts.
+
+    Parameters
+    ----------
+    spec : Spec or path
+        A validated spec, or the path of a TOML spec file.
+    out_dir : path
+        Results directory (created). Rerunning the same spec into it resumes; a
+        different spec is refused unless ``restart``.
+    jobs : int
+        Worker processes (loky) or LocalCluster workers (dask without ``scheduler``).
+    backend : {"loky", "dask", "serial"}
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://127.0.0.1:8786``); dask only.
+    chunk_size : int, optional
+        Cases per task; default: about ``TARGET_TASK_S`` of work, at least 4 tasks per worker.
+    restart : bool
+        Delete the directory's earlier results (of this or another spec) first.
+    progress : bool
+        Show a tqdm progress bar (rate, ETA) on stderr.
+    flush_seconds : float
+        Longest time (s) completed rows wait in memory before a part file is written;
+        0 writes one part per completed task.
+    compact : bool
+        When the sweep is complete (and at most ``COMPACT_MAX_ROWS`` cases), merge the
+        parts into one ``results.parquet`` in case order.
+
+    Returns
+    -------
+    RunSummary
+
+    Raises
+    ------
+    SpecError
+        The spec is invalid (nothing ran).
+    SweepError
+        The directory is in use or holds another sweep, or the backend is unavailable.
+    KeyboardInterrupt
+        After saving every completed row; rerun to resume.
+    """
+    from tqdm.auto import tqdm
+
+    spec = spec if isinstance(spec, Spec) else load_spec(spec)
+    if backend not in BACKENDS:
+        raise SweepError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise SweepError(f"jobs must be a positive integer (got {jobs!r})")
+    if scheduler and backend != "dask":
+        raise SweepError("--scheduler needs --backend dask")
+    if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1):
+        raise SweepError(f"chunk_size must be a positive integer (got {chunk_size!r})")
+    t_start = time.perf_counter()
+    fault_exit = _fault_cases()
+    store = ResultsDir(out_dir)
+    schema = build_schema(spec)
+    info = provenance(spec)
+    schema = schema.with_metadata({META_KEY: json.dumps(info).encode()})
+    store.open(spec, schema, info, restart=restart)
+    summary = RunSummary(store.path, spec.n_cases, 0, 0, jobs=jobs, backend=backend)
+    pool = None
+    try:
+        done = store.done_ids()
+        summary.n_done_before = len(done & _all_ids(spec)) if done else 0
+        n_todo = spec.n_cases - summary.n_done_before
+        if n_todo > 0:
+            pool = _backend(backend, jobs, scheduler)
+            summary.jobs = pool.workers
+            summary.chunk_size = chunk_size or auto_chunk_size(spec, n_todo, pool.workers)
+            bar = tqdm(total=spec.n_cases, initial=summary.n_done_before, unit="case", desc=spec.name,
+                       disable=not progress, dynamic_ncols=True, smoothing=0.05)
+            try:
+                _drive(spec, store, schema, pool, done, summary, bar, fault_exit, flush_seconds)
+            finally:
+                bar.close()
+        summary.counts = _status_counts(store)
+        if compact and summary.complete and spec.n_cases <= COMPACT_MAX_ROWS:
+            store.compact(schema)
+    except BaseException:
+        if pool is not None:
+            pool.close(interrupted=True)
+            pool = None
+        raise
+    finally:
+        if pool is not None:
+            pool.close()
+        store.close()
+        summary.wall_time_s = time.perf_counter() - t_start
+    return summary
+
+
+def _all_ids(spec: Spec) -> set[str]:
+    return {c.case_id for c in spec.cases()}
+
+
+def _status_counts(store: ResultsDir) -> dict:
+    import pyarrow.parquet as pq
+
+    seen, counts = set(), collections.Counter()
+    for f in store.result_files():
+        t = pq.read_table(f, columns=["case_id", "status"])
+        for cid, status in zip(t.column(0).to_pylist(), t.column(1).to_pylist()):
+            if cid not in seen:
+                seen.add(cid)
+                counts[status] += 1
+    return dict(counts)
+
+
+def _drive(spec, store, schema, pool, done, summary, bar, fault_exit, flush_seconds):
+    """The scheduling loop (see the module docstring for the retry ladder)."""
+    todo = (c for c in spec.cases() if c.case_id not in done)
+    exhausted = False
+    retry = collections.deque()    # level 1: single cases from a task whose worker died
+    isolate = collections.deque()  # level 2: single cases to run with nothing else in flight
+    in_flight: dict = {}
+    buffer: list[dict] = []
+    counts = collections.Counter()
+    seq = 0
+    run_token = time.strftime("%Y%m%dT%H%M%S") + f"-{os.getpid()}"
+    last_flush = time.monotonic()
+
+    def submit(cases, level):
+        chunk = Chunk(tuple((c.index, c.case_id, c.inputs) for c in cases), fault_exit)
+        in_flight[pool.submit(chunk)] = (cases, level)
+
+    def flush():
+        nonlocal seq, last_flush, buffer
+        if buffer:
+            store.write(buffer, schema, f"part-{run_token}-{seq:05d}.parquet")
+            seq += 1
+            buffer = []
+        last_flush = time.monotonic()
+
+    try:
+        while True:
+            exclusive = any(level == 2 for _, level in in_flight.values())
+            while not exclusive and len(in_flight) < pool.max_in_flight:
+                if retry:
+                    submit([retry.popleft()], 1)
+                elif not exhausted:
+                    chunk = [c for _, c in zip(range(summary.chunk_size), todo)]
+                    if chunk:
+                        submit(chunk, 0)
+                    else:
+                        exhausted = True
+                elif isolate and not in_flight:
+                    submit([isolate.popleft()], 2)
+                    exclusive = True
+                else:
+                    break
+            if not in_flight:
+                break
+            for fut in pool.wait(list(in_flight), timeout=1.0):
+                cases, level = in_flight.pop(fut)
+                try:
+                    rows = pool.result(fut)
+                except _WorkerDied as exc:
+                    summary.tasks_lost += 1
+                    pool.recover()
+                    if level == 2:
+                        c = cases[0]
+                        rows = [failed_row(c.index, c.case_id, c.inputs, "worker_died",
+                                           f"the worker process died running this case alone ({exc})")]
+                    else:
+                        (retry if level == 0 else isolate).extend(cases)
+                        log.warning("a worker died; %d case(s) will be retried one by one", len(cases))
+                        rows = []
+                except Exception as exc:  # infrastructure failure: keep the cases as error rows
+                    msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
+                    rows = [failed_row(c.index, c.case_id, c.inputs, "error", msg) for c in cases]
+                buffer.extend(rows)
+                summary.n_run += len(rows)
+                counts.update(r["status"] for r in rows)
+                bar.update(len(rows))
+                if rows:
+                    bar.set_postfix_str(" ".join(f"{s}={n}" for s, n in counts.most_common()), refresh=False)
+            if buffer and (time.monotonic() - last_flush >= flush_seconds):
+                flush()
+    finally:
+        flush()  # on success, Ctrl-C or error alike: every finished row is kept
+
+
+# ---------------------------------------------------------------------- estimate
+@dataclass
+class Estimate:
+    """A run-time estimate: ``seconds`` for ``n_cases`` cases on ``jobs`` workers."""
+
+    n_cases: int
+    n_steps: int
+    steps_per_s: float
+    jobs: int
+    seconds: float
+    source: str  # "calibrated on case 0" or "documented figure"
+
+
+def estimate(spec: Spec | str | os.PathLike, jobs: int = 1, *, calibrate: bool = True) -> Estimate:
+    """Estimate the run time of a sweep from a short timed run of case 0.
+
+    The calibration simulates case 0 for up to 1000 steps after a warm-up (so Numba's
+    compile or cache load is not counted); without it, :data:`STEPS_PER_S` is used.
+    The estimate assumes every case runs at case 0's rate and ``jobs`` workers stay busy.
+    """
+    from ..simulate import simulate
+
+    spec = spec if isinstance(spec, Spec) else load_spec(spec)
+    rate, source = STEPS_PER_S, f"documented {STEPS_PER_S:.0f} steps/s per worker"
+    if calibrate:
+        design, gait, sim, _ = build_objects(spec.case(0).inputs)
+        n = max(1, min(1000, round(sim["duration"] / sim["dt"])))
+        simulate(design, gait, **{**sim, "duration": 3 * sim["dt"]})
+        t0 = time.perf_counter()
+        result = simulate(design, gait, **{**sim, "duration": n * sim["dt"]})
+        elapsed = time.perf_counter() - t0
+        if result.ok and elapsed > 0:
+            rate, source = n / elapsed, f"calibrated: {n} steps of case 0"
+    seconds = spec.n_steps / rate / jobs
+    return Estimate(spec.n_cases, spec.n_steps, rate, jobs, seconds, source)

@@ -1,0 +1,379 @@
+"""Sweep specs: a TOML file -> a validated, ordered list of cases with stable ids.
+
+A spec has three parts (``sweeps/quickstart.toml`` is a commented example)::
+
+    [sweep]                      # optional: name and description
+    name = "quickstart"
+
+    [base]                       # the configuration every case starts from
+    taper = "1.25/0.75"          # any parameter of eelsweep.sweep.params.PARAMETERS
+    gait = "paper"
+    duration = 12.0
+    dt = 2e-3
+    [base.metrics]               # options of eelsweep.metrics.steady_metrics
+    min_time_s = 4.0
+
+    [[axes]]                     # each axis varies some parameters; axes multiply
+    param = "c_o"
+    values = [0.0, 0.5]
+
+Resolution of one case, in order: parameter defaults; the gait preset (``gait``) and the
+taper preset (``taper``) fill the fields they define; fields set explicitly (in
+``[base]`` or by an axis) override presets; per-actuator names (``A_2``, ``O_3``,
+``e_4``) override single entries of the lists. A parameter may be set by ``[base]`` and
+at most one axis (the axis wins).
+
+Everything is checked before anything runs: unknown names (with the nearest valid one),
+types, ranges, empty axes, duplicate cases; the real ``Design`` and ``Gait`` of case 0
+are built so their own checks fire too. Errors are :class:`SpecError` with a one-line
+message naming the field.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import tomllib
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+from ..design import TAPER_PRESETS, DesignError
+from ..gait import GAIT_PRESETS, SCHEDULE_PRESETS, Gait, GaitError
+from ..simulate import Damping, SimulationError
+from .grid import MAX_CASES, Axis, expand, grid_size, parse_axis
+from .params import (
+    DEFAULT_AMPLITUDE_SCALE_NM,
+    PARAMETERS,
+    Param,
+    SpecError,
+    actuator_param,
+    check_value,
+    lookup,
+    suggest,
+    unknown_param,
+)
+
+__all__ = ["Spec", "Case", "Column", "SpecError", "load_spec", "parse_spec", "case_id"]
+
+_TOP_KEYS = ("sweep", "base", "axes")
+_SWEEP_KEYS = ("name", "description")
+_GAIT_FIELDS = ("frequency_hz", "phase_step_rad", "c_a", "c_omega", "c_o", "direction")
+_SCHEDULED = ("c_a", "c_omega", "c_o", "direction")  # fields a schedule's segments set
+_CASE_ID_VERSION = "eelsweep-case-1"
+
+
+@dataclass(frozen=True)
+class Column:
+    """An input column of the results table: name, Param kind, unit and description."""
+
+    name: str
+    kind: str
+    unit: str
+    doc: str
+
+
+@dataclass(frozen=True)
+class Case:
+    """One grid point: its position, stable id and resolved inputs (column -> value)."""
+
+    index: int
+    case_id: str
+    inputs: dict
+
+
+def case_id(inputs: dict) -> str:
+    """Stable 16-hex-digit id of a case: a SHA-256 of its canonical resolved inputs.
+
+    Floats enter through ``repr`` (exact round trip), so the id changes with any input
+    and never with the process, platform or number of workers.
+    """
+    text = json.dumps(inputs, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(f"{_CASE_ID_VERSION}:{text}".encode()).hexdigest()[:16]
+
+
+def _taper_label(h: float, t: float) -> str:
+    for label, (ph, pt) in TAPER_PRESETS.items():
+        if math.isclose(h, ph, rel_tol=0, abs_tol=1e-12) and math.isclose(t, pt, rel_tol=0, abs_tol=1e-12):
+            return label
+    return f"{h:g}/{t:g}"
+
+
+def _gait_base(preset: str) -> dict:
+    """Every Gait field for ``preset``: the dataclass defaults overlaid with the preset."""
+    base = {f.name: f.default for f in fields(Gait)}
+    base.update(GAIT_PRESETS[preset])
+    return base
+
+
+def _segments_json(segments) -> str:
+    return json.dumps([dict(s) for s in segments], separators=(",", ":"))
+
+
+class _Resolver:
+    """Turns explicit assignments into the canonical input row of a case."""
+
+    def __init__(self, columns: list[Column], n_act: int):
+        self.columns = columns
+        self.n_act = n_act
+
+    def __call__(self, explicit: dict, where: str) -> dict:
+        def get(name):
+            return explicit[name] if name in explicit else PARAMETERS[name].default
+
+        row = {}
+        # ---------------------------------------------------------------- design
+        th, tt = TAPER_PRESETS[explicit["taper"]] if "taper" in explicit else (None, None)
+        head = explicit.get("head_ratio", th if th is not None else get("head_ratio"))
+        tail = explicit.get("tail_ratio", tt if tt is not None else get("tail_ratio"))
+        row["taper"] = _taper_label(head, tail)
+        row["head_ratio"], row["tail_ratio"] = float(head), float(tail)
+        for name in ("n_elements", "n_actuators", "length_m", "radius_m", "density_kg_m3", "youngs_modulus_pa",
+                     "actuator_layout"):
+            row[name] = get(name)
+        n_el, n = row["n_elements"], row["n_actuators"]
+        # ------------------------------------------------------------------ gait
+        preset = get("gait")
+        gait = _gait_base(preset)
+        row["gait"] = preset
+        scheduled = "schedule" in explicit or "segments" in explicit
+        if scheduled:
+            if "schedule" in explicit and "segments" in explicit:
+                raise SpecError(f"{where}: set schedule (a preset) or segments (inline), not both")
+            clash = [f for f in _SCHEDULED if f in explicit]
+            if clash:
+                raise SpecError(f"{where}: {clash[0]} has no effect with a schedule (its segments set "
+                                f"{', '.join(_SCHEDULED)}); remove {clash[0]} or the schedule")
+        for name in _GAIT_FIELDS:
+            row[name] = None if scheduled and name in _SCHEDULED else explicit.get(name, gait[name])
+        scale = get("amplitude_scale_nm")
+        row["amplitude_scale_nm"] = scale
+        if "amplitudes_nm" in explicit:
+            ratios = [a / scale for a in explicit["amplitudes_nm"]]
+        else:
+            ratios = [a / DEFAULT_AMPLITUDE_SCALE_NM for a in gait["amplitudes_nm"]]
+        offsets = list(explicit.get("offsets_nm", gait["offsets_nm"]))
+        func = list(explicit.get("functionality", [1.0] * n))
+        for label, vec, source in (("amplitudes", ratios, "amplitudes_nm"), ("offsets", offsets, "offsets_nm"),
+                                   ("functionality values", func, "functionality")):
+            if len(vec) != n:
+                origin = source if source in explicit else f"gait preset {preset!r}"
+                raise SpecError(f"{where}: {origin} gives {len(vec)} {label} but n_actuators = {n}; "
+                                f"give {source} with {n} values")
+        vectors = {"A": ratios, "O": offsets, "e": func}
+        for name, value in explicit.items():
+            act = actuator_param(name)
+            if act:
+                letter, j = act
+                if j > n:
+                    raise SpecError(f"{where}: {name} names actuator {j} but the design has n_actuators = {n}")
+                vectors[letter][j - 1] = value
+        for letter in "AOe":
+            for j in range(1, self.n_act + 1):
+                row[f"{letter}_{j}"] = float(vectors[letter][j - 1]) if j <= n else None
+        # ------------------------------------------------------------ simulation
+        model = get("model")
+        row["model"] = model
+        kind = get("damping")
+        row["damping"] = Damping.default(model).kind if kind == "default" else kind
+        for name in ("damping_zeta", "integrator", "rho_inf", "fluid", "drag_coefficient", "fluid_density_kg_m3",
+                     "duration", "dt", "record_every"):
+            row[name] = get(name)
+        if row["dt"] >= row["duration"]:
+            raise SpecError(f"{where}: dt ({row['dt']:g} s) must be smaller than duration ({row['duration']:g} s)")
+        # ----------------------------------------------------- optional columns
+        for col in self.columns:
+            if col.name in row:
+                continue
+            if col.name == "schedule":
+                row["schedule"] = explicit.get("schedule", "custom" if "segments" in explicit else "")
+            elif col.name == "segments":
+                if "schedule" in explicit:
+                    segs = [tuple((k, getattr(s, k)) for k in ("duration_s", "c_a", "c_omega", "c_o", "direction", "label"))
+                            for s in SCHEDULE_PRESETS[explicit["schedule"]]]
+                    row["segments"] = _segments_json(segs)
+                else:
+                    row["segments"] = _segments_json(explicit["segments"]) if "segments" in explicit else ""
+            elif col.name.startswith("element_"):
+                value = explicit.get(col.name)
+                if value is not None and len(value) != n_el:
+                    raise SpecError(f"{where}: {col.name} has {len(value)} values; n_elements = {n_el} needs one per element")
+                row[col.name] = list(value) if value is not None else None
+            else:  # metrics.* option
+                row[col.name] = get(col.name)
+        return {c.name: row[c.name] for c in self.columns}
+
+
+def _input_columns(used: set[str], n_act: int) -> list[Column]:
+    def col(name):
+        p: Param = PARAMETERS[name]
+        return Column(name, p.kind, p.unit, p.doc)
+
+    names = ["taper", "head_ratio", "tail_ratio", "n_elements", "n_actuators", "length_m", "radius_m",
+             "density_kg_m3", "youngs_modulus_pa", "actuator_layout"]
+    names += [n for n in PARAMETERS if n.startswith("element_") and n in used]
+    names += ["gait"] + (["schedule"] if used & {"schedule", "segments"} else []) + list(_GAIT_FIELDS)
+    out = [col(n) for n in names]
+    out.append(col("amplitude_scale_nm"))
+    for letter in "AOe":
+        for j in range(1, n_act + 1):
+            p = lookup(f"{letter}_{j}")
+            out.append(Column(p.name, p.kind, p.unit, p.doc))
+    out += [col(n) for n in ("model", "damping", "damping_zeta", "integrator", "rho_inf", "fluid", "drag_coefficient",
+                             "fluid_density_kg_m3", "duration", "dt", "record_every")]
+    for name, p in PARAMETERS.items():
+        if p.group == "metrics" and (p.default is not None or name in used):
+            out.append(col(name))
+    if used & {"schedule", "segments"}:
+        out.append(Column("segments", "segments", "", "schedule segments as JSON (duration_s, c_a, c_omega, c_o, direction, label)"))
+    return out
+
+
+def _parse_base(base, where="base") -> dict:
+    if not isinstance(base, dict):
+        raise SpecError(f"{where}: must be a table ([base])")
+    out = {}
+    for key, value in base.items():
+        if key == "metrics":
+            if not isinstance(value, dict):
+                raise SpecError(f"{where}.metrics: must be a table ([base.metrics])")
+            for mkey, mvalue in value.items():
+                name = f"metrics.{mkey}"
+                if lookup(name) is None:
+                    options = [n.split(".", 1)[1] for n in PARAMETERS if n.startswith("metrics.")]
+                    raise SpecError(f"{where}.metrics: unknown metric option {mkey!r}{suggest(mkey, options)}")
+                out[name] = check_value(name, mvalue, f"{where}.metrics.{mkey}")
+            continue
+        if lookup(key) is None:
+            raise unknown_param(key, where)
+        out[key] = check_value(key, value, f"{where}.{key}")
+    return out
+
+
+@dataclass
+class Spec:
+    """A validated sweep: base values, axes, input columns and the grid's fingerprint.
+
+    Build one with :func:`load_spec` (a file) or :func:`parse_spec` (TOML text).
+    ``cases()`` yields every :class:`Case` in grid order (last axis fastest).
+    """
+
+    text: str
+    source: str
+    name: str
+    description: str
+    base: dict
+    axes: list[Axis]
+    columns: list[Column]
+    n_cases: int
+    hash: str
+    n_steps: int  # total time steps of the whole grid (for run-time estimates)
+
+    def _resolver(self) -> _Resolver:
+        n_act = sum(1 for c in self.columns if c.name.startswith("A_"))
+        return _Resolver(self.columns, n_act)
+
+    def cases(self, start: int = 0):
+        """Every case from index ``start`` on, in grid order."""
+        resolve = self._resolver()
+        for i, assignment in enumerate(expand(self.axes)):
+            if i < start:
+                continue
+            inputs = resolve({**self.base, **assignment}, f"case {i}")
+            yield Case(i, case_id(inputs), inputs)
+
+    def case(self, index: int) -> Case:
+        """Case ``index`` without expanding the grid before it."""
+        if not 0 <= index < self.n_cases:
+            raise IndexError(f"case index {index} outside [0, {self.n_cases})")
+        assignment, rest = {}, index
+        for axis in reversed(self.axes):
+            rest, k = divmod(rest, len(axis))
+            assignment = {**axis.assignments[k], **assignment}
+        inputs = self._resolver()({**self.base, **assignment}, f"case {index}")
+        return Case(index, case_id(inputs), inputs)
+
+
+def parse_spec(text: str, source: str = "<string>") -> Spec:
+    """Parse and validate a spec from TOML text (see the module docstring).
+
+    Raises
+    ------
+    SpecError
+        For any invalid field; the message is one line naming it.
+    """
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{source}: not valid TOML: {exc}") from None
+    for key in doc:
+        if key not in _TOP_KEYS:
+            raise SpecError(f"unknown top-level table {key!r}{suggest(key, _TOP_KEYS)} (a spec has [sweep], [base], [[axes]])")
+    meta = doc.get("sweep", {})
+    if not isinstance(meta, dict):
+        raise SpecError("sweep: must be a table ([sweep])")
+    for key, value in meta.items():
+        if key not in _SWEEP_KEYS:
+            raise SpecError(f"sweep: unknown key {key!r}{suggest(key, _SWEEP_KEYS)}")
+        if not isinstance(value, str):
+            raise SpecError(f"sweep.{key}: must be a string (got {value!r})")
+    name = meta.get("name") or (Path(source).stem if source != "<string>" else "sweep")
+    base = _parse_base(doc.get("base", {}))
+    raw_axes = doc.get("axes", [])
+    if not isinstance(raw_axes, list):
+        raise SpecError("axes: write each axis as an [[axes]] table")
+    axes = [parse_axis(a, f"axes[{i}]") for i, a in enumerate(raw_axes)]
+    owner: dict[str, int] = {}
+    for i, axis in enumerate(axes):
+        for p in axis.params:
+            if p in owner:
+                raise SpecError(f"axes[{i}]: parameter {p!r} is already varied by axes[{owner[p]}]; "
+                                "vary it on one axis (use zip to move parameters together)")
+            owner[p] = i
+    n_cases = grid_size(axes)
+    if n_cases > MAX_CASES:
+        raise SpecError(f"axes: the grid has {n_cases} cases, more than {MAX_CASES}; check the ranges")
+    used = set(base) | set(owner)
+    n_act_values = [base.get("n_actuators", PARAMETERS["n_actuators"].default)]
+    n_act_values += [a["n_actuators"] for ax in axes for a in ax.assignments if "n_actuators" in a]
+    columns = _input_columns(used, max(n_act_values))
+    spec = Spec(text, source, name, meta.get("description", ""), base, axes, columns, n_cases, "", 0)
+    _validate_cases(spec)
+    return spec
+
+
+def _validate_cases(spec: Spec) -> None:
+    """Resolve every case (types, ranges, duplicates), fingerprint the grid, build case 0."""
+    digest = hashlib.sha256(json.dumps([(c.name, c.kind, c.unit) for c in spec.columns]).encode())
+    seen: dict[str, int] = {}
+    steps = 0
+    first = None
+    for case in spec.cases():
+        if case.case_id in seen:
+            raise SpecError(f"cases {seen[case.case_id]} and {case.index} have identical inputs: an axis repeats a "
+                            "value, or an explicit field overrides what an axis varies; remove the duplicate")
+        seen[case.case_id] = case.index
+        digest.update(case.case_id.encode())
+        steps += round(case.inputs["duration"] / case.inputs["dt"])
+        first = first or case
+    spec.hash = digest.hexdigest()[:16]
+    spec.n_steps = steps
+    from .case import build_objects  # here, not at import: case.py imports this module
+
+    try:
+        build_objects(first.inputs)
+    except (DesignError, GaitError, SimulationError) as exc:
+        raise SpecError(f"case 0: {exc}") from None
+
+
+def load_spec(path: str | os.PathLike) -> Spec:
+    """Read and validate the spec file at ``path`` (see :func:`parse_spec`)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SpecError(f"{path}: no such spec file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f"{path}: cannot read the spec ({exc})") from None
+    return parse_spec(text, str(path))
