@@ -3,10 +3,13 @@
 Exit codes: 0 the run finished ok, 1 it did not (diverged, Newton failed; the metrics
 are still printed, with the status), 2 bad options (one line on stderr, no traceback).
 
-Progress: the simulation is a single kernel call with no progress callback, and running
-it in chunks would restart the gait phase, so the progress line is a tqdm spinner showing
-the elapsed wall time while the kernel runs (on stderr, only on a terminal unless
-``--progress`` is given).
+Progress: the simulation is one kernel call with no progress callback, and running it in
+chunks of simulated time would restart the gait phase (``simulate`` takes ``q0``/``v0``
+but no start time), so the progress line is a tqdm line naming the run and its elapsed
+wall time, on stderr, on a terminal only unless ``--progress`` is given. A thread
+refreshes it four times a second, which shows while the kernel runs only if the kernel
+releases the GIL (``nogil=True``); otherwise it stands still until the run ends. The
+summary line then gives the wall time and steps per second.
 """
 
 from __future__ import annotations
@@ -16,7 +19,6 @@ import json
 import math
 import sys
 import threading
-import time
 
 import numpy as np
 

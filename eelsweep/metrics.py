@@ -62,6 +62,7 @@ __all__ = [
     "CircleFit",
     "MetricsError",
     "SteadyMetrics",
+    "Strobe",
     "METRIC_UNITS",
     "METRIC_COLUMNS",
     "DEFAULT_MIN_TIME_S",
@@ -498,7 +499,7 @@ def steady_metrics(
         return missing(f"the measured span ({seg_end - seg_start:g} s) is not longer than min_time_s ({min_time_s:g} s)")
     strobe = stroboscopic_samples(result, seg_start + min_time_s, seg_end)
     if strobe.t.size < 2:
-        return missing("fewer than 2 gait cycles after the transient")
+        return missing("less than one whole gait cycle after the transient")
     notes = [] if strobe.phase_locked else ["gait phase frozen (C_omega = 0): sampled every 1/f"]
 
     # Transient: the window starts where cycle speed and heading rate have settled.

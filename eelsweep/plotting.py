@@ -38,6 +38,8 @@ _CYCLE = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:b
 
 def _labels(result) -> list[str]:
     schedule = as_schedule(result.gait)
+    if len(schedule.segments) == 1 and not schedule.segments[0].label:
+        return [f"{schedule.segments[0].direction} swimming"]
     return [s.label or f"segment {i}" for i, s in enumerate(schedule.segments)]
 
 
@@ -195,6 +197,7 @@ def animate_run(result, path: str | Path, *, fps: int = 15, speedup: float = 2.0
     (trail,) = ax.plot([], [], color="0.3", linewidth=1.2)
     body = Polygon(body_outline(nodes[0], radius), closed=True, alpha=0.6)
     ax.add_patch(body)
+    (head,) = ax.plot([], [], "o", color="k", markersize=3)
     caption = ax.set_title("")
 
     def draw(k):
@@ -203,8 +206,9 @@ def animate_run(result, path: str | Path, *, fps: int = 15, speedup: float = 2.0
         body.set_xy(body_outline(nodes[i], radius))
         body.set_facecolor(colours[seg[i]])
         body.set_edgecolor(colours[seg[i]])
+        head.set_data([nodes[i, -1, 0]], [nodes[i, -1, 1]])
         caption.set_text(f"t = {t[i]:5.2f} s   {labels[seg[i]]}")
-        return trail, body, caption
+        return trail, body, head, caption
 
     anim = FuncAnimation(fig, draw, frames=n_frames, blit=False)
     anim.save(str(path), writer=PillowWriter(fps=fps))
