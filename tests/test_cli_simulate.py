@@ -1,29 +1,27 @@
 """``eelsweep simulate``: happy paths in-process, output formats, figures, exit codes."""
 
 import argparse
-import importlib.util
 import json
 import re
 
 import numpy as np
 import pytest
 
-from eelsweep import commands_simulate
+from eelsweep import cli, commands_simulate
 from eelsweep.metrics import METRIC_COLUMNS
 
 FAST = ["--dt", "2e-3", "--min-time", "1"]
 
 
 def parser():
+    """A parser with only this command, for looking at the parsed options."""
     p = argparse.ArgumentParser(prog="eelsweep")
     commands_simulate.register(p.add_subparsers(dest="command"))
     return p
 
 
 def main(argv):
-    """``eelsweep.cli.main`` restricted to this command (the sweep command is not needed)."""
-    args = parser().parse_args(argv)
-    return args.func(args)
+    return cli.main(argv)
 
 
 def test_table_output(capsys):
@@ -159,12 +157,3 @@ def test_unwritable_plot_path_is_a_bad_option(tmp_path, capsys):
     target = tmp_path / "missing-dir" / "x.png"
     assert main(["simulate", "--duration", "1", "--dt", "2e-3", "--min-time", "0", "--plot", str(target)]) == 2
     assert capsys.readouterr().err.startswith("eelsweep simulate: error: could not write the figure: ")
-
-
-@pytest.mark.skipif(importlib.util.find_spec("eelsweep.sweep.commands") is None,
-                    reason="eelsweep.sweep.commands (the sibling command) has not landed yet")
-def test_the_real_cli_main_runs_simulate(capsys):
-    from eelsweep.cli import main as cli_main
-
-    assert cli_main(["simulate", "--duration", "2", *FAST, "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["metrics"]["status"] == "ok"
