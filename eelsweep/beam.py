@@ -176,11 +176,12 @@ def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, band, k_scale
             geo_n = n_ax / ell
             geo_m = (m1 + m2) / (ell * ell)
             kd = k_scale + c_scale * kv_alpha
+            w = band.shape[1] - 1
             for a in range(6):
                 for b in range(a + 1):
                     btdb = ka * b0[a] * b0[b] + kb * (
                         4.0 * b1[a] * b1[b] + 2.0 * (b1[a] * b2[b] + b2[a] * b1[b]) + 4.0 * b2[a] * b2[b]
                     )
                     geo = z[a] * z[b] * geo_n + (b0[a] * z[b] + z[a] * b0[b]) * geo_m
-                    band[a - b, o + b] += kd * btdb + k_scale * geo
+                    band[o + a, w + b - a] += kd * btdb + k_scale * geo
     return energy

@@ -30,8 +30,9 @@ TAPER_PRESETS: dict[str, tuple[float, float]] = {
 }
 
 #: ``authors``: each actuator puts +tau on the theta DOF of the two tail-side nodes of its
-#: section and -tau on the two head-side nodes (the authors' code); ``end_couple``: +tau
-#: at the section's tail-end node and -tau at its head-end node.
+#: (four-element) section and -tau on the two head-side nodes (the authors' code; on
+#: other meshes at the nodes nearest 0, 1/4, 3/4 and 1 of the section's length);
+#: ``end_couple``: +tau at the section's tail-end node and -tau at its head-end node.
 ACTUATOR_LAYOUTS = ("authors", "end_couple")
 
 _PER_ELEMENT = (
@@ -272,7 +273,9 @@ class Design:
             if self.actuator_layout == "end_couple":
                 B[first, j], B[first + m, j] = 1.0, -1.0
             else:
-                half = (m + 1) // 2
-                B[first : first + half, j] = 1.0
-                B[first + m - half + 1 : first + m + 1, j] = -1.0
+                # The authors' four-element section has +tau at its nodes 0 and 1 and -tau
+                # at 3 and 4: at 0, 1/4, 3/4 and 1 of its length. Placing them at those
+                # points on any mesh keeps the actuation the same under refinement.
+                for frac, sign in ((0.0, 1.0), (0.25, 1.0), (0.75, -1.0), (1.0, -1.0)):
+                    B[first + int(round(frac * m)), j] += sign
         return B

@@ -38,6 +38,7 @@ def _drag_forces(q, v, node_c, head_c, f, band, jac_scale, with_tangent):
     a 2 x 2 block on each node's (x, y), so the bandwidth is untouched.
     """
     n_nodes = node_c.shape[0]
+    w = band.shape[1] - 1
     dissipated = 0.0
     for i in range(n_nodes):
         o = 3 * i
@@ -51,9 +52,9 @@ def _drag_forces(q, v, node_c, head_c, f, band, jac_scale, with_tangent):
         dissipated += g * vn * vn
         if with_tangent:
             k = 2.0 * jac_scale * g
-            band[0, o] += k * nx * nx
-            band[1, o] += k * nx * ny
-            band[0, o + 1] += k * ny * ny
+            band[o, w] += k * nx * nx
+            band[o + 1, w - 1] += k * nx * ny
+            band[o + 1, w] += k * ny * ny
     o = 3 * (n_nodes - 1)
     th = q[o + 2]
     ex = math.cos(th)
@@ -65,7 +66,7 @@ def _drag_forces(q, v, node_c, head_c, f, band, jac_scale, with_tangent):
     dissipated += g * vr * vr
     if with_tangent:
         k = 2.0 * jac_scale * g
-        band[0, o] += k * ex * ex
-        band[1, o] += k * ex * ey
-        band[0, o + 1] += k * ey * ey
+        band[o, w] += k * ex * ex
+        band[o + 1, w - 1] += k * ex * ey
+        band[o + 1, w] += k * ey * ey
     return dissipated

@@ -33,7 +33,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .banded import _band_cholesky, _band_cholesky_solve, _band_matvec_add
+from .banded import _band_add, _band_ldlt, _band_ldlt_solve, _band_matvec_add
 from .beam import _corotational_forces
 from .fluid import _drag_forces
 from .gait import _phase_at, _segment_at, _torques
@@ -293,25 +293,39 @@ def _record(st, rec, r, t, q, v, pose, gait, tau, power, works, mv, scratch, row
 
 
 @njit(cache=True)
+def _newmark_update(sp, d, v, a, a_new, v_new):
+    """Acceleration and velocity at the end of the step from the increment ``d``."""
+    c0 = 1.0 / (sp.beta * sp.dt * sp.dt)
+    ca = 0.5 / sp.beta - 1.0
+    for k in range(d.shape[0]):
+        a_new[k] = c0 * (d[k] - sp.dt * v[k]) - ca * a[k]
+        v_new[k] = v[k] + sp.dt * ((1.0 - sp.gamma) * a[k] + sp.gamma * a_new[k])
+
+
+@njit(cache=True)
 def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
     """Advance ``n_steps`` from state ``(q, v)`` (model coordinates; ``pose`` for linear).
+
+    Newton is *modified*: the corotational tangent is assembled and factored once per
+    step, at the predictor, and reused by the step's later iterations (the state moves
+    ~1e-5 m within a step, so convergence stays practically quadratic); the linear
+    model's tangent is constant and factored once per run. Any non-finite or runaway
+    state ends the run as diverged, an unconverged step as newton_failed.
 
     Returns ``(status code, steps completed, samples written, Newton iterations)``.
     Nothing is allocated per step: every work array is made once, here.
     """
     n = q.shape[0]
     dt = sp.dt
-    c0 = 1.0 / (sp.beta * dt * dt)
     c1 = sp.gamma / (sp.beta * dt)
-    am_ = sp.alpha_m
     af_ = sp.alpha_f
     k_scale = 1.0 - af_
     c_scale = (1.0 - af_) * c1
-    m_scale = (1.0 - am_) * c0
+    m_scale = (1.0 - sp.alpha_m) / (sp.beta * dt * dt)
     linear = st.model == MODEL_LINEAR
-    w = max(st.mass.shape[0], st.damping.shape[0], st.stiffness.shape[0]) - 1
-    band = np.zeros((w + 1, n))
-    fixed = np.zeros((w + 1, n))  # linear model: the constant part of S, factored once
+    w = max(st.mass.shape[1], st.stiffness.shape[1], st.damping.shape[1]) - 1
+    tangent = np.zeros((n, w + 1))  # S, factored in place
+    mass_factor = np.zeros((n, st.mass.shape[1]))
     a = np.zeros(n)
     d = np.zeros(n)
     dq = np.zeros(n)
@@ -331,61 +345,48 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
 
     if linear:
         _rezero_frame(st, q, v, a, pose)
-        for dd in range(st.mass.shape[0]):
-            for i in range(n - dd):
-                fixed[dd, i] += m_scale * st.mass[dd, i]
-        for dd in range(st.stiffness.shape[0]):
-            for i in range(n - dd):
-                fixed[dd, i] += k_scale * st.stiffness[dd, i]
-        for dd in range(st.damping.shape[0]):
-            for i in range(n - dd):
-                fixed[dd, i] += c_scale * st.damping[dd, i]
-        if not _band_cholesky(fixed):
+        _band_add(tangent, st.mass, m_scale)
+        _band_add(tangent, st.stiffness, k_scale)
+        _band_add(tangent, st.damping, c_scale)
+        if not _band_ldlt(tangent):
             return CODE_DIVERGED, 0, 0, 0
 
     # initial acceleration from M a0 = f_ext - f_int - f_damp
-    p_fluid = _forces(st, q, v, 0.0, gait, tau, f_int, f_damp, f_ext, band, 0.0, 0.0, False, rows)
+    p_fluid = _forces(st, q, v, 0.0, gait, tau, f_int, f_damp, f_ext, tangent, 0.0, 0.0, False, rows)
     for k in range(n):
         a[k] = f_ext[k] - f_int[k] - f_damp[k]
-    for dd in range(st.mass.shape[0]):
-        for i in range(n - dd):
-            band[dd, i] = st.mass[dd, i]
-    for dd in range(st.mass.shape[0], w + 1):
-        for i in range(n):
-            band[dd, i] = 0.0
-    if not _band_cholesky(band):
+    _band_add(mass_factor, st.mass, 1.0)
+    if not _band_ldlt(mass_factor):
         return CODE_DIVERGED, 0, 0, 0
-    _band_cholesky_solve(band, a)
+    _band_ldlt_solve(mass_factor, a)
     p_act = _actuator_power(st, tau, v)
     p_damp = _dot(f_damp, v)
     _record(st, rec, 0, 0.0, q, v, pose, gait, tau, p_act, works, mv, f_int, rows)
     n_rec = 1
     iterations = 0
-    p_fluid_old = p_fluid
 
     for step in range(n_steps):
-        t_new = (step + 1) * dt
-        t_f = t_new - af_ * dt
+        t_f = (step + 1 - af_) * dt
+        # Predictor: constant velocity. The trapezoidal rule does not damp the
+        # acceleration of stiff (overdamped) components, which alternates in sign from
+        # step to step; extrapolating with it lands farther off than ignoring it (and
+        # at 80 elements, where a0 = tau / J is huge, off by radians).
         for k in range(n):
-            d[k] = dt * v[k] + 0.5 * dt * dt * a[k]
+            d[k] = dt * v[k]
         converged = False
+        previous_step = math.inf
         for it in range(sp.max_iterations):
             iterations += 1
+            _newmark_update(sp, d, v, a, a_new, v_new)
             for k in range(n):
-                a_new[k] = c0 * (d[k] - dt * v[k]) - (0.5 / sp.beta - 1.0) * a[k]
-                v_new[k] = v[k] + dt * ((1.0 - sp.gamma) * a[k] + sp.gamma * a_new[k])
                 qf[k] = q[k] + k_scale * d[k]
                 vf[k] = k_scale * v_new[k] + af_ * v[k]
-                a_m[k] = (1.0 - am_) * a_new[k] + am_ * a[k]
-            assemble = not linear
-            if assemble:
-                for dd in range(st.mass.shape[0]):
-                    for i in range(n - dd):
-                        band[dd, i] = m_scale * st.mass[dd, i]
-                for dd in range(st.mass.shape[0], w + 1):
-                    for i in range(n):
-                        band[dd, i] = 0.0
-            p_fluid = _forces(st, qf, vf, t_f, gait, tau, f_int, f_damp, f_ext, band, k_scale, c_scale, assemble, rows)
+                a_m[k] = (1.0 - sp.alpha_m) * a_new[k] + sp.alpha_m * a[k]
+            refresh = (not linear) and it == 0
+            if refresh:
+                tangent[:] = 0.0
+                _band_add(tangent, st.mass, m_scale)
+            p_fluid_new = _forces(st, qf, vf, t_f, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, rows)
             for k in range(n):
                 res[k] = f_int[k] + f_damp[k] - f_ext[k]
             _band_matvec_add(st.mass, a_m, 1.0, res)
@@ -397,28 +398,34 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
             if r_max < sp.residual_tol:
                 converged = True
                 break
-            if linear:
-                factor = fixed
-            else:
-                if not _band_cholesky(band):
-                    break
-                factor = band
+            if refresh and not _band_ldlt(tangent):
+                break
             for k in range(n):
                 dq[k] = -res[k]
-            _band_cholesky_solve(factor, dq)
+            _band_ldlt_solve(tangent, dq)
             step_max = 0.0
             for k in range(n):
                 d[k] += dq[k]
                 step_max = max(step_max, abs(dq[k]))
+            # Stop when the error left after this correction is below tolerance; with a
+            # contraction rate r the remaining error is about r / (1 - r) |dq|
+            # (Hairer & Wanner's stopping test), so a fast-converging step needs no
+            # extra iteration just to see a tiny correction.
             if step_max < sp.step_tol:
                 converged = True
                 break
-        # the accepted state, from the final increment
+            if it > 1:  # the first correction fixes the predictor: no rate from it
+                rate = step_max / previous_step
+                if rate < 1.0 and rate / (1.0 - rate) * step_max < sp.step_tol:
+                    converged = True
+                    break
+            previous_step = step_max
+        # accept the step from the final increment
+        _newmark_update(sp, d, v, a, a_new, v_new)
         finite = True
         for k in range(n):
-            a_new[k] = c0 * (d[k] - dt * v[k]) - (0.5 / sp.beta - 1.0) * a[k]
-            v[k] = v[k] + dt * ((1.0 - sp.gamma) * a[k] + sp.gamma * a_new[k])
             a[k] = a_new[k]
+            v[k] = v_new[k]
             q[k] += d[k]
             if not (math.isfinite(q[k]) and math.isfinite(v[k]) and abs(q[k]) < sp.divergence_limit):
                 finite = False
@@ -430,14 +437,14 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
         p_act_new = _actuator_power(st, tau, vf)
         p_damp_new = _dot(f_damp, vf)
         works[0] += 0.5 * dt * (p_act + p_act_new)
-        works[1] += 0.5 * dt * (p_fluid_old + p_fluid)
+        works[1] += 0.5 * dt * (p_fluid + p_fluid_new)
         works[2] += 0.5 * dt * (p_damp + p_damp_new)
         p_act = p_act_new
         p_damp = p_damp_new
-        p_fluid_old = p_fluid
+        p_fluid = p_fluid_new
         if linear:
             _rezero_frame(st, q, v, a, pose)
         if (step + 1) % record_every == 0:
-            _record(st, rec, n_rec, t_new, q, v, pose, gait, tau, p_act, works, mv, f_int, rows)
+            _record(st, rec, n_rec, (step + 1) * dt, q, v, pose, gait, tau, p_act, works, mv, f_int, rows)
             n_rec += 1
     return CODE_OK, n_steps, n_rec, iterations

@@ -174,7 +174,7 @@ def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid |
                 "use 'kelvin_voigt' (its default) or 'none', or model='linear'"
             )
         M = corotational_mass_matrix(design)
-        stiffness = damp = np.zeros((1, n))
+        stiffness = damp = np.zeros((n, 1))  # unused: forces come element by element
     x_ref = design.reference_positions
     com_x = M[0::3].sum(axis=0)
     com_y = M[1::3].sum(axis=0)

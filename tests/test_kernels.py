@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg
 
 from eelsweep import Design
-from eelsweep.banded import _band_cholesky, _band_cholesky_solve, _band_matvec_add, from_band, to_band
+from eelsweep.banded import _band_add, _band_ldlt, _band_ldlt_solve, _band_matvec_add, from_band, to_band
 from eelsweep.beam import _corotational_forces, _wrap_angle, linear_element_stiffness
 from eelsweep.fluid import _drag_forces, drag_coefficients
 
@@ -23,26 +23,32 @@ def random_spd_band(n, w):
 
 
 @pytest.mark.parametrize("n, w", [(63, 5), (12, 11), (30, 1)])
-def test_band_cholesky_solve_matches_dense(n, w):
+def test_band_ldlt_solve_matches_dense(n, w):
     a = random_spd_band(n, w)
     band = to_band(a, w)
     np.testing.assert_array_equal(from_band(band), a)
     b = RNG.standard_normal(n)
     factor = band.copy()
-    assert _band_cholesky(factor)
-    lower = np.tril(from_band(factor))  # from_band mirrors; keep the lower factor
-    np.testing.assert_allclose(lower, scipy.linalg.cholesky(a, lower=True), atol=1e-12)
+    assert _band_ldlt(factor)
+    # the factor: unit lower L in the strict band, 1 / D on the diagonal
+    L = np.tril(from_band(factor), -1) + np.eye(n)
+    D = 1.0 / factor[:, -1]
+    np.testing.assert_allclose(L @ np.diag(D) @ L.T, a, rtol=1e-12, atol=1e-12)
+    assert np.all(L[np.triu_indices(n, 1)] == 0) and np.all(np.abs(np.tril(L, -w - 1)) == 0)
     x = b.copy()
-    _band_cholesky_solve(factor, x)
+    _band_ldlt_solve(factor, x)
     np.testing.assert_allclose(x, np.linalg.solve(a, b), rtol=1e-12, atol=1e-12)
     out = np.ones(n)
     _band_matvec_add(band, b, 2.0, out)
     np.testing.assert_allclose(out, 1.0 + 2.0 * a @ b, rtol=1e-13)
+    wide = np.zeros((n, w + 3))
+    _band_add(wide, band, 0.5)  # a narrower band adds into a wider one
+    np.testing.assert_allclose(from_band(wide), 0.5 * a)
 
 
-def test_band_cholesky_reports_indefinite():
+def test_band_ldlt_reports_indefinite():
     band = to_band(np.diag([1.0, -1.0, 2.0]), 1)
-    assert not _band_cholesky(band)
+    assert not _band_ldlt(band)
 
 
 def test_wrap_angle():
@@ -97,7 +103,7 @@ def test_corotational_forces_match_naive_and_tangent_matches_finite_differences(
     rows = np.zeros((4, 6))
 
     def fast(q, tangent=False, k_scale=1.0, c_scale=0.0, alpha=0.05):
-        f, g, band = np.zeros(n), np.zeros(n), np.zeros((6, n))
+        f, g, band = np.zeros(n), np.zeros(n), np.zeros((n, 6))
         energy = _corotational_forces(q, v, l, ea, ei, alpha, f, g, band, k_scale, c_scale, tangent, rows)
         return f, g, energy, from_band(band)
 
@@ -122,7 +128,7 @@ def test_corotational_forces_match_naive_and_tangent_matches_finite_differences(
 def test_corotational_tangent_at_rest_is_the_linear_frame_stiffness():
     l, ea, ei = 0.05, np.array([7854.0]), np.array([4.9])
     q = np.array([0.0, 0, 0, l, 0, 0])
-    band = np.zeros((6, 6))
+    band = np.zeros((6, 6))  # 6 DOF, half bandwidth 5
     _corotational_forces(q, np.zeros(6), l, ea, ei, 0.0, np.zeros(6), np.zeros(6), band, 1.0, 0.0, True, np.zeros((4, 6)))
     np.testing.assert_allclose(from_band(band), linear_element_stiffness(7854.0, 4.9, l), rtol=1e-12, atol=1e-9)
 
@@ -136,7 +142,7 @@ def test_drag_forces_match_formula_and_jacobian():
     v = RNG.standard_normal(n)
 
     def fast(v, jac_scale=0.0, tangent=False):
-        f, band = np.zeros(n), np.zeros((6, n))
+        f, band = np.zeros(n), np.zeros((n, 6))
         p = _drag_forces(q, v, node_c, head_c, f, band, jac_scale, tangent)
         return f, p, from_band(band)
 
