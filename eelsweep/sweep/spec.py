@@ -246,7 +246,7 @@ def _parse_base(base, where="base") -> dict:
                 out[name] = check_value(name, mvalue, f"{where}.metrics.{mkey}")
             continue
         if lookup(key) is None:
-            raise unknown_param(key, where)
+            raise unknown_param(key, f"{where}.{key}")
         out[key] = check_value(key, value, f"{where}.{key}")
     return out
 

@@ -1,0 +1,27 @@
+"""Shared fixtures. Keep small: each fixture here is used by several test files."""
+
+from __future__ import annotations
+
+import pytest
+
+#: A tiny, fast base configuration for sweep tests: about 1000 steps a case.
+TINY_BASE = """
+[base]
+model = "linear"
+duration = 2.0
+dt = 2e-3
+[base.metrics]
+min_time_s = 0.5
+"""
+
+
+@pytest.fixture
+def write_spec(tmp_path):
+    """``write_spec(axes_toml, base=TINY_BASE, name="spec.toml")`` -> path of a spec file."""
+
+    def write(body: str = "", base: str = TINY_BASE, name: str = "spec.toml"):
+        path = tmp_path / name
+        path.write_text(base + body, encoding="utf-8")
+        return path
+
+    return write

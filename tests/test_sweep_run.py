@@ -1,0 +1,175 @@
+"""Running sweeps: determinism across jobs, failed cases as rows, crashes, resume, the table."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+from eelsweep.sweep import SweepError, load, run_sweep
+from eelsweep.sweep.case import FAULT_ENV
+from eelsweep.sweep.commands import main as sweep_cli
+
+GRID = """
+[[axes]]
+param = "taper"
+values = ["1.50/0.50", "1.00/1.00"]
+[[axes]]
+zip.c_a = [1.0, 0.8, 0.8]
+zip.c_o = [0.0, 0.5, 0.8]
+"""
+
+
+def comparable(df: pd.DataFrame) -> pd.DataFrame:
+    """The table without its wall-time column (the only one allowed to differ)."""
+    return df.drop(columns=["wall_time_s"])
+
+
+def test_same_table_whatever_the_jobs(write_spec, tmp_path):
+    spec = write_spec(GRID)
+    one = run_sweep(spec, tmp_path / "j1", jobs=1)
+    two = run_sweep(spec, tmp_path / "j2", jobs=2, chunk_size=1)
+    serial = run_sweep(spec, tmp_path / "serial", backend="serial")
+    assert one.counts == two.counts == serial.counts == {"ok": 6}
+    a, b, c = (load(tmp_path / d) for d in ("j1", "j2", "serial"))
+    assert list(a["case_index"]) == list(range(6))
+    pd.testing.assert_frame_equal(comparable(a), comparable(b))
+    pd.testing.assert_frame_equal(comparable(a), comparable(c))
+    assert (a["speed_m_s"] > 0.05).all()  # a real swimming result, not NaN everywhere
+
+
+def test_failed_cases_are_rows_and_the_rest_completes(write_spec, tmp_path):
+    # An absurd torque scale diverges; 21 elements cannot carry 5 actuators (the Design
+    # raises inside the worker: case 0 alone is built during validation).
+    spec = write_spec('[[axes]]\ncases = [{amplitude_scale_nm = 4.0}, {amplitude_scale_nm = 1e6}, {n_elements = 21}, {c_o = 0.5}]\n')
+    summary = run_sweep(spec, tmp_path / "out", jobs=2, chunk_size=2)
+    df = load(tmp_path / "out")
+    assert list(df["status"]) == ["ok", "diverged", "error", "ok"]
+    assert summary.counts == {"ok": 2, "diverged": 1, "error": 1}
+    assert math.isnan(df.loc[1, "speed_m_s"]) and "ran away" in df.loc[1, "message"]
+    assert df.loc[2, "error"].startswith("eelsweep.design.DesignError: Design.n_elements (21) must be a multiple of Design.n_actuators (5)")
+    assert df.loc[0, "error"] == "" and df.loc[3, "speed_m_s"] > 0
+
+
+def test_a_dying_worker_does_not_lose_the_sweep(write_spec, tmp_path, monkeypatch):
+    # Fault injection: the worker that reaches case 2 calls os._exit(1), like a segfault.
+    monkeypatch.setenv(FAULT_ENV, "2")
+    spec = write_spec('[[axes]]\nparam = "c_o"\nvalues = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]\n')
+    summary = run_sweep(spec, tmp_path / "out", jobs=2, chunk_size=2)
+    df = load(tmp_path / "out")
+    assert list(df["case_index"]) == list(range(6)) and df["case_id"].is_unique
+    assert list(df["status"]) == ["ok", "ok", "worker_died", "ok", "ok", "ok"]
+    assert "died running this case alone" in df.loc[2, "error"]
+    assert summary.tasks_lost >= 3  # its chunk, then the case alone, then alone with nothing else running
+    monkeypatch.delenv(FAULT_ENV)
+    # Healthy again afterwards, and a finished sweep reruns nothing.
+    assert run_sweep(spec, tmp_path / "out", jobs=2).n_run == 0
+
+
+def test_resume_refuse_changed_spec_restart(write_spec, tmp_path):
+    spec = write_spec(GRID)
+    out = tmp_path / "out"
+    first = run_sweep(spec, out, jobs=1, compact=False, flush_seconds=0)
+    assert first.n_run == 6 and first.complete
+    parts = sorted(p.name for p in out.glob("*.parquet"))
+    again = run_sweep(spec, out, jobs=1, compact=False)
+    assert (again.n_run, again.n_done_before) == (0, 6)
+    # Remove one part: exactly its cases run again.
+    missing = pq.read_table(out / parts[0]).num_rows
+    (out / parts[0]).unlink()
+    resumed = run_sweep(spec, out, jobs=1)
+    assert resumed.n_run == missing and resumed.n_done_before == 6 - missing
+    assert [p.name for p in out.glob("*.parquet")] == ["results.parquet"]  # compacted once complete
+    changed = write_spec(GRID.replace("0.8]", "0.7]"), name="changed.toml")
+    with pytest.raises(SweepError, match=r"holds results of a different spec .*pass --restart to discard them"):
+        run_sweep(changed, out)
+    redone = run_sweep(changed, out, restart=True)
+    assert redone.n_run == 6 and list(load(out)["c_o"])[-1] == 0.7
+
+
+def test_schema_units_and_file_metadata(write_spec, tmp_path):
+    spec = write_spec(GRID)
+    run_sweep(spec, tmp_path / "out", jobs=1)
+    f = pq.ParquetFile(tmp_path / "out" / "results.parquet")
+    schema = f.schema_arrow
+    names = schema.names
+    assert names[:4] == ["case_id", "case_index", "status", "error"] and names[-1] == "wall_time_s"
+    for column in ("taper", "A_1", "O_5", "e_3", "duration", "metrics.min_time_s", "speed_m_s", "turning_radius_m"):
+        assert column in names
+    unit = {n: schema.field(n).metadata[b"unit"].decode() for n in names}
+    assert (unit["speed_m_s"], unit["turning_radius_m"], unit["duration"], unit["dt"]) == ("m/s", "m", "s", "s")
+    assert (unit["O_1"], unit["A_1"], unit["youngs_modulus_pa"], unit["frequency_hz"]) == ("N m", "1", "Pa", "Hz")
+    meta = json.loads(schema.metadata[b"eelsweep"])
+    assert meta["spec_text"] == spec.read_text() and len(meta["spec_hash"]) == 16
+    assert set(meta["versions"]) == {"eelsweep", "numpy", "numba", "scipy", "pandas", "pyarrow"}
+    assert isinstance(meta["git_revision"], str) and meta["n_cases"] == 6
+
+
+def test_load_and_pandas_read_the_directory(write_spec, tmp_path):
+    spec = write_spec(GRID)
+    out = tmp_path / "out"
+    run_sweep(spec, out, jobs=2, chunk_size=1, compact=False, flush_seconds=0)
+    assert len(list(out.glob("part-*.parquet"))) >= 2
+    # Debris that pyarrow's discovery must skip: an unfinished temp part, the manifest dir.
+    (out / ".part-unfinished.parquet.tmp").write_bytes(b"not parquet")
+    assert (out / "_eelsweep" / "manifest.json").exists() and (out / "_eelsweep" / "spec.toml").exists()
+    raw = pd.read_parquet(out)
+    assert len(raw) == 6 and raw["case_id"].is_unique
+    df = load(out)
+    assert list(df["case_index"]) == list(range(6))
+    assert set(df["case_id"]) == set(raw["case_id"])
+    assert df.attrs["units"]["speed_m_s"] == "m/s" and df.attrs["n_cases"] == 6
+    assert "taper" in df.attrs["inputs"] and "speed_m_s" not in df.attrs["inputs"]
+    assert df.attrs["eelsweep"]["spec_name"] == "spec"
+    with pytest.raises(SweepError, match="no results"):
+        load(tmp_path / "nothing")
+
+
+def test_cli_run_show_plan(write_spec, tmp_path, capsys):
+    spec = write_spec(GRID)
+    out = tmp_path / "out"
+    assert sweep_cli(["plan", str(spec), "--jobs", "2"]) == 0
+    text = capsys.readouterr().out
+    assert "spec: 6 case(s) = taper (2) x zip(c_a, c_o) (3)" in text and "estimated run time on 2 job(s)" in text
+    assert sweep_cli(["run", str(spec), "--out", str(out), "--no-progress"]) == 0
+    assert "6/6 cases (6 ok); ran 6, 0 already done" in capsys.readouterr().out
+    assert sweep_cli(["show", str(out), "--by", "speed_m_s", "--top", "2"]) == 0
+    text = capsys.readouterr().out
+    assert "  ok             6" in text and "highest speed_m_s (m/s):" in text
+    best = load(out).sort_values("speed_m_s", ascending=False).iloc[0]
+    assert text.splitlines()[-2].split()[0] == str(best["case_index"])
+    assert sweep_cli(["show", str(out), "--by", "sped_m_s"]) == 2
+    assert "did you mean 'speed_m_s'?" in capsys.readouterr().err
+
+
+def test_kill_minus_9_then_resume_holds_every_case_once(write_spec, tmp_path):
+    # Long enough cases that the kill lands mid-sweep; one part file per finished case.
+    spec = write_spec('[[axes]]\nparam = "c_o"\nstart = 0.0\nstop = 0.9\nstep = 0.1\n',
+                      base='[base]\nmodel = "linear"\nduration = 6.0\ndt = 1e-3\n')
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "eelsweep.sweep.commands", "run", str(spec), "--out", str(out),
+           "--jobs", "1", "--chunk-size", "1", "--flush-seconds", "0", "--no-progress"]
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    while not list(out.glob("part-*.parquet")) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)  # the run and its workers, as kill -9 would
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL, proc.stderr.read().decode()
+    before = pd.read_parquet(out)
+    assert 1 <= len(before) < 10, "the kill should land mid-sweep"
+    summary = run_sweep(spec, out, jobs=2)
+    assert summary.n_done_before == len(before) and summary.n_run == 10 - len(before)
+    df = load(out)
+    assert list(df["case_index"]) == list(range(10)) and df["case_id"].is_unique
+    assert (df["status"] == "ok").all()
+    raw = pd.read_parquet(out)
+    assert len(raw) == 10 and raw["case_id"].is_unique

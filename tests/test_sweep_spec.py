@@ -1,0 +1,172 @@
+"""Sweep specs: validation messages, grid expansion order, case ids."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from eelsweep.sweep import SpecError, load_spec, parse_spec
+from eelsweep.sweep.commands import main as sweep_cli
+
+BASE = """
+[base]
+model = "linear"
+duration = 2.0
+dt = 2e-3
+"""
+
+
+def parse(body: str, base: str = BASE):
+    return parse_spec(base + body)
+
+
+# --------------------------------------------------------------------- validation
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        # unknown names, with the nearest valid one
+        ("[base.x]\n", r"base\.x: unknown parameter 'x'"),
+        ('[[axes]]\nparam = "frequncy_hz"\nvalues = [1.0]\n',
+         r"axes\[0\]\.param: unknown parameter 'frequncy_hz'; did you mean 'frequency_hz'\?"),
+        ('[[axes]]\nparam = "c_o"\nvalue = [0.0]\n', r"axes\[0\]: unknown axis key 'value'; did you mean 'values'\?"),
+        ('[axis]\nparam = "c_o"\n', r"unknown top-level table 'axis'; did you mean 'axes'\?"),
+        ('[[axes]]\nparam = "c_o"\nstart = 0\nstop = 1\nsteps = 0.5\n', r"unknown axis key 'steps'; did you mean 'step'\?"),
+        ('[[axes]]\nparam = "gait"\nvalues = ["papr"]\n',
+         r"axes\[0\]\.values\[0\]: gait 'papr' is not one of .*; did you mean 'paper'\?"),
+        ('[[axes]]\nparam = "taper"\nvalues = ["1.25/0.7"]\n', r"taper '1.25/0.7' is not one of .*did you mean '1.25/0.75'\?"),
+        # wrong types
+        ('[[axes]]\nparam = "dt"\nvalues = ["1e-3"]\n', r"axes\[0\]\.values\[0\]: dt must be a number \(got a string '1e-3'\)"),
+        ('[[axes]]\nparam = "n_elements"\nvalues = [20.5]\n', r"n_elements must be an integer \(got 20\.5\)"),
+        ('[[axes]]\nparam = "fluid"\nvalues = [1]\n', r"fluid must be true or false \(got an integer 1\)"),
+        ('[[axes]]\nparam = "c_o"\nvalues = 0.5\n', r"axes\[0\]\.values: values must be a list \(got float 0\.5\)"),
+        # empty axes
+        ('[[axes]]\nparam = "c_o"\nvalues = []\n', r"axes\[0\]\.values \(c_o\): empty axis; give at least one value"),
+        ('[[axes]]\nparam = "c_o"\nstart = 1.0\nstop = 0.0\nstep = 0.5\n', r"axes\[0\] \(c_o\): empty axis: no value from start=1\.0"),
+        ('[[axes]]\nparam = "c_o"\nstart = 0.0\nstop = 1.0\nnum = 0\n', r"axes\[0\] \(c_o\): empty axis: num = 0"),
+        ('[[axes]]\nparam = "c_o"\n', r"axes\[0\] \(c_o\): empty axis; give values"),
+        # values out of range
+        ('[[axes]]\nparam = "e_2"\nvalues = [0.5, 1.5]\n', r"axes\[0\]\.values\[1\]: e_2 must lie in \[0, 1\] \(got 1\.5\)"),
+        ('[[axes]]\nparam = "A_1"\nvalues = [6.0]\n', r"A_1 must lie in \[0, 5\] \(got 6\.0\)"),
+        ('[[axes]]\nparam = "functionality"\nvalues = [[1, 1, 2, 1, 1]]\n', r"values\[0\]\[2\]: functionality must lie in \[0, 1\]"),
+        ('[[axes]]\nparam = "A_6"\nvalues = [1.0]\n', r"case 0: A_6 names actuator 6 but the design has n_actuators = 5"),
+        # structure
+        ('[[axes]]\nparam = "c_o"\nvalues = [0.0]\n[[axes]]\nparam = "c_o"\nvalues = [0.5]\n',
+         r"axes\[1\]: parameter 'c_o' is already varied by axes\[0\]"),
+        ('[[axes]]\nzip.c_a = [1.0, 0.8]\nzip.c_o = [0.0]\n', r"axes\[0\]\.zip: every member needs the same number of values \(c_a has 2, c_o has 1\)"),
+        ('[[axes]]\nparam = "c_o"\nvalues = [0.5, 0.5]\n', r"cases 0 and 1 have identical inputs"),
+        ('[[axes]]\nparam = "c_o"\nvalues = [0.5]\nzip.c_a = [1.0]\n', r"axes\[0\]: an axis needs exactly one of param, zip, cases, union \(got param, zip\)"),
+        ('[[axes]]\nparam = "schedule"\nvalues = ["demo1"]\n[[axes]]\nparam = "c_o"\nvalues = [0.1]\n',
+         r"case 0: c_o has no effect with a schedule"),
+        # the real objects of case 0 are built, so their own checks fire before any run
+        ('[[axes]]\nparam = "n_elements"\nvalues = [21]\n', r"case 0: Design\.n_elements \(21\) must be a multiple of Design\.n_actuators"),
+    ],
+)
+def test_invalid_axes_name_the_field(body, message):
+    with pytest.raises(SpecError, match=message):
+        parse(body)
+
+
+@pytest.mark.parametrize(
+    "base, message",
+    [
+        ("[base]\nduration = -1.0\n", r"base\.duration: duration must be > 0 \(got -1\.0\)"),
+        ("[base]\nfrequncy_hz = 1.0\n", r"base\.frequncy_hz: unknown parameter 'frequncy_hz'; did you mean 'frequency_hz'\?"),
+        ('[base]\ndt = "1e-3"\n', r"base\.dt: dt must be a number \(got a string '1e-3'\)"),
+        ("[base]\ne_3 = 2.0\n", r"base\.e_3: e_3 must lie in \[0, 1\] \(got 2\.0\)"),
+        ("[base]\nduration = 1.0\ndt = 2.0\n", r"case 0: dt \(2 s\) must be smaller than duration \(1 s\)"),
+        ("[base]\n[base.metrics]\nmin_time = 1.0\n", r"base\.metrics: unknown metric option 'min_time'; did you mean 'min_time_s'\?"),
+        ("[base]\nn_actuators = 4\n", r"case 0: gait preset 'paper' gives 5 amplitudes but n_actuators = 4"),
+        ("[base\n", r"not valid TOML"),
+    ],
+)
+def test_invalid_base_names_the_field(base, message):
+    with pytest.raises(SpecError, match=message):
+        parse_spec(base)
+
+
+def test_cli_reports_a_bad_spec_in_one_line_with_exit_code_2(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text(BASE + '[[axes]]\nparam = "e_1"\nvalues = [1.2]\n')
+    for command in (["plan", str(path)], ["run", str(path), "--out", str(tmp_path / "out")]):
+        assert sweep_cli(command) == 2
+        err = capsys.readouterr().err
+        assert err.strip().splitlines() == ["eelsweep: error: axes[0].values[0]: e_1 must lie in [0, 1] (got 1.2)"]
+    assert not (tmp_path / "out").exists()  # nothing ran
+    assert sweep_cli(["plan", str(tmp_path / "missing.toml")]) == 2
+    assert "no such spec file" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ grid expansion
+def test_product_order_last_axis_fastest():
+    spec = parse('[[axes]]\nparam = "taper"\nvalues = ["1.50/0.50", "1.00/1.00"]\n'
+                 '[[axes]]\nparam = "c_o"\nvalues = [0.0, 0.25, 0.5]\n')
+    got = [(c.index, c.inputs["taper"], c.inputs["c_o"]) for c in spec.cases()]
+    assert got == [(0, "1.50/0.50", 0.0), (1, "1.50/0.50", 0.25), (2, "1.50/0.50", 0.5),
+                   (3, "1.00/1.00", 0.0), (4, "1.00/1.00", 0.25), (5, "1.00/1.00", 0.5)]
+    assert spec.n_cases == 6
+    # The taper preset sets the head and tail ratios it names.
+    assert [(c.inputs["head_ratio"], c.inputs["tail_ratio"]) for c in spec.cases()][::3] == [(1.5, 0.5), (1.0, 1.0)]
+    # Random access agrees with the expansion.
+    assert [spec.case(i) for i in range(6)] == list(spec.cases())
+
+
+def test_ranges_zip_cases_union_and_presets():
+    spec = parse('[[axes]]\nparam = "c_o"\nstart = 0.1\nstop = 0.3\nstep = 0.1\n')
+    assert [c.inputs["c_o"] for c in spec.cases()] == [0.1, 0.2, 0.3]  # stop included, no 0.30000000000000004
+    spec = parse('[[axes]]\nparam = "youngs_modulus_pa"\nstart = 1e5\nstop = 1e7\nnum = 3\nlog = true\n')
+    assert [c.inputs["youngs_modulus_pa"] for c in spec.cases()] == [1e5, 1e6, 1e7]
+    spec = parse('[[axes]]\nparam = "record_every"\nstart = 5\nstop = 15\nstep = 5\n')
+    assert [c.inputs["record_every"] for c in spec.cases()] == [5, 10, 15]
+    spec = parse('[[axes]]\nzip.c_a = [1.0, 0.8]\nzip.c_o = {start = 0.0, stop = 0.5, num = 2}\n')
+    assert [(c.inputs["c_a"], c.inputs["c_o"]) for c in spec.cases()] == [(1.0, 0.0), (0.8, 0.5)]
+    spec = parse('[[axes]]\ncases = [{e_1 = 0.5}, {e_2 = 0.0, c_o = 0.2}]\n')
+    assert [(c.inputs["e_1"], c.inputs["e_2"], c.inputs["c_o"]) for c in spec.cases()] == [(0.5, 1.0, 0.0), (1.0, 0.0, 0.2)]
+    # union: one actuator degraded at a time, the others healthy
+    spec = parse('[[axes]]\nunion = [{param = "e_1", values = [0.0, 0.5]}, {param = "e_3", values = [0.0]}]\n')
+    assert [tuple(c.inputs[f"e_{j}"] for j in (1, 2, 3)) for c in spec.cases()] == [(0.0, 1, 1), (0.5, 1, 1), (1, 1, 0.0)]
+    spec = parse('[[axes]]\nparam = "taper"\nvalues = "all"\n')
+    assert spec.n_cases == 11 and spec.case(0).inputs["taper"] == "1.50/0.50"
+
+
+def test_per_actuator_names_and_amplitude_scale():
+    spec = parse('[[axes]]\nparam = "A_2"\nvalues = [0.0, 2.5]\n', base=BASE + "amplitude_scale_nm = 4.0\nO_5 = -1.0\n")
+    c = spec.case(1)
+    # Paper amplitudes [20, 20, 16, 4, 4] N m = 4 N m x [5, 5, 4, 1, 1]; A_2 replaced.
+    assert [c.inputs[f"A_{j}"] for j in range(1, 6)] == [5.0, 2.5, 4.0, 1.0, 1.0]
+    assert [c.inputs[f"O_{j}"] for j in range(1, 6)] == [3.5, 5.5, 6.5, 6.5, -1.0]
+    from eelsweep.sweep.case import build_objects
+
+    _, gait, sim, _ = build_objects(c.inputs)
+    assert gait.amplitudes_nm == (20.0, 10.0, 16.0, 4.0, 4.0)
+    assert gait.offsets_nm[-1] == -1.0 and sim["model"] == "linear" and sim["damping"].kind == "modal"
+
+
+# ------------------------------------------------------------------------ case ids
+def test_case_ids_are_stable_and_distinct(tmp_path):
+    body = '[[axes]]\nparam = "c_o"\nvalues = [0.0, 0.5]\n[[axes]]\nparam = "e_4"\nvalues = [0.0, 1.0]\n'
+    ids = [c.case_id for c in parse(body).cases()]
+    assert len(set(ids)) == 4 and all(len(i) == 16 for i in ids)
+    assert ids == [c.case_id for c in parse(body).cases()]
+    # Another process (another hash seed) computes the same ids.
+    path = tmp_path / "s.toml"
+    path.write_text(BASE + body)
+    code = f"from eelsweep.sweep import load_spec; print(' '.join(c.case_id for c in load_spec({str(path)!r}).cases()))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={"PYTHONHASHSEED": "123", "PATH": ""}).stdout.split()
+    assert out == ids
+    # A case's id depends on its inputs only, not on its position in the grid ...
+    reordered = parse('[[axes]]\nparam = "c_o"\nvalues = [0.5, 0.0]\n[[axes]]\nparam = "e_4"\nvalues = [0.0, 1.0]\n')
+    assert [c.case_id for c in reordered.cases()] == ids[2:] + ids[:2]
+    # ... and any changed input changes it; equivalent spellings (preset or ratios) do not.
+    assert not set(ids) & {c.case_id for c in parse(body, base=BASE + "radius_m = 0.051\n").cases()}
+    a = parse("", base=BASE + 'taper = "1.25/0.75"\n').case(0)
+    b = parse("", base=BASE + "head_ratio = 1.25\ntail_ratio = 0.75\n").case(0)
+    assert a.case_id == b.case_id and a.inputs["taper"] == "1.25/0.75"
+
+
+def test_load_spec_of_the_quickstart():
+    spec = load_spec("sweeps/quickstart.toml")
+    assert 8 <= spec.n_cases <= 12 and spec.name == "quickstart"
+    assert all(10.0 <= c.inputs["duration"] <= 15.0 for c in spec.cases())
