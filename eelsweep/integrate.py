@@ -36,7 +36,7 @@ from numba import njit
 from .banded import _band_add, _band_ldlt, _band_ldlt_solve, _band_matvec_add
 from .beam import _corotational_forces
 from .fluid import _drag_forces
-from .gait import _phase_at, _segment_at, _torques
+from .gait import _phase_at, _torques
 
 __all__ = ["Structure", "Stepper", "Records", "CODE_OK", "CODE_DIVERGED", "CODE_NEWTON_FAILED"]
 
@@ -224,10 +224,12 @@ def _rezero_frame(st, q, v, a, pose):
 
 
 @njit(cache=True)
-def _record(st, rec, r, t, q, v, pose, gait, tau, power, works, mv, scratch, rows):
+def _record(st, rec, r, t, q, v, pose, gait, tau, works, mv, scratch, rows):
     """Write sample ``r``: absolute node states, centre of mass, energies, gait state.
 
-    ``mv``, ``scratch`` (n_dof,) and ``rows`` (4, 6) are overwritten.
+    Torques and actuator power are those at the sample time ``t`` (generalized-alpha
+    evaluates forces at ``t_{n+1-alpha_f}`` inside the step). ``tau``, ``mv``,
+    ``scratch`` (n_dof,) and ``rows`` (4, 6) are overwritten.
     """
     n_nodes = st.x_ref.shape[0]
     linear = st.model == MODEL_LINEAR
@@ -266,12 +268,12 @@ def _record(st, rec, r, t, q, v, pose, gait, tau, power, works, mv, scratch, row
     rec.com_velocity[r, 1] = s * vx + c * vy
     rec.heading[r] = pose[2] + heading / n_nodes
     rec.t[r] = t
-    seg = _segment_at(gait, t)
+    seg = _torques(gait, t, tau)
     rec.segment[r] = seg
     rec.phase[r] = _phase_at(gait, seg, t)
     for j in range(tau.shape[0]):
         rec.torque[r, j] = tau[j]
-    rec.power[r] = power
+    rec.power[r] = _actuator_power(st, tau, v)
     rec.work_actuator[r] = works[0]
     rec.work_fluid[r] = works[1]
     rec.work_damping[r] = works[2]
@@ -302,7 +304,7 @@ def _newmark_update(sp, d, v, a, a_new, v_new):
         v_new[k] = v[k] + sp.dt * ((1.0 - sp.gamma) * a[k] + sp.gamma * a_new[k])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
     """Advance ``n_steps`` from state ``(q, v)`` (model coordinates; ``pose`` for linear).
 
@@ -361,7 +363,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
     _band_ldlt_solve(mass_factor, a)
     p_act = _actuator_power(st, tau, v)
     p_damp = _dot(f_damp, v)
-    _record(st, rec, 0, 0.0, q, v, pose, gait, tau, p_act, works, mv, f_int, rows)
+    _record(st, rec, 0, 0.0, q, v, pose, gait, tau, works, mv, f_int, rows)
     n_rec = 1
     iterations = 0
 
@@ -445,6 +447,6 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
         if linear:
             _rezero_frame(st, q, v, a, pose)
         if (step + 1) % record_every == 0:
-            _record(st, rec, n_rec, (step + 1) * dt, q, v, pose, gait, tau, p_act, works, mv, f_int, rows)
+            _record(st, rec, n_rec, (step + 1) * dt, q, v, pose, gait, tau, works, mv, f_int, rows)
             n_rec += 1
     return CODE_OK, n_steps, n_rec, iterations

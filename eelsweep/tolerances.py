@@ -1,7 +1,7 @@
 """Numerical tolerances and limits, in one place so a change is visible and reviewed."""
 
 #: Newton stops when the largest correction falls below this (m or rad) ...
-NEWTON_STEP_TOL = 1e-10
+NEWTON_STEP_TOL = 1e-11
 #: ... or when the largest residual falls below this (N or N m).
 NEWTON_RESIDUAL_TOL = 1e-9
 #: A step still unconverged after this many iterations ends the run as ``newton_failed``.
