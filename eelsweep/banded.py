@@ -1,15 +1,19 @@
-"""Symmetric banded matrices: storage, LDL^T factor, solve and product kernels.
+"""Symmetric block-tridiagonal matrices: storage, block LDL^T, solve and product kernels.
 
-Storage is the lower band **by rows**: ``band[i, w + j - i] = A[i, j]`` for
-``i - w <= j <= i``, shape ``(n, w + 1)``, ``w`` the half bandwidth; the diagonal is the
-last column and slots before row 0's start are ignored. Rows are contiguous, so the
-row-oriented factorisation below streams through memory; with 3 DOF a node and
-two-node elements the structural matrices have ``w = 5`` and a factor costs
-``O(n w^2)`` instead of ``O(n^3)``.
+With 3 DOF a node and two-node elements every structural matrix is banded with half
+bandwidth 5; more usefully, it is block tridiagonal in 3 x 3 node blocks. Storage:
+``blocks[i, 0]`` is the diagonal block ``A[i, i]`` (held in full, symmetric) and
+``blocks[i, 1]`` the block below it, ``A[i, i-1]`` (``blocks[0, 1]`` is unused), shape
+``(n_nodes, 2, 3, 3)``.
 
-The factor is ``A = L D L^T`` (unit lower ``L``), kept in place: the strict lower band
-holds ``L`` and the diagonal slot holds ``1 / D``. No square roots, and the solve only
-multiplies.
+Why blocks rather than a plain band: the band algorithms are chains of dependent
+multiply-adds (latency bound, ~4 cycles each), while 3 x 3 block products are
+independent of each other, so the processor overlaps them. Measured at 63 DOF: the
+band LDL^T took 1.9 us and its solve 0.7 us; the block versions below are several times
+faster (see OPTIMIZATION.md).
+
+The factor ``A = L D L^T`` (unit block-lower-bidiagonal ``L``) is kept in place:
+``blocks[i, 0]`` becomes ``D_i^-1`` and ``blocks[i, 1]`` becomes ``L_i = A[i, i-1] D_{i-1}^-1``.
 """
 
 from __future__ import annotations
@@ -17,99 +21,193 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["to_band", "from_band"]
+__all__ = ["to_blocks", "from_blocks"]
 
 
-def to_band(dense: np.ndarray, w: int) -> np.ndarray:
-    """Lower band of a symmetric matrix by rows, shape ``(n, w + 1)``."""
-    n = dense.shape[0]
-    band = np.zeros((n, w + 1))
-    for i in range(n):
-        j0 = max(0, i - w)
-        band[i, w - (i - j0) :] = dense[i, j0 : i + 1]
-    return band
+def to_blocks(dense: np.ndarray) -> np.ndarray:
+    """Block-tridiagonal storage of a symmetric matrix with 3 x 3 node blocks."""
+    n_nodes = dense.shape[0] // 3
+    blocks = np.zeros((n_nodes, 2, 3, 3))
+    for i in range(n_nodes):
+        blocks[i, 0] = dense[3 * i : 3 * i + 3, 3 * i : 3 * i + 3]
+        if i:
+            blocks[i, 1] = dense[3 * i : 3 * i + 3, 3 * i - 3 : 3 * i]
+    return blocks
 
 
-def from_band(band: np.ndarray) -> np.ndarray:
-    """The dense symmetric matrix held in ``band`` (not a factor)."""
-    n, w1 = band.shape
-    w = w1 - 1
-    dense = np.zeros((n, n))
-    for i in range(n):
-        for j in range(max(0, i - w), i + 1):
-            dense[i, j] = dense[j, i] = band[i, w + j - i]
+def from_blocks(blocks: np.ndarray) -> np.ndarray:
+    """The dense symmetric matrix held in ``blocks`` (not a factor)."""
+    n_nodes = blocks.shape[0]
+    dense = np.zeros((3 * n_nodes, 3 * n_nodes))
+    for i in range(n_nodes):
+        dense[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = blocks[i, 0]
+        if i:
+            dense[3 * i : 3 * i + 3, 3 * i - 3 : 3 * i] = blocks[i, 1]
+            dense[3 * i - 3 : 3 * i, 3 * i : 3 * i + 3] = blocks[i, 1].T
     return dense
 
 
 # ----------------------------------------------------------------------------- kernels
 @njit(cache=True)
-def _band_ldlt(band):
-    """Overwrite ``band`` with its LDL^T factor (see module docstring).
-
-    Row ``i``: ``L[i, j] D[j] = A[i, j] - sum_{k<j} L[i, k] D[k] L[j, k]``, then
-    ``D[i] = A[i, i] - sum_j L[i, j]^2 D[j]``. Returns False if a pivot is not positive
-    (the matrix is not positive definite; ``band`` is then partly overwritten).
-    """
-    n, w1 = band.shape
-    w = w1 - 1
-    for i in range(n):
-        j0 = max(0, i - w)
-        # first pass: row i holds L[i, j] D[j] for j < i
-        for j in range(j0, i):
-            s = band[i, w + j - i]
-            for k in range(max(j0, j - w), j):
-                s -= band[i, w + k - i] * band[j, w + k - j]
-            band[i, w + j - i] = s
-        d = band[i, w]
-        for j in range(j0, i):
-            ld = band[i, w + j - i]
-            lij = ld * band[j, w]  # band[j, w] holds 1 / D[j]
-            d -= ld * lij
-            band[i, w + j - i] = lij
-        if not d > 0.0:
-            return False
-        band[i, w] = 1.0 / d
+def _invert_spd3(m):
+    """Invert the symmetric 3 x 3 block ``m`` in place; False if it is not positive definite."""
+    a = m[0, 0]
+    b = m[0, 1]
+    c = m[0, 2]
+    d = m[1, 1]
+    e = m[1, 2]
+    f = m[2, 2]
+    c11 = d * f - e * e
+    c12 = c * e - b * f
+    c13 = b * e - c * d
+    c22 = a * f - c * c
+    c23 = b * c - a * e
+    c33 = a * d - b * b
+    det = a * c11 + b * c12 + c * c13
+    if not (a > 0.0 and c33 > 0.0 and det > 0.0):  # Sylvester's criterion
+        return False
+    r = 1.0 / det
+    m[0, 0] = c11 * r
+    m[0, 1] = m[1, 0] = c12 * r
+    m[0, 2] = m[2, 0] = c13 * r
+    m[1, 1] = c22 * r
+    m[1, 2] = m[2, 1] = c23 * r
+    m[2, 2] = c33 * r
     return True
 
 
 @njit(cache=True)
-def _band_ldlt_solve(factor, b):
-    """Solve L D L^T x = b in place (``b`` becomes x) with ``factor`` from _band_ldlt."""
-    n, w1 = factor.shape
-    w = w1 - 1
-    for i in range(n):  # L y = b
-        s = b[i]
-        for j in range(max(0, i - w), i):
-            s -= factor[i, w + j - i] * b[j]
-        b[i] = s
-    for i in range(n):  # D z = y
-        b[i] *= factor[i, w]
-    for i in range(n - 1, -1, -1):  # L^T x = z, by rows: x_i is final, push it up
-        xi = b[i]
-        for j in range(max(0, i - w), i):
-            b[j] -= factor[i, w + j - i] * xi
+def _block_ldlt(blocks):
+    """Overwrite ``blocks`` with its block LDL^T factor; False if not positive definite.
+
+    ``D_0 = A_00``; for i >= 1: ``L_i = A_{i,i-1} D_{i-1}^-1`` and
+    ``D_i = A_ii - L_i A_{i,i-1}^T``.
+    """
+    n_nodes = blocks.shape[0]
+    if not _invert_spd3(blocks[0, 0]):
+        return False
+    for i in range(1, n_nodes):
+        b = blocks[i, 1]
+        dinv = blocks[i - 1, 0]
+        l00 = b[0, 0] * dinv[0, 0] + b[0, 1] * dinv[1, 0] + b[0, 2] * dinv[2, 0]
+        l01 = b[0, 0] * dinv[0, 1] + b[0, 1] * dinv[1, 1] + b[0, 2] * dinv[2, 1]
+        l02 = b[0, 0] * dinv[0, 2] + b[0, 1] * dinv[1, 2] + b[0, 2] * dinv[2, 2]
+        l10 = b[1, 0] * dinv[0, 0] + b[1, 1] * dinv[1, 0] + b[1, 2] * dinv[2, 0]
+        l11 = b[1, 0] * dinv[0, 1] + b[1, 1] * dinv[1, 1] + b[1, 2] * dinv[2, 1]
+        l12 = b[1, 0] * dinv[0, 2] + b[1, 1] * dinv[1, 2] + b[1, 2] * dinv[2, 2]
+        l20 = b[2, 0] * dinv[0, 0] + b[2, 1] * dinv[1, 0] + b[2, 2] * dinv[2, 0]
+        l21 = b[2, 0] * dinv[0, 1] + b[2, 1] * dinv[1, 1] + b[2, 2] * dinv[2, 1]
+        l22 = b[2, 0] * dinv[0, 2] + b[2, 1] * dinv[1, 2] + b[2, 2] * dinv[2, 2]
+        a = blocks[i, 0]
+        # D_i = A_ii - L_i B_i^T (symmetric: compute the upper triangle, mirror it)
+        a[0, 0] -= l00 * b[0, 0] + l01 * b[0, 1] + l02 * b[0, 2]
+        a[0, 1] -= l00 * b[1, 0] + l01 * b[1, 1] + l02 * b[1, 2]
+        a[0, 2] -= l00 * b[2, 0] + l01 * b[2, 1] + l02 * b[2, 2]
+        a[1, 1] -= l10 * b[1, 0] + l11 * b[1, 1] + l12 * b[1, 2]
+        a[1, 2] -= l10 * b[2, 0] + l11 * b[2, 1] + l12 * b[2, 2]
+        a[2, 2] -= l20 * b[2, 0] + l21 * b[2, 1] + l22 * b[2, 2]
+        a[1, 0] = a[0, 1]
+        a[2, 0] = a[0, 2]
+        a[2, 1] = a[1, 2]
+        b[0, 0] = l00; b[0, 1] = l01; b[0, 2] = l02
+        b[1, 0] = l10; b[1, 1] = l11; b[1, 2] = l12
+        b[2, 0] = l20; b[2, 1] = l21; b[2, 2] = l22
+        if not _invert_spd3(a):
+            return False
+    return True
 
 
 @njit(cache=True)
-def _band_matvec_add(band, x, scale, out):
-    """``out += scale * A x`` for the symmetric banded ``A``."""
-    n, w1 = band.shape
-    w = w1 - 1
+def _block_ldlt_solve(factor, x):
+    """Solve L D L^T y = x in place (``x`` becomes y) with ``factor`` from _block_ldlt."""
+    n_nodes = factor.shape[0]
+    for i in range(1, n_nodes):  # L z = x
+        l = factor[i, 1]
+        o = 3 * i
+        p0 = x[o - 3]
+        p1 = x[o - 2]
+        p2 = x[o - 1]
+        x[o] -= l[0, 0] * p0 + l[0, 1] * p1 + l[0, 2] * p2
+        x[o + 1] -= l[1, 0] * p0 + l[1, 1] * p1 + l[1, 2] * p2
+        x[o + 2] -= l[2, 0] * p0 + l[2, 1] * p1 + l[2, 2] * p2
+    for i in range(n_nodes):  # D w = z
+        m = factor[i, 0]
+        o = 3 * i
+        z0 = x[o]
+        z1 = x[o + 1]
+        z2 = x[o + 2]
+        x[o] = m[0, 0] * z0 + m[0, 1] * z1 + m[0, 2] * z2
+        x[o + 1] = m[1, 0] * z0 + m[1, 1] * z1 + m[1, 2] * z2
+        x[o + 2] = m[2, 0] * z0 + m[2, 1] * z1 + m[2, 2] * z2
+    for i in range(n_nodes - 1, 0, -1):  # L^T y = w
+        l = factor[i, 1]
+        o = 3 * i
+        y0 = x[o]
+        y1 = x[o + 1]
+        y2 = x[o + 2]
+        x[o - 3] -= l[0, 0] * y0 + l[1, 0] * y1 + l[2, 0] * y2
+        x[o - 2] -= l[0, 1] * y0 + l[1, 1] * y1 + l[2, 1] * y2
+        x[o - 1] -= l[0, 2] * y0 + l[1, 2] * y1 + l[2, 2] * y2
+
+
+@njit(cache=True)
+def _block_matvec_add(blocks, x, scale, out):
+    """``out += scale * A x`` for the symmetric block-tridiagonal ``A``."""
+    n_nodes = blocks.shape[0]
+    for i in range(n_nodes):
+        o = 3 * i
+        a = blocks[i, 0]
+        x0 = x[o]
+        x1 = x[o + 1]
+        x2 = x[o + 2]
+        s0 = a[0, 0] * x0 + a[0, 1] * x1 + a[0, 2] * x2
+        s1 = a[1, 0] * x0 + a[1, 1] * x1 + a[1, 2] * x2
+        s2 = a[2, 0] * x0 + a[2, 1] * x1 + a[2, 2] * x2
+        if i > 0:
+            b = blocks[i, 1]
+            p0 = x[o - 3]
+            p1 = x[o - 2]
+            p2 = x[o - 1]
+            s0 += b[0, 0] * p0 + b[0, 1] * p1 + b[0, 2] * p2
+            s1 += b[1, 0] * p0 + b[1, 1] * p1 + b[1, 2] * p2
+            s2 += b[2, 0] * p0 + b[2, 1] * p1 + b[2, 2] * p2
+        if i + 1 < n_nodes:
+            b = blocks[i + 1, 1]  # A[i, i+1] = A[i+1, i]^T
+            n0 = x[o + 3]
+            n1 = x[o + 4]
+            n2 = x[o + 5]
+            s0 += b[0, 0] * n0 + b[1, 0] * n1 + b[2, 0] * n2
+            s1 += b[0, 1] * n0 + b[1, 1] * n1 + b[2, 1] * n2
+            s2 += b[0, 2] * n0 + b[1, 2] * n1 + b[2, 2] * n2
+        out[o] += scale * s0
+        out[o + 1] += scale * s1
+        out[o + 2] += scale * s2
+
+
+@njit(cache=True)
+def _blocks_set(dst, src, scale):
+    """``dst = scale * src`` (same shapes)."""
+    d = dst.reshape(-1)
+    s = src.reshape(-1)
+    for k in range(d.shape[0]):
+        d[k] = scale * s[k]
+
+
+@njit(cache=True)
+def _blocks_add(dst, src, scale):
+    """``dst += scale * src`` (same shapes)."""
+    d = dst.reshape(-1)
+    s = src.reshape(-1)
+    for k in range(d.shape[0]):
+        d[k] += scale * s[k]
+
+
+@njit(cache=True)
+def _dense_matvec_add(a, x, scale, out):
+    """``out += scale * A x`` for a dense square ``A`` (rows are independent: vectorises)."""
+    n = x.shape[0]
     for i in range(n):
-        xi = x[i]
-        s = band[i, w] * xi
-        for j in range(max(0, i - w), i):
-            a = band[i, w + j - i]
-            s += a * x[j]
-            out[j] += scale * a * xi
+        s = 0.0
+        for j in range(n):
+            s += a[i, j] * x[j]
         out[i] += scale * s
-
-
-@njit(cache=True)
-def _band_add(dst, src, scale):
-    """``dst += scale * src`` for bands of the same width or ``src`` narrower."""
-    n = src.shape[0]
-    shift = dst.shape[1] - src.shape[1]
-    for i in range(n):
-        for k in range(src.shape[1]):
-            dst[i, shift + k] += scale * src[i, k]

@@ -34,12 +34,7 @@ __all__ = [
     "assemble",
     "linear_matrices",
     "corotational_mass_matrix",
-    "HALF_BANDWIDTH",
 ]
-
-#: Half bandwidth of every assembled structural matrix (two nodes x 3 DOF - 1).
-HALF_BANDWIDTH = 5
-
 
 def linear_element_mass(mu: float, l: float) -> np.ndarray:
     """Consistent mass of a frame element (paper eq. for m_i), ``mu`` in kg/m."""
@@ -114,7 +109,24 @@ def _wrap_angle(a):
 
 
 @njit(cache=True)
-def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, band, k_scale, c_scale, with_tangent, rows):
+def _add_element_entry(blocks, e, a, b, value):
+    """Add ``value`` at (a, b) and (b, a) of element ``e``'s 6 x 6 block (a >= b)."""
+    if b >= 3:
+        blk = blocks[e + 1, 0]
+        blk[a - 3, b - 3] += value
+        if a != b:
+            blk[b - 3, a - 3] += value
+    elif a >= 3:
+        blocks[e + 1, 1][a - 3, b] += value
+    else:
+        blk = blocks[e, 0]
+        blk[a, b] += value
+        if a != b:
+            blk[b, a] += value
+
+
+@njit(cache=True)
+def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, blocks, k_scale, c_scale, with_tangent, rows):
     """Internal and Kelvin-Voigt forces of the corotational rod; optionally its tangent.
 
     Per element (Crisfield; FORMULATION section 2), with chord length ``ell`` and angle
@@ -126,7 +138,7 @@ def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, band, k_scale
     first row of ``B`` and ``z = [s, -c, 0, -s, c, 0]``.
 
     Adds into ``f_int`` and ``f_damp`` (n_dof,). With ``with_tangent`` it also adds
-    ``k_scale K_t + c_scale alpha B^T D B`` into the lower band ``band`` (the geometric
+    ``k_scale K_t + c_scale alpha B^T D B`` into the block-tridiagonal ``blocks`` (the geometric
     dependence of ``B`` is left out of the damping tangent: it only slows Newton down
     marginally). ``rows`` is a (4, 6) scratch array. Returns the strain energy (J).
     """
@@ -176,12 +188,11 @@ def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, band, k_scale
             geo_n = n_ax / ell
             geo_m = (m1 + m2) / (ell * ell)
             kd = k_scale + c_scale * kv_alpha
-            w = band.shape[1] - 1
             for a in range(6):
                 for b in range(a + 1):
                     btdb = ka * b0[a] * b0[b] + kb * (
                         4.0 * b1[a] * b1[b] + 2.0 * (b1[a] * b2[b] + b2[a] * b1[b]) + 4.0 * b2[a] * b2[b]
                     )
                     geo = z[a] * z[b] * geo_n + (b0[a] * z[b] + z[a] * b0[b]) * geo_m
-                    band[o + a, w + b - a] += kd * btdb + k_scale * geo
+                    _add_element_entry(blocks, e, a, b, kd * btdb + k_scale * geo)
     return energy

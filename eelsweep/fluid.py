@@ -31,14 +31,13 @@ def drag_coefficients(design: Design, drag_coefficient: float, density_kg_m3: fl
 
 # ----------------------------------------------------------------------------- kernels
 @njit(cache=True)
-def _drag_forces(q, v, node_c, head_c, f, band, jac_scale, with_tangent):
+def _drag_forces(q, v, node_c, head_c, f, blocks, jac_scale, with_tangent):
     """Add the drag forces into ``f`` (n_dof,); return the dissipated power (W, >= 0).
 
-    With ``with_tangent`` also adds ``jac_scale * (-dF/dV)`` into the lower band ``band``:
-    a 2 x 2 block on each node's (x, y), so the bandwidth is untouched.
+    With ``with_tangent`` also adds ``jac_scale * (-dF/dV)`` into the block-tridiagonal
+    ``blocks``: a 2 x 2 block on each node's (x, y), inside its diagonal block.
     """
     n_nodes = node_c.shape[0]
-    w = band.shape[1] - 1
     dissipated = 0.0
     for i in range(n_nodes):
         o = 3 * i
@@ -52,9 +51,11 @@ def _drag_forces(q, v, node_c, head_c, f, band, jac_scale, with_tangent):
         dissipated += g * vn * vn
         if with_tangent:
             k = 2.0 * jac_scale * g
-            band[o, w] += k * nx * nx
-            band[o + 1, w - 1] += k * nx * ny
-            band[o + 1, w] += k * ny * ny
+            blk = blocks[i, 0]
+            blk[0, 0] += k * nx * nx
+            blk[0, 1] += k * nx * ny
+            blk[1, 0] += k * nx * ny
+            blk[1, 1] += k * ny * ny
     o = 3 * (n_nodes - 1)
     th = q[o + 2]
     ex = math.cos(th)
@@ -66,7 +67,9 @@ def _drag_forces(q, v, node_c, head_c, f, band, jac_scale, with_tangent):
     dissipated += g * vr * vr
     if with_tangent:
         k = 2.0 * jac_scale * g
-        band[o, w] += k * ex * ex
-        band[o + 1, w - 1] += k * ex * ey
-        band[o + 1, w] += k * ey * ey
+        blk = blocks[n_nodes - 1, 0]
+        blk[0, 0] += k * ex * ex
+        blk[0, 1] += k * ex * ey
+        blk[1, 0] += k * ex * ey
+        blk[1, 1] += k * ey * ey
     return dissipated

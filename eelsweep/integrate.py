@@ -33,7 +33,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .banded import _band_add, _band_ldlt, _band_ldlt_solve, _band_matvec_add
+from .banded import _block_ldlt, _block_ldlt_solve, _block_matvec_add, _blocks_add, _blocks_set, _dense_matvec_add
 from .beam import _corotational_forces
 from .fluid import _drag_forces
 from .gait import _phase_at, _torques
@@ -50,9 +50,12 @@ CODE_NEWTON_FAILED = 2
 class Structure(NamedTuple):
     """The rod, packed for the kernel (arrays float64, contiguous).
 
-    ``mass``, ``stiffness``, ``damping`` are lower bands (see :mod:`eelsweep.banded`);
+    ``mass``, ``stiffness``, ``damping`` are block tridiagonal (see :mod:`eelsweep.banded`);
     ``stiffness`` and ``damping`` are used by the linear model only (the corotational
     model computes both per element, with ``kv_alpha`` its Kelvin-Voigt coefficient).
+    Modal damping is dense: then ``damping_dense`` holds ``C`` and ``tangent_inverse``
+    the inverse of the linear model's constant Newton matrix for this step size (both
+    are 0 x 0 otherwise).
     ``com_x``, ``com_y`` are the mass-matrix row sums over the x and y DOFs: the centre
     of mass is ``(com_x . p, com_y . p) / total_mass`` for nodal positions ``p``.
     """
@@ -65,6 +68,8 @@ class Structure(NamedTuple):
     mass: np.ndarray
     stiffness: np.ndarray
     damping: np.ndarray
+    damping_dense: np.ndarray
+    tangent_inverse: np.ndarray
     x_ref: np.ndarray
     com_x: np.ndarray
     com_y: np.ndarray
@@ -110,7 +115,7 @@ class Records(NamedTuple):
 
 # ----------------------------------------------------------------------------- kernels
 @njit(cache=True)
-def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, band, k_scale, c_scale, with_tangent, rows):
+def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, with_tangent, rows):
     """Fill internal, damping and external forces at state (q, v, t); optionally the tangent.
 
     Returns the power dissipated by the fluid (W).
@@ -123,12 +128,15 @@ def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, band, k_scale, c_scale
     if st.model == MODEL_COROTATIONAL:
         _corotational_forces(
             q, v, st.element_length, st.axial_stiffness, st.bending_stiffness, st.kv_alpha,
-            f_int, f_damp, band, k_scale, c_scale, with_tangent, rows,
+            f_int, f_damp, tangent, k_scale, c_scale, with_tangent, rows,
         )
     else:
-        _band_matvec_add(st.stiffness, q, 1.0, f_int)
-        _band_matvec_add(st.damping, v, 1.0, f_damp)
-    dissipated = _drag_forces(q, v, st.node_drag, st.head_drag, f_ext, band, c_scale, with_tangent)
+        _block_matvec_add(st.stiffness, q, 1.0, f_int)
+        if st.damping_dense.shape[0]:
+            _dense_matvec_add(st.damping_dense, v, 1.0, f_damp)
+        else:
+            _block_matvec_add(st.damping, v, 1.0, f_damp)
+    dissipated = _drag_forces(q, v, st.node_drag, st.head_drag, f_ext, tangent, c_scale, with_tangent)
     _torques(gait, t, tau)
     n_nodes = st.actuator.shape[0]
     for i in range(n_nodes):
@@ -279,15 +287,15 @@ def _record(st, rec, r, t, q, v, pose, gait, tau, works, mv, scratch, rows):
     rec.work_damping[r] = works[2]
     for k in range(mv.shape[0]):
         mv[k] = 0.0
-    _band_matvec_add(st.mass, v, 1.0, mv)
+    _block_matvec_add(st.mass, v, 1.0, mv)
     rec.kinetic_energy[r] = 0.5 * _dot(v, mv)
     for k in range(mv.shape[0]):
         mv[k] = 0.0
     if linear:
-        _band_matvec_add(st.stiffness, q, 0.5, mv)
+        _block_matvec_add(st.stiffness, q, 0.5, mv)
         rec.strain_energy[r] = _dot(q, mv)
     else:
-        # forces into scratch; the band argument is not touched without the tangent
+        # forces into scratch; the blocks argument is not touched without the tangent
         rec.strain_energy[r] = _corotational_forces(
             q, v, st.element_length, st.axial_stiffness, st.bending_stiffness, 0.0,
             mv, scratch, st.mass, 0.0, 0.0, False, rows,
@@ -325,9 +333,9 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
     c_scale = (1.0 - af_) * c1
     m_scale = (1.0 - sp.alpha_m) / (sp.beta * dt * dt)
     linear = st.model == MODEL_LINEAR
-    w = max(st.mass.shape[1], st.stiffness.shape[1], st.damping.shape[1]) - 1
-    tangent = np.zeros((n, w + 1))  # S, factored in place
-    mass_factor = np.zeros((n, st.mass.shape[1]))
+    dense_tangent = st.tangent_inverse.shape[0] > 0
+    tangent = np.zeros(st.mass.shape)  # S, factored in place
+    mass_factor = np.zeros(st.mass.shape)
     a = np.zeros(n)
     d = np.zeros(n)
     dq = np.zeros(n)
@@ -347,20 +355,21 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
 
     if linear:
         _rezero_frame(st, q, v, a, pose)
-        _band_add(tangent, st.mass, m_scale)
-        _band_add(tangent, st.stiffness, k_scale)
-        _band_add(tangent, st.damping, c_scale)
-        if not _band_ldlt(tangent):
-            return CODE_DIVERGED, 0, 0, 0
+        if not dense_tangent:
+            _blocks_set(tangent, st.mass, m_scale)
+            _blocks_add(tangent, st.stiffness, k_scale)
+            _blocks_add(tangent, st.damping, c_scale)
+            if not _block_ldlt(tangent):
+                return CODE_DIVERGED, 0, 0, 0
 
     # initial acceleration from M a0 = f_ext - f_int - f_damp
     p_fluid = _forces(st, q, v, 0.0, gait, tau, f_int, f_damp, f_ext, tangent, 0.0, 0.0, False, rows)
     for k in range(n):
         a[k] = f_ext[k] - f_int[k] - f_damp[k]
-    _band_add(mass_factor, st.mass, 1.0)
-    if not _band_ldlt(mass_factor):
+    _blocks_set(mass_factor, st.mass, 1.0)
+    if not _block_ldlt(mass_factor):
         return CODE_DIVERGED, 0, 0, 0
-    _band_ldlt_solve(mass_factor, a)
+    _block_ldlt_solve(mass_factor, a)
     p_act = _actuator_power(st, tau, v)
     p_damp = _dot(f_damp, v)
     _record(st, rec, 0, 0.0, q, v, pose, gait, tau, works, mv, f_int, rows)
@@ -386,12 +395,11 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
                 a_m[k] = (1.0 - sp.alpha_m) * a_new[k] + sp.alpha_m * a[k]
             refresh = (not linear) and it == 0
             if refresh:
-                tangent[:] = 0.0
-                _band_add(tangent, st.mass, m_scale)
+                _blocks_set(tangent, st.mass, m_scale)
             p_fluid_new = _forces(st, qf, vf, t_f, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, rows)
             for k in range(n):
                 res[k] = f_int[k] + f_damp[k] - f_ext[k]
-            _band_matvec_add(st.mass, a_m, 1.0, res)
+            _block_matvec_add(st.mass, a_m, 1.0, res)
             r_max = 0.0
             for k in range(n):
                 r_max = max(r_max, abs(res[k]))
@@ -400,11 +408,16 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
             if r_max < sp.residual_tol:
                 converged = True
                 break
-            if refresh and not _band_ldlt(tangent):
+            if refresh and not _block_ldlt(tangent):
                 break
-            for k in range(n):
-                dq[k] = -res[k]
-            _band_ldlt_solve(tangent, dq)
+            if dense_tangent:
+                for k in range(n):
+                    dq[k] = 0.0
+                _dense_matvec_add(st.tangent_inverse, res, -1.0, dq)
+            else:
+                for k in range(n):
+                    dq[k] = -res[k]
+                _block_ldlt_solve(tangent, dq)
             step_max = 0.0
             for k in range(n):
                 d[k] += dq[k]

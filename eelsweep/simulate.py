@@ -149,24 +149,36 @@ def _resolve_damping(damping, model: str) -> Damping:
     return damping
 
 
-def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid | None):
-    """Pack a design for the time-loop kernel (see :class:`eelsweep.integrate.Structure`)."""
-    from .banded import to_band
-    from .beam import HALF_BANDWIDTH, corotational_mass_matrix, linear_matrices
+def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid | None, stepper=None):
+    """Pack a design for the time-loop kernel (see :class:`eelsweep.integrate.Structure`).
+
+    ``stepper`` (from :func:`build_stepper`) is needed for the linear model with modal
+    damping, whose constant Newton matrix is dense and inverted here, once.
+    """
+    from .banded import to_blocks
+    from .beam import corotational_mass_matrix, linear_matrices
     from .fluid import drag_coefficients
     from .integrate import MODEL_COROTATIONAL, MODEL_LINEAR, Structure
     from .modal import kelvin_voigt_coefficient, modal_damping_matrix
 
     M_lin, K = linear_matrices(design)
     n = design.n_dof
+    none = np.zeros((0, 0))
     kv_alpha = kelvin_voigt_coefficient(design, damping.zeta) if damping.kind == "kelvin_voigt" else 0.0
+    damping_dense = tangent_inverse = none
     if model == "linear":
         M = M_lin
+        stiffness = to_blocks(K)
         if damping.kind == "modal":
-            C, wc = modal_damping_matrix(design, damping.zeta), n - 1
+            damping_dense = modal_damping_matrix(design, damping.zeta)
+            damp = np.zeros_like(stiffness)
+            if stepper is None:
+                raise ValueError("build_structure needs the stepper for modal damping")
+            c0 = (1.0 - stepper.alpha_m) / (stepper.beta * stepper.dt**2)
+            c1 = (1.0 - stepper.alpha_f) * stepper.gamma / (stepper.beta * stepper.dt)
+            tangent_inverse = np.linalg.inv(c0 * M + c1 * damping_dense + (1.0 - stepper.alpha_f) * K)
         else:
-            C, wc = kv_alpha * K, HALF_BANDWIDTH
-        stiffness, damp = to_band(K, HALF_BANDWIDTH), to_band(C, wc)
+            damp = to_blocks(kv_alpha * K)
     else:
         if damping.kind == "modal":
             raise SimulationError(
@@ -174,7 +186,7 @@ def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid |
                 "use 'kelvin_voigt' (its default) or 'none', or model='linear'"
             )
         M = corotational_mass_matrix(design)
-        stiffness = damp = np.zeros((n, 1))  # unused: forces come element by element
+        stiffness = damp = np.zeros((design.n_nodes, 2, 3, 3))  # unused: forces come per element
     x_ref = design.reference_positions
     com_x = M[0::3].sum(axis=0)
     com_y = M[1::3].sum(axis=0)
@@ -188,9 +200,11 @@ def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid |
         axial_stiffness=np.ascontiguousarray(design.axial_stiffness),
         bending_stiffness=np.ascontiguousarray(design.bending_stiffness),
         kv_alpha=float(kv_alpha),
-        mass=to_band(M, HALF_BANDWIDTH),
+        mass=to_blocks(M),
         stiffness=stiffness,
         damping=damp,
+        damping_dense=np.ascontiguousarray(damping_dense),
+        tangent_inverse=np.ascontiguousarray(tangent_inverse),
         x_ref=np.ascontiguousarray(x_ref),
         com_x=np.ascontiguousarray(com_x),
         com_y=np.ascontiguousarray(com_y),
@@ -318,8 +332,8 @@ def simulate(
     q_init = _check_state("q0", q0, n_nodes)
     v_init = _check_state("v0", v0, n_nodes)
 
-    structure = build_structure(design, model, damping, fluid)
     stepper = build_stepper(dt, integrator, rho_inf, max_newton_iterations)
+    structure = build_structure(design, model, damping, fluid, stepper)
     table = pack_gait(gait)
     n_steps = int(round(duration / dt))
     n_rec = n_steps // int(record_every) + 1

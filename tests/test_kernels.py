@@ -7,48 +7,73 @@ import pytest
 import scipy.linalg
 
 from eelsweep import Design
-from eelsweep.banded import _band_add, _band_ldlt, _band_ldlt_solve, _band_matvec_add, from_band, to_band
+from eelsweep.banded import (
+    _block_ldlt,
+    _block_ldlt_solve,
+    _block_matvec_add,
+    _blocks_add,
+    _blocks_set,
+    _dense_matvec_add,
+    from_blocks,
+    to_blocks,
+)
 from eelsweep.beam import _corotational_forces, _wrap_angle, linear_element_stiffness
 from eelsweep.fluid import _drag_forces, drag_coefficients
 
 RNG = np.random.default_rng(20261214)
 
 
-def random_spd_band(n, w):
+def random_spd_blocks(n_nodes):
+    """A random symmetric positive definite block-tridiagonal matrix (3 x 3 blocks)."""
+    n = 3 * n_nodes
     a = np.zeros((n, n))
-    for d in range(w + 1):
-        vals = RNG.standard_normal(n - d)
-        a += np.diag(vals, -d) + (np.diag(vals, d) if d else 0)
+    for i in range(n_nodes):
+        d = RNG.standard_normal((3, 3))
+        a[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = d + d.T
+        if i:
+            b = RNG.standard_normal((3, 3))
+            a[3 * i : 3 * i + 3, 3 * i - 3 : 3 * i] = b
+            a[3 * i - 3 : 3 * i, 3 * i : 3 * i + 3] = b.T
     return a + (np.abs(a).sum(axis=1).max() + 1.0) * np.eye(n)  # diagonally dominant
 
 
-@pytest.mark.parametrize("n, w", [(63, 5), (12, 11), (30, 1)])
-def test_band_ldlt_solve_matches_dense(n, w):
-    a = random_spd_band(n, w)
-    band = to_band(a, w)
-    np.testing.assert_array_equal(from_band(band), a)
+@pytest.mark.parametrize("n_nodes", [1, 2, 21, 81])
+def test_block_ldlt_solve_and_product_match_dense(n_nodes):
+    a = random_spd_blocks(n_nodes)
+    n = a.shape[0]
+    blocks = to_blocks(a)
+    np.testing.assert_array_equal(from_blocks(blocks), a)
     b = RNG.standard_normal(n)
-    factor = band.copy()
-    assert _band_ldlt(factor)
-    # the factor: unit lower L in the strict band, 1 / D on the diagonal
-    L = np.tril(from_band(factor), -1) + np.eye(n)
-    D = 1.0 / factor[:, -1]
-    np.testing.assert_allclose(L @ np.diag(D) @ L.T, a, rtol=1e-12, atol=1e-12)
-    assert np.all(L[np.triu_indices(n, 1)] == 0) and np.all(np.abs(np.tril(L, -w - 1)) == 0)
+    factor = blocks.copy()
+    assert _block_ldlt(factor)
+    # the factor: D_i^-1 on the diagonal blocks, L_i below them; L D L^T = A
+    L = np.eye(n)
+    D = np.zeros((n, n))
+    for i in range(n_nodes):
+        D[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = np.linalg.inv(factor[i, 0])
+        if i:
+            L[3 * i : 3 * i + 3, 3 * i - 3 : 3 * i] = factor[i, 1]
+    np.testing.assert_allclose(L @ D @ L.T, a, rtol=1e-12, atol=1e-12)
     x = b.copy()
-    _band_ldlt_solve(factor, x)
+    _block_ldlt_solve(factor, x)
     np.testing.assert_allclose(x, np.linalg.solve(a, b), rtol=1e-12, atol=1e-12)
     out = np.ones(n)
-    _band_matvec_add(band, b, 2.0, out)
+    _block_matvec_add(blocks, b, 2.0, out)
     np.testing.assert_allclose(out, 1.0 + 2.0 * a @ b, rtol=1e-13)
-    wide = np.zeros((n, w + 3))
-    _band_add(wide, band, 0.5)  # a narrower band adds into a wider one
-    np.testing.assert_allclose(from_band(wide), 0.5 * a)
+    summed = blocks.copy()
+    _blocks_add(summed, blocks, 0.5)
+    np.testing.assert_allclose(from_blocks(summed), 1.5 * a)
+    _blocks_set(summed, blocks, -2.0)
+    np.testing.assert_allclose(from_blocks(summed), -2.0 * a)
+    dense_out = np.zeros(n)
+    _dense_matvec_add(a, b, -1.0, dense_out)
+    np.testing.assert_allclose(dense_out, -a @ b, rtol=1e-13)
 
 
-def test_band_ldlt_reports_indefinite():
-    band = to_band(np.diag([1.0, -1.0, 2.0]), 1)
-    assert not _band_ldlt(band)
+def test_block_ldlt_reports_indefinite():
+    for diagonal in ([1.0, -1.0, 2.0], [1.0, 1.0, 1.0, 1.0, 1.0, -0.5]):
+        assert not _block_ldlt(to_blocks(np.diag(diagonal)))
+    assert _block_ldlt(to_blocks(np.diag([1.0, 2.0, 3.0])))
 
 
 def test_wrap_angle():
@@ -103,9 +128,9 @@ def test_corotational_forces_match_naive_and_tangent_matches_finite_differences(
     rows = np.zeros((4, 6))
 
     def fast(q, tangent=False, k_scale=1.0, c_scale=0.0, alpha=0.05):
-        f, g, band = np.zeros(n), np.zeros(n), np.zeros((n, 6))
+        f, g, band = np.zeros(n), np.zeros(n), np.zeros((n // 3, 2, 3, 3))
         energy = _corotational_forces(q, v, l, ea, ei, alpha, f, g, band, k_scale, c_scale, tangent, rows)
-        return f, g, energy, from_band(band)
+        return f, g, energy, from_blocks(band)
 
     f, g, energy, _ = fast(q)
     f_ref, g_ref, e_ref = naive_corotational(q, v, l, ea, ei, 0.05)
@@ -128,9 +153,9 @@ def test_corotational_forces_match_naive_and_tangent_matches_finite_differences(
 def test_corotational_tangent_at_rest_is_the_linear_frame_stiffness():
     l, ea, ei = 0.05, np.array([7854.0]), np.array([4.9])
     q = np.array([0.0, 0, 0, l, 0, 0])
-    band = np.zeros((6, 6))  # 6 DOF, half bandwidth 5
-    _corotational_forces(q, np.zeros(6), l, ea, ei, 0.0, np.zeros(6), np.zeros(6), band, 1.0, 0.0, True, np.zeros((4, 6)))
-    np.testing.assert_allclose(from_band(band), linear_element_stiffness(7854.0, 4.9, l), rtol=1e-12, atol=1e-9)
+    blocks = np.zeros((2, 2, 3, 3))
+    _corotational_forces(q, np.zeros(6), l, ea, ei, 0.0, np.zeros(6), np.zeros(6), blocks, 1.0, 0.0, True, np.zeros((4, 6)))
+    np.testing.assert_allclose(from_blocks(blocks), linear_element_stiffness(7854.0, 4.9, l), rtol=1e-12, atol=1e-9)
 
 
 def test_drag_forces_match_formula_and_jacobian():
@@ -142,9 +167,9 @@ def test_drag_forces_match_formula_and_jacobian():
     v = RNG.standard_normal(n)
 
     def fast(v, jac_scale=0.0, tangent=False):
-        f, band = np.zeros(n), np.zeros((n, 6))
+        f, band = np.zeros(n), np.zeros((n // 3, 2, 3, 3))
         p = _drag_forces(q, v, node_c, head_c, f, band, jac_scale, tangent)
-        return f, p, from_band(band)
+        return f, p, from_blocks(band)
 
     f, p, _ = fast(v)
     expected = np.zeros(n)
