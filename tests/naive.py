@@ -47,6 +47,9 @@ __all__ = [
 #: Newton stops once max |dq| falls below this (m or rad): far below any difference the
 #: comparison looks for, so the answer is the converged state, not an iteration artefact.
 NEWTON_TOL = 1e-12
+#: Below this (m or rad) a correction that stops shrinking is taken as the round-off
+#: floor of the dense solve (reached on meshes of 100+ elements) and also ends Newton.
+ROUNDOFF_FLOOR = 1e-10
 #: A step still unconverged after this many iterations is an error in the reference.
 MAX_ITERATIONS = 60
 
@@ -509,6 +512,7 @@ def simulate_naive(
         q_old, v_old, a_old = q, v, a
         qn = q_old.copy()
         converged = False
+        last_step = math.inf
         for it in range(1, MAX_ITERATIONS + 1):
             an = (qn - q_old - dt * v_old) / (beta * dt**2) - (0.5 / beta - 1.0) * a_old
             vn = v_old + dt * ((1.0 - gamma) * a_old + gamma * an)
@@ -523,11 +527,18 @@ def simulate_naive(
             qn = qn + dq
             if not np.all(np.isfinite(qn)):
                 raise FloatingPointError(f"naive reference diverged at step {k + 1}")
-            if np.max(np.abs(dq)) < NEWTON_TOL:
+            step = np.max(np.abs(dq))
+            if step < NEWTON_TOL:
                 converged = True
                 break
+            # On large meshes the dense solve's round-off floor can sit just above
+            # NEWTON_TOL; a correction that no longer shrinks there is that floor.
+            if step < ROUNDOFF_FLOOR and it > 1 and step >= 0.5 * last_step:
+                converged = True
+                break
+            last_step = step
         if not converged:
-            raise RuntimeError(f"naive reference: Newton did not converge at step {k + 1} (last |dq| {np.max(np.abs(dq)):.3e})")
+            raise RuntimeError(f"naive reference: Newton did not converge at step {k + 1} (last |dq| {step:.3e})")
         iterations[k] = it
         a = (qn - q_old - dt * v_old) / (beta * dt**2) - (0.5 / beta - 1.0) * a_old
         v = v_old + dt * ((1.0 - gamma) * a_old + gamma * a)

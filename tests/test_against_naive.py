@@ -148,27 +148,17 @@ def test_torque_power_and_works_match_naive(case_id):
     _check_rel("damping dissipation", fast.work_damping, naive.work_damping, ENERGY_RTOL)
 
 
-#: Known kernel defect, pinned so that the fix shows up (strict: an unexpected pass fails
-#: and the marker must then go). With generalized-alpha the kernel records, at sample
-#: t_{n+1}, the torques of its last force evaluation, tau(t_{n+1} - alpha_f dt), and the
-#: power tau(t_{n+1-af}) . B^T theta_dot_{n+1-af} at the alpha level, instead of the
-#: values at t_{n+1}; the node states themselves agree with the reference (above).
-ALPHA_RECORDS_DEFECT = pytest.mark.xfail(
-    strict=True,
-    reason="integrate._run records tau and power at t_{n+1-alpha_f}, not at the sample time t_{n+1}",
-)
-
-
-@ALPHA_RECORDS_DEFECT
 @pytest.mark.parametrize("case_id", ALPHA_CASES)
 def test_generalized_alpha_records_torque_at_sample_time(case_id):
-    """Result.torque[k] is documented as the torque at Result.t[k], whatever the integrator."""
+    """Result.torque[k] is the torque at Result.t[k], whatever the integrator.
+
+    (An earlier kernel recorded tau(t_{n+1} - alpha_f dt), its last force evaluation.)
+    """
     _, fast = _pair(case_id)
     expected = actuator_torques(fast.gait, fast.t)
     _check_abs("actuator torques (N m)", fast.torque, expected, TORQUE_TOL)
 
 
-@ALPHA_RECORDS_DEFECT
 @pytest.mark.parametrize("case_id", ALPHA_CASES)
 def test_generalized_alpha_power_matches_naive(case_id):
     naive, fast = _pair(case_id)
