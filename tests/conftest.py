@@ -25,3 +25,18 @@ def write_spec(tmp_path):
         return path
 
     return write
+
+
+@pytest.fixture(scope="session")
+def compiled_kernels():
+    """Compile the Numba kernels once in this process before workers start.
+
+    ``cache=True`` writes the compiled code to disk, so worker processes spawned later
+    load it instead of each compiling the same kernels at once on a fresh checkout.
+    """
+    from eelsweep.design import Design
+    from eelsweep.gait import Gait
+    from eelsweep.simulate import simulate
+
+    for model in ("linear", "corotational"):
+        simulate(Design(), Gait(), duration=0.01, dt=2e-3, model=model)

@@ -15,6 +15,8 @@ from eelsweep.sweep.case import FAULT_ENV
 
 distributed = pytest.importorskip("distributed")
 
+pytestmark = pytest.mark.usefixtures("compiled_kernels")
+
 GRID = """
 [[axes]]
 param = "taper"

@@ -18,6 +18,8 @@ from eelsweep.sweep import SweepError, load, run_sweep
 from eelsweep.sweep.case import FAULT_ENV
 from eelsweep.sweep.commands import main as sweep_cli
 
+pytestmark = pytest.mark.usefixtures("compiled_kernels")
+
 GRID = """
 [[axes]]
 param = "taper"
@@ -70,8 +72,11 @@ def test_a_dying_worker_does_not_lose_the_sweep(write_spec, tmp_path, monkeypatc
     assert "died running this case alone" in df.loc[2, "error"]
     assert summary.tasks_lost >= 3  # its chunk, then the case alone, then alone with nothing else running
     monkeypatch.delenv(FAULT_ENV)
-    # Healthy again afterwards, and a finished sweep reruns nothing.
+    # A finished sweep reruns nothing, unless asked to retry the failures of the run.
     assert run_sweep(spec, tmp_path / "out", jobs=2).n_run == 0
+    retried = run_sweep(spec, tmp_path / "out", jobs=2, retry_failed=True)
+    assert retried.n_run == 1 and retried.counts == {"ok": 6}
+    assert len(pd.read_parquet(tmp_path / "out")) == 6
 
 
 def test_resume_refuse_changed_spec_restart(write_spec, tmp_path):

@@ -58,7 +58,8 @@ def run_command(args) -> int:
     previous = signal.signal(signal.SIGTERM, _term)
     try:
         summary = run_sweep(args.spec, args.out, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
-                            chunk_size=args.chunk_size, restart=args.restart, progress=not args.no_progress,
+                            chunk_size=args.chunk_size, restart=args.restart,
+                            retry_failed=args.retry_failed, progress=not args.no_progress,
                             flush_seconds=args.flush_seconds, compact=not args.no_compact)
     except SpecError as exc:
         return _error(str(exc), 2)
@@ -137,6 +138,8 @@ def register(subparsers) -> None:
                                                            "(with --backend dask; default: a local cluster)")
     r.add_argument("--chunk-size", type=int, metavar="K", help="cases per task (default: about 2 s of work each)")
     r.add_argument("--restart", action="store_true", help="discard earlier results in DIR (also of another spec)")
+    r.add_argument("--retry-failed", action="store_true",
+                   help="run again the cases with status error or worker_died (e.g. after fixing a bug)")
     r.add_argument("--flush-seconds", type=float, default=10.0, metavar="S",
                    help="write finished rows at least every S seconds (default 10; 0 = after every task)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")

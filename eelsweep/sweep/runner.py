@@ -44,6 +44,10 @@ STEPS_PER_S = 10_000.0
 #: Aim for tasks of about this much work (s): long enough that shipping a task costs
 #: well under 1 % of it, short enough for a live progress bar and even load.
 TARGET_TASK_S = 2.0
+#: Statuses that ``retry_failed`` runs again: failures of the run, not of the physics.
+RETRY_STATUSES = ("error", "worker_died")
+#: Finished rows are written once this many wait in memory (or flush_seconds passed).
+FLUSH_ROWS = 5000
 #: A completed sweep of at most this many cases is compacted into results.parquet.
 COMPACT_MAX_ROWS = 200_000
 # Workers run one case at a time on one core; BLAS threads would only oversubscribe it.
@@ -109,6 +113,15 @@ class _Serial:
         pass
 
 
+def _ignore_sigint():
+    """Worker initializer: Ctrl-C is the coordinator's to handle (it saves the finished
+    rows, then stops the workers); a worker interrupted mid-case would report it as a
+    failure of that case."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class _Loky:
     """A loky process pool (joblib's), reused across sweeps; rebuilt after a crash."""
 
@@ -127,7 +140,8 @@ class _Loky:
         self.recover()
 
     def recover(self):
-        self.executor = self._get(max_workers=self.workers, timeout=120, env=_THREAD_ENV)
+        self.executor = self._get(max_workers=self.workers, timeout=120, env=_THREAD_ENV,
+                                  initializer=_ignore_sigint)
 
     def submit(self, chunk):
         try:
@@ -245,6 +259,7 @@ def run_sweep(
     scheduler: str | None = None,
     chunk_size: int | None = None,
     restart: bool = False,
+    retry_failed: bool = False,
     progress: bool = False,
     flush_seconds: float = 10.0,
     compact: bool = True,
@@ -267,6 +282,9 @@ def run_sweep(
         Cases per task; default: about ``TARGET_TASK_S`` of work, at least 4 tasks per worker.
     restart : bool
         Delete the directory's earlier results (of this or another spec) first.
+    retry_failed : bool
+        Run again the cases whose rows have status ``error`` or ``worker_died`` (after
+        fixing whatever broke them); their old rows are removed first.
     progress : bool
         Show a tqdm progress bar (rate, ETA) on stderr.
     flush_seconds : float
@@ -310,6 +328,8 @@ def run_sweep(
     summary = RunSummary(store.path, spec.n_cases, 0, 0, jobs=jobs, backend=backend)
     pool = None
     try:
+        if retry_failed:
+            store.drop_status(RETRY_STATUSES)
         done = store.done_ids()
         summary.n_done_before = len(done & _all_ids(spec)) if done else 0
         n_todo = spec.n_cases - summary.n_done_before
@@ -424,7 +444,7 @@ def _drive(spec, store, schema, pool, done, summary, bar, fault_exit, flush_seco
                 bar.update(len(rows))
                 if rows:
                     bar.set_postfix_str(" ".join(f"{s}={n}" for s, n in counts.most_common()), refresh=False)
-            if buffer and (time.monotonic() - last_flush >= flush_seconds):
+            if buffer and (time.monotonic() - last_flush >= flush_seconds or len(buffer) >= FLUSH_ROWS):
                 flush()
     finally:
         flush()  # on success, Ctrl-C or error alike: every finished row is kept

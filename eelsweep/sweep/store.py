@@ -230,6 +230,26 @@ class ResultsDir:
         os.replace(tmp, final)
         return final
 
+    def drop_status(self, statuses) -> int:
+        """Remove the rows whose status is in ``statuses`` (so a rerun runs those cases
+        again); each affected file is rewritten atomically. Returns the rows removed."""
+        import pyarrow.compute as pc
+
+        removed = 0
+        for f in self.result_files():
+            table = pq.read_table(f)
+            keep = pc.invert(pc.is_in(table.column("status"), value_set=pa.array(list(statuses), pa.string())))
+            n_drop = table.num_rows - pc.sum(keep.cast(pa.int64())).as_py()
+            if n_drop == 0:
+                continue
+            removed += n_drop
+            kept = table.filter(keep)
+            if kept.num_rows:
+                self.write(kept, table.schema, f.name)
+            else:
+                f.unlink()
+        return removed
+
     def compact(self, schema: pa.Schema) -> None:
         """Rewrite every row once, in case order, into ``results.parquet``; drop the parts.
 
