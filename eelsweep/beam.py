@@ -126,7 +126,7 @@ def _add_element_entry(blocks, e, a, b, value):
 
 
 @njit(cache=True)
-def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, blocks, k_scale, c_scale, with_tangent, rows):
+def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, blocks, k_scale, c_scale, with_tangent, rows, geometry):
     """Internal and Kelvin-Voigt forces of the corotational rod; optionally its tangent.
 
     Per element (Crisfield; FORMULATION section 2), with chord length ``ell`` and angle
@@ -140,7 +140,9 @@ def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, blocks, k_sca
     Adds into ``f_int`` and ``f_damp`` (n_dof,). With ``with_tangent`` it also adds
     ``k_scale K_t + c_scale alpha B^T D B`` into the block-tridiagonal ``blocks`` (the geometric
     dependence of ``B`` is left out of the damping tangent: it only slows Newton down
-    marginally). ``rows`` is a (4, 6) scratch array. Returns the strain energy (J).
+    marginally). ``rows`` is a (4, 6) scratch array; ``geometry`` (n_el, 3) receives each
+    element's ``(cos beta, sin beta, 1 / ell)`` for :func:`_kelvin_voigt_power`.
+    Returns the strain energy (J).
     """
     n_el = ea.shape[0]
     energy = 0.0
@@ -167,6 +169,9 @@ def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, blocks, k_sca
         energy += 0.5 * (n_ax * u + m1 * t1 + m2 * t2)
         sl = s / ell
         cl = c / ell
+        geometry[e, 0] = c
+        geometry[e, 1] = s
+        geometry[e, 2] = 1.0 / ell
         b0[0] = -c; b0[1] = -s; b0[2] = 0.0; b0[3] = c; b0[4] = s; b0[5] = 0.0
         b1[0] = -sl; b1[1] = cl; b1[2] = 1.0; b1[3] = sl; b1[4] = -cl; b1[5] = 0.0
         b2[0] = -sl; b2[1] = cl; b2[2] = 0.0; b2[3] = sl; b2[4] = -cl; b2[5] = 1.0
@@ -196,3 +201,26 @@ def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, blocks, k_sca
                     geo = z[a] * z[b] * geo_n + (b0[a] * z[b] + z[a] * b0[b]) * geo_m
                     _add_element_entry(blocks, e, a, b, kd * btdb + k_scale * geo)
     return energy
+
+
+@njit(cache=True)
+def _kelvin_voigt_power(v, geometry, l, ea, ei, kv_alpha):
+    """Power dissipated by Kelvin-Voigt damping, ``alpha sum_e (B v)^T D (B v)`` (W).
+
+    Uses the element geometry saved by the last :func:`_corotational_forces` call, so
+    the dissipation at a just-corrected velocity costs no trigonometry.
+    """
+    p = 0.0
+    for e in range(geometry.shape[0]):
+        o = 3 * e
+        c = geometry[e, 0]
+        s = geometry[e, 1]
+        inv = geometry[e, 2]
+        dx = v[o + 3] - v[o]
+        dy = v[o + 4] - v[o + 1]
+        du = c * dx + s * dy  # chord stretching rate
+        chord = (c * dy - s * dx) * inv  # chord rotation rate beta'
+        dt1 = v[o + 2] - chord
+        dt2 = v[o + 5] - chord
+        p += kv_alpha * (ea[e] / l * du * du + ei[e] / l * (4.0 * dt1 * dt1 + 4.0 * dt1 * dt2 + 4.0 * dt2 * dt2))
+    return p

@@ -34,7 +34,7 @@ import numpy as np
 from numba import njit
 
 from .banded import _block_ldlt, _block_ldlt_solve, _block_matvec_add, _blocks_add, _blocks_set, _dense_matvec_add
-from .beam import _corotational_forces
+from .beam import _corotational_forces, _kelvin_voigt_power
 from .fluid import _drag_forces
 from .gait import _phase_at, _torques
 
@@ -45,6 +45,8 @@ MODEL_LINEAR = 1
 CODE_OK = 0
 CODE_DIVERGED = 1
 CODE_NEWTON_FAILED = 2
+#: Slowest Newton contraction rate assumed by the stopping test (see _run).
+RATE_FLOOR = 1e-2
 
 
 class Structure(NamedTuple):
@@ -115,7 +117,7 @@ class Records(NamedTuple):
 
 # ----------------------------------------------------------------------------- kernels
 @njit(cache=True)
-def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, with_tangent, rows):
+def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, with_tangent, rows, geometry):
     """Fill internal, damping and external forces at state (q, v, t); optionally the tangent.
 
     Returns the power dissipated by the fluid (W).
@@ -128,7 +130,7 @@ def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_sc
     if st.model == MODEL_COROTATIONAL:
         _corotational_forces(
             q, v, st.element_length, st.axial_stiffness, st.bending_stiffness, st.kv_alpha,
-            f_int, f_damp, tangent, k_scale, c_scale, with_tangent, rows,
+            f_int, f_damp, tangent, k_scale, c_scale, with_tangent, rows, geometry,
         )
     else:
         _block_matvec_add(st.stiffness, q, 1.0, f_int)
@@ -145,6 +147,31 @@ def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_sc
             m += st.actuator[i, j] * tau[j]
         f_ext[3 * i + 2] += m
     return dissipated
+
+
+@njit(cache=True)
+def _powers(st, q, v, t, gait, tau, geometry, scratch):
+    """Actuator power, fluid dissipation and damping dissipation (W) at state (q, v, t).
+
+    Evaluated at each accepted state, not at Newton's last iterate, so the work integrals
+    are as accurate as the trajectory. The corotational damping reuses the element
+    geometry of the last force evaluation (it moved by less than the Newton tolerance).
+    ``tau`` and ``scratch`` (n_dof,) are overwritten.
+    """
+    _torques(gait, t, tau)
+    p_act = _actuator_power(st, tau, v)
+    p_fluid = _drag_forces(q, v, st.node_drag, st.head_drag, scratch, st.mass, 0.0, False)
+    if st.model == MODEL_COROTATIONAL:
+        p_damp = _kelvin_voigt_power(v, geometry, st.element_length, st.axial_stiffness, st.bending_stiffness, st.kv_alpha)
+    else:
+        for k in range(scratch.shape[0]):
+            scratch[k] = 0.0
+        if st.damping_dense.shape[0]:
+            _dense_matvec_add(st.damping_dense, v, 1.0, scratch)
+        else:
+            _block_matvec_add(st.damping, v, 1.0, scratch)
+        p_damp = _dot(scratch, v)
+    return p_act, p_fluid, p_damp
 
 
 @njit(cache=True)
@@ -298,7 +325,7 @@ def _record(st, rec, r, t, q, v, pose, gait, tau, works, mv, scratch, rows):
         # forces into scratch; the blocks argument is not touched without the tangent
         rec.strain_energy[r] = _corotational_forces(
             q, v, st.element_length, st.axial_stiffness, st.bending_stiffness, 0.0,
-            mv, scratch, st.mass, 0.0, 0.0, False, rows,
+            mv, scratch, st.mass, 0.0, 0.0, False, rows, np.empty((st.axial_stiffness.shape[0], 3)),
         )
 
 
@@ -337,7 +364,10 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
     tangent = np.zeros(st.mass.shape)  # S, factored in place
     mass_factor = np.zeros(st.mass.shape)
     a = np.zeros(n)
-    d = np.zeros(n)
+    d = np.zeros(n)  # this step's increment q_{n+1} - q_n; d1, d2, d3: the last three
+    d1 = np.zeros(n)
+    d2 = np.zeros(n)
+    d3 = np.zeros(n)
     dq = np.zeros(n)
     a_m = np.zeros(n)
     a_new = np.zeros(n)
@@ -350,6 +380,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
     f_ext = np.zeros(n)
     mv = np.zeros(n)
     rows = np.zeros((4, 6))
+    geometry = np.zeros((st.axial_stiffness.shape[0], 3))
     tau = np.zeros(st.actuator.shape[1])
     works = np.zeros(3)  # actuator work, fluid and damping dissipation (J)
 
@@ -363,27 +394,28 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
                 return CODE_DIVERGED, 0, 0, 0
 
     # initial acceleration from M a0 = f_ext - f_int - f_damp
-    p_fluid = _forces(st, q, v, 0.0, gait, tau, f_int, f_damp, f_ext, tangent, 0.0, 0.0, False, rows)
+    _forces(st, q, v, 0.0, gait, tau, f_int, f_damp, f_ext, tangent, 0.0, 0.0, False, rows, geometry)
     for k in range(n):
         a[k] = f_ext[k] - f_int[k] - f_damp[k]
     _blocks_set(mass_factor, st.mass, 1.0)
     if not _block_ldlt(mass_factor):
         return CODE_DIVERGED, 0, 0, 0
     _block_ldlt_solve(mass_factor, a)
-    p_act = _actuator_power(st, tau, v)
-    p_damp = _dot(f_damp, v)
+    p_act, p_fluid, p_damp = _powers(st, q, v, 0.0, gait, tau, geometry, mv)
     _record(st, rec, 0, 0.0, q, v, pose, gait, tau, works, mv, f_int, rows)
     n_rec = 1
     iterations = 0
 
     for step in range(n_steps):
         t_f = (step + 1 - af_) * dt
-        # Predictor: constant velocity. The trapezoidal rule does not damp the
-        # acceleration of stiff (overdamped) components, which alternates in sign from
-        # step to step; extrapolating with it lands farther off than ignoring it (and
-        # at 80 elements, where a0 = tau / J is huge, off by radians).
+        # Predictor: quadratic extrapolation of the last three increments (error
+        # ~1e-8 m at dt = 1e-3), constant velocity before there are three. Not the
+        # usual constant-acceleration predictor: the trapezoidal rule does not damp
+        # the acceleration of stiff, overdamped components, which flips sign from step
+        # to step, so extrapolating with it lands far off (by radians at 80 elements,
+        # where a0 = tau / J is huge).
         for k in range(n):
-            d[k] = dt * v[k]
+            d[k] = 3.0 * (d1[k] - d2[k]) + d3[k] if step >= 3 else dt * v[k]
         converged = False
         previous_step = math.inf
         for it in range(sp.max_iterations):
@@ -396,7 +428,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
             refresh = (not linear) and it == 0
             if refresh:
                 _blocks_set(tangent, st.mass, m_scale)
-            p_fluid_new = _forces(st, qf, vf, t_f, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, rows)
+            _forces(st, qf, vf, t_f, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, rows, geometry)
             for k in range(n):
                 res[k] = f_int[k] + f_damp[k] - f_ext[k]
             _block_matvec_add(st.mass, a_m, 1.0, res)
@@ -422,19 +454,27 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
             for k in range(n):
                 d[k] += dq[k]
                 step_max = max(step_max, abs(dq[k]))
-            # Stop when the error left after this correction is below tolerance; with a
-            # contraction rate r the remaining error is about r / (1 - r) |dq|
-            # (Hairer & Wanner's stopping test), so a fast-converging step needs no
-            # extra iteration just to see a tiny correction.
+            # Stop when the error left after this correction is below tolerance: with a
+            # contraction rate r it is about r / (1 - r) |dq| (Hairer & Wanner's
+            # stopping test), so a step needs no extra iteration just to see a tiny
+            # correction. The rate is taken from the last two corrections but never
+            # below RATE_FLOOR, the contraction this modified Newton shows in practice
+            # (the tangent leaves out drag's angle dependence and Kelvin-Voigt's
+            # geometric terms); a first correction that fixed a poor predictor would
+            # otherwise look like faster convergence than there is.
             if step_max < sp.step_tol:
                 converged = True
                 break
-            if it > 1:  # the first correction fixes the predictor: no rate from it
-                rate = step_max / previous_step
+            if it > 0:
+                rate = max(step_max / previous_step, RATE_FLOOR)
                 if rate < 1.0 and rate / (1.0 - rate) * step_max < sp.step_tol:
                     converged = True
                     break
             previous_step = step_max
+        for k in range(n):
+            d3[k] = d2[k]
+            d2[k] = d1[k]
+            d1[k] = d[k]
         # accept the step from the final increment
         _newmark_update(sp, d, v, a, a_new, v_new)
         finite = True
@@ -448,9 +488,8 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
             return CODE_DIVERGED, step, n_rec, iterations
         if not converged:
             return CODE_NEWTON_FAILED, step, n_rec, iterations
-        # works over the step: trapezoidal rule on the powers of the last force evaluation
-        p_act_new = _actuator_power(st, tau, vf)
-        p_damp_new = _dot(f_damp, vf)
+        # works over the step: trapezoidal rule on the powers at the accepted states
+        p_act_new, p_fluid_new, p_damp_new = _powers(st, q, v, (step + 1) * dt, gait, tau, geometry, mv)
         works[0] += 0.5 * dt * (p_act + p_act_new)
         works[1] += 0.5 * dt * (p_fluid + p_fluid_new)
         works[2] += 0.5 * dt * (p_damp + p_damp_new)

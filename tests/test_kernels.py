@@ -17,7 +17,7 @@ from eelsweep.banded import (
     from_blocks,
     to_blocks,
 )
-from eelsweep.beam import _corotational_forces, _wrap_angle, linear_element_stiffness
+from eelsweep.beam import _corotational_forces, _kelvin_voigt_power, _wrap_angle, linear_element_stiffness
 from eelsweep.fluid import _drag_forces, drag_coefficients
 
 RNG = np.random.default_rng(20261214)
@@ -126,10 +126,11 @@ def test_corotational_forces_match_naive_and_tangent_matches_finite_differences(
     q, v = curled_state(n_el, l)
     n = q.size
     rows = np.zeros((4, 6))
+    geometry = np.zeros((n_el, 3))
 
     def fast(q, tangent=False, k_scale=1.0, c_scale=0.0, alpha=0.05):
         f, g, band = np.zeros(n), np.zeros(n), np.zeros((n // 3, 2, 3, 3))
-        energy = _corotational_forces(q, v, l, ea, ei, alpha, f, g, band, k_scale, c_scale, tangent, rows)
+        energy = _corotational_forces(q, v, l, ea, ei, alpha, f, g, band, k_scale, c_scale, tangent, rows, geometry)
         return f, g, energy, from_blocks(band)
 
     f, g, energy, _ = fast(q)
@@ -150,11 +151,25 @@ def test_corotational_forces_match_naive_and_tangent_matches_finite_differences(
     assert not np.allclose(kk, kc)
 
 
+def test_kelvin_voigt_power_matches_damping_force_times_velocity():
+    n_el, l = 6, 0.2
+    ea = 1e3 * (1 + RNG.random(n_el))
+    ei = 1 + RNG.random(n_el)
+    q, v = curled_state(n_el, l)
+    geometry = np.zeros((n_el, 3))
+    f, g = np.zeros(q.size), np.zeros(q.size)
+    _corotational_forces(q, v, l, ea, ei, 0.05, f, g, np.zeros((n_el + 1, 2, 3, 3)), 1.0, 0.0, False, np.zeros((4, 6)), geometry)
+    assert _kelvin_voigt_power(v, geometry, l, ea, ei, 0.05) == pytest.approx(g @ v, rel=1e-12)
+    assert g @ v > 0
+
+
 def test_corotational_tangent_at_rest_is_the_linear_frame_stiffness():
     l, ea, ei = 0.05, np.array([7854.0]), np.array([4.9])
     q = np.array([0.0, 0, 0, l, 0, 0])
     blocks = np.zeros((2, 2, 3, 3))
-    _corotational_forces(q, np.zeros(6), l, ea, ei, 0.0, np.zeros(6), np.zeros(6), blocks, 1.0, 0.0, True, np.zeros((4, 6)))
+    _corotational_forces(
+        q, np.zeros(6), l, ea, ei, 0.0, np.zeros(6), np.zeros(6), blocks, 1.0, 0.0, True, np.zeros((4, 6)), np.zeros((1, 3))
+    )
     np.testing.assert_allclose(from_blocks(blocks), linear_element_stiffness(7854.0, 4.9, l), rtol=1e-12, atol=1e-9)
 
 
