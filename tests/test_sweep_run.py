@@ -157,10 +157,10 @@ def test_cli_run_show_plan(write_spec, tmp_path, capsys):
 
 def test_kill_minus_9_then_resume_holds_every_case_once(write_spec, tmp_path):
     # Long enough cases that the kill lands mid-sweep; one part file per finished case.
-    spec = write_spec('[[axes]]\nparam = "c_o"\nstart = 0.0\nstop = 0.9\nstep = 0.1\n',
-                      base='[base]\nmodel = "linear"\nduration = 6.0\ndt = 1e-3\n')
+    spec = write_spec('[[axes]]\nparam = "c_o"\nstart = 0.0\nstop = 1.5\nstep = 0.1\n',
+                      base='[base]\nmodel = "linear"\nduration = 10.0\ndt = 1e-3\n')
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "eelsweep.sweep.commands", "run", str(spec), "--out", str(out),
+    cmd = [sys.executable, "-m", "eelsweep.cli", "run", str(spec), "--out", str(out),
            "--jobs", "1", "--chunk-size", "1", "--flush-seconds", "0", "--no-progress"]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
@@ -170,11 +170,11 @@ def test_kill_minus_9_then_resume_holds_every_case_once(write_spec, tmp_path):
     proc.wait()
     assert proc.returncode == -signal.SIGKILL, proc.stderr.read().decode()
     before = pd.read_parquet(out)
-    assert 1 <= len(before) < 10, "the kill should land mid-sweep"
+    assert 1 <= len(before) < 16, "the kill should land mid-sweep"
     summary = run_sweep(spec, out, jobs=2)
-    assert summary.n_done_before == len(before) and summary.n_run == 10 - len(before)
+    assert summary.n_done_before == len(before) and summary.n_run == 16 - len(before)
     df = load(out)
-    assert list(df["case_index"]) == list(range(10)) and df["case_id"].is_unique
+    assert list(df["case_index"]) == list(range(16)) and df["case_id"].is_unique
     assert (df["status"] == "ok").all()
     raw = pd.read_parquet(out)
-    assert len(raw) == 10 and raw["case_id"].is_unique
+    assert len(raw) == 16 and raw["case_id"].is_unique

@@ -37,10 +37,10 @@ from .store import META_KEY, ResultsDir, SweepError, build_schema, provenance
 __all__ = ["run_sweep", "RunSummary", "estimate", "Estimate", "BACKENDS", "STEPS_PER_S"]
 
 BACKENDS = ("loky", "dask", "serial")
-#: Time steps per second of one worker, for estimates without calibration and for
-#: choosing chunk sizes (measured on the 2-core CI machine: ~12k steps/s, linear and
-#: corotational alike, 21 nodes; taken a little low so estimates err long).
-STEPS_PER_S = 10_000.0
+#: Time steps per second of one worker, for estimates without calibration and as the
+#: first guess of the adaptive chunk size (measured on the 2-core machine, 21 nodes,
+#: dt = 1e-3: ~130k steps/s corotational, ~90k linear; taken low so estimates err long).
+STEPS_PER_S = 50_000.0
 #: Aim for tasks of about this much work (s): long enough that shipping a task costs
 #: well under 1 % of it, short enough for a live progress bar and even load.
 TARGET_TASK_S = 2.0
@@ -68,7 +68,8 @@ class RunSummary:
     wall_time_s: float = 0.0
     jobs: int = 1
     backend: str = "loky"
-    chunk_size: int = 1
+    chunk_size: int = 0  # cases per task as asked; 0 = adaptive
+    largest_chunk: int = 0
     tasks_lost: int = 0  # tasks whose worker process died (their cases were retried)
 
     @property
@@ -241,11 +242,11 @@ def _fault_cases() -> frozenset:
         raise SweepError(f"{FAULT_ENV} must be comma-separated case indices (got {raw!r})") from None
 
 
-def auto_chunk_size(spec: Spec, n_todo: int, workers: int) -> int:
-    """Cases per task: about TARGET_TASK_S of work, but at least 4 tasks per worker."""
-    per_case_s = spec.n_steps / max(spec.n_cases, 1) / STEPS_PER_S
+def auto_chunk_size(per_case_s: float, n_left: int, workers: int) -> int:
+    """Cases per task: about ``TARGET_TASK_S`` of work, but at least 4 tasks per worker
+    among the ``n_left`` cases still to hand out (so the last tasks finish together)."""
     by_time = max(1, round(TARGET_TASK_S / max(per_case_s, 1e-6)))
-    by_balance = max(1, math.ceil(n_todo / (4 * workers)))
+    by_balance = max(1, math.ceil(n_left / (4 * workers)))
     return int(min(by_time, by_balance))
 
 
@@ -279,7 +280,9 @@ def run_sweep(
     scheduler : str, optional
         Address of a running Dask scheduler (``tcp://127.0.0.1:8786``); dask only.
     chunk_size : int, optional
-        Cases per task; default: about ``TARGET_TASK_S`` of work, at least 4 tasks per worker.
+        Cases per task. Default: adaptive, about ``TARGET_TASK_S`` of work per task
+        (from the measured wall time of the cases so far; before any, from
+        ``STEPS_PER_S``), and at least 4 tasks per worker among the cases left.
     restart : bool
         Delete the directory's earlier results (of this or another spec) first.
     retry_failed : bool
@@ -336,7 +339,7 @@ def run_sweep(
         if n_todo > 0:
             pool = _backend(backend, jobs, scheduler)
             summary.jobs = pool.workers
-            summary.chunk_size = chunk_size or auto_chunk_size(spec, n_todo, pool.workers)
+            summary.chunk_size = chunk_size or 0  # 0: adapt to the measured case time
             bar = tqdm(total=spec.n_cases, initial=summary.n_done_before, unit="case", desc=spec.name,
                        disable=not progress, dynamic_ncols=True, smoothing=0.05)
             try:
@@ -379,6 +382,9 @@ def _status_counts(store: ResultsDir) -> dict:
 def _drive(spec, store, schema, pool, done, summary, bar, fault_exit, flush_seconds):
     """The scheduling loop (see the module docstring for the retry ladder)."""
     todo = (c for c in spec.cases() if c.case_id not in done)
+    n_left = spec.n_cases - len(done)
+    # Case wall time so far (s), seeding the adaptive chunk size with the documented rate.
+    timing = [spec.n_steps / max(spec.n_cases, 1) / STEPS_PER_S, 1]
     exhausted = False
     retry = collections.deque()    # level 1: single cases from a task whose worker died
     isolate = collections.deque()  # level 2: single cases to run with nothing else in flight
@@ -408,7 +414,10 @@ def _drive(spec, store, schema, pool, done, summary, bar, fault_exit, flush_seco
                 if retry:
                     submit([retry.popleft()], 1)
                 elif not exhausted:
-                    chunk = [c for _, c in zip(range(summary.chunk_size), todo)]
+                    size = summary.chunk_size or auto_chunk_size(timing[0] / timing[1], n_left, pool.workers)
+                    chunk = [c for _, c in zip(range(size), todo)]
+                    n_left -= len(chunk)
+                    summary.largest_chunk = max(summary.largest_chunk, len(chunk))
                     if chunk:
                         submit(chunk, 0)
                     else:
@@ -439,6 +448,10 @@ def _drive(spec, store, schema, pool, done, summary, bar, fault_exit, flush_seco
                     msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
                     rows = [failed_row(c.index, c.case_id, c.inputs, "error", msg) for c in cases]
                 buffer.extend(rows)
+                for r in rows:
+                    if math.isfinite(r["wall_time_s"]):
+                        timing[0] += r["wall_time_s"]
+                        timing[1] += 1
                 summary.n_run += len(rows)
                 counts.update(r["status"] for r in rows)
                 bar.update(len(rows))
