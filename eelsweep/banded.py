@@ -10,7 +10,7 @@ Why blocks rather than a plain band: the band algorithms are chains of dependent
 multiply-adds (latency bound, ~4 cycles each), while 3 x 3 block products are
 independent of each other, so the processor overlaps them. Measured at 63 DOF: the
 band LDL^T took 1.9 us and its solve 0.7 us; the block versions below are several times
-faster (see OPTIMIZATION.md).
+faster (see benchmarks/NOTES.md).
 
 The factor ``A = L D L^T`` (unit block-lower-bidiagonal ``L``) is kept in place:
 ``blocks[i, 0]`` becomes ``D_i^-1`` and ``blocks[i, 1]`` becomes ``L_i = A[i, i-1] D_{i-1}^-1``.
