@@ -166,7 +166,10 @@ def test_case_ids_are_stable_and_distinct(tmp_path):
     assert a.case_id == b.case_id and a.inputs["taper"] == "1.25/0.75"
 
 
-def test_load_spec_of_the_quickstart():
+def test_example_specs_validate():
     spec = load_spec("sweeps/quickstart.toml")
     assert 8 <= spec.n_cases <= 12 and spec.name == "quickstart"
     assert all(10.0 <= c.inputs["duration"] <= 15.0 for c in spec.cases())
+    degradation = load_spec("sweeps/actuator_degradation.toml")
+    healthy = [c for c in degradation.cases() if all(c.inputs[f"e_{j}"] == 1.0 for j in range(1, 6))]
+    assert degradation.n_cases == 102 and len(healthy) == 2  # once straight, once turning

@@ -352,7 +352,8 @@ def _validate_cases(spec: Spec) -> None:
     for case in spec.cases():
         if case.case_id in seen:
             raise SpecError(f"cases {seen[case.case_id]} and {case.index} have identical inputs: an axis repeats a "
-                            "value, or an explicit field overrides what an axis varies; remove the duplicate")
+                            "value (members of a union that share a value), or an explicit field overrides what an "
+                            "axis varies; remove the duplicate")
         seen[case.case_id] = case.index
         digest.update(case.case_id.encode())
         steps += round(case.inputs["duration"] / case.inputs["dt"])
