@@ -173,3 +173,19 @@ def test_example_specs_validate():
     degradation = load_spec("sweeps/actuator_degradation.toml")
     healthy = [c for c in degradation.cases() if all(c.inputs[f"e_{j}"] == 1.0 for j in range(1, 6))]
     assert degradation.n_cases == 102 and len(healthy) == 2  # once straight, once turning
+
+
+def test_schedules_preset_and_inline():
+    from eelsweep.gait import SCHEDULE_PRESETS
+    from eelsweep.sweep.case import build_objects
+
+    inline = 'segments = [{duration_s = 1.0, label = "go"}, {duration_s = 2.0, c_a = 0.5, direction = "reverse"}]\n'
+    case = parse("", base=BASE + inline).case(0)
+    # The segments set C_A, C_omega, C_O and the direction, so those columns are empty.
+    assert case.inputs["schedule"] == "custom" and case.inputs["c_a"] is None and case.inputs["direction"] is None
+    _, schedule, _, _ = build_objects(case.inputs)
+    assert [(s.c_a, s.direction, s.label) for s in schedule.segments] == [(1.0, "forward", "go"), (0.5, "reverse", "")]
+    spec = parse('[[axes]]\nparam = "schedule"\nvalues = "all"\n')
+    assert [c.inputs["schedule"] for c in spec.cases()] == list(SCHEDULE_PRESETS)
+    with pytest.raises(SpecError, match=r"base\.segments\[0\]: unknown segment key 'durations'; did you mean 'duration_s'\?"):
+        parse("", base=BASE + "segments = [{durations = 1.0}]\n")

@@ -14,10 +14,10 @@ import difflib
 import inspect
 import math
 import re
-from dataclasses import MISSING, dataclass, fields
+from dataclasses import dataclass, fields
 
 from ..design import ACTUATOR_LAYOUTS, TAPER_PRESETS, Design
-from ..gait import DIRECTIONS, GAIT_PRESETS, SCHEDULE_PRESETS, Gait
+from ..gait import DIRECTIONS, GAIT_PRESETS, SCHEDULE_PRESETS
 from ..metrics import steady_metrics
 from ..simulate import DAMPING_KINDS, INTEGRATORS, MODELS
 
@@ -76,11 +76,6 @@ class Param:
 
 def _design_default(name):
     return {f.name: f.default for f in fields(Design)}[name]
-
-
-def _gait_default(name):
-    f = {f.name: f for f in fields(Gait)}[name]
-    return f.default if f.default is not MISSING else None
 
 
 _P = Param
