@@ -153,6 +153,9 @@ def test_cli_run_show_plan(write_spec, tmp_path, capsys):
     assert text.splitlines()[-2].split()[0] == str(best["case_index"])
     assert sweep_cli(["show", str(out), "--by", "sped_m_s"]) == 2
     assert "did you mean 'speed_m_s'?" in capsys.readouterr().err
+    assert sweep_cli(["params"]) == 0
+    listing = capsys.readouterr().out
+    assert "e_1..e_n" in listing and "metrics.min_time_s" in listing and "taper" in listing
 
 
 def test_kill_minus_9_then_resume_holds_every_case_once(write_spec, tmp_path):

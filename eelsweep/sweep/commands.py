@@ -1,4 +1,4 @@
-"""``eelsweep plan | run | show``: thin command-line wrappers over the sweep library.
+"""``eelsweep plan | run | show | params``: thin command-line wrappers over the sweep library.
 
 Exit codes: 0 done (a sweep whose cases diverged still succeeded: those are rows),
 1 a runtime failure (directory in use, scheduler unreachable), 2 an invalid spec or
@@ -18,7 +18,7 @@ from .runner import BACKENDS, estimate, run_sweep
 from .spec import load_spec
 from .store import SweepError, load
 
-__all__ = ["register", "plan_command", "run_command", "show_command"]
+__all__ = ["register", "plan_command", "run_command", "show_command", "params_command"]
 
 
 def _fmt_duration(seconds: float) -> str:
@@ -117,8 +117,36 @@ def show_command(args) -> int:
     return 0
 
 
+_PRESET_FIELDS = ("frequency_hz", "phase_step_rad", "c_a", "c_omega", "c_o", "direction", "amplitudes_nm", "offsets_nm")
+
+
+def params_command(args) -> int:
+    from .params import AMPLITUDE_RATIO_RANGE, PARAMETERS
+
+    def default(p):
+        if isinstance(p.default, bool):
+            return str(p.default).lower()
+        if p.default is None:
+            return "gait preset" if p.name in _PRESET_FIELDS else ""
+        return _cell(p.default)
+
+    rows = [(p.name, p.unit, default(p),
+             "|".join(p.choices[:4]) + ("|..." if len(p.choices) > 4 else "") if p.choices else
+             (p.describe_range() if p.low is not None or p.high is not None else ""), p.doc)
+            for p in PARAMETERS.values()]
+    lo, hi = AMPLITUDE_RATIO_RANGE
+    rows += [("A_1..A_n", "1", "gait preset / 4", f"[{lo:g}, {hi:g}]", "amplitude ratio of actuator j (1 = head)"),
+             ("O_1..O_n", "N m", "gait preset", "", "torque offset of actuator j"),
+             ("e_1..e_n", "1", "1", "[0, 1]", "functionality of actuator j (1 healthy, 0 failed)")]
+    widths = [max(len(r[i]) for r in rows) for i in range(4)]
+    print("  ".join(h.ljust(w) for h, w in zip(("name", "unit", "default", "values"), widths)) + "  description")
+    for r in rows:
+        print("  ".join(v.ljust(w) for v, w in zip(r, widths)) + "  " + r[4])
+    return 0
+
+
 def register(subparsers) -> None:
-    """Add ``plan``, ``run`` and ``show`` to the ``eelsweep`` command line."""
+    """Add ``plan``, ``run``, ``show`` and ``params`` to the ``eelsweep`` command line."""
     p = subparsers.add_parser("plan", help="validate a sweep spec; print its case count and estimated run time",
                               description="Validate SPEC, print the number of cases and an estimated run time "
                                           "(from a short timed run of case 0).")
@@ -132,7 +160,8 @@ def register(subparsers) -> None:
                                           "Rerun the same command to resume an interrupted sweep.")
     r.add_argument("spec", metavar="SPEC", help="sweep spec (TOML)")
     r.add_argument("--out", "-o", required=True, metavar="DIR", help="results directory (created)")
-    r.add_argument("--jobs", "-j", type=int, default=1, help="worker processes (default 1)")
+    r.add_argument("--jobs", "-j", type=int, default=1, help="worker processes (default 1); with --scheduler the "
+                                                             "cluster's workers are used instead")
     r.add_argument("--backend", choices=BACKENDS, default="loky", help="loky (local processes, default), dask, serial")
     r.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://127.0.0.1:8786 "
                                                            "(with --backend dask; default: a local cluster)")
@@ -153,6 +182,10 @@ def register(subparsers) -> None:
     s.add_argument("--top", type=int, default=5, help="rows to show (default 5)")
     s.add_argument("--ascending", action="store_true", help="smallest first (e.g. --by turning_radius_m)")
     s.set_defaults(func=show_command)
+
+    q = subparsers.add_parser("params", help="list every parameter a sweep spec may set or vary",
+                              description="List the parameter names of sweep specs with unit, default and range.")
+    q.set_defaults(func=params_command)
 
 
 def main(argv=None) -> int:
