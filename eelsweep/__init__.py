@@ -4,6 +4,7 @@ Physics after Jiang & Campbell, "Modeling and Control of an Eel-Inspired Soft Ro
 Design Optimization"; the decisions the paper leaves open are in the README.
 """
 
+from . import _jit_cache  # noqa: F401  (first: sets where the kernels are cached)
 from .design import ACTUATOR_LAYOUTS, TAPER_PRESETS, Design, DesignError
 from .gait import GAIT_PRESETS, Gait, GaitError, Schedule, Segment, actuator_torques, gait_preset
 from .modal import modal_frequencies

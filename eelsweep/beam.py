@@ -109,24 +109,7 @@ def _wrap_angle(a):
 
 
 @njit(cache=True)
-def _add_element_entry(blocks, e, a, b, value):
-    """Add ``value`` at (a, b) and (b, a) of element ``e``'s 6 x 6 block (a >= b)."""
-    if b >= 3:
-        blk = blocks[e + 1, 0]
-        blk[a - 3, b - 3] += value
-        if a != b:
-            blk[b - 3, a - 3] += value
-    elif a >= 3:
-        blocks[e + 1, 1][a - 3, b] += value
-    else:
-        blk = blocks[e, 0]
-        blk[a, b] += value
-        if a != b:
-            blk[b, a] += value
-
-
-@njit(cache=True)
-def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, blocks, k_scale, c_scale, with_tangent, rows, geometry):
+def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, blocks, k_scale, c_scale, with_tangent, geometry):
     """Internal and Kelvin-Voigt forces of the corotational rod; optionally its tangent.
 
     Per element (Crisfield; FORMULATION section 2), with chord length ``ell`` and angle
@@ -137,26 +120,32 @@ def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, blocks, k_sca
     ``K_t = B^T D B + z z^T N / ell + (r z^T + z r^T)(M1 + M2) / ell^2`` with ``r`` the
     first row of ``B`` and ``z = [s, -c, 0, -s, c, 0]``.
 
+    The rows of ``B`` are ``b0 = [-p, 0, p, 0]``, ``b1 = t + e_theta1``, ``b2 = t + e_theta2``
+    with ``p = (c, s)`` and ``t = [r, 0, -r, 0]``, ``r = (-s, c) / ell`` (so ``z = -ell t``
+    and ``r . (v_j - v_i)`` is the chord's rotation rate).
+    Expanding the products in these 2-vectors leaves, per element, one symmetric 2 x 2
+    block ``X`` (translation-translation, +X on each node, -X between them), one
+    2-vector ``w`` (translation-rotation) and the bending block: ~30 operations instead
+    of ~400 for the 6 x 6 products, checked against them and finite differences in
+    tests/test_kernels.py.
+
     Adds into ``f_int`` and ``f_damp`` (n_dof,). With ``with_tangent`` it also adds
-    ``k_scale K_t + c_scale alpha B^T D B`` into the block-tridiagonal ``blocks`` (the geometric
-    dependence of ``B`` is left out of the damping tangent: it only slows Newton down
-    marginally). ``rows`` is a (4, 6) scratch array; ``geometry`` (n_el, 3) receives each
-    element's ``(cos beta, sin beta, 1 / ell)`` for :func:`_kelvin_voigt_power`.
+    ``k_scale K_t + c_scale alpha B^T D B`` into the block-tridiagonal ``blocks`` (the
+    geometric dependence of ``B`` is left out of the damping tangent: it only slows
+    Newton down marginally). ``geometry`` (n_el, 3) receives each element's
+    ``(cos beta, sin beta, 1 / ell)`` for :func:`_kelvin_voigt_power`.
     Returns the strain energy (J).
     """
     n_el = ea.shape[0]
     energy = 0.0
-    b0 = rows[0]
-    b1 = rows[1]
-    b2 = rows[2]
-    z = rows[3]
     for e in range(n_el):
         o = 3 * e
         dx = q[o + 3] - q[o]
         dy = q[o + 4] - q[o + 1]
         ell = math.sqrt(dx * dx + dy * dy)
-        c = dx / ell
-        s = dy / ell
+        inv = 1.0 / ell
+        c = dx * inv
+        s = dy * inv
         beta = math.atan2(dy, dx)
         u = (ell * ell - l * l) / (ell + l)
         t1 = _wrap_angle(q[o + 2] - beta)
@@ -167,39 +156,80 @@ def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, blocks, k_sca
         m1 = kb * (4.0 * t1 + 2.0 * t2)
         m2 = kb * (2.0 * t1 + 4.0 * t2)
         energy += 0.5 * (n_ax * u + m1 * t1 + m2 * t2)
-        sl = s / ell
-        cl = c / ell
         geometry[e, 0] = c
         geometry[e, 1] = s
-        geometry[e, 2] = 1.0 / ell
-        b0[0] = -c; b0[1] = -s; b0[2] = 0.0; b0[3] = c; b0[4] = s; b0[5] = 0.0
-        b1[0] = -sl; b1[1] = cl; b1[2] = 1.0; b1[3] = sl; b1[4] = -cl; b1[5] = 0.0
-        b2[0] = -sl; b2[1] = cl; b2[2] = 0.0; b2[3] = sl; b2[4] = -cl; b2[5] = 1.0
-        z[0] = s; z[1] = -c; z[2] = 0.0; z[3] = -s; z[4] = c; z[5] = 0.0
-        du = 0.0
-        dt1 = 0.0
-        dt2 = 0.0
-        for k in range(6):
-            du += b0[k] * v[o + k]
-            dt1 += b1[k] * v[o + k]
-            dt2 += b2[k] * v[o + k]
+        geometry[e, 2] = inv
+        rx = -s * inv
+        ry = c * inv
+        # local deformation rates B v, for Kelvin-Voigt
+        dvx = v[o + 3] - v[o]
+        dvy = v[o + 4] - v[o + 1]
+        chord = rx * dvx + ry * dvy  # beta'
+        du = c * dvx + s * dvy
+        dt1 = v[o + 2] - chord
+        dt2 = v[o + 5] - chord
         gn = kv_alpha * ka * du
         g1 = kv_alpha * kb * (4.0 * dt1 + 2.0 * dt2)
         g2 = kv_alpha * kb * (2.0 * dt1 + 4.0 * dt2)
-        for k in range(6):
-            f_int[o + k] += n_ax * b0[k] + m1 * b1[k] + m2 * b2[k]
-            f_damp[o + k] += gn * b0[k] + g1 * b1[k] + g2 * b2[k]
+        # f = N b0 + (M1 + M2) t + M1 e_theta1 + M2 e_theta2, likewise for damping;
+        # (fx, fy) is the force on node j, node i takes its opposite
+        fx = n_ax * c - (m1 + m2) * rx
+        fy = n_ax * s - (m1 + m2) * ry
+        f_int[o] -= fx
+        f_int[o + 1] -= fy
+        f_int[o + 2] += m1
+        f_int[o + 3] += fx
+        f_int[o + 4] += fy
+        f_int[o + 5] += m2
+        gx = gn * c - (g1 + g2) * rx
+        gy = gn * s - (g1 + g2) * ry
+        f_damp[o] -= gx
+        f_damp[o + 1] -= gy
+        f_damp[o + 2] += g1
+        f_damp[o + 3] += gx
+        f_damp[o + 4] += gy
+        f_damp[o + 5] += g2
         if with_tangent:
-            geo_n = n_ax / ell
-            geo_m = (m1 + m2) / (ell * ell)
-            kd = k_scale + c_scale * kv_alpha
-            for a in range(6):
-                for b in range(a + 1):
-                    btdb = ka * b0[a] * b0[b] + kb * (
-                        4.0 * b1[a] * b1[b] + 2.0 * (b1[a] * b2[b] + b2[a] * b1[b]) + 4.0 * b2[a] * b2[b]
-                    )
-                    geo = z[a] * z[b] * geo_n + (b0[a] * z[b] + z[a] * b0[b]) * geo_m
-                    _add_element_entry(blocks, e, a, b, kd * btdb + k_scale * geo)
+            kd = k_scale + c_scale * kv_alpha  # stiffness plus damping weight in S
+            a_pp = kd * ka
+            a_rr = 12.0 * kd * kb + k_scale * ell * n_ax
+            a_pr = k_scale * (m1 + m2) * inv
+            x00 = a_pp * c * c + a_rr * rx * rx + 2.0 * a_pr * c * rx
+            x01 = a_pp * c * s + a_rr * rx * ry + a_pr * (c * ry + s * rx)
+            x11 = a_pp * s * s + a_rr * ry * ry + 2.0 * a_pr * s * ry
+            wx = 6.0 * kd * kb * rx
+            wy = 6.0 * kd * kb * ry
+            bend = kd * kb
+            di = blocks[e, 0]
+            dj = blocks[e + 1, 0]
+            lo = blocks[e + 1, 1]
+            di[0, 0] += x00
+            di[0, 1] += x01
+            di[1, 0] += x01
+            di[1, 1] += x11
+            di[0, 2] += wx
+            di[2, 0] += wx
+            di[1, 2] += wy
+            di[2, 1] += wy
+            di[2, 2] += 4.0 * bend
+            dj[0, 0] += x00
+            dj[0, 1] += x01
+            dj[1, 0] += x01
+            dj[1, 1] += x11
+            dj[0, 2] -= wx
+            dj[2, 0] -= wx
+            dj[1, 2] -= wy
+            dj[2, 1] -= wy
+            dj[2, 2] += 4.0 * bend
+            lo[0, 0] -= x00
+            lo[0, 1] -= x01
+            lo[1, 0] -= x01
+            lo[1, 1] -= x11
+            lo[0, 2] -= wx  # (translation j, theta i)
+            lo[1, 2] -= wy
+            lo[2, 0] += wx  # (theta j, translation i)
+            lo[2, 1] += wy
+            lo[2, 2] += 2.0 * bend
     return energy
 
 

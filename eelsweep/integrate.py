@@ -117,7 +117,7 @@ class Records(NamedTuple):
 
 # ----------------------------------------------------------------------------- kernels
 @njit(cache=True)
-def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, with_tangent, rows, geometry):
+def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, with_tangent, geometry):
     """Fill internal, damping and external forces at state (q, v, t); optionally the tangent.
 
     Returns the power dissipated by the fluid (W).
@@ -130,7 +130,7 @@ def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_sc
     if st.model == MODEL_COROTATIONAL:
         _corotational_forces(
             q, v, st.element_length, st.axial_stiffness, st.bending_stiffness, st.kv_alpha,
-            f_int, f_damp, tangent, k_scale, c_scale, with_tangent, rows, geometry,
+            f_int, f_damp, tangent, k_scale, c_scale, with_tangent, geometry,
         )
     else:
         _block_matvec_add(st.stiffness, q, 1.0, f_int)
@@ -259,12 +259,12 @@ def _rezero_frame(st, q, v, a, pose):
 
 
 @njit(cache=True)
-def _record(st, rec, r, t, q, v, pose, gait, tau, works, mv, scratch, rows):
+def _record(st, rec, r, t, q, v, pose, gait, tau, works, mv, scratch, geometry):
     """Write sample ``r``: absolute node states, centre of mass, energies, gait state.
 
     Torques and actuator power are those at the sample time ``t`` (generalized-alpha
     evaluates forces at ``t_{n+1-alpha_f}`` inside the step). ``tau``, ``mv``,
-    ``scratch`` (n_dof,) and ``rows`` (4, 6) are overwritten.
+    ``scratch`` (n_dof,) and ``geometry`` (n_el, 3) are overwritten.
     """
     n_nodes = st.x_ref.shape[0]
     linear = st.model == MODEL_LINEAR
@@ -325,7 +325,7 @@ def _record(st, rec, r, t, q, v, pose, gait, tau, works, mv, scratch, rows):
         # forces into scratch; the blocks argument is not touched without the tangent
         rec.strain_energy[r] = _corotational_forces(
             q, v, st.element_length, st.axial_stiffness, st.bending_stiffness, 0.0,
-            mv, scratch, st.mass, 0.0, 0.0, False, rows, np.empty((st.axial_stiffness.shape[0], 3)),
+            mv, scratch, st.mass, 0.0, 0.0, False, geometry,
         )
 
 
@@ -379,7 +379,6 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
     f_damp = np.zeros(n)
     f_ext = np.zeros(n)
     mv = np.zeros(n)
-    rows = np.zeros((4, 6))
     geometry = np.zeros((st.axial_stiffness.shape[0], 3))
     tau = np.zeros(st.actuator.shape[1])
     works = np.zeros(3)  # actuator work, fluid and damping dissipation (J)
@@ -394,7 +393,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
                 return CODE_DIVERGED, 0, 0, 0
 
     # initial acceleration from M a0 = f_ext - f_int - f_damp
-    _forces(st, q, v, 0.0, gait, tau, f_int, f_damp, f_ext, tangent, 0.0, 0.0, False, rows, geometry)
+    _forces(st, q, v, 0.0, gait, tau, f_int, f_damp, f_ext, tangent, 0.0, 0.0, False, geometry)
     for k in range(n):
         a[k] = f_ext[k] - f_int[k] - f_damp[k]
     _blocks_set(mass_factor, st.mass, 1.0)
@@ -402,7 +401,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
         return CODE_DIVERGED, 0, 0, 0
     _block_ldlt_solve(mass_factor, a)
     p_act, p_fluid, p_damp = _powers(st, q, v, 0.0, gait, tau, geometry, mv)
-    _record(st, rec, 0, 0.0, q, v, pose, gait, tau, works, mv, f_int, rows)
+    _record(st, rec, 0, 0.0, q, v, pose, gait, tau, works, mv, f_int, geometry)
     n_rec = 1
     iterations = 0
 
@@ -428,7 +427,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
             refresh = (not linear) and it == 0
             if refresh:
                 _blocks_set(tangent, st.mass, m_scale)
-            _forces(st, qf, vf, t_f, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, rows, geometry)
+            _forces(st, qf, vf, t_f, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, geometry)
             for k in range(n):
                 res[k] = f_int[k] + f_damp[k] - f_ext[k]
             _block_matvec_add(st.mass, a_m, 1.0, res)
@@ -499,6 +498,6 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
         if linear:
             _rezero_frame(st, q, v, a, pose)
         if (step + 1) % record_every == 0:
-            _record(st, rec, n_rec, (step + 1) * dt, q, v, pose, gait, tau, works, mv, f_int, rows)
+            _record(st, rec, n_rec, (step + 1) * dt, q, v, pose, gait, tau, works, mv, f_int, geometry)
             n_rec += 1
     return CODE_OK, n_steps, n_rec, iterations

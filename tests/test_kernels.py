@@ -125,12 +125,11 @@ def test_corotational_forces_match_naive_and_tangent_matches_finite_differences(
     ei = 1 + RNG.random(n_el)
     q, v = curled_state(n_el, l)
     n = q.size
-    rows = np.zeros((4, 6))
     geometry = np.zeros((n_el, 3))
 
     def fast(q, tangent=False, k_scale=1.0, c_scale=0.0, alpha=0.05):
         f, g, band = np.zeros(n), np.zeros(n), np.zeros((n // 3, 2, 3, 3))
-        energy = _corotational_forces(q, v, l, ea, ei, alpha, f, g, band, k_scale, c_scale, tangent, rows, geometry)
+        energy = _corotational_forces(q, v, l, ea, ei, alpha, f, g, band, k_scale, c_scale, tangent, geometry)
         return f, g, energy, from_blocks(band)
 
     f, g, energy, _ = fast(q)
@@ -158,7 +157,7 @@ def test_kelvin_voigt_power_matches_damping_force_times_velocity():
     q, v = curled_state(n_el, l)
     geometry = np.zeros((n_el, 3))
     f, g = np.zeros(q.size), np.zeros(q.size)
-    _corotational_forces(q, v, l, ea, ei, 0.05, f, g, np.zeros((n_el + 1, 2, 3, 3)), 1.0, 0.0, False, np.zeros((4, 6)), geometry)
+    _corotational_forces(q, v, l, ea, ei, 0.05, f, g, np.zeros((n_el + 1, 2, 3, 3)), 1.0, 0.0, False, geometry)
     assert _kelvin_voigt_power(v, geometry, l, ea, ei, 0.05) == pytest.approx(g @ v, rel=1e-12)
     assert g @ v > 0
 
@@ -168,7 +167,7 @@ def test_corotational_tangent_at_rest_is_the_linear_frame_stiffness():
     q = np.array([0.0, 0, 0, l, 0, 0])
     blocks = np.zeros((2, 2, 3, 3))
     _corotational_forces(
-        q, np.zeros(6), l, ea, ei, 0.0, np.zeros(6), np.zeros(6), blocks, 1.0, 0.0, True, np.zeros((4, 6)), np.zeros((1, 3))
+        q, np.zeros(6), l, ea, ei, 0.0, np.zeros(6), np.zeros(6), blocks, 1.0, 0.0, True, np.zeros((1, 3))
     )
     np.testing.assert_allclose(from_blocks(blocks), linear_element_stiffness(7854.0, 4.9, l), rtol=1e-12, atol=1e-9)
 
