@@ -203,11 +203,16 @@ def _blocks_add(dst, src, scale):
 
 
 @njit(cache=True)
-def _dense_matvec_add(a, x, scale, out):
-    """``out += scale * A x`` for a dense square ``A`` (rows are independent: vectorises)."""
+def _symmetric_matvec_add(a, x, scale, out):
+    """``out += scale * A x`` for a dense **symmetric** ``A``.
+
+    Written as a sum of rows, ``out += (scale x_j) A[j, :]``: the inner loop has no
+    reduction, so it vectorises without reordering floating-point sums (a dot-product
+    per row is one dependent chain of multiply-adds, 4-5 times slower at 63 DOF).
+    """
     n = x.shape[0]
-    for i in range(n):
-        s = 0.0
-        for j in range(n):
-            s += a[i, j] * x[j]
-        out[i] += scale * s
+    for j in range(n):
+        xj = scale * x[j]
+        row = a[j]
+        for i in range(n):
+            out[i] += row[i] * xj

@@ -33,7 +33,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .banded import _block_ldlt, _block_ldlt_solve, _block_matvec_add, _blocks_add, _blocks_set, _dense_matvec_add
+from .banded import _block_ldlt, _block_ldlt_solve, _block_matvec_add, _blocks_add, _blocks_set, _symmetric_matvec_add
 from .beam import _corotational_forces, _kelvin_voigt_power
 from .fluid import _drag_forces
 from .gait import _phase_at, _torques
@@ -135,7 +135,7 @@ def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_sc
     else:
         _block_matvec_add(st.stiffness, q, 1.0, f_int)
         if st.damping_dense.shape[0]:
-            _dense_matvec_add(st.damping_dense, v, 1.0, f_damp)
+            _symmetric_matvec_add(st.damping_dense, v, 1.0, f_damp)
         else:
             _block_matvec_add(st.damping, v, 1.0, f_damp)
     dissipated = _drag_forces(q, v, st.node_drag, st.head_drag, f_ext, tangent, c_scale, with_tangent)
@@ -167,7 +167,7 @@ def _powers(st, q, v, t, gait, tau, geometry, scratch):
         for k in range(scratch.shape[0]):
             scratch[k] = 0.0
         if st.damping_dense.shape[0]:
-            _dense_matvec_add(st.damping_dense, v, 1.0, scratch)
+            _symmetric_matvec_add(st.damping_dense, v, 1.0, scratch)
         else:
             _block_matvec_add(st.damping, v, 1.0, scratch)
         p_damp = _dot(scratch, v)
@@ -444,7 +444,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
             if dense_tangent:
                 for k in range(n):
                     dq[k] = 0.0
-                _dense_matvec_add(st.tangent_inverse, res, -1.0, dq)
+                _symmetric_matvec_add(st.tangent_inverse, res, -1.0, dq)
             else:
                 for k in range(n):
                     dq[k] = -res[k]

@@ -177,6 +177,7 @@ def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid |
             c0 = (1.0 - stepper.alpha_m) / (stepper.beta * stepper.dt**2)
             c1 = (1.0 - stepper.alpha_f) * stepper.gamma / (stepper.beta * stepper.dt)
             tangent_inverse = np.linalg.inv(c0 * M + c1 * damping_dense + (1.0 - stepper.alpha_f) * K)
+            tangent_inverse = 0.5 * (tangent_inverse + tangent_inverse.T)  # the kernel relies on symmetry
         else:
             damp = to_blocks(kv_alpha * K)
     else:

@@ -13,7 +13,7 @@ from eelsweep.banded import (
     _block_matvec_add,
     _blocks_add,
     _blocks_set,
-    _dense_matvec_add,
+    _symmetric_matvec_add,
     from_blocks,
     to_blocks,
 )
@@ -66,7 +66,7 @@ def test_block_ldlt_solve_and_product_match_dense(n_nodes):
     _blocks_set(summed, blocks, -2.0)
     np.testing.assert_allclose(from_blocks(summed), -2.0 * a)
     dense_out = np.zeros(n)
-    _dense_matvec_add(a, b, -1.0, dense_out)
+    _symmetric_matvec_add(a, b, -1.0, dense_out)  # a is symmetric
     np.testing.assert_allclose(dense_out, -a @ b, rtol=1e-13)
 
 
