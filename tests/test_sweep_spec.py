@@ -173,6 +173,7 @@ def test_example_specs_validate():
     degradation = load_spec("sweeps/actuator_degradation.toml")
     healthy = [c for c in degradation.cases() if all(c.inputs[f"e_{j}"] == 1.0 for j in range(1, 6))]
     assert degradation.n_cases == 102 and len(healthy) == 2  # once straight, once turning
+    assert load_spec("sweeps/throughput.toml").n_cases == 64
 
 
 def test_schedules_preset_and_inline():
