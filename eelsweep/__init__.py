@@ -9,6 +9,8 @@ from .design import ACTUATOR_LAYOUTS, TAPER_PRESETS, Design, DesignError
 from .gait import GAIT_PRESETS, Gait, GaitError, Schedule, Segment, actuator_torques, gait_preset
 from .modal import modal_frequencies
 from .simulate import Damping, Fluid, Result, SimulationError, simulate
+from .metrics import steady_metrics
+from .sweep import SpecError, SweepError, estimate, load, load_spec, run_sweep
 
 __version__ = "0.1.0"
 
@@ -17,4 +19,6 @@ __all__ = [
     "GAIT_PRESETS", "Gait", "GaitError", "Schedule", "Segment", "actuator_torques", "gait_preset",
     "modal_frequencies",
     "Damping", "Fluid", "Result", "SimulationError", "simulate",
+    "steady_metrics",
+    "SpecError", "SweepError", "estimate", "load", "load_spec", "run_sweep",
 ]

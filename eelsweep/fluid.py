@@ -31,11 +31,13 @@ def drag_coefficients(design: Design, drag_coefficient: float, density_kg_m3: fl
 
 # ----------------------------------------------------------------------------- kernels
 @njit(cache=True)
-def _drag_forces(q, v, node_c, head_c, f, blocks, jac_scale, with_tangent):
+def _drag_forces(q, v, node_c, head_c, f, blocks, jac_scale, with_tangent, normals):
     """Add the drag forces into ``f`` (n_dof,); return the dissipated power (W, >= 0).
 
     With ``with_tangent`` also adds ``jac_scale * (-dF/dV)`` into the block-tridiagonal
     ``blocks``: a 2 x 2 block on each node's (x, y), inside its diagonal block.
+    ``normals`` (n_nodes + 1, 2) receives every node's normal and, last, the head's
+    axis, for :func:`_drag_power`.
     """
     n_nodes = node_c.shape[0]
     dissipated = 0.0
@@ -44,6 +46,8 @@ def _drag_forces(q, v, node_c, head_c, f, blocks, jac_scale, with_tangent):
         th = q[o + 2]
         nx = -math.sin(th)
         ny = math.cos(th)
+        normals[i, 0] = nx
+        normals[i, 1] = ny
         vn = v[o] * nx + v[o + 1] * ny
         g = node_c[i] * abs(vn)
         f[o] -= g * vn * nx
@@ -60,6 +64,8 @@ def _drag_forces(q, v, node_c, head_c, f, blocks, jac_scale, with_tangent):
     th = q[o + 2]
     ex = math.cos(th)
     ey = math.sin(th)
+    normals[n_nodes, 0] = ex
+    normals[n_nodes, 1] = ey
     vr = v[o] * ex + v[o + 1] * ey
     g = head_c * abs(vr)
     f[o] -= g * vr * ex
@@ -73,3 +79,17 @@ def _drag_forces(q, v, node_c, head_c, f, blocks, jac_scale, with_tangent):
         blk[1, 0] += k * ex * ey
         blk[1, 1] += k * ey * ey
     return dissipated
+
+
+@njit(cache=True)
+def _drag_power(v, normals, node_c, head_c):
+    """Power dissipated by the drag, ``sum c |V . n|^3`` (W), with the directions saved by
+    the last :func:`_drag_forces` call (no trigonometry)."""
+    n_nodes = node_c.shape[0]
+    p = 0.0
+    for i in range(n_nodes):
+        vn = v[3 * i] * normals[i, 0] + v[3 * i + 1] * normals[i, 1]
+        p += node_c[i] * abs(vn) * vn * vn
+    o = 3 * (n_nodes - 1)
+    vr = v[o] * normals[n_nodes, 0] + v[o + 1] * normals[n_nodes, 1]
+    return p + head_c * abs(vr) * vr * vr

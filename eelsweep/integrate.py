@@ -35,7 +35,7 @@ from numba import njit
 
 from .banded import _block_ldlt, _block_ldlt_solve, _block_matvec_add, _blocks_add, _blocks_set, _symmetric_matvec_add
 from .beam import _corotational_forces, _kelvin_voigt_power
-from .fluid import _drag_forces
+from .fluid import _drag_forces, _drag_power
 from .gait import _phase_at, _torques
 
 __all__ = ["Structure", "Stepper", "Records", "CODE_OK", "CODE_DIVERGED", "CODE_NEWTON_FAILED"]
@@ -117,7 +117,7 @@ class Records(NamedTuple):
 
 # ----------------------------------------------------------------------------- kernels
 @njit(cache=True)
-def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, with_tangent, geometry):
+def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, with_tangent, geometry, normals):
     """Fill internal, damping and external forces at state (q, v, t); optionally the tangent.
 
     Returns the power dissipated by the fluid (W).
@@ -138,7 +138,7 @@ def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_sc
             _symmetric_matvec_add(st.damping_dense, v, 1.0, f_damp)
         else:
             _block_matvec_add(st.damping, v, 1.0, f_damp)
-    dissipated = _drag_forces(q, v, st.node_drag, st.head_drag, f_ext, tangent, c_scale, with_tangent)
+    dissipated = _drag_forces(q, v, st.node_drag, st.head_drag, f_ext, tangent, c_scale, with_tangent, normals)
     _torques(gait, t, tau)
     n_nodes = st.actuator.shape[0]
     for i in range(n_nodes):
@@ -150,17 +150,18 @@ def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_sc
 
 
 @njit(cache=True)
-def _powers(st, q, v, t, gait, tau, geometry, scratch):
+def _powers(st, v, t, gait, tau, geometry, normals, scratch):
     """Actuator power, fluid dissipation and damping dissipation (W) at state (q, v, t).
 
     Evaluated at each accepted state, not at Newton's last iterate, so the work integrals
-    are as accurate as the trajectory. The corotational damping reuses the element
-    geometry of the last force evaluation (it moved by less than the Newton tolerance).
+    are as accurate as the trajectory. Drag and corotational damping reuse the
+    directions of the last force evaluation (they moved by less than the Newton
+    tolerance), so this costs no trigonometry.
     ``tau`` and ``scratch`` (n_dof,) are overwritten.
     """
     _torques(gait, t, tau)
     p_act = _actuator_power(st, tau, v)
-    p_fluid = _drag_forces(q, v, st.node_drag, st.head_drag, scratch, st.mass, 0.0, False)
+    p_fluid = _drag_power(v, normals, st.node_drag, st.head_drag)
     if st.model == MODEL_COROTATIONAL:
         p_damp = _kelvin_voigt_power(v, geometry, st.element_length, st.axial_stiffness, st.bending_stiffness, st.kv_alpha)
     else:
@@ -329,16 +330,6 @@ def _record(st, rec, r, t, q, v, pose, gait, tau, works, mv, scratch, geometry):
         )
 
 
-@njit(cache=True)
-def _newmark_update(sp, d, v, a, a_new, v_new):
-    """Acceleration and velocity at the end of the step from the increment ``d``."""
-    c0 = 1.0 / (sp.beta * sp.dt * sp.dt)
-    ca = 0.5 / sp.beta - 1.0
-    for k in range(d.shape[0]):
-        a_new[k] = c0 * (d[k] - sp.dt * v[k]) - ca * a[k]
-        v_new[k] = v[k] + sp.dt * ((1.0 - sp.gamma) * a[k] + sp.gamma * a_new[k])
-
-
 @njit(cache=True, nogil=True)
 def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
     """Advance ``n_steps`` from state ``(q, v)`` (model coordinates; ``pose`` for linear).
@@ -359,6 +350,8 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
     k_scale = 1.0 - af_
     c_scale = (1.0 - af_) * c1
     m_scale = (1.0 - sp.alpha_m) / (sp.beta * dt * dt)
+    c0 = 1.0 / (sp.beta * dt * dt)
+    ca = 0.5 / sp.beta - 1.0
     linear = st.model == MODEL_LINEAR
     dense_tangent = st.tangent_inverse.shape[0] > 0
     tangent = np.zeros(st.mass.shape)  # S, factored in place
@@ -370,8 +363,6 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
     d3 = np.zeros(n)
     dq = np.zeros(n)
     a_m = np.zeros(n)
-    a_new = np.zeros(n)
-    v_new = np.zeros(n)
     qf = np.zeros(n)
     vf = np.zeros(n)
     res = np.zeros(n)
@@ -379,7 +370,8 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
     f_damp = np.zeros(n)
     f_ext = np.zeros(n)
     mv = np.zeros(n)
-    geometry = np.zeros((st.axial_stiffness.shape[0], 3))
+    geometry = np.zeros((st.axial_stiffness.shape[0], 3))  # element directions, for _powers
+    normals = np.zeros((st.x_ref.shape[0] + 1, 2))  # drag directions, for _powers
     tau = np.zeros(st.actuator.shape[1])
     works = np.zeros(3)  # actuator work, fluid and damping dissipation (J)
 
@@ -393,14 +385,14 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
                 return CODE_DIVERGED, 0, 0, 0
 
     # initial acceleration from M a0 = f_ext - f_int - f_damp
-    _forces(st, q, v, 0.0, gait, tau, f_int, f_damp, f_ext, tangent, 0.0, 0.0, False, geometry)
+    _forces(st, q, v, 0.0, gait, tau, f_int, f_damp, f_ext, tangent, 0.0, 0.0, False, geometry, normals)
     for k in range(n):
         a[k] = f_ext[k] - f_int[k] - f_damp[k]
     _blocks_set(mass_factor, st.mass, 1.0)
     if not _block_ldlt(mass_factor):
         return CODE_DIVERGED, 0, 0, 0
     _block_ldlt_solve(mass_factor, a)
-    p_act, p_fluid, p_damp = _powers(st, q, v, 0.0, gait, tau, geometry, mv)
+    p_act, p_fluid, p_damp = _powers(st, v, 0.0, gait, tau, geometry, normals, mv)
     _record(st, rec, 0, 0.0, q, v, pose, gait, tau, works, mv, f_int, geometry)
     n_rec = 1
     iterations = 0
@@ -419,15 +411,16 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
         previous_step = math.inf
         for it in range(sp.max_iterations):
             iterations += 1
-            _newmark_update(sp, d, v, a, a_new, v_new)
-            for k in range(n):
+            for k in range(n):  # the Newmark update, at the alpha levels
+                ak = c0 * (d[k] - dt * v[k]) - ca * a[k]
+                vk = v[k] + dt * ((1.0 - sp.gamma) * a[k] + sp.gamma * ak)
                 qf[k] = q[k] + k_scale * d[k]
-                vf[k] = k_scale * v_new[k] + af_ * v[k]
-                a_m[k] = (1.0 - sp.alpha_m) * a_new[k] + sp.alpha_m * a[k]
+                vf[k] = k_scale * vk + af_ * v[k]
+                a_m[k] = (1.0 - sp.alpha_m) * ak + sp.alpha_m * a[k]
             refresh = (not linear) and it == 0
             if refresh:
                 _blocks_set(tangent, st.mass, m_scale)
-            _forces(st, qf, vf, t_f, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, geometry)
+            _forces(st, qf, vf, t_f, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, geometry, normals)
             for k in range(n):
                 res[k] = f_int[k] + f_damp[k] - f_ext[k]
             _block_matvec_add(st.mass, a_m, 1.0, res)
@@ -470,17 +463,16 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
                     converged = True
                     break
             previous_step = step_max
+        # accept the step from the final increment
+        finite = True
         for k in range(n):
+            ak = c0 * (d[k] - dt * v[k]) - ca * a[k]
+            v[k] += dt * ((1.0 - sp.gamma) * a[k] + sp.gamma * ak)
+            a[k] = ak
+            q[k] += d[k]
             d3[k] = d2[k]
             d2[k] = d1[k]
             d1[k] = d[k]
-        # accept the step from the final increment
-        _newmark_update(sp, d, v, a, a_new, v_new)
-        finite = True
-        for k in range(n):
-            a[k] = a_new[k]
-            v[k] = v_new[k]
-            q[k] += d[k]
             if not (math.isfinite(q[k]) and math.isfinite(v[k]) and abs(q[k]) < sp.divergence_limit):
                 finite = False
         if not finite:
@@ -488,7 +480,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
         if not converged:
             return CODE_NEWTON_FAILED, step, n_rec, iterations
         # works over the step: trapezoidal rule on the powers at the accepted states
-        p_act_new, p_fluid_new, p_damp_new = _powers(st, q, v, (step + 1) * dt, gait, tau, geometry, mv)
+        p_act_new, p_fluid_new, p_damp_new = _powers(st, v, (step + 1) * dt, gait, tau, geometry, normals, mv)
         works[0] += 0.5 * dt * (p_act + p_act_new)
         works[1] += 0.5 * dt * (p_fluid + p_fluid_new)
         works[2] += 0.5 * dt * (p_damp + p_damp_new)

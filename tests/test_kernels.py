@@ -18,7 +18,7 @@ from eelsweep.banded import (
     to_blocks,
 )
 from eelsweep.beam import _corotational_forces, _kelvin_voigt_power, _wrap_angle, linear_element_stiffness
-from eelsweep.fluid import _drag_forces, drag_coefficients
+from eelsweep.fluid import _drag_forces, _drag_power, drag_coefficients
 
 RNG = np.random.default_rng(20261214)
 
@@ -181,8 +181,9 @@ def test_drag_forces_match_formula_and_jacobian():
     v = RNG.standard_normal(n)
 
     def fast(v, jac_scale=0.0, tangent=False):
-        f, band = np.zeros(n), np.zeros((n // 3, 2, 3, 3))
-        p = _drag_forces(q, v, node_c, head_c, f, band, jac_scale, tangent)
+        f, band, normals = np.zeros(n), np.zeros((n // 3, 2, 3, 3)), np.zeros((n // 3 + 1, 2))
+        p = _drag_forces(q, v, node_c, head_c, f, band, jac_scale, tangent, normals)
+        assert _drag_power(v, normals, node_c, head_c) == pytest.approx(p, rel=1e-13)
         return f, p, from_blocks(band)
 
     f, p, _ = fast(v)
