@@ -12,12 +12,19 @@ import importlib
 import sys
 
 #: Modules that contribute sub-commands, in the order ``--help`` lists them.
-COMMAND_MODULES = ("eelsweep.commands_simulate", "eelsweep.sweep.commands")
+COMMAND_MODULES = ("eelsweep.commands_simulate", "eelsweep.sweep.commands", "eelsweep.reproduce")
+
+
+class _Parser(argparse.ArgumentParser):
+    """Reports a bad command line in one line (and exit code 2), pointing to --help."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="eelsweep", description="Simulate and sweep an eel-inspired soft robot.")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    parser = _Parser(prog="eelsweep", description="Simulate and sweep an eel-inspired soft robot.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(sub)
     return parser
