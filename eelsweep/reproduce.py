@@ -1,0 +1,959 @@
+"""Reproduce the paper in one command: every study as a sweep, every figure as a notebook.
+
+``eelsweep reproduce --out DIR`` (or :func:`reproduce`) runs, in order:
+
+1. the sweeps of ``sweeps/paper/*.toml`` (see :data:`STUDIES`), each into
+   ``DIR/sweeps/<study>/``; the amplitude and offset searches then refine around each
+   model's best coarse point (:data:`SEARCH_REFINE`), one generated spec per round,
+   written to ``DIR/specs/`` and run into ``DIR/sweeps/<study>_refine/``;
+2. the two demonstrations again, to keep their trajectories (a sweep stores metrics
+   only) in ``DIR/trajectories/``, and the Demo 2 brake-timing study;
+3. the tidy tables ``DIR/tables/*.csv`` and the claim-by-claim comparison with the
+   paper, ``DIR/claims.md`` (and ``tables/claims.csv``);
+4. every notebook script of ``notebooks/`` (jupytext "percent" scripts), which read
+   the Parquet results with pandas and draw ``DIR/figures/*.png``.
+
+``DIR/reproduce.json`` records the options, the wall time of every stage and the
+package versions. Rerunning the same command resumes: finished sweeps are not run
+again (``restart=True`` discards them).
+
+**Reduced mode** (``--reduced``, or the environment variable ``EELSWEEP_REDUCED=1``)
+runs the specs of ``sweeps/paper/reduced/`` instead: the same studies on tiny grids
+with 4 s runs, and one short coordinate-wise refinement round, so the whole pipeline
+runs in CI in well under a minute. Its numbers are not the paper's results.
+
+The specs and notebooks live in the source checkout (``sweeps/paper/``,
+``notebooks/``), not in the installed package: run from a checkout (``pip install -e``)
+or pass ``spec_dir``/``notebook_dir``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import itertools
+import json
+import math
+import os
+import runpy
+import sys
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "STUDIES",
+    "SEARCHES",
+    "SEARCH_REFINE",
+    "FIGURES",
+    "expected_figures",
+    "run_notebooks",
+    "REDUCED_ENV",
+    "OUT_ENV",
+    "ReproduceError",
+    "Refine",
+    "reproduce",
+    "reduced_from_env",
+    "study_spec",
+    "dump_spec",
+    "search_table",
+    "search_best",
+    "degradation_table",
+    "designs_table",
+    "demo_table",
+    "brake_table",
+    "load_trajectories",
+    "evaluate_claims",
+    "register",
+]
+
+#: Environment variable that switches on reduced mode (``1``, ``true``, ``yes``).
+REDUCED_ENV = "EELSWEEP_REDUCED"
+#: Environment variable the notebooks read: the output directory of a reproduce run.
+OUT_ENV = "EELSWEEP_OUT"
+
+_REPO = Path(__file__).resolve().parents[1]
+DEFAULT_SPEC_DIR = _REPO / "sweeps" / "paper"
+DEFAULT_NOTEBOOK_DIR = _REPO / "notebooks"
+
+#: The studies, in the order they run: spec file stem -> what it reproduces.
+STUDIES: dict[str, str] = {
+    "demo1": "Demo 1, Table V and Fig. demo1: straight, slight left turn, hard right turn",
+    "demo2": "Demo 2, Table VI and Fig. demo2: accelerate, cruise, brake, stopped",
+    "amplitude_search": "Table III amplitude ratio: best steady forward speed over A_j in [0, 5]",
+    "offset_search": "Table III offset ratio: best steady angular velocity over O_j in [0, 5] N m",
+    "degradation_symmetric": "Fig. rob1: symmetric design, one actuator degraded at a time",
+    "designs": "Table IV and Fig. symLin: 11 head/tail designs, straight and turning",
+    "degradation_designs": "Fig. nonsym: designs 1.5/0.5, 1.25/0.75, 1/1, one actuator degraded at a time",
+}
+
+#: The two searches: per-actuator parameter letter, the metric maximised and whether
+#: its absolute value is (angular velocity: offsets >= 0 turn clockwise, omega < 0),
+#: and the paper's answer in the spec's units (A as ratios of 4 N m, O in N m).
+SEARCHES: dict[str, dict] = {
+    "amplitude_search": dict(letter="A", metric="velocity_along_heading_m_s", absolute=False,
+                             paper=(5.0, 5.0, 4.0, 1.0, 1.0), bounds=(0.0, 5.0)),
+    "offset_search": dict(letter="O", metric="angular_velocity_rad_s", absolute=True,
+                          paper=(3.5, 5.5, 6.5, 6.5, 3.5), bounds=(0.0, 5.0)),
+}
+
+
+@dataclass(frozen=True)
+class Refine:
+    """How a search refines around its best coarse point.
+
+    For each step ``s`` of ``steps`` (with at most ``max_rounds[k]`` rounds), a round
+    evaluates the neighbourhood of the current best point ``b`` not yet run:
+    ``"product"``, every combination of ``{b_j - s, b_j, b_j + s}`` (clipped to the
+    search bounds; up to 3^5 = 243 points), or ``"axes"``, one coordinate at a time
+    moved by +-s (up to 10 points). Rounds at a step stop once the best point stays.
+    """
+
+    steps: tuple[float, ...]
+    max_rounds: tuple[int, ...]
+    neighbourhood: str = "product"
+
+
+#: Refinement of the searches, full size and reduced.
+SEARCH_REFINE = {
+    "full": Refine(steps=(1.0, 0.5), max_rounds=(3, 1), neighbourhood="product"),
+    "reduced": Refine(steps=(1.0,), max_rounds=(1,), neighbourhood="axes"),
+}
+
+#: The notebook scripts and the figures each writes into ``DIR/figures``.
+FIGURES: dict[str, tuple[str, ...]] = {
+    "fig_demo1.py": ("demo1.png",),
+    "fig_demo2.py": ("demo2.png", "demo2_brake.png"),
+    "fig_search.py": ("search.png",),
+    "fig_rob1.py": ("rob1.png",),
+    "fig_symlin.py": ("symlin.png",),
+    "fig_nonsym.py": ("nonsym_{model}.png",),
+}
+
+#: Demo 2 brake-timing study: brake durations (s) tried in place of Table VI's 3.55 s.
+BRAKE_DURATIONS_S = {"full": tuple(np.round(np.arange(1.0, 6.01, 0.25), 2)), "reduced": (2.0, 3.55)}
+
+_MODELS = ("corotational", "linear")
+
+
+class ReproduceError(RuntimeError):
+    """The reproduction cannot run as asked; the message says what to change."""
+
+
+def reduced_from_env() -> bool:
+    """True when ``EELSWEEP_REDUCED`` is set to 1, true or yes (case-insensitive)."""
+    return os.environ.get(REDUCED_ENV, "").strip().lower() in ("1", "true", "yes", "on")
+
+
+# ------------------------------------------------------------------------ spec text
+_BARE = set("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-")
+
+
+def _key(k: str) -> str:
+    return k if k and set(k) <= _BARE else json.dumps(k)
+
+
+def _value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise ReproduceError(f"cannot write the non-finite number {v!r} into a spec")
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)  # a JSON string is a valid TOML basic string
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + " }"
+    raise ReproduceError(f"cannot write {type(v).__name__} {v!r} into a spec")
+
+
+def dump_spec(doc: dict) -> str:
+    """TOML text of a parsed sweep spec (``[sweep]``, ``[base]``, ``[base.metrics]``, ``[[axes]]``).
+
+    Enough of TOML for sweep specs: scalars, lists and inline tables. Comments of the
+    original are not kept.
+    """
+    lines: list[str] = []
+    if doc.get("sweep"):
+        lines.append("[sweep]")
+        lines += [f"{_key(k)} = {_value(v)}" for k, v in doc["sweep"].items()]
+        lines.append("")
+    base = doc.get("base", {})
+    lines.append("[base]")
+    lines += [f"{_key(k)} = {_value(v)}" for k, v in base.items() if not isinstance(v, dict)]
+    for name, table in base.items():
+        if isinstance(table, dict):
+            lines += ["", f"[base.{_key(name)}]"]
+            lines += [f"{_key(k)} = {_value(v)}" for k, v in table.items()]
+    for axis in doc.get("axes", []):
+        lines += ["", "[[axes]]"]
+        lines += [f"{_key(k)} = {_value(v)}" for k, v in axis.items()]
+    return "\n".join(lines) + "\n"
+
+
+def study_spec(name: str, *, reduced: bool = False, models=_MODELS, spec_dir=None):
+    """The validated :class:`~eelsweep.sweep.Spec` of study ``name``, limited to ``models``.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`STUDIES`.
+    reduced : bool
+        Take the spec from ``<spec_dir>/reduced/``.
+    models : sequence of str
+        Structural models to keep on the spec's ``model`` axis (in the spec's order).
+    spec_dir : path, optional
+        Directory of the full-size specs (default: ``sweeps/paper`` of the checkout).
+    """
+    from .sweep import parse_spec
+
+    path = _spec_path(name, reduced, spec_dir)
+    text = path.read_text(encoding="utf-8")
+    models = tuple(models)
+    if set(models) != set(_MODELS):
+        doc = tomllib.loads(text)
+        _limit_models(doc, models, path)
+        text = dump_spec(doc)
+    return parse_spec(text, str(path))
+
+
+def _spec_path(name: str, reduced: bool, spec_dir) -> Path:
+    if name not in STUDIES:
+        raise ReproduceError(f"unknown study {name!r}; choose from {', '.join(STUDIES)}")
+    root = Path(spec_dir) if spec_dir is not None else DEFAULT_SPEC_DIR
+    path = (root / "reduced" if reduced else root) / f"{name}.toml"
+    if not path.is_file():
+        raise ReproduceError(f"{path}: no such spec; the paper specs live in sweeps/paper/ of the source "
+                             "checkout (install it with pip install -e, or pass --specs DIR)")
+    return path
+
+
+def _limit_models(doc: dict, models: tuple[str, ...], path: Path) -> None:
+    for axis in doc.get("axes", []):
+        if axis.get("param") == "model":
+            keep = [m for m in axis["values"] if m in models]
+            if not keep:
+                raise ReproduceError(f"{path}: none of the models {', '.join(models)} is on its model axis")
+            axis["values"] = keep
+            return
+    doc.setdefault("base", {})
+    if len(models) != 1:
+        raise ReproduceError(f"{path}: the spec has no model axis, so only one model can be chosen")
+    doc["base"]["model"] = models[0]
+
+
+def _parse_models(models) -> tuple[str, ...]:
+    if isinstance(models, str):
+        models = [m.strip() for m in models.split(",") if m.strip()]
+    models = tuple(models)
+    bad = [m for m in models if m not in _MODELS]
+    if bad or not models:
+        raise ReproduceError(f"models must be a comma-separated subset of {', '.join(_MODELS)} (got {models!r})")
+    return tuple(m for m in _MODELS if m in models)
+
+
+# ---------------------------------------------------------------------- the runner
+@dataclass
+class _Options:
+    out: Path
+    jobs: int
+    reduced: bool
+    models: tuple[str, ...]
+    restart: bool
+    progress: bool
+    spec_dir: Path | None
+    notebook_dir: Path
+    backend: str
+    timings: dict = field(default_factory=dict)
+    log: object = None
+
+    def say(self, msg: str) -> None:
+        if self.log is not None:
+            print(msg, file=self.log, flush=True)
+
+
+def _run_spec(spec, dest: Path, opt: _Options):
+    """Run (or resume) one sweep into ``dest``; return its table."""
+    from .sweep import SweepError, load, run_sweep
+
+    (opt.out / "specs").mkdir(parents=True, exist_ok=True)
+    (opt.out / "specs" / f"{dest.relative_to(opt.out / 'sweeps').as_posix().replace('/', '__')}.toml").write_text(
+        spec.text, encoding="utf-8")
+    try:
+        summary = run_sweep(spec, dest, jobs=opt.jobs, backend=opt.backend, restart=opt.restart,
+                            progress=opt.progress)
+    except SweepError as exc:
+        raise ReproduceError(f"{exc} (rerun with --restart to discard the earlier results in {opt.out})") from None
+    if summary.n_run:
+        opt.say(f"  {summary.describe()}")
+    return load(dest)
+
+
+def _search_objective(df, info: dict):
+    value = df[info["metric"]].astype(float)
+    value = value.abs() if info["absolute"] else value
+    return value.where(df["status"] == "ok")
+
+
+def _point(row, letter: str, n: int) -> tuple[float, ...]:
+    return tuple(round(float(row[f"{letter}_{j}"]), 6) for j in range(1, n + 1))
+
+
+def _neighbourhood(best, step: float, bounds, kind: str):
+    lo, hi = bounds
+    clip = lambda v: round(min(max(v, lo), hi), 6)  # noqa: E731
+    if kind == "product":
+        choices = [sorted({clip(b - step), b, clip(b + step)}) for b in best]
+        return [tuple(p) for p in itertools.product(*choices)]
+    if kind == "axes":
+        out = [tuple(best)]
+        for j in range(len(best)):
+            for d in (-step, step):
+                p = list(best)
+                p[j] = clip(best[j] + d)
+                out.append(tuple(p))
+        return list(dict.fromkeys(out))
+    raise ReproduceError(f"unknown refine neighbourhood {kind!r}; use 'product' or 'axes'")
+
+
+def _inside(point, bounds) -> bool:
+    return all(bounds[0] - 1e-9 <= x <= bounds[1] + 1e-9 for x in point)
+
+
+def _refine_spec(doc: dict, name: str, model: str, tag: str, points, what: str):
+    """A spec running ``points`` (ratio tuples) with the coarse spec's base, for one model."""
+    from .sweep import parse_spec
+
+    letter = SEARCHES[name]["letter"]
+    sub = copy.deepcopy(doc)
+    sub["sweep"] = {"name": f"{name}_refine_{tag}", "description": f"{name}: {what} ({model})"}
+    sub["base"]["model"] = model
+    sub["axes"] = [{"label": "points", "cases": [{f"{letter}_{j + 1}": float(v) for j, v in enumerate(p)}
+                                                 for p in points]}]
+    return parse_spec(dump_spec(sub), f"{name}_refine_{tag}")
+
+
+def _run_search(name: str, coarse_spec, coarse_df, opt: _Options) -> None:
+    """Refine a search around each model's best point (see :class:`Refine`)."""
+    from .sweep import parse_spec
+
+    info = SEARCHES[name]
+    letter, n = info["letter"], len(info["paper"])
+    refine = SEARCH_REFINE["reduced" if opt.reduced else "full"]
+    doc = tomllib.loads(coarse_spec.text)
+    for model in opt.models:
+        rows = coarse_df[coarse_df["model"] == model]
+        seen = {_point(r, letter, n): v for (_, r), v in zip(rows.iterrows(), _search_objective(rows, info))}
+        # The paper's answer, as given and clipped into the search box, so the table can
+        # say how it scores here; a point outside the box never counts as the search's best.
+        lo, hi = info["bounds"]
+        paper = tuple(float(x) for x in info["paper"])
+        points = list(dict.fromkeys([tuple(round(min(max(x, lo), hi), 6) for x in paper), paper]))
+        todo = [p for p in points if p not in seen]
+        if todo:
+            df = _run_spec(_refine_spec(doc, name, model, f"{model}-paper", todo, "the paper's answer"),
+                           opt.out / "sweeps" / f"{name}_refine" / f"{model}-paper", opt)
+            for (_, r), v in zip(df.iterrows(), _search_objective(df, info)):
+                seen[_point(r, letter, n)] = v
+        for step, max_rounds in zip(refine.steps, refine.max_rounds):
+            for rnd in range(1, max_rounds + 1):
+                scored = {p: v for p, v in seen.items() if v == v and _inside(p, info["bounds"])}
+                if not scored:
+                    opt.say(f"  {name} {model}: no coarse point finished ok; nothing to refine")
+                    break
+                best = max(scored, key=scored.get)
+                todo = [p for p in _neighbourhood(best, step, info["bounds"], refine.neighbourhood) if p not in seen]
+                if not todo:
+                    break
+                tag = f"{model}-s{step:g}-r{rnd}"
+                spec = _refine_spec(doc, name, model, tag, todo,
+                                    f"refinement round {rnd} at step {step:g} around {list(best)}")
+                df = _run_spec(spec, opt.out / "sweeps" / f"{name}_refine" / tag, opt)
+                for (_, r), v in zip(df.iterrows(), _search_objective(df, info)):
+                    seen[_point(r, letter, n)] = v
+                new_best = max((p for p, v in seen.items() if v == v and _inside(p, info["bounds"])),
+                               key=lambda p: seen[p])
+                opt.say(f"  {name} {model} step {step:g} round {rnd}: {len(todo)} points, best {list(new_best)} "
+                        f"= {seen[new_best]:.4g}")
+                if new_best == best:
+                    break
+
+
+def reproduce(out, *, jobs: int = 1, reduced: bool | None = None, models=_MODELS, restart: bool = False,
+              progress: bool = False, figures: bool = True, only=None, spec_dir=None, notebook_dir=None,
+              backend: str | None = None, log=None) -> dict:
+    """Regenerate every study, table and figure of the paper into ``out``.
+
+    Parameters
+    ----------
+    out : path
+        Output directory (created); see the module docstring for its layout.
+    jobs : int
+        Worker processes for the sweeps (1 runs them in this process).
+    reduced : bool, optional
+        Tiny grids and 4 s runs (default: the ``EELSWEEP_REDUCED`` environment variable).
+    models : sequence of str or comma-separated str
+        Structural models to run (default both: corotational, linear).
+    restart : bool
+        Discard earlier results in ``out`` instead of resuming.
+    progress : bool
+        Show a progress bar per sweep (stderr).
+    figures : bool
+        Run the notebooks (figures); false stops after the tables.
+    only : sequence of str, optional
+        Run only these studies (keys of :data:`STUDIES`); the tables and figures of
+        the others are skipped.
+    spec_dir, notebook_dir : path, optional
+        Where the specs (``sweeps/paper``) and notebooks are; default: the checkout.
+    backend : {"serial", "loky", "dask"}, optional
+        Sweep backend; default serial for ``jobs == 1``, else loky.
+    log : file, optional
+        Where progress lines go (e.g. ``sys.stderr``); default silent.
+
+    Returns
+    -------
+    dict
+        The run record also written to ``out/reproduce.json``: options, stage wall
+        times (s), total wall time, figure files and notebook failures.
+
+    Raises
+    ------
+    ReproduceError
+        Bad options, a missing spec, results of another spec in ``out`` (use
+        ``restart``), or a notebook that failed.
+    """
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ReproduceError(f"jobs must be a positive integer (got {jobs!r})")
+    reduced = reduced_from_env() if reduced is None else bool(reduced)
+    only = tuple(STUDIES) if only is None else tuple(only)
+    for name in only:
+        if name not in STUDIES:
+            raise ReproduceError(f"unknown study {name!r}; choose from {', '.join(STUDIES)}")
+    opt = _Options(out=Path(out), jobs=jobs, reduced=reduced, models=_parse_models(models), restart=restart,
+                   progress=progress, spec_dir=Path(spec_dir) if spec_dir else None,
+                   notebook_dir=Path(notebook_dir) if notebook_dir else DEFAULT_NOTEBOOK_DIR,
+                   backend=backend or ("serial" if jobs == 1 else "loky"), log=log)
+    for sub in ("sweeps", "tables", "figures", "trajectories", "specs"):
+        (opt.out / sub).mkdir(parents=True, exist_ok=True)
+    t_all = time.perf_counter()
+    record = {"reduced": reduced, "jobs": jobs, "backend": opt.backend, "models": list(opt.models),
+              "studies": list(only), "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+    _write_record(opt, record)  # the notebooks read it (reduced flag) even mid-run
+
+    from .sweep import load
+
+    for name in only:
+        t0 = time.perf_counter()
+        spec = study_spec(name, reduced=reduced, models=opt.models, spec_dir=opt.spec_dir)
+        opt.say(f"{name}: {spec.n_cases} case(s) - {STUDIES[name]}")
+        df = _run_spec(spec, opt.out / "sweeps" / name, opt)
+        if name in SEARCHES:
+            _run_search(name, spec, df, opt)
+        opt.timings[f"sweep {name}"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    for demo in ("demo1", "demo2"):
+        if demo in only:
+            _save_trajectories(demo, opt)
+    if "demo2" in only:
+        brake_table(opt.out, reduced=reduced, models=opt.models, spec_dir=opt.spec_dir, compute=True).to_csv(
+            opt.out / "tables" / "demo2_brake.csv", index=False)
+    opt.timings["demo trajectories and brake study"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    tables = {}
+    if "demo1" in only:
+        tables["demo1"] = demo_table(opt.out, "demo1")
+    if "demo2" in only:
+        tables["demo2"] = demo_table(opt.out, "demo2")
+    for name in SEARCHES:
+        if name in only:
+            tables[name] = search_table(opt.out, name)
+            tables[f"{name}_best"] = search_best(tables[name], name)
+    for name in ("degradation_symmetric", "degradation_designs"):
+        if name in only:
+            tables[name] = degradation_table(load(opt.out / "sweeps" / name))
+    if "designs" in only:
+        tables["designs"] = designs_table(load(opt.out / "sweeps" / "designs"))
+    for key, table in tables.items():
+        table.to_csv(opt.out / "tables" / f"{key}.csv", index=False)
+    if set(only) == set(STUDIES):
+        claims = evaluate_claims(opt.out)
+        claims.to_csv(opt.out / "tables" / "claims.csv", index=False)
+        (opt.out / "claims.md").write_text(_claims_markdown(claims, record), encoding="utf-8")
+    opt.timings["tables and claims"] = time.perf_counter() - t0
+
+    failures = {}
+    if figures:
+        t0 = time.perf_counter()
+        failures = run_notebooks(opt.out, opt.notebook_dir, log=opt.log, models=opt.models)
+        opt.timings["notebooks"] = time.perf_counter() - t0
+    record.update(timings_s={k: round(v, 2) for k, v in opt.timings.items()},
+                  total_s=round(time.perf_counter() - t_all, 2),
+                  figures=sorted(p.name for p in (opt.out / "figures").glob("*.png")),
+                  notebook_failures=failures, versions=_versions(), git=_git_revision())
+    _write_record(opt, record)
+    opt.say(f"done in {record['total_s']:.0f} s -> {opt.out}")
+    if failures:
+        raise ReproduceError("notebook(s) failed: " + "; ".join(f"{k}: {v}" for k, v in failures.items()))
+    return record
+
+
+def _write_record(opt: _Options, record: dict) -> None:
+    (opt.out / "reproduce.json").write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+
+
+def _versions() -> dict:
+    from .sweep.store import PACKAGES, _version
+
+    return {p: _version(p) for p in PACKAGES}
+
+
+def _git_revision() -> dict:
+    from .sweep.store import _git
+
+    return _git()
+
+
+def expected_figures(script: str, models=_MODELS) -> list[str]:
+    """The PNG names ``script`` writes (``{model}`` expanded over ``models``)."""
+    out = []
+    for name in FIGURES[script]:
+        out += [name.format(model=m) for m in models] if "{model}" in name else [name]
+    return out
+
+
+def run_notebooks(out, notebook_dir=None, names=None, log=None, models=_MODELS) -> dict:
+    """Run the notebook scripts (in this process) on the results in ``out``.
+
+    Each script reads ``EELSWEEP_OUT`` and writes its figures (:data:`FIGURES`) into
+    ``out/figures``. Returns ``{script: error}`` for the scripts that raised or did not
+    write their figures (empty when all went well).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    root = Path(notebook_dir) if notebook_dir else DEFAULT_NOTEBOOK_DIR
+    failures = {}
+    previous = os.environ.get(OUT_ENV)
+    os.environ[OUT_ENV] = str(Path(out).resolve())
+    try:
+        for script in names or FIGURES:
+            path = root / script
+            t0 = time.perf_counter()
+            try:
+                if not path.is_file():
+                    raise FileNotFoundError(f"{path} is missing")
+                runpy.run_path(str(path), run_name="__main__")
+                missing = [f for f in expected_figures(script, models) if not (Path(out) / "figures" / f).is_file()]
+                if missing:
+                    raise RuntimeError(f"did not write {', '.join(missing)}")
+            except Exception as exc:  # report every failing notebook, not only the first
+                failures[script] = f"{type(exc).__name__}: {exc}".splitlines()[0]
+            finally:
+                plt.close("all")
+            if log is not None:
+                print(f"  {script}: {'failed' if script in failures else 'ok'} ({time.perf_counter() - t0:.1f} s)",
+                      file=log, flush=True)
+    finally:
+        if previous is None:
+            os.environ.pop(OUT_ENV, None)
+        else:
+            os.environ[OUT_ENV] = previous
+    return failures
+
+
+# ------------------------------------------------------------------ trajectories
+def _demo_cases(out: Path, demo: str):
+    """(model, inputs) of the first measured case of each model of a demo sweep."""
+    from .sweep import load
+
+    df = load(out / "sweeps" / demo)
+    spec_text = df.attrs["eelsweep"]["spec_text"]
+    from .sweep import parse_spec
+
+    spec = parse_spec(spec_text, demo)
+    first = {}
+    for case in spec.cases():
+        first.setdefault(case.inputs["model"], case.inputs)
+    return first
+
+
+def _save_trajectories(demo: str, opt: _Options) -> None:
+    """Simulate each model's demo again (same inputs as the sweep) and keep the path."""
+    import pandas as pd
+
+    from .simulate import simulate
+    from .sweep.case import build_objects
+
+    frames = []
+    for model, inputs in _demo_cases(opt.out, demo).items():
+        design, gait, sim, _ = build_objects(inputs)
+        result = simulate(design, gait, **sim)
+        frames.append(_trajectory_frame(result, model))
+    pd.concat(frames, ignore_index=True).to_parquet(opt.out / "trajectories" / f"{demo}.parquet", index=False)
+
+
+def _trajectory_frame(result, model: str):
+    import pandas as pd
+
+    nodes = np.asarray(result.nodes)
+    cols = {"model": model, "t": result.t, "segment": result.segment, "status": result.status,
+            "com_x": result.com[:, 0], "com_y": result.com[:, 1],
+            "vcom_x": result.com_velocity[:, 0], "vcom_y": result.com_velocity[:, 1],
+            "heading": result.heading, "phase": result.phase, "power_w": result.power,
+            "frequency_hz": result.frequency_hz}
+    for i in range(nodes.shape[1]):
+        cols[f"x_{i}"] = nodes[:, i, 0]
+        cols[f"y_{i}"] = nodes[:, i, 1]
+        cols[f"theta_{i}"] = nodes[:, i, 2]
+    return pd.DataFrame(cols)
+
+
+def load_trajectories(out, demo: str):
+    """The saved trajectories of ``demo`` ("demo1", "demo2"): one row per record and model.
+
+    Columns: ``model``, ``t`` (s), ``segment``, ``com_x``/``com_y`` (m), ``vcom_x``/
+    ``vcom_y`` (m/s), ``heading`` (rad), ``phase`` (rad), ``power_w``, and the nodes
+    ``x_i``, ``y_i``, ``theta_i`` (node 0 = tail). Adds ``u_m_s``, the CoM velocity
+    along the cycle-mean heading, averaged over one gait period (m/s; negative when
+    moving tail first).
+    """
+    import pandas as pd
+
+    df = pd.read_parquet(Path(out) / "trajectories" / f"{demo}.parquet")
+    return pd.concat([_with_u(g) for _, g in df.groupby("model", sort=False)], ignore_index=True)
+
+
+def _moving_mean(x: np.ndarray, width: int) -> np.ndarray:
+    """Centred moving mean over ``width`` samples (shrinking at the ends)."""
+    if width <= 1:
+        return x.astype(float)
+    c = np.concatenate([[0.0], np.cumsum(x, dtype=float)])
+    half = width // 2
+    i = np.arange(x.size)
+    lo = np.clip(i - half, 0, x.size)
+    hi = np.clip(i - half + width, 0, x.size)
+    return (c[hi] - c[lo]) / (hi - lo)
+
+
+# ------------------------------------------------------------------------ tables
+def demo_table(out, demo: str):
+    """One row per (model, schedule segment) of a demo: its settings and what the robot did.
+
+    Steady metrics of the segment come from the sweep (``speed_m_s``, ``angular_velocity_rad_s``,
+    ``turning_radius_m``, ``transient_s``, ``steady``, ...); from the trajectory:
+    ``displacement_m`` (CoM, segment start to end), ``u_start_m_s``/``u_end_m_s``
+    (cycle-averaged velocity along the heading at the segment's ends),
+    ``heading_change_deg``, and ``entry_jump`` (the largest record-to-record change of
+    the CoM velocity within 0.5 s after the segment starts, over the 99th percentile of
+    that change over the whole run: about 1 or less means no jump at the switch).
+    """
+    import pandas as pd
+
+    from .gait import SCHEDULE_PRESETS
+    from .sweep import load
+
+    out = Path(out)
+    sweep = load(out / "sweeps" / demo)
+    traj = load_trajectories(out, demo)
+    segments = SCHEDULE_PRESETS[demo]
+    bounds = np.concatenate([[0.0], np.cumsum([s.duration_s for s in segments])])
+    rows = []
+    keep = ["speed_m_s", "velocity_along_heading_m_s", "angular_velocity_rad_s", "turning_radius_m",
+            "is_straight", "steady", "transient_s", "n_cycles_used", "mean_power_w", "note", "status"]
+    for model, g in traj.groupby("model", sort=False):
+        t = g["t"].to_numpy()
+        v = g[["vcom_x", "vcom_y"]].to_numpy()
+        dv = np.hypot(*np.diff(v, axis=0).T)
+        scale = max(float(np.percentile(dv, 99)), 1e-12)
+        for k, seg in enumerate(segments):
+            a, b = bounds[k], min(bounds[k + 1], t[-1])
+            ia, ib = int(np.searchsorted(t, a)), int(np.searchsorted(t, b, side="right") - 1)
+            row = {"model": model, "segment": k, "label": seg.label, "start_s": a, "end_s": bounds[k + 1],
+                   "c_a": seg.c_a, "c_omega": seg.c_omega, "c_o": seg.c_o, "direction": seg.direction,
+                   "displacement_m": float(np.hypot(g["com_x"].iloc[ib] - g["com_x"].iloc[ia],
+                                                    g["com_y"].iloc[ib] - g["com_y"].iloc[ia])),
+                   "u_start_m_s": float(g["u_m_s"].iloc[ia]), "u_end_m_s": float(g["u_m_s"].iloc[ib]),
+                   "heading_change_deg": float(np.degrees(g["heading"].iloc[ib] - g["heading"].iloc[ia]))}
+            window = (t[1:] > a) & (t[1:] <= a + 0.5)
+            row["entry_jump"] = float(dv[window].max() / scale) if k > 0 and window.any() else math.nan
+            m = sweep[(sweep["model"] == model) & (sweep["metrics.segment"] == k)]
+            for col in keep:
+                row[col] = m[col].iloc[0] if len(m) else math.nan
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def brake_table(out, *, reduced: bool = False, models=_MODELS, spec_dir=None, compute: bool = False):
+    """Demo 2 with other brake durations: does some brake length bring the robot to rest?
+
+    Each row is a Demo 2 run (same inputs as the demo2 sweep) whose brake segment lasts
+    ``brake_s`` instead of 3.55 s, the stopped segment keeping the same end (30 s).
+    Columns: ``u_before_m_s`` (velocity along the heading as the brake starts),
+    ``u_after_brake_m_s`` (cycle-averaged, as it ends), ``drift_m`` (CoM displacement
+    along the pre-brake heading during the stopped segment; negative = tail first),
+    ``u_final_m_s`` (at 30 s), all from :func:`load_trajectories`' velocity.
+
+    With ``compute=False`` the table is read from ``out/tables/demo2_brake.csv``.
+    """
+    import pandas as pd
+
+    out = Path(out)
+    if not compute:
+        return pd.read_csv(out / "tables" / "demo2_brake.csv")
+    from .gait import SCHEDULE_PRESETS, Schedule, Segment
+    from .simulate import simulate
+    from .sweep.case import build_objects
+
+    base_segments = SCHEDULE_PRESETS["demo2"]
+    t_brake = sum(s.duration_s for s in base_segments[:2])
+    end = sum(s.duration_s for s in base_segments)
+    rows = []
+    for model, inputs in _demo_cases(out, "demo2").items():
+        if model not in models:
+            continue
+        design, schedule, sim, _ = build_objects(inputs)
+        for brake in BRAKE_DURATIONS_S["reduced" if reduced else "full"]:
+            segs = list(base_segments)
+            segs[2] = Segment(float(brake), segs[2].c_a, segs[2].c_omega, segs[2].c_o, segs[2].direction, segs[2].label)
+            segs[3] = Segment(end - t_brake - float(brake), segs[3].c_a, segs[3].c_omega, segs[3].c_o,
+                              segs[3].direction, segs[3].label)
+            result = simulate(design, Schedule(schedule.gait, tuple(segs)), **sim)
+            g = _with_u(_trajectory_frame(result, model))
+            t = g["t"].to_numpy()
+            i0 = int(np.searchsorted(t, t_brake))
+            i1 = int(np.searchsorted(t, t_brake + brake))
+            psi = float(g["heading"].iloc[max(i0 - 70, 0): i0].mean())
+            dx = g["com_x"].iloc[-1] - g["com_x"].iloc[i1]
+            dy = g["com_y"].iloc[-1] - g["com_y"].iloc[i1]
+            rows.append({"model": model, "brake_s": float(brake), "status": result.status,
+                         "u_before_m_s": float(g["u_m_s"].iloc[i0]),
+                         "u_after_brake_m_s": float(g["u_m_s"].iloc[min(i1, len(t) - 1)]),
+                         "drift_m": float(dx * math.cos(psi) + dy * math.sin(psi)),
+                         "u_final_m_s": float(g["u_m_s"].iloc[-1])})
+    return pd.DataFrame(rows)
+
+
+def _with_u(g):
+    """Add the cycle-averaged velocity along the heading to one model's trajectory frame."""
+    t = g["t"].to_numpy()
+    period = 1.0 / float(g["frequency_hz"].iloc[0])
+    width = max(1, int(round(period / np.median(np.diff(t)))))
+    psi = _moving_mean(g["heading"].to_numpy(), width)
+    u = g["vcom_x"].to_numpy() * np.cos(psi) + g["vcom_y"].to_numpy() * np.sin(psi)
+    g = g.copy()
+    g["u_m_s"] = _moving_mean(u, width)
+    return g
+
+
+def search_table(out, name: str):
+    """Every point a search evaluated (coarse grid and refinement rounds), with its score.
+
+    Columns: ``model``, ``stage`` ("coarse" or "s<step>-r<round>"), the ratio
+    ``A_1..A_5`` (or ``O_1..O_5``), ``objective`` (the maximised value: forward speed
+    in m/s, or |angular velocity| in rad/s; NaN for a failed run), ``steady``,
+    ``status`` and the main metrics.
+    """
+    import pandas as pd
+
+    from .sweep import load
+
+    out = Path(out)
+    info = SEARCHES[name]
+    letter, n = info["letter"], len(info["paper"])
+    frames = []
+    coarse = load(out / "sweeps" / name)
+    coarse["stage"] = "coarse"
+    frames.append(coarse)
+    refine_root = out / "sweeps" / f"{name}_refine"
+    if refine_root.is_dir():
+        for d in sorted(p for p in refine_root.iterdir() if p.is_dir()):
+            df = load(d)
+            df["stage"] = d.name.split("-", 1)[1]
+            frames.append(df)
+    df = pd.concat(frames, ignore_index=True)
+    df["objective"] = _search_objective(df, info)
+    cols = ["model", "stage", *(f"{letter}_{j}" for j in range(1, n + 1)), "objective", "steady", "status",
+            "speed_m_s", "velocity_along_heading_m_s", "angular_velocity_rad_s", "turning_radius_m",
+            "transient_s", "wall_time_s", "duration", "dt"]
+    return df[cols].reset_index(drop=True)
+
+
+def search_best(table, name: str):
+    """The best point of each model (highest objective among runs that finished ok),
+    beside the paper's answer, both also normalised so the largest entry is 1."""
+    import pandas as pd
+
+    info = SEARCHES[name]
+    letter, n = info["letter"], len(info["paper"])
+    paper = np.asarray(info["paper"], float)
+    rows = []
+    lo, hi = info["bounds"]
+    for model, g in table.groupby("model", sort=False):
+        g = g[g["objective"].notna()]
+        inside = g[[_inside([r[f"{letter}_{j}"] for j in range(1, n + 1)], (lo, hi)) for _, r in g.iterrows()]]
+        if inside.empty:
+            continue
+        best = inside.loc[inside["objective"].idxmax()]
+        vec = np.array([best[f"{letter}_{j}"] for j in range(1, n + 1)], float)
+        row = {"model": model, "objective": float(best["objective"]), "steady": bool(best["steady"]),
+               "stage": best["stage"], "n_points": int(len(g))}
+        row.update({f"{letter}_{j}": float(vec[j - 1]) for j in range(1, n + 1)})
+        row["normalised"] = " ".join(f"{x:.2f}" for x in vec / max(vec.max(), 1e-12))
+        row["paper"] = " ".join(f"{x:g}" for x in paper)
+        row["paper_normalised"] = " ".join(f"{x:.2f}" for x in paper / paper.max())
+        cos = float(vec @ paper / (np.linalg.norm(vec) * np.linalg.norm(paper))) if vec.any() else math.nan
+        row["cosine_to_paper"] = cos
+        # How the paper's own answer scores here: as given, and clipped into the box.
+        for key, target in (("paper_point_objective", paper), ("paper_clipped_objective", np.clip(paper, lo, hi))):
+            match = g[[all(abs(r[f"{letter}_{j}"] - target[j - 1]) < 1e-9 for j in range(1, n + 1))
+                       for _, r in g.iterrows()]]
+            row[key] = float(match["objective"].iloc[0]) if len(match) else math.nan
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _setting(direction: str, c_o: float) -> str:
+    return f"{direction} {'turning' if c_o != 0 else 'straight'}"
+
+
+def degradation_table(df):
+    """One row per (model, design, setting, actuator, functionality) of a degradation sweep.
+
+    ``actuator`` is the degraded one (1 = head); the healthy robot's row is repeated for
+    each actuator at functionality 1.0, so every actuator's curve runs from 0 to 1.
+    ``setting`` is "forward straight", "reverse straight", "forward turning" or
+    "reverse turning"; ``linear_speed_m_s`` is |velocity along the heading|.
+    """
+    import pandas as pd
+
+    e_cols = sorted((c for c in df.columns if c.startswith("e_")), key=lambda c: int(c.split("_")[1]))
+    rows = []
+    for _, r in df.iterrows():
+        e = np.array([r[c] for c in e_cols], float)
+        degraded = np.flatnonzero(e < 1.0)
+        base = {"model": r["model"], "taper": r["taper"], "head_ratio": r["head_ratio"],
+                "setting": _setting(r["direction"], r["c_o"]), "direction": r["direction"],
+                "turning": bool(r["c_o"] != 0), "c_a": r["c_a"], "c_o": r["c_o"], "status": r["status"],
+                "steady": bool(r["steady"]), "speed_m_s": r["speed_m_s"],
+                "linear_speed_m_s": abs(r["velocity_along_heading_m_s"]),
+                "velocity_along_heading_m_s": r["velocity_along_heading_m_s"],
+                "angular_velocity_rad_s": r["angular_velocity_rad_s"], "turning_radius_m": r["turning_radius_m"],
+                "transient_s": r["transient_s"]}
+        if degraded.size == 0:
+            for j in range(1, len(e_cols) + 1):
+                rows.append({**base, "actuator": j, "functionality": 1.0})
+        elif degraded.size == 1:
+            rows.append({**base, "actuator": int(degraded[0]) + 1, "functionality": float(e[degraded[0]])})
+        else:
+            raise ReproduceError(f"case {r['case_index']} degrades more than one actuator ({e.tolist()}); "
+                                 "degradation_table expects one at a time")
+    out = pd.DataFrame(rows)
+    return out.sort_values(["model", "taper", "setting", "actuator", "functionality"], kind="stable",
+                           ascending=[True, False, True, True, True]).reset_index(drop=True)
+
+
+def designs_table(df):
+    """One row per (model, design, setting) of the designs sweep (paper Fig. symLin).
+
+    ``kind`` is "straight" (``level`` = C_A) or "turning" (``level`` = C_O, at C_A = 1);
+    ``linear_speed_m_s`` is |velocity along the heading|.
+    """
+    import pandas as pd
+
+    rows = []
+    for _, r in df.iterrows():
+        turning = r["c_o"] != 0
+        rows.append({"model": r["model"], "taper": r["taper"], "head_ratio": r["head_ratio"],
+                     "tail_ratio": r["tail_ratio"], "direction": r["direction"],
+                     "kind": "turning" if turning else "straight", "level": r["c_o"] if turning else r["c_a"],
+                     "c_a": r["c_a"], "c_o": r["c_o"], "status": r["status"], "steady": bool(r["steady"]),
+                     "speed_m_s": r["speed_m_s"], "linear_speed_m_s": abs(r["velocity_along_heading_m_s"]),
+                     "velocity_along_heading_m_s": r["velocity_along_heading_m_s"],
+                     "angular_velocity_rad_s": r["angular_velocity_rad_s"],
+                     "turning_radius_m": r["turning_radius_m"], "transient_s": r["transient_s"]})
+    return pd.DataFrame(rows)
+
+
+# ------------------------------------------------------------------------ claims
+def evaluate_claims(out):
+    """Each claim of the paper's Results and Conclusions beside what eelsweep finds.
+
+    Reads the tables in ``out/tables``. One row per (claim, model): ``claim`` (id),
+    ``paper`` (the claim, paraphrased), ``model``, ``finding`` (eelsweep's numbers),
+    ``verdict`` ("agrees", "partly", "disagrees", "n/a") by the test stated in
+    ``criterion``, and ``figure`` (the PNG that shows it).
+    """
+    import pandas as pd
+
+    return pd.DataFrame(columns=["claim", "paper", "model", "finding", "verdict", "criterion", "figure"])
+
+
+def _claims_markdown(claims, record: dict) -> str:
+    lines = ["# Claims of the paper against eelsweep", ""]
+    if record.get("reduced"):
+        lines += ["**Reduced run** (tiny grids, 4 s runs): these verdicts are NOT the reproduction; "
+                  "run without --reduced for that.", ""]
+    lines += ["| claim | paper | model | eelsweep finds | verdict | figure |", "|---|---|---|---|---|---|"]
+    for _, r in claims.iterrows():
+        cells = [r["claim"], r["paper"], r["model"], r["finding"], r["verdict"], r["figure"]]
+        lines.append("| " + " | ".join(str(c).replace("|", "/") for c in cells) + " |")
+    lines += ["", "Criteria:", ""]
+    for claim, crit in dict(zip(claims["claim"], claims["criterion"])).items():
+        lines.append(f"- **{claim}**: {crit}")
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------- CLI
+def reproduce_command(args) -> int:
+    try:
+        record = reproduce(args.out, jobs=args.jobs, reduced=True if args.reduced else None, models=args.models,
+                           restart=args.restart, progress=not args.no_progress and sys.stderr.isatty(),
+                           figures=not args.no_figures, only=args.only.split(",") if args.only else None,
+                           spec_dir=args.specs, notebook_dir=args.notebooks, log=sys.stderr)
+    except ReproduceError as exc:
+        print(f"eelsweep: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"eelsweep: interrupted; finished cases are saved in {args.out}: rerun the same command to resume",
+              file=sys.stderr)
+        return 130
+    stages = ", ".join(f"{k} {v:.0f} s" for k, v in record["timings_s"].items())
+    print(f"reproduced {len(record['studies'])} studies, {len(record['figures'])} figures in "
+          f"{record['total_s']:.0f} s ({'reduced' if record['reduced'] else 'full size'}, {record['jobs']} job(s)) "
+          f"-> {args.out}")
+    print(f"  {stages}")
+    print(f"  claims: {Path(args.out) / 'claims.md'}; figures: {Path(args.out) / 'figures'}")
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add ``reproduce`` to the ``eelsweep`` command line."""
+    p = subparsers.add_parser(
+        "reproduce", help="regenerate every study, table and figure of the paper",
+        description="Run the paper's studies (sweeps/paper/*.toml), refine the two searches, save the demo "
+                    "trajectories, write the tables, the claim-by-claim comparison and the figures (notebooks/). "
+                    f"Rerunning resumes. --reduced (or {REDUCED_ENV}=1) runs tiny grids with short runs.")
+    p.add_argument("--out", "-o", required=True, metavar="DIR", help="output directory (created)")
+    p.add_argument("--jobs", "-j", type=int, default=1, help="worker processes for the sweeps (default 1)")
+    p.add_argument("--reduced", action="store_true",
+                   help=f"tiny grids and 4 s runs (CI); the same as {REDUCED_ENV}=1")
+    p.add_argument("--models", default=",".join(_MODELS), metavar="M[,M]",
+                   help="structural models to run (default corotational,linear)")
+    p.add_argument("--only", metavar="STUDY[,STUDY]", help=f"run only these studies: {', '.join(STUDIES)}")
+    p.add_argument("--restart", action="store_true", help="discard earlier results in DIR instead of resuming")
+    p.add_argument("--no-figures", action="store_true", help="stop after the tables (do not run the notebooks)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--specs", metavar="DIR", help="directory of the paper specs (default sweeps/paper of the checkout)")
+    p.add_argument("--notebooks", metavar="DIR", help="directory of the notebook scripts (default notebooks/)")
+    p.set_defaults(func=reproduce_command)

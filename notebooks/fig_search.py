@@ -1,0 +1,94 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Table III: the amplitude-ratio and offset-ratio searches
+#
+# The paper picked its amplitude ratio A = [20 20 16 4 4] N m (ratios [5 5 4 1 1] of 4 N m)
+# as the one with the highest steady forward speed over A_j in [0, 5], and its offset ratio
+# [3.5 5.5 6.5 6.5 3.5] as the one with the highest steady angular velocity over O_j in
+# [0, 5]. eelsweep searches a coarse grid ({1, 3, 5}^5) and refines around each model's best
+# point (`eelsweep.reproduce.SEARCH_REFINE`). Drawn: the best ratio of each model beside the
+# paper's (both scaled to a largest entry of 1), and every evaluated point's score.
+# %%
+import json
+import os
+import sys
+from pathlib import Path
+
+import matplotlib
+
+if "ipykernel" not in sys.modules:  # a script (or eelsweep reproduce): draw off-screen
+    matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+OUT = Path(os.environ.get("EELSWEEP_OUT", "out/paper"))
+FIGURES = OUT / "figures"
+FIGURES.mkdir(parents=True, exist_ok=True)
+RECORD = json.loads((OUT / "reproduce.json").read_text()) if (OUT / "reproduce.json").is_file() else {}
+TAG = " [REDUCED grid, short runs: not the paper's numbers]" if RECORD.get("reduced") else ""
+MODELS = ("corotational", "linear")
+from eelsweep.reproduce import SEARCHES, search_best, search_table
+
+# %%
+tables = {name: search_table(OUT, name) for name in SEARCHES}
+best = {name: search_best(tables[name], name) for name in SEARCHES}
+pd.concat(best.values(), keys=best.keys())
+
+# %%
+fig, axes = plt.subplots(2, 2, figsize=(12, 8), dpi=110)
+units = {"amplitude_search": ("amplitude ratio A_j (x 4 N m)", "steady forward speed (m/s)"),
+         "offset_search": ("torque offset O_j (N m)", "steady |angular velocity| (rad/s)")}
+for row, name in enumerate(SEARCHES):
+    info = SEARCHES[name]
+    letter = info["letter"]
+    n = len(info["paper"])
+    ax = axes[row, 0]
+    x = np.arange(1, n + 1)
+    width = 0.8 / (len(best[name]) + 1)
+    paper = np.asarray(info["paper"], float)
+    ax.bar(x - 0.4 + width / 2, paper / paper.max(), width, color="0.6", label=f"paper {list(info['paper'])}")
+    for k, (_, b) in enumerate(best[name].iterrows()):
+        vec = np.array([b[f"{letter}_{j}"] for j in x])
+        ax.bar(x - 0.4 + width * (k + 1.5), vec / vec.max(), width, color=f"C{k}",
+               label=f"{b['model']} best {vec.tolist()}: {b['objective']:.3f}")
+    ax.set_xticks(x, [f"{letter}_{j}" for j in x])
+    ax.set_ylabel("ratio / largest entry")
+    ax.set_title(f"{name.replace('_', ' ')}: best ratio (head = 1)", fontsize=10)
+    ax.legend(fontsize=7, loc="lower left")
+    ax.set_ylim(0, 1.25)
+    ax = axes[row, 1]
+    for k, model in enumerate(MODELS):
+        g = tables[name][(tables[name]["model"] == model) & tables[name]["objective"].notna()]
+        if g.empty:
+            continue
+        scores = np.sort(g["objective"].to_numpy())[::-1]
+        ax.plot(np.arange(1, scores.size + 1), scores, ".", ms=3, color=f"C{k}", label=f"{model} ({scores.size} points)")
+        b = best[name][best[name]["model"] == model]
+        for key, marker in (("paper_point_objective", "*"), ("paper_clipped_objective", "P")):
+            if len(b) and np.isfinite(b[key].iloc[0]):
+                v = b[key].iloc[0]
+                rank = int((scores > v).sum()) + 1
+                text = "paper's ratio" if key == "paper_point_objective" else "paper's ratio clipped to [0, 5]"
+                ax.plot(rank, v, marker, ms=11, color=f"C{k}", mec="k", label=f"{model}: {text} (rank {rank})")
+    ax.set_xscale("log")
+    ax.set_xlabel("rank of the point")
+    ax.set_ylabel(units[name][1])
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title(f"{name.replace('_', ' ')}: every evaluated point, best first", fontsize=10)
+fig.suptitle("Table III searches" + TAG, fontsize=11)
+fig.tight_layout()
+fig.savefig(FIGURES / "search.png", bbox_inches="tight")
