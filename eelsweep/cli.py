@@ -12,7 +12,7 @@ import importlib
 import sys
 
 #: Modules that contribute sub-commands, in the order ``--help`` lists them.
-COMMAND_MODULES = ("eelsweep.commands_simulate", "eelsweep.sweep.commands", "eelsweep.reproduce")
+COMMAND_MODULES = ("eelsweep.commands_simulate", "eelsweep.sweep.commands", "eelsweep.reproduce", "eelsweep.optimize.commands")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,0 +1,127 @@
+"""``eelsweep optimize | pareto``: thin command-line wrappers over the optimisation library.
+
+Exit codes as for ``eelsweep run``: 0 done, 1 a runtime failure (directory in use,
+scheduler unreachable), 2 an invalid spec or option (one line on stderr, no traceback),
+130 interrupted (finished evaluations are saved; rerun the same command to resume).
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+
+from ..sweep.params import SpecError
+from ..sweep.runner import BACKENDS
+from ..sweep.store import SweepError
+
+__all__ = ["register", "optimize_command", "pareto_command"]
+
+
+def _error(msg: str, code: int) -> int:
+    print(f"eelsweep: error: {msg}", file=sys.stderr)
+    return code
+
+
+def optimize_command(args) -> int:
+    from .run import optimize
+
+    def _term(signum, frame):  # a polite kill saves finished evaluations like Ctrl-C does
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, _term)
+    try:
+        result = optimize(args.spec, args.out, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
+                          restart=args.restart, progress=not args.no_progress, flush_seconds=args.flush_seconds)
+    except SpecError as exc:
+        return _error(str(exc), 2)
+    except SweepError as exc:
+        return _error(str(exc), 1)
+    except KeyboardInterrupt:
+        print(f"eelsweep: interrupted; finished evaluations are saved in {args.out}: rerun the same command to "
+              "resume", file=sys.stderr)
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    print(result.describe())
+    print(f"  load with: eelsweep.optimize.load_evaluations({str(args.out)!r})")
+    return 0
+
+
+def pareto_command(args) -> int:
+    from .pareto import pareto_front, plot_pareto
+    from .search import load_evaluations
+
+    try:
+        x, y = args.x, args.y
+        from .pareto import parse_axis_spec
+
+        x, y = parse_axis_spec(x), parse_axis_spec(y)
+    except ValueError as exc:
+        return _error(f"--x/--y: {exc}", 2)
+    try:
+        try:
+            df = load_evaluations(args.dir)
+        except SweepError as exc:
+            if "is a sweep result" not in str(exc):
+                raise
+            from ..sweep.store import load
+
+            df = load(args.dir)
+    except SweepError as exc:
+        return _error(str(exc), 1)
+    try:
+        front, points = pareto_front(df, x, y, aggregate=args.aggregate, return_points=True)
+    except ValueError as exc:
+        return _error(str(exc), 2)
+    prefix = args.out or f"{str(args.dir).rstrip('/')}/pareto-{x[0]}-{y[0]}"
+    front.to_csv(f"{prefix}.csv", index=False)
+    plot_pareto(points, front, x, y, f"{prefix}.png", title=f"{len(front)} non-dominated of {len(points)} designs")
+    inputs = [c for c in (df.attrs.get("variables") or df.attrs.get("inputs") or [])
+              if c in front and front[c].astype(str).nunique() > 1]
+    cols = [c for c in ("eval_index", "case_index") if c in front][:1] + inputs + ["x", "y"]
+    print(f"{len(front)} non-dominated of {len(points)} designs; x = {x[0]} ({x[1]}), y = {y[0]} ({y[1]})")
+    print(front[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print(f"  -> {prefix}.csv, {prefix}.png")
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add ``optimize`` and ``pareto`` to the ``eelsweep`` command line."""
+    o = subparsers.add_parser("optimize", help="optimise gait/shape parameters with scipy on simulated metrics",
+                              description="Run the optimisation SPEC (TOML; see sweeps/optimize/) into --out: "
+                                          "every evaluation goes to Parquet. Rerun the same command to resume.")
+    o.add_argument("spec", metavar="SPEC", help="optimisation spec (TOML), e.g. sweeps/optimize/quick.toml")
+    o.add_argument("--out", "-o", required=True, metavar="DIR", help="results directory (created)")
+    o.add_argument("--jobs", "-j", type=int, default=1, help="worker processes (default 1)")
+    o.add_argument("--backend", choices=BACKENDS, default="loky", help="loky (local processes, default), dask, serial")
+    o.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://127.0.0.1:8786 "
+                                                           "(with --backend dask; default: a local cluster)")
+    o.add_argument("--restart", action="store_true", help="discard earlier results in DIR")
+    o.add_argument("--flush-seconds", type=float, default=10.0, metavar="S",
+                   help="write finished evaluations at least every S seconds (default 10)")
+    o.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
+    o.set_defaults(func=optimize_command)
+
+    p = subparsers.add_parser("pareto", help="non-dominated front of two metrics over a results directory",
+                              description="Filter the designs of an optimisation or sweep results directory to "
+                                          "the non-dominated front of two quantities; write a CSV and a PNG.")
+    p.add_argument("dir", metavar="DIR", help="results directory of eelsweep optimize or eelsweep run")
+    p.add_argument("--x", default="speed_m_s:max", help="QUANTITY:max|min on the x axis (default speed_m_s:max)")
+    p.add_argument("--y", default="mean_power_w:min", help="QUANTITY:max|min on the y axis (default mean_power_w:min)")
+    p.add_argument("--aggregate", choices=("worst", "mean"), default="worst",
+                   help="how an optimisation's scenarios combine per design (default worst)")
+    p.add_argument("--out", metavar="PREFIX", help="write PREFIX.csv and PREFIX.png (default DIR/pareto-X-Y)")
+    p.set_defaults(func=pareto_command)
+
+
+def main(argv=None) -> int:
+    """These commands without the rest of the CLI: ``python -m eelsweep.optimize.commands``."""
+    parser = argparse.ArgumentParser(prog="eelsweep")
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

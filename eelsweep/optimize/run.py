@@ -1,0 +1,373 @@
+"""Run an optimisation: differential evolution (or a local method), a local polish, scans.
+
+Each *stage* of a spec (its ``[objective]``, then one per weight of a ``[pareto]`` scan)
+runs the spec's method:
+
+``differential_evolution`` (the default)
+    :func:`scipy.optimize.differential_evolution` with ``updating="deferred"``, so a whole
+    generation is one batch, and ``workers`` = a map that sends the batch's cases to the
+    sweep's loky or Dask workers. scipy's own polish is off; instead the spec's local
+    method (``polish``, default Powell) starts from the best point DE found, with what is
+    left of the evaluation budget. Constraints on inputs alone (a torque limit) are given
+    to DE as a :class:`scipy.optimize.NonlinearConstraint`, so it applies its feasibility
+    rules (Lampinen) and never simulates a point that violates them; constraints on
+    metrics are penalties (see :mod:`eelsweep.optimize.search`).
+``nelder-mead``, ``powell``, ``l-bfgs-b``
+    :func:`scipy.optimize.minimize` from ``[optimize.x0]`` (default: the base values of the
+    variables), on the variables scaled to [0, 1] over their bounds. L-BFGS-B's gradient is
+    a forward-difference stencil evaluated as one parallel batch. Constraints are
+    penalties; a point violating an input constraint is scored without simulating it.
+    Nelder-Mead and Powell need no gradient, which suits an objective measured from a
+    simulation (steady-window choices make it slightly rough).
+
+The seed fixes DE's random numbers, so a spec gives the same evaluations and the same
+result whatever the number of workers or backend, and an interrupted run replays to the
+same point (see :mod:`eelsweep.optimize.search`).
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import NonlinearConstraint, differential_evolution, minimize
+
+from .quantities import derived_values, peak_torque_nm
+from .search import BudgetSpent, Evaluation, Search, load_evaluations
+from .spec import OptimizationSpec, Stage, load_optimization_spec, parse_optimization_spec
+
+__all__ = ["optimize", "OptimizationResult", "StageResult", "REPORT_METRICS"]
+
+#: Metrics shown for the best point of each stage (CLI, summary.json).
+REPORT_METRICS = ("speed_m_s", "velocity_along_heading_m_s", "angular_velocity_rad_s", "turning_radius_m",
+                  "mean_power_w", "cost_of_transport", "speed_per_power_m_j", "peak_torque_nm", "steady", "status")
+
+
+@dataclass
+class StageResult:
+    """The outcome of one stage: its best point and what it cost."""
+
+    name: str
+    objective_label: str
+    x: dict  # variable -> value of the best point
+    objective: float
+    feasible: bool
+    eval_index: int
+    metrics: dict  # scenario label -> {metric: value} at the best point
+    n_evaluations: int
+    n_simulations: int  # simulations these evaluations ran (in this or an earlier session)
+    messages: dict = field(default_factory=dict)  # method -> scipy's stopping message
+
+    def describe(self) -> str:
+        xs = ", ".join(f"{k} = {v:.4g}" for k, v in self.x.items())
+        lines = [f"{self.name}: {self.objective_label}",
+                 f"  best objective {self.objective:.6g} at evaluation {self.eval_index}"
+                 f"{'' if self.feasible else ' (INFEASIBLE: no feasible point found)'}",
+                 f"  x: {xs}"]
+        for label, m in self.metrics.items():
+            vals = ", ".join(f"{k} {_fmt(v)}" for k, v in m.items() if k not in ("status",))
+            lines.append(f"  [{label}] {vals}")
+        lines.append(f"  {self.n_evaluations} evaluations, {self.n_simulations} simulations; "
+                     + "; ".join(f"{k}: {v}" for k, v in self.messages.items()))
+        return "\n".join(lines)
+
+
+@dataclass
+class OptimizationResult:
+    """What :func:`optimize` did. ``best`` is the first stage's :class:`StageResult`."""
+
+    out_dir: Path
+    name: str
+    spec_hash: str
+    stages: list[StageResult]
+    n_evaluations: int
+    n_simulations: int  # distinct simulations in the table (all sessions)
+    simulations_run: int  # simulations this call ran
+    evaluations_replayed: int  # evaluations this call found saved by an earlier session
+    wall_time_s: float
+    pareto: object = None  # pandas.DataFrame of the front, if the spec has [pareto]
+    files: dict = field(default_factory=dict)
+
+    @property
+    def best(self) -> StageResult:
+        return self.stages[0]
+
+    def describe(self) -> str:
+        lines = [s.describe() for s in self.stages]
+        lines.append(f"{self.n_evaluations} evaluations, {self.n_simulations} distinct simulations "
+                     f"({self.simulations_run} run now, {self.evaluations_replayed} evaluations replayed from the "
+                     f"table); {self.wall_time_s:.1f} s -> {self.out_dir}")
+        if self.pareto is not None:
+            lines.append(f"pareto front: {len(self.pareto)} points -> {self.files.get('pareto_csv')}, "
+                         f"{self.files.get('pareto_png')}")
+        return "\n".join(lines)
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+class _StageObjective:
+    """The objective scipy sees: a callable, plus a ``map`` for DE's ``workers``.
+
+    DE hands ``map`` a whole generation; ``map`` evaluates it as one batch (cases in
+    parallel on the workers) instead of calling the function point by point.
+    """
+
+    def __init__(self, search: Search, stage: Stage, method: str, limit: int | None = None):
+        self.search, self.stage, self.method, self.limit = search, stage, method, limit
+        self.generation = 0
+
+    def batch(self, xs) -> list[float]:
+        xs = [np.asarray(x, dtype=float) for x in xs]
+        if self.limit is not None and self.search.n_evals + len(xs) > self.limit:
+            raise BudgetSpent
+        values = self.search.evaluate(xs, self.stage, self.method, self.generation)
+        self.generation += 1
+        return values
+
+    def __call__(self, x) -> float:
+        return self.batch([x])[0]
+
+    def map(self, func, iterable):
+        if getattr(func, "f", None) is self:  # scipy's wrapper around this very objective
+            return self.batch(list(iterable))
+        return [func(x) for x in iterable]
+
+
+def _seed_kwargs(seed: int) -> dict:
+    # scipy 1.15 renamed seed to rng (a Generator); the project allows scipy >= 1.11.
+    params = inspect.signature(differential_evolution).parameters
+    return {"rng": seed} if "rng" in params else {"seed": seed}
+
+
+def _input_constraint(spec: OptimizationSpec):
+    """The spec's input-only constraints as one NonlinearConstraint for DE (or None)."""
+    cons = [c for c in spec.constraints if c.input_only]
+    if not cons:
+        return ()
+
+    def fun(x):
+        _, inputs = spec.resolve(spec.assignment(x))
+        peak = peak_torque_nm(inputs)
+        return np.array([peak for _ in cons])
+
+    lb = np.array([-np.inf if c.low is None else c.low for c in cons])
+    ub = np.array([np.inf if c.high is None else c.high for c in cons])
+    return (NonlinearConstraint(fun, lb, ub),)
+
+
+def _run_de(search: Search, spec: OptimizationSpec, stage: Stage, start: int) -> str:
+    de = spec.de
+    n = len(spec.variables)
+    pop = max(5, de["popsize"] * n)
+    maxiter = de["maxiter"]
+    if spec.max_evaluations is not None:
+        # Generations that fit the budget after the initial population: DE never overshoots it.
+        maxiter = min(maxiter, (spec.max_evaluations - pop) // pop)
+    fun = _StageObjective(search, stage, "differential_evolution")
+
+    def callback(xk, convergence=None):
+        best = search.best(stage.name)
+        search.note(f"{stage.name}: generation {fun.generation - 1}: {search.n_evals - start} evaluations, "
+                    f"best objective {best.objective:.6g}")
+        return False
+
+    res = differential_evolution(
+        fun, spec.bounds, strategy=de["strategy"], maxiter=maxiter, popsize=de["popsize"], tol=de["tol"],
+        atol=de["atol"], mutation=de["mutation"], recombination=de["recombination"], init=de["init"],
+        polish=False, updating="deferred", workers=fun.map, x0=spec.x0, constraints=_input_constraint(spec),
+        callback=callback, **_seed_kwargs(spec.seed))
+    return str(res.message)
+
+
+def _run_local(search: Search, spec: OptimizationSpec, stage: Stage, method: str, x_start, budget: int) -> str:
+    """A local method from ``x_start`` on the variables scaled to [0, 1], at most ``budget`` evaluations."""
+    lo = np.array([v.low for v in spec.variables])
+    span = np.array([v.high - v.low for v in spec.variables])
+    n = len(lo)
+    opts = spec.local
+    fun = _StageObjective(search, stage, method, limit=search.n_evals + budget)
+
+    def to_x(u):
+        return lo + np.clip(u, 0.0, 1.0) * span
+
+    def f(u):
+        return fun(to_x(u))
+
+    u0 = np.clip((np.asarray(x_start, dtype=float) - lo) / span, 0.0, 1.0)
+    step = opts["initial_step"]
+    # Step into the box: a variable at its upper bound steps down.
+    sign = np.where(u0 + step <= 1.0, 1.0, -1.0)
+    bounds = [(0.0, 1.0)] * n
+    try:
+        if method == "nelder-mead":
+            simplex = np.vstack([u0] + [u0 + sign[i] * step * np.eye(n)[i] for i in range(n)])
+            res = minimize(f, u0, method="Nelder-Mead", bounds=bounds,
+                           options=dict(maxfev=budget, xatol=opts["xtol"], fatol=opts["ftol"],
+                                        initial_simplex=simplex))
+        elif method == "powell":
+            res = minimize(f, u0, method="Powell", bounds=bounds,
+                           options=dict(maxfev=budget, xtol=opts["xtol"], ftol=opts["ftol"],
+                                        direc=np.diag(sign * step)))
+        elif method == "l-bfgs-b":
+            h = opts["fd_step"]
+
+            def fg(u):
+                u = np.clip(u, 0.0, 1.0)
+                dirs = np.where(u + h <= 1.0, h, -h)  # forward differences, backward at the upper bound
+                pts = [u] + [u + dirs[i] * np.eye(n)[i] for i in range(n)]
+                vals = fun.batch([to_x(p) for p in pts])
+                return vals[0], (np.array(vals[1:]) - vals[0]) / dirs
+
+            res = minimize(fg, u0, jac=True, method="L-BFGS-B", bounds=bounds,
+                           options=dict(maxfun=max(1, budget // (n + 1)), ftol=opts["ftol"], gtol=1e-12))
+        else:  # pragma: no cover - the spec parser allows no other name
+            raise ValueError(method)
+        return str(res.message)
+    except BudgetSpent:
+        return f"stopped at its budget of {budget} evaluations"
+
+
+def _stage_result(search: Search, stage: Stage, start: int, messages: dict) -> StageResult:
+    spec = search.spec
+    evals = [ev for ev in search.evaluations if ev.stage == stage.name and ev.eval_index >= start]
+    best: Evaluation = search.best(stage.name)
+    metrics = {}
+    for sc, cid in zip(stage.objective.scenarios, best.case_ids):
+        row = dict(search.cache.get(cid, {}))  # empty for a point never simulated (infeasible)
+        if row:
+            row.update(derived_values(row))
+            row["peak_torque_nm"] = peak_torque_nm({c.name: row[c.name] for c in spec.base_spec.columns})
+        metrics[sc.label] = {k: row.get(k, math.nan) for k in REPORT_METRICS}
+    return StageResult(stage.name, stage.objective.label, dict(zip(spec.names, best.x)), best.objective,
+                       best.feasible, best.eval_index, metrics, len(evals), sum(ev.simulated for ev in evals),
+                       messages)
+
+
+def _write_summary(path: Path, result: OptimizationResult, spec: OptimizationSpec) -> None:
+    doc = {
+        "name": result.name, "spec_hash": result.spec_hash, "method": spec.method, "polish": spec.polish,
+        "seed": spec.seed, "variables": [asdict(v) for v in spec.variables],
+        "n_evaluations": result.n_evaluations, "n_simulations": result.n_simulations,
+        "stages": [asdict(s) for s in result.stages],
+    }
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(doc, indent=1, default=_json_default, allow_nan=True), encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _json_default(v):
+    if isinstance(v, (np.floating, np.integer, np.bool_)):
+        return v.item()
+    return str(v)
+
+
+def optimize(
+    spec: OptimizationSpec | str | os.PathLike,
+    out_dir: str | os.PathLike,
+    *,
+    jobs: int = 1,
+    backend: str = "loky",
+    scheduler: str | None = None,
+    restart: bool = False,
+    progress: bool = False,
+    flush_seconds: float = 10.0,
+) -> OptimizationResult:
+    """Run the optimisation ``spec`` into ``out_dir``; resume it if it was interrupted.
+
+    Parameters
+    ----------
+    spec : OptimizationSpec, path, or TOML text
+        A validated spec, the path of a TOML spec file, or the TOML text itself (a string
+        containing a newline).
+    out_dir : path
+        Results directory (created): every evaluation as Parquet (``results.parquet``),
+        ``summary.json``, and ``pareto.csv`` / ``pareto.png`` if the spec has ``[pareto]``.
+        Rerunning the same spec into it resumes; a different spec is refused unless
+        ``restart``.
+    jobs : int
+        Worker processes (loky) or LocalCluster workers (dask without ``scheduler``).
+    backend : {"loky", "dask", "serial"}
+        The sweep's executors; ``serial`` runs the cases in this process.
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://127.0.0.1:8786``); dask only.
+    restart : bool
+        Discard the directory's earlier results first.
+    progress : bool
+        A line on stderr per DE generation and per stage.
+    flush_seconds : float
+        Longest time (s) finished rows wait in memory before a part file is written.
+
+    Returns
+    -------
+    OptimizationResult
+
+    Raises
+    ------
+    SpecError
+        The spec is invalid (nothing ran).
+    SweepError
+        The directory is in use or holds another run, or the backend is unavailable.
+    KeyboardInterrupt
+        After saving every finished evaluation; rerun to resume.
+    """
+    if not isinstance(spec, OptimizationSpec):
+        spec = parse_optimization_spec(spec) if isinstance(spec, str) and "\n" in spec else load_optimization_spec(spec)
+    t0 = time.perf_counter()
+    stages: list[StageResult] = []
+    with Search(spec, out_dir, jobs=jobs, backend=backend, scheduler=scheduler, restart=restart,
+                progress=progress, flush_seconds=flush_seconds) as search:
+        for stage in spec.stages:
+            start = search.n_evals
+            messages = {}
+            if spec.method == "differential_evolution":
+                messages["differential_evolution"] = _run_de(search, spec, stage, start)
+                if spec.polish != "none":
+                    used = search.n_evals - start
+                    budget = spec.local["max_evaluations"]
+                    if spec.max_evaluations is not None:
+                        budget = min(budget, spec.max_evaluations - used)
+                    if budget > 0:
+                        best = search.best(stage.name)
+                        messages[spec.polish] = _run_local(search, spec, stage, spec.polish, best.x, budget)
+            else:
+                budget = spec.local["max_evaluations"]
+                if spec.max_evaluations is not None:
+                    budget = min(budget, spec.max_evaluations)
+                x_start = spec.x0 if spec.x0 is not None else spec.base_point()
+                messages[spec.method] = _run_local(search, spec, stage, spec.method, x_start, budget)
+            result = _stage_result(search, stage, start, messages)
+            stages.append(result)
+            search.note(result.describe())
+        search.finish()
+        out = search.store.path
+        n_sim = sum(ev.simulated for ev in search.evaluations)
+        result = OptimizationResult(out, spec.name, spec.hash, stages, search.n_evals, n_sim,
+                                    search.simulations_run, search.evaluations_replayed, 0.0)
+        if spec.pareto is not None:
+            from .pareto import pareto_front, plot_pareto
+
+            df = load_evaluations(out)
+            p = spec.pareto
+            agg = spec.stages[0].objective.aggregate
+            front, points = pareto_front(df, (p.x.quantity, p.x.goal), (p.y.quantity, p.y.goal), aggregate=agg,
+                                         return_points=True)
+            front.to_csv(out / "pareto.csv", index=False)
+            plot_pareto(points, front, (p.x.quantity, p.x.goal), (p.y.quantity, p.y.goal), out / "pareto.png",
+                        title=f"{spec.name}: {len(front)} non-dominated of {len(points)} design points")
+            result.pareto = front
+            result.files.update(pareto_csv=str(out / "pareto.csv"), pareto_png=str(out / "pareto.png"))
+        result.wall_time_s = time.perf_counter() - t0
+        _write_summary(out / "summary.json", result, spec)
+        result.files["summary"] = str(out / "summary.json")
+        result.files["results"] = str(out / "results.parquet")
+    return result

@@ -1,0 +1,451 @@
+"""The search engine: evaluate design points through a case cache, log every evaluation.
+
+An optimiser asks for batches of design points (a DE generation, one Nelder-Mead step, a
+finite-difference stencil). :class:`Search` turns each point into one case per scenario,
+resolved exactly as a sweep resolves a case (same inputs, same ``case_id``), simulates
+the cases it has not seen, in parallel on the sweep's own workers (loky or Dask, through
+the sweep's case runner), scores the point, and appends one row per (point, scenario) to
+the results directory: the sweep's input and metric columns, plus the search columns of
+:data:`SEARCH_COLUMNS`.
+
+Resume. Rows are keyed by ``(eval_index, scenario_index)``; their cases are cached by
+``case_id``. Rerunning an interrupted spec replays the optimiser from the start with the
+same seed: every point it asks for again is found in the cache (so nothing is simulated
+twice and the optimiser sees exactly the values it saw before, hence takes the same
+path), saved rows are not written again, and the run carries on where it stopped. If the
+replay asks for a different case than the saved row at the same index (another scipy
+version, changed code), the run stops and says so rather than mixing two searches.
+
+The directory is a sweep results directory (:class:`eelsweep.sweep.store.ResultsDir`:
+lock, manifest, atomic part files), so ``pandas.read_parquet(DIR)`` reads it and
+``eelsweep show DIR`` ranks its cases.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from collections import deque
+from dataclasses import dataclass
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from ..sweep.case import Chunk, failed_row
+from ..sweep.runner import BACKENDS, _backend, _WorkerDied
+from ..sweep.store import META_KEY, ResultsDir, SweepError, build_schema, provenance
+from .quantities import EVALUATORS, QUANTITIES, derived_values, peak_torque_nm
+from .spec import Objective, OptimizationSpec, Stage
+
+__all__ = ["Search", "SEARCH_COLUMNS", "Evaluation", "build_optimization_schema", "load_evaluations", "BudgetSpent"]
+
+#: Columns a search adds to the sweep's: (name, kind, unit, description).
+SEARCH_COLUMNS = (
+    ("eval_index", "int", "1", "design-point evaluation number, in the order the optimiser asked (0 first)"),
+    ("stage", "str", "", "'objective', or 'scan w=<weight>' for a stage of a Pareto weighted-sum scan"),
+    ("method", "str", "", "differential_evolution, or the local method (nelder-mead, powell, l-bfgs-b)"),
+    ("generation", "int", "1", "DE generation (0 = initial population); for a local method its batch number"),
+    ("scenario", "str", "", "scenario label"),
+    ("scenario_index", "int", "1", "position of the scenario in objective.scenarios"),
+    ("objective", "float", "1", "value the optimiser minimises for this design point (maximised terms negated; "
+                                "penalty + violation if infeasible, 2 x penalty if a case failed)"),
+    ("scenario_objective", "float", "1", "this scenario's weighted terms before aggregation (NaN if it failed)"),
+    ("feasible", "bool", "", "every constraint holds and every case ran ok"),
+    ("violation", "float", "1", "sum of relative constraint excesses of the design point (0 if none)"),
+    ("cached", "bool", "", "true if this row re-used an earlier simulation of the same case_id"),
+    ("speed_per_power_m_j", "float", "m/J", "speed_m_s / mean_power_w"),
+    ("abs_angular_velocity_rad_s", "float", "rad/s", "|angular_velocity_rad_s|"),
+    ("curvature_1_m", "float", "1/m", "1 / turning_radius_m (0 for a straight path)"),
+    ("peak_torque_nm", "float", "N m", "largest torque amplitude + offset asked of any actuator in this scenario"),
+)
+_ARROW = {"int": pa.int64(), "str": pa.string(), "float": pa.float64(), "bool": pa.bool_()}
+_KEY = ("eval_index", "scenario_index")
+
+
+class BudgetSpent(Exception):
+    """Raised inside a local method's objective when its evaluation budget is used up."""
+
+
+@dataclass
+class Evaluation:
+    """One design point the optimiser asked for, and what it scored."""
+
+    eval_index: int
+    stage: str
+    method: str
+    generation: int
+    x: tuple[float, ...]
+    objective: float
+    feasible: bool
+    violation: float
+    case_ids: tuple[str, ...]
+    simulated: int  # rows of this point that ran a simulation (cached false)
+
+
+def build_optimization_schema(spec: OptimizationSpec) -> pa.Schema:
+    """The sweep's results schema for the spec's inputs, plus :data:`SEARCH_COLUMNS`."""
+    base = build_schema(spec.base_spec)
+    extra = [pa.field(name, _ARROW[kind], metadata={"unit": unit, "role": "search", "description": doc})
+             for name, kind, unit, doc in SEARCH_COLUMNS]
+    return pa.schema(list(base) + extra)
+
+
+@dataclass
+class _StoreSpec:
+    """What :class:`ResultsDir` and :func:`provenance` read of a spec."""
+
+    name: str
+    source: str
+    hash: str
+    text: str
+    n_cases: int
+
+
+def _row_budget(spec: OptimizationSpec) -> int:
+    """Largest number of rows the spec can write (the manifest's ``n_cases``)."""
+    n = len(spec.variables)
+    total = 0
+    for stage in spec.stages:
+        if spec.method == "differential_evolution":
+            pop = max(5, spec.de["popsize"] * n)
+            evals = pop * (spec.de["maxiter"] + 1)
+            if spec.polish != "none":
+                evals += spec.local["max_evaluations"]
+        else:
+            evals = spec.local["max_evaluations"]
+        if spec.max_evaluations is not None:
+            evals = min(evals, spec.max_evaluations)
+        total += evals * len(stage.objective.scenarios)
+    return int(total)
+
+
+def _read_rows(store: ResultsDir) -> list[dict]:
+    """Every saved row, each key once (``results.parquet`` first, then parts by name)."""
+    rows, seen = [], set()
+    for f in store.result_files():
+        table = pq.read_table(f)
+        if "eval_index" not in table.column_names:
+            raise SweepError(f"{f} is a sweep result, not an optimisation's: choose another --out")
+        for row in table.to_pylist():
+            key = (row["eval_index"], row["scenario_index"])
+            if key not in seen:
+                seen.add(key)
+                rows.append(row)
+    rows.sort(key=lambda r: (r["eval_index"], r["scenario_index"]))
+    return rows
+
+
+def load_evaluations(out_dir: str | os.PathLike):
+    """Every evaluation row of an optimisation as a pandas DataFrame, in evaluation order.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (design point, scenario): ``case_id``, the inputs, the metrics, and
+        the search columns (:data:`SEARCH_COLUMNS`). ``df.attrs["units"]`` maps columns
+        to units, ``df.attrs["inputs"]`` lists the input columns,
+        ``df.attrs["variables"]`` the decision variables and ``df.attrs["eelsweep"]``
+        holds the provenance (spec text and hash, package versions, git revision).
+    """
+    import pandas as pd
+
+    store = ResultsDir(out_dir)
+    files = store.result_files()
+    if not files:
+        raise SweepError(f"{out_dir}: no results (no *.parquet written by eelsweep optimize)")
+    schema = pq.read_schema(files[0])
+    rows = _read_rows(store)
+    df = pd.DataFrame(rows, columns=schema.names)
+    df.attrs["units"] = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in schema}
+    df.attrs["inputs"] = [f.name for f in schema if (f.metadata or {}).get(b"role") == b"input"]
+    meta = schema.metadata or {}
+    info = json.loads(meta[META_KEY]) if META_KEY in meta else {}
+    df.attrs["eelsweep"] = info
+    df.attrs["variables"] = info.get("variables", [])
+    return df
+
+
+class Search:
+    """Evaluates design points of one spec into one results directory (see the module docstring).
+
+    Use as a context manager: ``with Search(spec, out) as search: search.evaluate(...)``.
+    """
+
+    def __init__(self, spec: OptimizationSpec, out_dir, *, jobs: int = 1, backend: str = "loky",
+                 scheduler: str | None = None, restart: bool = False, progress: bool = False,
+                 flush_seconds: float = 10.0):
+        if backend not in BACKENDS:
+            raise SweepError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+        if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+            raise SweepError(f"jobs must be a positive integer (got {jobs!r})")
+        if scheduler and backend != "dask":
+            raise SweepError("--scheduler needs --backend dask")
+        self.spec = spec
+        self.store = ResultsDir(out_dir)
+        self.jobs, self.backend, self.scheduler = jobs, backend, scheduler
+        self.restart, self.progress, self.flush_seconds = restart, progress, flush_seconds
+        self.schema = build_optimization_schema(spec)
+        self.cache: dict[str, dict] = {}  # case_id -> row of its simulation
+        self.saved: dict[tuple[int, int], tuple[str, bool]] = {}  # key -> (case_id, cached)
+        self.evaluations: list[Evaluation] = []
+        self.n_evals = 0
+        self.simulations_run = 0  # simulations (or analytic evaluator calls) in this session
+        self.evaluations_replayed = 0  # points whose rows were already saved
+        self._buffer: list[dict] = []
+        self._seq = 0
+        self._token = time.strftime("%Y%m%dT%H%M%S") + f"-{os.getpid()}"
+        self._last_flush = time.monotonic()
+        self._pool = None
+        self._opened = False
+
+    # ----------------------------------------------------------------- lifecycle
+    def __enter__(self) -> "Search":
+        self.open()
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.close(interrupted=exc_type is not None)
+
+    def open(self) -> None:
+        spec = self.spec
+        info = provenance(_StoreSpec(spec.name, spec.source, spec.hash, spec.text, _row_budget(spec)))
+        info["variables"] = list(spec.names)
+        info["kind"] = "optimization"
+        self.schema = self.schema.with_metadata({META_KEY: json.dumps(info).encode()})
+        store_spec = _StoreSpec(spec.name, spec.source, spec.hash, spec.text, _row_budget(spec))
+        self.store.open(store_spec, self.schema, info, restart=self.restart)
+        self._opened = True
+        for row in _read_rows(self.store):
+            self.saved[(row["eval_index"], row["scenario_index"])] = (row["case_id"], bool(row["cached"]))
+            if row["status"] != "infeasible":
+                self.cache.setdefault(row["case_id"], row)
+
+    def close(self, interrupted: bool = False) -> None:
+        try:
+            if self._opened:
+                self.flush()
+        finally:
+            if self._pool is not None:
+                self._pool.close(interrupted=interrupted)
+                self._pool = None
+            if self._opened:
+                self.store.close()
+                self._opened = False
+
+    def finish(self) -> None:
+        """Write the remaining rows and merge every part into ``results.parquet``."""
+        self.flush()
+        parts = [p for p in self.store.result_files() if p.name != "results.parquet"]
+        if not parts:
+            return
+        rows = _read_rows(self.store)
+        self.store.write(rows, self.schema, "results.parquet")
+        for p in parts:
+            p.unlink()
+
+    def flush(self) -> None:
+        if self._buffer:
+            self.store.write(self._buffer, self.schema, f"part-{self._token}-{self._seq:05d}.parquet")
+            self._seq += 1
+            self._buffer = []
+        self._last_flush = time.monotonic()
+
+    # --------------------------------------------------------------- evaluating
+    def evaluate(self, xs, stage: Stage, method: str, generation: int) -> list[float]:
+        """Score the design points ``xs`` (physical values, one per variable), in order.
+
+        Cases not in the cache are simulated (in parallel); one row per (point, scenario)
+        is logged. On KeyboardInterrupt every finished point is saved first.
+        """
+        spec, obj = self.spec, stage.objective
+        plans = []
+        for x in xs:
+            x = tuple(float(v) for v in x)
+            e = self.n_evals
+            self.n_evals += 1
+            assignment = spec.assignment(x)
+            _, nominal = spec.resolve(assignment)
+            in_violation = 0.0
+            if any(c.input_only for c in spec.constraints):
+                peak = peak_torque_nm(nominal)
+                in_violation = sum(c.violation(peak) for c in spec.constraints if c.input_only)
+            cases = [spec.resolve(assignment, sc) for sc in obj.scenarios]
+            for s, (cid, _) in enumerate(cases):
+                old = self.saved.get((e, s))
+                if old is not None and old[0] != cid:
+                    raise SweepError(
+                        f"{self.store.path}: evaluation {e} asks for case {cid} but the saved run has {old[0]} there: "
+                        "the search took another path (another scipy or eelsweep version?); pass --restart to "
+                        "start it again, or choose another --out")
+            plans.append((e, x, cases, in_violation))
+        todo, seen = [], set()
+        for _, _, cases, in_violation in plans:
+            if in_violation > 0:
+                continue  # infeasible by its inputs alone: never simulated
+            for cid, inputs in cases:
+                if cid not in self.cache and cid not in seen:
+                    seen.add(cid)
+                    todo.append((cid, inputs))
+        fresh: set[str] = set()
+        interrupted = None
+        try:
+            self._run_cases(todo, fresh)
+        except KeyboardInterrupt as exc:
+            interrupted = exc
+        values = []
+        for e, x, cases, in_violation in plans:
+            if in_violation == 0 and any(cid not in self.cache for cid, _ in cases):
+                continue  # only after an interrupt: this point's cases did not all finish
+            values.append(self._score(e, x, cases, in_violation, obj, stage, method, generation, fresh))
+        if interrupted is not None:
+            self.flush()
+            raise interrupted
+        if self._buffer and time.monotonic() - self._last_flush >= self.flush_seconds:
+            self.flush()
+        return values
+
+    def _score(self, e, x, cases, in_violation, obj: Objective, stage, method, generation, fresh) -> float:
+        spec = self.spec
+        n_s = len(cases)
+        rows, scen_values, failed = [], [], False
+        metric_violation = 0.0
+        per_constraint = [0.0] * len(spec.constraints)
+        for s, (cid, inputs) in enumerate(cases):
+            if in_violation > 0:
+                broken = "; ".join(c.label for c in spec.constraints if c.input_only)
+                row = failed_row(e * n_s + s, cid, inputs, "infeasible", f"not simulated: violates {broken}")
+                cached = False
+            else:
+                row = dict(self.cache[cid])
+                cached = cid not in fresh
+                fresh.discard(cid)  # a second use of the same case in this batch is a re-use
+            row.update(derived_values(row))
+            row["peak_torque_nm"] = peak_torque_nm(inputs)
+            value = math.nan
+            if in_violation == 0:
+                ok = row["status"] == "ok" and (row["steady"] or not obj.require_steady)
+                quantities = [row.get(t.quantity, math.nan) for t in obj.terms]
+                if ok and all(q is not None and math.isfinite(q) for q in quantities):
+                    value = float(sum(t.value(q) for t, q in zip(obj.terms, quantities)))
+                else:
+                    failed = True
+                for k, c in enumerate(spec.constraints):
+                    if not c.input_only:
+                        q = row.get(c.quantity)
+                        per_constraint[k] = max(per_constraint[k], c.violation(math.nan if q is None else q))
+            scen_values.append(value)
+            row.update(case_index=e * n_s + s, eval_index=e, stage=stage.name, method=method, generation=generation,
+                       scenario=obj.scenarios[s].label, scenario_index=s, scenario_objective=value, cached=cached)
+            rows.append(row)
+        metric_violation = sum(per_constraint)
+        if in_violation > 0:
+            objective, feasible, violation = obj.penalty + in_violation, False, in_violation
+        elif failed:
+            objective, feasible, violation = 2.0 * obj.penalty, False, metric_violation
+        elif metric_violation > 0:
+            objective, feasible, violation = obj.penalty + metric_violation, False, metric_violation
+        else:
+            agg = max(scen_values) if obj.aggregate == "worst" else sum(scen_values) / len(scen_values)
+            objective, feasible, violation = float(agg), True, 0.0
+        simulated = 0
+        replayed = all((e, s) in self.saved for s in range(n_s))
+        for s, row in enumerate(rows):
+            row.update(objective=objective, feasible=feasible, violation=violation)
+            if (e, s) in self.saved:
+                simulated += 0 if self.saved[(e, s)][1] else 1
+            else:
+                simulated += 0 if row["cached"] else 1
+                self._buffer.append(row)
+        self.evaluations_replayed += replayed
+        self.evaluations.append(Evaluation(e, stage.name, method, generation, x, objective, feasible, violation,
+                                           tuple(cid for cid, _ in cases), simulated))
+        return objective
+
+    def best(self, stage: str) -> Evaluation | None:
+        """The lowest-objective evaluation of ``stage`` (the earliest on ties), or None."""
+        best = None
+        for ev in self.evaluations:
+            if ev.stage == stage and (best is None or ev.objective < best.objective):
+                best = ev
+        return best
+
+    # --------------------------------------------------------------- simulating
+    def _run_cases(self, todo: list[tuple[str, dict]], fresh: set) -> None:
+        if not todo:
+            return
+        if self.spec.evaluator != "simulate":
+            fn = EVALUATORS.get(self.spec.evaluator)
+            if fn is None:
+                raise SweepError(f"evaluator {self.spec.evaluator!r} is no longer registered")
+            for cid, inputs in todo:
+                t0 = time.perf_counter()
+                out = dict(fn(dict(inputs)))
+                row = _analytic_row(cid, inputs, out, time.perf_counter() - t0)
+                self.cache[cid] = row
+                fresh.add(cid)
+                self.simulations_run += 1
+            return
+        pool = self._get_pool()
+        size = max(1, math.ceil(len(todo) / (4 * pool.workers)))
+        pending = deque(todo[i:i + size] for i in range(0, len(todo), size))
+        retry: deque = deque()
+        in_flight: dict = {}
+
+        def submit(cases, level):
+            in_flight[pool.submit(Chunk(tuple((0, cid, inputs) for cid, inputs in cases)))] = (cases, level)
+
+        while pending or retry or in_flight:
+            while len(in_flight) < pool.max_in_flight and (pending or retry):
+                if retry:
+                    submit([retry.popleft()], 1)
+                else:
+                    submit(pending.popleft(), 0)
+            for fut in pool.wait(list(in_flight), timeout=1.0):
+                cases, level = in_flight.pop(fut)
+                try:
+                    rows = pool.result(fut)
+                except _WorkerDied as exc:
+                    pool.recover()
+                    if level == 0:
+                        retry.extend(cases)  # every case of the lost task again, alone
+                        continue
+                    cid, inputs = cases[0]
+                    rows = [failed_row(0, cid, inputs, "worker_died",
+                                       f"the worker process died running this case alone ({exc})")]
+                except Exception as exc:  # infrastructure failure: the cases become error rows
+                    msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
+                    rows = [failed_row(0, cid, inputs, "error", msg) for cid, inputs in cases]
+                for r in rows:
+                    self.cache[r["case_id"]] = r
+                    fresh.add(r["case_id"])
+                    self.simulations_run += 1
+
+    def _get_pool(self):
+        if self._pool is None:
+            self._pool = _backend(self.backend, self.jobs, self.scheduler)
+        return self._pool
+
+    def note(self, text: str) -> None:
+        if self.progress:
+            print(text, file=sys.stderr, flush=True)
+
+
+def _analytic_row(cid: str, inputs: dict, out: dict, wall: float) -> dict:
+    """The row of a case scored by a registered evaluator instead of a simulation."""
+    from ..metrics import failed_metrics
+
+    metrics = failed_metrics("ok").as_dict()
+    unknown = [k for k in out if k not in metrics]
+    if unknown:
+        raise SweepError(f"evaluator returned {unknown[0]!r}, which is not a metric column "
+                         f"(QUANTITIES lists them: {', '.join(q for q in QUANTITIES if QUANTITIES[q].source == 'metric')})")
+    metrics.update(out)
+    metrics["steady"] = bool(out.get("steady", True))
+    row = {"case_id": cid, "case_index": 0, "status": metrics.pop("status"), "error": ""}
+    row.update(inputs)
+    row.update(metrics)
+    row["wall_time_s"] = wall
+    return row

@@ -1,0 +1,737 @@
+"""Optimisation specs: a TOML file -> validated variables, objective, constraints and options.
+
+A spec (``sweeps/optimize/*.toml`` are commented examples)::
+
+    [optimize]                         # all optional
+    name = "amplitude_ratios"
+    method = "differential_evolution"  # or a local method: nelder-mead, powell, l-bfgs-b
+    polish = "powell"                  # local method run after DE from its best point; "none"
+    seed = 1                           # fixed seed: the same spec gives the same result
+    max_evaluations = 300              # cap on design-point evaluations per stage
+    [optimize.differential_evolution]  # scipy.optimize.differential_evolution options
+    popsize = 6                        # population = popsize x number of variables
+    maxiter = 9                        # generations after the initial population
+    [optimize.local]                   # options of the local method (polish or main)
+    max_evaluations = 60
+    [optimize.x0]                      # optional start point (DE: one member of the
+    A_1 = 5.0                          # initial population; local: the start)
+
+    [base]                             # the configuration every case starts from, exactly
+    duration = 20.0                    # as in a sweep spec (eelsweep.sweep.PARAMETERS)
+
+    [variables]                        # decision variables: any float parameter, bounds
+    A_1 = [0.0, 5.0]
+    head_ratio = [1.0, 1.5]            # tail_ratio follows as 2 - head_ratio (Table IV)
+
+    [objective]
+    maximize = "speed_m_s"             # or minimize = ..., or terms = [{maximize = ..., weight = ...}]
+    scenarios = [{label = "healthy"}, {label = "e_2 = 0.5", e_2 = 0.5}]
+    aggregate = "worst"                # over the scenarios: worst (robust) or mean
+
+    [[constraints]]
+    torque_limit_nm = 20.0             # peak_torque_nm <= 20: checked before simulating
+    [[constraints]]
+    metric = "mean_power_w"            # any quantity; in every scenario
+    max = 400.0
+
+    [pareto]                           # optional: a two-objective front
+    x = {maximize = "speed_m_s"}
+    y = {minimize = "mean_power_w", scale = 100.0}
+    weights = [0.25, 0.5, 0.75]        # optional weighted-sum scan: one more stage per weight
+
+Variables and scenario overrides use the sweep's parameter names, so every input is a
+column of the results table under the name the spec gave it. Everything is checked
+before anything runs, with one-line :class:`~eelsweep.sweep.SpecError` messages that
+name the field and say how to fix it. The ``[base]`` table is validated by the sweep
+machinery itself (it becomes a one-case sweep spec), so its rules are the sweep's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..design import DesignError
+from ..gait import GaitError
+from ..simulate import SimulationError
+from ..sweep.case import build_objects
+from ..sweep.grid import Axis
+from ..sweep.params import PARAMETERS, SpecError, actuator_param, check_value, lookup, suggest, unknown_param
+from ..sweep.spec import Spec, parse_spec
+from .quantities import EVALUATORS, QUANTITIES
+
+__all__ = [
+    "OptimizationSpec",
+    "Variable",
+    "Term",
+    "Scenario",
+    "Constraint",
+    "Objective",
+    "Stage",
+    "Pareto",
+    "METHODS",
+    "LOCAL_METHODS",
+    "POLISH_METHODS",
+    "DE_DEFAULTS",
+    "LOCAL_DEFAULTS",
+    "load_optimization_spec",
+    "parse_optimization_spec",
+]
+
+METHODS = ("differential_evolution", "nelder-mead", "powell", "l-bfgs-b")
+LOCAL_METHODS = METHODS[1:]
+POLISH_METHODS = (*LOCAL_METHODS, "none")
+AGGREGATES = ("worst", "mean")
+#: Defaults of ``[optimize.differential_evolution]``: a small population and few
+#: generations, because each evaluation is a simulation (scipy's own defaults, popsize 15
+#: and maxiter 1000, are meant for cheap functions).
+DE_DEFAULTS = dict(popsize=8, maxiter=20, tol=0.01, atol=0.0, mutation=(0.5, 1.0), recombination=0.7,
+                   strategy="best1bin", init="latinhypercube")
+DE_STRATEGIES = ("best1bin", "best1exp", "rand1bin", "rand1exp", "rand2bin", "rand2exp", "randtobest1bin",
+                 "randtobest1exp", "currenttobest1bin", "currenttobest1exp", "best2exp", "best2bin")
+DE_INITS = ("latinhypercube", "sobol", "halton", "random")
+#: Defaults of ``[optimize.local]``. Local methods work on variables scaled to [0, 1]
+#: over their bounds, so ``initial_step``, ``xtol`` and ``fd_step`` are fractions of
+#: each variable's range; ``ftol`` is in objective units.
+LOCAL_DEFAULTS = dict(max_evaluations=60, initial_step=0.1, xtol=1e-3, ftol=1e-4, fd_step=0.01)
+#: Default penalty: an infeasible point scores ``penalty + violation``, a failed one
+#: ``2 penalty``; it must exceed any feasible objective value.
+DEFAULT_PENALTY = 1e6
+
+_TOP_KEYS = ("optimize", "base", "variables", "objective", "constraints", "pareto")
+_OPT_KEYS = ("name", "description", "method", "polish", "seed", "max_evaluations", "evaluator",
+             "differential_evolution", "local", "x0")
+_OBJ_KEYS = ("maximize", "minimize", "terms", "scenarios", "aggregate", "require_steady", "penalty")
+_TERM_KEYS = ("maximize", "minimize", "weight", "scale")
+_CON_KEYS = ("torque_limit_nm", "metric", "min", "max")
+_PARETO_KEYS = ("x", "y", "weights")
+_HASH_VERSION = "eelsweep-optimize-1"
+
+
+# ------------------------------------------------------------------ the parts
+@dataclass(frozen=True)
+class Variable:
+    """A decision variable: a float parameter of the sweep vocabulary and its bounds."""
+
+    name: str
+    low: float
+    high: float
+    unit: str
+
+
+@dataclass(frozen=True)
+class Term:
+    """One term of a weighted objective: ``weight * quantity / scale``, maximised or minimised."""
+
+    quantity: str
+    goal: str  # "max" or "min"
+    weight: float = 1.0
+    scale: float = 1.0
+
+    def value(self, q: float) -> float:
+        """This term's contribution to the minimised objective (a maximised one is negated)."""
+        sign = -1.0 if self.goal == "max" else 1.0
+        return sign * self.weight * q / self.scale
+
+    @property
+    def label(self) -> str:
+        verb = "maximize" if self.goal == "max" else "minimize"
+        w = "" if self.weight == 1.0 else f"{self.weight:g} x "
+        s = "" if self.scale == 1.0 else f" / {self.scale:g}"
+        return f"{w}{verb} {self.quantity}{s}"
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Parameter overrides under which every design point is also evaluated (e.g. ``e_2 = 0.5``)."""
+
+    label: str
+    overrides: tuple[tuple[str, object], ...]
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """``low <= quantity <= high`` (either bound may be None), in every scenario."""
+
+    quantity: str
+    low: float | None
+    high: float | None
+    where: str
+
+    @property
+    def input_only(self) -> bool:
+        return QUANTITIES[self.quantity].source == "input"
+
+    def violation(self, value: float) -> float:
+        """Relative excess over the bound (0 when satisfied; 1 for a NaN value)."""
+        if not math.isfinite(value) and not (value == math.inf and self.high is None) and not (
+                value == -math.inf and self.low is None):
+            return 1.0
+        excess = 0.0
+        if self.high is not None and value > self.high:
+            excess += (value - self.high) / (abs(self.high) or 1.0)
+        if self.low is not None and value < self.low:
+            excess += (self.low - value) / (abs(self.low) or 1.0)
+        return excess
+
+    @property
+    def label(self) -> str:
+        if self.low is not None and self.high is not None:
+            return f"{self.low:g} <= {self.quantity} <= {self.high:g}"
+        return f"{self.quantity} <= {self.high:g}" if self.high is not None else f"{self.quantity} >= {self.low:g}"
+
+
+@dataclass(frozen=True)
+class Objective:
+    """The minimised value of a design point: weighted terms, aggregated over scenarios."""
+
+    terms: tuple[Term, ...]
+    scenarios: tuple[Scenario, ...]
+    aggregate: str
+    require_steady: bool
+    penalty: float
+
+    @property
+    def label(self) -> str:
+        text = " + ".join(t.label for t in self.terms)
+        if len(self.scenarios) > 1:
+            text = f"{self.aggregate} over {len(self.scenarios)} scenarios of ({text})"
+        return text
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One optimisation run of a spec: the main objective or one weight of a Pareto scan."""
+
+    name: str
+    objective: Objective
+
+
+@dataclass(frozen=True)
+class Pareto:
+    """Two objectives whose trade-off front is reported, and an optional weighted-sum scan."""
+
+    x: Term
+    y: Term
+    weights: tuple[float, ...]
+
+
+# ------------------------------------------------------------------ the spec
+@dataclass
+class OptimizationSpec:
+    """A validated optimisation spec. Build one with :func:`load_optimization_spec` or
+    :func:`parse_optimization_spec`."""
+
+    text: str
+    source: str
+    name: str
+    description: str
+    hash: str
+    method: str
+    polish: str
+    seed: int
+    max_evaluations: int | None
+    evaluator: str
+    de: dict
+    local: dict
+    variables: tuple[Variable, ...]
+    x0: tuple[float, ...] | None
+    coupled_tail: bool
+    constraints: tuple[Constraint, ...]
+    stages: tuple[Stage, ...]
+    pareto: Pareto | None
+    base_spec: Spec  # the [base] table as a one-case sweep spec: columns and resolution
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(v.name for v in self.variables)
+
+    @property
+    def bounds(self) -> list[tuple[float, float]]:
+        return [(v.low, v.high) for v in self.variables]
+
+    @property
+    def scenario_params(self) -> set[str]:
+        return {k for st in self.stages for sc in st.objective.scenarios for k, _ in sc.overrides}
+
+    def assignment(self, x) -> dict:
+        """The explicit parameter values of design point ``x`` (one value per variable)."""
+        out = {v.name: float(xi) for v, xi in zip(self.variables, x)}
+        if self.coupled_tail:
+            out["tail_ratio"] = 2.0 - out["head_ratio"]
+        return out
+
+    def resolve(self, assignment: dict, scenario: Scenario | None = None) -> tuple[str, dict]:
+        """``(case_id, inputs)`` of the case ``[base] + assignment + scenario``, exactly as a
+        sweep would resolve it (so equal inputs give equal ids in sweeps and searches)."""
+        explicit = {**assignment, **(dict(scenario.overrides) if scenario else {})}
+        one = dataclasses.replace(self.base_spec, axes=[Axis("evaluation", tuple(explicit), (explicit,))], n_cases=1)
+        case = one.case(0)
+        return case.case_id, case.inputs
+
+    def base_point(self) -> list[float]:
+        """Each variable's value in the base configuration, clipped into its bounds."""
+        _, inputs = self.resolve({})
+        return [min(max(float(inputs[v.name]), v.low), v.high) for v in self.variables]
+
+
+# ------------------------------------------------------------------ checks
+def _kind(value) -> str:
+    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "a list",
+            dict: "a table"}.get(type(value), type(value).__name__)
+
+
+def _table(value, where: str, example: str) -> dict:
+    if not isinstance(value, dict):
+        raise SpecError(f"{where}: must be a table, e.g. {example} (got {_kind(value)})")
+    return value
+
+
+def _keys(table: dict, allowed, where: str) -> None:
+    for key in table:
+        if key not in allowed:
+            raise SpecError(f"{where}: unknown key {key!r}{suggest(key, allowed)} (allowed: {', '.join(allowed)})")
+
+
+def _int(value, where: str, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise SpecError(f"{where}: must be an integer >= {low} (got {_kind(value)} {value!r})")
+    if value < low:
+        raise SpecError(f"{where}: must be an integer >= {low} (got {value!r})")
+    return value
+
+
+def _float(value, where: str, *, low: float | None = None, high: float | None = None, low_open=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SpecError(f"{where}: must be a finite number (got {_kind(value)} {value!r})")
+    v = float(value)
+    if low is not None and (v <= low if low_open else v < low) or high is not None and v > high:
+        lo = "-inf" if low is None else f"{low:g}"
+        hi = "inf" if high is None else f"{high:g}"
+        raise SpecError(f"{where}: must lie in {'(' if low_open else '['}{lo}, {hi}] (got {value!r})")
+    return v
+
+
+def _choice(value, where: str, choices) -> str:
+    if not isinstance(value, str) or value not in choices:
+        hint = suggest(value, choices) if isinstance(value, str) else ""
+        raise SpecError(f"{where}: {value!r} is not one of {', '.join(choices)}{hint}")
+    return value
+
+
+def _quantity(value, where: str) -> str:
+    if not isinstance(value, str):
+        raise SpecError(f"{where}: must be the name of a metric such as 'speed_m_s' (got {_kind(value)} {value!r})")
+    if value not in QUANTITIES:
+        raise SpecError(f"{where}: unknown metric {value!r}{suggest(value, QUANTITIES)} "
+                        "(eelsweep.optimize.QUANTITIES lists every metric and derived quantity)")
+    return value
+
+
+def _term(table, where: str, *, allow_scale=True) -> Term:
+    table = _table(table, where, '{maximize = "speed_m_s"}')
+    _keys(table, _TERM_KEYS if allow_scale else _TERM_KEYS[:3], where)
+    goals = [k for k in ("maximize", "minimize") if k in table]
+    if len(goals) != 1:
+        raise SpecError(f"{where}: give exactly one of maximize or minimize (got {', '.join(goals) or 'neither'})")
+    goal = goals[0]
+    q = _quantity(table[goal], f"{where}.{goal}")
+    weight = _float(table.get("weight", 1.0), f"{where}.weight", low=0.0, low_open=True) if "weight" in table else 1.0
+    scale = _float(table["scale"], f"{where}.scale", low=0.0, low_open=True) if "scale" in table else 1.0
+    return Term(q, "max" if goal == "maximize" else "min", weight, scale)
+
+
+# ------------------------------------------------------------------ parsing
+def _parse_variables(table, base: dict) -> list[Variable]:
+    table = _table(table, "variables", "[variables] with A_1 = [0.0, 5.0]")
+    if not table:
+        raise SpecError("variables: no decision variables; add at least one, e.g. A_1 = [0.0, 5.0] under [variables]")
+    n_act = base.get("n_actuators", PARAMETERS["n_actuators"].default)
+    out = []
+    for name, bounds in table.items():
+        where = f"variables.{name}"
+        p = lookup(name)
+        if p is None:
+            raise unknown_param(name, where)
+        if name == "taper":
+            raise SpecError(f"{where}: taper is a list of presets; make head_ratio a variable instead "
+                            "(tail_ratio follows as 2 - head_ratio, as in Table IV)")
+        if p.kind != "float" or not p.column:
+            raise SpecError(f"{where}: only float parameters can be decision variables ({name} is {p.kind}); "
+                            "set it in [base] or sweep it with eelsweep run")
+        act = actuator_param(name)
+        if act and act[1] > n_act:
+            raise SpecError(f"{where}: {name} names actuator {act[1]} but the design has n_actuators = {n_act}")
+        if isinstance(bounds, dict):
+            _keys(bounds, ("low", "high"), where)
+            if "low" not in bounds or "high" not in bounds:
+                raise SpecError(f"{where}: give both bounds: {name} = {{low = ..., high = ...}} or [low, high]")
+            bounds = [bounds["low"], bounds["high"]]
+        if not isinstance(bounds, list) or len(bounds) != 2:
+            raise SpecError(f"{where}: bounds must be [low, high], e.g. {name} = [0.0, 5.0] (got {bounds!r})")
+        low = check_value(name, bounds[0], f"{where}[0]")
+        high = check_value(name, bounds[1], f"{where}[1]")
+        if not low < high:
+            raise SpecError(f"{where}: bounds must be [low, high] with low < high (got [{low:g}, {high:g}]); "
+                            f"fix a value in [base] instead of a variable with equal bounds")
+        out.append(Variable(name, low, high, p.unit))
+    return out
+
+
+def _parse_scenarios(raw, variables: set[str]) -> tuple[Scenario, ...]:
+    """The scenarios (overrides normalised as the sweep normalises them)."""
+    if raw is None:
+        return (Scenario("nominal", ()),)
+    if not isinstance(raw, list) or not raw:
+        raise SpecError("objective.scenarios: must be a non-empty list of tables, e.g. "
+                        "[{label = \"healthy\"}, {label = \"e_2 = 0.5\", e_2 = 0.5}]")
+    out, labels, seen = [], set(), {}
+    for i, sc in enumerate(raw):
+        where = f"objective.scenarios[{i}]"
+        sc = _table(sc, where, '{label = "e_2 = 0.5", e_2 = 0.5}')
+        overrides = {}
+        for key, value in sc.items():
+            if key == "label":
+                continue
+            if key in variables:
+                raise SpecError(f"{where}: {key} is a decision variable; a scenario may only set other parameters")
+            if key == "metrics":
+                raise SpecError(f"{where}: metric options belong in [base.metrics], the same for every scenario")
+            overrides[key] = check_value(key, value, f"{where}.{key}")
+        label = sc.get("label", ", ".join(f"{k} = {v}" for k, v in sc.items() if k != "label") or "nominal")
+        if not isinstance(label, str) or not label:
+            raise SpecError(f"{where}.label: must be a non-empty string")
+        if label in labels:
+            raise SpecError(f"{where}.label: {label!r} is used by another scenario; give each a distinct label")
+        labels.add(label)
+        key = json.dumps(sorted(overrides.items()), default=list)
+        if key in seen:
+            raise SpecError(f"{where}: same overrides as scenarios[{seen[key]}]; remove one")
+        seen[key] = i
+        out.append(Scenario(label, tuple(overrides.items())))
+    return tuple(out)
+
+
+def _parse_objective(table, variables: set[str], need_terms: bool):
+    table = _table(table, "objective", '[objective] with maximize = "speed_m_s"')
+    _keys(table, _OBJ_KEYS, "objective")
+    forms = [k for k in ("maximize", "minimize", "terms") if k in table]
+    if len(forms) > 1:
+        raise SpecError(f"objective: give one of maximize, minimize or terms (got {', '.join(forms)})")
+    terms: tuple[Term, ...] = ()
+    if forms == ["terms"]:
+        raw = table["terms"]
+        if not isinstance(raw, list) or not raw:
+            raise SpecError("objective.terms: must be a non-empty list, e.g. "
+                            "[{maximize = \"speed_m_s\"}, {minimize = \"mean_power_w\", weight = 0.001}]")
+        terms = tuple(_term(t, f"objective.terms[{i}]") for i, t in enumerate(raw))
+    elif forms:
+        terms = (_term({forms[0]: table[forms[0]]}, "objective"),)
+    elif need_terms:
+        raise SpecError("objective: give maximize, minimize or terms, e.g. maximize = \"speed_m_s\"")
+    aggregate = _choice(table.get("aggregate", "worst"), "objective.aggregate", AGGREGATES)
+    steady = table.get("require_steady", False)
+    if not isinstance(steady, bool):
+        raise SpecError(f"objective.require_steady: must be true or false (got {steady!r})")
+    penalty = _float(table.get("penalty", DEFAULT_PENALTY), "objective.penalty", low=0.0, low_open=True)
+    scenarios = _parse_scenarios(table.get("scenarios"), variables)
+    return terms, scenarios, aggregate, steady, penalty
+
+
+def _parse_constraints(raw) -> tuple[Constraint, ...]:
+    if raw is None:
+        return ()
+    if not isinstance(raw, list):
+        raise SpecError("constraints: write each constraint as a [[constraints]] table")
+    out = []
+    for i, c in enumerate(raw):
+        where = f"constraints[{i}]"
+        c = _table(c, where, "[[constraints]] with torque_limit_nm = 20.0")
+        _keys(c, _CON_KEYS, where)
+        if "torque_limit_nm" in c:
+            stray = [k for k in ("metric", "min", "max") if k in c]
+            if stray:
+                raise SpecError(f"{where}: torque_limit_nm is a constraint by itself; put {stray[0]} in another "
+                                "[[constraints]] table")
+            limit = _float(c["torque_limit_nm"], f"{where}.torque_limit_nm", low=0.0, low_open=True)
+            out.append(Constraint("peak_torque_nm", None, limit, where))
+            continue
+        if "metric" not in c:
+            raise SpecError(f"{where}: give torque_limit_nm = ..., or metric = \"...\" with min and/or max")
+        q = _quantity(c["metric"], f"{where}.metric")
+        low = _float(c["min"], f"{where}.min") if "min" in c else None
+        high = _float(c["max"], f"{where}.max") if "max" in c else None
+        if low is None and high is None:
+            raise SpecError(f"{where}: give min and/or max for {q}")
+        if low is not None and high is not None and not low < high:
+            raise SpecError(f"{where}: min ({low:g}) must be smaller than max ({high:g})")
+        out.append(Constraint(q, low, high, where))
+    return tuple(out)
+
+
+def _parse_pareto(table) -> Pareto:
+    table = _table(table, "pareto", '[pareto] with x = {maximize = "speed_m_s"}, y = {minimize = "mean_power_w"}')
+    _keys(table, _PARETO_KEYS, "pareto")
+    for axis in ("x", "y"):
+        if axis not in table:
+            raise SpecError(f"pareto: give both objectives, x = {{maximize = ...}} and y = {{minimize = ...}} "
+                            f"(missing {axis})")
+    x, y = _term(table["x"], "pareto.x"), _term(table["y"], "pareto.y")
+    if "weight" in table["x"] or "weight" in table["y"]:
+        raise SpecError("pareto: x and y take no weight; list the scan's weights of x in pareto.weights")
+    if x.quantity == y.quantity:
+        raise SpecError(f"pareto: x and y are both {x.quantity}; a front needs two different quantities")
+    weights = table.get("weights", [])
+    if not isinstance(weights, list):
+        raise SpecError(f"pareto.weights: must be a list of weights in [0, 1] (got {_kind(weights)})")
+    ws = tuple(_float(w, f"pareto.weights[{i}]", low=0.0, high=1.0) for i, w in enumerate(weights))
+    if len(set(ws)) != len(ws):
+        raise SpecError("pareto.weights: a weight is repeated; list each once")
+    return Pareto(x, y, ws)
+
+
+def _parse_de(table) -> dict:
+    table = _table(table, "optimize.differential_evolution", "{popsize = 8, maxiter = 20}")
+    _keys(table, tuple(DE_DEFAULTS), "optimize.differential_evolution")
+    w = "optimize.differential_evolution"
+    out = dict(DE_DEFAULTS)
+    if "popsize" in table:
+        out["popsize"] = _int(table["popsize"], f"{w}.popsize", 1)
+    if "maxiter" in table:
+        out["maxiter"] = _int(table["maxiter"], f"{w}.maxiter", 0)
+    if "tol" in table:
+        out["tol"] = _float(table["tol"], f"{w}.tol", low=0.0)
+    if "atol" in table:
+        out["atol"] = _float(table["atol"], f"{w}.atol", low=0.0)
+    if "mutation" in table:
+        m = table["mutation"]
+        if isinstance(m, list):
+            if len(m) != 2:
+                raise SpecError(f"{w}.mutation: a dithering range is [low, high] (got {m!r})")
+            lo, hi = (_float(v, f"{w}.mutation[{i}]", low=0.0, high=2.0) for i, v in enumerate(m))
+            if not lo < hi:
+                raise SpecError(f"{w}.mutation: [low, high] needs low < high (got {m!r})")
+            out["mutation"] = (lo, hi)
+        else:
+            out["mutation"] = _float(m, f"{w}.mutation", low=0.0, high=2.0)
+    if "recombination" in table:
+        out["recombination"] = _float(table["recombination"], f"{w}.recombination", low=0.0, high=1.0)
+    if "strategy" in table:
+        out["strategy"] = _choice(table["strategy"], f"{w}.strategy", DE_STRATEGIES)
+    if "init" in table:
+        out["init"] = _choice(table["init"], f"{w}.init", DE_INITS)
+    return out
+
+
+def _parse_local(table) -> dict:
+    w = "optimize.local"
+    table = _table(table, w, "{max_evaluations = 60}")
+    _keys(table, tuple(LOCAL_DEFAULTS), w)
+    out = dict(LOCAL_DEFAULTS)
+    if "max_evaluations" in table:
+        out["max_evaluations"] = _int(table["max_evaluations"], f"{w}.max_evaluations", 1)
+    for key in ("initial_step", "fd_step"):
+        if key in table:
+            out[key] = _float(table[key], f"{w}.{key}", low=0.0, high=0.5, low_open=True)
+    for key in ("xtol", "ftol"):
+        if key in table:
+            out[key] = _float(table[key], f"{w}.{key}", low=0.0, low_open=True)
+    return out
+
+
+# ---------------------------------------------------------- [base] -> sweep spec
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _toml_key(key: str) -> str:
+    return key if _BARE_KEY.match(key) else json.dumps(key)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ("nan" if math.isnan(v) else ("inf" if v > 0 else "-inf"))
+    if isinstance(v, str):
+        return json.dumps(v)  # a JSON string is a valid TOML basic string
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
+    raise SpecError(f"base: cannot use a value of type {type(v).__name__} ({v!r})")  # pragma: no cover
+
+
+def _sweep_text(name: str, base: dict, raw_scenarios: list[dict]) -> str:
+    """The [base] table, plus the scenarios as one ``cases`` axis, as a sweep spec.
+
+    The axis only tells the sweep which optional columns (per-element arrays, schedule
+    segments) the scenarios use; single cases are resolved later by replacing the axes.
+    """
+    lines = ["[sweep]", f"name = {json.dumps(name)}", "[base]"]
+    for key, value in base.items():
+        if key != "metrics":
+            lines.append(f"{_toml_key(key)} = {_toml_value(value)}")
+    if isinstance(base.get("metrics"), dict):
+        lines.append("[base.metrics]")
+        lines += [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in base["metrics"].items()]
+    cases = [sc for sc in raw_scenarios if sc]
+    if cases:
+        lines += ["[[axes]]", f"cases = {_toml_value(cases)}"]
+    return "\n".join(lines) + "\n"
+
+
+def _base_spec(name: str, base, scenarios, raw_scenarios) -> Spec:
+    try:
+        return parse_spec(_sweep_text(name, base, raw_scenarios), "[base]")
+    except SpecError as exc:
+        msg = str(exc)
+        m = re.match(r"^cases (\d+) and (\d+) have identical inputs", msg)
+        if m:
+            with_overrides = [i for i, sc in enumerate(scenarios) if sc.overrides]
+            a, b = (with_overrides[int(g)] for g in m.groups())
+            raise SpecError(f"objective.scenarios[{b}]: resolves to the same case as scenarios[{a}] "
+                            "(its overrides repeat [base] values); remove one") from None
+        m = re.match(r"^(?:case (\d+)|axes\[0\]\.cases\[(\d+)\][^:]*): (.*)$", msg)
+        if m and any(sc.overrides for sc in scenarios):
+            k = int(m.group(1) or m.group(2))
+            with_overrides = [i for i, sc in enumerate(scenarios) if sc.overrides]
+            raise SpecError(f"objective.scenarios[{with_overrides[k]}]: {m.group(3)}") from None
+        if m and m.group(1):
+            raise SpecError(f"base: {m.group(3)}") from None
+        raise
+
+
+# ---------------------------------------------------------------------- entry
+def parse_optimization_spec(text: str, source: str = "<string>") -> OptimizationSpec:
+    """Parse and validate an optimisation spec from TOML text (see the module docstring).
+
+    Raises
+    ------
+    SpecError
+        For any invalid field; the message is one line naming it and the fix.
+    """
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{source}: not valid TOML: {exc}") from None
+    for key in doc:
+        if key not in _TOP_KEYS:
+            raise SpecError(f"unknown top-level table {key!r}{suggest(key, _TOP_KEYS)} (an optimisation spec has "
+                            "[optimize], [base], [variables], [objective], [[constraints]], [pareto])")
+    opt = _table(doc.get("optimize", {}), "optimize", "[optimize] with method = \"differential_evolution\"")
+    _keys(opt, _OPT_KEYS, "optimize")
+    for key in ("name", "description"):
+        if key in opt and not isinstance(opt[key], str):
+            raise SpecError(f"optimize.{key}: must be a string (got {opt[key]!r})")
+    name = opt.get("name") or (Path(source).stem if source != "<string>" else "optimization")
+    method = _choice(opt.get("method", "differential_evolution"), "optimize.method", METHODS)
+    polish = _choice(opt.get("polish", "powell"), "optimize.polish", POLISH_METHODS)
+    if method != "differential_evolution" and "polish" in opt:
+        raise SpecError(f"optimize.polish: only differential_evolution is polished; {method} is already a local "
+                        "method (remove polish)")
+    seed = _int(opt.get("seed", 0), "optimize.seed", 0)
+    max_evals = _int(opt["max_evaluations"], "optimize.max_evaluations", 1) if "max_evaluations" in opt else None
+    evaluator = opt.get("evaluator", "simulate")
+    if not isinstance(evaluator, str) or (evaluator != "simulate" and evaluator not in EVALUATORS):
+        raise SpecError(f"optimize.evaluator: {evaluator!r} is not registered; register it with "
+                        f"eelsweep.optimize.register_evaluator({evaluator!r}, fn) first, or use 'simulate'")
+    if "differential_evolution" in opt and method != "differential_evolution":
+        raise SpecError(f"optimize.differential_evolution: options for a method not used (method = {method!r})")
+    de = _parse_de(opt.get("differential_evolution", {}))
+    local = _parse_local(opt.get("local", {}))
+
+    base = doc.get("base", {})
+    if not isinstance(base, dict):
+        raise SpecError("base: must be a table ([base])")
+    variables = _parse_variables(doc.get("variables"), base) if "variables" in doc else _parse_variables({}, base)
+    names = {v.name for v in variables}
+    coupled = "head_ratio" in names and "tail_ratio" not in names and "tail_ratio" not in base
+    if coupled:
+        head = next(v for v in variables if v.name == "head_ratio")
+        if head.high >= 2.0:
+            raise SpecError(f"variables.head_ratio: the upper bound ({head.high:g}) must be < 2, because "
+                            "tail_ratio = 2 - head_ratio must stay positive")
+
+    pareto = _parse_pareto(doc["pareto"]) if "pareto" in doc else None
+    scan = bool(pareto and pareto.weights)
+    if "objective" not in doc and not scan:
+        raise SpecError("objective: missing; add [objective] with maximize = \"speed_m_s\" (or a [pareto] table "
+                        "with weights for a weighted-sum scan)")
+    terms, scenarios, aggregate, steady, penalty = _parse_objective(doc.get("objective", {}), names, not scan)
+    # The TOML values of the scenario overrides, for the generated sweep text.
+    raw_scenarios = [{k: v for k, v in sc.items() if k != "label"}
+                     for sc in (doc.get("objective", {}).get("scenarios") or [])]
+    if coupled and any(k == "tail_ratio" for sc in scenarios for k, _ in sc.overrides):
+        raise SpecError("objective.scenarios: tail_ratio follows head_ratio (a variable); a scenario cannot set it")
+    stages = []
+    if terms:
+        stages.append(Stage("objective", Objective(terms, scenarios, aggregate, steady, penalty)))
+    if scan:
+        for w in pareto.weights:
+            scan_terms = tuple(t for t in (dataclasses.replace(pareto.x, weight=w),
+                                           dataclasses.replace(pareto.y, weight=1.0 - w)) if t.weight > 0)
+            stages.append(Stage(f"scan w={w:g}", Objective(scan_terms, scenarios, aggregate, steady, penalty)))
+    constraints = _parse_constraints(doc.get("constraints"))
+
+    base_spec = _base_spec(name, base, scenarios, raw_scenarios)
+    x0 = None
+    if "x0" in opt:
+        raw = _table(opt["x0"], "optimize.x0", "[optimize.x0] with A_1 = 5.0")
+        for key in raw:
+            if key not in names:
+                raise SpecError(f"optimize.x0: {key!r} is not a decision variable{suggest(key, names)}")
+        missing = [v.name for v in variables if v.name not in raw]
+        if missing:
+            raise SpecError(f"optimize.x0: give a start value for every variable (missing {', '.join(missing)})")
+        x0 = tuple(_float(raw[v.name], f"optimize.x0.{v.name}", low=v.low, high=v.high) for v in variables)
+
+    spec = OptimizationSpec(text, source, name, opt.get("description", ""), "", method, polish, seed, max_evals,
+                            evaluator, de, local, tuple(variables), x0, coupled, constraints, tuple(stages), pareto,
+                            base_spec)
+    if method == "differential_evolution" and max_evals is not None:
+        pop = max(5, de["popsize"] * len(variables))
+        if max_evals < pop:
+            raise SpecError(f"optimize.max_evaluations: {max_evals} is less than one DE population ({pop} = popsize "
+                            f"{de['popsize']} x {len(variables)} variables, at least 5); raise it or lower popsize")
+    _check_corners(spec)
+    canonical = json.dumps(doc, sort_keys=True, default=str)
+    spec.hash = hashlib.sha256(f"{_HASH_VERSION}:{canonical}:{base_spec.hash}".encode()).hexdigest()[:16]
+    return spec
+
+
+def _check_corners(spec: OptimizationSpec) -> None:
+    """Resolve and build the cases at the lower and upper bounds in every scenario, so a
+    bound the Design or Gait rejects is reported now rather than as failed evaluations."""
+    scenarios = [sc for st in spec.stages for sc in st.objective.scenarios]
+    for corner, x in (("lower", [v.low for v in spec.variables]), ("upper", [v.high for v in spec.variables])):
+        for sc in dict.fromkeys(scenarios):
+            try:
+                _, inputs = spec.resolve(spec.assignment(x), sc)
+                build_objects(inputs)
+            except SpecError as exc:
+                raise SpecError(f"variables: at their {corner} bounds ({sc.label}): "
+                                f"{str(exc).removeprefix('case 0: ')}") from None
+            except (DesignError, GaitError, SimulationError) as exc:
+                raise SpecError(f"variables: at their {corner} bounds ({sc.label}) the case is invalid: {exc}; "
+                                "narrow the bounds") from None
+
+
+def load_optimization_spec(path: str | os.PathLike) -> OptimizationSpec:
+    """Read and validate the optimisation spec file at ``path``."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SpecError(f"{path}: no such spec file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f"{path}: cannot read the spec ({exc})") from None
+    return parse_optimization_spec(text, str(path))
