@@ -159,9 +159,10 @@ def test_cli_run_show_plan(write_spec, tmp_path, capsys):
 
 
 def test_kill_minus_9_then_resume_holds_every_case_once(write_spec, tmp_path):
-    # Long enough cases that the kill lands mid-sweep; one part file per finished case.
+    # Long enough cases (~0.3 s each on one core) that the kill lands mid-sweep; one part
+    # file per finished case.
     spec = write_spec('[[axes]]\nparam = "c_o"\nstart = 0.0\nstop = 1.5\nstep = 0.1\n',
-                      base='[base]\nmodel = "linear"\nduration = 10.0\ndt = 1e-3\n')
+                      base='[base]\nmodel = "linear"\nduration = 40.0\ndt = 1e-3\n')
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "eelsweep.cli", "run", str(spec), "--out", str(out),
            "--jobs", "1", "--chunk-size", "1", "--flush-seconds", "0", "--no-progress"]
@@ -169,6 +170,7 @@ def test_kill_minus_9_then_resume_holds_every_case_once(write_spec, tmp_path):
     deadline = time.monotonic() + 120
     while not list(out.glob("part-*.parquet")) and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
+    assert proc.poll() is None, "the sweep ended before the kill could land: make its cases longer"
     os.killpg(proc.pid, signal.SIGKILL)  # the run and its workers, as kill -9 would
     proc.wait()
     assert proc.returncode == -signal.SIGKILL, proc.stderr.read().decode()
