@@ -28,6 +28,7 @@ import math
 import os
 import sys
 import time
+import uuid
 from collections import deque
 from dataclasses import dataclass
 
@@ -196,7 +197,9 @@ class Search:
         self.evaluations_replayed = 0  # points whose rows were already saved
         self._buffer: list[dict] = []
         self._seq = 0
-        self._token = time.strftime("%Y%m%dT%H%M%S") + f"-{os.getpid()}"
+        # Unique per session even for two sessions of one process within a second (a
+        # resumed run must never overwrite the part files of the run it resumes).
+        self._token = time.strftime("%Y%m%dT%H%M%S") + f"-{os.getpid()}-{uuid.uuid4().hex[:8]}"
         self._last_flush = time.monotonic()
         self._pool = None
         self._opened = False

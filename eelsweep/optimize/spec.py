@@ -711,13 +711,20 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
 def _check_corners(spec: OptimizationSpec) -> None:
     """Resolve and build the cases at the lower and upper bounds in every scenario, so a
     bound the Design or Gait rejects is reported now rather than as failed evaluations."""
-    scenarios = [sc for st in spec.stages for sc in st.objective.scenarios]
+    scenarios = list(dict.fromkeys(sc for st in spec.stages for sc in st.objective.scenarios))
     for corner, x in (("lower", [v.low for v in spec.variables]), ("upper", [v.high for v in spec.variables])):
-        for sc in dict.fromkeys(scenarios):
+        ids: dict[str, int] = {}
+        for i, sc in enumerate(scenarios):
             try:
-                _, inputs = spec.resolve(spec.assignment(x), sc)
+                cid, inputs = spec.resolve(spec.assignment(x), sc)
+                if cid in ids:
+                    raise SpecError(f"objective.scenarios[{i}]: resolves to the same case as scenarios[{ids[cid]}] "
+                                    "(its overrides repeat [base] values); remove one")
+                ids[cid] = i
                 build_objects(inputs)
             except SpecError as exc:
+                if str(exc).startswith("objective.scenarios"):
+                    raise
                 raise SpecError(f"variables: at their {corner} bounds ({sc.label}): "
                                 f"{str(exc).removeprefix('case 0: ')}") from None
             except (DesignError, GaitError, SimulationError) as exc:

@@ -1,0 +1,430 @@
+"""Optimisation: known optima of analytic objectives, seeds, bounds, constraints, robust
+objectives, resume after an interrupt, Pareto fronts, spec errors, and one real run.
+
+Most tests use analytic evaluators (``register_evaluator``): functions of the decision
+variables with a closed-form optimum, run instead of the simulator, so they check the
+optimiser and the bookkeeping without simulating. One test at the end simulates.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+from eelsweep.cli import main as cli_main
+from eelsweep.optimize import (
+    QUANTITIES,
+    load_evaluations,
+    optimize,
+    pareto_front,
+    parse_optimization_spec,
+    register_evaluator,
+    unregister_evaluator,
+)
+from eelsweep.optimize.quantities import peak_torque_nm
+from eelsweep.sweep import SpecError, SweepError, load, run_sweep
+
+TARGET = (1.0, 2.5, 4.0)
+
+
+class Counter:
+    """An analytic evaluator that counts its calls (= simulations it stands in for)."""
+
+    def __init__(self, fn, interrupt_at: int | None = None):
+        self.fn, self.calls, self.interrupt_at = fn, 0, interrupt_at
+
+    def __call__(self, inputs):
+        if self.interrupt_at is not None and self.calls == self.interrupt_at:
+            raise KeyboardInterrupt  # as if Ctrl-C arrived during this case
+        self.calls += 1
+        return self.fn(inputs)
+
+
+def bowl(inputs):
+    """speed = -sum (A_j - TARGET_j)^2: maximum 0 at A = TARGET; power = sum A_j."""
+    a = [inputs[f"A_{j}"] for j in (1, 2, 3)]
+    return {"speed_m_s": -sum((x - t) ** 2 for x, t in zip(a, TARGET)), "mean_power_w": sum(a)}
+
+
+@pytest.fixture
+def evaluator():
+    """``evaluator(fn, name="analytic", interrupt_at=None)`` registers a counting evaluator."""
+    names = []
+
+    def make(fn, name="analytic", interrupt_at=None):
+        counter = Counter(fn, interrupt_at)
+        register_evaluator(name, counter)
+        names.append(name)
+        return counter
+
+    yield make
+    for name in names:
+        unregister_evaluator(name)
+
+
+def spec_text(variables=None, objective='maximize = "speed_m_s"', options="", extra="", evaluator="analytic"):
+    variables = variables or "A_1 = [0.0, 5.0]\nA_2 = [0.0, 5.0]\nA_3 = [0.0, 5.0]\n"
+    return (f'[optimize]\nevaluator = "{evaluator}"\nseed = 7\n{options}\n'
+            f"[variables]\n{variables}\n[objective]\n{objective}\n{extra}")
+
+
+def table(out) -> pd.DataFrame:
+    return load_evaluations(out).drop(columns=["wall_time_s"])
+
+
+# ---------------------------------------------------------------- known optima
+def test_de_with_polish_recovers_the_known_optimum(evaluator, tmp_path):
+    ev = evaluator(bowl)
+    opts = '[optimize.differential_evolution]\npopsize = 10\nmaxiter = 25\n[optimize.local]\nmax_evaluations = 80\n'
+    result = optimize(spec_text(options=opts), tmp_path / "out", backend="serial")
+    best = result.best
+    assert best.feasible
+    np.testing.assert_allclose([best.x[f"A_{j}"] for j in (1, 2, 3)], TARGET, atol=1e-2)
+    assert 0.0 <= best.objective < 1e-4  # objective = -speed = the squared distance to the target
+    df = load_evaluations(tmp_path / "out")
+    # One row per evaluation (one scenario), every one really evaluated once: no repeats here.
+    assert list(df["eval_index"]) == list(range(result.n_evaluations))
+    assert ev.calls == result.n_simulations == result.simulations_run == (~df["cached"]).sum()
+    assert set(df["method"]) == {"differential_evolution", "powell"}
+    assert (df.loc[df["method"] == "differential_evolution", "generation"] <= 25).all()
+    np.testing.assert_allclose(df["objective"], -df["speed_m_s"])
+    assert df["objective"].min() == best.objective and df.loc[best.eval_index, "objective"] == best.objective
+
+
+@pytest.mark.parametrize("method", ["nelder-mead", "powell", "l-bfgs-b"])
+def test_local_methods_recover_the_known_optimum_from_x0(evaluator, tmp_path, method):
+    evaluator(bowl)
+    # fd_step (L-BFGS-B only): a forward difference of step h puts the minimum of a
+    # parabola h / 2 early, so the test takes h small.
+    opts = (f'method = "{method}"\n[optimize.local]\nmax_evaluations = 400\nxtol = 1e-5\nftol = 1e-9\n'
+            "fd_step = 1e-4\n[optimize.x0]\nA_1 = 4.0\nA_2 = 0.5\nA_3 = 1.0\n")
+    result = optimize(spec_text(options=opts), tmp_path / method, backend="serial")
+    np.testing.assert_allclose([result.best.x[f"A_{j}"] for j in (1, 2, 3)], TARGET, atol=2e-3)
+    assert result.n_evaluations <= 400
+    assert load_evaluations(tmp_path / method)["eval_index"].iloc[0] == 0
+
+
+def test_a_fixed_seed_repeats_the_search_and_another_seed_does_not(evaluator, tmp_path):
+    evaluator(bowl)
+    opts = "[optimize.differential_evolution]\npopsize = 5\nmaxiter = 4\n"
+    a = optimize(spec_text(options=opts), tmp_path / "a", backend="serial")
+    b = optimize(spec_text(options=opts), tmp_path / "b", backend="serial")
+    assert a.best.x == b.best.x and a.best.objective == b.best.objective
+    pd.testing.assert_frame_equal(table(tmp_path / "a"), table(tmp_path / "b"))
+    other = optimize(spec_text(options=opts).replace("seed = 7", "seed = 8"), tmp_path / "c", backend="serial")
+    first = [table(tmp_path / d).loc[:14, ["A_1", "A_2", "A_3"]].to_numpy() for d in ("a", "c")]
+    assert not np.allclose(*first)  # a different seed samples a different initial population
+    assert other.n_evaluations == a.n_evaluations
+
+
+# ------------------------------------------------------------- bounds, limits
+def test_every_evaluation_stays_inside_the_bounds_and_a_bound_optimum_is_found(evaluator, tmp_path):
+    # The bowl's centre A_3 = 4 lies outside [0, 3]: the constrained optimum is on the bound.
+    evaluator(bowl)
+    variables = "A_1 = [0.5, 5.0]\nA_2 = [0.0, 2.0]\nA_3 = [0.0, 3.0]\n"
+    result = optimize(spec_text(variables=variables, options="[optimize.differential_evolution]\nmaxiter = 15\n"),
+                      tmp_path / "out", backend="serial")
+    df = load_evaluations(tmp_path / "out")
+    for name, lo, hi in (("A_1", 0.5, 5.0), ("A_2", 0.0, 2.0), ("A_3", 0.0, 3.0)):
+        assert df[name].between(lo, hi).all(), name
+    np.testing.assert_allclose([result.best.x[k] for k in ("A_1", "A_2", "A_3")], [1.0, 2.0, 3.0], atol=1e-2)
+
+
+def monotone(inputs):
+    """speed = sum A_j: more is better without limit."""
+    return {"speed_m_s": sum(inputs[f"A_{j}"] for j in (1, 2, 3))}
+
+
+def test_a_torque_limit_is_never_violated_by_a_simulated_point_under_de(evaluator, tmp_path):
+    # Paper gait, straight (C_A = 1, C_O = 0): peak torque = 4 N m x max_j A_j, so a 12 N m
+    # limit caps every A_j at 3 and the optimum of sum A_j is A = (3, 3, 3).
+    ev = evaluator(monotone)
+    extra = "[[constraints]]\ntorque_limit_nm = 12.0\n"
+    result = optimize(spec_text(objective='maximize = "speed_m_s"', extra=extra,
+                                options="[optimize.differential_evolution]\nmaxiter = 30\n"),
+                      tmp_path / "out", backend="serial")
+    df = load_evaluations(tmp_path / "out")
+    simulated = df[df["status"] != "infeasible"]  # the powell polish may try infeasible points
+    assert (~simulated["cached"]).sum() == ev.calls
+    assert (simulated["peak_torque_nm"] <= 12.0 + 1e-12).all()
+    np.testing.assert_allclose(simulated["peak_torque_nm"], 4.0 * simulated[["A_1", "A_2", "A_3", "A_4", "A_5"]].max(axis=1))
+    assert result.best.feasible and result.best.metrics["nominal"]["peak_torque_nm"] <= 12.0
+    np.testing.assert_allclose(sorted(result.best.x.values()), [3.0, 3.0, 3.0], atol=2e-2)
+
+
+def test_a_local_method_scores_infeasible_points_by_penalty_without_simulating(evaluator, tmp_path):
+    ev = evaluator(monotone)
+    extra = "[[constraints]]\ntorque_limit_nm = 12.0\n"
+    opts = 'method = "nelder-mead"\n[optimize.local]\nmax_evaluations = 120\n[optimize.x0]\nA_1 = 1.0\nA_2 = 1.0\nA_3 = 1.0\n'
+    result = optimize(spec_text(extra=extra, options=opts), tmp_path / "out", backend="serial")
+    df = load_evaluations(tmp_path / "out")
+    bad = df[df["status"] == "infeasible"]
+    assert len(bad) > 0 and len(df) - len(bad) == ev.calls  # infeasible points were not evaluated
+    assert (bad["peak_torque_nm"] > 12.0).all() and not bad["feasible"].any()
+    np.testing.assert_allclose(bad["objective"], 1e6 + (bad["peak_torque_nm"] - 12.0) / 12.0)
+    assert result.best.feasible and max(result.best.x.values()) <= 3.0
+
+
+def test_a_metric_constraint_is_a_penalty_and_holds_at_the_optimum(evaluator, tmp_path):
+    # speed = sum A, power = sum A <= 6 (bowl's power): the best feasible speed is 6.
+    evaluator(lambda inp: {"speed_m_s": monotone(inp)["speed_m_s"], "mean_power_w": monotone(inp)["speed_m_s"]})
+    extra = '[[constraints]]\nmetric = "mean_power_w"\nmax = 6.0\n'
+    result = optimize(spec_text(extra=extra, options="[optimize.differential_evolution]\nmaxiter = 25\n"),
+                      tmp_path / "out", backend="serial")
+    df = load_evaluations(tmp_path / "out")
+    over = df[df["mean_power_w"] > 6.0]
+    assert len(over) > 0 and not over["feasible"].any()
+    np.testing.assert_allclose(over["violation"], (over["mean_power_w"] - 6.0) / 6.0)
+    assert result.best.feasible and 5.9 < -result.best.objective <= 6.0
+
+
+# ------------------------------------------------------------- robust designs
+def degradable(inputs):
+    """speed = e_2 A_1 - 0.1 A_1^2: best A_1 = 5 e_2 (5 healthy, 2.5 at e_2 = 0.5)."""
+    a = inputs["A_1"]
+    return {"speed_m_s": inputs["e_2"] * a - 0.1 * a * a}
+
+
+@pytest.mark.parametrize("aggregate, expected", [("worst", 2.5), ("mean", 3.75)])
+def test_a_robust_objective_aggregates_over_degradation_scenarios(evaluator, tmp_path, aggregate, expected):
+    # worst: min(A - 0.1 A^2, 0.5 A - 0.1 A^2) = 0.5 A - 0.1 A^2, best at 2.5;
+    # mean: 0.75 A - 0.1 A^2, best at 3.75.
+    evaluator(degradable)
+    objective = ('maximize = "speed_m_s"\nscenarios = [{label = "healthy"}, {label = "e_2 = 0.5", e_2 = 0.5}]\n'
+                 f'aggregate = "{aggregate}"\n')
+    result = optimize(spec_text(variables="A_1 = [0.0, 5.0]\n", objective=objective,
+                                options="[optimize.local]\nmax_evaluations = 40\n"),
+                      tmp_path / "out", backend="serial")
+    assert abs(result.best.x["A_1"] - expected) < 1e-3
+    df = load_evaluations(tmp_path / "out")
+    assert len(df) == 2 * result.n_evaluations
+    assert list(df["scenario"].iloc[:2]) == ["healthy", "e_2 = 0.5"] and list(df["e_2"].iloc[:2]) == [1.0, 0.5]
+    per_point = df.groupby("eval_index")["scenario_objective"].agg("max" if aggregate == "worst" else "mean")
+    np.testing.assert_allclose(df.groupby("eval_index")["objective"].first(), per_point)
+    assert set(result.best.metrics) == {"healthy", "e_2 = 0.5"}
+
+
+def test_head_ratio_drives_tail_ratio_as_two_minus_head(evaluator, tmp_path):
+    evaluator(lambda inp: {"speed_m_s": -(inp["head_ratio"] - 1.3) ** 2})
+    result = optimize(spec_text(variables="head_ratio = [1.0, 1.5]\n",
+                                options="[optimize.differential_evolution]\nmaxiter = 8\n"),
+                      tmp_path / "out", backend="serial")
+    df = load_evaluations(tmp_path / "out")
+    np.testing.assert_allclose(df["head_ratio"] + df["tail_ratio"], 2.0)
+    assert abs(result.best.x["head_ratio"] - 1.3) < 1e-3
+
+
+def test_peak_torque_matches_closed_form():
+    spec = parse_optimization_spec(spec_text(variables="A_4 = [0.0, 5.0]\n", evaluator="simulate").replace(
+        "[variables]", '[base]\ngait = "paper_turning"\n[variables]'))
+    # Paper Table III at C_A = C_O = 1: amplitudes 20 20 16 4 4 + offsets 3.5 5.5 6.5 6.5 3.5.
+    assert peak_torque_nm(spec.resolve({"A_4": 1.0})[1]) == pytest.approx(25.5)
+    # e_2 = 0.5 halves actuator 2's amplitude and offset: 23.5 from actuator 1 remains.
+    assert peak_torque_nm(spec.resolve({"A_4": 1.0, "e_1": 1.0, "e_2": 0.5})[1]) == pytest.approx(23.5)
+
+
+# ------------------------------------------------------------------- resume
+def test_an_interrupted_run_resumes_from_its_table_without_repeating_evaluations(evaluator, tmp_path):
+    opts = "[optimize.differential_evolution]\npopsize = 5\nmaxiter = 6\n[optimize.local]\nmax_evaluations = 20\n"
+    text = spec_text(options=opts)
+    ref = evaluator(bowl, name="analytic")
+    whole = optimize(text, tmp_path / "whole", backend="serial")
+    total = ref.calls
+
+    cut = evaluator(bowl, name="analytic", interrupt_at=37)  # mid-generation 2 (15 points each)
+    with pytest.raises(KeyboardInterrupt):
+        optimize(text, tmp_path / "resumed", backend="serial")
+    assert cut.calls == 37
+    saved = pd.read_parquet(tmp_path / "resumed")
+    assert len(saved) == 37 and sorted(saved["eval_index"]) == list(range(37))
+
+    again = evaluator(bowl, name="analytic")
+    resumed = optimize(text, tmp_path / "resumed", backend="serial")
+    assert again.calls == total - 37  # nothing simulated twice
+    assert resumed.simulations_run == total - 37 and resumed.evaluations_replayed == 37
+    assert resumed.best.x == whole.best.x and resumed.best.objective == whole.best.objective
+    pd.testing.assert_frame_equal(table(tmp_path / "resumed"), table(tmp_path / "whole"))
+    # A finished run replays entirely from its table.
+    assert optimize(text, tmp_path / "resumed", backend="serial").simulations_run == 0 and again.calls == total - 37
+
+
+def test_resuming_refuses_another_spec_or_another_path(evaluator, tmp_path):
+    evaluator(bowl)
+    opts = "[optimize.differential_evolution]\npopsize = 5\nmaxiter = 2\n"
+    optimize(spec_text(options=opts), tmp_path / "out", backend="serial")
+    with pytest.raises(SweepError, match="holds results of a different spec .*pass --restart"):
+        optimize(spec_text(options=opts).replace("seed = 7", "seed = 9"), tmp_path / "out", backend="serial")
+    # Tamper with a saved case id: the replay notices it is on another path and stops.
+    path = tmp_path / "out" / "results.parquet"
+    t = pq.read_table(path)
+    ids = t.column("case_id").to_pylist()
+    ids[4] = "0" * 16
+    pq.write_table(t.set_column(t.schema.get_field_index("case_id"), "case_id", [ids]), path)
+    with pytest.raises(SweepError, match="evaluation 4 asks for case [0-9a-f]{16} but the saved run has 0{16}"):
+        optimize(spec_text(options=opts), tmp_path / "out", backend="serial")
+    assert optimize(spec_text(options=opts), tmp_path / "out", backend="serial", restart=True).simulations_run > 0
+
+
+# ------------------------------------------------------------------- pareto
+def test_pareto_front_matches_a_brute_force_dominance_check():
+    rng = np.random.default_rng(0)
+    n = 300
+    df = pd.DataFrame({"status": "ok", "speed_m_s": rng.random(n), "mean_power_w": rng.random(n)})
+    df.loc[:4, "mean_power_w"] = df.loc[:4, "speed_m_s"] ** 2  # some ties in structure
+    front = pareto_front(df, "speed_m_s:max", "mean_power_w:min")
+    u, p = df["speed_m_s"].to_numpy(), df["mean_power_w"].to_numpy()
+    brute = [i for i in range(n)
+             if not any((u[j] >= u[i] and p[j] <= p[i]) and (u[j] > u[i] or p[j] < p[i]) for j in range(n))]
+    assert sorted(front["speed_m_s"]) == sorted(u[brute])
+    assert front["x"].is_monotonic_increasing and front["y"].is_monotonic_increasing
+
+
+def test_a_weighted_sum_scan_writes_the_front_table_and_figure(evaluator, tmp_path):
+    # speed = A_1, power = A_1^2 + A_2^2: the front is A_2 = 0, power = speed^2.
+    evaluator(lambda inp: {"speed_m_s": inp["A_1"], "mean_power_w": inp["A_1"] ** 2 + inp["A_2"] ** 2})
+    pareto = ('[pareto]\nx = {maximize = "speed_m_s"}\ny = {minimize = "mean_power_w", scale = 10.0}\n'
+              "weights = [0.2, 0.5, 0.8]\n")
+    text = ('[optimize]\nevaluator = "analytic"\nseed = 1\n[optimize.differential_evolution]\npopsize = 5\n'
+            'maxiter = 10\n[variables]\nA_1 = [0.0, 5.0]\nA_2 = [0.0, 5.0]\n' + pareto)
+    result = optimize(text, tmp_path / "out", backend="serial")
+    assert [s.name for s in result.stages] == ["scan w=0.2", "scan w=0.5", "scan w=0.8"]
+    # Weighted sum w A_1 - (1 - w) A_1^2 / 10 is best at A_1 = 5 w / (1 - w), A_2 = 0.
+    for stage, w in zip(result.stages, (0.2, 0.5, 0.8)):
+        assert stage.x["A_1"] == pytest.approx(min(5.0, 5 * w / (1 - w)), abs=1e-3) and stage.x["A_2"] < 1e-3
+    front = pd.read_csv(tmp_path / "out" / "pareto.csv")
+    assert len(front) == len(result.pareto) > 5
+    assert (tmp_path / "out" / "pareto.png").stat().st_size > 10_000
+    assert np.all(front["y"] >= front["x"] ** 2 - 1e-12)  # nothing beats the true front
+    assert set(load_evaluations(tmp_path / "out")["stage"]) == {s.name for s in result.stages}
+
+
+# ------------------------------------------------------------------- errors
+BAD_SPECS = [
+    ("[variabels]\nA_1 = [0.0, 5.0]\n", r"^unknown top-level table 'variabels'; did you mean 'variables'\?"),
+    ("[variables]\n[objective]\nmaximize = \"speed_m_s\"\n", r"^variables: no decision variables; add at least one"),
+    ("[variables]\nA_1 = [5.0, 0.0]\n", r"^variables.A_1: bounds must be \[low, high\] with low < high \(got \[5, 0\]\)"),
+    ("[variables]\nA_1 = [0.0, 6.0]\n", r"^variables.A_1\[1\]: A_1 must lie in \[0, 5\] \(got 6.0\)$"),
+    ("[variables]\nA_1 = 5.0\n", r"^variables.A_1: bounds must be \[low, high\], e.g. A_1 = \[0.0, 5.0\]"),
+    ("[variables]\nA_6 = [0.0, 5.0]\n", r"^variables.A_6: A_6 names actuator 6 but the design has n_actuators = 5$"),
+    ("[variables]\nn_elements = [10, 40]\n",
+     r"^variables.n_elements: only float parameters can be decision variables \(n_elements is int\); set it in \[base\]"),
+    ("[variables]\ntaper = [1.0, 1.5]\n", r"^variables.taper: taper is a list of presets; make head_ratio a variable"),
+    ("[variables]\nhead_ratio = [1.0, 2.0]\n", r"^variables.head_ratio: the upper bound \(2\) must be < 2, because "
+                                                r"tail_ratio = 2 - head_ratio"),
+    ("[variables]\nfrequncy_hz = [1.0, 2.0]\n", r"^variables.frequncy_hz: unknown parameter 'frequncy_hz'; did you mean "
+                                                 r"'frequency_hz'\?"),
+    ("[variables]\nA_1 = [0.0, 5.0]\n", r"^objective: missing; add \[objective\] with maximize = \"speed_m_s\""),
+    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"sped_m_s\"\n",
+     r"^objective.maximize: unknown metric 'sped_m_s'; did you mean 'speed_m_s'\?"),
+    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\nminimize = \"mean_power_w\"\n",
+     r"^objective: give one of maximize, minimize or terms \(got maximize, minimize\)$"),
+    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nterms = [{maximize = \"speed_m_s\", weight = -1.0}]\n",
+     r"^objective.terms\[0\].weight: must lie in \(0, inf\] \(got -1.0\)$"),
+    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\nscenarios = [{}, {A_1 = 1.0}]\n",
+     r"^objective.scenarios\[1\]: A_1 is a decision variable; a scenario may only set other parameters$"),
+    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\nscenarios = [{e_2 = 1.5}]\n",
+     r"^objective.scenarios\[0\].e_2: e_2 must lie in \[0, 1\] \(got 1.5\)$"),
+    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\nscenarios = [{}, {e_2 = 1.0}]\n",
+     r"^objective.scenarios\[1\]: resolves to the same case as scenarios\[0\]"),
+    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\naggregate = \"max\"\n",
+     r"^objective.aggregate: 'max' is not one of worst, mean$"),
+    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\n[[constraints]]\nmetric = \"mean_power_w\"\n",
+     r"^constraints\[0\]: give min and/or max for mean_power_w$"),
+    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\n[[constraints]]\ntorque_limit_nm = 20.0\n"
+     "max = 3.0\n", r"^constraints\[0\]: torque_limit_nm is a constraint by itself"),
+    ("[base]\ndt = -1.0\n[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\n",
+     r"^base.dt: dt must be > 0 \(got -1.0\)$"),
+    ("[optimize]\nmethod = \"genetic\"\n", r"^optimize.method: 'genetic' is not one of differential_evolution, "
+                                           r"nelder-mead, powell, l-bfgs-b$"),
+    ("[optimize]\nevaluator = \"nope\"\n", r"^optimize.evaluator: 'nope' is not registered; register it with "
+                                          r"eelsweep.optimize.register_evaluator\('nope', fn\) first"),
+    ("[optimize]\nmax_evaluations = 10\n[variables]\nA_1 = [0.0, 5.0]\nA_2 = [0.0, 5.0]\n[objective]\n"
+     "maximize = \"speed_m_s\"\n", r"^optimize.max_evaluations: 10 is less than one DE population \(16 = popsize 8 x 2 "
+                                   r"variables, at least 5\); raise it or lower popsize$"),
+    ("[optimize]\n[optimize.x0]\nA_1 = 1.0\n[variables]\nA_1 = [0.0, 5.0]\nA_2 = [0.0, 5.0]\n[objective]\n"
+     "maximize = \"speed_m_s\"\n", r"^optimize.x0: give a start value for every variable \(missing A_2\)$"),
+    ("[optimize]\n[optimize.differential_evolution]\npopsiz = 5\n",
+     r"^optimize.differential_evolution: unknown key 'popsiz'; did you mean 'popsize'\?"),
+    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\n[pareto]\nx = {maximize = \"speed_m_s\"}\n",
+     r"^pareto: give both objectives, x = \{maximize = \.\.\.\} and y = \{minimize = \.\.\.\} \(missing y\)$"),
+]
+
+
+@pytest.mark.parametrize("text, message", BAD_SPECS)
+def test_invalid_specs_name_the_field_and_the_fix(text, message):
+    with pytest.raises(SpecError, match=message):
+        parse_optimization_spec(text)
+
+
+def test_cli_optimize_runs_and_reports_errors_in_one_line(evaluator, tmp_path, capsys):
+    evaluator(bowl)
+    good = tmp_path / "good.toml"
+    good.write_text(spec_text(options="[optimize.differential_evolution]\npopsize = 5\nmaxiter = 3\n"))
+    assert cli_main(["optimize", str(good), "--out", str(tmp_path / "out"), "--backend", "serial", "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "objective: maximize speed_m_s" in out and "best objective" in out
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[variables]\nA_1 = [5.0, 0.0]\n")
+    assert cli_main(["optimize", str(bad), "--out", str(tmp_path / "bad")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("eelsweep: error: variables.A_1: bounds must be")
+    assert cli_main(["pareto", str(tmp_path / "out"), "--x", "speed_m_s:max", "--y", "mean_power_w:min"]) == 0
+    assert (tmp_path / "out" / "pareto-speed_m_s-mean_power_w.png").exists()
+    assert cli_main(["pareto", str(tmp_path / "out"), "--x", "speed:max"]) == 2
+
+
+def test_every_quantity_has_a_unit_entry():
+    assert {"speed_m_s", "cost_of_transport", "speed_per_power_m_j", "curvature_1_m", "peak_torque_nm"} <= set(QUANTITIES)
+    assert QUANTITIES["speed_per_power_m_j"].unit == "m/J" and QUANTITIES["peak_torque_nm"].source == "input"
+
+
+# ------------------------------------------------------------------- simulate
+REAL = """
+[optimize]
+seed = 2
+max_evaluations = 14
+[optimize.differential_evolution]
+popsize = 3
+maxiter = 5
+[base]
+model = "linear"
+duration = 3.0
+dt = 2e-3
+[base.metrics]
+min_time_s = 1.0
+[variables]
+A_4 = [0.0, 5.0]
+frequency_hz = [1.0, 2.0]
+[objective]
+maximize = "speed_m_s"
+[pareto]
+x = {maximize = "speed_m_s"}
+y = {minimize = "mean_power_w"}
+"""
+
+
+@pytest.mark.usefixtures("compiled_kernels")
+def test_a_small_real_optimisation_writes_a_sweep_like_table_and_resumes(tmp_path, write_spec):
+    result = optimize(REAL, tmp_path / "opt", jobs=2)
+    assert result.n_evaluations == 14 and result.simulations_run == result.n_simulations <= 14
+    df = load_evaluations(tmp_path / "opt")
+    assert (df["status"] == "ok").all() and (df["speed_m_s"] > 0.01).all()
+    assert -result.best.objective == df["speed_m_s"].max()
+    assert (tmp_path / "opt" / "pareto.png").exists() and (tmp_path / "opt" / "summary.json").exists()
+    # The same design run as a one-case sweep has the same case id, columns and metrics.
+    best = df.loc[result.best.eval_index]
+    sweep = write_spec(f'[[axes]]\ncases = [{{A_4 = {float(best["A_4"])!r}, frequency_hz = {float(best["frequency_hz"])!r}}}]\n',
+                       base=REAL[REAL.index("[base]"):REAL.index("[variables]")])
+    run_sweep(sweep, tmp_path / "sweep", backend="serial")
+    row = load(tmp_path / "sweep").iloc[0]
+    assert row["case_id"] == best["case_id"] and row["speed_m_s"] == best["speed_m_s"]
+    sweep_cols = list(load(tmp_path / "sweep").columns)
+    assert list(df.columns[:len(sweep_cols)]) == sweep_cols
+    # Rerunning the finished spec simulates nothing and gives the same answer.
+    again = optimize(REAL, tmp_path / "opt", jobs=1)
+    assert again.simulations_run == 0 and again.best.x == result.best.x
