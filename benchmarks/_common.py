@@ -1,0 +1,214 @@
+"""Shared plumbing of the benchmark scripts: one-core pinning, provenance, load, JSON.
+
+Import this module FIRST in a benchmark script (before NumPy, SciPy or Numba): it pins
+every thread pool to one thread, and those libraries read the settings only when they
+load. Nothing here imports NumPy at module level for the same reason.
+"""
+
+from __future__ import annotations
+
+import os
+
+#: Thread-pool variables pinned to 1: every figure is a one-core figure, and BLAS
+#: threads would speed up the naive reference's dense solves (and the setup's
+#: eigen-decompositions) unevenly, or oversubscribe a core shared with other work.
+THREAD_VARS = ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+for _var in THREAD_VARS:
+    os.environ[_var] = "1"
+
+import datetime  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import platform  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+_CLK_TCK = os.sysconf("SC_CLK_TCK")
+
+
+# ------------------------------------------------------------------- provenance
+def git_revision() -> str:
+    """Short revision of the checkout, ``+dirty`` if tracked files differ from it."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
+                               capture_output=True, text=True, timeout=10)
+        rev = out.stdout.strip() or "unknown"
+        return rev + ("+dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def provenance(command: list[str] | None = None) -> dict:
+    """Machine, versions, revision, date and thread settings of this run."""
+    import numba
+    import numpy as np
+
+    import eelsweep
+
+    try:
+        usable = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        usable = os.cpu_count()
+    return dict(
+        date=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        git_revision=git_revision(),
+        eelsweep_path=str(Path(eelsweep.__file__).resolve().parent),
+        python=platform.python_version(),
+        numpy=np.__version__,
+        numba=numba.__version__,
+        platform=platform.platform(),
+        cpu=cpu_model(),
+        cores=os.cpu_count(),
+        usable_cores=usable,
+        threads={v: os.environ.get(v) for v in THREAD_VARS},
+        load_average=list(os.getloadavg()),
+        command=" ".join(command if command is not None else [sys.executable.rsplit("/", 1)[-1]] + sys.argv),
+    )
+
+
+# ------------------------------------------------------------------------- load
+def _machine_jiffies() -> tuple[int, int]:
+    """(busy, total) jiffies summed over every CPU since boot (/proc/stat)."""
+    fields = [int(x) for x in Path("/proc/stat").read_text().splitlines()[0].split()[1:]]
+    idle = fields[3] + (fields[4] if len(fields) > 4 else 0)  # idle + iowait
+    total = sum(fields[:8])  # user nice system idle iowait irq softirq steal (guest is inside user)
+    return total - idle, total
+
+
+def _own_cpu_seconds() -> float:
+    """CPU seconds used so far by this process and every live descendant (loky workers),
+    plus reaped children, read from /proc so worker processes count too."""
+    ppid, cpu = {}, {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            raw = Path(f"/proc/{entry}/stat").read_text()
+        except OSError:
+            continue
+        rest = raw[raw.rfind(")") + 2:].split()  # fields after "pid (comm)"
+        pid = int(entry)
+        ppid[pid] = int(rest[1])
+        cpu[pid] = (int(rest[11]) + int(rest[12])) / _CLK_TCK  # utime + stime
+    me = os.getpid()
+    mine, frontier = {me}, [me]
+    while frontier:
+        parent = frontier.pop()
+        for pid, pp in ppid.items():
+            if pp == parent and pid not in mine:
+                mine.add(pid)
+                frontier.append(pid)
+    import resource
+
+    reaped = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return sum(cpu.get(p, 0.0) for p in mine) + reaped.ru_utime + reaped.ru_stime
+
+
+class LoadMonitor:
+    """Measure how busy the machine's CPUs were over a block, and how much of it was us.
+
+    ``with LoadMonitor() as load: ...`` then ``load.as_dict()``: ``wall_s``,
+    ``busy_cores`` (average CPUs busy, machine-wide), ``own_cores`` (this process and
+    its descendants) and ``other_cores`` = busy - own: the load of other people's work,
+    the honest explanation of a slow or noisy figure on a shared machine.
+    """
+
+    def __enter__(self):
+        self._t0 = time.perf_counter()
+        self._busy0, self._total0 = _machine_jiffies()
+        self._own0 = _own_cpu_seconds()
+        return self
+
+    def __exit__(self, *exc):
+        self.wall_s = time.perf_counter() - self._t0
+        busy1, total1 = _machine_jiffies()
+        own1 = _own_cpu_seconds()
+        n_cpu = os.cpu_count() or 1
+        span = max(total1 - self._total0, 1)
+        self.busy_cores = n_cpu * (busy1 - self._busy0) / span
+        self.own_cores = (own1 - self._own0) / max(self.wall_s, 1e-9)
+        self.other_cores = max(self.busy_cores - self.own_cores, 0.0)
+        return False
+
+    def as_dict(self) -> dict:
+        return dict(wall_s=self.wall_s, busy_cores=self.busy_cores, own_cores=self.own_cores,
+                    other_cores=self.other_cores)
+
+
+def background_load(seconds: float = 1.0) -> dict:
+    """The machine's load with this process idle: CPUs that other work keeps busy."""
+    with LoadMonitor() as load:
+        time.sleep(seconds)
+    return load.as_dict()
+
+
+# ------------------------------------------------------------------ statistics
+def summary(values: list[float], *, higher_is_better: bool = True) -> dict:
+    """Median, best, worst and relative spread ((max - min) / median) of timed repeats."""
+    vals = [float(v) for v in values]
+    med = statistics.median(vals)
+    return dict(
+        median=med,
+        best=max(vals) if higher_is_better else min(vals),
+        worst=min(vals) if higher_is_better else max(vals),
+        spread_rel=(max(vals) - min(vals)) / med if med else math.nan,
+        all=vals,
+    )
+
+
+# ------------------------------------------------------------------------ output
+def table(columns: list[tuple[str, int]], rows: list[list[str]]) -> str:
+    """A plain fixed-width table: ``columns`` = [(header, width)], first column left-aligned."""
+    def line(cells):
+        return " ".join(f"{c:<{w}}" if i == 0 else f"{c:>{w}}" for i, (c, (_, w)) in enumerate(zip(cells, columns)))
+
+    head = line([h for h, _ in columns])
+    return "\n".join([head, "-" * len(head)] + [line(r) for r in rows])
+
+
+def fmt(x, spec: str = ".0f", missing: str = "-") -> str:
+    """Format a number, or ``missing`` for None / NaN."""
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return missing
+    return format(x, spec)
+
+
+def verdict(value, target: float, *, at_least: bool = True) -> str:
+    """``met`` / ``MISSED`` for a figure against its target (``-`` if there is no figure)."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    return "met" if (value >= target if at_least else value < target) else "MISSED"
+
+
+def _jsonable(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return None  # JSON has no NaN/inf; null reads back as "no figure"
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if hasattr(x, "item"):  # numpy scalars
+        return _jsonable(x.item())
+    return x
+
+
+def write_json(path: Path, meta: dict, payload: dict) -> None:
+    """Write ``{"meta": ..., **payload}``; NaN and inf become null."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(_jsonable(dict(meta=meta, **payload)), indent=2) + "\n")

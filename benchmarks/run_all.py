@@ -1,0 +1,187 @@
+"""Run every benchmark and write BENCHMARKS.md (machine, commands, every table, the targets).
+
+Run from the repository root::
+
+    python benchmarks/run_all.py            # full run (~6-10 min), writes BENCHMARKS.md and benchmarks/results/latest/
+    python benchmarks/run_all.py --quick    # every script in --quick mode (~30 s), writes into a temp dir
+
+Each benchmark runs in its own process (``python benchmarks/<name>.py --json FILE``), so
+each pins its thread pools before NumPy loads and none inherits another's warm caches or
+worker pools. Before each one, the driver waits (up to ``--wait-quiet`` seconds) for the
+machine to be quiet: other work using less than ``--quiet-cores`` CPUs. Whatever the load
+was, it is measured and written beside the figures.
+"""
+
+from __future__ import annotations
+
+import _common  # noqa: F401  (first: pins the thread pools of this process too)
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from _common import ROOT, background_load, fmt, provenance  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+#: (name, script, what it measures); run in this order.
+BENCHMARKS = (
+    ("steps", "bench_steps.py", "Steps per second at 20-160 elements, against the naive reference"),
+    ("workers", "bench_workers.py", "Sweep throughput on 1 and 2 workers, per-case overhead"),
+    ("dt", "bench_dt.py", "The step size a user needs"),
+)
+
+
+def wait_quiet(max_wait_s: float, quiet_cores: float) -> dict:
+    """Sample the machine's load (2 s windows) until other work uses < ``quiet_cores``
+    CPUs or ``max_wait_s`` has passed; return the last sample and the time waited."""
+    t0 = time.perf_counter()
+    while True:
+        load = background_load(2.0)
+        waited = time.perf_counter() - t0
+        if load["other_cores"] < quiet_cores or waited >= max_wait_s:
+            return dict(load, waited_s=waited, quiet=load["other_cores"] < quiet_cores)
+
+
+def run_benchmark(script: str, json_path: Path, quick: bool) -> tuple[list[str], str, float]:
+    cmd = [sys.executable, str(HERE / script), "--json", str(json_path)] + (["--quick"] if quick else [])
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    elapsed = time.perf_counter() - t0
+    sys.stderr.write(proc.stderr)
+    print(proc.stdout, flush=True)
+    if proc.returncode != 0:
+        raise SystemExit(f"{script} failed (exit {proc.returncode}); see its output above")
+    return cmd, proc.stdout, elapsed
+
+
+def _display_cmd(cmd: list[str]) -> str:
+    """The command as a user types it from the repository root."""
+    parts = ["python"] + [str(Path(c).relative_to(ROOT)) if c.startswith(str(ROOT)) else c for c in cmd[1:]]
+    return " ".join(parts)
+
+
+def _target_rows(data: dict) -> list[str]:
+    rows = []
+    for name, _, _ in BENCHMARKS:
+        for t in data[name].get("targets", []):
+            target = fmt(t["target"], ",.0f") if t["target"] >= 100 else fmt(t["target"], "g")
+            spec = ">= " + target if "overhead" not in t["name"] else "< " + target
+            digits = ",.0f" if (t.get("median") or 0) >= 100 else ".2f"
+            rows.append(f"| {t['name']} | {spec} | {fmt(t['median'], digits)} | {fmt(t['best'], digits)} | "
+                        f"**{t['verdict']}** | {name} |")
+    return rows
+
+
+def _noise_lines(data: dict, waits: dict) -> list[str]:
+    lines = []
+    for name, _, _ in BENCHMARKS:
+        d, w = data[name], waits[name]
+        bg = d["meta"].get("background_load", {})
+        quiet = ("no wait asked" if w.get("quiet") is None else "quiet" if w["quiet"]
+                 else f"not quiet after waiting {w['waited_s']:.0f} s")
+        lines.append(f"- `{name}`: before it, other work kept {w['other_cores']:.2f} of {d['meta']['cores']} CPUs "
+                     f"busy ({quiet}); at its start {fmt(bg.get('other_cores'), '.2f')}.")
+    s = data["steps"]
+    spreads = [r["loop_steps_per_s"]["spread_rel"] for r in s["results"] if r.get("status") == "ok"]
+    if spreads:
+        lines.append(f"- steps/s: (max - min) / median over the repeats of one case ranged "
+                     f"{100 * min(spreads):.0f} % to {100 * max(spreads):.0f} %; other work used "
+                     f"{s['load']['timed_runs']['other_cores']:.2f} CPUs on average during the timed runs.")
+    w = data["workers"]
+    for j, v in w["per_jobs"].items():
+        lines.append(f"- sweeps, jobs={j}: other work used {v['other_cores']['median']:.2f} CPUs (median over "
+                     f"rounds, {fmt(v['other_cores']['best'], '.2f')} to {fmt(v['other_cores']['worst'], '.2f')}).")
+    for model, m in data["dt"]["models"].items():
+        lines.append(f"- step size, {model}: other work used {m['load']['other_cores']:.2f} CPUs.")
+    return lines
+
+
+def write_markdown(path: Path, meta: dict, data: dict, texts: dict, cmds: dict, times: dict, waits: dict,
+                   command: str, total_s: float, quick: bool) -> None:
+    out = [
+        "# Benchmarks",
+        "",
+        f"Written by `{command}` on {meta['date']} (UTC) in {total_s / 60:.1f} min"
+        + (" (**quick mode**: short runs, smoke figures only)" if quick else "")
+        + ". Do not edit by hand: rerun the command. What each figure means: `benchmarks/README.md`.",
+        "",
+        "## Machine",
+        "",
+        "| | |",
+        "| --- | --- |",
+        f"| CPU | {meta['cpu']} |",
+        f"| cores | {meta['cores']} ({meta['usable_cores']} usable by this process), shared with other work |",
+        f"| Python / NumPy / Numba | {meta['python']} / {meta['numpy']} / {meta['numba']} |",
+        f"| platform | {meta['platform']} |",
+        f"| git revision | {meta['git_revision']} |",
+        f"| eelsweep imported from | `{meta['eelsweep_path']}` |",
+        f"| threads | {', '.join(f'{k}={v}' for k, v in meta['threads'].items())} (one core per process) |",
+        f"| load average at start | {', '.join(f'{x:.2f}' for x in meta['load_average'])} |",
+        "",
+        "## Targets (issue 6)",
+        "",
+        "| figure | target | median | best | verdict | section |",
+        "| --- | --- | --- | --- | --- | --- |",
+        *_target_rows(data),
+        "",
+        "Verdicts are on the median of the repeats; the best is the figure least disturbed by other work.",
+        "",
+        "## Noise",
+        "",
+        "This machine has two cores shared with other engineers' tests and sweeps, so every "
+        "figure here was measured beside a varying amount of foreign work. Each benchmark "
+        "repeats its timings, interleaves the configurations it compares (round-robin cases, "
+        "alternating pure / 1-worker / 2-worker rounds) and takes ratios within one run; the "
+        "CPU time used by other processes was measured during each timed part "
+        "(machine-wide busy time from /proc/stat minus this benchmark's own processes):",
+        "",
+        *_noise_lines(data, waits),
+        "",
+        "Read a figure taken while other work used a whole CPU as a lower bound: single-core "
+        "rates lose up to about half, and two workers cannot show a 2x gain when only one "
+        "core is free.",
+        "",
+    ]
+    for i, (name, _, title) in enumerate(BENCHMARKS, 1):
+        out += [f"## {i}. {title}", "", f"`{_display_cmd(cmds[name])}` ({times[name]:.0f} s)", "", "```text",
+                texts[name].rstrip().removesuffix(f"wrote {cmds[name][3]}").rstrip(), "```", ""]
+    path.write_text("\n".join(out) + "\n")
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="every benchmark in --quick mode (~30 s); output to a temp dir")
+    p.add_argument("--out", type=Path, help="the Markdown file (default: BENCHMARKS.md; --quick: in the results dir)")
+    p.add_argument("--results-dir", type=Path,
+                   help="where the JSON files go (default: benchmarks/results/latest; --quick: a temp dir)")
+    p.add_argument("--wait-quiet", type=float, default=None,
+                   help="seconds to wait at most for a quiet machine before each benchmark (default 60; --quick 0)")
+    p.add_argument("--quiet-cores", type=float, default=0.3, help="quiet = other work uses fewer CPUs than this")
+    args = p.parse_args(argv)
+    wait = args.wait_quiet if args.wait_quiet is not None else (0.0 if args.quick else 60.0)
+    if args.results_dir is None:
+        args.results_dir = Path(tempfile.mkdtemp(prefix="eelsweep-bench-")) if args.quick else HERE / "results" / "latest"
+    args.results_dir.mkdir(parents=True, exist_ok=True)
+    out_md = args.out or (args.results_dir / "BENCHMARKS.md" if args.quick else ROOT / "BENCHMARKS.md")
+    command = "python benchmarks/run_all.py" + (" " + " ".join(argv if argv is not None else sys.argv[1:])).rstrip()
+    meta = provenance(command.split())
+    t_start = time.perf_counter()
+    data, texts, cmds, times, waits = {}, {}, {}, {}, {}
+    for name, script, _ in BENCHMARKS:
+        waits[name] = wait_quiet(wait, args.quiet_cores) if wait > 0 else dict(background_load(1.0), waited_s=0.0, quiet=None)
+        print(f"== {script} (other work: {waits[name]['other_cores']:.2f} CPUs)", file=sys.stderr, flush=True)
+        json_path = args.results_dir / f"{name}.json"
+        cmds[name], texts[name], times[name] = run_benchmark(script, json_path, args.quick)
+        data[name] = json.loads(json_path.read_text())
+    total = time.perf_counter() - t_start
+    write_markdown(out_md, meta, data, texts, cmds, times, waits, command, total, args.quick)
+    print(f"wrote {out_md} ({total:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,203 @@
+"""The benchmark scripts run, write the JSON and Markdown they promise, and compute right.
+
+One quick run of ``benchmarks/run_all.py --quick`` (every script in ``--quick`` mode, in
+its own process, ~20 s on a busy 2-core machine) feeds the smoke checks; the
+extrapolation and fitting helpers are checked against closed forms. No timing is
+asserted here beyond "positive and finite": the one timed floor is test_speed_floor.py.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+BENCH = ROOT / "benchmarks"
+
+
+@pytest.fixture(scope="module")
+def bench_modules():
+    """bench_dt and bench_steps imported as modules. Their ``_common`` pins thread-pool
+    variables in os.environ on import; they are restored so later tests see the
+    environment they had."""
+    saved = dict(os.environ)
+    sys.path.insert(0, str(BENCH))
+    try:
+        mods = {name: importlib.import_module(name) for name in ("_common", "bench_dt", "bench_steps")}
+    finally:
+        sys.path.remove(str(BENCH))
+        os.environ.clear()
+        os.environ.update(saved)
+    return mods
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    """``run_all.py --quick`` once: its results directory and Markdown."""
+    out = tmp_path_factory.mktemp("bench")
+    proc = subprocess.run([sys.executable, str(BENCH / "run_all.py"), "--quick", "--results-dir", str(out)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
+    data = {name: json.loads((out / f"{name}.json").read_text()) for name in ("steps", "workers", "dt")}
+    return out, data, (out / "BENCHMARKS.md").read_text()
+
+
+def _rows(u, dts, **extra):
+    return [dict(dt=h, status="ok", steady=True, speed_m_s=u(h), **extra) for h in dts]
+
+
+DTS = [0.25e-3, 0.5e-3, 1e-3, 2e-3]
+
+
+# --------------------------------------------------------------- closed forms
+def test_richardson_is_exact_for_a_second_order_error(bench_modules):
+    bd = bench_modules["bench_dt"]
+    lim = bd.richardson(_rows(lambda h: 0.8 + 3e3 * h**2, DTS), "speed_m_s")
+    assert lim["limit"] == pytest.approx(0.8, abs=1e-13)
+    assert lim["observed_order"] == pytest.approx(2.0, abs=1e-6)
+    assert lim["order_used"] == 2.0
+
+
+def test_richardson_detects_and_uses_a_first_order_error(bench_modules):
+    # The linear model's floating-frame re-zeroing makes its error first order in dt:
+    # extrapolating it as second order would land a third of the gap short.
+    bd = bench_modules["bench_dt"]
+    lim = bd.richardson(_rows(lambda h: 0.8 - 40.0 * h, DTS), "speed_m_s")
+    assert lim["observed_order"] == pytest.approx(1.0, abs=1e-6)
+    assert lim["order_used"] == 1.0
+    assert lim["limit"] == pytest.approx(0.8, abs=1e-13)
+
+
+def test_richardson_skips_failed_runs_and_needs_two(bench_modules):
+    bd = bench_modules["bench_dt"]
+    rows = [dict(dt=1e-4, status="newton_failed")] + _rows(lambda h: 1.0 + h**2, DTS[:2])
+    lim = bd.richardson(rows, "speed_m_s")
+    assert lim["from_dt"] == DTS[:2]
+    assert math.isnan(lim["observed_order"]) and lim["order_used"] == 2.0  # only two points: assume Newmark's
+    assert math.isnan(bd.richardson(rows[:2], "speed_m_s")["limit"])
+
+
+def test_largest_good_dt_stops_at_the_first_miss(bench_modules):
+    bd = bench_modules["bench_dt"]
+    rows = _rows(lambda h: 1.0 + 5.0 * h, DTS)  # errors 0.125, 0.25, 0.5, 1 %
+    assert bd.largest_good(rows, "speed_m_s", 1.0, 0.006) == 1e-3
+    assert bd.largest_good(rows, "speed_m_s", 1.0, 0.02) == 2e-3
+    rows[1]["steady"] = False  # an unsettled run ends the good range, unless allowed
+    assert bd.largest_good(rows, "speed_m_s", 1.0, 0.02) == 0.25e-3
+    assert bd.largest_good(rows, "speed_m_s", 1.0, 0.02, require_steady=False) == 2e-3
+    rows[0]["status"] = "diverged"
+    assert bd.largest_good(rows, "speed_m_s", 1.0, 0.02) is None
+
+
+def test_cost_exponent_of_a_power_law(bench_modules):
+    bs = bench_modules["bench_steps"]
+    n = [20, 40, 80, 160]
+    assert bs.cost_exponent(n, [3e-6 * (k / 20) ** 1.5 for k in n]) == pytest.approx(1.5, abs=1e-12)
+    assert math.isnan(bs.cost_exponent([20], [1e-6]))
+
+
+def test_summary_and_verdict(bench_modules):
+    c = bench_modules["_common"]
+    s = c.summary([3.0, 1.0, 2.0])
+    assert (s["median"], s["best"], s["worst"], s["spread_rel"]) == (2.0, 3.0, 1.0, 1.0)
+    assert c.summary([3.0, 1.0, 2.0], higher_is_better=False)["best"] == 1.0
+    assert c.verdict(2.0, 1.8) == "met" and c.verdict(1.7, 1.8) == "MISSED"
+    assert c.verdict(4.9, 5.0, at_least=False) == "met" and c.verdict(None, 5.0) == "-"
+
+
+# ------------------------------------------------------------------- smoke
+def _positive(x) -> bool:
+    return isinstance(x, (int, float)) and math.isfinite(x) and x > 0
+
+
+def test_every_json_carries_provenance(quick_run):
+    _, data, _ = quick_run
+    for name, d in data.items():
+        meta = d["meta"]
+        for key in ("date", "git_revision", "python", "numpy", "numba", "cpu", "cores", "threads", "command"):
+            assert meta.get(key) not in (None, ""), f"{name}: meta.{key} missing"
+        assert set(meta["threads"].values()) == {"1"}, f"{name}: thread pools not pinned: {meta['threads']}"
+        assert meta["quick"] is True
+        assert d["table"].strip()
+
+
+def test_steps_json(quick_run):
+    _, data, _ = quick_run
+    d = data["steps"]
+    got = {(r["variant"], r["n_elements"]) for r in d["results"]}
+    assert got == {(v, n) for v in ("corotational", "linear", "linear-kv") for n in (20, 40)}
+    for r in d["results"]:
+        assert r["status"] == "ok", r
+        loop = r["loop_steps_per_s"]
+        assert _positive(loop["median"]) and loop["best"] >= loop["median"] >= loop["worst"] > 0
+        assert len(loop["all"]) == 3 and r["n_steps"] == 500
+        assert _positive(r["call_steps_per_s"]["median"]) and r["setup_ms"]["median"] >= 0
+        assert r["ns_per_element_step"] == pytest.approx(1e9 / (loop["median"] * r["n_elements"]))
+        assert 1.0 <= r["newton_iterations_per_step"] < 10
+        assert _positive(r["naive"]["steps_per_s"]) and r["naive"]["n_steps"] == 50
+        assert r["speedup"] > 1, f"{r['variant']} n_e={r['n_elements']} slower than the naive reference"
+    assert set(d["scaling"]) == {"corotational", "linear", "linear-kv"}
+    assert all(math.isfinite(s["exponent"]) for s in d["scaling"].values())
+    assert [t["target"] for t in d["targets"]] == [200_000, 500_000]
+
+
+def test_workers_json(quick_run):
+    _, data, _ = quick_run
+    d = data["workers"]
+    assert d["grid"]["n_cases"] == 4 and d["grid"]["rounds"] == 1
+    assert set(d["per_jobs"]) == {"1", "2"}
+    for v in d["per_jobs"].values():
+        assert _positive(v["throughput_cases_per_s"]["median"])
+        for key in ("overhead_pct", "marginal_overhead_pct", "cpu_overhead_pct", "in_worker_overhead_pct",
+                    "machinery_overhead_pct"):
+            assert math.isfinite(v[key]["median"]), key
+        assert _positive(v["pool_start_s"]) and _positive(v["fixed_sweep_s"]["median"])
+    rnd = d["rounds"][0]
+    ratio = d["ratio_2_over_1"]["median"]
+    assert ratio == pytest.approx(rnd["jobs1"]["wall_s"] / rnd["jobs2"]["wall_s"])
+    # overhead % is defined from the same round's figures
+    pure = rnd["pure"]["simulate_s"]
+    expect = 100 * (rnd["jobs2"]["wall_s"] * 2 - pure) / pure
+    assert d["per_jobs"]["2"]["overhead_pct"]["median"] == pytest.approx(expect)
+    assert [t["name"] for t in d["targets"]][0] == "throughput jobs=2 / jobs=1"
+
+
+def test_dt_json(quick_run):
+    _, data, _ = quick_run
+    d = data["dt"]
+    assert set(d["models"]) == {"corotational", "linear"}
+    for model, m in d["models"].items():
+        rows = m["straight"]
+        assert [r["dt"] for r in rows] == pytest.approx([0.5e-3, 1e-3, 2e-3, 5e-3])
+        assert all(r["status"] == "ok" for r in rows), model
+        speeds = [r["speed_m_s"] for r in rows]
+        assert min(speeds) > 0.3 and max(speeds) / min(speeds) < 1.05, (model, speeds)
+        lim = m["speed_limit"]
+        assert lim["order_used"] in (1.0, 2.0) and abs(lim["limit"] / speeds[0] - 1) < 0.01
+        assert m["largest_good_dt"] is not None
+        assert _positive(m["at_largest_good_dt"]["sim_s_per_wall_s"]["median"])
+        omegas = [r["angular_velocity_rad_s"] for r in m["turning"]]
+        assert all(abs(w) > 0.1 for w in omegas), (model, omegas)  # c_o = 1 turns
+    assert d["targets"][0]["target"] == 2000
+
+
+def test_markdown_has_machine_commands_and_every_table(quick_run):
+    out, data, md = quick_run
+    for heading in ("# Benchmarks", "## Machine", "## Targets (issue 6)", "## Noise", "## 1. Steps per second",
+                    "## 2. Sweep throughput", "## 3. The step size"):
+        assert heading in md, heading
+    meta = data["steps"]["meta"]
+    assert meta["cpu"] in md and meta["numba"] in md and data["steps"]["meta"]["git_revision"].split("+")[0] in md
+    assert "python benchmarks/run_all.py --quick" in md
+    for name in ("steps", "workers", "dt"):
+        first_line = data[name]["table"].splitlines()[0]
+        assert first_line in md, name
+    assert md.count("```text") == 3
+    assert "quick mode" in md
