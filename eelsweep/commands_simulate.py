@@ -3,13 +3,10 @@
 Exit codes: 0 the run finished ok, 1 it did not (diverged, Newton failed; the metrics
 are still printed, with the status), 2 bad options (one line on stderr, no traceback).
 
-Progress: the simulation is one kernel call with no progress callback, and running it in
-chunks of simulated time would restart the gait phase (``simulate`` takes ``q0``/``v0``
-but no start time), so the progress line is a tqdm line naming the run and its elapsed
-wall time, on stderr, on a terminal only unless ``--progress`` is given. A thread
-refreshes it four times a second, which shows while the kernel runs only if the kernel
-releases the GIL (``nogil=True``); otherwise it stands still until the run ends. The
-summary line then gives the wall time and steps per second.
+Progress: the kernel writes the number of steps done into a small array after every
+step and releases the GIL, so the simulation runs in a worker thread while a tqdm bar
+(on stderr; on a terminal only unless ``--progress`` is given) follows that count with
+rate and ETA. The summary line then gives the wall time and steps per second.
 """
 
 from __future__ import annotations
@@ -204,26 +201,35 @@ def build_run(args: argparse.Namespace) -> dict:
 
 
 # ---------------------------------------------------------------------------- running
-def _with_progress(enabled, label: str, func):
-    """Call ``func()`` while a tqdm spinner shows the elapsed wall time."""
+def _with_progress(enabled, label: str, n_steps: int, run):
+    """Call ``run(progress)`` in a worker thread while a tqdm bar follows ``progress[0]``.
+
+    The kernel writes the number of steps done into ``progress`` and releases the GIL,
+    so the bar moves while it runs.
+    """
     from tqdm import tqdm
 
     disable = None if enabled is None else not enabled  # None: only on a terminal
-    bar = tqdm(total=None, desc=label, bar_format="{desc}: {elapsed} elapsed", file=sys.stderr, disable=disable, leave=False)
-    done = threading.Event()
+    progress = np.zeros(1, dtype=np.int64)
+    outcome = {}
 
-    def tick():
-        while not done.wait(0.25):
+    def work():
+        try:
+            outcome["result"] = run(progress)
+        except BaseException as exc:  # re-raised in the calling thread
+            outcome["error"] = exc
+
+    thread = threading.Thread(target=work, daemon=True)
+    with tqdm(total=n_steps, desc=label, unit="step", unit_scale=True, file=sys.stderr, disable=disable,
+              leave=False) as bar:
+        thread.start()
+        while thread.is_alive():
+            thread.join(0.25)
+            bar.n = int(progress[0])
             bar.refresh()
-
-    thread = threading.Thread(target=tick, daemon=True)
-    thread.start()
-    try:
-        return func()
-    finally:
-        done.set()
-        thread.join()
-        bar.close()
+    if "error" in outcome:
+        raise outcome["error"]
+    return outcome["result"]
 
 
 def _format(value) -> str:
@@ -268,7 +274,8 @@ def run(args: argparse.Namespace) -> int:
         return 2
     label = f"simulating {kwargs['duration']:g} s ({math.ceil(kwargs['duration'] / kwargs['dt'])} steps)"
     try:
-        result = _with_progress(args.progress, label, lambda: simulate(**kwargs))
+        n_steps = int(round(kwargs["duration"] / kwargs["dt"]))
+        result = _with_progress(args.progress, label, n_steps, lambda progress: simulate(**kwargs, progress=progress))
         metrics = steady_metrics(result, segment=args.segment, min_time_s=args.min_time,
                                  settle_tol=args.settle_tol, straight_angle_deg=args.straight_angle)
     except (SimulationError, MetricsError, DesignError, GaitError) as exc:

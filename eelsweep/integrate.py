@@ -331,8 +331,11 @@ def _record(st, rec, r, t, q, v, pose, gait, tau, works, mv, scratch, geometry):
 
 
 @njit(cache=True, nogil=True)
-def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
+def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     """Advance ``n_steps`` from state ``(q, v)`` (model coordinates; ``pose`` for linear).
+
+    ``progress[0]`` is set to the number of steps done after every step: the kernel
+    releases the GIL, so another thread can read it to show progress while it runs.
 
     Newton is *modified*: the corotational tangent is assembled and factored once per
     step, at the predictor, and reused by the step's later iterations (the state moves
@@ -489,6 +492,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec):
         p_fluid = p_fluid_new
         if linear:
             _rezero_frame(st, q, v, a, pose)
+        progress[0] = step + 1
         if (step + 1) % record_every == 0:
             _record(st, rec, n_rec, (step + 1) * dt, q, v, pose, gait, tau, works, mv, f_int, geometry)
             n_rec += 1

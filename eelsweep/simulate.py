@@ -262,6 +262,7 @@ def simulate(
     v0=None,
     record_every: int = 10,
     max_newton_iterations: int = tolerances.MAX_NEWTON_ITERATIONS,
+    progress: np.ndarray | None = None,
 ) -> Result:
     """Simulate the robot swimming from ``q0`` (default: straight, at rest, on the x axis).
 
@@ -290,6 +291,10 @@ def simulate(
         Record one sample every this many steps (t = 0 is always recorded).
     max_newton_iterations : int
         A step that has not converged after this many iterations ends the run.
+    progress : numpy.ndarray, optional
+        An int64 array of length >= 1 whose first entry the kernel sets to the number
+        of steps done, after every step; read it from another thread (the kernel
+        releases the GIL) to show progress. ``round(duration / dt)`` steps in all.
 
     Returns
     -------
@@ -348,10 +353,14 @@ def simulate(
     if model == "linear":  # displacements from the reference, in a frame at the origin
         q_state[0::3] -= design.reference_positions
     pose = np.zeros(3)
+    if progress is None:
+        progress = np.zeros(1, dtype=np.int64)
+    elif not (isinstance(progress, np.ndarray) and progress.dtype == np.int64 and progress.size >= 1):
+        raise SimulationError("progress must be an int64 numpy array of length >= 1")
 
     start = time.perf_counter()
     code, steps_done, n_written, iterations = _run(
-        structure, stepper, table, q_state, v_state, pose, n_steps, int(record_every), records
+        structure, stepper, table, q_state, v_state, pose, n_steps, int(record_every), records, progress
     )
     wall = time.perf_counter() - start
     status = STATUSES[int(code)]

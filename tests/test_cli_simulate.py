@@ -124,7 +124,9 @@ def test_a_failed_simulation_exits_1_and_reports_its_status(capsys):
 
 def test_progress_line_on_request(capsys):
     assert main(["simulate", "--duration", "1", "--dt", "2e-3", "--min-time", "0", "--progress"]) == 0
-    assert "simulating 1 s (500 steps)" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "simulating 1 s (500 steps)" in err
+    assert "500/500" in err  # the bar follows the kernel's step count to the end
 
 
 def test_plot_writes_the_paper_style_figure(tmp_path, capsys):
