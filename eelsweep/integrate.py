@@ -14,11 +14,13 @@ Newton iterates on the step increment ``d = q_{n+1} - q_n`` (not on ``q_{n+1}``,
 positions far from the origin lose no digits in ``a``) with the tangent
 ``S = (1 - alpha_m) M / (beta dt^2) + (1 - alpha_f) [gamma / (beta dt) (C + C_fluid) + K_t]``.
 
-* corotational model: ``q`` is absolute; ``S`` is assembled and factored every iteration.
+* corotational model: ``q`` is absolute; ``S`` is assembled and factored once per step,
+  at the predictor, and kept for the step's later iterations (modified Newton).
 * linear model: ``q`` holds displacements in a floating body frame with pose
   ``(X, Y, psi)``; ``M``, ``K`` and ``C`` are constant, so ``S`` without the fluid term is
-  factored once per run (modified Newton: the fluid Jacobian is ~1e-3 of ``S`` at
-  dt = 1e-3, so it converges in a few iterations). After every step the frame is
+  factored once per run (or, with dense modal damping, inverted once in
+  :func:`eelsweep.simulate.build_structure`); the fluid Jacobian is ~1e-3 of ``S`` at
+  dt = 1e-3, so Newton still converges in two iterations. After every step the frame is
   re-zeroed: the nodes' mean displacement and mean rotation move into the pose, and
   positions, velocities and accelerations are re-expressed in the new frame (the
   authors' code rotates the positions only; rotating the rates too is what keeps the
@@ -45,8 +47,6 @@ MODEL_LINEAR = 1
 CODE_OK = 0
 CODE_DIVERGED = 1
 CODE_NEWTON_FAILED = 2
-#: Slowest Newton contraction rate assumed by the stopping test (see _run).
-RATE_FLOOR = 1e-2
 
 
 class Structure(NamedTuple):
@@ -93,6 +93,7 @@ class Stepper(NamedTuple):
     residual_tol: float
     max_iterations: int
     divergence_limit: float
+    rate_floor: float
 
 
 class Records(NamedTuple):
@@ -453,7 +454,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
             # contraction rate r it is about r / (1 - r) |dq| (Hairer & Wanner's
             # stopping test), so a step needs no extra iteration just to see a tiny
             # correction. The rate is taken from the last two corrections but never
-            # below RATE_FLOOR, the contraction this modified Newton shows in practice
+            # below sp.rate_floor, the contraction this modified Newton shows in practice
             # (the tangent leaves out drag's angle dependence and Kelvin-Voigt's
             # geometric terms); a first correction that fixed a poor predictor would
             # otherwise look like faster convergence than there is.
@@ -461,7 +462,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
                 converged = True
                 break
             if it > 0:
-                rate = max(step_max / previous_step, RATE_FLOOR)
+                rate = max(step_max / previous_step, sp.rate_floor)
                 if rate < 1.0 and rate / (1.0 - rate) * step_max < sp.step_tol:
                     converged = True
                     break

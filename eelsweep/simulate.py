@@ -232,6 +232,7 @@ def build_stepper(dt: float, integrator: str, rho_inf: float, max_newton_iterati
         dt=float(dt), beta=beta, gamma=gamma, alpha_m=alpha_m, alpha_f=alpha_f,
         step_tol=tolerances.NEWTON_STEP_TOL, residual_tol=tolerances.NEWTON_RESIDUAL_TOL,
         max_iterations=int(max_newton_iterations), divergence_limit=tolerances.DIVERGENCE_LIMIT,
+        rate_floor=tolerances.NEWTON_RATE_FLOOR,
     )
 
 
