@@ -1,0 +1,60 @@
+"""The figure notebooks: plain jupytext "percent" scripts with no stored outputs, each run
+as a script (its own Python process) on the outputs of a reduced ``eelsweep reproduce``."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from eelsweep.reproduce import FIGURES, OUT_ENV, expected_figures
+
+NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from test_reproduce import shared_reduced_run  # noqa: E402  (the one reduced run of the session)
+
+
+def test_every_notebook_is_listed_and_every_listed_one_exists():
+    assert sorted(p.name for p in NOTEBOOKS.glob("*.py")) == sorted(FIGURES)
+
+
+@pytest.mark.parametrize("script", sorted(FIGURES))
+def test_notebook_is_a_percent_script_without_outputs(script):
+    text = (NOTEBOOKS / script).read_text()
+    assert text.startswith("# ---\n# jupyter:\n#   jupytext:")
+    assert "format_name: percent" in text
+    cells = text.count("\n# %%")
+    assert cells >= 3, "a notebook has markdown and code cells"
+    assert "# %% [markdown]" in text
+    assert "execution_count" not in text and "outputs" not in text  # nothing stored
+    assert f"os.environ.get(\"{OUT_ENV}\"" in text  # reads the documented switch
+    for name in FIGURES[script]:
+        assert name.split("{")[0] in text  # writes the figure the registry promises
+
+
+@pytest.fixture(scope="module")
+def reduced_out(tmp_path_factory):
+    return shared_reduced_run(tmp_path_factory)
+
+
+@pytest.mark.parametrize("script", sorted(FIGURES))
+def test_notebook_runs_as_a_script(script, reduced_out, tmp_path):
+    # A copy of the reduced outputs without figures, so each PNG found was drawn here.
+    out = tmp_path / "out"
+    shutil.copytree(reduced_out, out, ignore=shutil.ignore_patterns("figures"))
+    env = {**os.environ, OUT_ENV: str(out), "MPLBACKEND": "Agg"}
+    proc = subprocess.run([sys.executable, str(NOTEBOOKS / script)], env=env, cwd=tmp_path, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    written = sorted(p.name for p in (out / "figures").glob("*.png"))
+    assert written == sorted(expected_figures(script))
+    for name in written:
+        data = (out / "figures" / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n"
+        width, height = struct.unpack(">II", data[16:24])
+        assert width > 600 and height > 300 and len(data) > 20_000, (name, width, height, len(data))

@@ -1,0 +1,293 @@
+"""The paper reproduction: study specs, spec rewriting, search refinement, and one reduced
+end-to-end run of ``eelsweep reproduce`` whose tables and figures are checked for content."""
+
+from __future__ import annotations
+
+import math
+import struct
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from eelsweep.reproduce import (
+    FIGURES,
+    REDUCED_ENV,
+    STUDIES,
+    ReproduceError,
+    _neighbourhood,
+    dump_spec,
+    expected_figures,
+    reduced_from_env,
+    reproduce,
+    study_spec,
+)
+from eelsweep.sweep import load_spec, parse_spec
+
+REPO = Path(__file__).resolve().parents[1]
+SPECS = REPO / "sweeps" / "paper"
+
+#: Cases of every study: full size, reduced. The counts follow from the specs' comments
+#: (e.g. degradation: models x settings x (5 actuators x levels + healthy)).
+CASES = {
+    "demo1": (2 * 3, 2 * 3),
+    "demo2": (2 * 4, 2 * 4),
+    "amplitude_search": (2 * 3**5, 2 * 2**5),
+    "offset_search": (2 * 3**5, 2 * 2**5),
+    "degradation_symmetric": (2 * 4 * (5 * 10 + 1), 2 * 4 * (5 * 2 + 1)),
+    "designs": (2 * 11 * 12, 2 * 3 * 12),
+    "degradation_designs": (2 * 3 * 4 * (5 * 10 + 1), 2 * 3 * 4 * (5 * 1 + 1)),
+}
+SETTINGS = {"forward straight", "reverse straight", "forward turning", "reverse turning"}
+
+
+# --------------------------------------------------------------------------- specs
+def test_every_study_has_a_full_and_a_reduced_spec():
+    assert sorted(p.stem for p in SPECS.glob("*.toml")) == sorted(STUDIES)
+    assert sorted(p.stem for p in (SPECS / "reduced").glob("*.toml")) == sorted(STUDIES)
+    assert set(CASES) == set(STUDIES)
+
+
+@pytest.mark.parametrize("name", sorted(STUDIES))
+def test_spec_validates_with_expected_case_count(name):
+    full, reduced = load_spec(SPECS / f"{name}.toml"), load_spec(SPECS / "reduced" / f"{name}.toml")
+    assert (full.n_cases, reduced.n_cases) == CASES[name]
+    # Both structural models, as an axis, in every study.
+    for spec in (full, reduced):
+        assert {c.inputs["model"] for c in spec.cases()} == {"corotational", "linear"}
+
+
+@pytest.mark.parametrize("name", sorted(STUDIES))
+def test_reduced_spec_varies_what_the_full_one_varies(name):
+    full = tomllib.loads((SPECS / f"{name}.toml").read_text())
+    red = tomllib.loads((SPECS / "reduced" / f"{name}.toml").read_text())
+    params = lambda doc: [sorted(load_spec_axis_params(a)) for a in doc["axes"]]  # noqa: E731
+    assert params(red) == params(full)
+    run_length = {"duration", "dt", "metrics"}
+    assert {k: v for k, v in red["base"].items() if k not in run_length} == \
+        {k: v for k, v in full["base"].items() if k not in run_length}
+
+
+def load_spec_axis_params(axis: dict) -> set[str]:
+    if "param" in axis:
+        return {axis["param"]}
+    if "zip" in axis:
+        return set(axis["zip"])
+    if "union" in axis:
+        return set().union(*(load_spec_axis_params(a) for a in axis["union"]))
+    return set().union(*(set(c) for c in axis["cases"]))
+
+
+def test_full_size_runs_are_long_enough_to_settle():
+    # The C_A = 0.5 runs of the designs study settle only after 30-45 s (see the spec).
+    for name in ("designs", "degradation_symmetric", "degradation_designs"):
+        assert load_spec(SPECS / f"{name}.toml").case(0).inputs["duration"] >= 60.0
+    for name in ("amplitude_search", "offset_search"):
+        assert load_spec(SPECS / f"{name}.toml").case(0).inputs["duration"] >= 30.0
+
+
+@pytest.mark.parametrize("name", sorted(STUDIES))
+def test_dump_spec_round_trips_every_spec(name):
+    text = (SPECS / f"{name}.toml").read_text()
+    again = parse_spec(dump_spec(tomllib.loads(text)), name)
+    original = parse_spec(text, name)
+    assert (again.n_cases, again.hash) == (original.n_cases, original.hash)
+
+
+def test_dump_spec_quotes_dotted_keys_and_refuses_non_finite_numbers():
+    doc = {"base": {"duration": 2.0}, "axes": [{"cases": [{"metrics.segment": 0}, {"metrics.segment": 1}]}]}
+    assert '"metrics.segment" = 0' in dump_spec(doc)
+    with pytest.raises(ReproduceError, match="non-finite number nan"):
+        dump_spec({"base": {"duration": math.nan}})
+
+
+def test_study_spec_limits_the_model_axis():
+    spec = study_spec("designs", models=("linear",))
+    assert spec.n_cases == CASES["designs"][0] // 2
+    assert {c.inputs["model"] for c in spec.cases()} == {"linear"}
+    # The same cases as the full spec's linear half: the ids do not depend on the text.
+    both = {c.case_id for c in load_spec(SPECS / "designs.toml").cases() if c.inputs["model"] == "linear"}
+    assert {c.case_id for c in spec.cases()} == both
+
+
+def test_study_spec_errors_name_the_fix(tmp_path):
+    with pytest.raises(ReproduceError, match="unknown study 'demo3'; choose from demo1, demo2"):
+        study_spec("demo3")
+    with pytest.raises(ReproduceError, match=r"no such spec; .*pass --specs DIR"):
+        study_spec("demo1", spec_dir=tmp_path)
+    with pytest.raises(ReproduceError, match="models must be a comma-separated subset of corotational, linear"):
+        reproduce(tmp_path / "out", models="corotational,beam")
+    with pytest.raises(ReproduceError, match="jobs must be a positive integer"):
+        reproduce(tmp_path / "out", jobs=0)
+
+
+def test_reduced_switch_reads_the_environment(monkeypatch):
+    for value, expected in (("1", True), ("yes", True), ("TRUE", True), ("0", False), ("", False)):
+        monkeypatch.setenv(REDUCED_ENV, value)
+        assert reduced_from_env() is expected
+    monkeypatch.delenv(REDUCED_ENV)
+    assert reduced_from_env() is False
+
+
+# ---------------------------------------------------------------- search refinement
+def test_product_neighbourhood_is_the_clipped_cube():
+    interior = _neighbourhood((2.0, 2.0, 2.0, 2.0, 2.0), 1.0, (0.0, 5.0), "product")
+    assert len(interior) == 3**5 and (1.0, 3.0, 2.0, 1.0, 3.0) in interior
+    # At the bound the values clip (and collapse): {4, 5} twice, {0, 1} once, {2, 3, 4} twice.
+    edge = _neighbourhood((5.0, 5.0, 0.0, 3.0, 3.0), 1.0, (0.0, 5.0), "product")
+    assert len(edge) == 2 * 2 * 2 * 3 * 3
+    assert all(0.0 <= x <= 5.0 for p in edge for x in p)
+
+
+def test_axes_neighbourhood_moves_one_coordinate_at_a_time():
+    pts = _neighbourhood((5.0, 2.5, 0.0), 0.5, (0.0, 5.0), "axes")
+    assert pts[0] == (5.0, 2.5, 0.0)
+    assert set(pts) == {(5.0, 2.5, 0.0), (4.5, 2.5, 0.0), (5.0, 2.0, 0.0), (5.0, 3.0, 0.0), (5.0, 2.5, 0.5)}
+    with pytest.raises(ReproduceError, match="unknown refine neighbourhood 'cube'"):
+        _neighbourhood((1.0,), 1.0, (0.0, 5.0), "cube")
+
+
+# ------------------------------------------------------------- reduced end to end
+def _png_size(path: Path) -> tuple[int, int]:
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n", f"{path.name} is not a PNG"
+    assert data[12:16] == b"IHDR"
+    return struct.unpack(">II", data[16:24])
+
+
+def shared_reduced_run(tmp_path_factory) -> Path:
+    """One reduced ``eelsweep reproduce`` through the real command line (about 30 s),
+    shared with tests/test_notebooks.py: it lives in the session's base temp directory
+    and is reused once its run record says it finished."""
+    import json
+    import shutil
+
+    from eelsweep.cli import main
+
+    out = tmp_path_factory.getbasetemp() / "paper-reduced"
+    record = out / "reproduce.json"
+    if not (record.is_file() and "total_s" in json.loads(record.read_text())):
+        shutil.rmtree(out, ignore_errors=True)
+        assert main(["reproduce", "--out", str(out), "--reduced", "--no-progress"]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def reduced_run(tmp_path_factory):
+    return shared_reduced_run(tmp_path_factory)
+
+
+def test_reduced_run_record(reduced_run):
+    import json
+
+    record = json.loads((reduced_run / "reproduce.json").read_text())
+    assert record["reduced"] is True and record["models"] == ["corotational", "linear"]
+    assert record["studies"] == list(STUDIES)
+    assert record["notebook_failures"] == {}
+    assert 0 < record["total_s"] < 600
+    assert set(record["timings_s"]) >= {f"sweep {s}" for s in STUDIES} | {"notebooks"}
+
+
+def test_reduced_run_writes_every_figure(reduced_run):
+    wanted = [f for script in FIGURES for f in expected_figures(script)]
+    assert "nonsym_linear.png" in wanted and len(wanted) == 8
+    for name in wanted:
+        path = reduced_run / "figures" / name
+        assert path.is_file(), name
+        assert path.stat().st_size > 20_000, f"{name} is suspiciously small"
+        width, height = _png_size(path)
+        assert width > 600 and height > 300, (name, width, height)
+
+
+def test_demo_tables_have_one_row_per_segment(reduced_run):
+    d1 = pd.read_csv(reduced_run / "tables" / "demo1.csv")
+    assert len(d1) == 2 * 3
+    for model, g in d1.groupby("model"):
+        assert g["label"].tolist() == ["straight", "slight left turn", "hard right turn"]
+        assert g["c_o"].tolist() == [0.0, -0.2, 1.0]
+        # C_O = -0.2 turns left (counter-clockwise), C_O = +1 right, and tighter.
+        seg = g.set_index("segment")
+        assert seg.loc[1, "angular_velocity_rad_s"] > 0 > seg.loc[2, "angular_velocity_rad_s"]
+        assert seg.loc[2, "turning_radius_m"] < seg.loc[1, "turning_radius_m"]
+        # Segments abut: the velocity at the end of one is the velocity at the start of the next.
+        assert np.allclose(g["u_end_m_s"].to_numpy()[:-1], g["u_start_m_s"].to_numpy()[1:])
+    d2 = pd.read_csv(reduced_run / "tables" / "demo2.csv")
+    assert len(d2) == 2 * 4
+    assert d2.groupby("model")["label"].apply(list).tolist() == [["accelerate", "cruise", "brake", "stopped"]] * 2
+    assert (d2[d2["label"] == "cruise"]["mean_power_w"] == 0.0).all()  # actuators off
+
+
+def test_brake_table_longer_brake_reverses_further(reduced_run):
+    b = pd.read_csv(reduced_run / "tables" / "demo2_brake.csv")
+    assert set(b["brake_s"]) == {2.0, 3.55}
+    for model, g in b.groupby("model"):
+        g = g.set_index("brake_s")
+        assert g.loc[2.0, "u_before_m_s"] == pytest.approx(g.loc[3.55, "u_before_m_s"])  # same run until the brake
+        assert g.loc[3.55, "u_after_brake_m_s"] < g.loc[2.0, "u_after_brake_m_s"]
+
+
+def test_degradation_tables_cover_actuators_and_levels(reduced_run):
+    sym = pd.read_csv(reduced_run / "tables" / "degradation_symmetric.csv")
+    assert set(sym["taper"]) == {"1.00/1.00"} and set(sym["setting"]) == SETTINGS
+    for (model, setting, j), g in sym.groupby(["model", "setting", "actuator"]):
+        assert sorted(g["functionality"]) == [0.0, 0.5, 1.0], (model, setting, j)
+    assert set(sym["actuator"]) == {1, 2, 3, 4, 5}
+    assert len(sym) == 2 * 4 * 5 * 3
+    # The healthy robot is one run shared by every actuator's curve.
+    healthy = sym[sym["functionality"] == 1.0].groupby(["model", "setting"])["linear_speed_m_s"].nunique()
+    assert (healthy == 1).all()
+    des = pd.read_csv(reduced_run / "tables" / "degradation_designs.csv")
+    assert set(des["taper"]) == {"1.50/0.50", "1.25/0.75", "1.00/1.00"}
+    assert sorted(set(des["functionality"])) == [0.0, 1.0]
+    # The 1/1 rows of the three-design study are the symmetric study's cases.
+    a = des[(des["taper"] == "1.00/1.00") & (des["functionality"] == 0.0)].set_index(["model", "setting", "actuator"])
+    s = sym[sym["functionality"] == 0.0].set_index(["model", "setting", "actuator"])
+    assert np.allclose(a["linear_speed_m_s"], s.loc[a.index, "linear_speed_m_s"])
+
+
+def test_designs_table(reduced_run):
+    d = pd.read_csv(reduced_run / "tables" / "designs.csv")
+    assert len(d) == 2 * 3 * 12
+    assert set(zip(d["kind"], d["level"])) == {(k, lv) for k in ("straight", "turning") for lv in (1.0, 0.75, 0.5)}
+    assert (d[d["kind"] == "straight"]["turning_radius_m"] == math.inf).all()
+
+
+def test_search_tables(reduced_run):
+    for name, letter in (("amplitude_search", "A"), ("offset_search", "O")):
+        t = pd.read_csv(reduced_run / "tables" / f"{name}.csv")
+        assert {"coarse", "paper", "s1-r1"} <= set(t["stage"])
+        best = pd.read_csv(reduced_run / "tables" / f"{name}_best.csv")
+        assert list(best["model"]) == ["corotational", "linear"]
+        for _, b in best.iterrows():
+            inside = t[(t["model"] == b["model"]) & (t[[f"{letter}_{j}" for j in range(1, 6)]] <= 5.0).all(axis=1)]
+            assert b["objective"] == pytest.approx(inside["objective"].max())
+    # The paper's offsets [3.5 5.5 6.5 6.5 3.5] lie outside [0, 5]: run, but never "best".
+    off = pd.read_csv(reduced_run / "tables" / "offset_search_best.csv")
+    assert off["paper_point_objective"].notna().all()
+    assert (off[[f"O_{j}" for j in range(1, 6)]] <= 5.0).all().all()
+
+
+def test_claims_cover_every_claim_for_both_models(reduced_run):
+    claims = pd.read_csv(reduced_run / "tables" / "claims.csv")
+    ids = {"demo1", "smooth-transitions", "demo2-brake", "amplitude-ratio", "offset-ratio", "rob1-speed",
+           "rob1-turning", "symlin-CA1", "symlin-CA075", "symlin-CA05", "symlin-turn-forward",
+           "symlin-turn-reverse", "recommend-1.25", "nonsym-speed", "nonsym-turning"}
+    assert ids <= set(claims["claim"])
+    assert claims.groupby("claim")["model"].apply(lambda m: sorted(m) == ["corotational", "linear"]).all()
+    assert set(claims["verdict"]) <= {"agrees", "partly", "disagrees"}  # no "n/a": every check ran
+    text = (reduced_run / "claims.md").read_text()
+    assert text.startswith("# Claims of the paper against eelsweep") and "**Reduced run**" in text
+
+
+def test_rerun_resumes_without_simulating(reduced_run, tmp_path):
+    import shutil
+
+    copy = tmp_path / "again"  # a copy: the shared run stays as it was for other tests
+    shutil.copytree(reduced_run, copy)
+    parquet = copy / "sweeps" / "demo1" / "results.parquet"
+    before = parquet.stat().st_mtime_ns
+    record = reproduce(copy, reduced=True, only=["demo1"], figures=False)
+    assert parquet.stat().st_mtime_ns == before
+    assert record["timings_s"]["sweep demo1"] < 5.0
