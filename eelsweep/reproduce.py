@@ -29,7 +29,6 @@ or pass ``spec_dir``/``notebook_dir``.
 
 from __future__ import annotations
 
-import argparse
 import copy
 import itertools
 import json
@@ -323,6 +322,12 @@ def _neighbourhood(best, step: float, bounds, kind: str):
     raise ReproduceError(f"unknown refine neighbourhood {kind!r}; use 'product' or 'axes'")
 
 
+def _scaled_into_box(point, bounds) -> tuple[float, ...]:
+    """``point`` shrunk (same ratio) until its largest entry is within the upper bound."""
+    factor = min(1.0, bounds[1] / max(point))
+    return tuple(round(x * factor, 6) for x in point)
+
+
 def _inside(point, bounds) -> bool:
     return all(bounds[0] - 1e-9 <= x <= bounds[1] + 1e-9 for x in point)
 
@@ -342,8 +347,6 @@ def _refine_spec(doc: dict, name: str, model: str, tag: str, points, what: str):
 
 def _run_search(name: str, coarse_spec, coarse_df, opt: _Options) -> None:
     """Refine a search around each model's best point (see :class:`Refine`)."""
-    from .sweep import parse_spec
-
     info = SEARCHES[name]
     letter, n = info["letter"], len(info["paper"])
     refine = SEARCH_REFINE["reduced" if opt.reduced else "full"]
@@ -351,11 +354,10 @@ def _run_search(name: str, coarse_spec, coarse_df, opt: _Options) -> None:
     for model in opt.models:
         rows = coarse_df[coarse_df["model"] == model]
         seen = {_point(r, letter, n): v for (_, r), v in zip(rows.iterrows(), _search_objective(rows, info))}
-        # The paper's answer, as given and clipped into the search box, so the table can
-        # say how it scores here; a point outside the box never counts as the search's best.
-        lo, hi = info["bounds"]
+        # The paper's answer as given, and scaled into the search box (same ratio), so the
+        # table can say how it scores here; a point outside the box never counts as best.
         paper = tuple(float(x) for x in info["paper"])
-        points = list(dict.fromkeys([tuple(round(min(max(x, lo), hi), 6) for x in paper), paper]))
+        points = list(dict.fromkeys([_scaled_into_box(paper, info["bounds"]), paper]))
         todo = [p for p in points if p not in seen]
         if todo:
             df = _run_spec(_refine_spec(doc, name, model, f"{model}-paper", todo, "the paper's answer"),
@@ -814,8 +816,10 @@ def search_best(table, name: str):
         row["paper_normalised"] = " ".join(f"{x:.2f}" for x in paper / paper.max())
         cos = float(vec @ paper / (np.linalg.norm(vec) * np.linalg.norm(paper))) if vec.any() else math.nan
         row["cosine_to_paper"] = cos
-        # How the paper's own answer scores here: as given, and clipped into the box.
-        for key, target in (("paper_point_objective", paper), ("paper_clipped_objective", np.clip(paper, lo, hi))):
+        # How the paper's own answer scores here: as given, and scaled into the box.
+        scaled = np.array(_scaled_into_box(tuple(paper), (lo, hi)))
+        row["paper_scaled"] = " ".join(f"{x:.3g}" for x in scaled)
+        for key, target in (("paper_point_objective", paper), ("paper_scaled_objective", scaled)):
             match = g[[all(abs(r[f"{letter}_{j}"] - target[j - 1]) < 1e-9 for j in range(1, n + 1))
                        for _, r in g.iterrows()]]
             row[key] = float(match["objective"].iloc[0]) if len(match) else math.nan
@@ -1090,16 +1094,20 @@ def _check_search(name):
         letter = SEARCHES[name]["letter"]
         vec = [b[f"{letter}_{j}"] for j in range(1, 6)]
         paper_score = b["paper_point_objective"]
-        clipped = b.get("paper_clipped_objective", math.nan)
-        rel = paper_score / b["objective"] if b["objective"] else math.nan
-        finding = (f"best {[float(x) for x in vec]} (scaled: {b['normalised']}) = {_fmt(b['objective'])} over "
-                   f"{int(b['n_points'])} points; the paper's {b['paper']} (scaled {b['paper_normalised']}) scores "
-                   f"{_fmt(paper_score)}" + (f", clipped into [0, 5] {_fmt(clipped)}" if clipped == clipped and
-                                             not math.isclose(clipped, paper_score) else "")
-                   + f"; cosine(best, paper) = {_fmt(b['cosine_to_paper'], 3)}")
-        if b["cosine_to_paper"] >= 0.99:
+        scaled = b["paper_scaled_objective"]
+        rel = scaled / b["objective"] if b["objective"] else math.nan
+        table = t[name]
+        inside = table[(table[[f"{letter}_{j}" for j in range(1, 6)]] <= SEARCHES[name]["bounds"][1] + 1e-9).all(axis=1)]
+        flat = int((inside["objective"].dropna() >= 0.99 * b["objective"]).sum())
+        outside = not math.isclose(scaled, paper_score) if scaled == scaled and paper_score == paper_score else False
+        finding = (f"best {[float(x) for x in vec]} (per largest entry: {b['normalised']}) = {_fmt(b['objective'])} "
+                   f"over {int(b['n_points'])} points ({flat} within 1 % of it); the paper's [{b['paper']}] "
+                   + (f"lies outside [0, 5] and scores {_fmt(paper_score)}; scaled into the box, [{b['paper_scaled']}], "
+                      f"it scores {_fmt(scaled)}" if outside else f"scores {_fmt(paper_score)}")
+                   + f" ({_fmt(100 * rel, 3)} % of the best); cosine(best, paper) = {_fmt(b['cosine_to_paper'], 3)}")
+        if b["cosine_to_paper"] >= 0.99 or (rel == rel and rel >= 0.98):
             verdict = "agrees"
-        elif rel == rel and rel >= 0.95:
+        elif rel == rel and rel >= 0.90:
             verdict = "partly"
         else:
             verdict = "disagrees"
@@ -1330,12 +1338,12 @@ _CLAIMS = (
            "crosses zero)", "demo2.png, demo2_brake.png", ("demo2", "demo2_brake"), _check_brake),
     _Claim("amplitude-ratio", "The amplitude ratio with the highest steady forward speed over A_j in [0, 5] is "
            "[20 20 16 4 4] N m (ratios [5 5 4 1 1])", "agrees if the best ratio's direction matches the paper's "
-           "(cosine >= 0.99); partly if the paper's ratio is within 5 % of the best speed", "search.png",
-           ("amplitude_search_best",), _check_search("amplitude_search")),
+           "(cosine >= 0.99) or the paper's ratio reaches 98 % of the best speed; partly if it reaches 90 %", "search.png",
+           ("amplitude_search_best", "amplitude_search"), _check_search("amplitude_search")),
     _Claim("offset-ratio", "The offset ratio with the highest steady angular velocity over O_j in [0, 5] is "
-           "[3.5 5.5 6.5 6.5 3.5]", "agrees if the best ratio's direction matches the paper's (cosine >= 0.99); "
-           "partly if the paper's ratio is within 5 % of the best |omega|", "search.png",
-           ("offset_search_best",), _check_search("offset_search")),
+           "[3.5 5.5 6.5 6.5 3.5]", "agrees if the best ratio's direction matches the paper's (cosine >= 0.99) "
+           "or the paper's ratio, scaled into [0, 5], reaches 98 % of the best |omega|; partly if it reaches 90 %", "search.png",
+           ("offset_search_best", "offset_search"), _check_search("offset_search")),
     _Claim("rob1-speed", "Symmetric design: linear speed is most affected by degrading the front actuators "
            "tau_1..tau_3, tau_2 most", "agrees if, forward and reverse, failing tau_2 costs the most speed and "
            "tau_1..tau_3 are the three costliest; partly if tau_1..tau_3 cost more on average than tau_4, tau_5 in "

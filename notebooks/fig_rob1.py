@@ -30,7 +30,6 @@ import matplotlib
 if "ipykernel" not in sys.modules:  # a script (or eelsweep reproduce): draw off-screen
     matplotlib.use("Agg")
 import matplotlib.pyplot as plt
-import numpy as np
 import pandas as pd
 
 OUT = Path(os.environ.get("EELSWEEP_OUT", "out/paper"))

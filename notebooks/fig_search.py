@@ -77,11 +77,12 @@ for row, name in enumerate(SEARCHES):
         scores = np.sort(g["objective"].to_numpy())[::-1]
         ax.plot(np.arange(1, scores.size + 1), scores, ".", ms=3, color=f"C{k}", label=f"{model} ({scores.size} points)")
         b = best[name][best[name]["model"] == model]
-        for key, marker in (("paper_point_objective", "*"), ("paper_clipped_objective", "P")):
-            if len(b) and np.isfinite(b[key].iloc[0]):
+        for key, marker in (("paper_point_objective", "*"), ("paper_scaled_objective", "P")):
+            same = key == "paper_scaled_objective" and np.isclose(b[key].iloc[0], b["paper_point_objective"].iloc[0])
+            if len(b) and np.isfinite(b[key].iloc[0]) and not same:
                 v = b[key].iloc[0]
                 rank = int((scores > v).sum()) + 1
-                text = "paper's ratio" if key == "paper_point_objective" else "paper's ratio clipped to [0, 5]"
+                text = "paper's ratio" if key == "paper_point_objective" else "paper's ratio scaled into [0, 5]"
                 ax.plot(rank, v, marker, ms=11, color=f"C{k}", mec="k", label=f"{model}: {text} (rank {rank})")
     ax.set_xscale("log")
     ax.set_xlabel("rank of the point")
