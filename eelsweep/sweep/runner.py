@@ -30,7 +30,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .case import FAULT_ENV, Chunk, build_objects, failed_row, run_chunk
+from .case import FAULT_ENV, Chunk, _warm_up, build_objects, failed_row, run_chunk
 from .spec import Spec, load_spec
 from .store import META_KEY, ResultsDir, SweepError, build_schema, provenance
 
@@ -337,6 +337,8 @@ def run_sweep(
         summary.n_done_before = len(done & _all_ids(spec)) if done else 0
         n_todo = spec.n_cases - summary.n_done_before
         if n_todo > 0:
+            if backend != "serial":
+                _compile_here_first(spec)
             pool = _backend(backend, jobs, scheduler)
             summary.jobs = pool.workers
             summary.chunk_size = chunk_size or 0  # 0: adapt to the measured case time
@@ -360,6 +362,23 @@ def run_sweep(
         store.close()
         summary.wall_time_s = time.perf_counter() - t_start
     return summary
+
+
+def _compile_here_first(spec: Spec) -> None:
+    """Compile (or load) the kernels once in this process before the workers start.
+
+    Numba writes the compiled kernels to its on-disk cache; workers started afterwards
+    load them in about a second instead of each compiling for 10-20 s at the same time
+    on a cold cache.
+    """
+    first = next(iter(spec.cases()), None)
+    if first is None:
+        return
+    try:
+        design, gait, sim, _ = build_objects(first.inputs)
+    except Exception:  # the case itself will report whatever is wrong
+        return
+    _warm_up(design, gait, sim)
 
 
 def _all_ids(spec: Spec) -> set[str]:
