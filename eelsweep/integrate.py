@@ -97,7 +97,12 @@ class Stepper(NamedTuple):
 
 
 class Records(NamedTuple):
-    """Preallocated outputs, one row per recorded sample."""
+    """Preallocated outputs, one row per recorded sample.
+
+    The fields are the array fields of :class:`eelsweep.simulate.Result`, which
+    ``simulate`` fills from them by name; the kernel needs a NamedTuple, users get a
+    documented dataclass.
+    """
 
     t: np.ndarray
     nodes: np.ndarray
