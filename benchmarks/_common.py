@@ -53,6 +53,13 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
+def _read_int(path: str):
+    try:
+        return int(Path(path).read_text().strip())
+    except (OSError, ValueError):
+        return None
+
+
 def provenance(command: list[str] | None = None) -> dict:
     """Machine, versions, revision, date and thread settings of this run."""
     import numba
@@ -77,6 +84,7 @@ def provenance(command: list[str] | None = None) -> dict:
         usable_cores=usable,
         threads={v: os.environ.get(v) for v in THREAD_VARS},
         load_average=list(os.getloadavg()),
+        sched_autogroup=_read_int("/proc/sys/kernel/sched_autogroup_enabled"),
         command=" ".join(command if command is not None else [sys.executable.rsplit("/", 1)[-1]] + sys.argv),
     )
 
@@ -155,6 +163,33 @@ def background_load(seconds: float = 1.0) -> dict:
     with LoadMonitor() as load:
         time.sleep(seconds)
     return load.as_dict()
+
+
+_SPIN = ("import time\n"
+         "t0 = time.perf_counter(); n = 0\n"
+         "while time.perf_counter() - t0 < {s}:\n"
+         "    for _ in range(2000): pass\n"
+         "    n += 1\n"
+         "print(n)\n")
+
+
+def _spin(n_procs: int, seconds: float) -> int:
+    procs = [subprocess.Popen([sys.executable, "-S", "-c", _SPIN.format(s=seconds)], stdout=subprocess.PIPE, text=True)
+             for _ in range(n_procs)]
+    return sum(int(p.communicate()[0]) for p in procs)
+
+
+def capacity_ratio(seconds: float = 1.0) -> float:
+    """CPU work two busy processes of this session get done, over what one gets done, now.
+
+    2.0 on an idle 2-core machine. Less when other work holds a core, and about 1.0
+    when the kernel's autogroup scheduler shares the CPUs between busy *sessions*
+    (every process this benchmark starts, loky workers included, is in its session):
+    the most that two sweep workers could then gain over one, whatever the code does.
+    """
+    one = _spin(1, seconds)
+    two = _spin(2, seconds)
+    return two / one if one else math.nan
 
 
 # ------------------------------------------------------------------ statistics

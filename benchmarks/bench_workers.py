@@ -18,6 +18,11 @@ load reach every configuration alike, and every ratio is taken within one round.
   simulation). It holds everything a sweep adds to bare simulation: metrics, pickling,
   scheduling, Parquet writes, idle workers at the end, and any slowdown of the
   simulation itself inside a worker (the in-worker figure separates that part);
+* capacity: in every round, the CPU work that two spinning processes of this session get
+  done over what one gets done (2.0 on two free cores; about 1.0 when other sessions
+  are busy, since the kernel's autogroup scheduler shares CPU time per session). The
+  measured ratio x 2 / capacity, and 2 x CPU(jobs=1) / CPU(jobs=2), are printed as
+  estimates of the ratio on a quiet machine: estimates, not measurements;
 * a worker pool is started and warmed (a small sweep) before each timed sweep, so the
   timings are of a running pool; the cost of starting one, a fixed cost per sweep, is
   reported apart (``pool start``).
@@ -28,12 +33,13 @@ from __future__ import annotations
 import _common  # noqa: F401  (first: pins the thread pools before numpy/numba load)
 
 import argparse  # noqa: E402
+import math  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from _common import LoadMonitor, background_load, fmt, provenance, summary, table, verdict, write_json  # noqa: E402
+from _common import LoadMonitor, background_load, capacity_ratio, fmt, provenance, summary, table, verdict, write_json  # noqa: E402
 
 from eelsweep.metrics import steady_metrics  # noqa: E402
 from eelsweep.simulate import simulate  # noqa: E402
@@ -161,6 +167,7 @@ def measure(args) -> dict:
             with LoadMonitor() as lp:
                 rnd["pure"] = pure_pass(spec)
             rnd["pure"]["load"] = lp.as_dict()
+            rnd["capacity_ratio"] = capacity_ratio(args.capacity_seconds) if args.capacity_seconds > 0 else math.nan
             for j in args.jobs:
                 got = timed_sweep(spec, warm[j], fixed, j, workdir, f"j{j}-r{k}")
                 pool_start.setdefault(j, got["warm_sweep_s"])
@@ -218,6 +225,18 @@ def measure(args) -> dict:
     if 1 in per_jobs and 2 in per_jobs:
         ratios = [rnd["jobs1"]["wall_s"] / rnd["jobs2"]["wall_s"] for rnd in rounds]
         out["ratio_2_over_1"] = summary(ratios)
+        # What the ratio would be if CPU time were the only limit and both cores were
+        # free: 2 x (CPU seconds of the jobs=1 sweep) / (CPU seconds of the jobs=2 sweep).
+        # An estimate, not a measurement: it cannot see two workers slowing each other
+        # through shared caches or memory, only the extra CPU work a second worker causes.
+        # The same ratio over what two CPU-bound processes of this session could gain
+        # over one at that moment (capacity_ratio), times the 2 of an idle machine.
+        caps = [rnd["capacity_ratio"] for rnd in rounds]
+        out["capacity_ratio"] = summary(caps) if all(math.isfinite(c) for c in caps) else None
+        if out["capacity_ratio"]:
+            out["ratio_capacity_projection"] = summary([2.0 * r / c for r, c in zip(ratios, caps)])
+        out["ratio_cpu_projection"] = summary([2.0 * rnd["jobs1"]["own_cpu_s"] / rnd["jobs2"]["own_cpu_s"]
+                                               for rnd in rounds])
         out["targets"].append(dict(name="throughput jobs=2 / jobs=1", target=TARGET_RATIO,
                                    median=out["ratio_2_over_1"]["median"], best=out["ratio_2_over_1"]["best"],
                                    verdict=verdict(out["ratio_2_over_1"]["median"], TARGET_RATIO)))
@@ -255,6 +274,14 @@ def report(out: dict) -> str:
         text.append("")
         text.append(f"throughput ratio jobs=2 / jobs=1: median {r['median']:.2f}, best {r['best']:.2f} "
                     f"(rounds: {', '.join(f'{x:.2f}' for x in r['all'])})")
+        if out.get("capacity_ratio"):
+            cap = out["capacity_ratio"]
+            text.append(f"capacity: two CPU-bound processes of this session did {cap['median']:.2f}x the work of one "
+                        f"(rounds: {', '.join(f'{x:.2f}' for x in cap['all'])}; 2.00 = two free cores) -> "
+                        f"ratio x 2 / capacity: median {out['ratio_capacity_projection']['median']:.2f}")
+        c = out["ratio_cpu_projection"]
+        text.append(f"CPU-time projection for two free cores, 2 x CPU(jobs=1) / CPU(jobs=2): median {c['median']:.2f} "
+                    "(an estimate: blind to cache and memory contention between the workers)")
     text.append("")
     text.append("overhead = (sweep wall x jobs - sum of pure simulate() times) / cases, in ms and as % of one "
                 "case's pure simulate() time; in-worker % = (sum of the rows' wall_time_s [simulate + metrics "
@@ -287,10 +314,13 @@ def main(argv=None) -> int:
     p.add_argument("--model", choices=("corotational", "linear"), default="corotational")
     p.add_argument("--rounds", type=int, default=4, help="rounds of pure / jobs=1 / jobs=2 (median, best reported)")
     p.add_argument("--jobs", type=int, nargs="+", default=[1, 2], help="worker counts to time")
+    p.add_argument("--capacity-seconds", type=float, default=1.0,
+                   help="length (s) of each CPU-capacity probe per round (1 and 2 spinning processes); 0 skips it")
     p.add_argument("--quick", action="store_true", help="4 cases of 4 s, 1 round (~10 s)")
     args = p.parse_args(argv)
     if args.quick:
         args.tapers, args.offsets, args.duration, args.min_time, args.rounds = 2, 2, 4.0, 1.0, 1
+        args.capacity_seconds = min(args.capacity_seconds, 0.3)
     meta = provenance()
     meta["background_load"] = background_load(1.0)
     meta["quick"] = args.quick

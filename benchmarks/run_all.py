@@ -100,6 +100,40 @@ def _noise_lines(data: dict, waits: dict) -> list[str]:
     return lines
 
 
+def _highlights(data: dict) -> list[str]:
+    """Data-driven one-liners: what the tables say, computed from this run's JSON."""
+    lines = []
+    st = data["steps"]
+    for v, sc in st["scaling"].items():
+        lines.append(f"- `{v}`: time per step ~ n_e^{sc['exponent']:.2f} over n_e = "
+                     f"{', '.join(str(n) for n in sc['n_elements'])} ({sc['ns_per_element_step'][0]:.0f} -> "
+                     f"{sc['ns_per_element_step'][-1]:.0f} ns per element-step).")
+    ups = [r["speedup"] for r in st["results"] if "speedup" in r]
+    if ups:
+        lines.append(f"- speed-up over the naive dense reference, same run: {min(ups):.0f}x to {max(ups):.0f}x.")
+    for model, m in data["dt"]["models"].items():
+        lim = m["speed_limit"]
+        good = m.get("largest_good_dt")
+        at = m.get("at_largest_good_dt")
+        turn = m.get("largest_good_dt_turning")
+        lines.append(
+            f"- step size, {model}: observed order {fmt(lim.get('observed_order'), '.2f')} in dt; straight speed "
+            f"within {100 * data['dt']['tolerance']:g} % of its limit up to dt = {fmt(good and good * 1e3, 'g')} ms"
+            + (f" ({at['sim_s_per_wall_s']['median']:.0f} simulated s per wall s)" if at else "")
+            + f"; turning rate up to {fmt(turn and turn * 1e3, 'g')} ms.")
+    w = data["workers"]
+    if "ratio_cpu_projection" in w:
+        cap = w.get("capacity_ratio")
+        lines.append(
+            f"- sweeps: measured jobs=2 / jobs=1 = {w['ratio_2_over_1']['median']:.2f}"
+            + (f", while two CPU-bound processes of this session could do only {cap['median']:.2f}x the work of "
+               f"one (2.00 = two free cores); scaled to two free cores {w['ratio_capacity_projection']['median']:.2f}"
+               if cap else "")
+            + f"; CPU-time projection {w['ratio_cpu_projection']['median']:.2f}. Both projections are estimates, "
+            "not measurements.")
+    return lines
+
+
 def write_markdown(path: Path, meta: dict, data: dict, texts: dict, cmds: dict, times: dict, waits: dict,
                    command: str, total_s: float, quick: bool) -> None:
     out = [
@@ -121,6 +155,7 @@ def write_markdown(path: Path, meta: dict, data: dict, texts: dict, cmds: dict, 
         f"| eelsweep imported from | `{meta['eelsweep_path']}` |",
         f"| threads | {', '.join(f'{k}={v}' for k, v in meta['threads'].items())} (one core per process) |",
         f"| load average at start | {', '.join(f'{x:.2f}' for x in meta['load_average'])} |",
+        f"| scheduler autogroup | {meta.get('sched_autogroup')} (1: CPU shared per session, not per process) |",
         "",
         "## Targets (issue 6)",
         "",
@@ -143,7 +178,19 @@ def write_markdown(path: Path, meta: dict, data: dict, texts: dict, cmds: dict, 
         "",
         "Read a figure taken while other work used a whole CPU as a lower bound: single-core "
         "rates lose up to about half, and two workers cannot show a 2x gain when only one "
-        "core is free.",
+        "core is free."
+        + (" Moreover the kernel's autogroup scheduler is on (`sched_autogroup_enabled = 1`): CPU "
+           "time is shared fairly between sessions, not between processes, so while other sessions "
+           "are busy this benchmark's processes together get one session's share, however many "
+           "workers it starts; the measured jobs=2 / jobs=1 ratio is then a figure of the machine's "
+           "load, not of eelsweep. The worker benchmark measures that capacity (two spinning "
+           "processes against one) in every round and prints the ratio scaled by it beside the "
+           "measured one."
+           if meta.get("sched_autogroup") == 1 else ""),
+        "",
+        "## What the tables say",
+        "",
+        *_highlights(data),
         "",
     ]
     for i, (name, _, title) in enumerate(BENCHMARKS, 1):

@@ -167,6 +167,10 @@ def test_workers_json(quick_run):
     expect = 100 * (rnd["jobs2"]["wall_s"] * 2 - pure) / pure
     assert d["per_jobs"]["2"]["overhead_pct"]["median"] == pytest.approx(expect)
     assert [t["name"] for t in d["targets"]][0] == "throughput jobs=2 / jobs=1"
+    cap = rnd["capacity_ratio"]
+    assert 0.3 < cap < 2.5, cap  # two spinning processes get between a share of one core and two cores
+    assert d["ratio_capacity_projection"]["median"] == pytest.approx(2 * ratio / cap)
+    assert _positive(d["ratio_cpu_projection"]["median"])
 
 
 def test_dt_json(quick_run):
