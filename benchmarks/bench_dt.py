@@ -58,10 +58,10 @@ TURN_C_O = 1.0
 
 def run_once(model: str, gait: Gait, dt: float, duration: float, metrics: bool = True) -> dict:
     record_every = max(1, round(RECORD_INTERVAL_S / dt))
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     r = simulate(Design(), gait, duration=duration, dt=dt, model=model, record_every=record_every)
-    wall = time.perf_counter() - t0
-    row = dict(dt=dt, status=r.status, message=r.message, wall_s=wall, loop_s=r.wall_time_s,
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    row = dict(dt=dt, status=r.status, message=r.message, wall_s=wall, cpu_s=cpu, loop_s=r.wall_time_s,
                n_steps=int(r.n_steps), newton_iterations_per_step=r.newton_iterations / max(int(r.n_steps), 1))
     if r.ok and metrics:
         m = steady_metrics(r).as_dict()
@@ -147,12 +147,14 @@ def measure(args) -> dict:
                                                            args.require_steady))
         if good is not None:
             run_once(model, straight, good, 20 * good, metrics=False)
-            rates, loop_rates = [], []
+            rates, loop_rates, cpu_rates = [], [], []
             for _ in range(args.repeats):
                 r = run_once(model, straight, good, args.duration, metrics=False)
                 rates.append(args.duration / r["wall_s"])
                 loop_rates.append(args.duration / r["loop_s"])
+                cpu_rates.append(args.duration / r["cpu_s"] if r["cpu_s"] > 0 else math.nan)
             m["at_largest_good_dt"] = dict(dt=good, sim_s_per_wall_s=summary(rates), loop_sim_s_per_wall_s=summary(loop_rates),
+                                           sim_s_per_cpu_s=summary(cpu_rates),
                                            steps_per_s_median=summary(rates)["median"] / good)
         out["models"][model] = m
         target = TARGET_SIM_S_PER_S.get(model)
@@ -160,7 +162,8 @@ def measure(args) -> dict:
             at = m.get("at_largest_good_dt")
             med = at["sim_s_per_wall_s"]["median"] if at else None
             out["targets"].append(dict(name=f"{model} simulated s per wall s", target=target, median=med,
-                                       best=at["sim_s_per_wall_s"]["best"] if at else None, verdict=verdict(med, target)))
+                                       best=at["sim_s_per_wall_s"]["best"] if at else None, verdict=verdict(med, target),
+                                       per_cpu_s=at["sim_s_per_cpu_s"]["median"] if at else None))
     return out
 
 
@@ -213,7 +216,8 @@ def report(out: dict, args) -> str:
             text.append(f"largest dt within tolerance (straight speed): {good * 1e3:g} ms -> "
                         f"{at['sim_s_per_wall_s']['median']:.0f} simulated s per wall s (median of "
                         f"{len(at['sim_s_per_wall_s']['all'])}, best {at['sim_s_per_wall_s']['best']:.0f}; time loop "
-                        f"alone {at['loop_sim_s_per_wall_s']['median']:.0f})")
+                        f"alone {at['loop_sim_s_per_wall_s']['median']:.0f}; per CPU second of the call "
+                        f"{at['sim_s_per_cpu_s']['median']:.0f})")
         for gait_name in ("straight", "turning"):
             for r in m.get(gait_name, []):
                 if r["status"] != "ok":
@@ -225,8 +229,10 @@ def report(out: dict, args) -> str:
     if out["targets"]:
         text.append("")
         text.append("Targets (issue 6, judged on the median):")
-        t_rows = [[t["name"], fmt(t["target"]), fmt(t["median"]), fmt(t["best"]), t["verdict"]] for t in out["targets"]]
-        text.append(table([("figure", 34), ("target", 7), ("median", 7), ("best", 7), ("verdict", 7)], t_rows))
+        t_rows = [[t["name"], fmt(t["target"]), fmt(t["median"]), fmt(t["best"]), t["verdict"], fmt(t["per_cpu_s"])]
+                  for t in out["targets"]]
+        text.append(table([("figure", 34), ("target", 7), ("median", 7), ("best", 7), ("verdict", 7),
+                           ("per CPU-s", 10)], t_rows))
     return "\n".join(text)
 
 

@@ -60,12 +60,12 @@ def warm_up(design: Design, gait: Gait, variant: str, dt: float):
 def time_once(design: Design, gait: Gait, variant: str, duration: float, dt: float) -> dict:
     """One timed ``simulate`` call: the whole call and the time loop alone."""
     model, damping = VARIANTS[variant]
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     r = simulate(design, gait, duration=duration, dt=dt, model=model, damping=damping)
-    elapsed = time.perf_counter() - t0
+    elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     if not r.ok:
         return dict(status=r.status, message=r.message)
-    return dict(status="ok", call_s=elapsed, loop_s=r.wall_time_s, n_steps=int(r.n_steps),
+    return dict(status="ok", call_s=elapsed, call_cpu_s=cpu, loop_s=r.wall_time_s, n_steps=int(r.n_steps),
                 iterations=int(r.newton_iterations))
 
 
@@ -119,11 +119,15 @@ def measure(args) -> dict:
             n_steps = runs[0]["n_steps"]
             loop = summary([r["n_steps"] / r["loop_s"] for r in runs])
             call = summary([r["n_steps"] / r["call_s"] for r in runs])
+            # Per CPU second of this process: time spent waiting for a core (other work on
+            # the machine) is not in it, so it is the steadier figure on a busy machine.
+            cpu = summary([r["n_steps"] / r["call_cpu_s"] for r in runs if r["call_cpu_s"] > 0] or [math.nan])
             setup = summary([(r["call_s"] - r["loop_s"]) * 1e3 for r in runs], higher_is_better=False)
             row.update(
                 n_steps=n_steps,
                 loop_steps_per_s=loop,
                 call_steps_per_s=call,
+                call_steps_per_cpu_s=cpu,
                 setup_ms=setup,
                 ns_per_element_step=1e9 / (loop["median"] * row["n_elements"]),
                 newton_iterations_per_step=runs[0]["iterations"] / max(n_steps, 1),
@@ -161,28 +165,31 @@ def measure(args) -> dict:
         r = rows.get((v, 20))
         if r is None:
             continue
-        med = r["loop_steps_per_s"]["median"] if r["status"] == "ok" else None
-        best = r["loop_steps_per_s"]["best"] if r["status"] == "ok" else None
+        ok = r["status"] == "ok"
+        med = r["loop_steps_per_s"]["median"] if ok else None
+        best = r["loop_steps_per_s"]["best"] if ok else None
         targets.append(dict(name=f"{v} steps/s at 20 elements", target=target, median=med, best=best,
-                            verdict=verdict(med, target)))
+                            verdict=verdict(med, target),
+                            per_cpu_s=r["call_steps_per_cpu_s"]["median"] if ok else None))
     return dict(results=[rows[c] for c in cases], scaling=scaling, targets=targets,
                 load=dict(timed_runs=fast_load, naive=naive_load))
 
 
 def report(out: dict, args) -> str:
     cols = [("variant", 13), ("damping", 12), ("n_e", 4), ("loop/s med", 11), ("best", 9), ("spread", 7),
-            ("call/s med", 11), ("setup ms", 9), ("ns/(el.step)", 12), ("it/step", 7), ("naive/s", 9),
+            ("call/s med", 11), ("per CPU-s", 10), ("setup ms", 9), ("ns/(el.step)", 12), ("it/step", 7), ("naive/s", 9),
             ("speed-up", 9)]
     lines = []
     for r in out["results"]:
         naive = fmt(r["naive"]["steps_per_s"], ".1f") if "naive" in r else "-"
         if r["status"] != "ok":
-            lines.append([r["variant"], r["damping"], str(r["n_elements"]), f"[{r['status']}]"] + ["-"] * 6 + [naive, "-"])
+            lines.append([r["variant"], r["damping"], str(r["n_elements"]), f"[{r['status']}]"] + ["-"] * 7 + [naive, "-"])
             continue
         lines.append([
             r["variant"], r["damping"], str(r["n_elements"]), fmt(r["loop_steps_per_s"]["median"]),
             fmt(r["loop_steps_per_s"]["best"]), fmt(100 * r["loop_steps_per_s"]["spread_rel"], ".0f") + "%",
-            fmt(r["call_steps_per_s"]["median"]), fmt(r["setup_ms"]["median"], ".1f"),
+            fmt(r["call_steps_per_s"]["median"]), fmt(r["call_steps_per_cpu_s"]["median"]),
+            fmt(r["setup_ms"]["median"], ".1f"),
             fmt(r["ns_per_element_step"], ".0f"), fmt(r["newton_iterations_per_step"], ".2f"), naive,
             (fmt(r["speedup"], ".0f") + "x") if "speedup" in r else "-",
         ])
@@ -190,7 +197,8 @@ def report(out: dict, args) -> str:
             f"({round(args.duration / args.dt)} steps), {args.repeats} runs per case after a warm-up, one core",
             table(cols, lines), ""]
     text.append("loop/s: steps per second of the time loop (Result.wall_time_s); call/s: of the whole simulate() "
-                "call; setup ms: call minus loop (validation, matrices, modal analysis, result arrays); "
+                "call; per CPU-s: whole call per CPU second of this process (median; waiting for a core is not in it); "
+                "setup ms: call minus loop (validation, matrices, modal analysis, result arrays); "
                 "spread: (max - min) / median of the runs; speed-up: call/s over the naive reference's call/s "
                 f"({args.naive_duration:g} s simulated, same process, run after the fast runs).")
     if out["scaling"]:
@@ -206,8 +214,10 @@ def report(out: dict, args) -> str:
     if out["targets"]:
         text.append("")
         text.append("Targets (issue 6; time loop at 20 elements, judged on the median):")
-        t_rows = [[t["name"], fmt(t["target"]), fmt(t["median"]), fmt(t["best"]), t["verdict"]] for t in out["targets"]]
-        text.append(table([("figure", 34), ("target", 9), ("median", 9), ("best", 9), ("verdict", 7)], t_rows))
+        t_rows = [[t["name"], fmt(t["target"]), fmt(t["median"]), fmt(t["best"]), t["verdict"], fmt(t["per_cpu_s"])]
+                  for t in out["targets"]]
+        text.append(table([("figure", 34), ("target", 9), ("median", 9), ("best", 9), ("verdict", 7),
+                           ("whole call per CPU-s", 21)], t_rows))
     text.append("")
     text.append(f"(paper: {PAPER_STEPS_PER_S:.0f} steps/s at 20 elements)")
     ld = out["load"]["timed_runs"]

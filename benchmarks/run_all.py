@@ -71,8 +71,9 @@ def _target_rows(data: dict) -> list[str]:
             target = fmt(t["target"], ",.0f") if t["target"] >= 100 else fmt(t["target"], "g")
             spec = ">= " + target if "overhead" not in t["name"] else "< " + target
             digits = ",.0f" if (t.get("median") or 0) >= 100 else ".2f"
+            cpu = fmt(t.get("per_cpu_s"), digits)
             rows.append(f"| {t['name']} | {spec} | {fmt(t['median'], digits)} | {fmt(t['best'], digits)} | "
-                        f"**{t['verdict']}** | {name} |")
+                        f"**{t['verdict']}** | {cpu} | {name} |")
     return rows
 
 
@@ -159,11 +160,15 @@ def write_markdown(path: Path, meta: dict, data: dict, texts: dict, cmds: dict, 
         "",
         "## Targets (issue 6)",
         "",
-        "| figure | target | median | best | verdict | section |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "| figure | target | median | best | verdict | per CPU-s | section |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
         *_target_rows(data),
         "",
-        "Verdicts are on the median of the repeats; the best is the figure least disturbed by other work.",
+        "Verdicts are on the median of the repeats; the best is the figure least disturbed by other work. "
+        "`per CPU-s`: the same figure per CPU second of the benchmark process instead of per wall "
+        "second (whole simulate() calls), which leaves out time spent waiting for a core: the "
+        "steadier estimate of what a quiet core does, though not the target's definition. For the "
+        "worker figures, see the capacity-scaled estimates in section 2.",
         "",
         "## Noise",
         "",
