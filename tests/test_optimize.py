@@ -20,6 +20,7 @@ from eelsweep.cli import main as cli_main
 from eelsweep.optimize import (
     QUANTITIES,
     load_evaluations,
+    load_optimization_spec,
     optimize,
     pareto_front,
     parse_optimization_spec,
@@ -376,6 +377,20 @@ def test_cli_optimize_runs_and_reports_errors_in_one_line(evaluator, tmp_path, c
     assert cli_main(["pareto", str(tmp_path / "out"), "--x", "speed_m_s:max", "--y", "mean_power_w:min"]) == 0
     assert (tmp_path / "out" / "pareto-speed_m_s-mean_power_w.png").exists()
     assert cli_main(["pareto", str(tmp_path / "out"), "--x", "speed:max"]) == 2
+
+
+def test_the_example_specs_are_valid():
+    from pathlib import Path
+
+    from eelsweep.sweep import load_spec
+
+    specs = sorted((Path(__file__).parents[1] / "sweeps" / "optimize").glob("*.toml"))
+    assert len(specs) >= 5
+    for path in specs:
+        if "[sweep]" in path.read_text():
+            load_spec(path)
+        else:
+            assert load_optimization_spec(path).stages, path
 
 
 def test_every_quantity_has_a_unit_entry():

@@ -126,16 +126,21 @@ def pareto_front(df, x="speed_m_s:max", y="mean_power_w:min", *, aggregate: str 
 def plot_pareto(points, front, x, y, path=None, *, title: str = "", ax=None):
     """Scatter every design point and draw the front; save to ``path`` if given.
 
-    Returns the matplotlib Figure.
+    Draws into ``ax`` if given; otherwise into a new figure, which is a plain
+    :class:`matplotlib.figure.Figure` (no pyplot, no GUI backend) when ``path`` is given.
+    Returns the Figure.
     """
-    import matplotlib
-
-    if ax is None:
-        matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
     x, y = parse_axis_spec(x), parse_axis_spec(y)
-    fig = ax.figure if ax is not None else plt.figure(figsize=(6.4, 4.6))
+    if ax is not None:
+        fig = ax.figure
+    elif path is not None:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(6.4, 4.6))
+    else:
+        import matplotlib.pyplot as plt
+
+        fig = plt.figure(figsize=(6.4, 4.6))
     ax = ax or fig.add_subplot(111)
     ax.scatter(points["x"], points["y"], s=10, c="0.7", label=f"evaluated designs ({len(points)})", zorder=1)
     ax.plot(front["x"], front["y"], "-o", color="tab:red", ms=4, lw=1.2,
@@ -155,5 +160,4 @@ def plot_pareto(points, front, x, y, path=None, *, title: str = "", ax=None):
     fig.tight_layout()
     if path is not None:
         fig.savefig(path, dpi=120)
-        plt.close(fig)
     return fig

@@ -347,7 +347,8 @@ def optimize(
                 messages[spec.method] = _run_local(search, spec, stage, spec.method, x_start, budget)
             result = _stage_result(search, stage, start, messages)
             stages.append(result)
-            search.note(result.describe())
+            search.note(f"{stage.name}: done: best objective {result.objective:.6g} at evaluation "
+                        f"{result.eval_index} ({result.n_evaluations} evaluations)")
         search.finish()
         out = search.store.path
         n_sim = sum(ev.simulated for ev in search.evaluations)

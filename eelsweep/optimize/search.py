@@ -214,11 +214,11 @@ class Search:
 
     def open(self) -> None:
         spec = self.spec
-        info = provenance(_StoreSpec(spec.name, spec.source, spec.hash, spec.text, _row_budget(spec)))
+        store_spec = _StoreSpec(spec.name, spec.source, spec.hash, spec.text, _row_budget(spec))
+        info = provenance(store_spec)
         info["variables"] = list(spec.names)
         info["kind"] = "optimization"
         self.schema = self.schema.with_metadata({META_KEY: json.dumps(info).encode()})
-        store_spec = _StoreSpec(spec.name, spec.source, spec.hash, spec.text, _row_budget(spec))
         self.store.open(store_spec, self.schema, info, restart=self.restart)
         self._opened = True
         for row in _read_rows(self.store):
@@ -270,10 +270,10 @@ class Search:
             e = self.n_evals
             self.n_evals += 1
             assignment = spec.assignment(x)
-            _, nominal = spec.resolve(assignment)
             in_violation = 0.0
             if any(c.input_only for c in spec.constraints):
-                peak = peak_torque_nm(nominal)
+                # Checked on the design itself, without the scenarios' degradations.
+                peak = peak_torque_nm(spec.resolve(assignment)[1])
                 in_violation = sum(c.violation(peak) for c in spec.constraints if c.input_only)
             cases = [spec.resolve(assignment, sc) for sc in obj.scenarios]
             for s, (cid, _) in enumerate(cases):

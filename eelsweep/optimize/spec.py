@@ -170,15 +170,15 @@ class Constraint:
         return QUANTITIES[self.quantity].source == "input"
 
     def violation(self, value: float) -> float:
-        """Relative excess over the bound (0 when satisfied; 1 for a NaN value)."""
-        if not math.isfinite(value) and not (value == math.inf and self.high is None) and not (
-                value == -math.inf and self.low is None):
+        """Relative excess over the bound: 0 when satisfied, 1 for a NaN value or an
+        infinite one on the wrong side (so penalties stay finite)."""
+        if math.isnan(value):
             return 1.0
         excess = 0.0
         if self.high is not None and value > self.high:
-            excess += (value - self.high) / (abs(self.high) or 1.0)
+            excess += (value - self.high) / (abs(self.high) or 1.0) if math.isfinite(value) else 1.0
         if self.low is not None and value < self.low:
-            excess += (self.low - value) / (abs(self.low) or 1.0)
+            excess += (self.low - value) / (abs(self.low) or 1.0) if math.isfinite(value) else 1.0
         return excess
 
     @property
