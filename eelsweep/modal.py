@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -30,17 +31,34 @@ def free_free_modes(design: Design, model: str = "linear") -> tuple[np.ndarray, 
 
     ``model="linear"`` uses the paper's consistent matrices; ``"corotational"`` the
     rotation-invariant mass of that model (its tangent stiffness at rest is the same K).
+    Results are cached per design (read-only arrays): a sweep asks for the same modes
+    case after case, and the eigenvectors cost ~15 ms at 20 elements.
     """
+    return _eigen(design, model, True)
+
+
+def _check_model(model: str) -> None:
+    if model not in ("linear", "corotational"):
+        raise ValueError(f"model must be 'linear' or 'corotational' (got {model!r})")
+
+
+@functools.lru_cache(maxsize=64)
+def _eigen(design: Design, model: str, vectors: bool):
+    _check_model(model)
     M, K = linear_matrices(design)
     if model == "corotational":
         M = corotational_mass_matrix(design)
-    elif model != "linear":
-        raise ValueError(f"model must be 'linear' or 'corotational' (got {model!r})")
-    omega2, phi = scipy.linalg.eigh(K, M)
+    if vectors:
+        omega2, phi = scipy.linalg.eigh(K, M)
+        phi.setflags(write=False)
+    else:
+        omega2, phi = scipy.linalg.eigh(K, M, eigvals_only=True), None
     # Rigid modes have omega^2 ~ 0 up to round-off of the size of the stiffest terms.
     threshold = tolerances.RIGID_MODE_OMEGA2 * max(1.0, abs(omega2[-1])) ** 0.5
     n_rigid = int(np.sum(omega2 < threshold))
-    return np.sqrt(np.clip(omega2, 0.0, None)), phi, n_rigid
+    omega = np.sqrt(np.clip(omega2, 0.0, None))
+    omega.setflags(write=False)
+    return omega, phi, n_rigid
 
 
 def modal_frequencies(design: Design | None = None, n: int = 5, *, model: str = "linear") -> np.ndarray:
@@ -49,7 +67,7 @@ def modal_frequencies(design: Design | None = None, n: int = 5, *, model: str = 
     The three rigid-body modes (two translations, one rotation) are left out.
     """
     design = Design() if design is None else design
-    omega, _, n_rigid = free_free_modes(design, model)
+    omega, _, n_rigid = _eigen(design, model, False)
     if n_rigid != 3:
         raise RuntimeError(f"expected 3 rigid-body modes, found {n_rigid}: the stiffness matrix is inconsistent")
     elastic = omega[n_rigid:]
