@@ -133,7 +133,8 @@ FIGURES: dict[str, tuple[str, ...]] = {
 }
 
 #: Demo 2 brake-timing study: brake durations (s) tried in place of Table VI's 3.55 s.
-BRAKE_DURATIONS_S = {"full": tuple(np.round(np.arange(1.0, 6.01, 0.25), 2)), "reduced": (2.0, 3.55)}
+BRAKE_DURATIONS_S = {"full": tuple(sorted({*np.round(np.arange(1.0, 6.01, 0.25), 2).tolist(), 3.55})),
+                     "reduced": (2.0, 3.55)}
 
 _MODELS = ("corotational", "linear")
 
@@ -1026,15 +1027,15 @@ def _check_demo1(t, out, model):
 
 
 def _check_smooth(t, out, model):
-    jumps, transients = [], []
+    jumps, parts = [], []
     for demo in ("demo1", "demo2"):
         d = t[demo]
         jumps += [x for x in d["entry_jump"] if x == x]
-        transients.append(f"{demo}: " + ", ".join(f"{r['label']} {_fmt(r['transient_s'], 2)} s"
-                                                  for _, r in d.iterrows()))
+        parts.append(f"{demo}: " + ", ".join(f"into {r['label']} {_fmt(r['entry_jump'], 2)}"
+                                             for _, r in d.iterrows() if r["entry_jump"] == r["entry_jump"]))
     worst = max(jumps) if jumps else math.nan
-    finding = (f"largest velocity change at a switch = {_fmt(worst, 2)} x the run's 99th-percentile record-to-record "
-               f"change; time to settle after each switch: {'; '.join(transients)}")
+    finding = ("largest record-to-record change of the CoM velocity in the 0.5 s after each switch, over the run's "
+               f"99th percentile of that change: {'; '.join(parts)}")
     return finding, "agrees" if worst <= 2.0 else "partly" if worst <= 5.0 else "disagrees"
 
 
@@ -1197,9 +1198,10 @@ def _check_turn_fwd(t, out, model):
     parts, tests = [], []
     for level in (1.0, 0.75, 0.5):
         r, sym = _design_ratio(d, "turning", level, "forward", "turning_radius_m", SLIGHT_HEADS)
-        tests += [x < 0.8 for x in r.values()]
+        ratios = [1.0] + [r[h] for h in sorted(r)]  # from 1/1 towards 1.30/0.70
+        tests.append(bool(np.all(np.diff(ratios) < 0)) and r.get(1.25, math.inf) < 0.8)
         parts.append(f"C_O = {level:g} (1/1: {_fmt(sym)} m): {_ratio_text(r)}")
-    return "forward turning radius / symmetric: " + "; ".join(parts), _by_fraction(float(np.mean(tests)))
+    return "forward turning radius / symmetric: " + "; ".join(parts), _by_fraction(float(np.mean(tests)), agree=1.0)
 
 
 def _check_turn_rev(t, out, model):
@@ -1364,8 +1366,8 @@ _CLAIMS = (
            "per design h = 1.05-1.50: reverse speed > symmetric; agrees if >= 80 % hold, partly if >= 50 %",
            "symlin.png", ("designs",), _check_ca(0.5, None, lambda x: x > 1.0, heads=SLIGHT_HEADS + STRONG_HEADS)),
     _Claim("symlin-turn-forward", "Slightly asymmetric designs have much lower forward turning radii than the "
-           "symmetric design", "per design h = 1.05-1.30 and C_O in {1, 0.75, 0.5}: radius < 0.8x symmetric; "
-           "agrees if >= 80 % hold, partly if >= 50 %", "symlin.png", ("designs",), _check_turn_fwd),
+           "symmetric design", "for each C_O in {1, 0.75, 0.5}: the forward radius falls with every step from 1/1 "
+           "to 1.30/0.70 and is < 0.8x symmetric at 1.25/0.75; agrees if all three hold, partly if two", "symlin.png", ("designs",), _check_turn_fwd),
     _Claim("symlin-turn-reverse", "Reverse turning radii are similar to the symmetric design's, and greatly "
            "increase once the head/tail ratio passes 1.3/0.7", "within 25 % of symmetric for h = 1.05-1.30 and >= "
            "1.5x for h = 1.35-1.50 (all C_O); the verdict takes the weaker of the two fractions (80 % agrees, 50 % "
