@@ -16,7 +16,7 @@
 #
 # Designs 1.50/0.50 (blue), 1.25/0.75 (green) and 1.00/1.00 (red), as in the paper; each
 # actuator's functionality from 100 % to 0 %, forward (solid) and reverse (dotted). Top row:
-# linear speed swimming straight; bottom row: turning radius at C_A = 1, C_O = 1. One
+# linear speed swimming straight; bottom row: turning radius at C_A = 1, C_O = 1 (log scale). One
 # figure per structural model. The paper: head-side degradation hurts linear speed most
 # for all three designs; tau_3 and tau_4 matter most for the turning radius, tau_1 and tau_2
 # mostly for the reverse turning radius of the asymmetric designs.
@@ -63,6 +63,8 @@ for model in MODELS:
                     g = g.sort_values("functionality")
                     ax.plot(100 * g["functionality"], g[col], "o" + style, ms=2.5, color=colour,
                             label=f"{taper} {direction}")
+            if turning:  # radii span 0.02-4 m (a 1.5/0.5 body nearly spins in place): log scale
+                ax.set_yscale("log")
             ax.set_title(f"tau_{j} degraded", fontsize=10)
             ax.set_xlabel("functionality (%)")
             if c == 0:

@@ -82,7 +82,10 @@ for row, name in enumerate(SEARCHES):
             if len(b) and np.isfinite(b[key].iloc[0]) and not same:
                 v = b[key].iloc[0]
                 rank = int((scores > v).sum()) + 1
-                text = "paper's ratio" if key == "paper_point_objective" else "paper's ratio scaled into [0, 5]"
+                if key == "paper_point_objective":
+                    text = "paper's ratio" + (" (outside [0, 5])" if max(info["paper"]) > info["bounds"][1] else "")
+                else:
+                    text = "paper's ratio scaled into [0, 5]"
                 ax.plot(rank, v, marker, ms=11, color=f"C{k}", mec="k", label=f"{model}: {text} (rank {rank})")
     ax.set_xscale("log")
     ax.set_xlabel("rank of the point")
