@@ -164,14 +164,28 @@ def measure(args) -> dict:
         pool_start = {}
         for k in range(args.rounds):
             rnd = dict(round=k)
+            probe = args.capacity_seconds > 0
+            cap_before, waited = math.nan, 0.0
+            if probe:  # wait (a bounded time) for two free cores, so the round can show scaling
+                t_wait = time.perf_counter()
+                while True:
+                    cap_before = capacity_ratio(args.capacity_seconds)
+                    waited = time.perf_counter() - t_wait
+                    if cap_before >= args.quiet_capacity or waited >= args.round_wait:
+                        break
+                    time.sleep(2.0)
             with LoadMonitor() as lp:
                 rnd["pure"] = pure_pass(spec)
             rnd["pure"]["load"] = lp.as_dict()
-            rnd["capacity_ratio"] = capacity_ratio(args.capacity_seconds) if args.capacity_seconds > 0 else math.nan
             for j in args.jobs:
                 got = timed_sweep(spec, warm[j], fixed, j, workdir, f"j{j}-r{k}")
                 pool_start.setdefault(j, got["warm_sweep_s"])
                 rnd[f"jobs{j}"] = got
+            cap_after = capacity_ratio(args.capacity_seconds) if probe else math.nan
+            # The round's capacity is the lower of the probes around it: two free cores
+            # at the start say nothing if another session started mid-round.
+            rnd.update(capacity_before=cap_before, capacity_after=cap_after, waited_s=waited,
+                       capacity_ratio=min(cap_before, cap_after) if probe else math.nan)
             rounds.append(rnd)
             print(f"  round {k}: pure {rnd['pure']['simulate_s']:.2f} s, "
                   + ", ".join(f"jobs={j} {rnd[f'jobs{j}']['wall_s']:.2f} s" for j in args.jobs),
@@ -220,6 +234,7 @@ def measure(args) -> dict:
                   other_cores=summary([rnd["pure"]["load"]["other_cores"] for rnd in rounds], higher_is_better=False)),
         per_jobs={str(j): v for j, v in per_jobs.items()},
         rounds=rounds,
+        quiet_capacity=args.quiet_capacity,
         targets=[],
     )
     if 1 in per_jobs and 2 in per_jobs:
@@ -235,6 +250,9 @@ def measure(args) -> dict:
         out["capacity_ratio"] = summary(caps) if all(math.isfinite(c) for c in caps) else None
         if out["capacity_ratio"]:
             out["ratio_capacity_projection"] = summary([2.0 * r / c for r, c in zip(ratios, caps)])
+            quiet = [r for r, c in zip(ratios, caps) if c >= args.quiet_capacity]
+            out["quiet_rounds"] = len(quiet)
+            out["ratio_quiet_rounds"] = summary(quiet) if quiet else None
         out["ratio_cpu_projection"] = summary([2.0 * rnd["jobs1"]["own_cpu_s"] / rnd["jobs2"]["own_cpu_s"]
                                                for rnd in rounds])
         out["targets"].append(dict(name="throughput jobs=2 / jobs=1", target=TARGET_RATIO,
@@ -279,9 +297,22 @@ def report(out: dict) -> str:
             text.append(f"capacity: two CPU-bound processes of this session did {cap['median']:.2f}x the work of one "
                         f"(rounds: {', '.join(f'{x:.2f}' for x in cap['all'])}; 2.00 = two free cores) -> "
                         f"ratio x 2 / capacity: median {out['ratio_capacity_projection']['median']:.2f}")
+            q = out.get("ratio_quiet_rounds")
+            text.append(f"rounds with two free cores (capacity >= {out['quiet_capacity']:g} before and after): "
+                        f"{out['quiet_rounds']} of {len(cap['all'])}"
+                        + (f", ratio median {q['median']:.2f}, best {q['best']:.2f}" if q else ""))
         c = out["ratio_cpu_projection"]
         text.append(f"CPU-time projection for two free cores, 2 x CPU(jobs=1) / CPU(jobs=2): median {c['median']:.2f} "
                     "(an estimate: blind to cache and memory contention between the workers)")
+    if out["rounds"] and "jobs1" in out["rounds"][0] and "jobs2" in out["rounds"][0]:
+        text.append("")
+        r_rows = [[str(r["round"]), fmt(r["capacity_before"], ".2f"), fmt(r["capacity_after"], ".2f"),
+                   fmt(r["waited_s"], ".0f"), fmt(r["pure"]["simulate_s"], ".2f"), fmt(r["jobs1"]["wall_s"], ".2f"),
+                   fmt(r["jobs2"]["wall_s"], ".2f"), fmt(r["jobs1"]["wall_s"] / r["jobs2"]["wall_s"], ".2f"),
+                   fmt(r["jobs1"]["load"]["other_cores"], ".2f"), fmt(r["jobs2"]["load"]["other_cores"], ".2f")]
+                  for r in out["rounds"]]
+        text.append(table([("round", 5), ("capacity in", 11), ("out", 5), ("waited s", 8), ("pure s", 7),
+                           ("jobs=1 s", 8), ("jobs=2 s", 8), ("ratio", 6), ("other j=1", 9), ("other j=2", 9)], r_rows))
     text.append("")
     text.append("overhead = (sweep wall x jobs - sum of pure simulate() times) / cases, in ms and as % of one "
                 "case's pure simulate() time; in-worker % = (sum of the rows' wall_time_s [simulate + metrics "
@@ -316,11 +347,15 @@ def main(argv=None) -> int:
     p.add_argument("--jobs", type=int, nargs="+", default=[1, 2], help="worker counts to time")
     p.add_argument("--capacity-seconds", type=float, default=1.0,
                    help="length (s) of each CPU-capacity probe per round (1 and 2 spinning processes); 0 skips it")
+    p.add_argument("--quiet-capacity", type=float, default=1.8,
+                   help="a round counts as quiet when the capacity probe gives at least this (2 = two free cores)")
+    p.add_argument("--round-wait", type=float, default=30.0,
+                   help="seconds to wait at most, before each round, for a quiet machine (re-probing)")
     p.add_argument("--quick", action="store_true", help="4 cases of 4 s, 1 round (~10 s)")
     args = p.parse_args(argv)
     if args.quick:
         args.tapers, args.offsets, args.duration, args.min_time, args.rounds = 2, 2, 4.0, 1.0, 1
-        args.capacity_seconds = min(args.capacity_seconds, 0.3)
+        args.capacity_seconds, args.round_wait = min(args.capacity_seconds, 0.3), 0.0
     meta = provenance()
     meta["background_load"] = background_load(1.0)
     meta["quick"] = args.quick

@@ -171,6 +171,8 @@ def test_workers_json(quick_run):
     assert 0.3 < cap < 2.5, cap  # two spinning processes get between a share of one core and two cores
     assert d["ratio_capacity_projection"]["median"] == pytest.approx(2 * ratio / cap)
     assert _positive(d["ratio_cpu_projection"]["median"])
+    assert rnd["capacity_ratio"] == min(rnd["capacity_before"], rnd["capacity_after"])
+    assert d["quiet_rounds"] == (1 if cap >= d["quiet_capacity"] else 0)
 
 
 def test_dt_json(quick_run):
