@@ -35,6 +35,7 @@ import json
 import math
 import os
 import runpy
+import shutil
 import sys
 import time
 import tomllib
@@ -444,6 +445,10 @@ def reproduce(out, *, jobs: int = 1, reduced: bool | None = None, models=_MODELS
                    notebook_dir=Path(notebook_dir) if notebook_dir else DEFAULT_NOTEBOOK_DIR,
                    backend=backend or ("serial" if jobs == 1 else "loky"), log=log)
     for sub in ("sweeps", "tables", "figures", "trajectories", "specs"):
+        if restart and (opt.out / sub).is_dir():
+            # Only our own subdirectories: refinement rounds of an earlier run would
+            # otherwise linger beside the new ones and join the search tables.
+            shutil.rmtree(opt.out / sub)
         (opt.out / sub).mkdir(parents=True, exist_ok=True)
     t_all = time.perf_counter()
     record = {"reduced": reduced, "jobs": jobs, "backend": opt.backend, "models": list(opt.models),

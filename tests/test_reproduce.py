@@ -291,3 +291,15 @@ def test_rerun_resumes_without_simulating(reduced_run, tmp_path):
     record = reproduce(copy, reduced=True, only=["demo1"], figures=False)
     assert parquet.stat().st_mtime_ns == before
     assert record["timings_s"]["sweep demo1"] < 5.0
+
+
+def test_restart_discards_earlier_results(reduced_run, tmp_path):
+    import shutil
+
+    copy = tmp_path / "again"
+    shutil.copytree(reduced_run, copy)
+    stale = copy / "sweeps" / "amplitude_search_refine" / "linear-s9-r9"
+    stale.mkdir()
+    reproduce(copy, reduced=True, only=["demo1"], figures=False, restart=True)
+    assert not stale.exists() and not (copy / "sweeps" / "designs").exists()
+    assert len(pd.read_csv(copy / "tables" / "demo1.csv")) == 6
