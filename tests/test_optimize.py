@@ -166,6 +166,7 @@ def test_a_local_method_scores_infeasible_points_by_penalty_without_simulating(e
     df = load_evaluations(tmp_path / "out")
     bad = df[df["status"] == "infeasible"]
     assert len(bad) > 0 and len(df) - len(bad) == ev.calls  # infeasible points were not evaluated
+    assert result.n_simulations == result.simulations_run == ev.calls
     assert (bad["peak_torque_nm"] > 12.0).all() and not bad["feasible"].any()
     np.testing.assert_allclose(bad["objective"], 1e6 + (bad["peak_torque_nm"] - 12.0) / 12.0)
     assert result.best.feasible and max(result.best.x.values()) <= 3.0
@@ -431,6 +432,9 @@ def test_a_small_real_optimisation_writes_a_sweep_like_table_and_resumes(tmp_pat
     assert (df["status"] == "ok").all() and (df["speed_m_s"] > 0.01).all()
     assert -result.best.objective == df["speed_m_s"].max()
     assert (tmp_path / "opt" / "pareto.png").exists() and (tmp_path / "opt" / "summary.json").exists()
+    # Two loky workers and the coordinator alone give the same table, row for row.
+    optimize(REAL, tmp_path / "serial", backend="serial")
+    pd.testing.assert_frame_equal(df.drop(columns="wall_time_s"), table(tmp_path / "serial"))
     # The same design run as a one-case sweep has the same case id, columns and metrics.
     best = df.loc[result.best.eval_index]
     sweep = write_spec(f'[[axes]]\ncases = [{{A_4 = {float(best["A_4"])!r}, frequency_hz = {float(best["frequency_hz"])!r}}}]\n',

@@ -169,20 +169,20 @@ def _run_de(search: Search, spec: OptimizationSpec, stage: Stage, start: int) ->
     de = spec.de
     n = len(spec.variables)
     pop = max(5, de["popsize"] * n)
-    maxiter = de["maxiter"]
-    if spec.max_evaluations is not None:
-        # Generations that fit the budget after the initial population: DE never overshoots it.
-        maxiter = min(maxiter, (spec.max_evaluations - pop) // pop)
     fun = _StageObjective(search, stage, "differential_evolution")
 
     def callback(xk, convergence=None):
         best = search.best(stage.name)
-        search.note(f"{stage.name}: generation {fun.generation - 1}: {search.n_evals - start} evaluations, "
+        used = search.n_evals - start
+        search.note(f"{stage.name}: generation {fun.generation - 1}: {used} evaluations, "
                     f"best objective {best.objective:.6g}")
-        return False
+        # Stop before a generation that could overshoot the budget. A generation evaluates
+        # at most one point per member (fewer when input constraints rule trials out, which
+        # DE then never evaluates), so this never exceeds max_evaluations.
+        return spec.max_evaluations is not None and used + pop > spec.max_evaluations
 
     res = differential_evolution(
-        fun, spec.bounds, strategy=de["strategy"], maxiter=maxiter, popsize=de["popsize"], tol=de["tol"],
+        fun, spec.bounds, strategy=de["strategy"], maxiter=de["maxiter"], popsize=de["popsize"], tol=de["tol"],
         atol=de["atol"], mutation=de["mutation"], recombination=de["recombination"], init=de["init"],
         polish=False, updating="deferred", workers=fun.map, x0=spec.x0, constraints=_input_constraint(spec),
         callback=callback, **_seed_kwargs(spec.seed))

@@ -83,7 +83,7 @@ class Evaluation:
     feasible: bool
     violation: float
     case_ids: tuple[str, ...]
-    simulated: int  # rows of this point that ran a simulation (cached false)
+    simulated: int  # rows of this point that ran a simulation (not cached, not infeasible)
 
 
 def build_optimization_schema(spec: OptimizationSpec) -> pa.Schema:
@@ -190,7 +190,7 @@ class Search:
         self.restart, self.progress, self.flush_seconds = restart, progress, flush_seconds
         self.schema = build_optimization_schema(spec)
         self.cache: dict[str, dict] = {}  # case_id -> row of its simulation
-        self.saved: dict[tuple[int, int], tuple[str, bool]] = {}  # key -> (case_id, cached)
+        self.saved: dict[tuple[int, int], tuple[str, bool]] = {}  # key -> (case_id, ran a simulation)
         self.evaluations: list[Evaluation] = []
         self.n_evals = 0
         self.simulations_run = 0  # simulations (or analytic evaluator calls) in this session
@@ -222,7 +222,8 @@ class Search:
         self.store.open(store_spec, self.schema, info, restart=self.restart)
         self._opened = True
         for row in _read_rows(self.store):
-            self.saved[(row["eval_index"], row["scenario_index"])] = (row["case_id"], bool(row["cached"]))
+            ran = not row["cached"] and row["status"] != "infeasible"
+            self.saved[(row["eval_index"], row["scenario_index"])] = (row["case_id"], ran)
             if row["status"] != "infeasible":
                 self.cache.setdefault(row["case_id"], row)
 
@@ -358,9 +359,9 @@ class Search:
         for s, row in enumerate(rows):
             row.update(objective=objective, feasible=feasible, violation=violation)
             if (e, s) in self.saved:
-                simulated += 0 if self.saved[(e, s)][1] else 1
+                simulated += self.saved[(e, s)][1]
             else:
-                simulated += 0 if row["cached"] else 1
+                simulated += not row["cached"] and row["status"] != "infeasible"
                 self._buffer.append(row)
         self.evaluations_replayed += replayed
         self.evaluations.append(Evaluation(e, stage.name, method, generation, x, objective, feasible, violation,

@@ -51,7 +51,7 @@ def grid_bests(grid):
 def trace(df):
     """Best-so-far metric against distinct simulations run (the cost), per evaluation."""
     nominal = df[df["scenario_index"] == 0]
-    sims = np.cumsum(~nominal["cached"].to_numpy())
+    sims = np.cumsum(~nominal["cached"].to_numpy() & (nominal["status"] != "infeasible").to_numpy())
     speed = nominal[METRIC].to_numpy(float)
     speed = np.where(nominal["feasible"].to_numpy(), speed, -np.inf)
     return sims, np.maximum.accumulate(np.nan_to_num(speed, nan=-np.inf))
@@ -86,7 +86,7 @@ def main(argv=None) -> int:
         de = df[df["method"] == "differential_evolution"]
         runs[seed] = dict(best=-res.best.objective, x=[res.best.x[a] for a in AMPS], n_evaluations=res.n_evaluations,
                           n_simulations=res.n_simulations, de_best=float(de[METRIC].max()),
-                          de_simulations=int((~de["cached"]).sum()), reach=reach,
+                          de_simulations=int(((~de["cached"]) & (de["status"] != "infeasible")).sum()), reach=reach,
                           steady=bool(res.best.metrics["nominal"]["steady"]),
                           mean_power_w=float(res.best.metrics["nominal"]["mean_power_w"]),
                           trace=[sims.tolist(), best_so_far.tolist()])
