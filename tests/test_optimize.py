@@ -8,8 +8,6 @@ optimiser and the bookkeeping without simulating. One test at the end simulates.
 
 from __future__ import annotations
 
-import itertools
-import math
 
 import numpy as np
 import pandas as pd

@@ -652,7 +652,7 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
     base = doc.get("base", {})
     if not isinstance(base, dict):
         raise SpecError("base: must be a table ([base])")
-    variables = _parse_variables(doc.get("variables"), base) if "variables" in doc else _parse_variables({}, base)
+    variables = _parse_variables(doc.get("variables", {}), base)
     names = {v.name for v in variables}
     coupled = "head_ratio" in names and "tail_ratio" not in names and "tail_ratio" not in base
     if coupled:
