@@ -11,6 +11,8 @@ from .modal import modal_frequencies
 from .simulate import Damping, Fluid, Result, SimulationError, simulate
 from .metrics import steady_metrics
 from .sweep import SpecError, SweepError, estimate, load, load_spec, run_sweep
+from .optimize import load_evaluations, pareto_front
+from .optimize import optimize as run_optimization  # eelsweep.optimize stays the subpackage
 
 __version__ = "0.1.0"
 
@@ -21,4 +23,5 @@ __all__ = [
     "Damping", "Fluid", "Result", "SimulationError", "simulate",
     "steady_metrics",
     "SpecError", "SweepError", "estimate", "load", "load_spec", "run_sweep",
+    "load_evaluations", "pareto_front", "run_optimization",
 ]

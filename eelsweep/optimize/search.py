@@ -36,7 +36,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..sweep.case import Chunk, failed_row
-from ..sweep.runner import BACKENDS, _backend, _WorkerDied
+from ..sweep.runner import BACKENDS, WorkerDied, make_backend
 from ..sweep.store import META_KEY, ResultsDir, SweepError, build_schema, provenance
 from .quantities import EVALUATORS, QUANTITIES, derived_values, peak_torque_nm
 from .spec import Objective, OptimizationSpec, Stage
@@ -411,7 +411,7 @@ class Search:
                 cases, level = in_flight.pop(fut)
                 try:
                     rows = pool.result(fut)
-                except _WorkerDied as exc:
+                except WorkerDied as exc:
                     pool.recover()
                     if level == 0:
                         retry.extend(cases)  # every case of the lost task again, alone
@@ -429,7 +429,7 @@ class Search:
 
     def _get_pool(self):
         if self._pool is None:
-            self._pool = _backend(self.backend, self.jobs, self.scheduler)
+            self._pool = make_backend(self.backend, self.jobs, self.scheduler)
         return self._pool
 
     def note(self, text: str) -> None:

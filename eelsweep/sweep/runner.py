@@ -26,6 +26,7 @@ import concurrent.futures as cf
 import logging
 import math
 import os
+import secrets
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -83,7 +84,7 @@ class RunSummary:
         return f"{done}; {ran}; {self.wall_time_s:.1f} s on {self.jobs} {self.backend} job(s) -> {self.out_dir}"
 
 
-class _WorkerDied(Exception):
+class WorkerDied(Exception):
     pass
 
 
@@ -158,7 +159,7 @@ class _Loky:
         try:
             return fut.result()
         except self._broken as exc:
-            raise _WorkerDied(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
+            raise WorkerDied(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
 
     def close(self, interrupted=False):
         if interrupted:
@@ -209,7 +210,7 @@ class _Dask:
         try:
             return fut.result()
         except self._distributed.KilledWorker as exc:
-            raise _WorkerDied(f"KilledWorker: {exc}") from None
+            raise WorkerDied(f"KilledWorker: {exc}") from None
         finally:
             fut.release()
 
@@ -222,7 +223,7 @@ class _Dask:
             self.cluster.close()
 
 
-def _backend(name: str, jobs: int, scheduler: str | None):
+def make_backend(name: str, jobs: int, scheduler: str | None):
     if name == "loky":
         return _Loky(jobs)
     if name == "dask":
@@ -339,7 +340,7 @@ def run_sweep(
         if n_todo > 0:
             if backend != "serial":
                 _compile_here_first(spec)
-            pool = _backend(backend, jobs, scheduler)
+            pool = make_backend(backend, jobs, scheduler)
             summary.jobs = pool.workers
             summary.chunk_size = chunk_size or 0  # 0: adapt to the measured case time
             bar = tqdm(total=spec.n_cases, initial=summary.n_done_before, unit="case", desc=spec.name,
@@ -411,7 +412,8 @@ def _drive(spec, store, schema, pool, done, summary, bar, fault_exit, flush_seco
     buffer: list[dict] = []
     counts = collections.Counter()
     seq = 0
-    run_token = time.strftime("%Y%m%dT%H%M%S") + f"-{os.getpid()}"
+    # unique per call: two runs in one process within a second must not share part names
+    run_token = time.strftime("%Y%m%dT%H%M%S") + f"-{os.getpid()}-{secrets.token_hex(4)}"
     last_flush = time.monotonic()
 
     def submit(cases, level):
@@ -452,7 +454,7 @@ def _drive(spec, store, schema, pool, done, summary, bar, fault_exit, flush_seco
                 cases, level = in_flight.pop(fut)
                 try:
                     rows = pool.result(fut)
-                except _WorkerDied as exc:
+                except WorkerDied as exc:
                     summary.tasks_lost += 1
                     pool.recover()
                     if level == 2:
