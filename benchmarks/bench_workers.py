@@ -2,11 +2,13 @@
 
 Run from the repository root::
 
-    python benchmarks/bench_workers.py                  # 24 cases of 20 s, 3 rounds (~1-2 min)
+    python benchmarks/bench_workers.py                  # 24 and 96 cases of 20 s (~2-3 min)
     python benchmarks/bench_workers.py --json out.json
     python benchmarks/bench_workers.py --quick          # 4 cases of 4 s, 1 round (~10 s)
 
-One round is: every case simulated directly in this process (``simulate()`` alone, then
+Two grids by default: 24 cases (6 tapers x 4 turning offsets; a small sweep, where the
+last tasks and the fixed cost of a sweep weigh) and 96 cases (6 x 16; closer to the
+long sweeps the targets are about). One round is: every case simulated directly in this process (``simulate()`` alone, then
 ``steady_metrics``: the *pure* time), then the same grid through
 ``eelsweep.sweep.run_sweep`` with ``jobs=1``, then with ``jobs=2`` (loky backend, each
 into a fresh temporary directory). Rounds alternate so slow drifts in the machine's
@@ -51,13 +53,14 @@ TARGET_RATIO = 1.8
 TARGET_OVERHEAD_PCT = 5.0
 
 TAPERS = ["1.50/0.50", "1.40/0.60", "1.30/0.70", "1.20/0.80", "1.10/0.90", "1.00/1.00"]
-C_O = [0.0, 0.25, 0.5, 0.75]
+#: Largest turning offset c_o of the grid; ``--offsets`` values are spread evenly over [0, C_O_MAX].
+C_O_MAX = 0.75
 
 
 def grid_spec(n_tapers: int, n_offsets: int, duration: float, dt: float, min_time_s: float, model: str) -> str:
     """A taper x turning-offset grid of the paper's robot and gait (TOML text)."""
     tapers = ", ".join(f'"{t}"' for t in TAPERS[:n_tapers])
-    offsets = ", ".join(str(c) for c in C_O[:n_offsets])
+    offsets = ", ".join(repr(round(C_O_MAX * k / max(n_offsets - 1, 1), 6)) for k in range(n_offsets))
     return f"""
 [sweep]
 name = "bench-workers"
@@ -148,8 +151,9 @@ def timed_sweep(spec, warm, fixed, jobs: int, workdir: Path, tag: str) -> dict:
                 largest_chunk=summary_.largest_chunk, load=ld)
 
 
-def measure(args) -> dict:
-    spec = parse_spec(grid_spec(args.tapers, args.offsets, args.duration, args.dt, args.min_time, args.model))
+def measure(args, n_offsets: int, n_rounds: int) -> dict:
+    """Every figure of one grid (``args.tapers`` x ``n_offsets`` cases) over ``n_rounds`` rounds."""
+    spec = parse_spec(grid_spec(args.tapers, n_offsets, args.duration, args.dt, args.min_time, args.model))
     warm = {j: parse_spec(warm_spec(args.model, j)) for j in args.jobs}
     fixed = parse_spec(fixed_spec(args.model))
     n = spec.n_cases
@@ -162,7 +166,7 @@ def measure(args) -> dict:
         workdir = Path(tmp)
         # The very first sweep starts the pool from nothing: its warm-up is the pool start.
         pool_start = {}
-        for k in range(args.rounds):
+        for k in range(n_rounds):
             rnd = dict(round=k)
             probe = args.capacity_seconds > 0
             cap_before, waited = math.nan, 0.0
@@ -227,7 +231,7 @@ def measure(args) -> dict:
     case_s = [rnd["pure"]["simulate_s"] / n for rnd in rounds]
     metrics_ms = [1e3 * rnd["pure"]["metrics_s"] / n for rnd in rounds]
     out = dict(
-        grid=dict(n_cases=n, duration_s=args.duration, dt=args.dt, model=args.model, rounds=args.rounds,
+        grid=dict(n_cases=n, duration_s=args.duration, dt=args.dt, model=args.model, rounds=n_rounds,
                   steps_per_case=round(args.duration / args.dt)),
         pure=dict(simulate_s_per_case=summary(case_s, higher_is_better=False),
                   metrics_ms_per_case=summary(metrics_ms, higher_is_better=False),
@@ -255,12 +259,12 @@ def measure(args) -> dict:
             out["ratio_quiet_rounds"] = summary(quiet) if quiet else None
         out["ratio_cpu_projection"] = summary([2.0 * rnd["jobs1"]["own_cpu_s"] / rnd["jobs2"]["own_cpu_s"]
                                                for rnd in rounds])
-        out["targets"].append(dict(name="throughput jobs=2 / jobs=1", target=TARGET_RATIO,
+        out["targets"].append(dict(name=f"throughput jobs=2 / jobs=1, {n} cases", target=TARGET_RATIO,
                                    median=out["ratio_2_over_1"]["median"], best=out["ratio_2_over_1"]["best"],
                                    verdict=verdict(out["ratio_2_over_1"]["median"], TARGET_RATIO)))
     for j in args.jobs:
         o = per_jobs[j]["overhead_pct"]
-        out["targets"].append(dict(name=f"per-case overhead, jobs={j} (%)", target=TARGET_OVERHEAD_PCT,
+        out["targets"].append(dict(name=f"per-case overhead %, jobs={j}, {n} cases", target=TARGET_OVERHEAD_PCT,
                                    median=o["median"], best=o["best"],
                                    verdict=verdict(o["median"], TARGET_OVERHEAD_PCT, at_least=False)))
     return out
@@ -324,12 +328,14 @@ def report(out: dict) -> str:
                 "blind to idle workers. pool start = a first sweep on a new pool (spawn, imports, kernel cache "
                 "load; paid once per sweep, not per case). other CPUs = CPUs kept busy by other work on the "
                 "machine during the timed sweeps (median over rounds).")
-    text.append("")
-    text.append("Targets (issue 6, judged on the median):")
-    t_rows = [[t["name"], fmt(t["target"], "g"), fmt(t["median"], ".2f"), fmt(t["best"], ".2f"), t["verdict"]]
-              for t in out["targets"]]
-    text.append(table([("figure", 34), ("target", 7), ("median", 7), ("best", 7), ("verdict", 7)], t_rows))
     return "\n".join(text)
+
+
+def report_targets(targets: list[dict]) -> str:
+    t_rows = [[t["name"], fmt(t["target"], "g"), fmt(t["median"], ".2f"), fmt(t["best"], ".2f"), t["verdict"]]
+              for t in targets]
+    return "\n".join(["Targets (issue 6, judged on the median):",
+                      table([("figure", 40), ("target", 7), ("median", 7), ("best", 7), ("verdict", 7)], t_rows)])
 
 
 def main(argv=None) -> int:
@@ -337,13 +343,15 @@ def main(argv=None) -> int:
     p.add_argument("--json", type=Path, help="write the figures to this JSON file")
     p.add_argument("--tapers", type=int, default=6, choices=range(1, len(TAPERS) + 1), metavar="N",
                    help=f"taper presets in the grid (1-{len(TAPERS)})")
-    p.add_argument("--offsets", type=int, default=4, choices=range(1, len(C_O) + 1), metavar="N",
-                   help=f"turning offsets c_o in the grid (1-{len(C_O)})")
+    p.add_argument("--offsets", type=int, nargs="+", default=[4, 16], metavar="N",
+                   help=f"turning offsets c_o of each grid, evenly over [0, {C_O_MAX}] (4: 0, 0.25, 0.5, 0.75); "
+                        "one grid per value (default 4 and 16: 24 and 96 cases)")
     p.add_argument("--duration", type=float, default=20.0, help="simulated time per case (s)")
     p.add_argument("--dt", type=float, default=1e-3, help="time step (s)")
     p.add_argument("--min-time", type=float, default=4.0, help="steady_metrics min_time_s (s)")
     p.add_argument("--model", choices=("corotational", "linear"), default="corotational")
-    p.add_argument("--rounds", type=int, default=4, help="rounds of pure / jobs=1 / jobs=2 (median, best reported)")
+    p.add_argument("--rounds", type=int, nargs="+", default=[4, 2],
+                   help="rounds of pure / jobs=1 / jobs=2 for each grid (median, best reported)")
     p.add_argument("--jobs", type=int, nargs="+", default=[1, 2], help="worker counts to time")
     p.add_argument("--capacity-seconds", type=float, default=1.0,
                    help="length (s) of each CPU-capacity probe per round (1 and 2 spinning processes); 0 skips it")
@@ -354,16 +362,21 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true", help="4 cases of 4 s, 1 round (~10 s)")
     args = p.parse_args(argv)
     if args.quick:
-        args.tapers, args.offsets, args.duration, args.min_time, args.rounds = 2, 2, 4.0, 1.0, 1
+        args.tapers, args.offsets, args.duration, args.min_time, args.rounds = 2, [2], 4.0, 1.0, [1]
         args.capacity_seconds, args.round_wait = min(args.capacity_seconds, 0.3), 0.0
     meta = provenance()
     meta["background_load"] = background_load(1.0)
     meta["quick"] = args.quick
-    out = measure(args)
-    text = report(out)
+    if len(args.rounds) == 1:
+        args.rounds = args.rounds * len(args.offsets)
+    if len(args.rounds) != len(args.offsets):
+        p.error("give one --rounds value, or one per --offsets value")
+    grids = [measure(args, n_off, n_rounds) for n_off, n_rounds in zip(args.offsets, args.rounds)]
+    targets = [t for g in grids for t in g["targets"]]
+    text = "\n\n".join([report(g) for g in grids] + [report_targets(targets)])
     print(text)
     if args.json:
-        write_json(args.json, meta, dict(out, table=text))
+        write_json(args.json, meta, dict(grids=grids, targets=targets, table=text))
         print(f"wrote {args.json}")
     return 0
 

@@ -92,10 +92,17 @@ def _noise_lines(data: dict, waits: dict) -> list[str]:
         lines.append(f"- steps/s: (max - min) / median over the repeats of one case ranged "
                      f"{100 * min(spreads):.0f} % to {100 * max(spreads):.0f} %; other work used "
                      f"{s['load']['timed_runs']['other_cores']:.2f} CPUs on average during the timed runs.")
-    w = data["workers"]
-    for j, v in w["per_jobs"].items():
-        lines.append(f"- sweeps, jobs={j}: other work used {v['other_cores']['median']:.2f} CPUs (median over "
-                     f"rounds, {fmt(v['other_cores']['best'], '.2f')} to {fmt(v['other_cores']['worst'], '.2f')}).")
+    for g in data["workers"]["grids"]:
+        n = g["grid"]["n_cases"]
+        for j, v in g["per_jobs"].items():
+            lines.append(f"- sweeps of {n} cases, jobs={j}: other work used {v['other_cores']['median']:.2f} CPUs "
+                         f"(median over rounds, {fmt(v['other_cores']['best'], '.2f')} to "
+                         f"{fmt(v['other_cores']['worst'], '.2f')}).")
+        cap = g.get("capacity_ratio")
+        if cap:
+            lines.append(f"- sweeps of {n} cases: capacity (two spinning processes of this session / one) "
+                         f"{', '.join(f'{x:.2f}' for x in cap['all'])} over the rounds (2.00 = two free cores); "
+                         f"{g['quiet_rounds']} of {len(cap['all'])} rounds quiet.")
     for model, m in data["dt"]["models"].items():
         lines.append(f"- step size, {model}: other work used {m['load']['other_cores']:.2f} CPUs.")
     return lines
@@ -122,16 +129,19 @@ def _highlights(data: dict) -> list[str]:
             f"within {100 * data['dt']['tolerance']:g} % of its limit up to dt = {fmt(good and good * 1e3, 'g')} ms"
             + (f" ({at['sim_s_per_wall_s']['median']:.0f} simulated s per wall s)" if at else "")
             + f"; turning rate up to {fmt(turn and turn * 1e3, 'g')} ms.")
-    w = data["workers"]
-    if "ratio_cpu_projection" in w:
-        cap = w.get("capacity_ratio")
+    for w in data["workers"]["grids"]:
+        if "ratio_cpu_projection" not in w:
+            continue
+        cap, q = w.get("capacity_ratio"), w.get("ratio_quiet_rounds")
         lines.append(
-            f"- sweeps: measured jobs=2 / jobs=1 = {w['ratio_2_over_1']['median']:.2f}"
-            + (f", while two CPU-bound processes of this session could do only {cap['median']:.2f}x the work of "
-               f"one (2.00 = two free cores); scaled to two free cores {w['ratio_capacity_projection']['median']:.2f}"
+            f"- sweeps of {w['grid']['n_cases']} cases: measured jobs=2 / jobs=1 = {w['ratio_2_over_1']['median']:.2f}"
+            + (f" (over the {w['quiet_rounds']} quiet round(s): {q['median']:.2f})" if q else "")
+            + (f"; two CPU-bound processes of this session could do {cap['median']:.2f}x the work of one "
+               f"(2.00 = two free cores); scaled to two free cores {w['ratio_capacity_projection']['median']:.2f}"
                if cap else "")
-            + f"; CPU-time projection {w['ratio_cpu_projection']['median']:.2f}. Both projections are estimates, "
-            "not measurements.")
+            + f"; CPU-time projection {w['ratio_cpu_projection']['median']:.2f} (projections are estimates). "
+            f"Per-case overhead, jobs=1: {w['per_jobs']['1']['overhead_pct']['median']:.1f} %, of which "
+            f"steady_metrics {100 * w['pure']['metrics_ms_per_case']['median'] / 1e3 / w['pure']['simulate_s_per_case']['median']:.1f} %.")
     return lines
 
 

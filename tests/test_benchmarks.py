@@ -150,7 +150,7 @@ def test_steps_json(quick_run):
 
 def test_workers_json(quick_run):
     _, data, _ = quick_run
-    d = data["workers"]
+    (d,) = data["workers"]["grids"]
     assert d["grid"]["n_cases"] == 4 and d["grid"]["rounds"] == 1
     assert set(d["per_jobs"]) == {"1", "2"}
     for v in d["per_jobs"].values():
@@ -166,13 +166,15 @@ def test_workers_json(quick_run):
     pure = rnd["pure"]["simulate_s"]
     expect = 100 * (rnd["jobs2"]["wall_s"] * 2 - pure) / pure
     assert d["per_jobs"]["2"]["overhead_pct"]["median"] == pytest.approx(expect)
-    assert [t["name"] for t in d["targets"]][0] == "throughput jobs=2 / jobs=1"
     cap = rnd["capacity_ratio"]
     assert 0.3 < cap < 2.5, cap  # two spinning processes get between a share of one core and two cores
     assert d["ratio_capacity_projection"]["median"] == pytest.approx(2 * ratio / cap)
     assert _positive(d["ratio_cpu_projection"]["median"])
     assert rnd["capacity_ratio"] == min(rnd["capacity_before"], rnd["capacity_after"])
     assert d["quiet_rounds"] == (1 if cap >= d["quiet_capacity"] else 0)
+    names = [t["name"] for t in data["workers"]["targets"]]
+    assert names == ["throughput jobs=2 / jobs=1, 4 cases", "per-case overhead %, jobs=1, 4 cases",
+                     "per-case overhead %, jobs=2, 4 cases"]
 
 
 def test_dt_json(quick_run):
