@@ -251,12 +251,13 @@ def _limit_models(doc: dict, models: tuple[str, ...], path: Path) -> None:
 
 
 def _parse_models(models) -> tuple[str, ...]:
+    given = models if isinstance(models, str) else ",".join(map(str, models))
     if isinstance(models, str):
         models = [m.strip() for m in models.split(",") if m.strip()]
     models = tuple(models)
     bad = [m for m in models if m not in _MODELS]
     if bad or not models:
-        raise ReproduceError(f"models must be a comma-separated subset of {', '.join(_MODELS)} (got {models!r})")
+        raise ReproduceError(f"models must be a comma-separated subset of {', '.join(_MODELS)} (got {given!r})")
     return tuple(m for m in _MODELS if m in models)
 
 
