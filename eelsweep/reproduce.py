@@ -628,6 +628,27 @@ def _trajectory_frame(result, model: str):
     return pd.DataFrame(cols)
 
 
+def notebook_setup() -> tuple[Path, Path, str]:
+    """What every figure notebook starts with: ``(OUT, FIGURES, TAG)``.
+
+    ``OUT`` is the ``eelsweep reproduce`` output directory (``EELSWEEP_OUT``, default
+    ``out/paper``), ``FIGURES`` its ``figures/`` (created), ``TAG`` a title suffix that
+    marks a reduced run. Run as a script (not in Jupyter), matplotlib draws off-screen;
+    call this before importing ``matplotlib.pyplot``.
+    """
+    import matplotlib
+
+    if "ipykernel" not in sys.modules:
+        matplotlib.use("Agg")
+    out = Path(os.environ.get("EELSWEEP_OUT", "out/paper"))
+    figures = out / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    record_file = out / "reproduce.json"
+    record = json.loads(record_file.read_text()) if record_file.is_file() else {}
+    tag = " [REDUCED grid, short runs: not the paper's numbers]" if record.get("reduced") else ""
+    return out, figures, tag
+
+
 def load_trajectories(out, demo: str):
     """The saved trajectories of ``demo`` ("demo1", "demo2"): one row per record and model.
 

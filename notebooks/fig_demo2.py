@@ -21,24 +21,14 @@
 # first). The second figure repeats Demo 2 with other brake durations
 # (`tables/demo2_brake.csv`): the velocity as the brake ends and the drift after it.
 # %%
-import json
-import os
-import sys
-from pathlib import Path
+from eelsweep.reproduce import notebook_setup
 
-import matplotlib
+OUT, FIGURES, TAG = notebook_setup()  # before pyplot: off-screen when run as a script
 
-if "ipykernel" not in sys.modules:  # a script (or eelsweep reproduce): draw off-screen
-    matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-OUT = Path(os.environ.get("EELSWEEP_OUT", "out/paper"))
-FIGURES = OUT / "figures"
-FIGURES.mkdir(parents=True, exist_ok=True)
-RECORD = json.loads((OUT / "reproduce.json").read_text()) if (OUT / "reproduce.json").is_file() else {}
-TAG = " [REDUCED grid, short runs: not the paper's numbers]" if RECORD.get("reduced") else ""
 MODELS = ("corotational", "linear")
 from eelsweep.plotting import SEGMENT_COLOURS
 from eelsweep.reproduce import load_trajectories

@@ -21,23 +21,13 @@
 # for all three designs; tau_3 and tau_4 matter most for the turning radius, tau_1 and tau_2
 # mostly for the reverse turning radius of the asymmetric designs.
 # %%
-import json
-import os
-import sys
-from pathlib import Path
+from eelsweep.reproduce import notebook_setup
 
-import matplotlib
+OUT, FIGURES, TAG = notebook_setup()  # before pyplot: off-screen when run as a script
 
-if "ipykernel" not in sys.modules:  # a script (or eelsweep reproduce): draw off-screen
-    matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import pandas as pd
 
-OUT = Path(os.environ.get("EELSWEEP_OUT", "out/paper"))
-FIGURES = OUT / "figures"
-FIGURES.mkdir(parents=True, exist_ok=True)
-RECORD = json.loads((OUT / "reproduce.json").read_text()) if (OUT / "reproduce.json").is_file() else {}
-TAG = " [REDUCED grid, short runs: not the paper's numbers]" if RECORD.get("reduced") else ""
 MODELS = ("corotational", "linear")
 # %%
 tab = pd.read_csv(OUT / "tables" / "degradation_designs.csv")

@@ -21,23 +21,13 @@
 # reverse speed; at 0.75 they are similar; at 0.5 they swim faster in reverse; they turn
 # much tighter forward, and similarly in reverse until the head/tail ratio passes 1.3/0.7.
 # %%
-import json
-import os
-import sys
-from pathlib import Path
+from eelsweep.reproduce import notebook_setup
 
-import matplotlib
+OUT, FIGURES, TAG = notebook_setup()  # before pyplot: off-screen when run as a script
 
-if "ipykernel" not in sys.modules:  # a script (or eelsweep reproduce): draw off-screen
-    matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import pandas as pd
 
-OUT = Path(os.environ.get("EELSWEEP_OUT", "out/paper"))
-FIGURES = OUT / "figures"
-FIGURES.mkdir(parents=True, exist_ok=True)
-RECORD = json.loads((OUT / "reproduce.json").read_text()) if (OUT / "reproduce.json").is_file() else {}
-TAG = " [REDUCED grid, short runs: not the paper's numbers]" if RECORD.get("reduced") else ""
 MODELS = ("corotational", "linear")
 # %%
 tab = pd.read_csv(OUT / "tables" / "designs.csv")

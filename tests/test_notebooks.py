@@ -32,9 +32,20 @@ def test_notebook_is_a_percent_script_without_outputs(script):
     assert cells >= 3, "a notebook has markdown and code cells"
     assert "# %% [markdown]" in text
     assert "execution_count" not in text and "outputs" not in text  # nothing stored
-    assert f"os.environ.get(\"{OUT_ENV}\"" in text  # reads the documented switch
+    assert "OUT, FIGURES, TAG = notebook_setup()" in text  # reads the documented switch
     for name in FIGURES[script]:
         assert name.split("{")[0] in text  # writes the figure the registry promises
+
+
+def test_notebook_setup_reads_the_output_switch(tmp_path, monkeypatch):
+    from eelsweep.reproduce import notebook_setup
+
+    monkeypatch.setenv(OUT_ENV, str(tmp_path / "paper"))
+    out, figures, tag = notebook_setup()
+    assert out == tmp_path / "paper" and figures == out / "figures" and figures.is_dir()
+    assert tag == ""
+    (out / "reproduce.json").write_text('{"reduced": true}')
+    assert "REDUCED" in notebook_setup()[2]
 
 
 @pytest.fixture(scope="module")
