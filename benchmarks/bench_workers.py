@@ -52,6 +52,9 @@ from eelsweep.sweep.case import build_objects  # noqa: E402
 TARGET_RATIO = 1.8
 TARGET_OVERHEAD_PCT = 5.0
 
+#: A round is quiet when other work used fewer CPUs than this during both of its sweeps.
+QUIET_OTHER_CORES = 0.25
+
 TAPERS = ["1.50/0.50", "1.40/0.60", "1.30/0.70", "1.20/0.80", "1.10/0.90", "1.00/1.00"]
 #: Largest turning offset c_o of the grid; ``--offsets`` values are spread evenly over [0, C_O_MAX].
 C_O_MAX = 0.75
@@ -254,7 +257,11 @@ def measure(args, n_offsets: int, n_rounds: int) -> dict:
         out["capacity_ratio"] = summary(caps) if all(math.isfinite(c) for c in caps) else None
         if out["capacity_ratio"]:
             out["ratio_capacity_projection"] = summary([2.0 * r / c for r, c in zip(ratios, caps)])
-            quiet = [r for r, c in zip(ratios, caps) if c >= args.quiet_capacity]
+            # Quiet: two free cores at both probes, and next to no other work during
+            # either sweep (measured directly; a probe cannot see load that came and went).
+            quiet = [r for r, c, rnd in zip(ratios, caps, rounds)
+                     if c >= args.quiet_capacity and max(rnd["jobs1"]["load"]["other_cores"],
+                                                         rnd["jobs2"]["load"]["other_cores"]) < QUIET_OTHER_CORES]
             out["quiet_rounds"] = len(quiet)
             out["ratio_quiet_rounds"] = summary(quiet) if quiet else None
         out["ratio_cpu_projection"] = summary([2.0 * rnd["jobs1"]["own_cpu_s"] / rnd["jobs2"]["own_cpu_s"]
@@ -302,7 +309,8 @@ def report(out: dict) -> str:
                         f"(rounds: {', '.join(f'{x:.2f}' for x in cap['all'])}; 2.00 = two free cores) -> "
                         f"ratio x 2 / capacity: median {out['ratio_capacity_projection']['median']:.2f}")
             q = out.get("ratio_quiet_rounds")
-            text.append(f"rounds with two free cores (capacity >= {out['quiet_capacity']:g} before and after): "
+            text.append(f"quiet rounds (capacity >= {out['quiet_capacity']:g} before and after, other work "
+                        f"< {QUIET_OTHER_CORES:g} CPUs during both sweeps): "
                         f"{out['quiet_rounds']} of {len(cap['all'])}"
                         + (f", ratio median {q['median']:.2f}, best {q['best']:.2f}" if q else ""))
         c = out["ratio_cpu_projection"]

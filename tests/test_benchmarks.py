@@ -171,7 +171,8 @@ def test_workers_json(quick_run):
     assert d["ratio_capacity_projection"]["median"] == pytest.approx(2 * ratio / cap)
     assert _positive(d["ratio_cpu_projection"]["median"])
     assert rnd["capacity_ratio"] == min(rnd["capacity_before"], rnd["capacity_after"])
-    assert d["quiet_rounds"] == (1 if cap >= d["quiet_capacity"] else 0)
+    other = max(rnd["jobs1"]["load"]["other_cores"], rnd["jobs2"]["load"]["other_cores"])
+    assert d["quiet_rounds"] == (1 if cap >= d["quiet_capacity"] and other < 0.25 else 0)
     names = [t["name"] for t in data["workers"]["targets"]]
     assert names == ["throughput jobs=2 / jobs=1, 4 cases", "per-case overhead %, jobs=1, 4 cases",
                      "per-case overhead %, jobs=2, 4 cases"]
