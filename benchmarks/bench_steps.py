@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    python benchmarks/bench_steps.py                  # table on stdout (~2-3 min)
+    python benchmarks/bench_steps.py                  # table on stdout (~1-2 min)
     python benchmarks/bench_steps.py --json out.json  # and the figures as JSON
     python benchmarks/bench_steps.py --quick          # 20 and 40 elements, short runs (~5 s)
 

@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    python benchmarks/run_all.py            # full run (~6-10 min), writes BENCHMARKS.md and benchmarks/results/latest/
+    python benchmarks/run_all.py            # full run (~3-8 min), writes BENCHMARKS.md and benchmarks/results/latest/
     python benchmarks/run_all.py --quick    # every script in --quick mode (~30 s), writes into a temp dir
 
 Each benchmark runs in its own process (``python benchmarks/<name>.py --json FILE``), so
