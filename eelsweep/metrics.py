@@ -414,10 +414,13 @@ def _lateral_amplitude(t, node_xy, com, strobe: Strobe, mean_heading: _HeadingMe
     """
     amps = []
     means = mean_heading.over(strobe.t[:-1], strobe.t[1:])
+    # samples of cycle k: ta <= t <= tb, as index ranges (t is sorted): no full-length masks
+    first = np.searchsorted(t, strobe.t[:-1], side="left")
+    last = np.searchsorted(t, strobe.t[1:], side="right")
     for k in range(strobe.t.size - 1):
         ta, tb = strobe.t[k], strobe.t[k + 1]
-        m = (t >= ta) & (t <= tb)
-        if np.count_nonzero(m) < 3:
+        m = slice(first[k], last[k])
+        if last[k] - first[k] < 3:
             continue
         rate = (strobe.heading[k + 1] - strobe.heading[k]) / (tb - ta)
         psi = means[k] + rate * (t[m] - 0.5 * (ta + tb))
