@@ -64,7 +64,7 @@ from ..simulate import SimulationError
 from ..sweep.case import build_objects
 from ..sweep.grid import Axis
 from ..sweep.params import PARAMETERS, SpecError, actuator_param, check_value, lookup, suggest, unknown_param
-from ..sweep.spec import Spec, parse_spec
+from ..sweep.spec import Spec, parse_spec, read_spec_text
 from .quantities import EVALUATORS, QUANTITIES
 
 __all__ = [
@@ -734,11 +734,4 @@ def _check_corners(spec: OptimizationSpec) -> None:
 
 def load_optimization_spec(path: str | os.PathLike) -> OptimizationSpec:
     """Read and validate the optimisation spec file at ``path``."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SpecError(f"{path}: no such spec file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError(f"{path}: cannot read the spec ({exc})") from None
-    return parse_optimization_spec(text, str(path))
+    return parse_optimization_spec(read_spec_text(path), str(path))

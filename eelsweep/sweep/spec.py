@@ -368,13 +368,17 @@ def _validate_cases(spec: Spec) -> None:
         raise SpecError(f"case 0: {exc}") from None
 
 
-def load_spec(path: str | os.PathLike) -> Spec:
-    """Read and validate the spec file at ``path`` (see :func:`parse_spec`)."""
+def read_spec_text(path: str | os.PathLike) -> str:
+    """The text of a spec file; a missing or unreadable file is a :class:`SpecError`."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise SpecError(f"{path}: no such spec file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise SpecError(f"{path}: cannot read the spec ({exc})") from None
-    return parse_spec(text, str(path))
+
+
+def load_spec(path: str | os.PathLike) -> Spec:
+    """Read and validate the spec file at ``path`` (see :func:`parse_spec`)."""
+    return parse_spec(read_spec_text(path), str(path))
