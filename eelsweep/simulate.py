@@ -162,7 +162,6 @@ def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid |
     from .modal import kelvin_voigt_coefficient, modal_damping_matrix
 
     M_lin, K = linear_matrices(design)
-    n = design.n_dof
     none = np.zeros((0, 0))
     kv_alpha = kelvin_voigt_coefficient(design, damping.zeta) if damping.kind == "kelvin_voigt" else 0.0
     damping_dense = tangent_inverse = none

@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-import scipy.linalg
 
 from eelsweep import Design
 from eelsweep.banded import (
