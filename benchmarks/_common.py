@@ -242,6 +242,15 @@ def _jsonable(x):
     return x
 
 
+def publish(text: str, json_path, meta: dict, payload: dict) -> int:
+    """Print a benchmark's tables and, with ``--json``, write them beside the figures."""
+    print(text)
+    if json_path:
+        write_json(json_path, meta, dict(payload, table=text))
+        print(f"wrote {json_path}")
+    return 0
+
+
 def write_json(path: Path, meta: dict, payload: dict) -> None:
     """Write ``{"meta": ..., **payload}``; NaN and inf become null."""
     path = Path(path)

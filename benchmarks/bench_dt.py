@@ -36,7 +36,7 @@ import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from _common import LoadMonitor, background_load, fmt, provenance, summary, table, verdict, write_json  # noqa: E402
+from _common import LoadMonitor, background_load, fmt, provenance, summary, table, publish, verdict  # noqa: E402
 
 from eelsweep.design import Design  # noqa: E402
 from eelsweep.gait import Gait  # noqa: E402
@@ -259,11 +259,7 @@ def main(argv=None) -> int:
     meta["quick"] = args.quick
     out = measure(args)
     text = report(out, args)
-    print(text)
-    if args.json:
-        write_json(args.json, meta, dict(out, table=text))
-        print(f"wrote {args.json}")
-    return 0
+    return publish(text, args.json, meta, out)
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from _common import ROOT, LoadMonitor, background_load, fmt, provenance, summary, table, verdict, write_json  # noqa: E402
+from _common import ROOT, LoadMonitor, background_load, fmt, provenance, summary, table, publish, verdict  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "tests"))  # for naive.py
 
@@ -248,11 +248,7 @@ def main(argv=None) -> int:
     meta.update(gait="eelsweep.Gait() (paper Table III)", paper_steps_per_s=PAPER_STEPS_PER_S, quick=args.quick)
     out = measure(args)
     text = report(out, args)
-    print(text)
-    if args.json:
-        write_json(args.json, meta, dict(out, table=text))
-        print(f"wrote {args.json}")
-    return 0
+    return publish(text, args.json, meta, out)
 
 
 if __name__ == "__main__":

@@ -41,7 +41,7 @@ import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from _common import LoadMonitor, background_load, capacity_ratio, fmt, provenance, summary, table, verdict, write_json  # noqa: E402
+from _common import LoadMonitor, background_load, capacity_ratio, fmt, provenance, summary, table, publish, verdict  # noqa: E402
 
 from eelsweep.metrics import steady_metrics  # noqa: E402
 from eelsweep.simulate import simulate  # noqa: E402
@@ -382,11 +382,7 @@ def main(argv=None) -> int:
     grids = [measure(args, n_off, n_rounds) for n_off, n_rounds in zip(args.offsets, args.rounds)]
     targets = [t for g in grids for t in g["targets"]]
     text = "\n\n".join([report(g) for g in grids] + [report_targets(targets)])
-    print(text)
-    if args.json:
-        write_json(args.json, meta, dict(grids=grids, targets=targets, table=text))
-        print(f"wrote {args.json}")
-    return 0
+    return publish(text, args.json, meta, dict(grids=grids, targets=targets))
 
 
 if __name__ == "__main__":
