@@ -1,4 +1,4 @@
-"""Symmetric block-tridiagonal matrices: storage, block LDL^T, solve and product kernels.
+"""Block-tridiagonal matrices: storage, block LDL^T and LU, solve and product kernels.
 
 With 3 DOF a node and two-node elements every structural matrix is banded with half
 bandwidth 5; more usefully, it is block tridiagonal in 3 x 3 node blocks. Storage:
@@ -14,6 +14,14 @@ faster (see benchmarks/NOTES.md).
 
 The factor ``A = L D L^T`` (unit block-lower-bidiagonal ``L``) is kept in place:
 ``blocks[i, 0]`` becomes ``D_i^-1`` and ``blocks[i, 1]`` becomes ``L_i = A[i, i-1] D_{i-1}^-1``.
+
+The corotational model's exact Newton tangent is not symmetric (Kelvin-Voigt damping's
+and drag's dependence on the geometry), so it has a *general* storage, shape
+``(n_nodes, 3, 3, 3)``: ``[i, 0] = A[i, i]``, ``[i, 1] = A[i, i-1]``, ``[i, 2] = A[i-1, i]``,
+and a block LU without pivoting (the tangent is dominated by the mass term
+``M / (beta dt^2)``, symmetric positive definite). ``A = L U`` with
+``U_0 = A_00``, ``L_i = A[i, i-1] U_{i-1}^-1``, ``U_i = A_ii - L_i A[i-1, i]``, kept in place:
+``[i, 0]`` becomes ``U_i^-1``, ``[i, 1]`` becomes ``L_i``, ``[i, 2]`` is kept.
 """
 
 from __future__ import annotations
@@ -21,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["to_blocks", "from_blocks"]
+__all__ = ["to_blocks", "from_blocks", "to_general_blocks", "from_general_blocks"]
 
 
 def to_blocks(dense: np.ndarray) -> np.ndarray:
@@ -44,6 +52,30 @@ def from_blocks(blocks: np.ndarray) -> np.ndarray:
         if i:
             dense[3 * i : 3 * i + 3, 3 * i - 3 : 3 * i] = blocks[i, 1]
             dense[3 * i - 3 : 3 * i, 3 * i : 3 * i + 3] = blocks[i, 1].T
+    return dense
+
+
+def to_general_blocks(dense: np.ndarray) -> np.ndarray:
+    """General block-tridiagonal storage ``(n_nodes, 3, 3, 3)`` of any such matrix."""
+    n_nodes = dense.shape[0] // 3
+    blocks = np.zeros((n_nodes, 3, 3, 3))
+    for i in range(n_nodes):
+        blocks[i, 0] = dense[3 * i : 3 * i + 3, 3 * i : 3 * i + 3]
+        if i:
+            blocks[i, 1] = dense[3 * i : 3 * i + 3, 3 * i - 3 : 3 * i]
+            blocks[i, 2] = dense[3 * i - 3 : 3 * i, 3 * i : 3 * i + 3]
+    return blocks
+
+
+def from_general_blocks(blocks: np.ndarray) -> np.ndarray:
+    """The dense matrix held in general ``blocks`` (not a factor)."""
+    n_nodes = blocks.shape[0]
+    dense = np.zeros((3 * n_nodes, 3 * n_nodes))
+    for i in range(n_nodes):
+        dense[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = blocks[i, 0]
+        if i:
+            dense[3 * i : 3 * i + 3, 3 * i - 3 : 3 * i] = blocks[i, 1]
+            dense[3 * i - 3 : 3 * i, 3 * i : 3 * i + 3] = blocks[i, 2]
     return dense
 
 
@@ -216,3 +248,97 @@ def _symmetric_matvec_add(a, x, scale, out):
         row = a[j]
         for i in range(n):
             out[i] += row[i] * xj
+
+
+@njit(cache=True)
+def _invert3(m):
+    """Invert the general 3 x 3 block ``m`` in place; False if it is singular or not finite."""
+    a, b, c = m[0, 0], m[0, 1], m[0, 2]
+    d, e, f = m[1, 0], m[1, 1], m[1, 2]
+    g, h, k = m[2, 0], m[2, 1], m[2, 2]
+    c00 = e * k - f * h
+    c01 = f * g - d * k
+    c02 = d * h - e * g
+    det = a * c00 + b * c01 + c * c02
+    if not (abs(det) > 0.0 and np.isfinite(det)):
+        return False
+    r = 1.0 / det
+    m[0, 0] = c00 * r
+    m[0, 1] = (c * h - b * k) * r
+    m[0, 2] = (b * f - c * e) * r
+    m[1, 0] = c01 * r
+    m[1, 1] = (a * k - c * g) * r
+    m[1, 2] = (c * d - a * f) * r
+    m[2, 0] = c02 * r
+    m[2, 1] = (b * g - a * h) * r
+    m[2, 2] = (a * e - b * d) * r
+    return True
+
+
+@njit(cache=True)
+def _block_lu(blocks):
+    """Overwrite general ``blocks`` with their block LU factor (module docstring); False if a
+    pivot block is singular."""
+    n_nodes = blocks.shape[0]
+    if not _invert3(blocks[0, 0]):
+        return False
+    for i in range(1, n_nodes):
+        low = blocks[i, 1]
+        uinv = blocks[i - 1, 0]
+        up = blocks[i, 2]
+        a = blocks[i, 0]
+        for r in range(3):
+            l0 = low[r, 0] * uinv[0, 0] + low[r, 1] * uinv[1, 0] + low[r, 2] * uinv[2, 0]
+            l1 = low[r, 0] * uinv[0, 1] + low[r, 1] * uinv[1, 1] + low[r, 2] * uinv[2, 1]
+            l2 = low[r, 0] * uinv[0, 2] + low[r, 1] * uinv[1, 2] + low[r, 2] * uinv[2, 2]
+            low[r, 0] = l0
+            low[r, 1] = l1
+            low[r, 2] = l2
+            for col in range(3):  # U_i = A_ii - L_i A[i-1, i]
+                a[r, col] -= l0 * up[0, col] + l1 * up[1, col] + l2 * up[2, col]
+        if not _invert3(a):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _block_lu_solve(factor, x):
+    """Solve L U y = x in place (``x`` becomes y) with ``factor`` from _block_lu."""
+    n_nodes = factor.shape[0]
+    for i in range(1, n_nodes):  # L z = x (unit diagonal)
+        l = factor[i, 1]
+        o = 3 * i
+        p0 = x[o - 3]
+        p1 = x[o - 2]
+        p2 = x[o - 1]
+        x[o] -= l[0, 0] * p0 + l[0, 1] * p1 + l[0, 2] * p2
+        x[o + 1] -= l[1, 0] * p0 + l[1, 1] * p1 + l[1, 2] * p2
+        x[o + 2] -= l[2, 0] * p0 + l[2, 1] * p1 + l[2, 2] * p2
+    for i in range(n_nodes - 1, -1, -1):  # U y = z: y_i = U_i^-1 (z_i - A[i, i+1] y_{i+1})
+        o = 3 * i
+        z0 = x[o]
+        z1 = x[o + 1]
+        z2 = x[o + 2]
+        if i + 1 < n_nodes:
+            up = factor[i + 1, 2]
+            y0 = x[o + 3]
+            y1 = x[o + 4]
+            y2 = x[o + 5]
+            z0 -= up[0, 0] * y0 + up[0, 1] * y1 + up[0, 2] * y2
+            z1 -= up[1, 0] * y0 + up[1, 1] * y1 + up[1, 2] * y2
+            z2 -= up[2, 0] * y0 + up[2, 1] * y1 + up[2, 2] * y2
+        m = factor[i, 0]
+        x[o] = m[0, 0] * z0 + m[0, 1] * z1 + m[0, 2] * z2
+        x[o + 1] = m[1, 0] * z0 + m[1, 1] * z1 + m[1, 2] * z2
+        x[o + 2] = m[2, 0] * z0 + m[2, 1] * z1 + m[2, 2] * z2
+
+
+@njit(cache=True)
+def _general_blocks_set(dst, sym, scale):
+    """General ``dst = scale * A`` for the symmetric ``A`` held in ``sym`` (n_nodes, 2, 3, 3)."""
+    for i in range(sym.shape[0]):
+        for r in range(3):
+            for c in range(3):
+                dst[i, 0, r, c] = scale * sym[i, 0, r, c]
+                dst[i, 1, r, c] = scale * sym[i, 1, r, c]
+                dst[i, 2, r, c] = scale * sym[i, 1, c, r]

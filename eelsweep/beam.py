@@ -129,12 +129,18 @@ def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, blocks, k_sca
     of ~400 for the 6 x 6 products, checked against them and finite differences in
     tests/test_kernels.py.
 
-    Adds into ``f_int`` and ``f_damp`` (n_dof,). With ``with_tangent`` it also adds
-    ``k_scale K_t + c_scale alpha B^T D B`` into the block-tridiagonal ``blocks`` (the
-    geometric dependence of ``B`` is left out of the damping tangent: it only slows
-    Newton down marginally). ``geometry`` (n_el, 3) receives each element's
-    ``(cos beta, sin beta, 1 / ell)`` for :func:`_kelvin_voigt_power`.
-    Returns the strain energy (J).
+    Adds into ``f_int`` and ``f_damp`` (n_dof,). With ``with_tangent`` it also adds the
+    exact Jacobian ``k_scale d(f_int + f_damp)/dq + c_scale d f_damp/dv`` into the general
+    block-tridiagonal ``blocks`` (n_nodes, 3, 3, 3) (see :mod:`eelsweep.banded`):
+    ``d f_damp / dv = alpha B^T D B``, and ``d f_damp / dq``, not symmetric, comes from the
+    chord's direction and length in ``B`` and in the rates ``B v``. With the damping
+    force on node j ``G = g_n p - (g_1 + g_2) r`` (node i takes ``-G``, the thetas ``g_1``
+    and ``g_2``), ``dp = ell r dbeta``, ``dr = -(p dbeta + r dell) / ell`` and
+    ``d(beta') = -(u' dbeta + beta' dell) / ell``, where ``dbeta = r . d(x_j - x_i)`` and
+    ``dell = p . d(x_j - x_i)``. Leaving that term out (as the first kernels did) costs
+    nothing at dt = 1 ms but doubles Newton's iterations at dt >= 10 ms.
+    ``geometry`` (n_el, 3) receives each element's ``(cos beta, sin beta, 1 / ell)`` for
+    :func:`_kelvin_voigt_power`. Returns the strain energy (J).
     """
     n_el = ea.shape[0]
     energy = 0.0
@@ -200,36 +206,53 @@ def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, blocks, k_sca
             wx = 6.0 * kd * kb * rx
             wy = 6.0 * kd * kb * ry
             bend = kd * kb
+            # Kelvin-Voigt through the geometry: dG = a_beta dbeta + a_ell r dell (2 x 2 block
+            # Y = a_beta r^T + a_ell r p^T) and d g_1 = d g_2 = h . d(x_j - x_i)
+            gs = g1 + g2
+            kbd = kv_alpha * kb
+            a_bx = k_scale * (kv_alpha * ka * ell * chord * c + gn * ell * rx + (gs * c - 12.0 * kbd * du * rx) * inv)
+            a_by = k_scale * (kv_alpha * ka * ell * chord * s + gn * ell * ry + (gs * s - 12.0 * kbd * du * ry) * inv)
+            a_l = k_scale * (gs - 12.0 * kbd * chord) * inv
+            y00 = a_bx * rx + a_l * rx * c
+            y01 = a_bx * ry + a_l * rx * s
+            y10 = a_by * rx + a_l * ry * c
+            y11 = a_by * ry + a_l * ry * s
+            hb = 6.0 * k_scale * kbd * du * inv
+            hl = 6.0 * k_scale * kbd * chord * inv
+            hx = hb * rx + hl * c
+            hy = hb * ry + hl * s
             di = blocks[e, 0]
             dj = blocks[e + 1, 0]
-            lo = blocks[e + 1, 1]
-            di[0, 0] += x00
-            di[0, 1] += x01
-            di[1, 0] += x01
-            di[1, 1] += x11
-            di[0, 2] += wx
-            di[2, 0] += wx
-            di[1, 2] += wy
-            di[2, 1] += wy
-            di[2, 2] += 4.0 * bend
-            dj[0, 0] += x00
-            dj[0, 1] += x01
-            dj[1, 0] += x01
-            dj[1, 1] += x11
-            dj[0, 2] -= wx
-            dj[2, 0] -= wx
-            dj[1, 2] -= wy
-            dj[2, 1] -= wy
-            dj[2, 2] += 4.0 * bend
-            lo[0, 0] -= x00
-            lo[0, 1] -= x01
-            lo[1, 0] -= x01
-            lo[1, 1] -= x11
+            lo = blocks[e + 1, 1]  # A[j, i]
+            up = blocks[e + 1, 2]  # A[i, j]
+            for blk, sign in ((di, 1.0), (dj, -1.0)):
+                blk[0, 0] += x00 + y00
+                blk[0, 1] += x01 + y01
+                blk[1, 0] += x01 + y10
+                blk[1, 1] += x11 + y11
+                blk[0, 2] += sign * wx
+                blk[2, 0] += sign * (wx - hx)
+                blk[1, 2] += sign * wy
+                blk[2, 1] += sign * (wy - hy)
+                blk[2, 2] += 4.0 * bend
+            lo[0, 0] -= x00 + y00
+            lo[0, 1] -= x01 + y01
+            lo[1, 0] -= x01 + y10
+            lo[1, 1] -= x11 + y11
             lo[0, 2] -= wx  # (translation j, theta i)
             lo[1, 2] -= wy
-            lo[2, 0] += wx  # (theta j, translation i)
-            lo[2, 1] += wy
+            lo[2, 0] += wx - hx  # (theta j, translation i)
+            lo[2, 1] += wy - hy
             lo[2, 2] += 2.0 * bend
+            up[0, 0] -= x00 + y00
+            up[0, 1] -= x01 + y01
+            up[1, 0] -= x01 + y10
+            up[1, 1] -= x11 + y11
+            up[2, 0] -= wx - hx  # (theta i, translation j)
+            up[2, 1] -= wy - hy
+            up[0, 2] += wx  # (translation i, theta j)
+            up[1, 2] += wy
+            up[2, 2] += 2.0 * bend
     return energy
 
 

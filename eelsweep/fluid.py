@@ -7,8 +7,10 @@ FORMULATION section 4 (paper eqs. for F_Dside and F_Dhead)::
 
 with ``c_i = C_D rho_f s_i / 2`` (``s_i`` one element's side area) and
 ``c_h = C_D rho_f (A_head / 4) / 2``. Shear drag is neglected (high Reynolds number).
-The force is C^1 in V; its velocity Jacobian ``-2 c |V . n| n n^T`` goes into the Newton
-tangent (the dependence on theta through ``n`` is left out: it only slows Newton).
+The force is C^1 in V and smooth in theta; both Jacobians go into the Newton tangent:
+``dF_i/dV = -2 c |V . n| n n^T`` and, with ``dn/dth = -e`` (``e = (cos th, sin th)``),
+``dF_i/dth = c |V . n| (2 (V . e) n + (V . n) e)``; likewise for the head, whose axis turns
+as ``de_r/dth = n``. Leaving the angle term out slows Newton at large steps.
 """
 
 from __future__ import annotations
@@ -31,11 +33,12 @@ def drag_coefficients(design: Design, drag_coefficient: float, density_kg_m3: fl
 
 # ----------------------------------------------------------------------------- kernels
 @njit(cache=True)
-def _drag_forces(q, v, node_c, head_c, f, blocks, jac_scale, with_tangent, normals):
+def _drag_forces(q, v, node_c, head_c, f, blocks, jac_scale, angle_scale, with_tangent, normals):
     """Add the drag forces into ``f`` (n_dof,); return the dissipated power (W, >= 0).
 
-    With ``with_tangent`` also adds ``jac_scale * (-dF/dV)`` into the block-tridiagonal
-    ``blocks``: a 2 x 2 block on each node's (x, y), inside its diagonal block.
+    With ``with_tangent`` also adds ``jac_scale * (-dF/dV) + angle_scale * (-dF/dtheta)``
+    into the block-tridiagonal ``blocks``: a 2 x 2 block on each node's (x, y) and a
+    column on its theta, inside its diagonal block.
     ``normals`` (n_nodes + 1, 2) receives every node's normal and, last, the head's
     axis, for :func:`_drag_power`.
     """
@@ -60,6 +63,10 @@ def _drag_forces(q, v, node_c, head_c, f, blocks, jac_scale, with_tangent, norma
             blk[0, 1] += k * nx * ny
             blk[1, 0] += k * nx * ny
             blk[1, 1] += k * ny * ny
+            ve = v[o] * ny - v[o + 1] * nx  # V . e, e = (ny, -nx)
+            ka = angle_scale * g
+            blk[0, 2] -= ka * (2.0 * ve * nx + vn * ny)
+            blk[1, 2] -= ka * (2.0 * ve * ny - vn * nx)
     o = 3 * (n_nodes - 1)
     th = q[o + 2]
     ex = math.cos(th)
@@ -78,6 +85,10 @@ def _drag_forces(q, v, node_c, head_c, f, blocks, jac_scale, with_tangent, norma
         blk[0, 1] += k * ex * ey
         blk[1, 0] += k * ex * ey
         blk[1, 1] += k * ey * ey
+        vt = -v[o] * ey + v[o + 1] * ex  # V . n_h, n_h = de_r/dth = (-ey, ex)
+        ka = angle_scale * g
+        blk[0, 2] += ka * (2.0 * vt * ex - vr * ey)
+        blk[1, 2] += ka * (2.0 * vt * ey + vr * ex)
     return dissipated
 
 

@@ -35,7 +35,17 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .banded import _block_ldlt, _block_ldlt_solve, _block_matvec_add, _blocks_add, _blocks_set, _symmetric_matvec_add
+from .banded import (
+    _block_ldlt,
+    _block_ldlt_solve,
+    _block_lu,
+    _block_lu_solve,
+    _block_matvec_add,
+    _blocks_add,
+    _blocks_set,
+    _general_blocks_set,
+    _symmetric_matvec_add,
+)
 from .beam import _corotational_forces, _kelvin_voigt_power
 from .fluid import _drag_forces, _drag_power
 from .gait import _phase_at, _torques
@@ -91,6 +101,7 @@ class Stepper(NamedTuple):
     alpha_f: float
     step_tol: float
     residual_tol: float
+    refresh_step: float
     max_iterations: int
     divergence_limit: float
     rate_floor: float
@@ -144,7 +155,7 @@ def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_sc
             _symmetric_matvec_add(st.damping_dense, v, 1.0, f_damp)
         else:
             _block_matvec_add(st.damping, v, 1.0, f_damp)
-    dissipated = _drag_forces(q, v, st.node_drag, st.head_drag, f_ext, tangent, c_scale, with_tangent, normals)
+    dissipated = _drag_forces(q, v, st.node_drag, st.head_drag, f_ext, tangent, c_scale, k_scale, with_tangent, normals)
     _torques(gait, t, tau)
     n_nodes = st.actuator.shape[0]
     for i in range(n_nodes):
@@ -363,7 +374,10 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     ca = 0.5 / sp.beta - 1.0
     linear = st.model == MODEL_LINEAR
     dense_tangent = st.tangent_inverse.shape[0] > 0
-    tangent = np.zeros(st.mass.shape)  # S, factored in place
+    n_nodes = st.x_ref.shape[0]
+    # S, factored in place: symmetric blocks for the linear model's constant tangent,
+    # general blocks for the corotational model's exact, unsymmetric one
+    tangent = np.zeros(st.mass.shape) if linear else np.zeros((n_nodes, 3, 3, 3))
     mass_factor = np.zeros(st.mass.shape)
     a = np.zeros(n)
     d = np.zeros(n)  # this step's increment q_{n+1} - q_n; d1, d2, d3: the last three
@@ -414,64 +428,73 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
         # the acceleration of stiff, overdamped components, which flips sign from step
         # to step, so extrapolating with it lands far off (by radians at 80 elements,
         # where a0 = tau / J is huge).
-        for k in range(n):
-            d[k] = 3.0 * (d1[k] - d2[k]) + d3[k] if step >= 3 else dt * v[k]
         converged = False
-        previous_step = math.inf
-        for it in range(sp.max_iterations):
-            iterations += 1
-            for k in range(n):  # the Newmark update, at the alpha levels
-                ak = c0 * (d[k] - dt * v[k]) - ca * a[k]
-                vk = v[k] + dt * ((1.0 - sp.gamma) * a[k] + sp.gamma * ak)
-                qf[k] = q[k] + k_scale * d[k]
-                vf[k] = k_scale * vk + af_ * v[k]
-                a_m[k] = (1.0 - sp.alpha_m) * ak + sp.alpha_m * a[k]
-            refresh = (not linear) and it == 0
-            if refresh:
-                _blocks_set(tangent, st.mass, m_scale)
-            _forces(st, qf, vf, t_f, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, geometry, normals)
+        for attempt in range(2):
             for k in range(n):
-                res[k] = f_int[k] + f_damp[k] - f_ext[k]
-            _block_matvec_add(st.mass, a_m, 1.0, res)
-            r_max = 0.0
-            for k in range(n):
-                r_max = max(r_max, abs(res[k]))
-            if not math.isfinite(r_max):
-                break
-            if r_max < sp.residual_tol:
-                converged = True
-                break
-            if refresh and not _block_ldlt(tangent):
-                break
-            if dense_tangent:
+                d[k] = 3.0 * (d1[k] - d2[k]) + d3[k] if step >= 3 and attempt == 0 else dt * v[k]
+            previous_step = math.inf
+            for it in range(sp.max_iterations):
+                iterations += 1
+                for k in range(n):  # the Newmark update, at the alpha levels
+                    ak = c0 * (d[k] - dt * v[k]) - ca * a[k]
+                    vk = v[k] + dt * ((1.0 - sp.gamma) * a[k] + sp.gamma * ak)
+                    qf[k] = q[k] + k_scale * d[k]
+                    vf[k] = k_scale * vk + af_ * v[k]
+                    a_m[k] = (1.0 - sp.alpha_m) * ak + sp.alpha_m * a[k]
+                # corotational: a fresh exact tangent at the predictor, and again while the
+                # corrections are large (at large dt the state moves far within a step and
+                # a stale tangent contracts slowly); otherwise modified Newton
+                refresh = (not linear) and (it == 0 or previous_step > sp.refresh_step)
+                if refresh:
+                    _general_blocks_set(tangent, st.mass, m_scale)
+                _forces(st, qf, vf, t_f, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, geometry, normals)
                 for k in range(n):
-                    dq[k] = 0.0
-                _symmetric_matvec_add(st.tangent_inverse, res, -1.0, dq)
-            else:
+                    res[k] = f_int[k] + f_damp[k] - f_ext[k]
+                _block_matvec_add(st.mass, a_m, 1.0, res)
+                r_max = 0.0
                 for k in range(n):
-                    dq[k] = -res[k]
-                _block_ldlt_solve(tangent, dq)
-            step_max = 0.0
-            for k in range(n):
-                d[k] += dq[k]
-                step_max = max(step_max, abs(dq[k]))
-            # Stop when the error left after this correction is below tolerance: with a
-            # contraction rate r it is about r / (1 - r) |dq| (Hairer & Wanner's
-            # stopping test), so a step needs no extra iteration just to see a tiny
-            # correction. The rate is taken from the last two corrections but never
-            # below sp.rate_floor, the contraction this modified Newton shows in practice
-            # (the tangent leaves out drag's angle dependence and Kelvin-Voigt's
-            # geometric terms); a first correction that fixed a poor predictor would
-            # otherwise look like faster convergence than there is.
-            if step_max < sp.step_tol:
-                converged = True
-                break
-            if it > 0:
-                rate = max(step_max / previous_step, sp.rate_floor)
-                if rate < 1.0 and rate / (1.0 - rate) * step_max < sp.step_tol:
+                    r_max = max(r_max, abs(res[k]))
+                if not math.isfinite(r_max):
+                    break
+                if r_max < sp.residual_tol:
                     converged = True
                     break
-            previous_step = step_max
+                if refresh and not _block_lu(tangent):
+                    break
+                if dense_tangent:
+                    for k in range(n):
+                        dq[k] = 0.0
+                    _symmetric_matvec_add(st.tangent_inverse, res, -1.0, dq)
+                else:
+                    for k in range(n):
+                        dq[k] = -res[k]
+                    if linear:
+                        _block_ldlt_solve(tangent, dq)
+                    else:
+                        _block_lu_solve(tangent, dq)
+                step_max = 0.0
+                for k in range(n):
+                    d[k] += dq[k]
+                    step_max = max(step_max, abs(dq[k]))
+                # Stop when the error left after this correction is below tolerance: with a
+                # contraction rate r it is about r / (1 - r) |dq| (Hairer & Wanner's
+                # stopping test), so a step needs no extra iteration just to see a tiny
+                # correction. The rate is taken from the last two corrections but never
+                # below sp.rate_floor; a first correction that fixed a poor predictor
+                # would otherwise look like faster convergence than there is.
+                if step_max < sp.step_tol:
+                    converged = True
+                    break
+                if it > 0:
+                    rate = max(step_max / previous_step, sp.rate_floor)
+                    if rate < 1.0 and rate / (1.0 - rate) * step_max < sp.step_tol:
+                        converged = True
+                        break
+                previous_step = step_max
+            # Extrapolating the last increments can land far off while a start-up
+            # transient rings at large dt; retry such a step from constant velocity.
+            if converged or step < 3:
+                break
         # accept the step from the final increment
         finite = True
         for k in range(n):

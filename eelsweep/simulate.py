@@ -230,6 +230,7 @@ def build_stepper(dt: float, integrator: str, rho_inf: float, max_newton_iterati
     return Stepper(
         dt=float(dt), beta=beta, gamma=gamma, alpha_m=alpha_m, alpha_f=alpha_f,
         step_tol=tolerances.NEWTON_STEP_TOL, residual_tol=tolerances.NEWTON_RESIDUAL_TOL,
+        refresh_step=tolerances.NEWTON_REFRESH_STEP,
         max_iterations=int(max_newton_iterations), divergence_limit=tolerances.DIVERGENCE_LIMIT,
         rate_floor=tolerances.NEWTON_RATE_FLOOR,
     )

@@ -9,12 +9,17 @@ from eelsweep import Design
 from eelsweep.banded import (
     _block_ldlt,
     _block_ldlt_solve,
+    _block_lu,
+    _block_lu_solve,
     _block_matvec_add,
     _blocks_add,
     _blocks_set,
+    _general_blocks_set,
     _symmetric_matvec_add,
     from_blocks,
+    from_general_blocks,
     to_blocks,
+    to_general_blocks,
 )
 from eelsweep.beam import _corotational_forces, _kelvin_voigt_power, _wrap_angle, linear_element_stiffness
 from eelsweep.fluid import _drag_forces, _drag_power, drag_coefficients
@@ -67,6 +72,44 @@ def test_block_ldlt_solve_and_product_match_dense(n_nodes):
     dense_out = np.zeros(n)
     _symmetric_matvec_add(a, b, -1.0, dense_out)  # a is symmetric
     np.testing.assert_allclose(dense_out, -a @ b, rtol=1e-13)
+
+
+@pytest.mark.parametrize("n_nodes", [1, 2, 21, 81])
+def test_block_lu_solve_matches_dense(n_nodes):
+    a = random_spd_blocks(n_nodes)
+    n = a.shape[0]
+    for i in range(1, n_nodes):  # make it unsymmetric, keeping the dominance
+        a[3 * i - 3 : 3 * i, 3 * i : 3 * i + 3] += 0.3 * RNG.standard_normal((3, 3))
+        a[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] += 0.3 * RNG.standard_normal((3, 3))
+    blocks = to_general_blocks(a)
+    np.testing.assert_array_equal(from_general_blocks(blocks), a)
+    factor = blocks.copy()
+    assert _block_lu(factor)
+    # the factor: U_i^-1 on the diagonal, L_i below, A[i-1, i] kept above; L U = A
+    L = np.eye(n)
+    U = np.zeros((n, n))
+    for i in range(n_nodes):
+        U[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = np.linalg.inv(factor[i, 0])
+        if i:
+            L[3 * i : 3 * i + 3, 3 * i - 3 : 3 * i] = factor[i, 1]
+            U[3 * i - 3 : 3 * i, 3 * i : 3 * i + 3] = factor[i, 2]
+    np.testing.assert_allclose(L @ U, a, rtol=1e-12, atol=1e-12)
+    b = RNG.standard_normal(n)
+    x = b.copy()
+    _block_lu_solve(factor, x)
+    np.testing.assert_allclose(x, np.linalg.solve(a, b), rtol=1e-12, atol=1e-12)
+    sym = random_spd_blocks(n_nodes)
+    general = np.zeros((n_nodes, 3, 3, 3))
+    _general_blocks_set(general, to_blocks(sym), -2.0)
+    np.testing.assert_array_equal(from_general_blocks(general), -2.0 * sym)
+
+
+def test_block_lu_reports_singular():
+    assert not _block_lu(to_general_blocks(np.diag([1.0, 0.0, 2.0])))
+    singular = np.eye(6)
+    singular[3:, :3] = singular[:3, 3:] = np.eye(3)
+    assert not _block_lu(to_general_blocks(singular))  # second pivot block I - I I = 0
+    assert _block_lu(to_general_blocks(np.diag([1.0, -2.0, 3.0])))  # indefinite is fine
 
 
 def test_block_ldlt_reports_indefinite():
@@ -127,9 +170,9 @@ def test_corotational_forces_match_naive_and_tangent_matches_finite_differences(
     geometry = np.zeros((n_el, 3))
 
     def fast(q, tangent=False, k_scale=1.0, c_scale=0.0, alpha=0.05):
-        f, g, band = np.zeros(n), np.zeros(n), np.zeros((n // 3, 2, 3, 3))
+        f, g, band = np.zeros(n), np.zeros(n), np.zeros((n // 3, 3, 3, 3))
         energy = _corotational_forces(q, v, l, ea, ei, alpha, f, g, band, k_scale, c_scale, tangent, geometry)
-        return f, g, energy, from_blocks(band)
+        return f, g, energy, from_general_blocks(band)
 
     f, g, energy, _ = fast(q)
     f_ref, g_ref, e_ref = naive_corotational(q, v, l, ea, ei, 0.05)
@@ -137,10 +180,21 @@ def test_corotational_forces_match_naive_and_tangent_matches_finite_differences(
     np.testing.assert_allclose(g, g_ref, rtol=1e-10, atol=1e-10)
     assert energy == pytest.approx(e_ref, rel=1e-12)
 
+    # with k_scale: the exact Jacobian of f_int + f_damp in q (Kelvin-Voigt's geometric
+    # terms make it unsymmetric), against central differences
     _, _, _, kt = fast(q, tangent=True)
     h = 1e-6
-    fd = np.column_stack([(fast(q + h * ek)[0] - fast(q - h * ek)[0]) / (2 * h) for ek in np.eye(n)])
+
+    def total(q):
+        f, g, _, _ = fast(q)
+        return f + g
+
+    fd = np.column_stack([(total(q + h * ek) - total(q - h * ek)) / (2 * h) for ek in np.eye(n)])
     np.testing.assert_allclose(kt, fd, atol=1e-6 * np.abs(kt).max())
+    _, _, _, k_elastic = fast(q, tangent=True, alpha=0.0)
+    fd_damp = np.column_stack([(fast(q + h * ek)[1] - fast(q - h * ek)[1]) / (2 * h) for ek in np.eye(n)])
+    np.testing.assert_allclose(kt - k_elastic, fd_damp, atol=1e-6 * np.abs(fd_damp).max())
+    assert np.abs(fd_damp - fd_damp.T).max() > 1e-3 * np.abs(fd_damp).max()  # truly unsymmetric
     # the damping tangent added with c_scale is alpha B^T D B: f_damp is linear in v
     _, _, _, kc = fast(q, tangent=True, k_scale=0.0, c_scale=1.0)
     _, _, _, kk = fast(q, tangent=True, k_scale=1.0, c_scale=0.0)
@@ -156,7 +210,7 @@ def test_kelvin_voigt_power_matches_damping_force_times_velocity():
     q, v = curled_state(n_el, l)
     geometry = np.zeros((n_el, 3))
     f, g = np.zeros(q.size), np.zeros(q.size)
-    _corotational_forces(q, v, l, ea, ei, 0.05, f, g, np.zeros((n_el + 1, 2, 3, 3)), 1.0, 0.0, False, geometry)
+    _corotational_forces(q, v, l, ea, ei, 0.05, f, g, np.zeros((n_el + 1, 3, 3, 3)), 1.0, 0.0, False, geometry)
     assert _kelvin_voigt_power(v, geometry, l, ea, ei, 0.05) == pytest.approx(g @ v, rel=1e-12)
     assert g @ v > 0
 
@@ -164,11 +218,11 @@ def test_kelvin_voigt_power_matches_damping_force_times_velocity():
 def test_corotational_tangent_at_rest_is_the_linear_frame_stiffness():
     l, ea, ei = 0.05, np.array([7854.0]), np.array([4.9])
     q = np.array([0.0, 0, 0, l, 0, 0])
-    blocks = np.zeros((2, 2, 3, 3))
+    blocks = np.zeros((2, 3, 3, 3))
     _corotational_forces(
         q, np.zeros(6), l, ea, ei, 0.0, np.zeros(6), np.zeros(6), blocks, 1.0, 0.0, True, np.zeros((1, 3))
     )
-    np.testing.assert_allclose(from_blocks(blocks), linear_element_stiffness(7854.0, 4.9, l), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(from_general_blocks(blocks), linear_element_stiffness(7854.0, 4.9, l), rtol=1e-12, atol=1e-9)
 
 
 def test_drag_forces_match_formula_and_jacobian():
@@ -179,11 +233,11 @@ def test_drag_forces_match_formula_and_jacobian():
     q[2::3] = RNG.uniform(-1, 1, d.n_nodes)
     v = RNG.standard_normal(n)
 
-    def fast(v, jac_scale=0.0, tangent=False):
-        f, band, normals = np.zeros(n), np.zeros((n // 3, 2, 3, 3)), np.zeros((n // 3 + 1, 2))
-        p = _drag_forces(q, v, node_c, head_c, f, band, jac_scale, tangent, normals)
+    def fast(v, jac_scale=0.0, tangent=False, angle_scale=0.0, q=q):
+        f, band, normals = np.zeros(n), np.zeros((n // 3, 3, 3, 3)), np.zeros((n // 3 + 1, 2))
+        p = _drag_forces(q, v, node_c, head_c, f, band, jac_scale, angle_scale, tangent, normals)
         assert _drag_power(v, normals, node_c, head_c) == pytest.approx(p, rel=1e-13)
-        return f, p, from_blocks(band)
+        return f, p, from_general_blocks(band)
 
     f, p, _ = fast(v)
     expected = np.zeros(n)
@@ -201,3 +255,8 @@ def test_drag_forces_match_formula_and_jacobian():
     h = 1e-6
     fd = np.column_stack([-(fast(v + h * ek)[0] - fast(v - h * ek)[0]) / (2 * h) for ek in np.eye(n)])
     np.testing.assert_allclose(jac, fd, atol=1e-6 * np.abs(jac).max())
+    # the angle Jacobian, scaled by angle_scale: -dF/dq (only the thetas move the normals)
+    _, _, jac_q = fast(v, 0.0, True, angle_scale=1.0)
+    fd_q = np.column_stack([-(fast(v, q=q + h * ek)[0] - fast(v, q=q - h * ek)[0]) / (2 * h) for ek in np.eye(n)])
+    np.testing.assert_allclose(jac_q, fd_q, atol=1e-6 * np.abs(jac_q).max())
+    assert np.abs(fd_q[:, 2::3]).max() > 0.1 * np.abs(jac).max()
