@@ -203,6 +203,37 @@ def fit_circle_taubin(x, y) -> CircleFit:
     return _finish(x, y, xm, ym, a, p[1], p[2], -zm * a)
 
 
+def _taubin_many(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Radius and RMS residual of :func:`fit_circle_taubin` for each row of ``x``, ``y``
+    (m fits of n points each), in one batched SVD.
+
+    Row by row these are the floating-point operations of the one-fit function
+    (reductions along rows, one small SVD per row), so the numbers agree with it; the
+    batch only saves the per-call overhead of m small fits. The caller checks that the
+    points are finite and not all coincident (``fit_circle_taubin`` raises for those).
+    """
+    xm = np.mean(x, axis=1, keepdims=True)
+    ym = np.mean(y, axis=1, keepdims=True)
+    u, v = x - xm, y - ym
+    z = u * u + v * v
+    zm = np.mean(z, axis=1, keepdims=True)
+    root = 2.0 * np.sqrt(zm)
+    _, _, vt = np.linalg.svd(np.stack([(z - zm) / root, u, v], axis=-1), full_matrices=False)
+    a = vt[:, -1, 0] / root[:, 0]
+    b, c = vt[:, -1, 1], vt[:, -1, 2]
+    d = -zm[:, 0] * a
+    # _finish, for every row at once
+    scale = np.maximum(np.max(np.hypot(u, v), axis=1), np.finfo(float).tiny)
+    line = np.abs(a) * scale < 1e-12 * np.hypot(b, c)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xc, yc = -b / (2 * a), -c / (2 * a)
+        radius = np.sqrt(np.maximum(b * b + c * c - 4 * a * d, 0.0)) / (2 * np.abs(a))
+        resid = np.hypot(u - xc[:, None], v - yc[:, None]) - radius[:, None]
+        rms = np.sqrt(np.mean(resid**2, axis=1))
+    radius[line], rms[line] = math.inf, math.nan
+    return radius, rms
+
+
 def fit_circle_kasa(x, y) -> CircleFit:
     """Kasa algebraic circle fit: least squares of x^2 + y^2 + b x + c y + d = 0.
 
@@ -304,6 +335,26 @@ class Strobe(NamedTuple):
     phase_locked: bool
 
 
+class _Record(NamedTuple):
+    """The recorded series the metrics read, as float arrays, converted once per run
+    (the heading rate is the mean nodal angle rate, a full pass over the nodes)."""
+
+    t: np.ndarray
+    phase: np.ndarray
+    com: np.ndarray
+    com_velocity: np.ndarray
+    heading: np.ndarray
+    heading_rate: np.ndarray
+    frequency_hz: float
+
+    @classmethod
+    def of(cls, result) -> "_Record":
+        return cls(np.asarray(result.t, dtype=float), np.asarray(result.phase, dtype=float),
+                   np.asarray(result.com, dtype=float), np.asarray(result.com_velocity, dtype=float),
+                   np.asarray(result.heading, dtype=float),
+                   np.mean(np.asarray(result.nodes_rate, dtype=float)[:, :, 2], axis=1), float(result.frequency_hz))
+
+
 def _hermite(t, f, df, tq):
     """Cubic Hermite interpolation of samples ``f`` with derivatives ``df`` at ``tq``."""
     i = np.clip(np.searchsorted(t, tq, side="right") - 1, 0, t.size - 2)
@@ -316,6 +367,46 @@ def _hermite(t, f, df, tq):
     return h00 * f[i] + h10 * h * df[i] + h01 * f[i + 1] + h11 * h * df[i + 1]
 
 
+def _strobes(rec: _Record, t_start: float, t_end: float, offsets) -> list[Strobe]:
+    """:func:`stroboscopic_samples` at each phase offset of ``offsets`` (rad).
+
+    The sample times of every offset are found and interpolated in one pass over their
+    concatenation: element by element the same arithmetic as one offset at a time.
+    """
+    t, phase = rec.t, rec.phase
+    lo, hi = max(t_start, t[0]), min(t_end, t[-1])
+    p_lo, p_hi = np.interp([lo, hi], t, phase)
+    two_pi = 2.0 * math.pi
+    locked = bool(p_hi - p_lo >= two_pi * (1.0 - 1e-9))
+    if locked:
+        targets = []
+        for off in offsets:
+            first = math.ceil((p_lo - off) / two_pi - 1e-9)
+            last = math.floor((p_hi - off) / two_pi + 1e-9)
+            targets.append(two_pi * np.arange(first, last + 1) + off)
+        sizes = [a.size for a in targets]
+        target = np.concatenate(targets)
+        # The phase never decreases (C_omega >= 0): the first record reaching the target
+        # and the one before it bracket the crossing.
+        j = np.clip(np.searchsorted(phase, target - 1e-12, side="left"), 1, t.size - 1)
+        p0, p1 = phase[j - 1], phase[j]
+        rising = p1 > p0
+        w = np.where(rising, (target - p0) / np.where(rising, p1 - p0, 1.0), 1.0)
+        ts = np.clip(t[j - 1] + np.clip(w, 0.0, 1.0) * (t[j] - t[j - 1]), lo, hi)
+    else:
+        period = 1.0 / rec.frequency_hz if rec.frequency_hz > 0 else 1.0
+        parts = []
+        for off in offsets:
+            shift = period * (off / two_pi % 1.0)
+            parts.append(lo + shift + period * np.arange(int(math.floor((hi - lo - shift) / period + 1e-9)) + 1))
+        sizes = [p.size for p in parts]
+        ts = np.concatenate(parts)
+    com = _hermite(t, rec.com, rec.com_velocity, ts)
+    heading = _hermite(t, rec.heading, rec.heading_rate, ts)
+    cuts = np.cumsum(sizes)[:-1]
+    return [Strobe(a, b, c, locked) for a, b, c in zip(np.split(ts, cuts), np.split(com, cuts), np.split(heading, cuts))]
+
+
 def stroboscopic_samples(result, t_start: float, t_end: float, *, phase_offset_rad: float = 0.0) -> Strobe:
     """The CoM and heading once per gait cycle inside ``[t_start, t_end]`` (s).
 
@@ -325,33 +416,7 @@ def stroboscopic_samples(result, t_start: float, t_end: float, *, phase_offset_r
     advances less than one cycle over the interval (C_omega = 0), samples are spaced
     ``1 / f`` apart instead and ``phase_locked`` is false.
     """
-    t = np.asarray(result.t, dtype=float)
-    phase = np.asarray(result.phase, dtype=float)
-    lo, hi = max(t_start, t[0]), min(t_end, t[-1])
-    p_lo, p_hi = np.interp([lo, hi], t, phase)
-    two_pi = 2.0 * math.pi
-    first = math.ceil((p_lo - phase_offset_rad) / two_pi - 1e-9)
-    last = math.floor((p_hi - phase_offset_rad) / two_pi + 1e-9)
-    if p_hi - p_lo >= two_pi * (1.0 - 1e-9):
-        target = two_pi * np.arange(first, last + 1) + phase_offset_rad
-        # The phase never decreases (C_omega >= 0): the first record reaching the target
-        # and the one before it bracket the crossing.
-        j = np.clip(np.searchsorted(phase, target - 1e-12, side="left"), 1, t.size - 1)
-        p0, p1 = phase[j - 1], phase[j]
-        rising = p1 > p0
-        w = np.where(rising, (target - p0) / np.where(rising, p1 - p0, 1.0), 1.0)
-        ts = np.clip(t[j - 1] + np.clip(w, 0.0, 1.0) * (t[j] - t[j - 1]), lo, hi)
-        locked = True
-    else:
-        f = float(result.frequency_hz)
-        period = 1.0 / f if f > 0 else 1.0
-        shift = period * (phase_offset_rad / two_pi % 1.0)
-        ts = lo + shift + period * np.arange(int(math.floor((hi - lo - shift) / period + 1e-9)) + 1)
-        locked = False
-    com = _hermite(t, np.asarray(result.com, float), np.asarray(result.com_velocity, float), ts)
-    heading_rate = np.mean(np.asarray(result.nodes_rate, float)[:, :, 2], axis=1)
-    heading = _hermite(t, np.asarray(result.heading, float), heading_rate, ts)
-    return Strobe(ts, com, heading, locked)
+    return _strobes(_Record.of(result), t_start, t_end, [phase_offset_rad])[0]
 
 
 # ------------------------------------------------------------------------- the metrics
@@ -379,55 +444,83 @@ class _HeadingMean:
         self.integral = np.concatenate([[0.0], np.cumsum(0.5 * (heading[1:] + heading[:-1]) * np.diff(t))])
 
     def over(self, ta, tb):
-        """Mean heading (rad) over each interval ``[ta[k], tb[k]]``."""
+        """Mean heading (rad) over each interval ``[ta[k], tb[k]]`` (arrays of any shape)."""
         ia, ib = np.interp(ta, self.t, self.integral), np.interp(tb, self.t, self.integral)
         return (ib - ia) / (tb - ta)
 
 
-def _kinematics(strobe: Strobe, mean_heading: _HeadingMean, fit: bool) -> _Kinematics:
-    """Speed, velocity along heading, heading rate and circle fit of one strobe series.
+def _kinematics(series: list[Strobe], mean_heading: _HeadingMean, fit: bool) -> list[_Kinematics]:
+    """Speed, velocity along heading, heading rate and circle fit of each strobe series.
 
     The velocity along the heading projects each cycle's displacement on the heading
     averaged over that cycle: the heading at the sample instants carries the body's yaw
-    wobble at that phase.
+    wobble at that phase. Series of equal length are stacked and done together (the
+    phase offsets inside one window give equal lengths); every reduction runs along a
+    row, so each series gets the numbers it would get alone.
     """
-    span = float(strobe.t[-1] - strobe.t[0])
-    steps = np.diff(strobe.com, axis=0)
-    mid = mean_heading.over(strobe.t[:-1], strobe.t[1:])
-    speed = float(np.sum(np.hypot(steps[:, 0], steps[:, 1]))) / span
-    along = float(np.sum(steps[:, 0] * np.cos(mid) + steps[:, 1] * np.sin(mid))) / span
-    omega = float(strobe.heading[-1] - strobe.heading[0]) / span
-    radius = rms = math.nan
-    if fit and strobe.t.size >= 3:
-        circle = fit_circle_taubin(strobe.com[:, 0], strobe.com[:, 1])
-        radius, rms = circle.radius, circle.rms
-    return _Kinematics(speed, along, omega, radius, rms)
+    out: list[_Kinematics | None] = [None] * len(series)
+    by_size: dict[int, list[int]] = {}
+    for k, s in enumerate(series):
+        by_size.setdefault(s.t.size, []).append(k)
+    for n, ks in by_size.items():
+        ts = np.stack([series[k].t for k in ks])
+        com = np.stack([series[k].com for k in ks])
+        heading = np.stack([series[k].heading for k in ks])
+        span = ts[:, -1] - ts[:, 0]
+        steps = np.diff(com, axis=1)
+        mid = mean_heading.over(ts[:, :-1], ts[:, 1:])
+        speed = np.sum(np.hypot(steps[:, :, 0], steps[:, :, 1]), axis=1) / span
+        along = np.sum(steps[:, :, 0] * np.cos(mid) + steps[:, :, 1] * np.sin(mid), axis=1) / span
+        omega = (heading[:, -1] - heading[:, 0]) / span
+        radius = rms = np.full(len(ks), math.nan)
+        if fit and n >= 3:
+            x, y = np.ascontiguousarray(com[:, :, 0]), np.ascontiguousarray(com[:, :, 1])
+            if np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(np.ptp(x, axis=1) + np.ptp(y, axis=1) > 0):
+                radius, rms = _taubin_many(x, y)
+            else:  # fit_circle_taubin raises the MetricsError these points deserve
+                fits = [fit_circle_taubin(x[i], y[i]) for i in range(len(ks))]
+                radius, rms = np.array([f.radius for f in fits]), np.array([f.rms for f in fits])
+        for i, k in enumerate(ks):
+            out[k] = _Kinematics(float(speed[i]), float(along[i]), float(omega[i]), float(radius[i]), float(rms[i]))
+    return out
 
 
-def _lateral_amplitude(t, node_xy, com, strobe: Strobe, mean_heading: _HeadingMean) -> float:
-    """Mean over cycles of half the peak-to-peak lateral excursion of a node.
+def _lateral_amplitudes(t, nodes_xy: list[np.ndarray], com, strobe: Strobe, mean_heading: _HeadingMean) -> list[float]:
+    """For each node of ``nodes_xy``: the mean over cycles of half the peak-to-peak
+    lateral excursion of that node.
 
     Lateral is measured in a frame that moves with the CoM and turns steadily with the
     heading: within cycle ``k`` its angle is the cycle's mean heading plus the cycle's
     mean heading rate times the time from mid-cycle. So the steady rotation of a turning
-    body does not count as undulation, while its yaw wobble does.
+    body does not count as undulation, while its yaw wobble does. Every cycle's samples
+    (``ta <= t <= tb``; a sample on a boundary belongs to both cycles) are gathered into
+    one array, so the frame angle and its sine and cosine are computed once for all
+    cycles and nodes.
     """
-    amps = []
-    means = mean_heading.over(strobe.t[:-1], strobe.t[1:])
-    # samples of cycle k: ta <= t <= tb, as index ranges (t is sorted): no full-length masks
-    first = np.searchsorted(t, strobe.t[:-1], side="left")
-    last = np.searchsorted(t, strobe.t[1:], side="right")
-    for k in range(strobe.t.size - 1):
-        ta, tb = strobe.t[k], strobe.t[k + 1]
-        m = slice(first[k], last[k])
-        if last[k] - first[k] < 3:
-            continue
-        rate = (strobe.heading[k + 1] - strobe.heading[k]) / (tb - ta)
-        psi = means[k] + rate * (t[m] - 0.5 * (ta + tb))
-        rel = node_xy[m] - com[m]
-        lateral = -rel[:, 0] * np.sin(psi) + rel[:, 1] * np.cos(psi)
-        amps.append(0.5 * (lateral.max() - lateral.min()))
-    return float(np.mean(amps)) if amps else math.nan
+    ta, tb = strobe.t[:-1], strobe.t[1:]
+    means = mean_heading.over(ta, tb)
+    rate = (strobe.heading[1:] - strobe.heading[:-1]) / (tb - ta)
+    mid = 0.5 * (ta + tb)
+    # samples of cycle k: index range [first[k], last[k]) of the sorted record
+    first = np.searchsorted(t, ta, side="left")
+    last = np.searchsorted(t, tb, side="right")
+    cycles = np.flatnonzero(last - first >= 3)  # shorter cycles have no excursion to speak of
+    if cycles.size == 0:
+        return [math.nan] * len(nodes_xy)
+    counts = (last - first)[cycles]
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    cyc = np.repeat(cycles, counts)
+    idx = np.repeat(first[cycles], counts) + (np.arange(cyc.size) - np.repeat(starts, counts))
+    psi = means[cyc] + rate[cyc] * (t[idx] - mid[cyc])
+    sin, cos = np.sin(psi), np.cos(psi)
+    c = com[idx]
+    out = []
+    for xy in nodes_xy:
+        rel = xy[idx] - c
+        lateral = -rel[:, 0] * sin + rel[:, 1] * cos
+        amps = 0.5 * (np.maximum.reduceat(lateral, starts) - np.minimum.reduceat(lateral, starts))
+        out.append(float(np.mean(amps)))
+    return out
 
 
 def steady_metrics(
@@ -500,7 +593,8 @@ def steady_metrics(
 
     if seg_start + min_time_s >= seg_end:
         return missing(f"the measured span ({seg_end - seg_start:g} s) is not longer than min_time_s ({min_time_s:g} s)")
-    strobe = stroboscopic_samples(result, seg_start + min_time_s, seg_end)
+    rec = _Record.of(result)
+    strobe = _strobes(rec, seg_start + min_time_s, seg_end, [0.0])[0]
     if strobe.t.size < 2:
         return missing("less than one whole gait cycle after the transient")
     notes = [] if strobe.phase_locked else ["gait phase frozen (C_omega = 0): sampled every 1/f"]
@@ -531,13 +625,11 @@ def steady_metrics(
     turned_deg = abs(math.degrees(float(window.heading[-1] - window.heading[0])))
     fit = turned_deg >= straight_angle_deg
     series = [window]
-    if n_cycles >= 2:
-        for i in range(1, n_phases):
-            s = stroboscopic_samples(result, ta, tb, phase_offset_rad=2.0 * math.pi * i / n_phases)
-            if s.t.size >= 2:
-                series.append(s)
-    mean_heading = _HeadingMean(t, np.asarray(result.heading, dtype=float))
-    kin = [_kinematics(s, mean_heading, fit) for s in series]
+    if n_cycles >= 2 and n_phases > 1:
+        offsets = [2.0 * math.pi * i / n_phases for i in range(1, n_phases)]
+        series += [s for s in _strobes(rec, ta, tb, offsets) if s.t.size >= 2]
+    mean_heading = _HeadingMean(t, rec.heading)
+    kin = _kinematics(series, mean_heading, fit)
     speed = float(np.mean([k.speed for k in kin]))
     along = float(np.mean([k.along for k in kin]))
     omega = float(np.mean([k.omega for k in kin]))
@@ -561,8 +653,8 @@ def steady_metrics(
     p_damp = mean_rate(result.work_damping)
     p_energy = mean_rate(np.asarray(result.kinetic_energy) + np.asarray(result.strain_energy))
     balance = abs(p_act - (p_fluid + p_damp + p_energy)) / max(abs(p_act), abs(p_fluid) + abs(p_damp), 1e-12)
-    inside = (t >= ta) & (t <= tb)
-    if np.count_nonzero(inside) >= 2:
+    inside = slice(np.searchsorted(t, ta, side="left"), np.searchsorted(t, tb, side="right"))  # ta <= t <= tb
+    if inside.stop - inside.start >= 2:
         ti = t[inside]
         pos = np.maximum(np.asarray(result.power, float)[inside], 0.0)
         p_pos = float(np.sum(0.5 * (pos[1:] + pos[:-1]) * np.diff(ti)) / (ti[-1] - ti[0]))
@@ -571,7 +663,7 @@ def steady_metrics(
     cot = p_act / (result.total_mass * G_M_S2 * speed) if speed > SPEED_FLOOR_M_S else math.nan
 
     nodes = np.asarray(result.nodes, dtype=float)
-    com = np.asarray(result.com, dtype=float)
+    head_amp, tail_amp = _lateral_amplitudes(t, [nodes[:, -1, :2], nodes[:, 0, :2]], rec.com, window, mean_heading)
     return SteadyMetrics(
         status=result.status,
         message=result.message,
@@ -592,8 +684,8 @@ def steady_metrics(
         mean_energy_rate_w=p_energy,
         power_balance_error_rel=float(balance),
         cost_of_transport=float(cot),
-        head_amplitude_m=_lateral_amplitude(t, nodes[:, -1, :2], com, window, mean_heading),
-        tail_amplitude_m=_lateral_amplitude(t, nodes[:, 0, :2], com, window, mean_heading),
+        head_amplitude_m=head_amp,
+        tail_amplitude_m=tail_amp,
         cycle_speed_spread_rel=spread,
         gait_frequency_hz=n_cycles / span if strobe.phase_locked else math.nan,
         n_cycles_used=int(n_cycles),

@@ -9,12 +9,13 @@ import numpy as np
 import pytest
 
 from eelsweep.design import Design
-from eelsweep.gait import Gait, Schedule, Segment, schedule_preset
+from eelsweep.gait import Gait, Schedule, Segment, as_schedule, schedule_preset
 from eelsweep.metrics import (
     METRIC_COLUMNS,
     METRIC_UNITS,
     MetricsError,
     SteadyMetrics,
+    Strobe,
     failed_metrics,
     fit_circle_kasa,
     fit_circle_taubin,
@@ -364,3 +365,186 @@ def test_schedule_segments_are_measured_one_at_a_time():
     assert left.angular_velocity_rad_s > 0.05 and right.angular_velocity_rad_s < -0.3
     assert right.turning_radius_m < left.turning_radius_m  # the hard turn is the tight one
     assert 14.0 + 3.0 <= right.window_start_s < right.window_end_s <= 21.0
+
+
+# ------------------------------------------- the fast steady_metrics against the obvious one
+# The metrics as first written: one stroboscopic series, one circle fit, one cycle of the
+# lateral amplitude at a time. eelsweep.metrics batches these for speed; it must give the
+# same numbers (the batched arithmetic is the same element by element).
+def ref_hermite(t, f, df, tq):
+    i = np.clip(np.searchsorted(t, tq, side="right") - 1, 0, t.size - 2)
+    h = t[i + 1] - t[i]
+    s = (tq - t[i]) / h
+    s2, s3 = s * s, s * s * s
+    h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
+    if f.ndim > 1:
+        h00, h10, h01, h11, h = (a[:, None] for a in (h00, h10, h01, h11, h))
+    return h00 * f[i] + h10 * h * df[i] + h01 * f[i + 1] + h11 * h * df[i + 1]
+
+
+def ref_strobe(result, t_start, t_end, phase_offset_rad=0.0):
+    t = np.asarray(result.t, dtype=float)
+    phase = np.asarray(result.phase, dtype=float)
+    lo, hi = max(t_start, t[0]), min(t_end, t[-1])
+    p_lo, p_hi = np.interp([lo, hi], t, phase)
+    two_pi = 2.0 * math.pi
+    first = math.ceil((p_lo - phase_offset_rad) / two_pi - 1e-9)
+    last = math.floor((p_hi - phase_offset_rad) / two_pi + 1e-9)
+    if p_hi - p_lo >= two_pi * (1.0 - 1e-9):
+        target = two_pi * np.arange(first, last + 1) + phase_offset_rad
+        j = np.clip(np.searchsorted(phase, target - 1e-12, side="left"), 1, t.size - 1)
+        p0, p1 = phase[j - 1], phase[j]
+        rising = p1 > p0
+        w = np.where(rising, (target - p0) / np.where(rising, p1 - p0, 1.0), 1.0)
+        ts = np.clip(t[j - 1] + np.clip(w, 0.0, 1.0) * (t[j] - t[j - 1]), lo, hi)
+        locked = True
+    else:
+        f = float(result.frequency_hz)
+        period = 1.0 / f if f > 0 else 1.0
+        shift = period * (phase_offset_rad / two_pi % 1.0)
+        ts = lo + shift + period * np.arange(int(math.floor((hi - lo - shift) / period + 1e-9)) + 1)
+        locked = False
+    com = ref_hermite(t, np.asarray(result.com, float), np.asarray(result.com_velocity, float), ts)
+    heading_rate = np.mean(np.asarray(result.nodes_rate, float)[:, :, 2], axis=1)
+    heading = ref_hermite(t, np.asarray(result.heading, float), heading_rate, ts)
+    return Strobe(ts, com, heading, locked)
+
+
+def ref_settled_from(values, scale, tol):
+    if values.size < 2:
+        return 0
+    bad = np.flatnonzero(np.abs(np.diff(values)) > tol * scale)
+    return 0 if bad.size == 0 else int(bad[-1]) + 1
+
+
+class RefHeadingMean:
+    def __init__(self, t, heading):
+        self.t = t
+        self.integral = np.concatenate([[0.0], np.cumsum(0.5 * (heading[1:] + heading[:-1]) * np.diff(t))])
+
+    def over(self, ta, tb):
+        ia, ib = np.interp(ta, self.t, self.integral), np.interp(tb, self.t, self.integral)
+        return (ib - ia) / (tb - ta)
+
+
+def ref_kinematics(strobe, mean_heading, fit):
+    span = float(strobe.t[-1] - strobe.t[0])
+    steps = np.diff(strobe.com, axis=0)
+    mid = mean_heading.over(strobe.t[:-1], strobe.t[1:])
+    speed = float(np.sum(np.hypot(steps[:, 0], steps[:, 1]))) / span
+    along = float(np.sum(steps[:, 0] * np.cos(mid) + steps[:, 1] * np.sin(mid))) / span
+    omega = float(strobe.heading[-1] - strobe.heading[0]) / span
+    radius = rms = math.nan
+    if fit and strobe.t.size >= 3:
+        circle = fit_circle_taubin(strobe.com[:, 0], strobe.com[:, 1])
+        radius, rms = circle.radius, circle.rms
+    return speed, along, omega, radius, rms
+
+
+def ref_lateral_amplitude(t, node_xy, com, strobe, mean_heading):
+    amps = []
+    means = mean_heading.over(strobe.t[:-1], strobe.t[1:])
+    for k in range(strobe.t.size - 1):
+        ta, tb = strobe.t[k], strobe.t[k + 1]
+        m = (t >= ta) & (t <= tb)
+        if np.count_nonzero(m) < 3:
+            continue
+        rate = (strobe.heading[k + 1] - strobe.heading[k]) / (tb - ta)
+        psi = means[k] + rate * (t[m] - 0.5 * (ta + tb))
+        rel = node_xy[m] - com[m]
+        lateral = -rel[:, 0] * np.sin(psi) + rel[:, 1] * np.cos(psi)
+        amps.append(0.5 * (lateral.max() - lateral.min()))
+    return float(np.mean(amps)) if amps else math.nan
+
+
+def ref_steady_metrics(result, *, segment=None, min_time_s=3.0, settle_tol=0.005, straight_angle_deg=10.0, n_phases=8):
+    """The kinematic metrics of eelsweep.metrics.steady_metrics, one series at a time
+    (the validation, failure and power parts are unchanged and not repeated here)."""
+    schedule = as_schedule(result.gait)
+    n_seg = len(schedule.segments)
+    segment = (n_seg - 1 if segment is None else segment) % n_seg
+    t = np.asarray(result.t, dtype=float)
+    seg_start = float(schedule.boundaries_s[segment])
+    seg_end = min(float(schedule.boundaries_s[segment + 1]), float(t[-1]))
+    strobe = ref_strobe(result, seg_start + min_time_s, seg_end)
+    dt_cyc = np.diff(strobe.t)
+    step = np.diff(strobe.com, axis=0)
+    cyc_speed = np.hypot(step[:, 0], step[:, 1]) / dt_cyc
+    cyc_turn = np.diff(strobe.heading) / dt_cyc
+    speed_scale = max(float(np.median(cyc_speed)), 1e-3)
+    turn_scale = max(float(np.median(np.abs(cyc_turn))), speed_scale / result.design.length_m)
+    k0 = max(ref_settled_from(cyc_speed, speed_scale, settle_tol), ref_settled_from(cyc_turn, turn_scale, settle_tol))
+    if cyc_speed.size - k0 < 3:
+        k0 = 0
+    i0, i1 = k0, strobe.t.size - 1
+    ta, tb = float(strobe.t[i0]), float(strobe.t[i1])
+    window = Strobe(strobe.t[i0 : i1 + 1], strobe.com[i0 : i1 + 1], strobe.heading[i0 : i1 + 1], strobe.phase_locked)
+    fit = abs(math.degrees(float(window.heading[-1] - window.heading[0]))) >= straight_angle_deg
+    series = [window]
+    if i1 - i0 >= 2:
+        for i in range(1, n_phases):
+            s = ref_strobe(result, ta, tb, phase_offset_rad=2.0 * math.pi * i / n_phases)
+            if s.t.size >= 2:
+                series.append(s)
+    mean_heading = RefHeadingMean(t, np.asarray(result.heading, dtype=float))
+    kin = np.array([ref_kinematics(s, mean_heading, fit) for s in series])
+    out = dict(speed_m_s=float(np.mean(kin[:, 0])), velocity_along_heading_m_s=float(np.mean(kin[:, 1])),
+               angular_velocity_rad_s=float(np.mean(kin[:, 2])), window_start_s=ta, window_end_s=tb)
+    if fit:
+        out["turning_radius_m"] = float(np.nanmean(kin[:, 3]))
+        out["circle_fit_rms_m"] = float(np.nanmean(kin[:, 4]))
+    nodes = np.asarray(result.nodes, dtype=float)
+    com = np.asarray(result.com, dtype=float)
+    out["head_amplitude_m"] = ref_lateral_amplitude(t, nodes[:, -1, :2], com, window, mean_heading)
+    out["tail_amplitude_m"] = ref_lateral_amplitude(t, nodes[:, 0, :2], com, window, mean_heading)
+    return out
+
+
+@pytest.mark.parametrize("case", [
+    dict(gait=dict()), dict(gait=dict(c_o=0.5)), dict(gait=dict(c_o=-0.3, c_a=0.8)), dict(gait=dict(direction="reverse")),
+    dict(gait=dict(c_o=0.5), n_phases=3), dict(gait=dict(c_o=0.2), straight_angle_deg=0.0),
+    dict(gait=dict(c_o=0.5), min_time_s=10.0), dict(gait=dict(c_omega=0.0)),
+])
+def test_fast_metrics_match_the_one_series_at_a_time_reference(case):
+    case = dict(case)
+    r = run(**case.pop("gait"))
+    fast, ref = steady_metrics(r, **case).as_dict(), ref_steady_metrics(r, **case)
+    assert fast["status"] == "ok"
+    for key, value in ref.items():
+        assert fast[key] == pytest.approx(value, rel=1e-12, abs=0.0, nan_ok=True), key
+
+
+def test_fast_metrics_match_the_reference_on_known_kinematics_and_schedules():
+    runs = [(kinematic_result(radius=1.5, com_wobble=0.05), {}), (kinematic_result(radius=60.0), dict(straight_angle_deg=1.0)),
+            (kinematic_result(speed=0.3, h=0.013), {})]
+    demo = simulate(Design(), schedule_preset("demo1"), duration=21.0, dt=DT)
+    runs += [(demo, dict(segment=i)) for i in range(3)]
+    for r, kw in runs:
+        fast, ref = steady_metrics(r, **kw).as_dict(), ref_steady_metrics(r, **kw)
+        for key, value in ref.items():
+            assert fast[key] == pytest.approx(value, rel=1e-12, abs=0.0, nan_ok=True), key
+    # stroboscopic_samples itself, at several phases
+    r = runs[0][0]
+    for off in (0.0, 0.7, 3.0):
+        a, b = stroboscopic_samples(r, 3.0, 12.0, phase_offset_rad=off), ref_strobe(r, 3.0, 12.0, off)
+        np.testing.assert_array_equal(a.t, b.t)
+        np.testing.assert_allclose(a.com, b.com, rtol=1e-12, atol=0.0)
+        np.testing.assert_allclose(a.heading, b.heading, rtol=1e-12, atol=0.0)
+
+
+def test_batched_circle_fits_match_one_at_a_time():
+    from eelsweep.metrics import _taubin_many
+
+    rng = np.random.default_rng(11)
+    for radius, degrees, n in ((2.0, 34.0, 17), (0.8, 300.0, 9), (1e3, 2.0, 40)):
+        pts = [arc(radius, degrees, n, centre=(rng.normal(), rng.normal()), start_deg=rng.uniform(0, 360),
+                   noise=1e-3 * radius, rng=rng) for _ in range(5)]
+        t = np.linspace(0.0, 1.0, n)
+        pts.append((0.3 + t, -1.0 + 2.0 * t))  # collinear
+        x, y = np.array([p[0] for p in pts]), np.array([p[1] for p in pts])
+        radii, rms = _taubin_many(x, y)
+        for k in range(len(pts)):
+            one = fit_circle_taubin(x[k], y[k])
+            assert radii[k] == pytest.approx(one.radius, rel=1e-12, abs=0.0)
+            assert rms[k] == pytest.approx(one.rms, rel=1e-12, abs=0.0, nan_ok=True)
+    assert radii[-1] == math.inf
