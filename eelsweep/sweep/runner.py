@@ -33,7 +33,7 @@ from pathlib import Path
 
 from .case import FAULT_ENV, Chunk, _warm_up, build_objects, failed_row, run_chunk
 from .spec import Spec, load_spec
-from .store import META_KEY, ResultsDir, SweepError, build_schema, provenance
+from .store import META_KEY, ResultsDir, SweepError, build_schema, provenance, read_result
 
 __all__ = ["run_sweep", "RunSummary", "estimate", "Estimate", "BACKENDS", "STEPS_PER_S"]
 
@@ -330,6 +330,9 @@ def run_sweep(
     schema = schema.with_metadata({META_KEY: json.dumps(info).encode()})
     store.open(spec, schema, info, restart=restart)
     summary = RunSummary(store.path, spec.n_cases, 0, 0, jobs=jobs, backend=backend)
+    # A complete sweep that is compacted gets its last rows written straight into
+    # results.parquet (not as a part to be read back at once).
+    compacting = compact and spec.n_cases <= COMPACT_MAX_ROWS
     pool = None
     try:
         if retry_failed:
@@ -337,6 +340,7 @@ def run_sweep(
         done = store.done_ids()
         summary.n_done_before = len(done & _all_ids(spec)) if done else 0
         n_todo = spec.n_cases - summary.n_done_before
+        last_rows: list[dict] = []
         if n_todo > 0:
             if backend != "serial":
                 _compile_here_first(spec)
@@ -346,12 +350,13 @@ def run_sweep(
             bar = tqdm(total=spec.n_cases, initial=summary.n_done_before, unit="case", desc=spec.name,
                        disable=not progress, dynamic_ncols=True, smoothing=0.05)
             try:
-                _drive(spec, store, schema, pool, done, summary, bar, fault_exit, flush_seconds)
+                last_rows = _drive(spec, store, schema, pool, done, summary, bar, fault_exit, flush_seconds,
+                                   hold_last=compacting)
             finally:
                 bar.close()
-        summary.counts = _status_counts(store)
-        if compact and summary.complete and spec.n_cases <= COMPACT_MAX_ROWS:
-            store.compact(schema)
+        # Here every case has a row (_drive returns only once none is left to run).
+        table = store.compact(schema, last_rows) if compacting else None
+        summary.counts = _status_counts(store) if table is None else _count(table.column("status"))
     except BaseException:
         if pool is not None:
             pool.close(interrupted=True)
@@ -387,11 +392,9 @@ def _all_ids(spec: Spec) -> set[str]:
 
 
 def _status_counts(store: ResultsDir) -> dict:
-    import pyarrow.parquet as pq
-
     seen, counts = set(), collections.Counter()
     for f in store.result_files():
-        t = pq.read_table(f, columns=["case_id", "status"])
+        t = read_result(f, columns=["case_id", "status"])
         for cid, status in zip(t.column(0).to_pylist(), t.column(1).to_pylist()):
             if cid not in seen:
                 seen.add(cid)
@@ -399,8 +402,18 @@ def _status_counts(store: ResultsDir) -> dict:
     return dict(counts)
 
 
-def _drive(spec, store, schema, pool, done, summary, bar, fault_exit, flush_seconds):
-    """The scheduling loop (see the module docstring for the retry ladder)."""
+def _count(statuses) -> dict:
+    """status -> rows, of a table that holds each case once."""
+    return dict(collections.Counter(statuses.to_pylist()))
+
+
+def _drive(spec, store, schema, pool, done, summary, bar, fault_exit, flush_seconds, hold_last=False):
+    """The scheduling loop (see the module docstring for the retry ladder).
+
+    Returns once every case has a row. With ``hold_last`` the rows finished since the
+    last part was written are returned instead of written (the caller compacts them into
+    results.parquet); on an exception they are always written first.
+    """
     todo = (c for c in spec.cases() if c.case_id not in done)
     n_left = spec.n_cases - len(done)
     # Case wall time so far (s), seeding the adaptive chunk size with the documented rate.
@@ -480,8 +493,12 @@ def _drive(spec, store, schema, pool, done, summary, bar, fault_exit, flush_seco
                     bar.set_postfix_str(" ".join(f"{s}={n}" for s, n in counts.most_common()), refresh=False)
             if buffer and (time.monotonic() - last_flush >= flush_seconds or len(buffer) >= FLUSH_ROWS):
                 flush()
-    finally:
-        flush()  # on success, Ctrl-C or error alike: every finished row is kept
+    except BaseException:
+        flush()  # on Ctrl-C or error alike: every finished row is kept
+        raise
+    if not hold_last:
+        flush()
+    return buffer
 
 
 # ---------------------------------------------------------------------- estimate

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import fcntl
+import functools
 import hashlib
 import json
 import os
@@ -34,7 +35,7 @@ import pyarrow.parquet as pq
 from .case import metric_columns
 from .spec import Spec
 
-__all__ = ["SweepError", "ResultsDir", "load", "build_schema", "provenance", "PACKAGES"]
+__all__ = ["SweepError", "ResultsDir", "load", "build_schema", "provenance", "read_result", "PACKAGES"]
 
 #: Packages whose versions every results file records.
 PACKAGES = ("eelsweep", "numpy", "numba", "scipy", "pandas", "pyarrow")
@@ -74,6 +75,7 @@ def schema_fingerprint(schema: pa.Schema) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+@functools.lru_cache(maxsize=None)  # read once per process: importlib.metadata takes ~1 ms a package
 def _version(name: str) -> str:
     from importlib import metadata
 
@@ -141,7 +143,7 @@ class ResultsDir:
     def done_ids(self) -> set[str]:
         ids: set[str] = set()
         for f in self.result_files():
-            ids.update(pq.read_table(f, columns=["case_id"]).column(0).to_pylist())
+            ids.update(read_result(f, columns=["case_id"]).column(0).to_pylist())
         return ids
 
     def manifest(self) -> dict | None:
@@ -237,7 +239,7 @@ class ResultsDir:
 
         removed = 0
         for f in self.result_files():
-            table = pq.read_table(f)
+            table = read_result(f)
             keep = pc.invert(pc.is_in(table.column("status"), value_set=pa.array(list(statuses), pa.string())))
             n_drop = table.num_rows - pc.sum(keep.cast(pa.int64())).as_py()
             if n_drop == 0:
@@ -250,24 +252,41 @@ class ResultsDir:
                 f.unlink()
         return removed
 
-    def compact(self, schema: pa.Schema) -> None:
+    def compact(self, schema: pa.Schema, rows: list[dict] = ()) -> pa.Table | None:
         """Rewrite every row once, in case order, into ``results.parquet``; drop the parts.
 
+        ``rows``: finished rows not yet in any file (the last ones of a run), written
+        straight into ``results.parquet`` rather than as a part that is read back at once.
         The new file is complete before any part goes, so an interruption leaves
         duplicates at worst, which :func:`load` and the next run's ``done_ids`` absorb.
+        Returns the table written, or None when there was nothing to merge.
         """
         parts = [p for p in self.result_files() if p.name != "results.parquet"]
-        if not parts:
-            return
-        table = _read_rows(self.result_files())
+        if not parts and not rows:
+            return None
+        tables = [read_result(f) for f in self.result_files()]
+        if rows:
+            tables.append(pa.Table.from_pylist(list(rows), schema=schema))
+        table = _merge(tables)
         self.write(table, schema, "results.parquet")
         for p in parts:
             p.unlink()
+        return table
+
+
+def read_result(path: Path, columns: list[str] | None = None) -> pa.Table:
+    """One result file (ParquetFile.read: the dataset layer of pq.read_table costs ~1 ms
+    a file for nothing here)."""
+    return pq.ParquetFile(path).read(columns=columns)
 
 
 def _read_rows(files: list[Path]) -> pa.Table:
     """All rows of ``files``, each case once (first file wins), sorted by case_index."""
-    tables = [pq.read_table(f) for f in files]
+    return _merge([read_result(f) for f in files])
+
+
+def _merge(tables: list[pa.Table]) -> pa.Table:
+    """The rows of ``tables``, each case once (first table wins), sorted by case_index."""
     schema = tables[0].schema
     table = pa.concat_tables([t.replace_schema_metadata(schema.metadata) for t in tables])
     ids = table.column("case_id").to_pylist()
