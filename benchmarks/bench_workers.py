@@ -25,9 +25,12 @@ load reach every configuration alike, and every ratio is taken within one round.
   are busy, since the kernel's autogroup scheduler shares CPU time per session). The
   measured ratio x 2 / capacity, and 2 x CPU(jobs=1) / CPU(jobs=2), are printed as
   estimates of the ratio on a quiet machine: estimates, not measurements;
-* a worker pool is started and warmed (a small sweep) before each timed sweep, so the
-  timings are of a running pool; the cost of starting one, a fixed cost per sweep, is
-  reported apart (``pool start``).
+* a worker pool is started and warmed (a small sweep, then one warm-up case on every
+  worker at once) before each timed sweep, so the timings are of a running pool; the
+  cost of starting one, a fixed cost per sweep, is reported apart (``pool start``).
+  Every worker must be warmed: rounds alternate jobs=1 and jobs=2 on loky's one reusable
+  pool, which drops its second worker for jobs=1 and starts a new one for jobs=2, and a
+  warm-up sweep of short cases is all run by the worker that is up first.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ import _common  # noqa: F401  (first: pins the thread pools before numpy/numba l
 
 import argparse  # noqa: E402
 import math  # noqa: E402
+import os  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
@@ -46,7 +50,8 @@ from _common import LoadMonitor, background_load, capacity_ratio, fmt, provenanc
 from eelsweep.metrics import steady_metrics  # noqa: E402
 from eelsweep.simulate import simulate  # noqa: E402
 from eelsweep.sweep import load, parse_spec, run_sweep  # noqa: E402
-from eelsweep.sweep.case import build_objects  # noqa: E402
+from eelsweep.sweep.case import Chunk, build_objects, run_chunk  # noqa: E402
+from eelsweep.sweep.runner import make_backend  # noqa: E402
 
 #: Issue 6 targets: 2 workers give >= 1.8x the throughput of 1, per-case overhead < 5 %.
 TARGET_RATIO = 1.8
@@ -130,11 +135,34 @@ def pure_pass(spec) -> dict:
     return dict(simulate_s=sum(sim_s), simulate_cpu_s=sum(cpu_s), metrics_s=sum(metric_s), per_case_simulate_s=sim_s)
 
 
+def _warm_worker(chunk: Chunk, barrier: str, jobs: int) -> int:
+    """Run ``chunk`` (imports eelsweep, loads the kernels), then wait until ``jobs`` such
+    tasks have got this far: holding the worker until then puts each task on its own worker."""
+    run_chunk(chunk)
+    Path(barrier, str(os.getpid())).touch()
+    deadline = time.monotonic() + 120.0
+    while len(os.listdir(barrier)) < jobs and time.monotonic() < deadline:
+        time.sleep(0.002)
+    return os.getpid()
+
+
+def warm_every_worker(warm, jobs: int, workdir: Path) -> None:
+    """One warm-up case on each of the ``jobs`` workers of the loky pool that run_sweep uses."""
+    pool = make_backend("loky", jobs, None)  # the same reusable executor as run_sweep's
+    case = warm.case(0)
+    chunk = Chunk(((case.index, case.case_id, case.inputs),))
+    barrier = Path(tempfile.mkdtemp(prefix="barrier-", dir=workdir))
+    pids = {f.result() for f in [pool.executor.submit(_warm_worker, chunk, str(barrier), jobs) for _ in range(jobs)]}
+    if len(pids) != jobs:
+        raise RuntimeError(f"warm-up reached {len(pids)} of {jobs} workers")
+
+
 def timed_sweep(spec, warm, fixed, jobs: int, workdir: Path, tag: str) -> dict:
     """Warm a pool of ``jobs`` loky workers, time a one-case sweep on it (the fixed cost
     of any sweep: store, provenance, compaction), then time one sweep of ``spec``."""
     t0 = time.perf_counter()
     run_sweep(warm, workdir / f"warm-{tag}", jobs=jobs, backend="loky", restart=True)
+    warm_every_worker(warm, jobs, workdir)
     warm_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     run_sweep(fixed, workdir / f"fixed-{tag}", jobs=jobs, backend="loky", restart=True)
