@@ -105,10 +105,10 @@ def corotational_mass_matrix(design: Design) -> np.ndarray:
 @njit(cache=True)
 def _wrap_angle(a):
     """``a`` wrapped into (-pi, pi]: the difference of two unwrapped angles."""
-    return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
+    return a - 2.0 * math.pi * math.ceil((a - math.pi) * (0.5 / math.pi))
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract", "arcp", "nsz"})
 def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, blocks, k_scale, c_scale, with_tangent, geometry):
     """Internal and Kelvin-Voigt forces of the corotational rod; optionally its tangent.
 
@@ -144,6 +144,7 @@ def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, blocks, k_sca
     """
     n_el = ea.shape[0]
     energy = 0.0
+    inv_l = 1.0 / l
     for e in range(n_el):
         o = 3 * e
         dx = q[o + 3] - q[o]
@@ -156,8 +157,8 @@ def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, blocks, k_sca
         u = (ell * ell - l * l) / (ell + l)
         t1 = _wrap_angle(q[o + 2] - beta)
         t2 = _wrap_angle(q[o + 5] - beta)
-        ka = ea[e] / l
-        kb = ei[e] / l
+        ka = ea[e] * inv_l
+        kb = ei[e] * inv_l
         n_ax = ka * u
         m1 = kb * (4.0 * t1 + 2.0 * t2)
         m2 = kb * (2.0 * t1 + 4.0 * t2)

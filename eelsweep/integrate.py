@@ -102,6 +102,9 @@ class Stepper(NamedTuple):
     step_tol: float
     residual_tol: float
     refresh_step: float
+    kappa_floor: float
+    quadratic_tol: float
+    verify_every: int
     max_iterations: int
     divergence_limit: float
     rate_floor: float
@@ -134,8 +137,10 @@ class Records(NamedTuple):
 
 # ----------------------------------------------------------------------------- kernels
 @njit(cache=True)
-def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, with_tangent, geometry, normals):
-    """Fill internal, damping and external forces at state (q, v, t); optionally the tangent.
+def _forces(st, q, v, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, with_tangent, geometry, normals):
+    """Fill internal, damping and external forces at state (q, v) with actuator torques
+    ``tau`` (which depend on time only, so a step computes them once); optionally the
+    tangent.
 
     Returns the power dissipated by the fluid (W).
     """
@@ -156,7 +161,6 @@ def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_sc
         else:
             _block_matvec_add(st.damping, v, 1.0, f_damp)
     dissipated = _drag_forces(q, v, st.node_drag, st.head_drag, f_ext, tangent, c_scale, k_scale, with_tangent, normals)
-    _torques(gait, t, tau)
     n_nodes = st.actuator.shape[0]
     for i in range(n_nodes):
         m = 0.0
@@ -167,16 +171,16 @@ def _forces(st, q, v, t, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_sc
 
 
 @njit(cache=True)
-def _powers(st, v, t, gait, tau, geometry, normals, scratch):
-    """Actuator power, fluid dissipation and damping dissipation (W) at state (q, v, t).
+def _powers(st, v, tau, geometry, normals, scratch):
+    """Actuator power, fluid dissipation and damping dissipation (W) at state (q, v) with
+    torques ``tau``.
 
     Evaluated at each accepted state, not at Newton's last iterate, so the work integrals
     are as accurate as the trajectory. Drag and corotational damping reuse the
     directions of the last force evaluation (they moved by less than the Newton
     tolerance), so this costs no trigonometry.
-    ``tau`` and ``scratch`` (n_dof,) are overwritten.
+    ``scratch`` (n_dof,) is overwritten.
     """
-    _torques(gait, t, tau)
     p_act = _actuator_power(st, tau, v)
     p_fluid = _drag_power(v, normals, st.node_drag, st.head_drag)
     if st.model == MODEL_COROTATIONAL:
@@ -378,6 +382,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     # S, factored in place: symmetric blocks for the linear model's constant tangent,
     # general blocks for the corotational model's exact, unsymmetric one
     tangent = np.zeros(st.mass.shape) if linear else np.zeros((n_nodes, 3, 3, 3))
+    mass_tangent = np.zeros(tangent.shape)
     mass_factor = np.zeros(st.mass.shape)
     a = np.zeros(n)
     d = np.zeros(n)  # this step's increment q_{n+1} - q_n; d1, d2, d3: the last three
@@ -408,20 +413,30 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
                 return CODE_DIVERGED, 0, 0, 0
 
     # initial acceleration from M a0 = f_ext - f_int - f_damp
-    _forces(st, q, v, 0.0, gait, tau, f_int, f_damp, f_ext, tangent, 0.0, 0.0, False, geometry, normals)
+    _torques(gait, 0.0, tau)
+    _forces(st, q, v, tau, f_int, f_damp, f_ext, tangent, 0.0, 0.0, False, geometry, normals)
     for k in range(n):
         a[k] = f_ext[k] - f_int[k] - f_damp[k]
     _blocks_set(mass_factor, st.mass, 1.0)
     if not _block_ldlt(mass_factor):
         return CODE_DIVERGED, 0, 0, 0
     _block_ldlt_solve(mass_factor, a)
-    p_act, p_fluid, p_damp = _powers(st, v, 0.0, gait, tau, geometry, normals, mv)
+    p_act, p_fluid, p_damp = _powers(st, v, tau, geometry, normals, mv)
     _record(st, rec, 0, 0.0, q, v, pose, gait, tau, works, mv, f_int, geometry)
     n_rec = 1
     iterations = 0
+    # Newton's quadratic-convergence constant (1/m): after a correction dq made with a
+    # tangent fresh at that iterate, the error left is about kappa |dq|^2 (Deuflhard's
+    # error-oriented stopping test). Measured whenever a step takes a second iteration
+    # after a fresh one; every sp.verify_every-th step takes one, to keep it measured.
+    kappa = sp.kappa_floor
+
+    if not linear:  # the mass term of every corotational tangent, ready to copy
+        _general_blocks_set(mass_tangent, st.mass, m_scale)
 
     for step in range(n_steps):
         t_f = (step + 1 - af_) * dt
+        _torques(gait, t_f, tau)
         # Predictor: quadratic extrapolation of the last three increments (error
         # ~1e-8 m at dt = 1e-3), constant velocity before there are three. Not the
         # usual constant-acceleration predictor: the trapezoidal rule does not damp
@@ -433,6 +448,8 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
             for k in range(n):
                 d[k] = 3.0 * (d1[k] - d2[k]) + d3[k] if step >= 3 and attempt == 0 else dt * v[k]
             previous_step = math.inf
+            previous_fresh = False
+            verify = step % sp.verify_every == 0
             for it in range(sp.max_iterations):
                 iterations += 1
                 for k in range(n):  # the Newmark update, at the alpha levels
@@ -446,8 +463,8 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
                 # a stale tangent contracts slowly); otherwise modified Newton
                 refresh = (not linear) and (it == 0 or previous_step > sp.refresh_step)
                 if refresh:
-                    _general_blocks_set(tangent, st.mass, m_scale)
-                _forces(st, qf, vf, t_f, gait, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, geometry, normals)
+                    tangent[:] = mass_tangent
+                _forces(st, qf, vf, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, geometry, normals)
                 for k in range(n):
                     res[k] = f_int[k] + f_damp[k] - f_ext[k]
                 _block_matvec_add(st.mass, a_m, 1.0, res)
@@ -485,12 +502,18 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
                 if step_max < sp.step_tol:
                     converged = True
                     break
+                if it > 0 and previous_fresh:
+                    kappa = max(sp.kappa_floor, step_max / (previous_step * previous_step), 0.5 * kappa)
+                if refresh and not (verify and it == 0) and kappa * step_max * step_max < sp.quadratic_tol:
+                    converged = True
+                    break
                 if it > 0:
                     rate = max(step_max / previous_step, sp.rate_floor)
                     if rate < 1.0 and rate / (1.0 - rate) * step_max < sp.step_tol:
                         converged = True
                         break
                 previous_step = step_max
+                previous_fresh = refresh
             # Extrapolating the last increments can land far off while a start-up
             # transient rings at large dt; retry such a step from constant velocity.
             if converged or step < 3:
@@ -512,7 +535,9 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
         if not converged:
             return CODE_NEWTON_FAILED, step, n_rec, iterations
         # works over the step: trapezoidal rule on the powers at the accepted states
-        p_act_new, p_fluid_new, p_damp_new = _powers(st, v, (step + 1) * dt, gait, tau, geometry, normals, mv)
+        if af_ != 0.0:  # generalized-alpha took the torques at t_{n+1-alpha_f}
+            _torques(gait, (step + 1) * dt, tau)
+        p_act_new, p_fluid_new, p_damp_new = _powers(st, v, tau, geometry, normals, mv)
         works[0] += 0.5 * dt * (p_act + p_act_new)
         works[1] += 0.5 * dt * (p_fluid + p_fluid_new)
         works[2] += 0.5 * dt * (p_damp + p_damp_new)

@@ -230,7 +230,9 @@ def build_stepper(dt: float, integrator: str, rho_inf: float, max_newton_iterati
     return Stepper(
         dt=float(dt), beta=beta, gamma=gamma, alpha_m=alpha_m, alpha_f=alpha_f,
         step_tol=tolerances.NEWTON_STEP_TOL, residual_tol=tolerances.NEWTON_RESIDUAL_TOL,
-        refresh_step=tolerances.NEWTON_REFRESH_STEP,
+        refresh_step=tolerances.NEWTON_REFRESH_STEP, kappa_floor=tolerances.NEWTON_KAPPA_FLOOR,
+        quadratic_tol=tolerances.NEWTON_QUADRATIC_TOL,
+        verify_every=tolerances.NEWTON_VERIFY_EVERY,
         max_iterations=int(max_newton_iterations), divergence_limit=tolerances.DIVERGENCE_LIMIT,
         rate_floor=tolerances.NEWTON_RATE_FLOOR,
     )

@@ -12,6 +12,16 @@ NEWTON_RATE_FLOOR = 1e-2
 #: correction was larger than this (m or rad), i.e. while the state is still far from the
 #: predictor's, as at large dt; below it the step's first tangent is kept.
 NEWTON_REFRESH_STEP = 1e-5
+#: Smallest quadratic-convergence constant (1/m) the stopping test after a fresh tangent
+#: assumes (integrate._run); measured values are ~0.5 for the paper's robot.
+NEWTON_KAPPA_FLOOR = 1.0
+#: A step may stop after one correction with a fresh tangent when the error that
+#: estimate leaves is below this (m or rad): a hundred times below NEWTON_STEP_TOL, since
+#: with no second correction to shrink it the error is carried into every later step
+#: (at the 1e-11 tolerance itself, 300 start-up steps drift 1e-8 from the reference).
+NEWTON_QUADRATIC_TOL = 1e-13
+#: Every this many steps Newton takes at least two iterations, to measure that constant.
+NEWTON_VERIFY_EVERY = 8
 #: A step still unconverged after this many iterations ends the run as ``newton_failed``.
 MAX_NEWTON_ITERATIONS = 25
 #: Any |coordinate| beyond this (m, rad-equivalent) is treated as divergence.
