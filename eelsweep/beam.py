@@ -258,6 +258,24 @@ def _corotational_forces(q, v, l, ea, ei, kv_alpha, f_int, f_damp, blocks, k_sca
 
 
 @njit(cache=True)
+def _corotational_strain_energy(q, l, ea, ei):
+    """Strain energy (J) of the corotational rod at ``q``: the energy of
+    :func:`_corotational_forces` without its forces, for the records."""
+    energy = 0.0
+    for e in range(ea.shape[0]):
+        o = 3 * e
+        dx = q[o + 3] - q[o]
+        dy = q[o + 4] - q[o + 1]
+        ell = math.sqrt(dx * dx + dy * dy)
+        beta = math.atan2(dy, dx)
+        u = (ell * ell - l * l) / (ell + l)
+        t1 = _wrap_angle(q[o + 2] - beta)
+        t2 = _wrap_angle(q[o + 5] - beta)
+        energy += 0.5 * (ea[e] * u * u + ei[e] * (4.0 * t1 * t1 + 4.0 * t1 * t2 + 4.0 * t2 * t2)) / l
+    return energy
+
+
+@njit(cache=True)
 def _kelvin_voigt_power(v, geometry, l, ea, ei, kv_alpha):
     """Power dissipated by Kelvin-Voigt damping, ``alpha sum_e (B v)^T D (B v)`` (W).
 

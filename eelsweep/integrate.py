@@ -46,7 +46,7 @@ from .banded import (
     _general_blocks_set,
     _symmetric_matvec_add,
 )
-from .beam import _corotational_forces, _kelvin_voigt_power
+from .beam import _corotational_forces, _corotational_strain_energy, _kelvin_voigt_power
 from .fluid import _drag_forces, _drag_power
 from .gait import _phase_at, _torques
 
@@ -281,12 +281,12 @@ def _rezero_frame(st, q, v, a, pose):
 
 
 @njit(cache=True)
-def _record(st, rec, r, t, q, v, pose, gait, tau, works, mv, scratch, geometry):
+def _record(st, rec, r, t, q, v, pose, gait, tau, works, mv):
     """Write sample ``r``: absolute node states, centre of mass, energies, gait state.
 
     Torques and actuator power are those at the sample time ``t`` (generalized-alpha
-    evaluates forces at ``t_{n+1-alpha_f}`` inside the step). ``tau``, ``mv``,
-    ``scratch`` (n_dof,) and ``geometry`` (n_el, 3) are overwritten.
+    evaluates forces at ``t_{n+1-alpha_f}`` inside the step). ``tau`` and ``mv``
+    (n_dof,) are overwritten.
     """
     n_nodes = st.x_ref.shape[0]
     linear = st.model == MODEL_LINEAR
@@ -308,12 +308,10 @@ def _record(st, rec, r, t, q, v, pose, gait, tau, works, mv, scratch, geometry):
         rec.nodes_rate[r, i, 1] = s * v[o] + c * v[o + 1]
         rec.nodes_rate[r, i, 2] = v[o + 2]
         heading += q[o + 2]
-        for k in range(3):
-            p = px if k == 0 else (py if k == 1 else q[o + 2])
-            cx += st.com_x[o + k] * p
-            cy += st.com_y[o + k] * p
-            vx += st.com_x[o + k] * v[o + k]
-            vy += st.com_y[o + k] * v[o + k]
+        cx += st.com_x[o] * px + st.com_x[o + 1] * py + st.com_x[o + 2] * q[o + 2]
+        cy += st.com_y[o] * px + st.com_y[o + 1] * py + st.com_y[o + 2] * q[o + 2]
+        vx += st.com_x[o] * v[o] + st.com_x[o + 1] * v[o + 1] + st.com_x[o + 2] * v[o + 2]
+        vy += st.com_y[o] * v[o] + st.com_y[o + 1] * v[o + 1] + st.com_y[o + 2] * v[o + 2]
     m = st.total_mass
     cx /= m
     cy /= m
@@ -344,11 +342,7 @@ def _record(st, rec, r, t, q, v, pose, gait, tau, works, mv, scratch, geometry):
         _block_matvec_add(st.stiffness, q, 0.5, mv)
         rec.strain_energy[r] = _dot(q, mv)
     else:
-        # forces into scratch; the blocks argument is not touched without the tangent
-        rec.strain_energy[r] = _corotational_forces(
-            q, v, st.element_length, st.axial_stiffness, st.bending_stiffness, 0.0,
-            mv, scratch, st.mass, 0.0, 0.0, False, geometry,
-        )
+        rec.strain_energy[r] = _corotational_strain_energy(q, st.element_length, st.axial_stiffness, st.bending_stiffness)
 
 
 @njit(cache=True, nogil=True)
@@ -422,7 +416,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
         return CODE_DIVERGED, 0, 0, 0
     _block_ldlt_solve(mass_factor, a)
     p_act, p_fluid, p_damp = _powers(st, v, tau, geometry, normals, mv)
-    _record(st, rec, 0, 0.0, q, v, pose, gait, tau, works, mv, f_int, geometry)
+    _record(st, rec, 0, 0.0, q, v, pose, gait, tau, works, mv)
     n_rec = 1
     iterations = 0
     # Newton's quadratic-convergence constant (1/m): after a correction dq made with a
@@ -548,6 +542,6 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
             _rezero_frame(st, q, v, a, pose)
         progress[0] = step + 1
         if (step + 1) % record_every == 0:
-            _record(st, rec, n_rec, (step + 1) * dt, q, v, pose, gait, tau, works, mv, f_int, geometry)
+            _record(st, rec, n_rec, (step + 1) * dt, q, v, pose, gait, tau, works, mv)
             n_rec += 1
     return CODE_OK, n_steps, n_rec, iterations
