@@ -2,13 +2,15 @@
 
 Run from the repository root::
 
-    python benchmarks/bench_dt.py                  # both models, 25 s runs (~30 s)
+    python benchmarks/bench_dt.py                  # every variant, 25 s runs (~1 min)
     python benchmarks/bench_dt.py --json out.json
     python benchmarks/bench_dt.py --quick          # 8 s runs, 4 step sizes (~5 s)
 
-For each model the paper's gait (``eelsweep.Gait()``, swimming straight) and the turning
-gait (the same with ``c_o = 1``) are simulated for ``--duration`` seconds at each step
-size of ``--dts`` in turn, from the smallest up; a series stops at the first run that
+For each variant (model and integrator: the corotational model with Newmark and with
+generalized-alpha at rho_inf = 0.9, the linear model with Newmark) the paper's gait
+(``eelsweep.Gait()``, swimming straight) and the turning gait (the same with
+``c_o = 1``) are simulated for ``--duration`` seconds at each step size of ``--dts`` in
+turn, from the smallest up; a series stops at the first run that
 fails (Newton or divergence), since every larger step would too. The steady metrics are
 ``eelsweep.metrics.steady_metrics`` (defaults): ``speed_m_s`` for the straight gait,
 ``angular_velocity_rad_s`` for the turning one. Samples are recorded every 10 ms of
@@ -43,9 +45,16 @@ from eelsweep.gait import Gait  # noqa: E402
 from eelsweep.metrics import steady_metrics  # noqa: E402
 from eelsweep.simulate import simulate  # noqa: E402
 
-MODELS = ("corotational", "linear")
-#: Step sizes tried (ms), smallest first.
-DTS_MS = (0.25, 0.5, 1.0, 2.0, 4.0, 5.0, 8.0, 10.0, 12.5, 16.0, 20.0, 25.0, 32.0, 40.0, 50.0)
+#: name -> (model, integrator keywords of simulate()). Generalized-alpha with a little
+#: numerical damping (rho_inf = 0.9) quiets the stiff components that the trapezoidal
+#: rule leaves ringing at large steps, so Newton needs fewer iterations there.
+VARIANTS = {
+    "corotational": ("corotational", {}),
+    "corotational, generalized-alpha 0.9": ("corotational", dict(integrator="generalized_alpha", rho_inf=0.9)),
+    "linear": ("linear", {}),
+}
+#: Step sizes tried (ms), smallest first; closer from 20 ms on, where the 1 % limit falls.
+DTS_MS = (0.25, 0.5, 1.0, 2.0, 4.0, 5.0, 8.0, 10.0, 12.5, 16.0, 20.0, 22.5, 25.0, 28.0, 32.0, 36.0, 40.0, 50.0)
 #: Recorded sample spacing (s), the same for every dt.
 RECORD_INTERVAL_S = 0.01
 #: Order of accuracy assumed by the extrapolation (Newmark average acceleration).
@@ -56,10 +65,11 @@ TARGET_SIM_S_PER_S = {"corotational": 2000.0}
 TURN_C_O = 1.0
 
 
-def run_once(model: str, gait: Gait, dt: float, duration: float, metrics: bool = True) -> dict:
+def run_once(variant: str, gait: Gait, dt: float, duration: float, metrics: bool = True) -> dict:
+    model, integrator = VARIANTS[variant]
     record_every = max(1, round(RECORD_INTERVAL_S / dt))
     c0, t0 = time.process_time(), time.perf_counter()
-    r = simulate(Design(), gait, duration=duration, dt=dt, model=model, record_every=record_every)
+    r = simulate(Design(), gait, duration=duration, dt=dt, model=model, record_every=record_every, **integrator)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     row = dict(dt=dt, status=r.status, message=r.message, wall_s=wall, cpu_s=cpu, loop_s=r.wall_time_s,
                n_steps=int(r.n_steps), newton_iterations_per_step=r.newton_iterations / max(int(r.n_steps), 1))
@@ -108,12 +118,12 @@ def largest_good(rows: list[dict], key: str, limit: float, tol: float, require_s
     return best
 
 
-def series(model: str, gait: Gait, dts: list[float], duration: float) -> list[dict]:
+def series(variant: str, gait: Gait, dts: list[float], duration: float) -> list[dict]:
     rows = []
     for dt in dts:
-        row = run_once(model, gait, dt, duration)
+        row = run_once(variant, gait, dt, duration)
         rows.append(row)
-        print(f"  {model} c_o={gait.c_o:g} dt={dt * 1e3:g} ms: {row['status']}", file=sys.stderr, flush=True)
+        print(f"  {variant} c_o={gait.c_o:g} dt={dt * 1e3:g} ms: {row['status']}", file=sys.stderr, flush=True)
         if row["status"] != "ok":
             break
     return rows
@@ -124,7 +134,7 @@ def measure(args) -> dict:
     straight, turning = Gait(), Gait(c_o=TURN_C_O)
     out = dict(duration_s=args.duration, tolerance=args.tolerance, require_steady=args.require_steady, record_interval_s=RECORD_INTERVAL_S,
                turning_c_o=TURN_C_O, models={}, targets=[])
-    for model in args.models:
+    for model in args.variants:  # a variant name
         run_once(model, straight, dts[0], 20 * dts[0], metrics=False)  # compile / load the kernels outside any timing
         with LoadMonitor() as ld:
             s_rows = series(model, straight, dts, args.duration)
@@ -157,7 +167,7 @@ def measure(args) -> dict:
                                            sim_s_per_cpu_s=summary(cpu_rates),
                                            steps_per_s_median=summary(rates)["median"] / good)
         out["models"][model] = m
-        target = TARGET_SIM_S_PER_S.get(model)
+        target = TARGET_SIM_S_PER_S.get(VARIANTS[model][0])
         if target is not None:
             at = m.get("at_largest_good_dt")
             med = at["sim_s_per_wall_s"]["median"] if at else None
@@ -231,7 +241,7 @@ def report(out: dict, args) -> str:
         text.append("Targets (issue 6, judged on the median):")
         t_rows = [[t["name"], fmt(t["target"]), fmt(t["median"]), fmt(t["best"]), t["verdict"], fmt(t["per_cpu_s"])]
                   for t in out["targets"]]
-        text.append(table([("figure", 34), ("target", 7), ("median", 7), ("best", 7), ("verdict", 7),
+        text.append(table([("figure", 56), ("target", 7), ("median", 7), ("best", 7), ("verdict", 7),
                            ("per CPU-s", 10)], t_rows))
     return "\n".join(text)
 
@@ -239,7 +249,8 @@ def report(out: dict, args) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--json", type=Path, help="write the figures to this JSON file")
-    p.add_argument("--models", nargs="+", choices=MODELS, default=list(MODELS))
+    p.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS), metavar="VARIANT",
+                   help=f"model and integrator variants (default: all of {', '.join(VARIANTS)})")
     p.add_argument("--dts", type=float, nargs="+", default=list(DTS_MS), help="step sizes (ms), ascending")
     p.add_argument("--duration", type=float, default=25.0, help="simulated time per run (s)")
     p.add_argument("--tolerance", type=float, default=0.01, help="relative distance from the limit that is 'good'")
