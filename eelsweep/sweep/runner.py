@@ -136,9 +136,11 @@ class _Loky:
         self._get = get_reusable_executor
         self._broken = (BrokenProcessPool, cf.process.BrokenProcessPool)
         self.workers = jobs
-        # One task per worker in flight: a crash then takes down at most `jobs` tasks,
-        # and none that had not started.
-        self.max_in_flight = jobs
+        # One task per worker, plus one waiting in loky's queue: a worker that finishes a
+        # task starts the next at once instead of idling until the coordinator has heard
+        # of it and submitted another. A crash then takes down at most jobs + 1 tasks,
+        # one of them not yet started; their cases are retried one by one like the rest.
+        self.max_in_flight = jobs + 1
         self.recover()
 
     def recover(self):
