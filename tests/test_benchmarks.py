@@ -181,7 +181,7 @@ def test_workers_json(quick_run):
 def test_dt_json(quick_run):
     _, data, _ = quick_run
     d = data["dt"]
-    assert set(d["models"]) == {"corotational", "linear"}
+    assert set(d["models"]) == {"corotational", "corotational, generalized-alpha 0.9", "linear"}
     for model, m in d["models"].items():
         rows = m["straight"]
         assert [r["dt"] for r in rows] == pytest.approx([0.5e-3, 1e-3, 2e-3, 5e-3])
@@ -194,7 +194,7 @@ def test_dt_json(quick_run):
         assert _positive(m["at_largest_good_dt"]["sim_s_per_wall_s"]["median"])
         omegas = [r["angular_velocity_rad_s"] for r in m["turning"]]
         assert all(abs(w) > 0.1 for w in omegas), (model, omegas)  # c_o = 1 turns
-    assert d["targets"][0]["target"] == 2000
+    assert [t["target"] for t in d["targets"]] == [2000, 2000]  # both corotational variants
 
 
 def test_markdown_has_machine_commands_and_every_table(quick_run):
