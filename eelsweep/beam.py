@@ -105,6 +105,8 @@ def corotational_mass_matrix(design: Design) -> np.ndarray:
 @njit(cache=True)
 def _wrap_angle(a):
     """``a`` wrapped into (-pi, pi]: the difference of two unwrapped angles."""
+    if -math.pi < a <= math.pi:  # the usual case, returned as is (what the formula gives)
+        return a
     return a - 2.0 * math.pi * math.ceil((a - math.pi) * (0.5 / math.pi))
 
 
