@@ -403,8 +403,8 @@ def _strobes(rec: _Record, t_start: float, t_end: float, offsets) -> list[Strobe
         ts = np.concatenate(parts)
     com = _hermite(t, rec.com, rec.com_velocity, ts)
     heading = _hermite(t, rec.heading, rec.heading_rate, ts)
-    cuts = np.cumsum(sizes)[:-1]
-    return [Strobe(a, b, c, locked) for a, b, c in zip(np.split(ts, cuts), np.split(com, cuts), np.split(heading, cuts))]
+    ends = np.cumsum(sizes).tolist()
+    return [Strobe(ts[a:b], com[a:b], heading[a:b], locked) for a, b in zip([0] + ends[:-1], ends)]
 
 
 def stroboscopic_samples(result, t_start: float, t_end: float, *, phase_offset_rad: float = 0.0) -> Strobe:
