@@ -334,11 +334,11 @@ def _block_lu_solve(factor, x):
 
 
 @njit(cache=True)
-def _general_blocks_set(dst, sym, scale):
-    """General ``dst = scale * A`` for the symmetric ``A`` held in ``sym`` (n_nodes, 2, 3, 3)."""
+def _general_blocks_add(dst, sym, scale):
+    """General ``dst += scale * A`` for the symmetric ``A`` held in ``sym`` (n_nodes, 2, 3, 3)."""
     for i in range(sym.shape[0]):
         for r in range(3):
             for c in range(3):
-                dst[i, 0, r, c] = scale * sym[i, 0, r, c]
-                dst[i, 1, r, c] = scale * sym[i, 1, r, c]
-                dst[i, 2, r, c] = scale * sym[i, 1, c, r]
+                dst[i, 0, r, c] += scale * sym[i, 0, r, c]
+                dst[i, 1, r, c] += scale * sym[i, 1, r, c]
+                dst[i, 2, r, c] += scale * sym[i, 1, c, r]

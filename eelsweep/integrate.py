@@ -12,15 +12,24 @@ is ``alpha_m = alpha_f = 0``, ``beta = 1/4``, ``gamma = 1/2``.
 
 Newton iterates on the step increment ``d = q_{n+1} - q_n`` (not on ``q_{n+1}``, so absolute
 positions far from the origin lose no digits in ``a``) with the tangent
-``S = (1 - alpha_m) M / (beta dt^2) + (1 - alpha_f) [gamma / (beta dt) (C + C_fluid) + K_t]``.
+``S = (1 - alpha_m) M / (beta dt^2) + (1 - alpha_f) [gamma / (beta dt) (C + C_fluid) + K_t]``,
+exact: ``K_t`` and ``C_fluid`` include Kelvin-Voigt damping's and drag's dependence on
+the geometry, which makes ``S`` unsymmetric, so it is factored by block LU.
 
-* corotational model: ``q`` is absolute; ``S`` is assembled and factored once per step,
-  at the predictor, and kept for the step's later iterations (modified Newton).
+* ``S`` is assembled and factored at each step's predictor and kept for the step's
+  later iterations (modified Newton), except while the corrections are larger than
+  ``NEWTON_REFRESH_STEP``, as at large dt, when it is rebuilt for the next iteration.
+* Stopping: after a correction ``dq`` with a fresh tangent the error left is about
+  ``kappa |dq|^2`` (Deuflhard, *Newton Methods for Nonlinear Problems*, 2004, sec. 2.1),
+  with ``kappa`` measured on the run; a step stops after one iteration when that is
+  below ``NEWTON_QUADRATIC_TOL``, as most steps at dt = 1 ms do. Otherwise it stops
+  when the contraction-rate estimate ``r / (1 - r) |dq|`` is below ``NEWTON_STEP_TOL``.
+* corotational model: ``q`` is absolute.
 * linear model: ``q`` holds displacements in a floating body frame with pose
-  ``(X, Y, psi)``; ``M``, ``K`` and ``C`` are constant, so ``S`` without the fluid term is
-  factored once per run (or, with dense modal damping, inverted once in
-  :func:`eelsweep.simulate.build_structure`); the fluid Jacobian is ~1e-3 of ``S`` at
-  dt = 1e-3, so Newton still converges in two iterations. After every step the frame is
+  ``(X, Y, psi)``; ``M``, ``K`` and ``C`` are constant. With dense modal damping ``S``
+  without the fluid term is inverted once, in :func:`eelsweep.simulate.build_structure`
+  (a dense LU per step would cost O(n^3)), and Newton converges in two iterations, the
+  fluid Jacobian being ~1e-3 of ``S`` at dt = 1e-3. After every step the frame is
   re-zeroed: the nodes' mean displacement and mean rotation move into the pose, and
   positions, velocities and accelerations are re-expressed in the new frame (the
   authors' code rotates the positions only; rotating the rates too is what keeps the
@@ -41,9 +50,8 @@ from .banded import (
     _block_lu,
     _block_lu_solve,
     _block_matvec_add,
-    _blocks_add,
     _blocks_set,
-    _general_blocks_set,
+    _general_blocks_add,
     _symmetric_matvec_add,
 )
 from .beam import _corotational_forces, _corotational_strain_energy, _kelvin_voigt_power
@@ -352,11 +360,9 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     ``progress[0]`` is set to the number of steps done after every step: the kernel
     releases the GIL, so another thread can read it to show progress while it runs.
 
-    Newton is *modified*: the corotational tangent is assembled and factored once per
-    step, at the predictor, and reused by the step's later iterations (the state moves
-    ~1e-5 m within a step, so convergence stays practically quadratic); the linear
-    model's tangent is constant and factored once per run. Any non-finite or runaway
-    state ends the run as diverged, an unconverged step as newton_failed.
+    Newton as in the module docstring. A step that fails from the extrapolated
+    predictor is retried once from constant velocity. Any non-finite or runaway state
+    ends the run as diverged, an unconverged step as newton_failed.
 
     Returns ``(status code, steps completed, samples written, Newton iterations)``.
     Nothing is allocated per step: every work array is made once, here.
@@ -373,10 +379,19 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     linear = st.model == MODEL_LINEAR
     dense_tangent = st.tangent_inverse.shape[0] > 0
     n_nodes = st.x_ref.shape[0]
-    # S, factored in place: symmetric blocks for the linear model's constant tangent,
-    # general blocks for the corotational model's exact, unsymmetric one
-    tangent = np.zeros(st.mass.shape) if linear else np.zeros((n_nodes, 3, 3, 3))
-    mass_tangent = np.zeros(tangent.shape)
+    # Newton's tangent S (general blocks, factored in place by block LU) is rebuilt at
+    # each step's predictor from its constant part, set up here (the corotational mass
+    # term; the linear model's whole structural matrix), and the state-dependent part
+    # that _forces adds (corotational elements, drag). With dense modal damping the
+    # linear model applies instead the constant inverse made by build_structure, with
+    # drag left out of it.
+    exact_tangent = not dense_tangent
+    tangent = np.zeros((n_nodes, 3, 3, 3))
+    constant_tangent = np.zeros((n_nodes, 3, 3, 3))
+    _general_blocks_add(constant_tangent, st.mass, m_scale)
+    if linear:
+        _general_blocks_add(constant_tangent, st.stiffness, k_scale)
+        _general_blocks_add(constant_tangent, st.damping, c_scale)
     mass_factor = np.zeros(st.mass.shape)
     a = np.zeros(n)
     d = np.zeros(n)  # this step's increment q_{n+1} - q_n; d1, d2, d3: the last three
@@ -399,12 +414,6 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
 
     if linear:
         _rezero_frame(st, q, v, a, pose)
-        if not dense_tangent:
-            _blocks_set(tangent, st.mass, m_scale)
-            _blocks_add(tangent, st.stiffness, k_scale)
-            _blocks_add(tangent, st.damping, c_scale)
-            if not _block_ldlt(tangent):
-                return CODE_DIVERGED, 0, 0, 0
 
     # initial acceleration from M a0 = f_ext - f_int - f_damp
     _torques(gait, 0.0, tau)
@@ -424,9 +433,6 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     # error-oriented stopping test). Measured whenever a step takes a second iteration
     # after a fresh one; every sp.verify_every-th step takes one, to keep it measured.
     kappa = sp.kappa_floor
-
-    if not linear:  # the mass term of every corotational tangent, ready to copy
-        _general_blocks_set(mass_tangent, st.mass, m_scale)
 
     for step in range(n_steps):
         t_f = (step + 1 - af_) * dt
@@ -452,12 +458,12 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
                     qf[k] = q[k] + k_scale * d[k]
                     vf[k] = k_scale * vk + af_ * v[k]
                     a_m[k] = (1.0 - sp.alpha_m) * ak + sp.alpha_m * a[k]
-                # corotational: a fresh exact tangent at the predictor, and again while the
-                # corrections are large (at large dt the state moves far within a step and
-                # a stale tangent contracts slowly); otherwise modified Newton
-                refresh = (not linear) and (it == 0 or previous_step > sp.refresh_step)
+                # A fresh tangent at the predictor, and again while the corrections are
+                # large (at large dt the state moves far within a step and a stale
+                # tangent contracts slowly); otherwise modified Newton
+                refresh = exact_tangent and (it == 0 or previous_step > sp.refresh_step)
                 if refresh:
-                    tangent[:] = mass_tangent
+                    tangent[:] = constant_tangent
                 _forces(st, qf, vf, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, geometry, normals)
                 for k in range(n):
                     res[k] = f_int[k] + f_damp[k] - f_ext[k]
@@ -479,10 +485,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
                 else:
                     for k in range(n):
                         dq[k] = -res[k]
-                    if linear:
-                        _block_ldlt_solve(tangent, dq)
-                    else:
-                        _block_lu_solve(tangent, dq)
+                    _block_lu_solve(tangent, dq)
                 step_max = 0.0
                 for k in range(n):
                     d[k] += dq[k]

@@ -14,7 +14,7 @@ from eelsweep.banded import (
     _block_matvec_add,
     _blocks_add,
     _blocks_set,
-    _general_blocks_set,
+    _general_blocks_add,
     _symmetric_matvec_add,
     from_blocks,
     from_general_blocks,
@@ -99,9 +99,9 @@ def test_block_lu_solve_matches_dense(n_nodes):
     _block_lu_solve(factor, x)
     np.testing.assert_allclose(x, np.linalg.solve(a, b), rtol=1e-12, atol=1e-12)
     sym = random_spd_blocks(n_nodes)
-    general = np.zeros((n_nodes, 3, 3, 3))
-    _general_blocks_set(general, to_blocks(sym), -2.0)
-    np.testing.assert_array_equal(from_general_blocks(general), -2.0 * sym)
+    general = to_general_blocks(a)
+    _general_blocks_add(general, to_blocks(sym), -2.0)
+    np.testing.assert_allclose(from_general_blocks(general), a - 2.0 * sym, rtol=0, atol=1e-14)
 
 
 def test_block_lu_reports_singular():
