@@ -56,6 +56,37 @@ def test_a_blown_up_run_ends_with_its_status_not_an_exception():
     assert np.all(np.isfinite(r.nodes))
 
 
+@pytest.mark.parametrize("model, damping", [("corotational", None), ("linear", "kelvin_voigt")])
+def test_one_iteration_steps_keep_the_trajectory_of_fully_converged_ones(monkeypatch, model, damping):
+    # With the exact tangent most steps stop after one correction (Newton's error
+    # estimate kappa |dq|^2 below NEWTON_QUADRATIC_TOL). Forbidding that (tolerance 0)
+    # makes every step converge to NEWTON_STEP_TOL with a second correction; over 3 s,
+    # 3000 steps, the two trajectories must agree far below any physical scale.
+    from eelsweep import tolerances
+
+    fast = simulate(duration=3.0, model=model, damping=damping, record_every=100)
+    monkeypatch.setattr(tolerances, "NEWTON_QUADRATIC_TOL", 0.0)
+    strict = simulate(duration=3.0, model=model, damping=damping, record_every=100)
+    assert fast.ok and strict.ok
+    assert fast.newton_iterations < 0.8 * strict.newton_iterations  # the test does stop steps early
+    np.testing.assert_allclose(fast.nodes, strict.nodes, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.work_actuator, strict.work_actuator, rtol=1e-8)
+
+
+def test_newton_converges_at_large_steps_and_stays_within_one_percent():
+    # The exact tangent, rebuilt while corrections are large, lets Newton converge at
+    # dt = 25 ms (it failed beyond 12.5 ms with a symmetric, per-step tangent); the
+    # error is the integrator's, second order: ~0.8 % of the speed at 25 ms.
+    from eelsweep.metrics import steady_metrics
+
+    coarse = simulate(duration=12.0, dt=25e-3, record_every=1)
+    fine = simulate(duration=12.0, dt=1e-3, record_every=10)
+    assert coarse.ok and coarse.newton_iterations / coarse.n_steps < 6
+    v_coarse = steady_metrics(coarse).speed_m_s
+    v_fine = steady_metrics(fine).speed_m_s
+    assert 0.001 < (v_coarse - v_fine) / v_fine < 0.01
+
+
 def test_newton_limit_is_honoured():
     r = simulate(duration=0.01, max_newton_iterations=1)
     assert r.status == "newton_failed" and r.failed_at == pytest.approx(1e-3)
