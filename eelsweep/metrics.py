@@ -203,20 +203,22 @@ def fit_circle_taubin(x, y) -> CircleFit:
     return _finish(x, y, xm, ym, a, p[1], p[2], -zm * a)
 
 
-def _taubin_many(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _taubin_many(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """Radius and RMS residual of :func:`fit_circle_taubin` for each row of ``x``, ``y``
     (m fits of n points each), in one batched SVD.
 
     Row by row these are the floating-point operations of the one-fit function
     (reductions along rows, one small SVD per row), so the numbers agree with it; the
-    batch only saves the per-call overhead of m small fits. The caller checks that the
-    points are finite and not all coincident (``fit_circle_taubin`` raises for those).
+    batch only saves the per-call overhead of m small fits. None if some row's points
+    are not finite or all coincide (``fit_circle_taubin`` says which).
     """
     xm = np.mean(x, axis=1, keepdims=True)
     ym = np.mean(y, axis=1, keepdims=True)
     u, v = x - xm, y - ym
     z = u * u + v * v
     zm = np.mean(z, axis=1, keepdims=True)
+    if not np.all(zm > 0.0):  # NaN for non-finite points, 0 for coincident ones
+        return None
     root = 2.0 * np.sqrt(zm)
     _, _, vt = np.linalg.svd(np.stack([(z - zm) / root, u, v], axis=-1), full_matrices=False)
     a = vt[:, -1, 0] / root[:, 0]
@@ -336,35 +338,49 @@ class Strobe(NamedTuple):
 
 
 class _Record(NamedTuple):
-    """The recorded series the metrics read, as float arrays, converted once per run
-    (the heading rate is the mean nodal angle rate, a full pass over the nodes)."""
+    """The recorded series the metrics read, as float arrays, converted once per run."""
 
     t: np.ndarray
     phase: np.ndarray
     com: np.ndarray
     com_velocity: np.ndarray
     heading: np.ndarray
-    heading_rate: np.ndarray
+    nodes_rate: np.ndarray
     frequency_hz: float
 
     @classmethod
     def of(cls, result) -> "_Record":
         return cls(np.asarray(result.t, dtype=float), np.asarray(result.phase, dtype=float),
                    np.asarray(result.com, dtype=float), np.asarray(result.com_velocity, dtype=float),
-                   np.asarray(result.heading, dtype=float),
-                   np.mean(np.asarray(result.nodes_rate, dtype=float)[:, :, 2], axis=1), float(result.frequency_hz))
+                   np.asarray(result.heading, dtype=float), np.asarray(result.nodes_rate, dtype=float),
+                   float(result.frequency_hz))
 
 
-def _hermite(t, f, df, tq):
-    """Cubic Hermite interpolation of samples ``f`` with derivatives ``df`` at ``tq``."""
-    i = np.clip(np.searchsorted(t, tq, side="right") - 1, 0, t.size - 2)
-    h = t[i + 1] - t[i]
-    s = (tq - t[i]) / h
-    s2, s3 = s * s, s * s * s
-    h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
-    if f.ndim > 1:
-        h00, h10, h01, h11, h = (a[:, None] for a in (h00, h10, h01, h11, h))
-    return h00 * f[i] + h10 * h * df[i] + h01 * f[i + 1] + h11 * h * df[i + 1]
+class _Hermite(NamedTuple):
+    """Cubic Hermite interpolation weights at query times ``tq`` of a record sampled at
+    ``t``: ``f(tq) = h00 f[i] + h10 h f'[i] + h01 f[i + 1] + h11 h f'[i + 1]``."""
+
+    i: np.ndarray
+    h: np.ndarray
+    h00: np.ndarray
+    h10: np.ndarray
+    h01: np.ndarray
+    h11: np.ndarray
+
+    @classmethod
+    def at(cls, t, tq) -> "_Hermite":
+        i = np.clip(np.searchsorted(t, tq, side="right") - 1, 0, t.size - 2)
+        h = t[i + 1] - t[i]
+        s = (tq - t[i]) / h
+        s2, s3 = s * s, s * s * s
+        return cls(i, h, 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2)
+
+    def __call__(self, f0, df0, f1, df1):
+        """Interpolate from the values and rates at the bracketing samples i and i + 1."""
+        h00, h10, h01, h11, h = self.h00, self.h10, self.h01, self.h11, self.h
+        if f0.ndim > 1:
+            h00, h10, h01, h11, h = (a[:, None] for a in (h00, h10, h01, h11, h))
+        return h00 * f0 + h10 * h * df0 + h01 * f1 + h11 * h * df1
 
 
 def _strobes(rec: _Record, t_start: float, t_end: float, offsets) -> list[Strobe]:
@@ -401,8 +417,12 @@ def _strobes(rec: _Record, t_start: float, t_end: float, offsets) -> list[Strobe
             parts.append(lo + shift + period * np.arange(int(math.floor((hi - lo - shift) / period + 1e-9)) + 1))
         sizes = [p.size for p in parts]
         ts = np.concatenate(parts)
-    com = _hermite(t, rec.com, rec.com_velocity, ts)
-    heading = _hermite(t, rec.heading, rec.heading_rate, ts)
+    w = _Hermite.at(t, ts)
+    i, j = w.i, w.i + 1
+    com = w(rec.com[i], rec.com_velocity[i], rec.com[j], rec.com_velocity[j])
+    # the heading rate (mean nodal angle rate) only at the samples the weights use
+    rate_i, rate_j = (np.mean(rec.nodes_rate[k, :, 2], axis=1) for k in (i, j))
+    heading = w(rec.heading[i], rate_i, rec.heading[j], rate_j)
     ends = np.cumsum(sizes).tolist()
     return [Strobe(ts[a:b], com[a:b], heading[a:b], locked) for a, b in zip([0] + ends[:-1], ends)]
 
@@ -475,11 +495,11 @@ def _kinematics(series: list[Strobe], mean_heading: _HeadingMean, fit: bool) -> 
         radius = rms = np.full(len(ks), math.nan)
         if fit and n >= 3:
             x, y = np.ascontiguousarray(com[:, :, 0]), np.ascontiguousarray(com[:, :, 1])
-            if np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(np.ptp(x, axis=1) + np.ptp(y, axis=1) > 0):
-                radius, rms = _taubin_many(x, y)
-            else:  # fit_circle_taubin raises the MetricsError these points deserve
+            fits = _taubin_many(x, y)
+            if fits is None:  # fit_circle_taubin raises the MetricsError these points deserve
                 fits = [fit_circle_taubin(x[i], y[i]) for i in range(len(ks))]
-                radius, rms = np.array([f.radius for f in fits]), np.array([f.rms for f in fits])
+                fits = np.array([f.radius for f in fits]), np.array([f.rms for f in fits])
+            radius, rms = fits
         for i, k in enumerate(ks):
             out[k] = _Kinematics(float(speed[i]), float(along[i]), float(omega[i]), float(radius[i]), float(rms[i]))
     return out

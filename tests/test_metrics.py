@@ -548,3 +548,8 @@ def test_batched_circle_fits_match_one_at_a_time():
             assert radii[k] == pytest.approx(one.radius, rel=1e-12, abs=0.0)
             assert rms[k] == pytest.approx(one.rms, rel=1e-12, abs=0.0, nan_ok=True)
     assert radii[-1] == math.inf
+    # Points fit_circle_taubin refuses: the batch declines, and the caller asks it why.
+    x, y = np.array([[0.0, 1.0, 2.0], [1.0, 1.0, 1.0]]), np.array([[0.0, 1.0, 0.0], [2.0, 2.0, 2.0]])
+    assert _taubin_many(x, y) is None
+    x[1] = [0.0, np.nan, 1.0]
+    assert _taubin_many(x, y) is None
