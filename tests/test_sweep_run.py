@@ -100,6 +100,36 @@ def test_resume_refuse_changed_spec_restart(write_spec, tmp_path):
     assert redone.n_run == 6 and list(load(out)["c_o"])[-1] == 0.7
 
 
+def test_an_interrupted_run_keeps_its_finished_rows(write_spec, tmp_path, monkeypatch):
+    # Ctrl-C in the coordinator once two one-case tasks have finished (serial backend:
+    # each task runs at submission, so the count is exact).
+    import eelsweep.sweep.runner as runner
+
+    calls = []
+    real = runner.auto_chunk_size
+
+    def interrupting(*args):
+        calls.append(args)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return 1
+
+    monkeypatch.setattr(runner, "auto_chunk_size", interrupting)
+    spec = write_spec(GRID)
+    out = tmp_path / "out"
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(spec, out, backend="serial")
+    assert not (out / "results.parquet").exists()
+    saved = pd.read_parquet(out)
+    assert sorted(saved["case_index"]) == [0, 1]
+    monkeypatch.setattr(runner, "auto_chunk_size", real)
+    resumed = run_sweep(spec, out, backend="serial")
+    assert (resumed.n_done_before, resumed.n_run, resumed.counts) == (2, 4, {"ok": 6})
+    assert [p.name for p in out.glob("*.parquet")] == ["results.parquet"]
+    df = load(out)
+    assert list(df["case_index"]) == list(range(6)) and df["case_id"].is_unique
+
+
 def test_schema_units_and_file_metadata(write_spec, tmp_path):
     spec = write_spec(GRID)
     run_sweep(spec, tmp_path / "out", jobs=1)

@@ -4,7 +4,9 @@ The coordinator (the process calling :func:`run_sweep`) expands the grid lazily,
 cases whose ``case_id`` already has a row in the results directory, and hands the rest
 to workers in chunks of ``chunk_size`` cases. Workers return rows; the coordinator alone
 writes them, buffering at most ``flush_seconds`` of results before each atomic part
-file, so memory stays bounded and a ``kill -9`` loses at most that much work.
+file, so memory stays bounded and a ``kill -9`` loses at most that much work. When the
+sweep completes, the last buffer goes straight into the compacted ``results.parquet``
+(itself written atomically) instead of into a part that would be read back at once.
 
 Worker death (a segfault, ``os._exit``, the OOM killer) never loses the sweep. Every
 case of a task whose worker died is retried alone; a case whose single-case task dies
@@ -298,7 +300,7 @@ def run_sweep(
         0 writes one part per completed task.
     compact : bool
         When the sweep is complete (and at most ``COMPACT_MAX_ROWS`` cases), merge the
-        parts into one ``results.parquet`` in case order.
+        parts and the last unwritten rows into one ``results.parquet`` in case order.
 
     Returns
     -------
