@@ -86,14 +86,28 @@ def _version(name: str) -> str:
 
 
 def _git() -> dict:
-    """Revision of the checkout eelsweep runs from, if it is one (else empty strings)."""
-    here = Path(__file__).resolve().parent
+    """Revision of the checkout eelsweep runs from, if it is one (else empty strings).
+
+    The two git commands run side by side: each is mostly process start-up (3-5 ms),
+    paid by every sweep before its first task goes out.
+    """
+    here = str(Path(__file__).resolve().parent)
+    procs = []
     try:
-        rev = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True,
-                             timeout=5, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=5, check=True).stdout.strip()
+        for args in (["rev-parse", "HEAD"], ["status", "--porcelain", "--untracked-files=no"]):
+            procs.append(subprocess.Popen(["git", "-C", here, *args], stdout=subprocess.PIPE,
+                                          stderr=subprocess.DEVNULL, text=True))
+        outs = []
+        for p in procs:
+            out, _ = p.communicate(timeout=5)
+            if p.returncode != 0:
+                raise subprocess.CalledProcessError(p.returncode, p.args)
+            outs.append(out.strip())
+        rev, dirty = outs
     except (OSError, subprocess.SubprocessError):
+        for p in procs:
+            p.kill()  # nothing if it has finished
+            p.wait()
         return {"git_revision": "", "git_dirty": ""}
     return {"git_revision": rev, "git_dirty": "true" if dirty else "false"}
 
