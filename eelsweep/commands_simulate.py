@@ -284,7 +284,8 @@ def run(args: argparse.Namespace) -> int:
     values = metrics.as_dict()
     facts = {
         "model": result.model, "damping": result.damping.kind, "dt_s": result.dt, "duration_s": result.duration,
-        "n_steps": result.n_steps, "newton_iterations": result.newton_iterations, "wall_time_s": result.wall_time_s,
+        "n_steps": result.n_steps, "newton_iterations": result.newton_iterations,
+        "cut_back_steps": result.cut_back_steps, "wall_time_s": result.wall_time_s,
         "head_ratio": result.design.head_ratio, "tail_ratio": result.design.tail_ratio,
         "gait": args.schedule or args.preset,
     }

@@ -50,7 +50,6 @@ from .banded import (
     _block_lu,
     _block_lu_solve,
     _block_matvec_add,
-    _blocks_set,
     _general_blocks_add,
     _symmetric_matvec_add,
 )
@@ -113,6 +112,7 @@ class Stepper(NamedTuple):
     kappa_floor: float
     quadratic_tol: float
     verify_every: int
+    max_cutbacks: int
     max_iterations: int
     divergence_limit: float
     rate_floor: float
@@ -353,6 +353,17 @@ def _record(st, rec, r, t, q, v, pose, gait, tau, works, mv):
         rec.strain_energy[r] = _corotational_strain_energy(q, st.element_length, st.axial_stiffness, st.bending_stiffness)
 
 
+@njit(cache=True)
+def _set_constant_tangent(st, sp, h, out):
+    """``out`` = the part of Newton's tangent for step ``h`` that does not depend on the
+    state: the mass term, and for the linear model its stiffness and damping too."""
+    out[:] = 0.0
+    _general_blocks_add(out, st.mass, (1.0 - sp.alpha_m) / (sp.beta * h * h))
+    if st.model == MODEL_LINEAR:
+        _general_blocks_add(out, st.stiffness, 1.0 - sp.alpha_f)
+        _general_blocks_add(out, st.damping, (1.0 - sp.alpha_f) * sp.gamma / (sp.beta * h))
+
+
 @njit(cache=True, nogil=True)
 def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     """Advance ``n_steps`` from state ``(q, v)`` (model coordinates; ``pose`` for linear).
@@ -361,43 +372,37 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     releases the GIL, so another thread can read it to show progress while it runs.
 
     Newton as in the module docstring. A step that fails from the extrapolated
-    predictor is retried once from constant velocity. Any non-finite or runaway state
-    ends the run as diverged, an unconverged step as newton_failed.
+    predictor is retried from constant velocity; one that still fails is cut back into
+    2, 4, ... up to ``2**sp.max_cutbacks`` equal sub-steps (not with dense modal damping,
+    whose inverse tangent is made for dt only). A step that fails even so ends the run:
+    diverged if its state became non-finite or ran away, newton_failed otherwise.
 
-    Returns ``(status code, steps completed, samples written, Newton iterations)``.
-    Nothing is allocated per step: every work array is made once, here.
+    Returns ``(status code, steps completed, samples written, Newton iterations, steps
+    cut back)``. Nothing is allocated per step: every work array is made once, here, and
+    the loop is one function (a call per step would incref every array it is passed).
     """
     n = q.shape[0]
     dt = sp.dt
-    c1 = sp.gamma / (sp.beta * dt)
     af_ = sp.alpha_f
     k_scale = 1.0 - af_
-    c_scale = (1.0 - af_) * c1
-    m_scale = (1.0 - sp.alpha_m) / (sp.beta * dt * dt)
-    c0 = 1.0 / (sp.beta * dt * dt)
     ca = 0.5 / sp.beta - 1.0
     linear = st.model == MODEL_LINEAR
     dense_tangent = st.tangent_inverse.shape[0] > 0
     n_nodes = st.x_ref.shape[0]
-    # Newton's tangent S (general blocks, factored in place by block LU) is rebuilt at
-    # each step's predictor from its constant part, set up here (the corotational mass
-    # term; the linear model's whole structural matrix), and the state-dependent part
-    # that _forces adds (corotational elements, drag). With dense modal damping the
-    # linear model applies instead the constant inverse made by build_structure, with
-    # drag left out of it.
-    exact_tangent = not dense_tangent
+    # Newton's tangent S (general blocks, factored in place by block LU) is rebuilt from
+    # its constant part, set up here for dt, and the state-dependent part that _forces
+    # adds (corotational elements, drag). With dense modal damping the linear model
+    # applies instead the constant inverse made by build_structure, drag left out.
     tangent = np.zeros((n_nodes, 3, 3, 3))
     constant_tangent = np.zeros((n_nodes, 3, 3, 3))
-    _general_blocks_add(constant_tangent, st.mass, m_scale)
-    if linear:
-        _general_blocks_add(constant_tangent, st.stiffness, k_scale)
-        _general_blocks_add(constant_tangent, st.damping, c_scale)
-    mass_factor = np.zeros(st.mass.shape)
+    _set_constant_tangent(st, sp, dt, constant_tangent)
     a = np.zeros(n)
     d = np.zeros(n)  # this step's increment q_{n+1} - q_n; d1, d2, d3: the last three
     d1 = np.zeros(n)
     d2 = np.zeros(n)
     d3 = np.zeros(n)
+    saved = np.zeros((3, n))  # (q, v, a) at the start of a step, for a cut-back
+    saved_works = np.zeros(6)
     dq = np.zeros(n)
     a_m = np.zeros(n)
     qf = np.zeros(n)
@@ -408,9 +413,10 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     f_ext = np.zeros(n)
     mv = np.zeros(n)
     geometry = np.zeros((st.axial_stiffness.shape[0], 3))  # element directions, for _powers
-    normals = np.zeros((st.x_ref.shape[0] + 1, 2))  # drag directions, for _powers
+    normals = np.zeros((n_nodes + 1, 2))  # drag directions, for _powers
     tau = np.zeros(st.actuator.shape[1])
     works = np.zeros(3)  # actuator work, fluid and damping dissipation (J)
+    powers = np.zeros(3)  # and the powers (W) at the last accepted state
 
     if linear:
         _rezero_frame(st, q, v, a, pose)
@@ -420,14 +426,19 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     _forces(st, q, v, tau, f_int, f_damp, f_ext, tangent, 0.0, 0.0, False, geometry, normals)
     for k in range(n):
         a[k] = f_ext[k] - f_int[k] - f_damp[k]
-    _blocks_set(mass_factor, st.mass, 1.0)
+    mass_factor = st.mass.copy()
     if not _block_ldlt(mass_factor):
-        return CODE_DIVERGED, 0, 0, 0
+        return CODE_DIVERGED, 0, 0, 0, 0
     _block_ldlt_solve(mass_factor, a)
-    p_act, p_fluid, p_damp = _powers(st, v, tau, geometry, normals, mv)
+    powers[0], powers[1], powers[2] = _powers(st, v, tau, geometry, normals, mv)
     _record(st, rec, 0, 0.0, q, v, pose, gait, tau, works, mv)
+    saved[0, :] = q
+    saved[1, :] = v
+    saved[2, :] = a
     n_rec = 1
     iterations = 0
+    cut_back = 0
+    history = 0  # consecutive full steps behind d1, d2, d3
     # Newton's quadratic-convergence constant (1/m): after a correction dq made with a
     # tangent fresh at that iterate, the error left is about kappa |dq|^2 (Deuflhard's
     # error-oriented stopping test). Measured whenever a step takes a second iteration
@@ -435,116 +446,157 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     kappa = sp.kappa_floor
 
     for step in range(n_steps):
-        t_f = (step + 1 - af_) * dt
-        _torques(gait, t_f, tau)
-        # Predictor: quadratic extrapolation of the last three increments (error
-        # ~1e-8 m at dt = 1e-3), constant velocity before there are three. Not the
-        # usual constant-acceleration predictor: the trapezoidal rule does not damp
-        # the acceleration of stiff, overdamped components, which flips sign from step
-        # to step, so extrapolating with it lands far off (by radians at 80 elements,
-        # where a0 = tau / J is huge).
-        converged = False
-        for attempt in range(2):
-            for k in range(n):
-                d[k] = 3.0 * (d1[k] - d2[k]) + d3[k] if step >= 3 and attempt == 0 else dt * v[k]
-            previous_step = math.inf
-            previous_fresh = False
-            verify = step % sp.verify_every == 0
-            for it in range(sp.max_iterations):
-                iterations += 1
-                for k in range(n):  # the Newmark update, at the alpha levels
-                    ak = c0 * (d[k] - dt * v[k]) - ca * a[k]
-                    vk = v[k] + dt * ((1.0 - sp.gamma) * a[k] + sp.gamma * ak)
-                    qf[k] = q[k] + k_scale * d[k]
-                    vf[k] = k_scale * vk + af_ * v[k]
-                    a_m[k] = (1.0 - sp.alpha_m) * ak + sp.alpha_m * a[k]
-                # A fresh tangent at the predictor, and again while the corrections are
-                # large (at large dt the state moves far within a step and a stale
-                # tangent contracts slowly); otherwise modified Newton
-                refresh = exact_tangent and (it == 0 or previous_step > sp.refresh_step)
-                if refresh:
-                    tangent[:] = constant_tangent
-                _forces(st, qf, vf, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, geometry, normals)
-                for k in range(n):
-                    res[k] = f_int[k] + f_damp[k] - f_ext[k]
-                _block_matvec_add(st.mass, a_m, 1.0, res)
-                r_max = 0.0
-                for k in range(n):
-                    r_max = max(r_max, abs(res[k]))
-                if not math.isfinite(r_max):
-                    break
-                if r_max < sp.residual_tol:
-                    converged = True
-                    break
-                if refresh and not _block_lu(tangent):
-                    break
-                if dense_tangent:
+        t0 = step * dt
+        level = 0  # the step is taken as 2**level sub-steps
+        first_code = CODE_OK
+        while True:
+            n_sub = 1 << level
+            h = dt / n_sub
+            c0 = 1.0 / (sp.beta * h * h)
+            c_scale = k_scale * sp.gamma / (sp.beta * h)
+            failed = False
+            for sub in range(n_sub):
+                t_s = t0 + sub * h
+                _torques(gait, t_s + k_scale * h, tau)
+                # Predictor: quadratic extrapolation of the last three increments (error
+                # ~1e-8 m at dt = 1e-3), constant velocity before there are three. Not
+                # the usual constant-acceleration predictor: the trapezoidal rule does not
+                # damp the acceleration of stiff, overdamped components, which flips sign
+                # from step to step, so extrapolating with it lands far off (by radians
+                # at 80 elements, where a0 = tau / J is huge). Extrapolating can also land
+                # far off while a start-up transient rings at large dt: then the step is
+                # retried from constant velocity.
+                extrapolate = level == 0 and history >= 3
+                converged = False
+                for attempt in range(2):
                     for k in range(n):
-                        dq[k] = 0.0
-                    _symmetric_matvec_add(st.tangent_inverse, res, -1.0, dq)
-                else:
-                    for k in range(n):
-                        dq[k] = -res[k]
-                    _block_lu_solve(tangent, dq)
-                step_max = 0.0
-                for k in range(n):
-                    d[k] += dq[k]
-                    step_max = max(step_max, abs(dq[k]))
-                # Stop when the error left after this correction is below tolerance: with a
-                # contraction rate r it is about r / (1 - r) |dq| (Hairer & Wanner's
-                # stopping test), so a step needs no extra iteration just to see a tiny
-                # correction. The rate is taken from the last two corrections but never
-                # below sp.rate_floor; a first correction that fixed a poor predictor
-                # would otherwise look like faster convergence than there is.
-                if step_max < sp.step_tol:
-                    converged = True
-                    break
-                if it > 0 and previous_fresh:
-                    kappa = max(sp.kappa_floor, step_max / (previous_step * previous_step), 0.5 * kappa)
-                if refresh and not (verify and it == 0) and kappa * step_max * step_max < sp.quadratic_tol:
-                    converged = True
-                    break
-                if it > 0:
-                    rate = max(step_max / previous_step, sp.rate_floor)
-                    if rate < 1.0 and rate / (1.0 - rate) * step_max < sp.step_tol:
-                        converged = True
+                        d[k] = 3.0 * (d1[k] - d2[k]) + d3[k] if extrapolate and attempt == 0 else h * v[k]
+                    previous_step = math.inf
+                    previous_fresh = False
+                    verify = level == 0 and step % sp.verify_every == 0
+                    for it in range(sp.max_iterations):
+                        iterations += 1
+                        for k in range(n):  # the Newmark update, at the alpha levels
+                            ak = c0 * (d[k] - h * v[k]) - ca * a[k]
+                            vk = v[k] + h * ((1.0 - sp.gamma) * a[k] + sp.gamma * ak)
+                            qf[k] = q[k] + k_scale * d[k]
+                            vf[k] = k_scale * vk + af_ * v[k]
+                            a_m[k] = (1.0 - sp.alpha_m) * ak + sp.alpha_m * a[k]
+                        # A fresh tangent at the predictor, and again while the corrections
+                        # are large (at large dt the state moves far within a step and a
+                        # stale tangent contracts slowly); otherwise modified Newton
+                        refresh = not dense_tangent and (it == 0 or previous_step > sp.refresh_step)
+                        if refresh:
+                            tangent[:] = constant_tangent
+                        _forces(st, qf, vf, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, geometry, normals)
+                        for k in range(n):
+                            res[k] = f_int[k] + f_damp[k] - f_ext[k]
+                        _block_matvec_add(st.mass, a_m, 1.0, res)
+                        r_max = 0.0
+                        for k in range(n):
+                            r_max = max(r_max, abs(res[k]))
+                        if not math.isfinite(r_max):
+                            break
+                        if r_max < sp.residual_tol:
+                            converged = True
+                            break
+                        if refresh and not _block_lu(tangent):
+                            break
+                        if dense_tangent:
+                            for k in range(n):
+                                dq[k] = 0.0
+                            _symmetric_matvec_add(st.tangent_inverse, res, -1.0, dq)
+                        else:
+                            for k in range(n):
+                                dq[k] = -res[k]
+                            _block_lu_solve(tangent, dq)
+                        step_max = 0.0
+                        for k in range(n):
+                            d[k] += dq[k]
+                            step_max = max(step_max, abs(dq[k]))
+                        # Stop when the error left after this correction is below
+                        # tolerance: by the quadratic estimate after a fresh tangent, or
+                        # with a contraction rate r at about r / (1 - r) |dq| (Hairer &
+                        # Wanner's stopping test), so a step needs no extra iteration just
+                        # to see a tiny correction. The rate is taken from the last two
+                        # corrections but never below sp.rate_floor; a first correction
+                        # that fixed a poor predictor would otherwise look like faster
+                        # convergence than there is.
+                        if step_max < sp.step_tol:
+                            converged = True
+                            break
+                        if it > 0 and previous_fresh:
+                            kappa = max(sp.kappa_floor, step_max / (previous_step * previous_step), 0.5 * kappa)
+                        if refresh and not (verify and it == 0) and kappa * step_max * step_max < sp.quadratic_tol:
+                            converged = True
+                            break
+                        if it > 0:
+                            rate = max(step_max / previous_step, sp.rate_floor)
+                            if rate < 1.0 and rate / (1.0 - rate) * step_max < sp.step_tol:
+                                converged = True
+                                break
+                        previous_step = step_max
+                        previous_fresh = refresh
+                    if converged or not extrapolate:
                         break
-                previous_step = step_max
-                previous_fresh = refresh
-            # Extrapolating the last increments can land far off while a start-up
-            # transient rings at large dt; retry such a step from constant velocity.
-            if converged or step < 3:
+                # accept the (sub-)step from the final increment
+                finite = True
+                for k in range(n):
+                    ak = c0 * (d[k] - h * v[k]) - ca * a[k]
+                    v[k] += h * ((1.0 - sp.gamma) * a[k] + sp.gamma * ak)
+                    a[k] = ak
+                    q[k] += d[k]
+                    if not (math.isfinite(q[k]) and math.isfinite(v[k]) and abs(q[k]) < sp.divergence_limit):
+                        finite = False
+                if not (converged and finite):
+                    if level == 0:
+                        first_code = CODE_NEWTON_FAILED if finite else CODE_DIVERGED
+                    failed = True
+                    break
+                # works over the (sub-)step: trapezoidal rule on the powers at the
+                # accepted states
+                if af_ != 0.0:  # generalized-alpha took the torques at t_{n+1-alpha_f}
+                    _torques(gait, t_s + h, tau)
+                p_act, p_fluid, p_damp = _powers(st, v, tau, geometry, normals, mv)
+                works[0] += 0.5 * h * (powers[0] + p_act)
+                works[1] += 0.5 * h * (powers[1] + p_fluid)
+                works[2] += 0.5 * h * (powers[2] + p_damp)
+                powers[0] = p_act
+                powers[1] = p_fluid
+                powers[2] = p_damp
+            if not failed:
                 break
-        # accept the step from the final increment
-        finite = True
-        for k in range(n):
-            ak = c0 * (d[k] - dt * v[k]) - ca * a[k]
-            v[k] += dt * ((1.0 - sp.gamma) * a[k] + sp.gamma * ak)
-            a[k] = ak
-            q[k] += d[k]
-            d3[k] = d2[k]
-            d2[k] = d1[k]
-            d1[k] = d[k]
-            if not (math.isfinite(q[k]) and math.isfinite(v[k]) and abs(q[k]) < sp.divergence_limit):
-                finite = False
-        if not finite:
-            return CODE_DIVERGED, step, n_rec, iterations
-        if not converged:
-            return CODE_NEWTON_FAILED, step, n_rec, iterations
-        # works over the step: trapezoidal rule on the powers at the accepted states
-        if af_ != 0.0:  # generalized-alpha took the torques at t_{n+1-alpha_f}
-            _torques(gait, (step + 1) * dt, tau)
-        p_act_new, p_fluid_new, p_damp_new = _powers(st, v, tau, geometry, normals, mv)
-        works[0] += 0.5 * dt * (p_act + p_act_new)
-        works[1] += 0.5 * dt * (p_fluid + p_fluid_new)
-        works[2] += 0.5 * dt * (p_damp + p_damp_new)
-        p_act = p_act_new
-        p_damp = p_damp_new
-        p_fluid = p_fluid_new
+            # cut back: start the step again as twice as many sub-steps
+            if dense_tangent or level == sp.max_cutbacks:
+                return first_code, step, n_rec, iterations, cut_back
+            if level == 0:  # no work was added by the failed step
+                saved_works[:3] = works
+                saved_works[3:] = powers
+            works[:] = saved_works[:3]
+            powers[:] = saved_works[3:]
+            q[:] = saved[0]
+            v[:] = saved[1]
+            a[:] = saved[2]
+            level += 1
+            _set_constant_tangent(st, sp, dt / (1 << level), constant_tangent)
+        if level == 0:
+            for k in range(n):
+                d3[k] = d2[k]
+                d2[k] = d1[k]
+                d1[k] = d[k]
+            history += 1
+        else:
+            _set_constant_tangent(st, sp, dt, constant_tangent)
+            cut_back += 1
+            history = 0  # the increments before the cut-back are not this step size's
         if linear:
             _rezero_frame(st, q, v, a, pose)
         progress[0] = step + 1
         if (step + 1) % record_every == 0:
             _record(st, rec, n_rec, (step + 1) * dt, q, v, pose, gait, tau, works, mv)
             n_rec += 1
-    return CODE_OK, n_steps, n_rec, iterations
+        if level == 0:  # keep the start of the next step, for a cut-back
+            saved[0, :] = q
+            saved[1, :] = v
+            saved[2, :] = a
+    return CODE_OK, n_steps, n_rec, iterations, cut_back

@@ -107,6 +107,8 @@ class Result:
     n_steps: int
     newton_iterations: int
     wall_time_s: float
+    #: Steps on which Newton failed at dt and that were taken as 2, 4, ... sub-steps.
+    cut_back_steps: int = 0
     extra: dict = field(default_factory=dict)
 
     @property
@@ -232,7 +234,7 @@ def build_stepper(dt: float, integrator: str, rho_inf: float, max_newton_iterati
         step_tol=tolerances.NEWTON_STEP_TOL, residual_tol=tolerances.NEWTON_RESIDUAL_TOL,
         refresh_step=tolerances.NEWTON_REFRESH_STEP, kappa_floor=tolerances.NEWTON_KAPPA_FLOOR,
         quadratic_tol=tolerances.NEWTON_QUADRATIC_TOL,
-        verify_every=tolerances.NEWTON_VERIFY_EVERY,
+        verify_every=tolerances.NEWTON_VERIFY_EVERY, max_cutbacks=tolerances.MAX_CUTBACKS,
         max_iterations=int(max_newton_iterations), divergence_limit=tolerances.DIVERGENCE_LIMIT,
         rate_floor=tolerances.NEWTON_RATE_FLOOR,
     )
@@ -362,13 +364,16 @@ def simulate(
         raise SimulationError("progress must be an int64 numpy array of length >= 1")
 
     start = time.perf_counter()
-    code, steps_done, n_written, iterations = _run(
+    code, steps_done, n_written, iterations, cut_back = _run(
         structure, stepper, table, q_state, v_state, pose, n_steps, int(record_every), records, progress
     )
     wall = time.perf_counter() - start
     status = STATUSES[int(code)]
     if status == "ok":
         failed_at, message = math.nan, ""
+        if cut_back:
+            message = (f"{cut_back} of {steps_done} steps were taken as sub-steps, Newton having failed at "
+                       f"dt = {dt:g} s; a smaller dt may run faster")
     else:
         failed_at = (steps_done + 1) * dt
         message = {
@@ -380,5 +385,5 @@ def simulate(
     return Result(
         **arrays, status=status, failed_at=failed_at, message=message, design=design, gait=gait,
         model=model, damping=damping, fluid=fluid, dt=float(dt), duration=float(duration),
-        n_steps=int(steps_done), newton_iterations=int(iterations), wall_time_s=wall,
+        n_steps=int(steps_done), newton_iterations=int(iterations), wall_time_s=wall, cut_back_steps=int(cut_back),
     )

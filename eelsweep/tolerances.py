@@ -22,8 +22,11 @@ NEWTON_KAPPA_FLOOR = 1.0
 NEWTON_QUADRATIC_TOL = 1e-13
 #: Every this many steps Newton takes at least two iterations, to measure that constant.
 NEWTON_VERIFY_EVERY = 8
-#: A step still unconverged after this many iterations ends the run as ``newton_failed``.
+#: Newton gives up on a step (of any size) after this many iterations.
 MAX_NEWTON_ITERATIONS = 25
+#: A step that fails is cut back into 2, 4, ... up to 2**MAX_CUTBACKS sub-steps; one that
+#: fails even so ends the run as ``newton_failed`` (or ``diverged``).
+MAX_CUTBACKS = 4
 #: Any |coordinate| beyond this (m, rad-equivalent) is treated as divergence.
 DIVERGENCE_LIMIT = 1e6
 #: Eigenvalues (rad^2/s^2) below this count as rigid-body modes in the modal analysis.

@@ -113,12 +113,13 @@ def test_argparse_errors_are_one_line_too(capsys, argv, message):
 
 
 def test_a_failed_simulation_exits_1_and_reports_its_status(capsys):
-    assert main(["simulate", "--duration", "1", "--dt", "0.5"]) == 1
-    out = capsys.readouterr().out  # far too coarse a step: the first one fails
+    # a million times the paper's torques: the first step fails, even cut back
+    assert main(["simulate", "--duration", "1", "--dt", "0.05", "--c-a", "1e6"]) == 1
+    out = capsys.readouterr().out
     rows = {line.split()[0]: line.split()[1:] for line in out.splitlines()[1:]}
     status = rows["status"][0]
     assert status in ("diverged", "newton_failed") and out.splitlines()[0].endswith(f"status {status}")
-    assert rows["speed_m_s"][0] == "nan" and rows["failed_at_s"][:2] == ["0.5", "s"]
+    assert rows["speed_m_s"][0] == "nan" and rows["failed_at_s"][:2] == ["0.05", "s"]
     assert " ".join(rows["message"]).endswith("try a smaller dt")
 
 

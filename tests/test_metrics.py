@@ -346,10 +346,10 @@ def test_power_balance_within_the_integrator_error():
 
 
 def test_a_run_that_failed_gives_metrics_that_say_so():
-    r = run(duration=1.0, dt=0.5)  # far too coarse: the first step fails
+    r = run(duration=1.0, dt=0.05, c_a=1e6)  # a million times the torques: the first step fails
     assert r.status in ("diverged", "newton_failed")
     m = steady_metrics(r)
-    assert m.status == r.status and m.message == r.message and m.failed_at_s == pytest.approx(0.5)
+    assert m.status == r.status and m.message == r.message and m.failed_at_s == pytest.approx(0.05)
     assert math.isnan(m.speed_m_s) and not m.steady
     diverged = steady_metrics(dataclasses.replace(run(), status="diverged", failed_at=9.0, message="ran away"))
     assert (diverged.status, diverged.message, diverged.failed_at_s) == ("diverged", "ran away", 9.0)

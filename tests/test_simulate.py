@@ -87,6 +87,24 @@ def test_newton_converges_at_large_steps_and_stays_within_one_percent():
     assert 0.001 < (v_coarse - v_fine) / v_fine < 0.01
 
 
+def test_a_step_that_fails_is_cut_back_into_sub_steps(monkeypatch):
+    # Generalized-alpha's first step from rest at dt = 32 ms fails (the sudden torques
+    # ring the stiff rotations); taken as sub-steps it converges, and the run goes on at
+    # dt, close to the fine-step trajectory.
+    from eelsweep import tolerances
+
+    kw = dict(duration=6.0, dt=32e-3, integrator="generalized_alpha", rho_inf=0.9, record_every=1)
+    r = simulate(**kw)
+    assert r.ok and 1 <= r.cut_back_steps < 5
+    assert r.message.startswith(f"{r.cut_back_steps} of 188 steps were taken as sub-steps")
+    fine = simulate(duration=6.0, dt=1e-3, record_every=32)
+    assert np.abs(r.com[-1] - fine.com[-1]).max() < 0.02 * np.abs(fine.com[-1] - fine.com[0]).max()
+    assert r.work_actuator[-1] == pytest.approx(fine.work_actuator[-1], rel=0.05)  # +3 %: the error at 32 ms
+    monkeypatch.setattr(tolerances, "MAX_CUTBACKS", 0)
+    stuck = simulate(**kw)
+    assert not stuck.ok and stuck.cut_back_steps == 0 and stuck.failed_at <= 0.1
+
+
 def test_newton_limit_is_honoured():
     r = simulate(duration=0.01, max_newton_iterations=1)
     assert r.status == "newton_failed" and r.failed_at == pytest.approx(1e-3)
