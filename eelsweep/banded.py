@@ -32,29 +32,6 @@ from numba import njit
 __all__ = ["to_blocks", "from_blocks", "to_general_blocks", "from_general_blocks"]
 
 
-def to_blocks(dense: np.ndarray) -> np.ndarray:
-    """Block-tridiagonal storage of a symmetric matrix with 3 x 3 node blocks."""
-    n_nodes = dense.shape[0] // 3
-    blocks = np.zeros((n_nodes, 2, 3, 3))
-    for i in range(n_nodes):
-        blocks[i, 0] = dense[3 * i : 3 * i + 3, 3 * i : 3 * i + 3]
-        if i:
-            blocks[i, 1] = dense[3 * i : 3 * i + 3, 3 * i - 3 : 3 * i]
-    return blocks
-
-
-def from_blocks(blocks: np.ndarray) -> np.ndarray:
-    """The dense symmetric matrix held in ``blocks`` (not a factor)."""
-    n_nodes = blocks.shape[0]
-    dense = np.zeros((3 * n_nodes, 3 * n_nodes))
-    for i in range(n_nodes):
-        dense[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = blocks[i, 0]
-        if i:
-            dense[3 * i : 3 * i + 3, 3 * i - 3 : 3 * i] = blocks[i, 1]
-            dense[3 * i - 3 : 3 * i, 3 * i : 3 * i + 3] = blocks[i, 1].T
-    return dense
-
-
 def to_general_blocks(dense: np.ndarray) -> np.ndarray:
     """General block-tridiagonal storage ``(n_nodes, 3, 3, 3)`` of any such matrix."""
     n_nodes = dense.shape[0] // 3
@@ -77,6 +54,17 @@ def from_general_blocks(blocks: np.ndarray) -> np.ndarray:
             dense[3 * i : 3 * i + 3, 3 * i - 3 : 3 * i] = blocks[i, 1]
             dense[3 * i - 3 : 3 * i, 3 * i : 3 * i + 3] = blocks[i, 2]
     return dense
+
+
+def to_blocks(dense: np.ndarray) -> np.ndarray:
+    """Block-tridiagonal storage of a symmetric matrix with 3 x 3 node blocks."""
+    return to_general_blocks(dense)[:, :2].copy()
+
+
+def from_blocks(blocks: np.ndarray) -> np.ndarray:
+    """The dense symmetric matrix held in ``blocks`` (not a factor)."""
+    general = np.concatenate([blocks, blocks[:, 1:].transpose(0, 1, 3, 2)], axis=1)
+    return from_general_blocks(general)
 
 
 # ----------------------------------------------------------------------------- kernels
