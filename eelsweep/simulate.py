@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -217,6 +218,14 @@ def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid |
     )
 
 
+@functools.lru_cache(maxsize=8)
+def _cached_structure(design: Design, model: str, damping: Damping, fluid: Fluid | None, stepper):
+    """:func:`build_structure`, kept for the next run of the same design and settings (a
+    sweep over gaits runs one design many times; building costs ~0.5 ms, the kernel only
+    reads the arrays)."""
+    return build_structure(design, model, damping, fluid, stepper)
+
+
 def build_stepper(dt: float, integrator: str, rho_inf: float, max_newton_iterations: int):
     """Integrator constants: Newmark average acceleration or generalized-alpha(rho_inf)."""
     from .integrate import Stepper
@@ -344,7 +353,7 @@ def simulate(
     v_init = _check_state("v0", v0, n_nodes)
 
     stepper = build_stepper(dt, integrator, rho_inf, max_newton_iterations)
-    structure = build_structure(design, model, damping, fluid, stepper)
+    structure = _cached_structure(design, model, damping, fluid, stepper)
     table = pack_gait(gait)
     n_steps = int(round(duration / dt))
     n_rec = n_steps // int(record_every) + 1
