@@ -218,7 +218,7 @@ def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid |
     )
 
 
-@functools.lru_cache(maxsize=8)
+@functools.lru_cache(maxsize=16)
 def _cached_structure(design: Design, model: str, damping: Damping, fluid: Fluid | None, stepper):
     """:func:`build_structure`, kept for the next run of the same design and settings (a
     sweep over gaits runs one design many times; building costs ~0.5 ms, the kernel only
