@@ -137,9 +137,10 @@ def _block_ldlt(blocks):
     return True
 
 
-@njit(cache=True)
-def _block_ldlt_solve(factor, x):
-    """Solve L D L^T y = x in place (``x`` becomes y) with ``factor`` from _block_ldlt."""
+@njit(cache=True, inline="always")
+def _unit_lower_solve(factor, x):
+    """``L z = x`` in place for the unit block-lower-bidiagonal ``L`` whose blocks ``L_i``
+    both factors keep in ``factor[i, 1]``."""
     n_nodes = factor.shape[0]
     for i in range(1, n_nodes):  # L z = x
         l = factor[i, 1]
@@ -150,6 +151,13 @@ def _block_ldlt_solve(factor, x):
         x[o] -= l[0, 0] * p0 + l[0, 1] * p1 + l[0, 2] * p2
         x[o + 1] -= l[1, 0] * p0 + l[1, 1] * p1 + l[1, 2] * p2
         x[o + 2] -= l[2, 0] * p0 + l[2, 1] * p1 + l[2, 2] * p2
+
+
+@njit(cache=True)
+def _block_ldlt_solve(factor, x):
+    """Solve L D L^T y = x in place (``x`` becomes y) with ``factor`` from _block_ldlt."""
+    n_nodes = factor.shape[0]
+    _unit_lower_solve(factor, x)
     for i in range(n_nodes):  # D w = z
         m = factor[i, 0]
         o = 3 * i
@@ -293,15 +301,7 @@ def _block_lu(blocks):
 def _block_lu_solve(factor, x):
     """Solve L U y = x in place (``x`` becomes y) with ``factor`` from _block_lu."""
     n_nodes = factor.shape[0]
-    for i in range(1, n_nodes):  # L z = x (unit diagonal)
-        l = factor[i, 1]
-        o = 3 * i
-        p0 = x[o - 3]
-        p1 = x[o - 2]
-        p2 = x[o - 1]
-        x[o] -= l[0, 0] * p0 + l[0, 1] * p1 + l[0, 2] * p2
-        x[o + 1] -= l[1, 0] * p0 + l[1, 1] * p1 + l[1, 2] * p2
-        x[o + 2] -= l[2, 0] * p0 + l[2, 1] * p1 + l[2, 2] * p2
+    _unit_lower_solve(factor, x)
     for i in range(n_nodes - 1, -1, -1):  # U y = z: y_i = U_i^-1 (z_i - A[i, i+1] y_{i+1})
         o = 3 * i
         z0 = x[o]
