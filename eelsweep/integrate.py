@@ -148,9 +148,7 @@ class Records(NamedTuple):
 def _forces(st, q, v, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, with_tangent, geometry, normals):
     """Fill internal, damping and external forces at state (q, v) with actuator torques
     ``tau`` (which depend on time only, so a step computes them once); optionally the
-    tangent.
-
-    Returns the power dissipated by the fluid (W).
+    tangent. (The fluid's dissipation is taken at accepted states, by _powers.)
     """
     n = q.shape[0]
     for k in range(n):
@@ -168,14 +166,13 @@ def _forces(st, q, v, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, with
             _symmetric_matvec_add(st.damping_dense, v, 1.0, f_damp)
         else:
             _block_matvec_add(st.damping, v, 1.0, f_damp)
-    dissipated = _drag_forces(q, v, st.node_drag, st.head_drag, f_ext, tangent, c_scale, k_scale, with_tangent, normals)
+    _drag_forces(q, v, st.node_drag, st.head_drag, f_ext, tangent, c_scale, k_scale, with_tangent, normals)
     n_nodes = st.actuator.shape[0]
     for i in range(n_nodes):
         m = 0.0
         for j in range(tau.shape[0]):
             m += st.actuator[i, j] * tau[j]
         f_ext[3 * i + 2] += m
-    return dissipated
 
 
 @njit(cache=True)
