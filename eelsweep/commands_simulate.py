@@ -86,6 +86,9 @@ def register(subparsers) -> argparse.ArgumentParser:
 
     s = p.add_argument_group("simulation")
     s.add_argument("--model", default="corotational", metavar="NAME", help=f"one of {', '.join(_MODELS)} (default corotational)")
+    s.add_argument("--frame", default="consistent", metavar="NAME",
+                   help="linear model's frame re-zeroing: consistent (default) or authors_published (rates unrotated, "
+                        "as the authors' code)")
     s.add_argument("--damping", default="default", metavar="KIND",
                    help=f"one of {', '.join(_DAMPING)} (default: modal for linear, kelvin_voigt for corotational)")
     s.add_argument("--zeta", type=float, default=0.7, help="damping ratio (default 0.7)")
@@ -135,9 +138,12 @@ def _functionality(text: str) -> tuple[float, ...]:
 
 def build_run(args: argparse.Namespace) -> dict:
     """Turn parsed options into ``simulate`` keyword arguments (raises on a bad option)."""
-    from .simulate import Damping, Fluid
+    from .simulate import FRAMES, Damping, Fluid
 
     _choice("--model", args.model, _MODELS)
+    _choice("--frame", args.frame, FRAMES)
+    if args.frame != "consistent" and args.model != "linear":
+        raise OptionError(f"--frame {args.frame} applies to the linear model only: add --model linear")
     _choice("--damping", args.damping, _DAMPING)
     _choice("--integrator", args.integrator, _INTEGRATORS)
     if args.direction is not None:
@@ -196,7 +202,7 @@ def build_run(args: argparse.Namespace) -> dict:
         if not (math.isfinite(value) and value >= 0):
             raise OptionError(f"{option} must be a non-negative number (got {value!r})")
     return dict(design=design, gait=gait, duration=float(duration), dt=float(args.dt), model=args.model,
-                damping=damping, fluid=None if args.no_fluid else Fluid(), integrator=args.integrator,
+                frame=args.frame, damping=damping, fluid=None if args.no_fluid else Fluid(), integrator=args.integrator,
                 rho_inf=args.rho_inf, record_every=args.record_every)
 
 

@@ -29,11 +29,28 @@ TAPER_PRESETS: dict[str, tuple[float, float]] = {
     for h in (1.50, 1.45, 1.40, 1.35, 1.30, 1.25, 1.20, 1.15, 1.10, 1.05, 1.00)
 }
 
-#: ``authors``: each actuator puts +tau on the theta DOF of the two tail-side nodes of its
-#: (four-element) section and -tau on the two head-side nodes (the authors' code; on
-#: other meshes at the nodes nearest 0, 1/4, 3/4 and 1 of the section's length);
-#: ``end_couple``: +tau at the section's tail-end node and -tau at its head-end node.
-ACTUATOR_LAYOUTS = ("authors", "end_couple")
+#: How an actuator's internal torque couple reaches the nodes (FORMULATION section 5).
+#: Bending moment over the section's quarters, tail to head, for a torque ``tau``:
+#:
+#: ``authors`` (the default; the authors' code): +tau at 0 and 1/4 of the section, -tau at
+#:     1/2 and 3/4; at four elements a section that is its nodes 0, 1 (+) and 2, 3 (-), never
+#:     its head-end node. Moment ``tau, 2 tau, tau, 0``; integral ``tau * l_sec``.
+#: ``symmetric_pairs`` (eelsweep's default before this was read from the authors' code):
+#:     +tau at 0 and 1/4, -tau at 3/4 and 1. Moment ``tau, 2 tau, 2 tau, tau``; integral
+#:     ``1.5 tau * l_sec``.
+#: ``end_couple``: +tau at the section's tail-end node, -tau at its head-end node. Moment
+#:     ``tau`` throughout; integral ``tau * l_sec``.
+#:
+#: A fraction that falls between two nodes (``symmetric_pairs``: rounded to the nearest
+#: node, as before; ``authors``: see :meth:`Design.actuator_matrix`).
+ACTUATOR_LAYOUTS = ("authors", "symmetric_pairs", "end_couple")
+
+#: Where each layout puts its moments: (fraction of the section from its tail end, sign).
+_LAYOUT_MOMENTS = {
+    "authors": ((0.0, 1.0), (0.25, 1.0), (0.5, -1.0), (0.75, -1.0)),
+    "symmetric_pairs": ((0.0, 1.0), (0.25, 1.0), (0.75, -1.0), (1.0, -1.0)),
+    "end_couple": ((0.0, 1.0), (1.0, -1.0)),
+}
 
 _PER_ELEMENT = (
     "element_radius_m",
@@ -76,8 +93,9 @@ class Design:
         replaces the taper.
     element_added_mass_kg : sequence, optional
         Extra mass carried by each element (batteries, fouling), spread along it.
-    actuator_layout : {"authors", "end_couple"}
-        How an actuator's internal torque couple is applied (see ``ACTUATOR_LAYOUTS``).
+    actuator_layout : {"authors", "symmetric_pairs", "end_couple"}
+        How an actuator's internal torque couple is applied (see ``ACTUATOR_LAYOUTS``;
+        ``authors``, the default, is the authors' code's placement).
     """
 
     n_elements: int = 20
@@ -263,19 +281,31 @@ class Design:
     def actuator_matrix(self) -> np.ndarray:
         """Map actuator torques to nodal moments: ``moments = B @ tau``, shape (n_nodes, n_act).
 
-        Column ``j`` is actuator ``j`` in paper order (0 = head). Every column sums to
-        zero: the actuators are internal couples and apply no net moment.
+        Column ``j`` is actuator ``j`` in paper order (0 = head); its section is elements
+        ``s m .. s m + m - 1`` with ``s = n_actuators - 1 - j`` counted from the tail and
+        ``m = elements_per_actuator``. Every column sums to zero: the actuators are internal
+        couples and apply no net moment.
+
+        ``authors`` places its moments at 0, 1/4, 1/2 and 3/4 of the section, which are
+        nodes when ``m`` is a multiple of 4 (the authors' 20 elements: nodes ``4s, 4s+1``
+        and ``4s+2, 4s+3``). On other meshes a moment that falls between two nodes is split
+        between them in proportion to its nearness (linear interpolation): that keeps the
+        net moment zero and the section's integrated bending moment ``tau * l_sec``, so the
+        actuation does not change with the mesh. ``symmetric_pairs`` rounds to the nearest
+        node, as it always has.
         """
         m = self.elements_per_actuator
         B = np.zeros((self.n_nodes, self.n_actuators))
         for j in range(self.n_actuators):
             first = (self.n_actuators - 1 - j) * m  # tail-end node of the section
-            if self.actuator_layout == "end_couple":
-                B[first, j], B[first + m, j] = 1.0, -1.0
-            else:
-                # The authors' four-element section has +tau at its nodes 0 and 1 and -tau
-                # at 3 and 4: at 0, 1/4, 3/4 and 1 of its length. Placing them at those
-                # points on any mesh keeps the actuation the same under refinement.
-                for frac, sign in ((0.0, 1.0), (0.25, 1.0), (0.75, -1.0), (1.0, -1.0)):
-                    B[first + int(round(frac * m)), j] += sign
+            for frac, sign in _LAYOUT_MOMENTS[self.actuator_layout]:
+                at = frac * m
+                if self.actuator_layout == "symmetric_pairs":
+                    B[first + int(round(at)), j] += sign
+                    continue
+                below = int(math.floor(at))
+                weight = at - below  # share of the node above
+                B[first + below, j] += sign * (1.0 - weight)
+                if weight > 0.0:
+                    B[first + below + 1, j] += sign * weight
         return B

@@ -32,8 +32,8 @@ the geometry, which makes ``S`` unsymmetric, so it is factored by block LU.
   fluid Jacobian being ~1e-3 of ``S`` at dt = 1e-3. After every step the frame is
   re-zeroed: the nodes' mean displacement and mean rotation move into the pose, and
   positions, velocities and accelerations are re-expressed in the new frame (the
-  authors' code rotates the positions only; rotating the rates too is what keeps the
-  re-zeroing a mere change of inertial frame).
+  authors' published code rotates the positions only, ``frame="authors_published"``;
+  rotating the rates too is what keeps the re-zeroing a mere change of inertial frame).
 """
 
 from __future__ import annotations
@@ -96,6 +96,10 @@ class Structure(NamedTuple):
     node_drag: np.ndarray
     head_drag: float
     actuator: np.ndarray
+    #: Linear model: rotate velocities and accelerations with the frame when it is re-zeroed
+    #: (the default, ``frame="consistent"``); False keeps them in the old frame's axes, as the
+    #: authors' published code does (``frame="authors_published"``).
+    rotate_rates: bool
 
 
 class Stepper(NamedTuple):
@@ -265,6 +269,8 @@ def _rezero_frame(st, q, v, a, pose):
     cb = math.cos(th)
     sb = math.sin(th)
     for w, is_position in ((q, True), (v, False), (a, False)):
+        if not (is_position or st.rotate_rates):
+            continue  # frame="authors_published": the rates keep the old frame's axes
         bx, by = _mass_moment(st, w, is_position)
         if is_position:
             bx -= m * ux

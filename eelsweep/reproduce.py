@@ -30,6 +30,7 @@ or pass ``spec_dir``/``notebook_dir``.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import itertools
 import json
 import math
@@ -65,6 +66,7 @@ __all__ = [
     "designs_table",
     "demo_table",
     "brake_table",
+    "layouts_table",
     "load_trajectories",
     "evaluate_claims",
     "register",
@@ -88,6 +90,8 @@ STUDIES: dict[str, str] = {
     "degradation_symmetric": "Fig. rob1: symmetric design, one actuator degraded at a time",
     "designs": "Table IV and Fig. symLin: 11 head/tail designs, straight and turning",
     "degradation_designs": "Fig. nonsym: designs 1.5/0.5, 1.25/0.75, 1/1, one actuator degraded at a time",
+    "actuator_layouts": "beyond the paper: the three actuator layouts (and the authors' published frame), "
+                        "paper and authors' gaits, straight, turning and the Demo 2 brake",
 }
 
 #: The two searches: per-actuator parameter letter, the metric maximised and whether
@@ -133,6 +137,8 @@ FIGURES: dict[str, tuple[str, ...]] = {
     "fig_nonsym.py": ("nonsym_{model}.png",),
 }
 
+#: Table VI's brake duration (s).
+SCHEDULE_BRAKE_S = 3.55
 #: Demo 2 brake-timing study: brake durations (s) tried in place of Table VI's 3.55 s.
 BRAKE_DURATIONS_S = {"full": tuple(sorted({*np.round(np.arange(1.0, 6.01, 0.25), 2).tolist(), 3.55})),
                      "reduced": (2.0, 3.55)}
@@ -238,6 +244,13 @@ def _spec_path(name: str, reduced: bool, spec_dir) -> Path:
 
 def _limit_models(doc: dict, models: tuple[str, ...], path: Path) -> None:
     for axis in doc.get("axes", []):
+        zipped = axis.get("zip", {})
+        if "model" in zipped:  # model variants: keep the zipped entries of the chosen models
+            keep = [i for i, m in enumerate(zipped["model"]) if m in models]
+            if not keep:
+                raise ReproduceError(f"{path}: none of the models {', '.join(models)} is on its model axis")
+            axis["zip"] = {k: [v[i] for i in keep] for k, v in zipped.items()}
+            return
         if axis.get("param") == "model":
             keep = [m for m in axis["values"] if m in models]
             if not keep:
@@ -491,6 +504,8 @@ def reproduce(out, *, jobs: int = 1, reduced: bool | None = None, models=_MODELS
             tables[name] = degradation_table(load(opt.out / "sweeps" / name))
     if "designs" in only:
         tables["designs"] = designs_table(load(opt.out / "sweeps" / "designs"))
+    if "actuator_layouts" in only:
+        tables["actuator_layouts"] = layouts_table(load(opt.out / "sweeps" / "actuator_layouts"), opt.out)
     for key, table in tables.items():
         table.to_csv(opt.out / "tables" / f"{key}.csv", index=False)
     if set(only) == set(STUDIES):
@@ -741,36 +756,74 @@ def brake_table(out, *, reduced: bool = False, models=_MODELS, spec_dir=None, co
     out = Path(out)
     if not compute:
         return pd.read_csv(out / "tables" / "demo2_brake.csv")
-    from .gait import SCHEDULE_PRESETS, Schedule, Segment
-    from .simulate import simulate
-    from .sweep.case import build_objects
-
-    base_segments = SCHEDULE_PRESETS["demo2"]
-    t_brake = sum(s.duration_s for s in base_segments[:2])
-    end = sum(s.duration_s for s in base_segments)
     rows = []
     for model, inputs in _demo_cases(out, "demo2").items():
         if model not in models:
             continue
-        design, schedule, sim, _ = build_objects(inputs)
         for brake in BRAKE_DURATIONS_S["reduced" if reduced else "full"]:
-            segs = list(base_segments)
-            segs[2] = Segment(float(brake), segs[2].c_a, segs[2].c_omega, segs[2].c_o, segs[2].direction, segs[2].label)
-            segs[3] = Segment(end - t_brake - float(brake), segs[3].c_a, segs[3].c_omega, segs[3].c_o,
-                              segs[3].direction, segs[3].label)
-            result = simulate(design, Schedule(schedule.gait, tuple(segs)), **sim)
-            g = _with_u(_trajectory_frame(result, model))
-            t = g["t"].to_numpy()
-            i0 = int(np.searchsorted(t, t_brake))
-            i1 = int(np.searchsorted(t, t_brake + brake))
-            psi = float(g["heading"].iloc[max(i0 - 70, 0): i0].mean())
-            dx = g["com_x"].iloc[-1] - g["com_x"].iloc[i1]
-            dy = g["com_y"].iloc[-1] - g["com_y"].iloc[i1]
-            rows.append({"model": model, "brake_s": float(brake), "status": result.status,
-                         "u_before_m_s": float(g["u_m_s"].iloc[i0]),
-                         "u_after_brake_m_s": float(g["u_m_s"].iloc[min(i1, len(t) - 1)]),
-                         "drift_m": float(dx * math.cos(psi) + dy * math.sin(psi)),
-                         "u_final_m_s": float(g["u_m_s"].iloc[-1])})
+            rows.append({"model": model, **_brake_run(inputs, float(brake))})
+    return pd.DataFrame(rows)
+
+
+#: Records before the brake whose heading is averaged for the drift direction: 0.7 s at
+#: the demo's record interval of 10 ms, about one gait cycle.
+_PRE_BRAKE_RECORDS = 70
+
+
+def _brake_run(inputs: dict, brake_s: float) -> dict:
+    """Demo 2 from a sweep case's ``inputs`` with a brake of ``brake_s`` (the stopped
+    segment keeps its end): the velocities along the heading and the drift (see
+    :func:`brake_table`)."""
+    from .gait import SCHEDULE_PRESETS, Schedule
+    from .simulate import simulate
+    from .sweep.case import build_objects
+
+    design, schedule, sim, _ = build_objects(inputs)
+    base_segments = SCHEDULE_PRESETS["demo2"]
+    t_brake = sum(seg.duration_s for seg in base_segments[:2])
+    end = sum(seg.duration_s for seg in base_segments)
+    segs = list(base_segments)
+    segs[2] = dataclasses.replace(segs[2], duration_s=brake_s)
+    segs[3] = dataclasses.replace(segs[3], duration_s=end - t_brake - brake_s)
+    result = simulate(design, Schedule(schedule.gait, tuple(segs)), **sim)
+    g = _with_u(_trajectory_frame(result, inputs["model"]))
+    t = g["t"].to_numpy()
+    i0 = int(np.searchsorted(t, t_brake))
+    i1 = int(np.searchsorted(t, t_brake + brake_s))
+    psi = float(g["heading"].iloc[max(i0 - _PRE_BRAKE_RECORDS, 0): i0].mean())
+    dx = g["com_x"].iloc[-1] - g["com_x"].iloc[i1]
+    dy = g["com_y"].iloc[-1] - g["com_y"].iloc[i1]
+    return {"brake_s": brake_s, "status": result.status,
+            "u_before_m_s": float(g["u_m_s"].iloc[i0]),
+            "u_after_brake_m_s": float(g["u_m_s"].iloc[min(i1, len(t) - 1)]),
+            "drift_m": float(dx * math.cos(psi) + dy * math.sin(psi)),
+            "u_final_m_s": float(g["u_m_s"].iloc[-1])}
+
+
+def layouts_table(df, out):
+    """The layout study: steady metrics per layout, model variant and gait, and each
+    variant's Demo 2 (the demo2 study's inputs with this layout and frame, Table VI's
+    3.55 s brake) velocity along the heading as the brake ends and its drift after it."""
+    import pandas as pd
+
+    gait_label = {("paper", 0.0): "paper straight", ("paper", 1.0): "paper turning C_O = 1",
+                  ("authors_straight", 0.0): "authors straight", ("authors_turning", 0.5): "authors turning"}
+    rows = []
+    demo = _demo_cases(out, "demo2") if (Path(out) / "sweeps" / "demo2").is_dir() else {}
+    brakes = {}
+    for _, r in df.iterrows():
+        variant = (r["actuator_layout"], r["model"], r["frame"])
+        if variant not in brakes and r["model"] in demo:
+            inputs = {**demo[r["model"]], "actuator_layout": r["actuator_layout"], "frame": r["frame"]}
+            brakes[variant] = _brake_run(inputs, SCHEDULE_BRAKE_S)
+        brake = brakes.get(variant, {})
+        rows.append({"actuator_layout": r["actuator_layout"], "model": r["model"], "frame": r["frame"],
+                     "gait": gait_label.get((r["gait"], r["c_o"]), f"{r['gait']} C_O = {r['c_o']:g}"),
+                     "status": r["status"], "steady": r["steady"],
+                     "velocity_m_s": r["velocity_along_heading_m_s"], "omega_rad_s": r["angular_velocity_rad_s"],
+                     "radius_m": r["turning_radius_m"], "power_w": r["mean_power_w"],
+                     "demo2_u_after_brake_m_s": brake.get("u_after_brake_m_s", math.nan),
+                     "demo2_drift_m": brake.get("drift_m", math.nan)})
     return pd.DataFrame(rows)
 
 

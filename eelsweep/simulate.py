@@ -13,9 +13,16 @@ from . import tolerances
 from .design import Design
 from .gait import Gait, Schedule, pack_gait
 
-__all__ = ["Fluid", "Damping", "Result", "SimulationError", "simulate", "MODELS", "INTEGRATORS", "STATUSES"]
+__all__ = ["Fluid", "Damping", "Result", "SimulationError", "simulate", "MODELS", "INTEGRATORS", "FRAMES",
+           "STATUSES"]
 
 MODELS = ("corotational", "linear")
+#: How the linear model's floating frame is re-zeroed after each step: ``consistent``
+#: rotates positions, velocities and accelerations into the new frame (a change of
+#: inertial frame, the default); ``authors_published`` rotates positions only and keeps
+#: the rates in the old frame's axes, as the authors' published code does (their
+#: ``remove_rigid_motion``), to reproduce that code's numbers.
+FRAMES = ("consistent", "authors_published")
 INTEGRATORS = ("newmark", "generalized_alpha")
 DAMPING_KINDS = ("modal", "kelvin_voigt", "none")
 
@@ -110,6 +117,8 @@ class Result:
     wall_time_s: float
     #: Steps on which Newton failed at dt and that were taken as 2, 4, ... sub-steps.
     cut_back_steps: int = 0
+    #: The linear model's frame re-zeroing (:data:`FRAMES`).
+    frame: str = "consistent"
     extra: dict = field(default_factory=dict)
 
     @property
@@ -152,7 +161,8 @@ def _resolve_damping(damping, model: str) -> Damping:
     return damping
 
 
-def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid | None, stepper=None):
+def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid | None, stepper=None,
+                    frame: str = "consistent"):
     """Pack a design for the time-loop kernel (see :class:`eelsweep.integrate.Structure`).
 
     ``stepper`` (from :func:`build_stepper`) is needed for the linear model with modal
@@ -215,15 +225,16 @@ def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid |
         node_drag=np.ascontiguousarray(node_drag),
         head_drag=float(head_drag),
         actuator=np.ascontiguousarray(design.actuator_matrix()),
+        rotate_rates=frame != "authors_published",
     )
 
 
 @functools.lru_cache(maxsize=16)
-def _cached_structure(design: Design, model: str, damping: Damping, fluid: Fluid | None, stepper):
+def _cached_structure(design: Design, model: str, damping: Damping, fluid: Fluid | None, stepper, frame: str):
     """:func:`build_structure`, kept for the next run of the same design and settings (a
     sweep over gaits runs one design many times; building costs ~0.5 ms, the kernel only
     reads the arrays)."""
-    return build_structure(design, model, damping, fluid, stepper)
+    return build_structure(design, model, damping, fluid, stepper, frame)
 
 
 def build_stepper(dt: float, integrator: str, rho_inf: float, max_newton_iterations: int):
@@ -268,6 +279,7 @@ def simulate(
     duration: float,
     dt: float = 1e-3,
     model: str = "corotational",
+    frame: str = "consistent",
     damping: Damping | str | None = None,
     fluid: Fluid | None = Fluid(),
     integrator: str = "newmark",
@@ -292,6 +304,10 @@ def simulate(
         Fixed time step (s).
     model : {"corotational", "linear"}
         Structural model (FORMULATION section 2).
+    frame : {"consistent", "authors_published"}
+        Linear model only: how the floating frame is re-zeroed after each step
+        (:data:`FRAMES`); ``authors_published`` reproduces the authors' code, which leaves
+        the rates in the old frame's axes.
     damping : Damping, {"default", "modal", "kelvin_voigt", "none"}, optional
         Structural damping; the default depends on the model (:meth:`Damping.default`).
     fluid : Fluid or None
@@ -332,6 +348,11 @@ def simulate(
         )
     if model not in MODELS:
         raise SimulationError(f"model must be one of {', '.join(MODELS)} (got {model!r})")
+    if frame not in FRAMES:
+        raise SimulationError(f"frame must be one of {', '.join(FRAMES)} (got {frame!r})")
+    if frame != "consistent" and model != "linear":
+        raise SimulationError(f"frame={frame!r} applies to the linear model's floating frame only; "
+                              "use model='linear' or the default frame='consistent'")
     if integrator not in INTEGRATORS:
         raise SimulationError(f"integrator must be one of {', '.join(INTEGRATORS)} (got {integrator!r})")
     for name, value in (("duration", duration), ("dt", dt)):
@@ -353,7 +374,7 @@ def simulate(
     v_init = _check_state("v0", v0, n_nodes)
 
     stepper = build_stepper(dt, integrator, rho_inf, max_newton_iterations)
-    structure = _cached_structure(design, model, damping, fluid, stepper)
+    structure = _cached_structure(design, model, damping, fluid, stepper, frame)
     table = pack_gait(gait)
     n_steps = int(round(duration / dt))
     n_rec = n_steps // int(record_every) + 1
@@ -395,4 +416,5 @@ def simulate(
         **arrays, status=status, failed_at=failed_at, message=message, design=design, gait=gait,
         model=model, damping=damping, fluid=fluid, dt=float(dt), duration=float(duration),
         n_steps=int(steps_done), newton_iterations=int(iterations), wall_time_s=wall, cut_back_steps=int(cut_back),
+        frame=frame,
     )

@@ -42,6 +42,7 @@ __all__ = [
     "first_elastic_omega",
     "fluid_force",
     "wrap_angle",
+    "actuator_matrix",
 ]
 
 #: Newton stops once max |dq| falls below this (m or rad): far below any difference the
@@ -333,6 +334,37 @@ class _Linear:
         return self.K @ q, self.K, self.C @ v, self.C, 0.5 * q @ self.K @ q
 
 
+def actuator_matrix(design) -> np.ndarray:
+    """Nodal moments per unit actuator torque, (n_nodes, n_act), column 0 = head actuator.
+
+    Written from FORMULATION section 5 and the authors' index rule, not from
+    ``Design.actuator_matrix``. ``authors``: section ``s`` (from the tail) of ``m``
+    elements puts +1 at its nodes ``s m`` and ``s m + m/4`` and -1 at ``s m + m/2`` and
+    ``s m + 3m/4`` (m = 4: its first four nodes, +1 +1 -1 -1, as the authors'
+    ``th_idx[:m//2]`` and ``th_idx[(m+1)//2:]``); a point between two nodes is shared
+    between them by hat functions. ``symmetric_pairs``: +1 at the nodes nearest 0 and
+    1/4 of the section, -1 nearest 3/4 and 1. ``end_couple``: +1 at the section's first
+    node, -1 at its last.
+    """
+    n_act, n_el = design.n_actuators, design.n_elements
+    m = n_el // n_act
+    nodes = np.arange(n_el + 1, dtype=float)
+    B = np.zeros((n_el + 1, n_act))
+    points = {
+        "authors": [(0.0, 1), (0.25, 1), (0.5, -1), (0.75, -1)],
+        "symmetric_pairs": [(0.0, 1), (0.25, 1), (0.75, -1), (1.0, -1)],
+        "end_couple": [(0.0, 1), (1.0, -1)],
+    }[design.actuator_layout]
+    for j in range(n_act):
+        s = n_act - 1 - j
+        for frac, sign in points:
+            x = s * m + frac * m
+            if design.actuator_layout == "symmetric_pairs":
+                x = s * m + round(frac * m)
+            B[:, j] += sign * np.maximum(0.0, 1.0 - np.abs(nodes - x))  # hat functions
+    return B
+
+
 # ----------------------------------------------------------------------------- driver
 def simulate_naive(
     design,
@@ -346,6 +378,7 @@ def simulate_naive(
     integrator: str = "newmark",
     rho_inf: float = 1.0,
     conserve_frame_momentum: bool = True,
+    frame: str = "consistent",
 ) -> NaiveResult:
     """Run the reference simulator from rest in the straight configuration.
 
@@ -370,6 +403,9 @@ def simulate_naive(
         mass, momentum and mass-weighted acceleration are what they were before it.
         False gives the plain re-zeroing alone, which lets the centre of mass drift at
         second order in the amplitude with internal actuation only.
+    frame : {"consistent", "authors_published"}
+        Linear model: ``authors_published`` leaves the velocity and acceleration rows as
+        they were at each re-zeroing (the authors' published ``remove_rigid_motion``).
     """
     if damping is None:
         kind, zeta = ("modal", 0.7) if model == "linear" else ("kelvin_voigt", 0.7)
@@ -395,10 +431,11 @@ def simulate_naive(
 
     if model not in ("corotational", "linear"):
         raise ValueError(f"unknown model {model!r}")
+    rotate_rates = frame == "consistent"
     mdl = _Corotational(design, kind, zeta) if model == "corotational" else _Linear(design, kind, zeta)
     M = mdl.M
     n_nodes, n_dof = design.n_nodes, design.n_dof
-    Bact = design.actuator_matrix()
+    Bact = actuator_matrix(design)
     c_side = 0.5 * cd * rho_f * design.node_lateral_area
     c_head = 0.5 * cd * rho_f * design.head_frontal_area
     X0 = design.reference_positions
@@ -562,8 +599,9 @@ def simulate_naive(
             qq[:, 0] = p[:, 0] - X0
             qq[:, 1] = p[:, 1]
             qq[:, 2] -= tbar
-            vv[:, :2] = vv[:, :2] @ Rm.T
-            aa_[:, :2] = aa_[:, :2] @ Rm.T
+            if rotate_rates:
+                vv[:, :2] = vv[:, :2] @ Rm.T
+                aa_[:, :2] = aa_[:, :2] @ Rm.T
             q_new, v_new, a_new = qq.ravel(), vv.ravel(), aa_.ravel()
             if conserve_frame_momentum:
                 # The consistent mass couples y with theta, so the Hermite centre of mass,
@@ -572,7 +610,8 @@ def simulate_naive(
                 # back where it was in absolute terms, so the frame change is physically
                 # invisible.
                 R_old, R_new = _rot(pose_old[2]), _rot(pose[2])
-                for w_old, w_new, position in ((q, q_new, True), (v, v_new, False), (a, a_new, False)):
+                moved = ((q, q_new, True), (v, v_new, False), (a, a_new, False))
+                for w_old, w_new, position in moved if rotate_rates else moved[:1]:
                     before = R_old @ mass_mean(w_old, position) + (pose_old[:2] if position else 0.0)
                     after = R_new @ mass_mean(w_new, position) + (pose[:2] if position else 0.0)
                     shift = R_new.T @ (before - after)

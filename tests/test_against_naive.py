@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from eelsweep.design import Design
-from eelsweep.gait import Gait, Schedule, Segment, actuator_torques
+from eelsweep.gait import Gait, Schedule, Segment, actuator_torques, gait_preset
 from eelsweep.simulate import Damping, simulate
 from naive import simulate_naive
 
@@ -71,6 +71,13 @@ CASES = [
         dict(model="linear", damping=NONE, integrator="generalized_alpha", rho_inf=0.8),
     ),
     ("corot-end-couple-n20", Design(actuator_layout="end_couple"), Gait(), 0.2, dict(model="corotational")),
+    ("corot-symmetric-pairs-n20", Design(actuator_layout="symmetric_pairs"), Gait(), 0.2, dict(model="corotational")),
+    ("corot-authors-n40", Design(n_elements=40), Gait(), 0.1, dict(model="corotational")),
+    (
+        "linear-authors-published-frame-n20",
+        Design(), gait_preset("authors_turning"), 0.3,
+        dict(model="linear", frame="authors_published"),
+    ),
     ("corot-tapered-overrides", _tapered_design(), Gait(), 0.3, dict(model="corotational")),
     ("linear-tapered-overrides", _tapered_design(), Gait(), 0.3, dict(model="linear")),
     ("corot-schedule-brake-n10", D10, _schedule(), 0.2, dict(model="corotational")),
@@ -165,11 +172,21 @@ def test_generalized_alpha_power_matches_naive(case_id):
     _check_rel("actuator power", fast.power, naive.power, ENERGY_RTOL)
 
 
-def test_end_couple_case_differs_from_authors_layout():
-    """Guard: the end_couple case would be vacuous if both layouts gave the same B."""
+@pytest.mark.parametrize("layout", ["symmetric_pairs", "end_couple"])
+def test_layout_cases_differ_from_authors_layout(layout):
+    """Guard: a layout case would be vacuous if it gave the authors' B."""
     a = Design().actuator_matrix()
-    b = Design(actuator_layout="end_couple").actuator_matrix()
+    b = Design(actuator_layout=layout).actuator_matrix()
     assert not np.allclose(a, b)
+
+
+def test_published_frame_case_is_not_the_consistent_one():
+    """Guard: the published-frame case has teeth: its trajectory leaves the consistent
+    frame's by far more than the comparison's tolerance within 0.3 s."""
+    naive, fast = _pair("linear-authors-published-frame-n20")
+    _, design, gait, duration, kw = next(c for c in CASES if c[0] == "linear-authors-published-frame-n20")
+    consistent = simulate(design, gait, duration=duration, dt=DT, record_every=1, model="linear")
+    assert np.abs(consistent.nodes_rate - fast.nodes_rate).max() > 1e3 * POSITION_TOL
 
 
 def test_naive_has_three_rigid_modes_and_closed_form_first_bending_mode():

@@ -51,7 +51,7 @@ def test_json_output_parses_and_carries_every_metric(capsys):
 def test_gait_overrides_reach_the_simulation(capsys):
     assert main(["simulate", "--duration", "8", *FAST, "--c-o", "-0.5", "--json"]) == 0
     left = json.loads(capsys.readouterr().out)["metrics"]
-    assert left["angular_velocity_rad_s"] > 0.3 and left["turning_radius_m"] > 0.5
+    assert left["angular_velocity_rad_s"] > 0.15 and left["turning_radius_m"] > 0.5
     assert main(["simulate", "--duration", "6", *FAST, "--direction", "reverse", "--json"]) == 0
     back = json.loads(capsys.readouterr().out)["metrics"]
     assert back["velocity_along_heading_m_s"] < -0.2

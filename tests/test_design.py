@@ -67,18 +67,85 @@ def test_node_drag_area_is_one_element_per_node():
     assert t.node_lateral_area[5] == pytest.approx(0.5 * (s[4] + s[5]))
 
 
-@pytest.mark.parametrize("layout", ["authors", "end_couple"])
-def test_actuators_are_internal_couples(layout):
-    d = Design(actuator_layout=layout)
+@pytest.mark.parametrize("layout", ["authors", "symmetric_pairs", "end_couple"])
+@pytest.mark.parametrize("n_elements", [5, 10, 20, 30, 40, 80])
+def test_actuators_are_internal_couples(layout, n_elements):
+    d = Design(n_elements=n_elements, actuator_layout=layout)
     B = d.actuator_matrix()
-    assert B.shape == (21, 5)
-    np.testing.assert_array_equal(B.sum(axis=0), 0.0)  # no net moment
-    head = B[:, 0]  # actuator 1 is at the head: nodes 16..20
-    assert set(np.flatnonzero(head)) <= set(range(16, 21))
-    if layout == "authors":
-        np.testing.assert_array_equal(head[16:21], [1, 1, 0, -1, -1])
-    else:
-        np.testing.assert_array_equal(head[16:21], [1, 0, 0, 0, -1])
+    assert B.shape == (n_elements + 1, 5)
+    np.testing.assert_allclose(B.sum(axis=0), 0.0, atol=1e-15)  # no net moment
+    m = n_elements // 5
+    head = B[:, 0]  # actuator 1 is at the head: the last section
+    assert set(np.flatnonzero(head)) <= set(range(4 * m, 5 * m + 1))
+
+
+# The authors' code (FORMULATION section 5): section s (from the tail) of m = 4 elements
+# owns nodes 4s .. 4s+3 (never its head-end node 4s+4); th_idx[:m//2] = nodes 4s, 4s+1 get
+# +1 and th_idx[(m+1)//2:] = nodes 4s+2, 4s+3 get -1. Actuator 1 (column 0) is the head
+# section s = 4. Written out node by node, not computed:
+AUTHORS_B20 = {  # column: (nodes with +1, nodes with -1)
+    0: ((16, 17), (18, 19)),
+    1: ((12, 13), (14, 15)),
+    2: ((8, 9), (10, 11)),
+    3: ((4, 5), (6, 7)),
+    4: ((0, 1), (2, 3)),
+}
+
+
+def test_authors_layout_is_the_authors_index_rule_at_20_elements():
+    B = Design().actuator_matrix()
+    for column, (plus, minus) in AUTHORS_B20.items():
+        expected = np.zeros(21)
+        expected[list(plus)] = 1.0
+        expected[list(minus)] = -1.0
+        np.testing.assert_array_equal(B[:, column], expected, err_msg=f"actuator {column + 1}")
+    assert not B[20].any()  # the head node carries no actuator moment
+
+
+@pytest.mark.parametrize("n_elements", [40, 80])
+def test_authors_layout_keeps_its_fractions_on_refined_meshes(n_elements):
+    """+1 at 0 and 1/4 of each section, -1 at 1/2 and 3/4, nothing else."""
+    m = n_elements // 5
+    B = Design(n_elements=n_elements).actuator_matrix()
+    for column in range(5):
+        first = (4 - column) * m
+        expected = np.zeros(n_elements + 1)
+        expected[[first, first + m // 4]] = 1.0
+        expected[[first + m // 2, first + 3 * m // 4]] = -1.0
+        np.testing.assert_array_equal(B[:, column], expected, err_msg=f"actuator {column + 1}")
+
+
+def _integrated_bending_moment(design: Design, column: int) -> float:
+    """Integral over the body of the internal moment M(x) = sum of the moments tailward of x."""
+    M = np.cumsum(design.actuator_matrix()[:, column])[:-1]  # per element, tail to head
+    return float(M.sum() * design.element_length_m)
+
+
+@pytest.mark.parametrize("n_elements", [5, 10, 15, 20, 30, 40, 80])
+def test_authors_layout_bending_moment_is_tau_times_section_length_on_any_mesh(n_elements):
+    """The section's moment is tau, 2 tau, tau, 0 over its quarters: integral tau * l_sec
+    (a moment between two nodes is shared between them, which keeps this exact)."""
+    d = Design(n_elements=n_elements)
+    for column in range(5):
+        assert _integrated_bending_moment(d, column) == pytest.approx(0.2, rel=1e-12)
+
+
+def test_layouts_differ_in_their_bending_moment_as_documented():
+    assert _integrated_bending_moment(Design(actuator_layout="symmetric_pairs"), 0) == pytest.approx(0.3)
+    assert _integrated_bending_moment(Design(actuator_layout="end_couple"), 0) == pytest.approx(0.2)
+    np.testing.assert_array_equal(Design(actuator_layout="symmetric_pairs").actuator_matrix()[16:21, 0],
+                                  [1, 1, 0, -1, -1])  # eelsweep's default before the authors' rule was read
+    np.testing.assert_array_equal(Design(actuator_layout="end_couple").actuator_matrix()[16:21, 0],
+                                  [1, 0, 0, 0, -1])
+
+
+def test_naive_reference_builds_the_same_layouts():
+    from naive import actuator_matrix
+
+    for layout in ("authors", "symmetric_pairs", "end_couple"):
+        for n in (5, 10, 20, 30, 40, 80):
+            d = Design(n_elements=n, actuator_layout=layout)
+            np.testing.assert_allclose(d.actuator_matrix(), actuator_matrix(d), atol=1e-15, err_msg=f"{layout} n={n}")
 
 
 @pytest.mark.parametrize(
@@ -94,7 +161,7 @@ def test_actuators_are_internal_couples(layout):
         (dict(element_radius_m=0.05), r"Design.element_radius_m must hold one value per element .* got a scalar"),
         (dict(element_youngs_modulus_pa=[1e6] * 19 + [0.0]), r"Design.element_youngs_modulus_pa must be positive \(element 19 is 0.0\)"),
         (dict(element_added_mass_kg=[0.0] * 19 + [-1.0]), r"Design.element_added_mass_kg must be non-negative"),
-        (dict(actuator_layout="spiral"), r"Design.actuator_layout must be one of authors, end_couple \(got 'spiral'\)"),
+        (dict(actuator_layout="spiral"), r"Design.actuator_layout must be one of authors, symmetric_pairs, end_couple \(got 'spiral'\)"),
     ],
 )
 def test_design_errors_name_the_field(kwargs, message):

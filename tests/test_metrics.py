@@ -296,7 +296,7 @@ def test_metrics_are_invariant_to_a_rigid_motion_of_the_path(gait):
 
 
 def test_forward_symmetric_design_swims_straight():
-    m = steady_metrics(run())
+    m = steady_metrics(run(duration=24.0))  # the authors' layout settles after about 20 s
     assert m.ok and m.steady and m.is_straight and m.turning_radius_m == math.inf
     assert m.velocity_along_heading_m_s > 0.5
     assert m.velocity_along_heading_m_s == pytest.approx(m.speed_m_s, rel=1e-4)
@@ -315,7 +315,7 @@ def test_mirrored_offset_mirrors_the_turn():
     left, right = steady_metrics(run(c_o=-0.5)), steady_metrics(run(c_o=0.5))
     assert not left.is_straight and not right.is_straight
     # Paper Table V: a negative offset turns left (counter-clockwise), a positive one right.
-    assert left.angular_velocity_rad_s > 0.3 and right.angular_velocity_rad_s < -0.3
+    assert left.angular_velocity_rad_s > 0.25 and right.angular_velocity_rad_s < -0.25
     assert left.angular_velocity_rad_s == pytest.approx(-right.angular_velocity_rad_s, rel=1e-3)
     # The mirror image swims the same limit cycle half a gait period later; the phase
     # average makes the stroboscopic metrics blind to that shift.

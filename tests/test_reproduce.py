@@ -39,6 +39,7 @@ CASES = {
     "degradation_symmetric": (2 * 4 * (5 * 10 + 1), 2 * 4 * (5 * 2 + 1)),
     "designs": (2 * 11 * 12, 2 * 3 * 12),
     "degradation_designs": (2 * 3 * 4 * (5 * 10 + 1), 2 * 3 * 4 * (5 * 1 + 1)),
+    "actuator_layouts": (3 * 3 * 4, 3 * 3 * 4),
 }
 SETTINGS = {"forward straight", "reverse straight", "forward turning", "reverse turning"}
 

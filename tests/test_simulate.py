@@ -88,21 +88,70 @@ def test_newton_converges_at_large_steps_and_stays_within_one_percent():
 
 
 def test_a_step_that_fails_is_cut_back_into_sub_steps(monkeypatch):
-    # Generalized-alpha's first step from rest at dt = 32 ms fails (the sudden torques
+    # Generalized-alpha at dt = 40 ms from rest has a step that fails (the sudden torques
     # ring the stiff rotations); taken as sub-steps it converges, and the run goes on at
     # dt, close to the fine-step trajectory.
     from eelsweep import tolerances
 
-    kw = dict(duration=6.0, dt=32e-3, integrator="generalized_alpha", rho_inf=0.9, record_every=1)
+    kw = dict(duration=6.0, dt=40e-3, integrator="generalized_alpha", rho_inf=0.9, record_every=1)
     r = simulate(**kw)
     assert r.ok and 1 <= r.cut_back_steps < 5
-    assert r.message.startswith(f"{r.cut_back_steps} of 188 steps were taken as sub-steps")
-    fine = simulate(duration=6.0, dt=1e-3, record_every=32)
+    assert r.message.startswith(f"{r.cut_back_steps} of 150 steps were taken as sub-steps")
+    fine = simulate(duration=6.0, dt=1e-3, record_every=40)
     assert np.abs(r.com[-1] - fine.com[-1]).max() < 0.02 * np.abs(fine.com[-1] - fine.com[0]).max()
-    assert r.work_actuator[-1] == pytest.approx(fine.work_actuator[-1], rel=0.05)  # +3 %: the error at 32 ms
+    assert r.work_actuator[-1] == pytest.approx(fine.work_actuator[-1], rel=0.05)  # +4.5 %: the error at 40 ms
     monkeypatch.setattr(tolerances, "MAX_CUTBACKS", 0)
     stuck = simulate(**kw)
-    assert not stuck.ok and stuck.cut_back_steps == 0 and stuck.failed_at <= 0.1
+    assert not stuck.ok and stuck.cut_back_steps == 0 and stuck.failed_at == pytest.approx(3 * kw["dt"])  # its third step
+
+
+def _rezeroed(frame: str, state):
+    """One re-zeroing of the linear model's floating frame, as the kernel does it."""
+    from eelsweep.integrate import _rezero_frame
+    from eelsweep.simulate import build_stepper, build_structure
+
+    design = Design()
+    st = build_structure(design, "linear", Damping("kelvin_voigt", 0.7), Fluid(), build_stepper(1e-3, "newmark", 1.0, 20),
+                         frame)
+    q, v, a, pose = (w.copy() for w in state)
+    _rezero_frame(st, q, v, a, pose)
+    return q, v, a, pose
+
+
+def test_published_frame_differs_from_the_consistent_one_only_in_the_rate_rows():
+    """frame="authors_published" re-zeroes positions and pose as the default does and copies
+    the velocity and acceleration rows unchanged (the authors' remove_rigid_motion)."""
+    rng = np.random.default_rng(7)
+    n_dof = Design().n_dof
+    q = 1e-2 * rng.standard_normal(n_dof)
+    q[2::3] += 0.3  # a mean rotation of 0.3 rad to move into the pose
+    state = (q, rng.standard_normal(n_dof), rng.standard_normal(n_dof), np.array([1.0, -2.0, 0.4]))
+    qc, vc, ac, pc = _rezeroed("consistent", state)
+    qp, vp, ap, pp = _rezeroed("authors_published", state)
+    np.testing.assert_array_equal(qp, qc)
+    np.testing.assert_array_equal(pp, pc)
+    np.testing.assert_array_equal(vp, state[1])
+    np.testing.assert_array_equal(ap, state[2])
+    assert np.abs(vc - state[1]).max() > 0.1  # the default does rotate them (by 0.3 rad)
+    # The consistent frame change keeps the absolute velocity of every node: rotating by the
+    # mean rotation and back gives the old rates (up to the uniform momentum shift).
+    th = np.mean(q[2::3])
+    c, s = np.cos(th), np.sin(th)
+    vx, vy = c * vc[0::3] - s * vc[1::3], s * vc[0::3] + c * vc[1::3]
+    shift_x, shift_y = vx - state[1][0::3], vy - state[1][1::3]
+    np.testing.assert_allclose(shift_x, shift_x[0], atol=1e-12)
+    np.testing.assert_allclose(shift_y, shift_y[0], atol=1e-12)
+
+
+def test_published_frame_changes_the_turn():
+    from eelsweep.gait import gait_preset
+
+    turn = gait_preset("authors_turning")
+    consistent = simulate(Design(), turn, duration=4.0, model="linear")
+    published = simulate(Design(), turn, duration=4.0, model="linear", frame="authors_published")
+    assert published.ok and published.frame == "authors_published"
+    assert np.abs(published.heading[-1] - consistent.heading[-1]) > 1e-3
+    assert np.abs(published.nodes[-1, :, :2] - consistent.nodes[-1, :, :2]).max() > 1e-3
 
 
 def test_newton_limit_is_honoured():
@@ -128,6 +177,8 @@ def test_newton_limit_is_honoured():
         (dict(duration=1.0, v0=np.full((21, 3), np.nan)), r"v0 must be finite everywhere"),
         (dict(duration=1.0, gait=Gait(amplitudes_nm=[1, 2, 3], offsets_nm=[0, 0, 0])), r"the gait drives 3 actuators but the design has 5"),
         (dict(duration=1.0, design="paper"), r"design must be a Design \(got str\)"),
+        (dict(duration=1.0, frame="lagrangian"), r"frame must be one of consistent, authors_published"),
+        (dict(duration=1.0, frame="authors_published"), r"applies to the linear model's floating frame only"),
     ],
 )
 def test_simulate_errors_name_the_argument(kwargs, message):

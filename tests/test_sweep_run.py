@@ -45,7 +45,7 @@ def test_same_table_whatever_the_jobs(write_spec, tmp_path):
     assert list(a["case_index"]) == list(range(6))
     pd.testing.assert_frame_equal(comparable(a), comparable(b))
     pd.testing.assert_frame_equal(comparable(a), comparable(c))
-    assert (a["speed_m_s"] > 0.05).all()  # a real swimming result, not NaN everywhere
+    assert (a["speed_m_s"] > 0.01).all()  # a real swimming result, not NaN everywhere
 
 
 def test_failed_cases_are_rows_and_the_rest_completes(write_spec, tmp_path):

@@ -78,6 +78,8 @@ def test_invalid_axes_name_the_field(body, message):
         ("[base]\nduration = 1.0\ndt = 2.0\n", r"case 0: dt \(2 s\) must be smaller than duration \(1 s\)"),
         ("[base]\n[base.metrics]\nmin_time = 1.0\n", r"base\.metrics: unknown metric option 'min_time'; did you mean 'min_time_s'\?"),
         ("[base]\nn_actuators = 4\n", r"case 0: gait preset 'paper' gives 5 amplitudes but n_actuators = 4"),
+        ('[base]\nframe = "authors_published"\n', r"case 0: frame = 'authors_published' applies to the linear model only"),
+        ('[base]\nframe = "published"\n', r"base\.frame: frame 'published' is not one of consistent, authors_published; did you mean 'authors_published'"),
         ("[base\n", r"not valid TOML"),
     ],
 )

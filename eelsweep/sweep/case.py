@@ -72,7 +72,7 @@ def build_objects(inputs: dict):
         gait = Gait(**gait_kwargs, c_a=inputs["c_a"], c_omega=inputs["c_omega"], c_o=inputs["c_o"],
                     direction=inputs["direction"])
     fluid = Fluid(inputs["drag_coefficient"], inputs["fluid_density_kg_m3"]) if inputs["fluid"] else None
-    sim = dict(duration=inputs["duration"], dt=inputs["dt"], model=inputs["model"],
+    sim = dict(duration=inputs["duration"], dt=inputs["dt"], model=inputs["model"], frame=inputs["frame"],
                damping=Damping(inputs["damping"], inputs["damping_zeta"]), fluid=fluid,
                integrator=inputs["integrator"], rho_inf=inputs["rho_inf"], record_every=inputs["record_every"])
     metric_kwargs = {k.split(".", 1)[1]: v for k, v in inputs.items() if k.startswith("metrics.") and v is not None}

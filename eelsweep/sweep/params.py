@@ -19,7 +19,7 @@ from dataclasses import dataclass, fields
 from ..design import ACTUATOR_LAYOUTS, TAPER_PRESETS, Design
 from ..gait import DIRECTIONS, GAIT_PRESETS, SCHEDULE_PRESETS
 from ..metrics import steady_metrics
-from ..simulate import DAMPING_KINDS, INTEGRATORS, MODELS
+from ..simulate import DAMPING_KINDS, FRAMES, INTEGRATORS, MODELS
 
 __all__ = [
     "Param",
@@ -120,6 +120,8 @@ PARAMETERS: dict[str, Param] = {
            low=0.0, high=1.0, column=False),
         # --------------------------------------------------------------- simulation
         _P("model", "str", "", "structural model", "simulation", "corotational", choices=MODELS),
+        _P("frame", "str", "", "linear model's frame re-zeroing: 'authors_published' leaves the rates unrotated, "
+           "as the authors' code", "simulation", "consistent", choices=FRAMES),
         _P("damping", "str", "", "structural damping kind; 'default' = modal for linear, kelvin_voigt for corotational",
            "simulation", "default", choices=(*DAMPING_KINDS, "default")),
         _P("damping_zeta", "float", "1", "damping ratio zeta", "simulation", 0.7, low=0.0),

@@ -175,6 +175,10 @@ class _Resolver:
         # ------------------------------------------------------------ simulation
         model = get("model")
         row["model"] = model
+        row["frame"] = get("frame")
+        if row["frame"] != "consistent" and model != "linear":
+            raise SpecError(f"{where}: frame = {row['frame']!r} applies to the linear model only (model = {model!r}); "
+                            "set model = 'linear' for those cases or leave frame at 'consistent'")
         kind = get("damping")
         row["damping"] = Damping.default(model).kind if kind == "default" else kind
         for name in ("damping_zeta", "integrator", "rho_inf", "fluid", "drag_coefficient", "fluid_density_kg_m3",
@@ -220,7 +224,7 @@ def _input_columns(used: set[str], n_act: int) -> list[Column]:
         for j in range(1, n_act + 1):
             p = lookup(f"{letter}_{j}")
             out.append(Column(p.name, p.kind, p.unit, p.doc))
-    out += [col(n) for n in ("model", "damping", "damping_zeta", "integrator", "rho_inf", "fluid", "drag_coefficient",
+    out += [col(n) for n in ("model", "frame", "damping", "damping_zeta", "integrator", "rho_inf", "fluid", "drag_coefficient",
                              "fluid_density_kg_m3", "duration", "dt", "record_every")]
     for name, p in PARAMETERS.items():
         if p.group == "metrics" and (p.default is not None or name in used):
