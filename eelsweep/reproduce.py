@@ -94,6 +94,9 @@ STUDIES: dict[str, str] = {
                         "paper and authors' gaits, straight, turning and the Demo 2 brake",
 }
 
+#: The study that sweeps the actuator layouts itself (``--layout`` leaves it alone).
+LAYOUT_STUDY = "actuator_layouts"
+
 #: The two searches: per-actuator parameter letter, the metric maximised and whether
 #: its absolute value is (angular velocity: offsets >= 0 turn clockwise, omega < 0),
 #: and the paper's answer in the spec's units (A as ratios of 4 N m, O in N m).
@@ -205,7 +208,7 @@ def dump_spec(doc: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def study_spec(name: str, *, reduced: bool = False, models=_MODELS, spec_dir=None):
+def study_spec(name: str, *, reduced: bool = False, models=_MODELS, spec_dir=None, layout: str | None = None):
     """The validated :class:`~eelsweep.sweep.Spec` of study ``name``, limited to ``models``.
 
     Parameters
@@ -218,15 +221,22 @@ def study_spec(name: str, *, reduced: bool = False, models=_MODELS, spec_dir=Non
         Structural models to keep on the spec's ``model`` axis (in the spec's order).
     spec_dir : path, optional
         Directory of the full-size specs (default: ``sweeps/paper`` of the checkout).
+    layout : str, optional
+        Run the study with this actuator layout (``[base] actuator_layout``) instead of
+        the default; the layout study, which sweeps the layouts, is left as it is.
     """
     from .sweep import parse_spec
 
     path = _spec_path(name, reduced, spec_dir)
     text = path.read_text(encoding="utf-8")
     models = tuple(models)
-    if set(models) != set(_MODELS):
+    override_layout = layout is not None and name != LAYOUT_STUDY
+    if set(models) != set(_MODELS) or override_layout:
         doc = tomllib.loads(text)
-        _limit_models(doc, models, path)
+        if set(models) != set(_MODELS):
+            _limit_models(doc, models, path)
+        if override_layout:
+            doc.setdefault("base", {})["actuator_layout"] = layout
         text = dump_spec(doc)
     return parse_spec(text, str(path))
 
@@ -288,6 +298,7 @@ class _Options:
     backend: str
     timings: dict = field(default_factory=dict)
     log: object = None
+    layout: str | None = None
 
     def say(self, msg: str) -> None:
         if self.log is not None:
@@ -406,7 +417,7 @@ def _run_search(name: str, coarse_spec, coarse_df, opt: _Options) -> None:
 
 def reproduce(out, *, jobs: int = 1, reduced: bool | None = None, models=_MODELS, restart: bool = False,
               progress: bool = False, figures: bool = True, only=None, spec_dir=None, notebook_dir=None,
-              backend: str | None = None, log=None) -> dict:
+              backend: str | None = None, log=None, layout: str | None = None) -> dict:
     """Regenerate every study, table and figure of the paper into ``out``.
 
     Parameters
@@ -434,6 +445,9 @@ def reproduce(out, *, jobs: int = 1, reduced: bool | None = None, models=_MODELS
         Sweep backend; default serial for ``jobs == 1``, else loky.
     log : file, optional
         Where progress lines go (e.g. ``sys.stderr``); default silent.
+    layout : str, optional
+        Actuator layout of every study but the layout study (default: the Design
+        default, ``authors``); e.g. ``symmetric_pairs`` to see what the layout changes.
 
     Returns
     -------
@@ -454,10 +468,15 @@ def reproduce(out, *, jobs: int = 1, reduced: bool | None = None, models=_MODELS
     for name in only:
         if name not in STUDIES:
             raise ReproduceError(f"unknown study {name!r}; choose from {', '.join(STUDIES)}")
+    from .design import ACTUATOR_LAYOUTS
+
+    if layout is not None and layout not in ACTUATOR_LAYOUTS:
+        raise ReproduceError(f"layout must be one of {', '.join(ACTUATOR_LAYOUTS)} (got {layout!r})")
     opt = _Options(out=Path(out), jobs=jobs, reduced=reduced, models=_parse_models(models), restart=restart,
                    progress=progress, spec_dir=Path(spec_dir) if spec_dir else None,
                    notebook_dir=Path(notebook_dir) if notebook_dir else DEFAULT_NOTEBOOK_DIR,
-                   backend=backend or ("serial" if jobs == 1 else "loky"), log=log)
+                   backend=backend or ("serial" if jobs == 1 else "loky"), log=log, layout=layout)
+    fresh = restart or not any((opt.out / "sweeps").glob("*/*.parquet"))
     for sub in ("sweeps", "tables", "figures", "trajectories", "specs"):
         if restart and (opt.out / sub).is_dir():
             # Only our own subdirectories: refinement rounds of an earlier run would
@@ -466,14 +485,16 @@ def reproduce(out, *, jobs: int = 1, reduced: bool | None = None, models=_MODELS
         (opt.out / sub).mkdir(parents=True, exist_ok=True)
     t_all = time.perf_counter()
     record = {"reduced": reduced, "jobs": jobs, "backend": opt.backend, "models": list(opt.models),
-              "studies": list(only), "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+              "studies": list(only), "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+              "actuator_layout": layout or "authors", "fresh_start": fresh,
+              "load_average_start": [round(x, 2) for x in os.getloadavg()], "cpus": len(os.sched_getaffinity(0))}
     _write_record(opt, record)  # the notebooks read it (reduced flag) even mid-run
 
     from .sweep import load
 
     for name in only:
         t0 = time.perf_counter()
-        spec = study_spec(name, reduced=reduced, models=opt.models, spec_dir=opt.spec_dir)
+        spec = study_spec(name, reduced=reduced, models=opt.models, spec_dir=opt.spec_dir, layout=opt.layout)
         opt.say(f"{name}: {spec.n_cases} case(s) - {STUDIES[name]}")
         df = _run_spec(spec, opt.out / "sweeps" / name, opt)
         if name in SEARCHES:
@@ -1017,13 +1038,151 @@ def _claims_markdown(claims, record: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+# ------------------------------------------------------------ REPRODUCTION.md blocks
+def reproduction_blocks(out, baseline=None) -> dict[str, str]:
+    """The generated blocks of REPRODUCTION.md (:mod:`eelsweep.docblocks`) from a finished
+    full run in ``out``: ``run`` (revision, wall time, machine load), ``claims`` (one row a
+    claim, both models' findings and verdicts), ``criteria``, ``brake`` (the brake-length
+    study) and ``layouts`` (the layout study); with ``baseline``, the output of a run with
+    another layout (``--layout``), also ``layout-change``: every claim's verdicts in both.
+    """
+    import pandas as pd
+
+    out = Path(out)
+    record = json.loads((out / "reproduce.json").read_text(encoding="utf-8"))
+    if record.get("reduced"):
+        raise ReproduceError(f"{out} holds a reduced run; REPRODUCTION.md is written from a full run only")
+    claims = pd.read_csv(out / "tables" / "claims.csv", keep_default_na=False)
+    blocks = {"run": _run_block(record), "claims": _claims_block(claims), "criteria": _criteria_block(claims),
+              "brake": _brake_block(pd.read_csv(out / "tables" / "demo2_brake.csv")),
+              "layouts": _layouts_block(pd.read_csv(out / "tables" / "actuator_layouts.csv"))}
+    if baseline is not None:
+        base = Path(baseline)
+        base_record = json.loads((base / "reproduce.json").read_text(encoding="utf-8"))
+        blocks["layout-change"] = _change_block(claims, pd.read_csv(base / "tables" / "claims.csv", keep_default_na=False),
+                                                record, base_record)
+    return blocks
+
+
+def _revision(record: dict) -> str:
+    git = record.get("git", {})
+    rev = git.get("git_revision", "")[:7] or "unknown"
+    return f"`{rev}`" + (" (with uncommitted changes)" if git.get("git_dirty") == "true" else "")
+
+
+def _run_block(record: dict) -> str:
+    load = record.get("load_average_start")
+    stages = ", ".join(f"{k} {v:.0f} s" for k, v in record["timings_s"].items())
+    return (f"Measured at revision {_revision(record)}, started {record['started_utc']}: "
+            f"**{record['total_s'] / 60:.0f} min ({record['total_s']:.0f} s) wall** with `--jobs {record['jobs']}` "
+            f"({record['backend']}) on {record.get('cpus', '?')} cores"
+            f"{', from an empty output directory' if record.get('fresh_start') else ', resuming earlier results'}, "
+            f"actuator layout `{record.get('actuator_layout', 'authors')}`"
+            + (f", load average {load[0]:.2f} at the start (a machine shared with other work)" if load else "")
+            + f". Stages: {stages}.")
+
+
+def _claim_order(claims) -> list[str]:
+    return list(dict.fromkeys(claims["claim"]))
+
+
+def _claims_block(claims) -> str:
+    from .docblocks import markdown_table
+
+    rows = []
+    for k, cid in enumerate(_claim_order(claims), 1):
+        c = claims[claims["claim"] == cid].set_index("model")
+        get = lambda m, col: c.loc[m, col] if m in c.index else "not run"  # noqa: E731
+        first = c.iloc[0]
+        rows.append([k, cid, first["paper"], get("corotational", "finding"), get("linear", "finding"),
+                     f"{get('corotational', 'verdict')} / {get('linear', 'verdict')}", first["figure"]])
+    return markdown_table(["#", "claim", "the paper says", "corotational", "linear", "verdict (corot. / linear)",
+                           "figure"], rows)
+
+
+def _criteria_block(claims) -> str:
+    crit = dict(zip(claims["claim"], claims["criterion"]))
+    return "\n".join(f"- **{cid}**: {crit[cid]}" for cid in _claim_order(claims))
+
+
+def _change_block(claims, base, record: dict, base_record: dict) -> str:
+    from .docblocks import markdown_table
+
+    def verdicts(df, cid):
+        c = df[df["claim"] == cid].set_index("model")["verdict"]
+        return " / ".join(c.get(m, "n/a") for m in _MODELS)
+
+    rows = []
+    for k, cid in enumerate(_claim_order(claims), 1):
+        now, before = verdicts(claims, cid), verdicts(base, cid)
+        rows.append([k, cid, now, before, "" if now == before else "**changed**"])
+    header = [f"layout `{record.get('actuator_layout', 'authors')}` ({_revision(record)})",
+              f"layout `{base_record.get('actuator_layout', '?')}` ({_revision(base_record)})"]
+    n_changed = sum(1 for r in rows if r[4])
+    return (markdown_table(["#", "claim", *header, ""], rows)
+            + f"\n\n{n_changed} of {len(rows)} claims change verdict in at least one model (verdicts corot. / linear).")
+
+
+def _brake_block(b) -> str:
+    from .docblocks import markdown_table
+
+    rows = []
+    for model, g in b.groupby("model", sort=False):
+        g = g.sort_values("brake_s")
+        table_vi = g[np.isclose(g["brake_s"], SCHEDULE_BRAKE_S)].iloc[0]
+        closest = g.iloc[int(np.argmin(np.abs(g["u_after_brake_m_s"].to_numpy())))]
+        zero = _zero_crossing(g)
+        rows.append([model, _fmt(zero, 3) if zero == zero else "no zero crossing in the range",
+                     f"{_fmt(closest['brake_s'], 3)} s: {_fmt(closest['u_after_brake_m_s'])} m/s, "
+                     f"drift {_fmt(closest['drift_m'], 2)} m",
+                     f"{_fmt(table_vi['u_after_brake_m_s'])} m/s, drift {_fmt(table_vi['drift_m'], 2)} m, "
+                     f"{_fmt(table_vi['u_final_m_s'])} m/s at 30 s"])
+    return markdown_table(["model", "brake ending at rest (s, interpolated zero crossing)",
+                           "closest run of the study", f"Table VI's {SCHEDULE_BRAKE_S} s brake: end speed, drift, final"],
+                          rows) + (f"\n\nBrake durations tried: {_fmt(b['brake_s'].min(), 3)} to "
+                                   f"{_fmt(b['brake_s'].max(), 3)} s ({b['brake_s'].nunique()} values, and "
+                                   f"{SCHEDULE_BRAKE_S} s); speeds are cycle-averaged, along the heading.")
+
+
+def _layouts_block(t) -> str:
+    """One row per layout and model variant: straight velocity and turning omega / radius
+    for both gait sets, and the Demo 2 end-of-brake speed ("*": not steady at the end)."""
+    from .docblocks import markdown_table
+
+    def cell(r, turning):
+        mark = "" if str(r["steady"]).lower() == "true" else "*"
+        if not turning:
+            return f"{_fmt(r['velocity_m_s'])}{mark}"
+        radius = "straight" if not np.isfinite(r["radius_m"]) else f"{_fmt(r['radius_m'])} m"
+        return f"{_fmt(r['omega_rad_s'])}{mark} / {radius}"
+
+    gaits = list(dict.fromkeys(t["gait"]))
+    rows = []
+    for (layout, model, frame), g in t.groupby(["actuator_layout", "model", "frame"], sort=False):
+        by_gait = g.set_index("gait")
+        label = model + (" (authors' published frame)" if frame == "authors_published" else "")
+        rows.append([layout, label, *(cell(by_gait.loc[name], "turning" in name) for name in gaits),
+                     _fmt(g["demo2_u_after_brake_m_s"].iloc[0])])
+    header = [f"{name}: {'omega (rad/s) / radius' if 'turning' in name else 'velocity (m/s)'}" for name in gaits]
+    return markdown_table(["layout", "model", *header, f"Demo 2: velocity as the {SCHEDULE_BRAKE_S} s brake ends (m/s)"],
+                          rows) + "\n\n\\* not steady by the end of the run."
+
+
 # ---------------------------------------------------------------------------- CLI
 def reproduce_command(args) -> int:
     try:
         record = reproduce(args.out, jobs=args.jobs, reduced=True if args.reduced else None, models=args.models,
                            restart=args.restart, progress=not args.no_progress and sys.stderr.isatty(),
                            figures=not args.no_figures, only=args.only.split(",") if args.only else None,
-                           spec_dir=args.specs, notebook_dir=args.notebooks, log=sys.stderr)
+                           spec_dir=args.specs, notebook_dir=args.notebooks, log=sys.stderr, layout=args.layout)
+        if args.doc:
+            from .docblocks import DocBlockError, fill_file
+
+            try:
+                fill_file(args.doc, reproduction_blocks(args.out, baseline=args.baseline))
+            except (DocBlockError, OSError) as exc:
+                raise ReproduceError(str(exc)) from None
+            print(f"eelsweep: wrote the generated blocks of {args.doc}", file=sys.stderr)
     except ReproduceError as exc:
         print(f"eelsweep: error: {exc}", file=sys.stderr)
         return 1
@@ -1059,6 +1218,12 @@ def register(subparsers) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--specs", metavar="DIR", help="directory of the paper specs (default sweeps/paper of the checkout)")
     p.add_argument("--notebooks", metavar="DIR", help="directory of the notebook scripts (default notebooks/)")
+    p.add_argument("--layout", metavar="NAME",
+                   help="actuator layout of every study but the layout study (default: authors)")
+    p.add_argument("--doc", metavar="FILE.md",
+                   help="then rewrite the generated blocks of this document (REPRODUCTION.md) from the run")
+    p.add_argument("--baseline", metavar="DIR",
+                   help="with --doc: a run with another --layout, compared claim by claim ('layout-change' block)")
     p.set_defaults(func=reproduce_command)
 
 

@@ -229,6 +229,40 @@ def test_brake_table_longer_brake_reverses_further(reduced_run):
         assert g.loc[3.55, "u_after_brake_m_s"] < g.loc[2.0, "u_after_brake_m_s"]
 
 
+def test_layout_study_table_has_every_variant_and_its_brake(reduced_run):
+    t = pd.read_csv(reduced_run / "tables" / "actuator_layouts.csv")
+    variants = set(zip(t["actuator_layout"], t["model"], t["frame"]))
+    assert len(t) == 36 and len(variants) == 9
+    assert ("authors", "linear", "authors_published") in variants
+    assert (t["status"] == "ok").all() and t["demo2_u_after_brake_m_s"].notna().all()
+    brake = t.groupby(["actuator_layout", "model", "frame"])["demo2_u_after_brake_m_s"].first()
+    # The layouts are not equivalent: the symmetric pairs' 1.5 tau l_sec brakes harder.
+    assert brake["symmetric_pairs", "corotational", "consistent"] < brake["authors", "corotational", "consistent"] - 0.05
+    from eelsweep.reproduce import _layouts_block
+
+    block = _layouts_block(t)
+    assert block.count("\n| symmetric_pairs |") == 3 and "authors' published frame" in block
+
+
+def test_reproduction_blocks_need_a_full_run(reduced_run):
+    from eelsweep.reproduce import reproduction_blocks
+
+    with pytest.raises(ReproduceError, match="holds a reduced run; REPRODUCTION.md is written from a full run only"):
+        reproduction_blocks(reduced_run)
+
+
+def test_layout_override_reaches_every_study_but_the_layout_study():
+    spec = study_spec("designs", layout="symmetric_pairs")
+    assert {c.inputs["actuator_layout"] for c in spec.cases()} == {"symmetric_pairs"}
+    layouts = study_spec("actuator_layouts", layout="symmetric_pairs")
+    assert {c.inputs["actuator_layout"] for c in layouts.cases()} == {"authors", "symmetric_pairs", "end_couple"}
+    limited = study_spec("actuator_layouts", models=("linear",))
+    assert {(c.inputs["model"], c.inputs["frame"]) for c in limited.cases()} == {("linear", "consistent"),
+                                                                               ("linear", "authors_published")}
+    with pytest.raises(ReproduceError, match="layout must be one of authors, symmetric_pairs, end_couple"):
+        reproduce("unused", layout="spiral")
+
+
 def test_degradation_tables_cover_actuators_and_levels(reduced_run):
     sym = pd.read_csv(reduced_run / "tables" / "degradation_symmetric.csv")
     assert set(sym["taper"]) == {"1.00/1.00"} and set(sym["setting"]) == SETTINGS
