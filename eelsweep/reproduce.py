@@ -484,6 +484,7 @@ def reproduce(out, *, jobs: int = 1, reduced: bool | None = None, models=_MODELS
             shutil.rmtree(opt.out / sub)
         (opt.out / sub).mkdir(parents=True, exist_ok=True)
     t_all = time.perf_counter()
+    history = _history(opt.out) if not restart else []
     record = {"reduced": reduced, "jobs": jobs, "backend": opt.backend, "models": list(opt.models),
               "studies": list(only), "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
               "actuator_layout": layout or "authors", "fresh_start": fresh,
@@ -543,12 +544,27 @@ def reproduce(out, *, jobs: int = 1, reduced: bool | None = None, models=_MODELS
     record.update(timings_s={k: round(v, 2) for k, v in opt.timings.items()},
                   total_s=round(time.perf_counter() - t_all, 2),
                   figures=sorted(p.name for p in (opt.out / "figures").glob("*.png")),
-                  notebook_failures=failures, versions=_versions(), git=_git_revision())
+                  notebook_failures=failures, versions=_versions(), git=_git_revision(), history=history)
     _write_record(opt, record)
     opt.say(f"done in {record['total_s']:.0f} s -> {opt.out}")
     if failures:
         raise ReproduceError("notebook(s) failed: " + "; ".join(f"{k}: {v}" for k, v in failures.items()))
     return record
+
+
+def _history(out: Path) -> list[dict]:
+    """The records of earlier runs into ``out`` (oldest first), so that a rerun that only
+    regenerates the tables does not lose the timing of the run that computed the sweeps."""
+    path = out / "reproduce.json"
+    if not path.is_file():
+        return []
+    try:
+        previous = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return []
+    if "total_s" not in previous:  # an interrupted run: its timings are incomplete
+        return previous.get("history", [])
+    return [*previous.pop("history", []), previous]
 
 
 def _write_record(opt: _Options, record: dict) -> None:
@@ -1053,7 +1069,7 @@ def reproduction_blocks(out, baseline=None) -> dict[str, str]:
     if record.get("reduced"):
         raise ReproduceError(f"{out} holds a reduced run; REPRODUCTION.md is written from a full run only")
     claims = pd.read_csv(out / "tables" / "claims.csv", keep_default_na=False)
-    blocks = {"run": _run_block(record), "claims": _claims_block(claims), "criteria": _criteria_block(claims),
+    blocks = {"run": _run_block(record, out), "studies": _studies_block(out, record["studies"]), "claims": _claims_block(claims), "criteria": _criteria_block(claims),
               "brake": _brake_block(pd.read_csv(out / "tables" / "demo2_brake.csv")),
               "layouts": _layouts_block(pd.read_csv(out / "tables" / "actuator_layouts.csv"))}
     if baseline is not None:
@@ -1070,10 +1086,52 @@ def _revision(record: dict) -> str:
     return f"`{rev}`" + (" (with uncommitted changes)" if git.get("git_dirty") == "true" else "")
 
 
-def _run_block(record: dict) -> str:
+def _sweep_revisions(out: Path) -> str:
+    """The revisions the sweeps of ``out`` were computed at (from their Parquet metadata)."""
+    import pyarrow.parquet as pq
+
+    revs = set()
+    for part in (out / "sweeps").rglob("*.parquet"):
+        if any(p.startswith(("_", ".")) for p in part.relative_to(out).parts):
+            continue  # sidecars and quarantined files are not results
+        meta = json.loads((pq.read_schema(part).metadata or {}).get(b"eelsweep", b"{}"))
+        rev = meta.get("git_revision", "")[:7] or "unknown"
+        revs.add(rev + (" (with uncommitted changes)" if meta.get("git_dirty") == "true" else ""))
+    return ", ".join(f"`{r}`" for r in sorted(revs)) or "none"
+
+
+def _studies_block(out: Path, studies) -> str:
+    """Per study: cases, how they ended, and how many reached a steady state."""
+    from .docblocks import markdown_table
+    from .sweep import load
+
+    rows = []
+    for name in studies:
+        dirs = [out / "sweeps" / name, *sorted((out / "sweeps" / f"{name}_refine").glob("*"))]
+        frames = [load(d) for d in dirs if d.is_dir()]
+        n = sum(len(f) for f in frames)
+        ok = sum(int((f["status"] == "ok").sum()) for f in frames)
+        steady = sum(int(f["steady"].fillna(False).astype(bool).sum()) for f in frames)
+        rows.append([name, n, f"{ok} ({100 * ok / n:.0f} %)", f"{steady} ({100 * steady / n:.0f} %)"])
+    return markdown_table(["study", "cases (refinements included)", "ok", "steady"], rows) + (
+        "\n\nDemo cases are never steady: their segments are shorter than the start-up.")
+
+
+def _computing_run(record: dict) -> dict:
+    """The run that computed the sweeps: the last one that started from an empty output
+    directory (a record without the flag counts as one if it is the oldest)."""
+    runs = [*record.get("history", []), {k: v for k, v in record.items() if k != "history"}]
+    fresh = [r for r in runs if r.get("fresh_start", r is runs[0])]
+    return fresh[-1] if fresh else runs[0]
+
+
+def _run_block(record: dict, out: Path) -> str:
+    tables_at = _revision(record)
+    record = _computing_run(record)
     load = record.get("load_average_start")
     stages = ", ".join(f"{k} {v:.0f} s" for k, v in record["timings_s"].items())
-    return (f"Measured at revision {_revision(record)}, started {record['started_utc']}: "
+    return (f"Sweeps computed at revision {_sweep_revisions(out)}; tables, claims and figures written at "
+            f"{tables_at}. The computing run started {record['started_utc']}: "
             f"**{record['total_s'] / 60:.0f} min ({record['total_s']:.0f} s) wall** with `--jobs {record['jobs']}` "
             f"({record['backend']}) on {record.get('cpus', '?')} cores"
             f"{', from an empty output directory' if record.get('fresh_start') else ', resuming earlier results'}, "

@@ -7,7 +7,8 @@ runs ``amplitude_ratios.toml`` once per seed (the spec's seed replaced; each int
 ``out/amplitude_ratios-seed<k>``, resumable), then prints the comparison table and writes
 ``out/amplitude_ratios-compare.png`` (best-so-far speed against simulations, grid bests
 marked) and ``out/amplitude_ratios-compare.json``. ``--spec`` and ``--tag`` compare
-another budget split the same way.
+another budget split the same way. ``--doc OPTIMIZATION.md`` also rewrites that
+document's generated block ``TAG`` (:mod:`eelsweep.docblocks`) with the tables.
 
 The grids compared are the full {0, 1, ..., 5}^5 sweep and two of its sub-grids,
 {1, ..., 5}^5 and {1, 3, 5}^5, whose cases the full sweep contains (same inputs, same
@@ -57,6 +58,26 @@ def trace(df):
     return sims, np.maximum.accumulate(np.nan_to_num(speed, nan=-np.inf))
 
 
+def tables(grid, bests, runs, args) -> str:
+    """The comparison as Markdown: one row per grid and seed, then the cost to reach each
+    grid's best, and the revisions the grid and the runs were computed at."""
+    from eelsweep.docblocks import markdown_table
+
+    rows = [[f"grid {label}" if label.startswith("{") else "the paper's ratios (Table III)", g["n_cases"],
+             f"{g['best']:.4f}", " ".join(f"{v:g}" for v in g["x"]), g["steady"]] for label, g in bests.items()]
+    rows += [[f"DE + Powell, seed {seed}", r["n_simulations"], f"**{r['best']:.4f}**",
+              " ".join(f"{v:.3f}" for v in r["x"]), r["steady"]] for seed, r in runs.items()]
+    main_table = markdown_table(["search", "simulations", "best forward speed (m/s)", "A_1 .. A_5", "steady"], rows)
+    reach_rows = [[f"seed {seed}", *(v if v is not None else "not reached" for v in r["reach"].values()),
+                   f"{r['de_best']:.4f} ({r['de_simulations']} simulations)"] for seed, r in runs.items()]
+    reach_table = markdown_table(["", *(f"reached the {k} best" for k in bests), "DE alone"], reach_rows)
+    revisions = sorted({grid.attrs["eelsweep"]["git_revision"][:7], *(r["revision"] for r in runs.values())})
+    command = (f"python sweeps/optimize/compare_grid.py --grid {args.grid} --spec {args.spec} --tag {args.tag} "
+               f"--seeds {' '.join(map(str, runs))} --jobs {args.jobs}")
+    return (f"{main_table}\n\nSimulations needed to reach each grid's best:\n\n{reach_table}\n\n"
+            f"Measured at revision {', '.join(f'`{r}`' for r in revisions)} by `{command}`.")
+
+
 def main(argv=None) -> int:
     from eelsweep.optimize import load_evaluations, optimize
     from eelsweep.sweep import load
@@ -68,6 +89,8 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", default="out")
     ap.add_argument("--tag", default="amplitude_ratios", help="runs go to OUT/TAG-seed<k>, figure to OUT/TAG-compare.png")
+    ap.add_argument("--doc", help="a Markdown file whose generated block TAG is rewritten with the tables")
+    ap.add_argument("--figure", help="also save the figure here (e.g. sweeps/optimize/figures/amplitude_compare.png)")
     args = ap.parse_args(argv)
 
     grid = load(args.grid)
@@ -89,21 +112,15 @@ def main(argv=None) -> int:
                           de_simulations=int(((~de["cached"]) & (de["status"] != "infeasible")).sum()), reach=reach,
                           steady=bool(res.best.metrics["nominal"]["steady"]),
                           mean_power_w=float(res.best.metrics["nominal"]["mean_power_w"]),
+                          revision=df.attrs.get("eelsweep", {}).get("git_revision", "")[:7] or "unknown",
                           trace=[sims.tolist(), best_so_far.tolist()])
 
-    print(f"| search | evaluations | best {METRIC} (m/s) | A_1..A_5 | steady |")
-    print("|---|---:|---:|---|---|")
-    for label, g in bests.items():
-        print(f"| grid {label} | {g['n_cases']} | {g['best']:.4f} | {' '.join(f'{v:g}' for v in g['x'])} | "
-              f"{g['steady']} |")
-    for seed, r in runs.items():
-        print(f"| DE + Powell, seed {seed} | {r['n_simulations']} | {r['best']:.4f} | "
-              f"{' '.join(f'{v:.3f}' for v in r['x'])} | {r['steady']} |")
-    print()
-    for seed, r in runs.items():
-        reach = ", ".join(f"{k}: {v if v is not None else 'not reached'}" for k, v in r["reach"].items())
-        print(f"seed {seed}: DE alone {r['de_best']:.4f} after {r['de_simulations']} simulations; "
-              f"simulations to reach each grid's best: {reach}")
+    text = tables(grid, bests, runs, args)
+    print(text)
+    if args.doc:
+        from eelsweep.docblocks import fill_file
+
+        fill_file(args.doc, {args.tag: text})
 
     import matplotlib
 
@@ -128,6 +145,8 @@ def main(argv=None) -> int:
     fig.tight_layout()
     Path(args.out).mkdir(parents=True, exist_ok=True)
     fig.savefig(Path(args.out) / f"{args.tag}-compare.png", dpi=130)
+    if args.figure:
+        fig.savefig(args.figure, dpi=130)
     for r in runs.values():
         r.pop("trace")
     (Path(args.out) / f"{args.tag}-compare.json").write_text(json.dumps(dict(grids=bests, runs=runs), indent=1))
