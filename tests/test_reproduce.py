@@ -82,9 +82,9 @@ def load_spec_axis_params(axis: dict) -> set[str]:
 
 
 def test_full_size_runs_are_long_enough_to_settle():
-    # The C_A = 0.5 runs of the designs study settle only after 30-45 s (see the spec).
+    # Weak gaits (C_A = 0.5, a failed front actuator) settle only after 60-100 s (see the specs).
     for name in ("designs", "degradation_symmetric", "degradation_designs"):
-        assert load_spec(SPECS / f"{name}.toml").case(0).inputs["duration"] >= 60.0
+        assert load_spec(SPECS / f"{name}.toml").case(0).inputs["duration"] >= 120.0
     for name in ("amplitude_search", "offset_search"):
         assert load_spec(SPECS / f"{name}.toml").case(0).inputs["duration"] >= 30.0
 
