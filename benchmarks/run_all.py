@@ -145,6 +145,20 @@ def _highlights(data: dict) -> list[str]:
     return lines
 
 
+def speed_summary(meta: dict, data: dict) -> str:
+    """The README's speed figures: this run's targets and highlights, with its revision."""
+    return "\n".join([
+        f"Measured by `python benchmarks/run_all.py` at revision `{meta['git_revision']}` on {meta['date'][:10]} "
+        f"(load average {meta['load_average'][0]:.2f} at the start; the whole report is BENCHMARKS.md):",
+        "",
+        "| figure | target | median | best | verdict | per CPU-s | section |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+        *_target_rows(data),
+        "",
+        *_highlights(data),
+    ])
+
+
 def write_markdown(path: Path, meta: dict, data: dict, texts: dict, cmds: dict, times: dict, waits: dict,
                    command: str, total_s: float, quick: bool) -> None:
     out = [
@@ -223,6 +237,8 @@ def main(argv=None) -> int:
     p.add_argument("--wait-quiet", type=float, default=None,
                    help="seconds to wait at most for a quiet machine before each benchmark (default 60; --quick 0)")
     p.add_argument("--quiet-cores", type=float, default=0.3, help="quiet = other work uses fewer CPUs than this")
+    p.add_argument("--readme", type=Path, help="also rewrite the generated block 'speed' of this file (README.md) "
+                                               "with the targets and what the tables say")
     args = p.parse_args(argv)
     wait = args.wait_quiet if args.wait_quiet is not None else (0.0 if args.quick else 60.0)
     if args.results_dir is None:
@@ -242,6 +258,11 @@ def main(argv=None) -> int:
     total = time.perf_counter() - t_start
     write_markdown(out_md, meta, data, texts, cmds, times, waits, command, total, args.quick)
     print(f"wrote {out_md} ({total:.0f} s)")
+    if args.readme:
+        from eelsweep.docblocks import fill_file
+
+        fill_file(args.readme, {"speed": speed_summary(meta, data)})
+        print(f"rewrote the speed block of {args.readme}")
     return 0
 
 

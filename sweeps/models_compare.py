@@ -36,11 +36,18 @@ def table(df) -> str:
     quantities = ["velocity (m/s)", "omega (rad/s)", "R (m)", "P (W)"]
     header = ["gait", *(f"linear: {q}" for q in quantities), *(f"corotational: {q}" for q in quantities)]
     modal = df[(df["damping"] == "modal") & (df["c_a"] == 1.0) & (df["c_o"] == 0.0) & (df["direction"] == "forward")]
+    straight = kv[(kv["model"] == "corotational") & (kv["direction"] == "forward") & (kv["c_a"] == 1.0)
+                  & (kv["c_o"] == 0.0)].iloc[0]
     revs = sorted({df.attrs["eelsweep"]["git_revision"][:7]})
     assert (df["status"] == "ok").all() and df["steady"].all(), "every case must finish ok and steady"
     return (markdown_table(header, rows) + "\n\n"
             f"With its own default (modal) damping the linear model swims straight at "
             f"{modal['velocity_along_heading_m_s'].iloc[0]:.3f} m/s for {modal['mean_power_w'].iloc[0]:.3g} W. "
+            f"Where the power goes (corotational, straight): of {straight['mean_power_w']:.3g} W of actuator power, "
+            f"{straight['mean_damping_power_w']:.3g} W "
+            f"({100 * straight['mean_damping_power_w'] / straight['mean_power_w']:.0f} %) into structural damping "
+            f"and {straight['mean_fluid_power_w']:.2g} W into the water; cost of transport "
+            f"{straight['cost_of_transport']:.2f}. "
             f"Measured at revision `{', '.join(revs)}` by `python sweeps/models_compare.py --jobs 2 --doc README.md`.")
 
 
