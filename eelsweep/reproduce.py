@@ -1057,7 +1057,8 @@ def _claims_markdown(claims, record: dict) -> str:
 # ------------------------------------------------------------ REPRODUCTION.md blocks
 def reproduction_blocks(out, baseline=None) -> dict[str, str]:
     """The generated blocks of REPRODUCTION.md (:mod:`eelsweep.docblocks`) from a finished
-    full run in ``out``: ``run`` (revision, wall time, machine load), ``claims`` (one row a
+    full run in ``out``: ``run`` (revisions, wall time, machine load), ``studies`` (cases,
+    ok and steady per study), ``claims`` (one row a
     claim, both models' findings and verdicts), ``criteria``, ``brake`` (the brake-length
     study) and ``layouts`` (the layout study); with ``baseline``, the output of a run with
     another layout (``--layout``), also ``layout-change``: every claim's verdicts in both.
@@ -1069,14 +1070,15 @@ def reproduction_blocks(out, baseline=None) -> dict[str, str]:
     if record.get("reduced"):
         raise ReproduceError(f"{out} holds a reduced run; REPRODUCTION.md is written from a full run only")
     claims = pd.read_csv(out / "tables" / "claims.csv", keep_default_na=False)
-    blocks = {"run": _run_block(record, out), "studies": _studies_block(out, record["studies"]), "claims": _claims_block(claims), "criteria": _criteria_block(claims),
+    blocks = {"run": _run_block(record, out), "studies": _studies_block(out, record["studies"]),
+              "claims": _claims_block(claims), "criteria": _criteria_block(claims),
               "brake": _brake_block(pd.read_csv(out / "tables" / "demo2_brake.csv")),
               "layouts": _layouts_block(pd.read_csv(out / "tables" / "actuator_layouts.csv"))}
     if baseline is not None:
         base = Path(baseline)
         base_record = json.loads((base / "reproduce.json").read_text(encoding="utf-8"))
-        blocks["layout-change"] = _change_block(claims, pd.read_csv(base / "tables" / "claims.csv", keep_default_na=False),
-                                                record, base_record)
+        base_claims = pd.read_csv(base / "tables" / "claims.csv", keep_default_na=False)
+        blocks["layout-change"] = _change_block(claims, base_claims, record, base_record)
     return blocks
 
 
@@ -1198,8 +1200,8 @@ def _brake_block(b) -> str:
     return markdown_table(["model", "brake ending at rest (s, interpolated zero crossing)",
                            "closest run of the study", f"Table VI's {SCHEDULE_BRAKE_S} s brake: end speed, drift, final"],
                           rows) + (f"\n\nBrake durations tried: {_fmt(b['brake_s'].min(), 3)} to "
-                                   f"{_fmt(b['brake_s'].max(), 3)} s ({b['brake_s'].nunique()} values, and "
-                                   f"{SCHEDULE_BRAKE_S} s); speeds are cycle-averaged, along the heading.")
+                                   f"{_fmt(b['brake_s'].max(), 3)} s ({b['brake_s'].nunique()} values, Table VI's "
+                                   f"{SCHEDULE_BRAKE_S} s among them); speeds are cycle-averaged, along the heading.")
 
 
 def _layouts_block(t) -> str:
