@@ -20,7 +20,8 @@ LABELS = {("forward", 1.0, 0.0): "straight, C_A = 1", ("reverse", 1.0, 0.0): "re
 
 def _cells(r) -> list[str]:
     radius = "inf" if math.isinf(r["turning_radius_m"]) else f"{r['turning_radius_m']:.2f}"
-    return [f"{r['velocity_along_heading_m_s']:.3f}", f"{r['angular_velocity_rad_s']:.3f}", radius,
+    mark = "" if r["steady"] else "*"
+    return [f"{r['velocity_along_heading_m_s']:.3f}{mark}", f"{r['angular_velocity_rad_s']:.3f}", radius,
             f"{r['mean_power_w']:.3g}"]
 
 
@@ -39,8 +40,9 @@ def table(df) -> str:
     straight = kv[(kv["model"] == "corotational") & (kv["direction"] == "forward") & (kv["c_a"] == 1.0)
                   & (kv["c_o"] == 0.0)].iloc[0]
     revs = sorted({df.attrs["eelsweep"]["git_revision"][:7]})
-    assert (df["status"] == "ok").all() and df["steady"].all(), "every case must finish ok and steady"
+    assert (df["status"] == "ok").all(), "every case must finish ok"
     return (markdown_table(header, rows) + "\n\n"
+            "\\* not steady after 30 s (the small gait accelerates for minutes). "
             f"With its own default (modal) damping the linear model swims straight at "
             f"{modal['velocity_along_heading_m_s'].iloc[0]:.3f} m/s for {modal['mean_power_w'].iloc[0]:.3g} W. "
             f"Where the power goes (corotational, straight): of {straight['mean_power_w']:.3g} W of actuator power, "

@@ -36,7 +36,7 @@ def best_table(res, metrics=("velocity_along_heading_m_s", "angular_velocity_rad
 
     best = res.best
     rows = [[label, *(_fmt(m.get(k)) for k in metrics)] for label, m in best.metrics.items()]
-    return (f"Best {best.objective_label} = {best.objective:.4g} at "
+    return (f"Best point for {best.objective_label}: "
             + ", ".join(f"{k} = {v:.4g}" for k, v in best.x.items())
             + f" ({res.n_evaluations} evaluations, {res.n_simulations} simulations).\n\n"
             + markdown_table(["scenario", *metrics], rows))
