@@ -8,9 +8,11 @@ numbers that must come from a run. Every number lives between two markers::
     <!-- END generated:NAME -->
 
 :func:`fill` replaces the text between each pair with the block of that name and leaves
-everything else alone, so the prose is edited by hand and the figures never are.
-A block the command does not produce, or a marker without its partner, is an error:
-a document is never half updated.
+everything else alone, so the prose is edited by hand and the figures never are. A
+document may hold the blocks of several commands (the README's come from a sweep and from
+the benchmarks): each command rewrites its own and leaves the others. A block the
+command produces with no place in the document, or a marker without its partner, is an
+error, and then nothing is written.
 """
 
 from __future__ import annotations
@@ -38,12 +40,10 @@ def fill(text: str, blocks: dict[str, str], *, source: str = "document") -> str:
         end = text.find(end_marker, begin.end())
         if end < 0:
             raise DocBlockError(f"{source}: block {name!r} has no '{end_marker}'")
-        if name not in blocks:
-            raise DocBlockError(f"{source}: block {name!r} is not produced by this command "
-                                f"(it makes {', '.join(sorted(blocks)) or 'none'})")
-        out += [text[pos:begin.end()], blocks[name].rstrip("\n") + "\n"]
-        pos = end
-        seen.add(name)
+        if name in blocks:
+            out += [text[pos:begin.end()], blocks[name].rstrip("\n") + "\n"]
+            pos = end
+            seen.add(name)
     out.append(text[pos:])
     missing = sorted(set(blocks) - seen)
     if missing:

@@ -24,9 +24,12 @@ def test_fill_replaces_only_the_blocks():
     assert fill(new, {"run": "new figures", "table": "| b |"}) == new  # idempotent
 
 
+def test_fill_leaves_other_commands_blocks_alone():
+    new = fill(DOC, {"run": "x"})
+    assert "x\n<!-- END generated:run -->" in new and "| a |\n<!-- END generated:table -->" in new
+
+
 def test_fill_refuses_mismatched_blocks():
-    with pytest.raises(DocBlockError, match="block 'table' is not produced by this command"):
-        fill(DOC, {"run": "x"})
     with pytest.raises(DocBlockError, match="no place for the generated block.s. extra"):
         fill(DOC, {"run": "x", "table": "y", "extra": "z"})
     with pytest.raises(DocBlockError, match="block 'run' has no '<!-- END generated:run -->'"):
@@ -37,7 +40,7 @@ def test_fill_file_writes_whole_or_not_at_all(tmp_path):
     path = tmp_path / "DOC.md"
     path.write_text(DOC)
     with pytest.raises(DocBlockError):
-        fill_file(path, {"run": "x"})
+        fill_file(path, {"run": "x", "elsewhere": "z"})
     assert path.read_text() == DOC
     fill_file(path, {"run": "x", "table": "y"})
     assert "x\n<!-- END generated:run -->" in path.read_text()
