@@ -227,6 +227,10 @@ def _with_progress(enabled, label: str, n_steps: int, run):
             thread.join(0.25)
             bar.n = int(progress[0])
             bar.refresh()
+        # Once more after the join: a run that ends before the first look (a short one,
+        # or a busy machine) would otherwise leave the bar at its start.
+        bar.n = int(progress[0])
+        bar.refresh()
     if "error" in outcome:
         raise outcome["error"]
     return outcome["result"]

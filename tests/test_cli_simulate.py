@@ -3,6 +3,7 @@
 import argparse
 import json
 import re
+import threading
 
 import numpy as np
 import pytest
@@ -160,3 +161,20 @@ def test_unwritable_plot_path_is_a_bad_option(tmp_path, capsys):
     target = tmp_path / "missing-dir" / "x.png"
     assert main(["simulate", "--duration", "1", "--dt", "2e-3", "--min-time", "0", "--plot", str(target)]) == 2
     assert capsys.readouterr().err.startswith("eelsweep simulate: error: could not write the figure: ")
+
+
+def test_progress_bar_gets_its_final_count_when_the_run_ends_before_the_first_look(monkeypatch, capsys):
+    # The scheduling a busy machine can give: the run is over before the bar looks once.
+    class OverAtOnce(threading.Thread):
+        def start(self):
+            super().start()
+            self.join()
+
+    monkeypatch.setattr(commands_simulate.threading, "Thread", OverAtOnce)
+
+    def run(progress):
+        progress[0] = 500
+        return "result"
+
+    assert commands_simulate._with_progress(True, "simulating", 500, run) == "result"
+    assert "500/500" in capsys.readouterr().err
