@@ -8,6 +8,8 @@ optimiser and the bookkeeping without simulating. One test at the end simulates.
 
 from __future__ import annotations
 
+import json
+import re
 
 import numpy as np
 import pandas as pd
@@ -445,3 +447,25 @@ def test_a_small_real_optimisation_writes_a_sweep_like_table_and_resumes(tmp_pat
     # Rerunning the finished spec simulates nothing and gives the same answer.
     again = optimize(REAL, tmp_path / "opt", jobs=1)
     assert again.simulations_run == 0 and again.best.x == result.best.x
+
+
+def test_a_maximised_objective_is_reported_with_its_real_sign(evaluator, tmp_path, capsys):
+    # speed = 1 - (A_1 - 1)^2: the best speed is +1, the optimiser minimises -speed.
+    evaluator(lambda inp: {"speed_m_s": 1.0 - (inp["A_1"] - 1.0) ** 2, "mean_power_w": inp["A_1"]})
+    good = tmp_path / "max.toml"
+    good.write_text(spec_text(variables="A_1 = [0.0, 3.0]\n",
+                              options="[optimize.differential_evolution]\npopsize = 5\nmaxiter = 5\n"))
+    assert cli_main(["optimize", str(good), "--out", str(tmp_path / "max"), "--backend", "serial"]) == 0
+    out, err = capsys.readouterr()
+    best = re.search(r"best objective (\S+) \(maximised\) at evaluation", out)
+    assert best and 0.99 < float(best.group(1)) <= 1.0, out
+    assert "best objective -" not in out + err  # neither in the summary nor in the progress lines
+    summary = json.loads((tmp_path / "max" / "summary.json").read_text())
+    stage = summary["stages"][0]
+    assert stage["sense"] == "max" and stage["value"] == -stage["objective"] == pytest.approx(float(best.group(1)))
+    # A minimised objective keeps its sign.
+    low = optimize(spec_text(variables="A_1 = [0.5, 3.0]\n", objective='minimize = "mean_power_w"',
+                             options="[optimize.differential_evolution]\npopsize = 5\nmaxiter = 5\n"),
+                   tmp_path / "min", backend="serial")
+    assert low.best.sense == "min" and low.best.value == low.best.objective == pytest.approx(0.5, abs=1e-3)
+    assert "(minimised)" in low.best.describe()

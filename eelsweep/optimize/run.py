@@ -56,18 +56,21 @@ class StageResult:
     name: str
     objective_label: str
     x: dict  # variable -> value of the best point
-    objective: float
+    objective: float  # the value the optimiser minimised (a maximised objective negated)
     feasible: bool
     eval_index: int
     metrics: dict  # scenario label -> {metric: value} at the best point
     n_evaluations: int
     n_simulations: int  # simulations these evaluations ran (in this or an earlier session)
     messages: dict = field(default_factory=dict)  # method -> scipy's stopping message
+    value: float = math.nan  # the best objective with the sign the spec asked for (Objective.reported)
+    sense: str = "min"  # "max", "min" or "mixed" (Objective.sense)
 
     def describe(self) -> str:
         xs = ", ".join(f"{k} = {v:.4g}" for k, v in self.x.items())
+        how = {"max": "maximised", "min": "minimised"}.get(self.sense, "minimised; maximised terms count negative")
         lines = [f"{self.name}: {self.objective_label}",
-                 f"  best objective {self.objective:.6g} at evaluation {self.eval_index}"
+                 f"  best objective {self.value:.6g} ({how}) at evaluation {self.eval_index}"
                  f"{'' if self.feasible else ' (INFEASIBLE: no feasible point found)'}",
                  f"  x: {xs}"]
         for label, m in self.metrics.items():
@@ -175,7 +178,7 @@ def _run_de(search: Search, spec: OptimizationSpec, stage: Stage, start: int) ->
         best = search.best(stage.name)
         used = search.n_evals - start
         search.note(f"{stage.name}: generation {fun.generation - 1}: {used} evaluations, "
-                    f"best objective {best.objective:.6g}")
+                    f"best objective {stage.objective.reported(best.objective):.6g}")
         # Stop before a generation that could overshoot the budget. A generation evaluates
         # at most one point per member (fewer when input constraints rule trials out, which
         # DE then never evaluates), so this never exceeds max_evaluations.
@@ -250,7 +253,7 @@ def _stage_result(search: Search, stage: Stage, start: int, messages: dict) -> S
         metrics[sc.label] = {k: row.get(k, math.nan) for k in REPORT_METRICS}
     return StageResult(stage.name, stage.objective.label, dict(zip(spec.names, best.x)), best.objective,
                        best.feasible, best.eval_index, metrics, len(evals), sum(ev.simulated for ev in evals),
-                       messages)
+                       messages, value=stage.objective.reported(best.objective), sense=stage.objective.sense)
 
 
 def _write_summary(path: Path, result: OptimizationResult, spec: OptimizationSpec) -> None:
@@ -347,7 +350,7 @@ def optimize(
                 messages[spec.method] = _run_local(search, spec, stage, spec.method, x_start, budget)
             result = _stage_result(search, stage, start, messages)
             stages.append(result)
-            search.note(f"{stage.name}: done: best objective {result.objective:.6g} at evaluation "
+            search.note(f"{stage.name}: done: best objective {result.value:.6g} at evaluation "
                         f"{result.eval_index} ({result.n_evaluations} evaluations)")
         search.finish()
         out = search.store.path

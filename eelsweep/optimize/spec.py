@@ -205,6 +205,17 @@ class Objective:
             text = f"{self.aggregate} over {len(self.scenarios)} scenarios of ({text})"
         return text
 
+    @property
+    def sense(self) -> str:
+        """``"max"`` or ``"min"`` when every term has that goal, ``"mixed"`` otherwise."""
+        goals = {t.goal for t in self.terms}
+        return goals.pop() if len(goals) == 1 else "mixed"
+
+    def reported(self, objective: float) -> float:
+        """A minimised objective value with the sign the spec asked for: the optimiser
+        minimises the negative of a maximised objective, a user reads the objective."""
+        return -objective if self.sense == "max" else objective
+
 
 @dataclass(frozen=True)
 class Stage:
