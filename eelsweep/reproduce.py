@@ -23,8 +23,9 @@ with 4 s runs, and one short coordinate-wise refinement round, so the whole pipe
 runs in CI in well under a minute. Its numbers are not the paper's results.
 
 The specs and notebooks live in the source checkout (``sweeps/paper/``,
-``notebooks/``), not in the installed package: run from a checkout (``pip install -e``)
-or pass ``spec_dir``/``notebook_dir``.
+``notebooks/``) and are installed with the package (``eelsweep/_paper_specs``,
+``eelsweep/_notebooks``): a checkout's own copies win; ``spec_dir``/``notebook_dir``
+point elsewhere.
 """
 
 from __future__ import annotations
@@ -75,9 +76,18 @@ REDUCED_ENV = "EELSWEEP_REDUCED"
 #: Environment variable the notebooks read: the output directory of a reproduce run.
 OUT_ENV = "EELSWEEP_OUT"
 
-_REPO = Path(__file__).resolve().parents[1]
-DEFAULT_SPEC_DIR = _REPO / "sweeps" / "paper"
-DEFAULT_NOTEBOOK_DIR = _REPO / "notebooks"
+_PACKAGE = Path(__file__).resolve().parent
+_REPO = _PACKAGE.parent
+
+
+def _checkout_or_installed(checkout: Path, installed: str) -> Path:
+    """``checkout`` when eelsweep runs from a source checkout, else the copy installed
+    with the package (pyproject.toml ships sweeps/paper and notebooks/ as package data)."""
+    return checkout if checkout.is_dir() else _PACKAGE / installed
+
+
+DEFAULT_SPEC_DIR = _checkout_or_installed(_REPO / "sweeps" / "paper", "_paper_specs")
+DEFAULT_NOTEBOOK_DIR = _checkout_or_installed(_REPO / "notebooks", "_notebooks")
 
 #: The studies, in the order they run: spec file stem -> what it reproduces.
 STUDIES: dict[str, str] = {
@@ -231,8 +241,8 @@ def _spec_path(name: str, reduced: bool, spec_dir) -> Path:
     root = Path(spec_dir) if spec_dir is not None else DEFAULT_SPEC_DIR
     path = (root / "reduced" if reduced else root) / f"{name}.toml"
     if not path.is_file():
-        raise ReproduceError(f"{path}: no such spec; the paper specs live in sweeps/paper/ of the source "
-                             "checkout (install it with pip install -e, or pass --specs DIR)")
+        raise ReproduceError(f"{path}: no such spec; pass --specs DIR, the sweeps/paper folder of an eelsweep "
+                             "checkout")
     return path
 
 
