@@ -88,13 +88,18 @@ values = [{offsets}]
 
 
 def fixed_spec(model: str) -> str:
-    """One case of 0.1 s: a sweep that costs nothing but the sweep machinery's fixed part."""
+    """One case of 0.1 s: a sweep that costs nothing but the sweep machinery's fixed part.
+
+    At 10 Hz the 0.1 s hold one whole gait cycle: a spec whose cases could give no
+    metric at all is refused (eelsweep.sweep.spec.check_case).
+    """
     return f"""
 [sweep]
 name = "bench-workers-fixed"
 [base]
 model = "{model}"
 duration = 0.1
+frequency_hz = 10.0
 [base.metrics]
 min_time_s = 0.0
 """

@@ -31,3 +31,16 @@ MAX_CUTBACKS = 4
 DIVERGENCE_LIMIT = 1e6
 #: Eigenvalues (rad^2/s^2) below this count as rigid-body modes in the modal analysis.
 RIGID_MODE_OMEGA2 = 1e-6
+#: Fewest time steps per gait cycle a sweep spec accepts (frequency_hz x c_omega against
+#: dt). Measured on the paper's robot (corotational, 12 s, steady speed and turn rate
+#: against 200 steps per cycle): +1.6 % speed at 20 steps, +3 % at 15, +10 % at 12 and
+#: -64 % at 7, where most steps fail Newton and are cut back, yet the status stays ok.
+MIN_STEPS_PER_CYCLE = 20
+#: Largest omega_max * dt (the stiffest free-free mode against the step) below which the
+#: power figures are trusted. Newmark and generalized-alpha are unconditionally stable,
+#: so a larger value is only warned about: the speed stays within 2 % of the fine-step
+#: one while MIN_STEPS_PER_CYCLE holds, but the trapezoidal rule lets the unresolved stiff
+#: components ring, and the damping power with them. Measured on four corotational
+#: designs (E = 1e6..1e8 Pa, 20 and 80 elements): power_balance_error_rel below 1 % up to
+#: omega_max dt = 20 in all four, and up to 52 % beyond it (1.2 % already at 26).
+MAX_STIFF_MODE_OMEGA_DT = 20.0

@@ -13,7 +13,7 @@ from eelsweep.sweep.commands import main as sweep_cli
 BASE = """
 [base]
 model = "linear"
-duration = 2.0
+duration = 4.0
 dt = 2e-3
 """
 
@@ -181,12 +181,69 @@ def test_schedules_preset_and_inline():
     from eelsweep.sweep.case import build_objects
 
     inline = 'segments = [{duration_s = 1.0, label = "go"}, {duration_s = 2.0, c_a = 0.5, direction = "reverse"}]\n'
-    case = parse("", base=BASE + inline).case(0)
+    case = parse("", base=BASE + inline + "[base.metrics]\nmin_time_s = 0.5\n").case(0)
     # The segments set C_A, C_omega, C_O and the direction, so those columns are empty.
     assert case.inputs["schedule"] == "custom" and case.inputs["c_a"] is None and case.inputs["direction"] is None
     _, schedule, _, _ = build_objects(case.inputs)
     assert [(s.c_a, s.direction, s.label) for s in schedule.segments] == [(1.0, "forward", "go"), (0.5, "reverse", "")]
-    spec = parse('[[axes]]\nparam = "schedule"\nvalues = "all"\n')
+    spec = parse('[[axes]]\nparam = "schedule"\nvalues = "all"\n', base=BASE.replace("duration = 4.0", "duration = 30.0"))
     assert [c.inputs["schedule"] for c in spec.cases()] == list(SCHEDULE_PRESETS)
     with pytest.raises(SpecError, match=r"base\.segments\[0\]: unknown segment key 'durations'; did you mean 'duration_s'\?"):
         parse("", base=BASE + "segments = [{durations = 1.0}]\n")
+
+
+# -------------------------------------------------------------- cross-field checks
+@pytest.mark.parametrize(
+    "base, message",
+    [
+        ("[base]\nduration = 4.0\n[base.metrics]\nmin_time_s = 4.0\n",
+         r"^case 0: metrics.min_time_s = 4 s leaves 0 s of the measured duration \(4 s\), less than one gait cycle "
+         r"\(0.667 s\), so no steady metric can be measured: lower metrics.min_time_s to at most 3.33 s"),
+        ("[base]\nduration = 5.0\n[base.metrics]\nmin_time_s = 4.5\n", r"leaves 0.5 s of the measured duration"),
+        ('[base]\nschedule = "demo1"\nduration = 21.0\n[base.metrics]\nmin_time_s = 3.0\n'
+         '[[axes]]\nparam = "metrics.segment"\nvalues = [0, 2, 3]\n',
+         r"^case 2: metrics.segment = 3 but the schedule has 3 segment\(s\): use an index in \[-3, 2\]$"),
+        ('[base]\nschedule = "demo1"\nduration = 10.0\n[base.metrics]\nmin_time_s = 3.0\nsegment = 2\n',
+         r"^case 0: metrics.segment 2 starts at 14 s but duration is 10 s: lengthen duration or measure an earlier"),
+        ('[base]\nschedule = "demo1"\nduration = 21.0\n[base.metrics]\nmin_time_s = 6.5\n',
+         r"metrics.min_time_s = 6.5 s leaves 0.5 s of the measured segment 2 \(7 s\)"),
+        ("[base]\ndt = 0.2\n",
+         r"^case 0: dt = 0.2 s gives 3.33 steps per gait cycle \(frequency_hz x c_omega = 1.5 Hz\); at least 20 "
+         r"are needed for results within ~2 %: use dt <= 0.0333 s$"),
+        ('[base]\ndt = 0.02\n[[axes]]\nparam = "frequency_hz"\nvalues = [1.5, 3.0]\n',
+         r"^case 1: dt = 0.02 s gives 16.7 steps per gait cycle \(frequency_hz x c_omega = 3 Hz\)"),
+    ],
+)
+def test_fields_that_cannot_work_together_are_refused_up_front(base, message):
+    with pytest.raises(SpecError, match=message):
+        parse_spec(base)
+
+
+def test_a_frozen_gait_phase_has_no_steps_per_cycle_rule():
+    # Demo 2's cruise segment (C_omega = 0) and a coarse step elsewhere are fine together.
+    spec = parse_spec('[base]\nschedule = "demo2"\nduration = 30.0\ndt = 0.02\n[base.metrics]\nmin_time_s = 1.0\n'
+                      '[[axes]]\nparam = "metrics.segment"\nvalues = [0, 1, 2, 3]\n')
+    assert spec.n_cases == 4
+
+
+def test_a_step_too_coarse_for_the_stiffest_mode_warns_once(caplog):
+    spec = parse_spec('[base]\ndt = 0.01\n[[axes]]\nparam = "taper"\nvalues = ["1.50/0.50", "1.00/1.00"]\n')
+    assert spec.n_cases == 2  # a warning, not an error: the kinematic metrics are fine
+    [record] = caplog.records
+    assert record.levelname == "WARNING" and record.getMessage().startswith(
+        "sweep: dt is coarse for the stiffest mode of 2 of 2 design(s) (worst: case 0, dt = 0.01 s, omega_max = 6077 "
+        "rad/s, omega_max x dt = 61 > 20)")
+    assert "use dt <= 0.0033 s if the energy budget matters" in record.getMessage()
+    caplog.clear()
+    parse_spec('[base]\ndt = 1e-3\n')  # the default design at the default step: nothing to say
+    parse_spec('[base]\nmodel = "linear"\ndt = 0.01\n')  # the rule is the corotational model's
+    assert not caplog.records
+
+
+def test_cli_refuses_a_cross_field_error_in_one_line(tmp_path, capsys):
+    path = tmp_path / "coarse.toml"
+    path.write_text("[base]\ndt = 0.2\n")
+    assert sweep_cli(["plan", str(path)]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "eelsweep: error: case 0: dt = 0.2 s gives 3.33 steps per gait cycle (frequency_hz x c_omega = 1.5 Hz); "
+        "at least 20 are needed for results within ~2 %: use dt <= 0.0333 s"]
