@@ -298,9 +298,9 @@ def test_a_weighted_sum_scan_writes_the_front_table_and_figure(evaluator, tmp_pa
     # Weighted sum w A_1 - (1 - w) A_1^2 / 10 is best at A_1 = 5 w / (1 - w), A_2 = 0.
     for stage, w in zip(result.stages, (0.2, 0.5, 0.8)):
         assert stage.x["A_1"] == pytest.approx(min(5.0, 5 * w / (1 - w)), abs=1e-3) and stage.x["A_2"] < 1e-3
-    front = pd.read_csv(tmp_path / "out" / "pareto.csv")
+    front = pd.read_csv(tmp_path / "out" / "_eelsweep" / "pareto.csv")
     assert len(front) == len(result.pareto) > 5
-    assert (tmp_path / "out" / "pareto.png").stat().st_size > 10_000
+    assert (tmp_path / "out" / "_eelsweep" / "pareto.png").stat().st_size > 10_000
     assert np.all(front["y"] >= front["x"] ** 2 - 1e-12)  # nothing beats the true front
     assert set(load_evaluations(tmp_path / "out")["stage"]) == {s.name for s in result.stages}
 
@@ -376,7 +376,7 @@ def test_cli_optimize_runs_and_reports_errors_in_one_line(evaluator, tmp_path, c
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("eelsweep: error: variables.A_1: bounds must be")
     assert cli_main(["pareto", str(tmp_path / "out"), "--x", "speed_m_s:max", "--y", "mean_power_w:min"]) == 0
-    assert (tmp_path / "out" / "pareto-speed_m_s-mean_power_w.png").exists()
+    assert (tmp_path / "out" / "_eelsweep" / "pareto-speed_m_s-mean_power_w.png").exists()
     assert cli_main(["pareto", str(tmp_path / "out"), "--x", "speed:max"]) == 2
 
 
@@ -431,7 +431,8 @@ def test_a_small_real_optimisation_writes_a_sweep_like_table_and_resumes(tmp_pat
     df = load_evaluations(tmp_path / "opt")
     assert (df["status"] == "ok").all() and (df["speed_m_s"] > 0.01).all()
     assert -result.best.objective == df["speed_m_s"].max()
-    assert (tmp_path / "opt" / "pareto.png").exists() and (tmp_path / "opt" / "summary.json").exists()
+    assert (tmp_path / "opt" / "_eelsweep" / "pareto.png").exists()
+    assert (tmp_path / "opt" / "_eelsweep" / "summary.json").exists()
     # Two loky workers and the coordinator alone give the same table, row for row.
     optimize(REAL, tmp_path / "serial", backend="serial")
     pd.testing.assert_frame_equal(df.drop(columns="wall_time_s"), table(tmp_path / "serial"))
@@ -460,7 +461,7 @@ def test_a_maximised_objective_is_reported_with_its_real_sign(evaluator, tmp_pat
     best = re.search(r"best objective (\S+) \(maximised\) at evaluation", out)
     assert best and 0.99 < float(best.group(1)) <= 1.0, out
     assert "best objective -" not in out + err  # neither in the summary nor in the progress lines
-    summary = json.loads((tmp_path / "max" / "summary.json").read_text())
+    summary = json.loads((tmp_path / "max" / "_eelsweep" / "summary.json").read_text())
     stage = summary["stages"][0]
     assert stage["sense"] == "max" and stage["value"] == -stage["objective"] == pytest.approx(float(best.group(1)))
     # A minimised objective keeps its sign.

@@ -303,3 +303,13 @@ def test_restart_discards_earlier_results(reduced_run, tmp_path):
     reproduce(copy, reduced=True, only=["demo1"], figures=False, restart=True)
     assert not stale.exists() and not (copy / "sweeps" / "designs").exists()
     assert len(pd.read_csv(copy / "tables" / "demo1.csv")) == 6
+
+
+def test_every_study_folder_reads_with_plain_pandas(reduced_run):
+    from eelsweep.sweep import load
+
+    folders = sorted(p.parent for p in (reduced_run / "sweeps").rglob("_eelsweep"))
+    assert len(folders) >= len(STUDIES) + 2  # the studies and the searches' refinement rounds
+    for folder in folders:
+        rows = pd.read_parquet(folder)  # what a user without eelsweep does
+        assert sorted(rows["case_id"]) == sorted(load(folder)["case_id"]), folder

@@ -13,7 +13,7 @@ import sys
 
 from ..sweep.params import SpecError
 from ..sweep.runner import BACKENDS
-from ..sweep.store import SweepError
+from ..sweep.store import ResultsDir, SweepError
 
 __all__ = ["register", "optimize_command", "pareto_command"]
 
@@ -36,7 +36,7 @@ def optimize_command(args) -> int:
     except SpecError as exc:
         return _error(str(exc), 2)
     except SweepError as exc:
-        return _error(str(exc), 1)
+        return _error(str(exc), exc.exit_code)
     except KeyboardInterrupt:
         print(f"eelsweep: interrupted; finished evaluations are saved in {args.out}: rerun the same command to "
               "resume", file=sys.stderr)
@@ -69,12 +69,13 @@ def pareto_command(args) -> int:
 
             df = load(args.dir)
     except SweepError as exc:
-        return _error(str(exc), 1)
+        return _error(str(exc), exc.exit_code)
     try:
         front, points = pareto_front(df, x, y, aggregate=args.aggregate, return_points=True)
     except ValueError as exc:
         return _error(str(exc), 2)
-    prefix = args.out or f"{str(args.dir).rstrip('/')}/pareto-{x[0]}-{y[0]}"
+    # Beside the rows a CSV or PNG would stop pandas.read_parquet(DIR): the reserved folder.
+    prefix = args.out or str(ResultsDir(args.dir).sidecar(f"pareto-{x[0]}-{y[0]}"))
     front.to_csv(f"{prefix}.csv", index=False)
     plot_pareto(points, front, x, y, f"{prefix}.png", title=f"{len(front)} non-dominated of {len(points)} designs")
     inputs = [c for c in (df.attrs.get("variables") or df.attrs.get("inputs") or [])
@@ -111,7 +112,9 @@ def register(subparsers) -> None:
     p.add_argument("--y", default="mean_power_w:min", help="QUANTITY:max|min on the y axis (default mean_power_w:min)")
     p.add_argument("--aggregate", choices=("worst", "mean"), default="worst",
                    help="how an optimisation's scenarios combine per design (default worst)")
-    p.add_argument("--out", metavar="PREFIX", help="write PREFIX.csv and PREFIX.png (default DIR/pareto-X-Y)")
+    p.add_argument("--out", metavar="PREFIX",
+                   help="write PREFIX.csv and PREFIX.png (default DIR/_eelsweep/pareto-X-Y, where pandas.read_parquet(DIR) "
+                        "does not look)")
     p.set_defaults(func=pareto_command)
 
 

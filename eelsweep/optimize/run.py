@@ -294,6 +294,7 @@ def optimize(
         containing a newline).
     out_dir : path
         Results directory (created): every evaluation as Parquet (``results.parquet``),
+        and in ``_eelsweep/`` (where ``pandas.read_parquet(out_dir)`` does not look)
         ``summary.json``, and ``pareto.csv`` / ``pareto.png`` if the spec has ``[pareto]``.
         Rerunning the same spec into it resumes; a different spec is refused unless
         ``restart``.
@@ -365,13 +366,15 @@ def optimize(
             agg = spec.stages[0].objective.aggregate
             front, points = pareto_front(df, (p.x.quantity, p.x.goal), (p.y.quantity, p.y.goal), aggregate=agg,
                                          return_points=True)
-            front.to_csv(out / "pareto.csv", index=False)
-            plot_pareto(points, front, (p.x.quantity, p.x.goal), (p.y.quantity, p.y.goal), out / "pareto.png",
+            csv, png = search.store.sidecar("pareto.csv"), search.store.sidecar("pareto.png")
+            front.to_csv(csv, index=False)
+            plot_pareto(points, front, (p.x.quantity, p.x.goal), (p.y.quantity, p.y.goal), png,
                         title=f"{spec.name}: {len(front)} non-dominated of {len(points)} design points")
             result.pareto = front
-            result.files.update(pareto_csv=str(out / "pareto.csv"), pareto_png=str(out / "pareto.png"))
+            result.files.update(pareto_csv=str(csv), pareto_png=str(png))
         result.wall_time_s = time.perf_counter() - t0
-        _write_summary(out / "summary.json", result, spec)
-        result.files["summary"] = str(out / "summary.json")
+        summary = search.store.sidecar("summary.json")
+        _write_summary(summary, result, spec)
+        result.files["summary"] = str(summary)
         result.files["results"] = str(out / "results.parquet")
     return result

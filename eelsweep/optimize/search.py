@@ -17,8 +17,8 @@ replay asks for a different case than the saved row at the same index (another s
 version, changed code), the run stops and says so rather than mixing two searches.
 
 The directory is a sweep results directory (:class:`eelsweep.sweep.store.ResultsDir`:
-lock, manifest, atomic part files), so ``pandas.read_parquet(DIR)`` reads it and
-``eelsweep show DIR`` ranks its cases.
+lock, manifest, atomic part files, damaged files set aside on resume), so
+``pandas.read_parquet(DIR)`` reads it and ``eelsweep show DIR`` ranks its cases.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ import pyarrow.parquet as pq
 
 from ..sweep.case import Chunk, failed_row
 from ..sweep.runner import BACKENDS, WorkerDied, make_backend
-from ..sweep.store import META_KEY, ResultsDir, SweepError, build_schema, provenance
+from ..sweep.store import META_KEY, ResultsDir, SweepError, build_schema, provenance, read_result
 from .quantities import EVALUATORS, QUANTITIES, derived_values, peak_torque_nm
 from .spec import Objective, OptimizationSpec, Stage
 
@@ -127,7 +127,7 @@ def _read_rows(store: ResultsDir) -> list[dict]:
     """Every saved row, each key once (``results.parquet`` first, then parts by name)."""
     rows, seen = [], set()
     for f in store.result_files():
-        table = pq.read_table(f)
+        table = read_result(f)
         if "eval_index" not in table.column_names:
             raise SweepError(f"{f} is a sweep result, not an optimisation's: choose another --out")
         for row in table.to_pylist():
@@ -157,8 +157,8 @@ def load_evaluations(out_dir: str | os.PathLike):
     files = store.result_files()
     if not files:
         raise SweepError(f"{out_dir}: no results (no *.parquet written by eelsweep optimize)")
+    rows = _read_rows(store)  # first: a damaged file is named (DamagedFile) before its schema is read
     schema = pq.read_schema(files[0])
-    rows = _read_rows(store)
     df = pd.DataFrame(rows, columns=schema.names)
     df.attrs["units"] = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in schema}
     df.attrs["inputs"] = [f.name for f in schema if (f.metadata or {}).get(b"role") == b"input"]
@@ -242,13 +242,8 @@ class Search:
     def finish(self) -> None:
         """Write the remaining rows and merge every part into ``results.parquet``."""
         self.flush()
-        parts = [p for p in self.store.result_files() if p.name != "results.parquet"]
-        if not parts:
-            return
-        rows = _read_rows(self.store)
-        self.store.write(rows, self.schema, "results.parquet")
-        for p in parts:
-            p.unlink()
+        if any(p.name != "results.parquet" for p in self.store.result_files()):
+            self.store.replace_parts(_read_rows(self.store), self.schema)
 
     def flush(self) -> None:
         if self._buffer:

@@ -64,7 +64,7 @@ def run_command(args) -> int:
     except SpecError as exc:
         return _error(str(exc), 2)
     except SweepError as exc:
-        return _error(str(exc), 1)
+        return _error(str(exc), exc.exit_code)
     except KeyboardInterrupt:
         print(f"eelsweep: interrupted; completed cases are saved in {args.out}: rerun the same command to resume",
               file=sys.stderr)
@@ -89,7 +89,7 @@ def show_command(args) -> int:
     try:
         df = load(args.dir)
     except SweepError as exc:
-        return _error(str(exc), 1)
+        return _error(str(exc), exc.exit_code)
     n_cases = df.attrs.get("n_cases", len(df))
     meta = df.attrs.get("eelsweep", {})
     print(f"{meta.get('spec_name', args.dir)}: {len(df)}/{n_cases} cases in {args.dir}")

@@ -1,0 +1,230 @@
+"""The results directory: only rows where pandas looks, foreign folders refused, atomic
+compaction, and resume past damaged part, results and manifest files."""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import shutil
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from eelsweep.cli import main as cli_main
+from eelsweep.optimize import optimize, register_evaluator, unregister_evaluator
+from eelsweep.sweep import SweepError, load, run_sweep
+from eelsweep.sweep.store import DamagedFile, SweepInputError
+
+pytestmark = pytest.mark.usefixtures("compiled_kernels")
+
+GRID = '[[axes]]\nparam = "c_o"\nvalues = [0.0, 0.1, 0.2, 0.3]\n'
+
+
+def plain(out) -> pd.DataFrame:
+    """What a user without eelsweep reads."""
+    return pd.read_parquet(out)
+
+
+def test_pyarrow_skips_names_starting_with_underscore_or_dot(tmp_path):
+    # The layout relies on this behaviour of the installed pyarrow's dataset discovery.
+    pq.write_table(pa.table({"x": [1, 2]}), tmp_path / "part-a.parquet")
+    (tmp_path / "_meta").mkdir()
+    (tmp_path / "_meta" / "summary.json").write_text("{}")
+    (tmp_path / ".part-b.parquet.tmp").write_bytes(b"half a file")
+    assert plain(tmp_path)["x"].tolist() == [1, 2]
+    (tmp_path / "summary.json").write_text("{}")
+    with pytest.raises(Exception, match="(?i)parquet|schema"):
+        plain(tmp_path)
+
+
+# ------------------------------------------------------------- readable folders
+def test_a_sweep_folder_holds_only_rows_and_the_reserved_folder(write_spec, tmp_path):
+    spec = write_spec(GRID)
+    out = tmp_path / "out"
+    run_sweep(spec, out, backend="serial", compact=False, flush_seconds=0)
+    assert {p.name for p in out.iterdir() if not p.name.startswith("part-")} == {"_eelsweep"}
+    assert len(plain(out)) == 4
+    run_sweep(spec, out, backend="serial")  # complete: compacts
+    assert sorted(p.name for p in out.iterdir()) == ["_eelsweep", "results.parquet"]
+    assert sorted(plain(out)["case_id"]) == sorted(load(out)["case_id"])
+
+
+def _analytic(inputs):
+    return {"speed_m_s": inputs["A_1"] * (4.0 - inputs["A_1"]), "mean_power_w": inputs["A_1"] ** 2}
+
+
+OPT = """
+[optimize]
+evaluator = "folder_analytic"
+seed = 1
+[optimize.differential_evolution]
+popsize = 5
+maxiter = 3
+[variables]
+A_1 = [0.0, 4.0]
+[objective]
+maximize = "speed_m_s"
+[pareto]
+x = {maximize = "speed_m_s"}
+y = {minimize = "mean_power_w"}
+"""
+
+
+@pytest.fixture
+def analytic():
+    register_evaluator("folder_analytic", _analytic)
+    yield
+    unregister_evaluator("folder_analytic")
+
+
+def test_an_optimisation_folder_reads_with_plain_pandas_also_after_pareto(analytic, tmp_path, capsys):
+    out = tmp_path / "opt"
+    result = optimize(OPT, out, backend="serial")
+    meta = out / "_eelsweep"
+    assert {"summary.json", "pareto.csv", "pareto.png"} <= {p.name for p in meta.iterdir()}
+    assert result.files["summary"] == str(meta / "summary.json")
+    assert sorted(p.name for p in out.iterdir()) == ["_eelsweep", "results.parquet"]
+    assert len(plain(out)) == result.n_evaluations
+    assert cli_main(["pareto", str(out)]) == 0
+    assert f"{meta / 'pareto-speed_m_s-mean_power_w'}.csv" in capsys.readouterr().out
+    assert len(plain(out)) == result.n_evaluations
+
+
+def test_sidecars_of_an_older_version_move_into_the_reserved_folder(analytic, tmp_path):
+    out = tmp_path / "opt"
+    optimize(OPT, out, backend="serial")
+    for name in ("summary.json", "pareto.csv", "pareto-speed_m_s-mean_power_w.png"):
+        (out / name).write_text("written beside the parts by eelsweep 0.1")
+    with pytest.raises(Exception):
+        plain(out)
+    optimize(OPT, out, backend="serial")  # a resume: nothing to run, the layout is fixed
+    assert sorted(p.name for p in out.iterdir()) == ["_eelsweep", "results.parquet"]
+    assert (out / "_eelsweep" / "pareto-speed_m_s-mean_power_w.png").exists()
+    plain(out)
+
+
+def test_a_foreign_non_empty_out_is_refused_with_exit_2(write_spec, tmp_path, capsys):
+    spec = write_spec(GRID)
+    mine = tmp_path / "documents"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("mine")
+    with pytest.raises(SweepInputError, match=r"already holds files that are not eelsweep results \(thesis.tex\)"):
+        run_sweep(spec, mine, backend="serial")
+    assert cli_main(["run", str(spec), "--out", str(mine), "--backend", "serial", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "choose an empty or new directory" in err
+    assert sorted(p.name for p in mine.iterdir()) == ["_eelsweep", "thesis.tex"]  # nothing else written
+
+
+# ---------------------------------------------------------------- compaction
+class Killed(BaseException):
+    """The process dying at a chosen file-system step (like kill -9: nothing runs after)."""
+
+
+def test_an_interrupted_compaction_never_shows_a_row_twice(write_spec, tmp_path, monkeypatch):
+    spec = write_spec(GRID)
+    template = tmp_path / "template"
+    run_sweep(spec, template, backend="serial", compact=False, flush_seconds=0)
+    real_replace, real_unlink, real_rmtree = os.replace, pathlib.Path.unlink, shutil.rmtree
+    cut = 1
+    while True:
+        out = tmp_path / f"cut{cut}"
+        shutil.copytree(template, out)
+        calls = [0]
+
+        def step():
+            calls[0] += 1
+            if calls[0] == cut:
+                raise Killed
+
+        monkeypatch.setattr(os, "replace", lambda *a, **k: (step(), real_replace(*a, **k))[1])
+        monkeypatch.setattr(pathlib.Path, "unlink", lambda *a, **k: (step(), real_unlink(*a, **k))[1])
+        monkeypatch.setattr(shutil, "rmtree", lambda *a, **k: (step(), real_rmtree(*a, **k))[1])
+        try:
+            run_sweep(spec, out, backend="serial")  # all cases done: it only compacts
+            finished = True
+        except Killed:
+            finished = False
+        finally:
+            monkeypatch.undo()
+        seen = plain(out).get("case_id", pd.Series([], dtype=str))  # no columns at all if no file is visible
+        assert seen.is_unique, f"killed at step {cut}: plain pandas reads a row twice"
+        assert len(load(out)) == 4, f"killed at step {cut}: eelsweep.load misses rows"
+        again = run_sweep(spec, out, backend="serial")
+        assert again.n_run == 0 and again.counts == {"ok": 4}
+        assert sorted(p.name for p in out.iterdir()) == ["_eelsweep", "results.parquet"]
+        assert len(plain(out)) == 4
+        if finished:
+            break
+        cut += 1
+    assert cut > 3  # the compaction's steps were all tried
+
+
+# --------------------------------------------------------------------- damage
+def _truncate(path: pathlib.Path) -> None:
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+
+
+def _empty(path: pathlib.Path) -> None:
+    path.write_bytes(b"")
+
+
+def _garbage(path: pathlib.Path) -> None:
+    path.write_bytes(bytes((i * 37 + 11) % 256 for i in range(path.stat().st_size)))
+
+
+DAMAGE = {"truncated": _truncate, "0 bytes": _empty, "garbage bytes": _garbage}
+
+
+@pytest.mark.parametrize("damage", DAMAGE)
+def test_a_damaged_part_is_named_quarantined_and_only_its_cases_rerun(write_spec, tmp_path, damage, caplog):
+    spec = write_spec(GRID)
+    out = tmp_path / "out"
+    run_sweep(spec, out, backend="serial", compact=False, flush_seconds=0)  # one part per case
+    victim = sorted(out.glob("part-*.parquet"))[1]
+    DAMAGE[damage](victim)
+    with pytest.raises(DamagedFile, match=rf"{victim.name}: unreadable .*rerun the same eelsweep run"):
+        load(out)
+    resumed = run_sweep(spec, out, backend="serial")
+    assert (resumed.n_run, resumed.counts) == (1, {"ok": 4})
+    assert f"{victim} is unreadable" in caplog.text and "its cases run again" in caplog.text
+    [moved] = (out / "_eelsweep" / "quarantine").iterdir()
+    assert moved.name.endswith(victim.name)
+    assert sorted(load(out)["case_index"]) == [0, 1, 2, 3] and len(plain(out)) == 4
+
+
+@pytest.mark.parametrize("damage", DAMAGE)
+def test_a_damaged_results_file_reruns_its_cases(write_spec, tmp_path, damage, capsys, caplog):
+    spec = write_spec(GRID)
+    out = tmp_path / "out"
+    run_sweep(spec, out, backend="serial")
+    DAMAGE[damage](out / "results.parquet")
+    assert cli_main(["show", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "results.parquet: unreadable" in err
+    assert cli_main(["run", str(spec), "--out", str(out), "--backend", "serial", "--no-progress"]) == 0
+    assert "results.parquet is unreadable" in caplog.text and "quarantine" in caplog.text
+    assert len(plain(out)) == 4 and (load(out)["status"] == "ok").all()
+
+
+@pytest.mark.parametrize("damage", DAMAGE)
+def test_a_damaged_manifest_is_rebuilt_from_the_results(write_spec, tmp_path, damage, caplog):
+    spec = write_spec(GRID)
+    out = tmp_path / "out"
+    run_sweep(spec, out, backend="serial")
+    manifest = out / "_eelsweep" / "manifest.json"
+    DAMAGE[damage](manifest)
+    assert load(out).attrs["n_cases"] == 4  # the reader falls back on the files' own provenance
+    again = run_sweep(spec, out, backend="serial")
+    assert again.n_run == 0 and again.counts == {"ok": 4}
+    assert "manifest.json is unreadable" in caplog.text and "rebuilt" in caplog.text
+    doc = json.loads(manifest.read_text())
+    assert doc["n_cases"] == 4 and "rebuilt_utc" in doc and len(doc["runs"]) == 1
+    # Rebuilt from the files, it still knows their spec: another one is refused.
+    other = write_spec(GRID.replace("0.3]", "0.4]"), name="other.toml")
+    with pytest.raises(SweepError, match="holds results of a different spec"):
+        run_sweep(other, out, backend="serial")
