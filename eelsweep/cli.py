@@ -3,12 +3,20 @@
 Commands live beside the code they drive; each module exposes ``register(subparsers)``
 which adds its sub-parser(s) and sets ``func`` to a callable taking the parsed args and
 returning the exit code.
+
+Whatever a command lets escape still ends in one line and a meaningful exit code
+(:func:`main`): 2 for usage and input errors, 1 for a run that failed (including the
+machine: out of memory, a full disk), 130 for Ctrl-C; a closed output pipe
+(``eelsweep show DIR | head``) ends quietly with 0. Notes and warnings of the library
+(``logging`` under ``eelsweep``) are shown on stderr as ``eelsweep: ...`` lines.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import logging
+import os
 import sys
 
 #: Modules that contribute sub-commands, in the order ``--help`` lists them.
@@ -30,13 +38,56 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _NoteHandler(logging.Handler):
+    """Library notes as ``eelsweep: ...`` (warnings as ``eelsweep: warning: ...``) on the
+    stderr of the moment (tests swap it)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        kind = "warning: " if record.levelno >= logging.WARNING else ""
+        print(f"eelsweep: {kind}{record.getMessage()}", file=sys.stderr, flush=True)
+
+
+def _error(message: str, code: int) -> int:
+    print(f"eelsweep: error: {message}", file=sys.stderr)
+    return code
+
+
+def _quiet_broken_pipe() -> int:
+    # The reader went away (| head): send what is left of our output nowhere, so the
+    # interpreter's final flush does not report the same broken pipe again.
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
-    return int(args.func(args) or 0)
+    notes = logging.getLogger("eelsweep")
+    handler = _NoteHandler()
+    notes.addHandler(handler)
+    notes.setLevel(logging.INFO)
+    notes.propagate = False  # shown once, here, not again by a root handler
+    try:
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # now, not at exit, so that a closed pipe is handled below
+        return code
+    except BrokenPipeError:
+        return _quiet_broken_pipe()
+    except KeyboardInterrupt:
+        return _error("interrupted", 130)
+    except MemoryError:
+        return _error("out of memory: the machine could not hold what this command asked for (fewer --jobs or "
+                      "smaller cases need less)", 1)
+    except OSError as exc:
+        where = f": {exc.filename}" if exc.filename else ""
+        return _error(f"{exc.strerror or exc}{where}", 1)
+    finally:
+        notes.removeHandler(handler)
+        notes.propagate = True
 
 
 if __name__ == "__main__":

@@ -1005,7 +1005,9 @@ def register(subparsers) -> None:
                     "trajectories, write the tables, the claim-by-claim comparison and the figures (notebooks/). "
                     f"Rerunning resumes. --reduced (or {REDUCED_ENV}=1) runs tiny grids with short runs.")
     p.add_argument("--out", "-o", required=True, metavar="DIR", help="output directory (created)")
-    p.add_argument("--jobs", "-j", type=int, default=1, help="worker processes for the sweeps (default 1)")
+    from .sweep.commands import positive_int
+
+    p.add_argument("--jobs", "-j", type=positive_int, default=1, help="worker processes for the sweeps (default 1)")
     p.add_argument("--reduced", action="store_true",
                    help=f"tiny grids and 4 s runs (CI); the same as {REDUCED_ENV}=1")
     p.add_argument("--models", default=",".join(_MODELS), metavar="M[,M]",

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+import time
+
 import pytest
 
 #: A tiny, fast base configuration for sweep tests: about 1000 steps a case.
@@ -40,3 +45,32 @@ def compiled_kernels():
 
     for model in ("linear", "corotational"):
         simulate(Design(), Gait(), duration=0.01, dt=2e-3, model=model)
+
+
+def stop(proc: subprocess.Popen) -> None:
+    """Terminate a helper process, and kill it if it does not go within 30 s."""
+    proc.terminate()
+    try:
+        proc.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
+@pytest.fixture
+def dask_scheduler(tmp_path):
+    """The address of a ``dask scheduler`` process on 127.0.0.1 with no worker (stopped after)."""
+    pytest.importorskip("distributed")
+    sched_file = tmp_path / "scheduler.json"
+    proc = subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
+                             "--no-dashboard", "--scheduler-file", str(sched_file)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        while not sched_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        address = json.loads(sched_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        yield address
+    finally:
+        stop(proc)

@@ -198,7 +198,7 @@ def test_a_damaged_part_is_named_quarantined_and_only_its_cases_rerun(write_spec
 
 
 @pytest.mark.parametrize("damage", DAMAGE)
-def test_a_damaged_results_file_reruns_its_cases(write_spec, tmp_path, damage, capsys, caplog):
+def test_a_damaged_results_file_reruns_its_cases(write_spec, tmp_path, damage, capsys):
     spec = write_spec(GRID)
     out = tmp_path / "out"
     run_sweep(spec, out, backend="serial")
@@ -207,7 +207,8 @@ def test_a_damaged_results_file_reruns_its_cases(write_spec, tmp_path, damage, c
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "results.parquet: unreadable" in err
     assert cli_main(["run", str(spec), "--out", str(out), "--backend", "serial", "--no-progress"]) == 0
-    assert "results.parquet is unreadable" in caplog.text and "quarantine" in caplog.text
+    err = capsys.readouterr().err
+    assert "results.parquet is unreadable" in err and "quarantine" in err
     assert len(plain(out)) == 4 and (load(out)["status"] == "ok").all()
 
 

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
-import time
 
 import pandas as pd
 import pytest
+from conftest import stop
 
 from eelsweep.sweep import load, run_sweep
 from eelsweep.sweep.case import FAULT_ENV
@@ -53,35 +52,19 @@ def test_local_cluster_and_existing_scheduler_match_loky(write_spec, tmp_path, m
     pd.testing.assert_frame_equal(comparable(load(tmp_path / "remote")), comparable(ref))
 
 
-def test_dask_cli_scheduler_and_worker(write_spec, tmp_path):
+def test_dask_cli_scheduler_and_worker(write_spec, tmp_path, dask_scheduler):
     """``dask scheduler`` and ``dask worker`` as separate processes, then ``eelsweep run``."""
     spec = write_spec(GRID)
     run_sweep(spec, tmp_path / "loky", jobs=1)
-    sched_file = tmp_path / "scheduler.json"
-    dask_cli = [sys.executable, "-m", "dask"]
-    procs = [subprocess.Popen([*dask_cli, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                               "--scheduler-file", str(sched_file)],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    worker = subprocess.Popen([sys.executable, "-m", "dask", "worker", dask_scheduler, "--host", "127.0.0.1",
+                               "--nthreads", "1", "--nworkers", "2", "--no-dashboard"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        deadline = time.monotonic() + 60
-        while not sched_file.exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        address = json.loads(sched_file.read_text())["address"]
-        assert address.startswith("tcp://127.0.0.1:")
-        procs.append(subprocess.Popen([*dask_cli, "worker", address, "--host", "127.0.0.1", "--nthreads", "1",
-                                       "--nworkers", "2", "--no-dashboard"],
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         run = subprocess.run([sys.executable, "-m", "eelsweep.sweep.commands", "run", str(spec), "--out",
-                              str(tmp_path / "cli"), "--backend", "dask", "--scheduler", address, "--no-progress"],
+                              str(tmp_path / "cli"), "--backend", "dask", "--scheduler", dask_scheduler, "--no-progress"],
                              capture_output=True, text=True, timeout=300)
         assert run.returncode == 0, run.stderr
         assert "4/4 cases (4 ok)" in run.stdout
     finally:
-        for p in reversed(procs):
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop(worker)
     pd.testing.assert_frame_equal(comparable(load(tmp_path / "cli")), comparable(load(tmp_path / "loky")))

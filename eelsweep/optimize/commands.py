@@ -1,8 +1,10 @@
 """``eelsweep optimize | pareto``: thin command-line wrappers over the optimisation library.
 
 Exit codes as for ``eelsweep run``: 0 done, 1 a runtime failure (directory in use,
-scheduler unreachable), 2 an invalid spec or option (one line on stderr, no traceback),
-130 interrupted (finished evaluations are saved; rerun the same command to resume).
+scheduler unreachable), 2 an invalid spec, option or ``--out`` (one line on stderr, no
+traceback), 130 interrupted (finished evaluations are saved; rerun the same command to
+resume). Failed cases are part of an optimisation (penalised points), so they do not
+change the exit code.
 """
 
 from __future__ import annotations
@@ -11,8 +13,8 @@ import argparse
 import signal
 import sys
 
+from ..sweep.commands import add_worker_options
 from ..sweep.params import SpecError
-from ..sweep.runner import BACKENDS
 from ..sweep.store import ResultsDir, SweepError
 
 __all__ = ["register", "optimize_command", "pareto_command"]
@@ -32,7 +34,8 @@ def optimize_command(args) -> int:
     previous = signal.signal(signal.SIGTERM, _term)
     try:
         result = optimize(args.spec, args.out, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
-                          restart=args.restart, progress=not args.no_progress, flush_seconds=args.flush_seconds)
+                          restart=args.restart, progress=not args.no_progress, flush_seconds=args.flush_seconds,
+                          oversubscribe=args.oversubscribe, worker_wait_s=args.wait_workers)
     except SpecError as exc:
         return _error(str(exc), 2)
     except SweepError as exc:
@@ -94,10 +97,7 @@ def register(subparsers) -> None:
                                           "every evaluation goes to Parquet. Rerun the same command to resume.")
     o.add_argument("spec", metavar="SPEC", help="optimisation spec (TOML), e.g. sweeps/optimize/quick.toml")
     o.add_argument("--out", "-o", required=True, metavar="DIR", help="results directory (created)")
-    o.add_argument("--jobs", "-j", type=int, default=1, help="worker processes (default 1)")
-    o.add_argument("--backend", choices=BACKENDS, default="loky", help="loky (local processes, default), dask, serial")
-    o.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://127.0.0.1:8786 "
-                                                           "(with --backend dask; default: a local cluster)")
+    add_worker_options(o)
     o.add_argument("--restart", action="store_true", help="discard earlier results in DIR")
     o.add_argument("--flush-seconds", type=float, default=10.0, metavar="S",
                    help="write finished evaluations at least every S seconds (default 10)")

@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import NonlinearConstraint, differential_evolution, minimize
 
+from ..sweep.runner import WORKER_WAIT_S
 from .quantities import derived_values, peak_torque_nm
 from .search import BudgetSpent, Evaluation, Search, load_evaluations
 from .spec import OptimizationSpec, Stage, load_optimization_spec, parse_optimization_spec
@@ -284,6 +285,8 @@ def optimize(
     restart: bool = False,
     progress: bool = False,
     flush_seconds: float = 10.0,
+    oversubscribe: bool = False,
+    worker_wait_s: float = WORKER_WAIT_S,
 ) -> OptimizationResult:
     """Run the optimisation ``spec`` into ``out_dir``; resume it if it was interrupted.
 
@@ -310,6 +313,8 @@ def optimize(
         A line on stderr per DE generation and per stage.
     flush_seconds : float
         Longest time (s) finished rows wait in memory before a part file is written.
+    oversubscribe, worker_wait_s
+        As for :func:`eelsweep.sweep.run_sweep`.
 
     Returns
     -------
@@ -329,7 +334,8 @@ def optimize(
     t0 = time.perf_counter()
     stages: list[StageResult] = []
     with Search(spec, out_dir, jobs=jobs, backend=backend, scheduler=scheduler, restart=restart,
-                progress=progress, flush_seconds=flush_seconds) as search:
+                progress=progress, flush_seconds=flush_seconds, oversubscribe=oversubscribe,
+                worker_wait_s=worker_wait_s) as search:
         for stage in spec.stages:
             start = search.n_evals
             messages = {}

@@ -36,7 +36,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..sweep.case import Chunk, failed_row
-from ..sweep.runner import BACKENDS, WorkerDied, make_backend
+from ..sweep.resources import check_memory
+from ..sweep.runner import WORKER_WAIT_S, WorkerDied, cap_jobs, cap_jobs_quietly, check_run_options, make_backend
 from ..sweep.store import META_KEY, ResultsDir, SweepError, build_schema, provenance, read_result
 from .quantities import EVALUATORS, QUANTITIES, derived_values, peak_torque_nm
 from .spec import Objective, OptimizationSpec, Stage
@@ -177,16 +178,15 @@ class Search:
 
     def __init__(self, spec: OptimizationSpec, out_dir, *, jobs: int = 1, backend: str = "loky",
                  scheduler: str | None = None, restart: bool = False, progress: bool = False,
-                 flush_seconds: float = 10.0):
-        if backend not in BACKENDS:
-            raise SweepError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
-        if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-            raise SweepError(f"jobs must be a positive integer (got {jobs!r})")
-        if scheduler and backend != "dask":
-            raise SweepError("--scheduler needs --backend dask")
+                 flush_seconds: float = 10.0, oversubscribe: bool = False, worker_wait_s: float = WORKER_WAIT_S):
+        check_run_options(backend, jobs, scheduler)
+        n_rows = _row_budget(spec)
+        if not scheduler:
+            check_memory(spec.base_spec, cap_jobs_quietly(jobs, n_rows, backend, oversubscribe))
         self.spec = spec
         self.store = ResultsDir(out_dir)
-        self.jobs, self.backend, self.scheduler = jobs, backend, scheduler
+        self.jobs = cap_jobs(jobs, n_rows, backend, scheduler, oversubscribe)
+        self.backend, self.scheduler, self.worker_wait_s = backend, scheduler, worker_wait_s
         self.restart, self.progress, self.flush_seconds = restart, progress, flush_seconds
         self.schema = build_optimization_schema(spec)
         self.cache: dict[str, dict] = {}  # case_id -> row of its simulation
@@ -424,7 +424,7 @@ class Search:
 
     def _get_pool(self):
         if self._pool is None:
-            self._pool = make_backend(self.backend, self.jobs, self.scheduler)
+            self._pool = make_backend(self.backend, self.jobs, self.scheduler, self.worker_wait_s)
         return self._pool
 
     def note(self, text: str) -> None:

@@ -1,9 +1,11 @@
 """``eelsweep plan | run | show | params``: thin command-line wrappers over the sweep library.
 
 Exit codes: 0 done (a sweep whose cases diverged still succeeded: those are rows),
-1 a runtime failure (directory in use, scheduler unreachable), 2 an invalid spec or
-option (one line on stderr, no traceback), 130 interrupted (completed rows are saved;
-rerun the same command to resume).
+1 a failed run (directory in use, scheduler unreachable or without workers, or cases
+ending ``error`` or ``worker_died``, unless ``--allow-failed``), 2 an invalid spec,
+option or ``--out``, or a sweep too large for the memory (one line on stderr, no
+traceback), 130 interrupted (completed rows are saved; rerun the same command to
+resume). ``eelsweep.cli`` turns what escapes a command into the same one-line errors.
 """
 
 from __future__ import annotations
@@ -13,12 +15,28 @@ import math
 import signal
 import sys
 
+import logging
+
 from .params import SpecError
-from .runner import BACKENDS, estimate, run_sweep
+from .resources import check_memory, format_bytes, long_run_warning
+from .runner import BACKENDS, RETRY_STATUSES, WORKER_WAIT_S, cap_jobs, estimate, run_sweep
 from .spec import load_spec
 from .store import SweepError, load
 
-__all__ = ["register", "plan_command", "run_command", "show_command", "params_command"]
+__all__ = ["register", "plan_command", "run_command", "show_command", "params_command", "positive_int"]
+
+log = logging.getLogger(__name__)
+
+
+def positive_int(text: str) -> int:
+    """argparse type of ``--jobs`` and the like: a bad value is a one-line usage error."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer (got {text!r})") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer (got {text!r})")
+    return value
 
 
 def _fmt_duration(seconds: float) -> str:
@@ -37,16 +55,24 @@ def _error(msg: str, code: int) -> int:
 def plan_command(args) -> int:
     try:
         spec = load_spec(args.spec)
+        jobs = cap_jobs(args.jobs, spec.n_cases, "loky", None, args.oversubscribe)
+        check_memory(spec, jobs)
     except SpecError as exc:
         return _error(str(exc), 2)
+    except SweepError as exc:
+        return _error(str(exc), exc.exit_code)
     axes = " x ".join(f"{a.label} ({len(a)})" for a in spec.axes) or "no axes: the base case alone"
     print(f"{spec.name}: {spec.n_cases} case(s) = {axes}")
-    print(f"  {spec.n_steps} time steps in all; spec hash {spec.hash}")
+    print(f"  {spec.n_steps} time steps in all; about {format_bytes(spec.peak_case_bytes)} for the largest case; "
+          f"spec hash {spec.hash}")
     if not args.no_calibrate:
         print("  calibrating on case 0 (the first use compiles the kernels) ...", file=sys.stderr, flush=True)
-    est = estimate(spec, args.jobs, calibrate=not args.no_calibrate)
-    print(f"  estimated run time on {args.jobs} job(s): {_fmt_duration(est.seconds)} "
+    est = estimate(spec, jobs, calibrate=not args.no_calibrate)
+    print(f"  estimated run time on {jobs} job(s): {_fmt_duration(est.seconds)} "
           f"({est.steps_per_s:.0f} steps/s per job, {est.source})")
+    warning = long_run_warning(est.seconds, jobs, est.source)
+    if warning:
+        log.warning("%s", warning)
     return 0
 
 
@@ -60,7 +86,8 @@ def run_command(args) -> int:
         summary = run_sweep(args.spec, args.out, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
                             chunk_size=args.chunk_size, restart=args.restart,
                             retry_failed=args.retry_failed, progress=not args.no_progress,
-                            flush_seconds=args.flush_seconds, compact=not args.no_compact)
+                            flush_seconds=args.flush_seconds, compact=not args.no_compact,
+                            oversubscribe=args.oversubscribe, worker_wait_s=args.wait_workers)
     except SpecError as exc:
         return _error(str(exc), 2)
     except SweepError as exc:
@@ -76,6 +103,10 @@ def run_command(args) -> int:
         print(f"  {summary.tasks_lost} task(s) lost a worker; their cases were retried (status worker_died marks "
               "any case whose worker died when run alone)")
     print(f"  load with: eelsweep.load({str(args.out)!r})  or  pandas.read_parquet({str(args.out)!r})")
+    failed = sum(summary.counts.get(s, 0) for s in RETRY_STATUSES)
+    if failed and not args.allow_failed:
+        return _error(f"{failed} case(s) failed to run ({', '.join(RETRY_STATUSES)}; their error column says why): "
+                      "fix the cause and rerun with --retry-failed, or pass --allow-failed to exit 0 anyway", 1)
     return 0
 
 
@@ -145,13 +176,29 @@ def params_command(args) -> int:
     return 0
 
 
+def add_worker_options(parser) -> None:
+    """``--jobs``, ``--oversubscribe``, ``--backend``, ``--scheduler`` and ``--wait-workers``,
+    shared by the commands that run cases."""
+    parser.add_argument("--jobs", "-j", type=positive_int, default=1,
+                        help="worker processes (default 1; at most one per case and per usable CPU); with "
+                             "--scheduler the cluster's workers are used instead")
+    parser.add_argument("--oversubscribe", action="store_true", help="allow more --jobs than usable CPUs")
+    parser.add_argument("--backend", choices=BACKENDS, default="loky",
+                        help="loky (local processes, default), dask, serial")
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://127.0.0.1:8786 "
+                                                                "(with --backend dask; default: a local cluster)")
+    parser.add_argument("--wait-workers", type=float, default=WORKER_WAIT_S, metavar="S",
+                        help=f"how long --scheduler may take to show a worker (default {WORKER_WAIT_S:g} s)")
+
+
 def register(subparsers) -> None:
     """Add ``plan``, ``run``, ``show`` and ``params`` to the ``eelsweep`` command line."""
     p = subparsers.add_parser("plan", help="validate a sweep spec; print its case count and estimated run time",
                               description="Validate SPEC, print the number of cases and an estimated run time "
                                           "(from a short timed run of case 0).")
     p.add_argument("spec", metavar="SPEC", help="sweep spec (TOML), e.g. sweeps/quickstart.toml")
-    p.add_argument("--jobs", "-j", type=int, default=1, help="workers to estimate for (default 1)")
+    p.add_argument("--jobs", "-j", type=positive_int, default=1, help="workers to estimate for (default 1)")
+    p.add_argument("--oversubscribe", action="store_true", help="estimate for more jobs than usable CPUs")
     p.add_argument("--no-calibrate", action="store_true", help="use the documented steps/s figure instead of timing case 0")
     p.set_defaults(func=plan_command)
 
@@ -160,12 +207,8 @@ def register(subparsers) -> None:
                                           "Rerun the same command to resume an interrupted sweep.")
     r.add_argument("spec", metavar="SPEC", help="sweep spec (TOML)")
     r.add_argument("--out", "-o", required=True, metavar="DIR", help="results directory (created)")
-    r.add_argument("--jobs", "-j", type=int, default=1, help="worker processes (default 1); with --scheduler the "
-                                                             "cluster's workers are used instead")
-    r.add_argument("--backend", choices=BACKENDS, default="loky", help="loky (local processes, default), dask, serial")
-    r.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://127.0.0.1:8786 "
-                                                           "(with --backend dask; default: a local cluster)")
-    r.add_argument("--chunk-size", type=int, metavar="K", help="cases per task (default: about 2 s of work each)")
+    add_worker_options(r)
+    r.add_argument("--chunk-size", type=positive_int, metavar="K", help="cases per task (default: about 2 s of work each)")
     r.add_argument("--restart", action="store_true", help="discard earlier results in DIR (also of another spec)")
     r.add_argument("--retry-failed", action="store_true",
                    help="run again the cases with status error or worker_died (e.g. after fixing a bug)")
@@ -173,6 +216,8 @@ def register(subparsers) -> None:
                    help="write finished rows at least every S seconds (default 10; 0 = after every task)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-compact", action="store_true", help="keep the part files instead of one results.parquet")
+    r.add_argument("--allow-failed", action="store_true",
+                   help="exit 0 even if cases ended error or worker_died (default: exit 1 with their count)")
     r.set_defaults(func=run_command)
 
     s = subparsers.add_parser("show", help="summarise a results directory: counts by status, best cases",

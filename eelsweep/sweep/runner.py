@@ -18,13 +18,18 @@ Backends: ``loky`` (local processes, the default), ``dask`` (a Dask distributed
 scheduler given by address, or a LocalCluster on 127.0.0.1), and ``serial`` (in this
 process; for debugging, no crash isolation). All run the same worker function on the
 same inputs, so the table is identical whatever the backend and ``jobs``.
+
+Resources (:mod:`eelsweep.sweep.resources`): ``jobs`` is capped at the cases left and at
+the usable CPUs (unless ``oversubscribe``), a sweep that would not fit in memory is
+refused before anything starts, and one estimated at hours gets a warning. A loky worker
+whose coordinator dies (``kill -9``) exits within :data:`PARENT_POLL_S`.
 """
 
 from __future__ import annotations
 
 import collections
-import json
 import concurrent.futures as cf
+import json
 import logging
 import math
 import os
@@ -34,8 +39,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .case import FAULT_ENV, Chunk, _warm_up, build_objects, failed_row, run_chunk
+from .resources import capped_jobs, check_memory, long_run_warning
 from .spec import Spec, load_spec
-from .store import META_KEY, ResultsDir, SweepError, build_schema, provenance, read_result
+from .store import META_KEY, ResultsDir, SweepError, SweepInputError, build_schema, provenance, read_result
 
 __all__ = ["run_sweep", "RunSummary", "estimate", "Estimate", "BACKENDS", "STEPS_PER_S"]
 
@@ -55,6 +61,10 @@ FLUSH_ROWS = 5000
 COMPACT_MAX_ROWS = 200_000
 # Workers run one case at a time on one core; BLAS threads would only oversubscribe it.
 _THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+#: How often (s) a loky worker checks that its coordinator is still alive.
+PARENT_POLL_S = 0.5
+#: Default wait (s) for a Dask scheduler given by address to have a worker.
+WORKER_WAIT_S = 10.0
 
 log = logging.getLogger(__name__)
 
@@ -117,13 +127,37 @@ class _Serial:
         pass
 
 
-def _ignore_sigint():
-    """Worker initializer: Ctrl-C is the coordinator's to handle (it saves the finished
-    rows, then stops the workers); a worker interrupted mid-case would report it as a
-    failure of that case."""
+def _init_worker(coordinator: int):
+    """Worker initializer. Ctrl-C is the coordinator's to handle (it saves the finished
+    rows, then stops the workers; a worker interrupted mid-case would report it as a
+    failure of that case). And a worker outlives no coordinator: when that dies
+    (``kill -9``, the OOM killer) a thread notices within PARENT_POLL_S (the kernels
+    release the GIL, so it runs mid-case too) and ends the process."""
     import signal
+    import threading
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Started as the coordinator's child, the worker is handed to another parent when it
+    # dies; otherwise (it died before this ran, or another start method) its pid is gone.
+    child = os.getppid() == coordinator
+
+    def coordinator_alive() -> bool:
+        if child:
+            return os.getppid() == coordinator
+        try:
+            os.kill(coordinator, 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:  # alive, and someone else's: not ours to judge
+            pass
+        return True
+
+    def exit_when_orphaned():
+        while coordinator_alive():
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=exit_when_orphaned, name="eelsweep-orphan-watch", daemon=True).start()
 
 
 class _Loky:
@@ -147,7 +181,7 @@ class _Loky:
 
     def recover(self):
         self.executor = self._get(max_workers=self.workers, timeout=120, env=_THREAD_ENV,
-                                  initializer=_ignore_sigint)
+                                  initializer=_init_worker, initargs=(os.getpid(),))
 
     def submit(self, chunk):
         try:
@@ -175,12 +209,10 @@ class _Dask:
 
     name = "dask"
 
-    def __init__(self, jobs: int, scheduler: str | None):
-        try:
-            import dask
-            import distributed
-        except ImportError:
-            raise SweepError("the dask backend needs dask[distributed]: pip install 'eelsweep[dask]'") from None
+    def __init__(self, jobs: int, scheduler: str | None, worker_wait_s: float = WORKER_WAIT_S):
+        distributed = _import_distributed()
+        import dask  # there whenever distributed is
+
         self._distributed = distributed
         self.cluster = None
         if scheduler:
@@ -188,7 +220,12 @@ class _Dask:
                 self.client = distributed.Client(scheduler, timeout="15s")
             except (OSError, TimeoutError) as exc:
                 raise SweepError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
-            self.client.wait_for_workers(1, timeout=60)
+            try:
+                self.client.wait_for_workers(1, timeout=worker_wait_s)
+            except (TimeoutError, OSError):
+                self.client.close()
+                raise SweepError(f"the Dask scheduler at {scheduler} has no worker after {worker_wait_s:g} s: start "
+                                 f"some (dask worker {scheduler}) or wait longer (--wait-workers)") from None
         else:
             # allowed-failures = 0: our own retry ladder isolates crashing cases, so the
             # scheduler need not rerun a task on fresh workers before reporting it.
@@ -227,14 +264,64 @@ class _Dask:
             self.cluster.close()
 
 
-def make_backend(name: str, jobs: int, scheduler: str | None):
+def _import_distributed():
+    try:
+        import distributed
+    except ImportError:
+        raise SweepError("the dask backend needs dask[distributed]: pip install 'eelsweep[dask]'") from None
+    return distributed
+
+
+def _check_dask_address(address: str) -> None:
+    """Refuse a scheduler address Dask cannot parse before connecting (a failed Client
+    prints tracebacks as it is collected)."""
+    _import_distributed()
+    from distributed.comm.addressing import parse_address, parse_host_port
+    from distributed.comm.registry import get_backend
+
+    try:
+        scheme, location = parse_address(address)
+        get_backend(scheme)
+        if scheme != "inproc":
+            _, port = parse_host_port(location)
+            if not 0 < int(port) < 65536:
+                raise ValueError(f"port {port} is not in 1..65535")
+    except (ValueError, TypeError) as exc:
+        raise SweepInputError(f"--scheduler {address!r} is not a Dask scheduler address ({exc}): write "
+                              "tcp://HOST:PORT, e.g. tcp://127.0.0.1:8786") from None
+
+
+def make_backend(name: str, jobs: int, scheduler: str | None, worker_wait_s: float = WORKER_WAIT_S):
     if name == "loky":
         return _Loky(jobs)
     if name == "dask":
-        return _Dask(jobs, scheduler)
+        return _Dask(jobs, scheduler, worker_wait_s)
     if name == "serial":
         return _Serial()
-    raise SweepError(f"unknown backend {name!r}; choose one of {', '.join(BACKENDS)}")
+    raise SweepInputError(f"unknown backend {name!r}; choose one of {', '.join(BACKENDS)}")
+
+
+def check_run_options(backend: str, jobs, scheduler: str | None) -> None:
+    """The checks every command that runs cases makes of its options (SweepInputError)."""
+    if backend not in BACKENDS:
+        raise SweepInputError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise SweepInputError(f"--jobs must be a positive integer (got {jobs!r})")
+    if scheduler and backend != "dask":
+        raise SweepInputError("--scheduler needs --backend dask")
+    if scheduler:
+        _check_dask_address(scheduler)
+
+
+def cap_jobs(jobs: int, n_cases: int, backend: str, scheduler: str | None, oversubscribe: bool) -> int:
+    """The workers to start for ``n_cases`` cases (:func:`resources.capped_jobs`), with a
+    one-line note when that is fewer than ``jobs``. A given Dask scheduler brings its own."""
+    if backend == "serial" or scheduler:
+        return jobs
+    capped, why = capped_jobs(jobs, n_cases, oversubscribe=oversubscribe)
+    if capped < jobs:
+        log.info("--jobs %d capped at %d: %s", jobs, capped, why)
+    return capped
 
 
 def _fault_cases() -> frozenset:
@@ -269,6 +356,8 @@ def run_sweep(
     progress: bool = False,
     flush_seconds: float = 10.0,
     compact: bool = True,
+    oversubscribe: bool = False,
+    worker_wait_s: float = WORKER_WAIT_S,
 ) -> RunSummary:
     """Run every case of a sweep not yet in ``out_dir``; write rows as Parquet parts.
 
@@ -280,7 +369,8 @@ def run_sweep(
         Results directory (created). Rerunning the same spec into it resumes; a
         different spec is refused unless ``restart``.
     jobs : int
-        Worker processes (loky) or LocalCluster workers (dask without ``scheduler``).
+        Worker processes (loky) or LocalCluster workers (dask without ``scheduler``),
+        at most one per case left and per usable CPU (a note says when capped).
     backend : {"loky", "dask", "serial"}
     scheduler : str, optional
         Address of a running Dask scheduler (``tcp://127.0.0.1:8786``); dask only.
@@ -301,6 +391,10 @@ def run_sweep(
     compact : bool
         When the sweep is complete (and at most ``COMPACT_MAX_ROWS`` cases), merge the
         parts and the last unwritten rows into one ``results.parquet`` in case order.
+    oversubscribe : bool
+        Allow more workers than usable CPUs (never more than cases).
+    worker_wait_s : float
+        How long a Dask scheduler given by address may take to show a worker.
 
     Returns
     -------
@@ -310,22 +404,21 @@ def run_sweep(
     ------
     SpecError
         The spec is invalid (nothing ran).
+    SweepInputError
+        An option or ``out_dir`` cannot work, or the sweep does not fit in memory.
     SweepError
-        The directory is in use or holds another sweep, or the backend is unavailable.
+        The directory is in use, or the backend is unavailable.
     KeyboardInterrupt
         After saving every completed row; rerun to resume.
     """
     from tqdm.auto import tqdm
 
     spec = spec if isinstance(spec, Spec) else load_spec(spec)
-    if backend not in BACKENDS:
-        raise SweepError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise SweepError(f"jobs must be a positive integer (got {jobs!r})")
-    if scheduler and backend != "dask":
-        raise SweepError("--scheduler needs --backend dask")
+    check_run_options(backend, jobs, scheduler)
     if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1):
-        raise SweepError(f"chunk_size must be a positive integer (got {chunk_size!r})")
+        raise SweepInputError(f"--chunk-size must be a positive integer (got {chunk_size!r})")
+    if not scheduler:  # a cluster's own workers have their own memory
+        check_memory(spec, cap_jobs_quietly(jobs, spec.n_cases, backend, oversubscribe))
     t_start = time.perf_counter()
     fault_exit = _fault_cases()
     store = ResultsDir(out_dir)
@@ -346,9 +439,14 @@ def run_sweep(
         n_todo = spec.n_cases - summary.n_done_before
         last_rows: list[dict] = []
         if n_todo > 0:
+            jobs = cap_jobs(jobs, n_todo, backend, scheduler, oversubscribe)
+            warning = long_run_warning(_uncalibrated_seconds(spec, n_todo, jobs), jobs,
+                                       f"from the documented {STEPS_PER_S:.0f} steps/s; eelsweep plan calibrates")
+            if warning:
+                log.warning("%s", warning)
             if backend != "serial":
                 _compile_here_first(spec)
-            pool = make_backend(backend, jobs, scheduler)
+            pool = make_backend(backend, jobs, scheduler, worker_wait_s)
             summary.jobs = pool.workers
             summary.chunk_size = chunk_size or 0  # 0: adapt to the measured case time
             bar = tqdm(total=spec.n_cases, initial=summary.n_done_before, unit="case", desc=spec.name,
@@ -374,11 +472,23 @@ def run_sweep(
     return summary
 
 
+def cap_jobs_quietly(jobs: int, n_cases: int, backend: str, oversubscribe: bool) -> int:
+    """The workers :func:`cap_jobs` would start, without its note (for the memory check)."""
+    return 1 if backend == "serial" else capped_jobs(jobs, n_cases, oversubscribe=oversubscribe)[0]
+
+
+def _uncalibrated_seconds(spec: Spec, n_todo: int, jobs: int) -> float:
+    """Run time of the ``n_todo`` cases left at the documented rate (which is per worker
+    at 20 elements; the cost of a step grows about linearly with the elements)."""
+    per_case = spec.n_element_steps / max(spec.n_cases, 1) / 20.0 / STEPS_PER_S
+    return per_case * n_todo / jobs
+
+
 def _compile_here_first(spec: Spec) -> None:
     """Compile (or load) the kernels once in this process before the workers start.
 
     Numba writes the compiled kernels to its on-disk cache; workers started afterwards
-    load them in about a second instead of each compiling for 10-20 s at the same time
+    load them in about a second instead of each compiling for ~20 s at the same time
     on a cold cache.
     """
     first = next(iter(spec.cases()), None)
@@ -522,13 +632,14 @@ def estimate(spec: Spec | str | os.PathLike, jobs: int = 1, *, calibrate: bool =
     """Estimate the run time of a sweep from a short timed run of case 0.
 
     The calibration simulates case 0 for up to 1000 steps after a warm-up (so Numba's
-    compile or cache load is not counted); without it, :data:`STEPS_PER_S` is used.
-    The estimate assumes every case runs at case 0's rate and ``jobs`` workers stay busy.
+    compile or cache load is not counted); without it, :data:`STEPS_PER_S` (at 20
+    elements) is used. The estimate assumes every case runs at case 0's rate per element
+    and step, and that ``jobs`` workers stay busy.
     """
     from ..simulate import simulate
 
     spec = spec if isinstance(spec, Spec) else load_spec(spec)
-    rate, source = STEPS_PER_S, f"documented {STEPS_PER_S:.0f} steps/s per worker"
+    rate, source, n_elements = STEPS_PER_S, f"documented {STEPS_PER_S:.0f} steps/s per worker", 20
     if calibrate:
         design, gait, sim, _ = build_objects(spec.case(0).inputs)
         n = max(1, min(1000, round(sim["duration"] / sim["dt"])))
@@ -537,6 +648,6 @@ def estimate(spec: Spec | str | os.PathLike, jobs: int = 1, *, calibrate: bool =
         result = simulate(design, gait, **{**sim, "duration": n * sim["dt"]})
         elapsed = time.perf_counter() - t0
         if result.ok and elapsed > 0:
-            rate, source = n / elapsed, f"calibrated: {n} steps of case 0"
-    seconds = spec.n_steps / rate / jobs
+            rate, source, n_elements = n / elapsed, f"calibrated: {n} steps of case 0", design.n_elements
+    seconds = spec.n_element_steps / n_elements / rate / jobs
     return Estimate(spec.n_cases, spec.n_steps, rate, jobs, seconds, source)
