@@ -68,3 +68,33 @@ def test_dask_cli_scheduler_and_worker(write_spec, tmp_path, dask_scheduler):
     finally:
         stop(worker)
     pd.testing.assert_frame_equal(comparable(load(tmp_path / "cli")), comparable(load(tmp_path / "loky")))
+
+
+def test_every_backend_gives_the_same_table_bit_for_bit(write_spec, tmp_path):
+    """Serial, loky with 1 and 2 jobs and a loopback Dask cluster, value for value.
+
+    40 elements: the dense eigen solve and inverse behind the linear model's modal
+    damping round differently on two BLAS threads than on one from there on, and a
+    trajectory carries that into every metric; every backend must use one thread.
+    """
+    import numpy as np
+    import pyarrow.parquet as pq
+
+    spec = write_spec('[[axes]]\nparam = "model"\nvalues = ["linear", "corotational"]\n'
+                      '[[axes]]\nparam = "c_o"\nvalues = [0.0, 0.5]\n',
+                      base='[base]\nn_elements = 40\nduration = 2.0\ndt = 2e-3\n[base.metrics]\nmin_time_s = 0.5\n')
+    runs = {"serial": dict(backend="serial"), "loky-1": dict(jobs=1), "loky-2": dict(jobs=2, chunk_size=1),
+            "dask-2": dict(backend="dask", jobs=2, chunk_size=1)}
+    tables = {}
+    for name, options in runs.items():
+        assert run_sweep(spec, tmp_path / name, **options).counts == {"ok": 4}, name
+        tables[name] = pq.read_table(tmp_path / name / "results.parquet").drop(["wall_time_s"])
+    ref = tables["serial"]
+    for name, table in tables.items():
+        assert table.schema.names == ref.schema.names
+        for column in ref.schema.names:
+            a, b = ref.column(column).to_numpy(zero_copy_only=False), table.column(column).to_numpy(zero_copy_only=False)
+            if a.dtype.kind == "f":
+                assert np.array_equal(a.view(np.uint64), b.view(np.uint64)), f"{name}: {column} differs"
+            else:
+                assert a.tolist() == b.tolist(), f"{name}: {column} differs"

@@ -17,7 +17,9 @@ re-run, and the guilty one is identified without guessing.
 Backends: ``loky`` (local processes, the default), ``dask`` (a Dask distributed
 scheduler given by address, or a LocalCluster on 127.0.0.1), and ``serial`` (in this
 process; for debugging, no crash isolation). All run the same worker function on the
-same inputs, so the table is identical whatever the backend and ``jobs``.
+same inputs with one BLAS thread (the dense eigen solves and inverses behind the damping
+round differently on more threads, which a trajectory amplifies to ~1e-7), so the table
+is identical, bit for bit, whatever the backend and ``jobs``.
 
 Resources (:mod:`eelsweep.sweep.resources`): ``jobs`` is capped at the cases left and at
 the usable CPUs (unless ``oversubscribe``), a sweep that would not fit in memory is
@@ -29,6 +31,7 @@ from __future__ import annotations
 
 import collections
 import concurrent.futures as cf
+import functools
 import json
 import logging
 import math
@@ -101,15 +104,41 @@ class WorkerDied(Exception):
 
 
 # ------------------------------------------------------------------------ backends
+@functools.lru_cache(maxsize=1)
+def _blas_controller():
+    # Finding the loaded BLAS libraries takes ~0.3 ms; limiting them then ~10 us a task.
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+def run_chunk_one_blas_thread(chunk: Chunk) -> list[dict]:
+    """:func:`~eelsweep.sweep.case.run_chunk` with BLAS held to one thread, as in a loky
+    worker (its environment says so); the limit is lifted again afterwards, so a Dask
+    worker someone else started is left as it was."""
+    with _blas_controller().limit(limits=1):
+        return run_chunk(chunk)
+
+
 class _Serial:
     """Runs each task in this process at submission (no parallelism, no isolation)."""
 
     name, workers, max_in_flight = "serial", 1, 1
 
+    def __init__(self):
+        # Packed structures and modes this process computed earlier (with every BLAS
+        # thread) would be reused by the cases; computed again on one thread they match
+        # the other backends' bit for bit.
+        from ..modal import _eigen
+        from ..simulate import _cached_structure
+
+        _cached_structure.cache_clear()
+        _eigen.cache_clear()
+
     def submit(self, chunk):
         fut = cf.Future()
         try:
-            fut.set_result(run_chunk(chunk))
+            fut.set_result(run_chunk_one_blas_thread(chunk))
         except Exception as exc:
             fut.set_exception(exc)
         return fut
@@ -185,10 +214,10 @@ class _Loky:
 
     def submit(self, chunk):
         try:
-            return self.executor.submit(run_chunk, chunk)
+            return self.executor.submit(run_chunk_one_blas_thread, chunk)
         except self._broken + (RuntimeError,):
             self.recover()
-            return self.executor.submit(run_chunk, chunk)
+            return self.executor.submit(run_chunk_one_blas_thread, chunk)
 
     def wait(self, futures, timeout):
         return cf.wait(futures, timeout=timeout, return_when=cf.FIRST_COMPLETED).done
@@ -239,7 +268,7 @@ class _Dask:
         self.max_in_flight = 2 * self.workers
 
     def submit(self, chunk):
-        return self.client.submit(run_chunk, chunk, pure=False)
+        return self.client.submit(run_chunk_one_blas_thread, chunk, pure=False)
 
     def wait(self, futures, timeout):
         try:
