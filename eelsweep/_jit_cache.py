@@ -7,15 +7,23 @@ development). The cache therefore lives in a directory named after a hash of eve
 module of the package that holds kernels (any ``njit``), so a change to any of them
 starts a fresh cache, and two versions of eelsweep never share one; editing a module
 without kernels keeps the cache. ``NUMBA_CACHE_DIR``, when set, is respected.
+
+A cold cache (a fresh install, or an edited kernel) costs the first run about
+:data:`COLD_COMPILE_S` of compiling; :func:`note_if_cold` says so before it starts.
 """
 
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import pathlib
 
 import numba
+
+#: Seconds the first run spends compiling every kernel on a cold cache (measured
+#: 18.4-18.8 s on the project's 2-core machine; a warm cache loads them in ~0.2 s).
+COLD_COMPILE_S = 20
 
 
 def _configure() -> None:
@@ -38,3 +46,21 @@ def _configure() -> None:
 
 
 _configure()
+
+
+def kernels_cached() -> bool:
+    """Whether Numba's cache already holds the time loop (its index file exists)."""
+    if numba.config.DISABLE_JIT:
+        return True  # nothing to compile
+    from .integrate import _run
+
+    try:  # numba's own record of where the kernel is cached (internal, hence guarded)
+        return pathlib.Path(_run._cache._cache_file._index_path).is_file()
+    except AttributeError:
+        return True  # another numba: say nothing rather than something wrong
+
+
+def note_if_cold() -> None:
+    """Log "compiling kernels ..." (shown by the command line) when the cache is cold."""
+    if not kernels_cached():
+        logging.getLogger(__name__).info("compiling kernels (first run, about %d s)...", COLD_COMPILE_S)

@@ -19,6 +19,7 @@ import threading
 
 import numpy as np
 
+from ._jit_cache import note_if_cold
 from .design import ACTUATOR_LAYOUTS, Design, DesignError
 from .gait import DIRECTIONS, GAIT_PRESETS, SCHEDULE_PRESETS, GaitError, gait_preset, schedule_preset
 from .metrics import (
@@ -277,6 +278,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     label = f"simulating {kwargs['duration']:g} s ({math.ceil(kwargs['duration'] / kwargs['dt'])} steps)"
+    note_if_cold()
     try:
         n_steps = int(round(kwargs["duration"] / kwargs["dt"]))
         result = _with_progress(args.progress, label, n_steps, lambda progress: simulate(**kwargs, progress=progress))

@@ -2,7 +2,10 @@
 
 import argparse
 import json
+import os
 import re
+import subprocess
+import sys
 import threading
 
 import numpy as np
@@ -25,6 +28,7 @@ def main(argv):
     return cli.main(argv)
 
 
+@pytest.mark.usefixtures("compiled_kernels")  # a cold cache would add the "compiling kernels" line
 def test_table_output(capsys):
     assert main(["simulate", "--duration", "6", *FAST]) == 0
     out, err = capsys.readouterr()
@@ -178,3 +182,22 @@ def test_progress_bar_gets_its_final_count_when_the_run_ends_before_the_first_lo
 
     assert commands_simulate._with_progress(True, "simulating", 500, run) == "result"
     assert "500/500" in capsys.readouterr().err
+
+
+def test_a_cold_kernel_cache_is_announced(monkeypatch, capsys):
+    from eelsweep import _jit_cache
+
+    monkeypatch.setattr(_jit_cache, "kernels_cached", lambda: False)
+    assert main(["simulate", "--duration", "1", "--dt", "2e-3", "--min-time", "0"]) == 0
+    assert capsys.readouterr().err == f"eelsweep: compiling kernels (first run, about {_jit_cache.COLD_COMPILE_S} s)...\n"
+
+
+@pytest.mark.usefixtures("compiled_kernels")
+def test_the_kernel_cache_is_found_warm_and_cold(tmp_path):
+    from eelsweep import _jit_cache
+
+    assert _jit_cache.kernels_cached()  # this process has run the kernels (from the cache or compiled)
+    code = "from eelsweep._jit_cache import kernels_cached; print(kernels_cached())"
+    cold = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                          env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)})  # an empty cache
+    assert cold.stdout.strip() == "False"

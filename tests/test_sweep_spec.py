@@ -247,3 +247,14 @@ def test_cli_refuses_a_cross_field_error_in_one_line(tmp_path, capsys):
     assert capsys.readouterr().err.strip().splitlines() == [
         "eelsweep: error: case 0: dt = 0.2 s gives 3.33 steps per gait cycle (frequency_hz x c_omega = 1.5 Hz); "
         "at least 20 are needed for results within ~2 %: use dt <= 0.0333 s"]
+
+
+def test_big_grids_say_they_are_expanding(tmp_path, capsys):
+    from eelsweep.cli import main as cli_main
+
+    path = tmp_path / "big.toml"
+    path.write_text(BASE + "[base.metrics]\nmin_time_s = 1.0\n"
+                    '[[axes]]\nparam = "c_o"\nstart = 0.0\nstop = 0.199\nnum = 200\n'
+                    '[[axes]]\nparam = "c_a"\nstart = 0.5\nstop = 1.0\nnum = 100\n')
+    assert cli_main(["plan", str(path), "--no-calibrate"]) == 0
+    assert "eelsweep: expanding 20000 cases to check each (about 1 s)...\n" in capsys.readouterr().err

@@ -41,6 +41,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .. import _jit_cache
 from .case import FAULT_ENV, Chunk, _warm_up, build_objects, failed_row, run_chunk
 from .resources import capped_jobs, check_memory, long_run_warning
 from .spec import Spec, load_spec
@@ -473,6 +474,7 @@ def run_sweep(
                                        f"from the documented {STEPS_PER_S:.0f} steps/s; eelsweep plan calibrates")
             if warning:
                 log.warning("%s", warning)
+            _jit_cache.note_if_cold()
             if backend != "serial":
                 _compile_here_first(spec)
             pool = make_backend(backend, jobs, scheduler, worker_wait_s)
@@ -672,6 +674,7 @@ def estimate(spec: Spec | str | os.PathLike, jobs: int = 1, *, calibrate: bool =
     if calibrate:
         design, gait, sim, _ = build_objects(spec.case(0).inputs)
         n = max(1, min(1000, round(sim["duration"] / sim["dt"])))
+        _jit_cache.note_if_cold()
         simulate(design, gait, **{**sim, "duration": 3 * sim["dt"]})
         t0 = time.perf_counter()
         result = simulate(design, gait, **{**sim, "duration": n * sim["dt"]})
