@@ -37,7 +37,7 @@ import pyarrow.parquet as pq
 
 from ..sweep.case import Chunk, failed_row
 from ..sweep.resources import check_memory
-from ..sweep.runner import WORKER_WAIT_S, WorkerDied, cap_jobs, cap_jobs_quietly, check_run_options, make_backend
+from ..sweep.runner import WORKER_WAIT_S, WorkerDied, cap_jobs, check_run_options, make_backend
 from ..sweep.store import META_KEY, ResultsDir, SweepError, build_schema, provenance, read_result
 from .quantities import EVALUATORS, QUANTITIES, derived_values, peak_torque_nm
 from .spec import Objective, OptimizationSpec, Stage
@@ -182,7 +182,7 @@ class Search:
         check_run_options(backend, jobs, scheduler)
         n_rows = _row_budget(spec)
         if not scheduler:
-            check_memory(spec.base_spec, cap_jobs_quietly(jobs, n_rows, backend, oversubscribe))
+            check_memory(spec.base_spec, cap_jobs(jobs, n_rows, backend, scheduler, oversubscribe, quiet=True))
         self.spec = spec
         self.store = ResultsDir(out_dir)
         self.jobs = cap_jobs(jobs, n_rows, backend, scheduler, oversubscribe)

@@ -11,11 +11,10 @@ resume). ``eelsweep.cli`` turns what escapes a command into the same one-line er
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import signal
 import sys
-
-import logging
 
 from .params import SpecError
 from .resources import check_memory, format_bytes, long_run_warning
@@ -33,7 +32,7 @@ def positive_int(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer (got {text!r})") from None
+        value = 0
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be a positive integer (got {text!r})")
     return value

@@ -54,6 +54,9 @@ BACKENDS = ("loky", "dask", "serial")
 #: first guess of the adaptive chunk size (measured on the 2-core machine, 21 nodes,
 #: dt = 1e-3: ~130k steps/s corotational, ~90k linear; taken low so estimates err long).
 STEPS_PER_S = 50_000.0
+#: The elements of the design STEPS_PER_S was measured on (a step costs about as much
+#: more as a design has more elements: exponent 1.09, README).
+STEPS_PER_S_ELEMENTS = 20
 #: Aim for tasks of about this much work (s): long enough that shipping a task costs
 #: well under 1 % of it, short enough for a live progress bar and even load.
 TARGET_TASK_S = 2.0
@@ -343,13 +346,17 @@ def check_run_options(backend: str, jobs, scheduler: str | None) -> None:
         _check_dask_address(scheduler)
 
 
-def cap_jobs(jobs: int, n_cases: int, backend: str, scheduler: str | None, oversubscribe: bool) -> int:
+def cap_jobs(jobs: int, n_cases: int, backend: str, scheduler: str | None, oversubscribe: bool, *,
+             quiet: bool = False) -> int:
     """The workers to start for ``n_cases`` cases (:func:`resources.capped_jobs`), with a
-    one-line note when that is fewer than ``jobs``. A given Dask scheduler brings its own."""
-    if backend == "serial" or scheduler:
+    one-line note when that is fewer than ``jobs`` (unless ``quiet``). The serial backend
+    is this process; a given Dask scheduler brings its own workers."""
+    if backend == "serial":
+        return 1
+    if scheduler:
         return jobs
     capped, why = capped_jobs(jobs, n_cases, oversubscribe=oversubscribe)
-    if capped < jobs:
+    if capped < jobs and not quiet:
         log.info("--jobs %d capped at %d: %s", jobs, capped, why)
     return capped
 
@@ -448,7 +455,7 @@ def run_sweep(
     if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1):
         raise SweepInputError(f"--chunk-size must be a positive integer (got {chunk_size!r})")
     if not scheduler:  # a cluster's own workers have their own memory
-        check_memory(spec, cap_jobs_quietly(jobs, spec.n_cases, backend, oversubscribe))
+        check_memory(spec, cap_jobs(jobs, spec.n_cases, backend, scheduler, oversubscribe, quiet=True))
     t_start = time.perf_counter()
     fault_exit = _fault_cases()
     store = ResultsDir(out_dir)
@@ -503,15 +510,9 @@ def run_sweep(
     return summary
 
 
-def cap_jobs_quietly(jobs: int, n_cases: int, backend: str, oversubscribe: bool) -> int:
-    """The workers :func:`cap_jobs` would start, without its note (for the memory check)."""
-    return 1 if backend == "serial" else capped_jobs(jobs, n_cases, oversubscribe=oversubscribe)[0]
-
-
 def _uncalibrated_seconds(spec: Spec, n_todo: int, jobs: int) -> float:
-    """Run time of the ``n_todo`` cases left at the documented rate (which is per worker
-    at 20 elements; the cost of a step grows about linearly with the elements)."""
-    per_case = spec.n_element_steps / max(spec.n_cases, 1) / 20.0 / STEPS_PER_S
+    """Run time of the ``n_todo`` cases left at the documented rate, per element-step."""
+    per_case = spec.n_element_steps / max(spec.n_cases, 1) / STEPS_PER_S_ELEMENTS / STEPS_PER_S
     return per_case * n_todo / jobs
 
 
@@ -663,14 +664,15 @@ def estimate(spec: Spec | str | os.PathLike, jobs: int = 1, *, calibrate: bool =
     """Estimate the run time of a sweep from a short timed run of case 0.
 
     The calibration simulates case 0 for up to 1000 steps after a warm-up (so Numba's
-    compile or cache load is not counted); without it, :data:`STEPS_PER_S` (at 20
-    elements) is used. The estimate assumes every case runs at case 0's rate per element
+    compile or cache load is not counted); without it, :data:`STEPS_PER_S` (at
+    :data:`STEPS_PER_S_ELEMENTS` elements) is used. The estimate assumes every case runs at case 0's rate per element
     and step, and that ``jobs`` workers stay busy.
     """
     from ..simulate import simulate
 
     spec = spec if isinstance(spec, Spec) else load_spec(spec)
-    rate, source, n_elements = STEPS_PER_S, f"documented {STEPS_PER_S:.0f} steps/s per worker", 20
+    rate, source = STEPS_PER_S, f"documented {STEPS_PER_S:.0f} steps/s per worker"
+    n_elements = STEPS_PER_S_ELEMENTS
     if calibrate:
         design, gait, sim, _ = build_objects(spec.case(0).inputs)
         n = max(1, min(1000, round(sim["duration"] / sim["dt"])))
