@@ -25,12 +25,12 @@ at most one axis (the axis wins).
 
 Everything is checked before anything runs: unknown names (with the nearest valid one),
 types, ranges, empty axes, duplicate cases, and per case the fields that only make sense
-together (:func:`check_case`: the measured segment exists and outlasts
+together (:mod:`eelsweep.sweep.checks`: the measured segment exists and outlasts
 ``metrics.min_time_s`` by a gait cycle, ``dt`` resolves the gait); the real ``Design`` and
 ``Gait`` of case 0 are built so their own checks fire too. Errors are :class:`SpecError`
 with a one-line message naming the field. A ``dt`` too coarse for the stiffest mode of a
-design only warns (:func:`stiff_mode_warning`), and each case's memory is estimated for
-the run to check against the machine (:mod:`eelsweep.sweep.resources`).
+design only warns, and each case's memory is estimated for the run to check against the
+machine (:mod:`eelsweep.sweep.resources`).
 """
 
 from __future__ import annotations
@@ -44,7 +44,6 @@ import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-from .. import tolerances
 from ..design import TAPER_PRESETS, DesignError
 from ..gait import GAIT_PRESETS, SCHEDULE_PRESETS, Gait, GaitError
 from ..simulate import Damping, SimulationError
@@ -60,10 +59,10 @@ from .params import (
     suggest,
     unknown_param,
 )
+from .checks import STIFF_MODE_DESIGNS, check_case, design_key, segment_rates, stiff_mode_warning
 from .resources import case_memory_bytes, case_memory_reason
 
-__all__ = ["Spec", "Case", "Column", "SpecError", "load_spec", "parse_spec", "case_id", "check_case",
-           "stiff_mode_warning"]
+__all__ = ["Spec", "Case", "Column", "SpecError", "load_spec", "parse_spec", "case_id"]
 
 log = logging.getLogger(__name__)
 
@@ -76,9 +75,6 @@ _CASE_ID_VERSION = "eelsweep-case-1"
 #: which resolves every case at about EXPAND_CASES_PER_S (measured: 21,500 a second).
 EXPAND_NOTE_CASES = 20_000
 EXPAND_CASES_PER_S = 20_000
-#: Distinct designs whose stiffest mode is checked against dt (an eigen solve each, a
-#: few ms at 20 elements); a grid over more designs is checked on the first ones only.
-STIFF_MODE_DESIGNS = 64
 
 
 @dataclass(frozen=True)
@@ -199,7 +195,7 @@ class _Resolver:
             row[name] = get(name)
         if row["dt"] >= row["duration"]:
             raise SpecError(f"{where}: dt ({row['dt']:g} s) must be smaller than duration ({row['duration']:g} s)")
-        segments = _segment_rates(explicit, row)
+        segments = segment_rates(explicit, row)
         # ----------------------------------------------------- optional columns
         for col in self.columns:
             if col.name in row:
@@ -222,62 +218,6 @@ class _Resolver:
                 row[col.name] = get(col.name)
         check_case(row, segments, where)
         return {c.name: row[c.name] for c in self.columns}
-
-
-def _segment_rates(explicit: dict, row: dict) -> list[tuple[float, float]]:
-    """``(duration_s, c_omega)`` of each schedule segment; a plain gait is one segment
-    lasting the whole run."""
-    if "schedule" in explicit:
-        return [(s.duration_s, s.c_omega) for s in SCHEDULE_PRESETS[explicit["schedule"]]]
-    if "segments" in explicit:
-        return [(dict(s)["duration_s"], dict(s).get("c_omega", 1.0)) for s in explicit["segments"]]
-    return [(row["duration"], row["c_omega"])]
-
-
-def check_case(row: dict, segments: list[tuple[float, float]], where: str) -> None:
-    """Refuse a case whose fields cannot work together (each rule names the fix).
-
-    * ``metrics.segment`` is an index of the schedule, and that segment starts before the
-      run ends;
-    * the measured span (the segment, up to ``duration``) minus ``metrics.min_time_s``
-      holds at least one gait cycle: less, and no steady metric can be measured (every
-      one would be NaN with status ok);
-    * ``dt`` gives at least :data:`~eelsweep.tolerances.MIN_STEPS_PER_CYCLE` steps per
-      gait cycle (``1 / (frequency_hz * c_omega)``) in every segment the run reaches.
-    """
-    duration, dt, f = row["duration"], row["dt"], row["frequency_hz"]
-    n_seg = len(segments)
-    seg = row.get("metrics.segment")
-    seg = n_seg - 1 if seg is None else seg
-    if not -n_seg <= seg < n_seg:
-        raise SpecError(f"{where}: metrics.segment = {seg} but the schedule has {n_seg} segment(s): "
-                        f"use an index in [{-n_seg}, {n_seg - 1}]")
-    seg %= n_seg
-    starts = [0.0]
-    for d, _ in segments:
-        starts.append(starts[-1] + d)
-    start, end = starts[seg], min(starts[seg + 1], duration)
-    if start >= duration:
-        raise SpecError(f"{where}: metrics.segment {seg} starts at {start:g} s but duration is {duration:g} s: "
-                        "lengthen duration or measure an earlier segment")
-    min_time = row.get("metrics.min_time_s")
-    min_time = PARAMETERS["metrics.min_time_s"].default if min_time is None else min_time
-    c_omega = segments[seg][1]
-    cycle = 1.0 / (f * c_omega) if f > 0 and c_omega > 0 else (1.0 / f if f > 0 else 0.0)  # frozen phase: 1/f
-    span = end - start - min_time
-    if span < cycle or span <= 0:
-        measured = f"segment {seg} ({end - start:g} s)" if n_seg > 1 else f"duration ({end - start:g} s)"
-        short = f"less than one gait cycle ({cycle:.3g} s)" if cycle else "nothing"
-        raise SpecError(f"{where}: metrics.min_time_s = {min_time:g} s leaves {max(span, 0.0):.3g} s of the measured "
-                        f"{measured}, {short}, so no steady metric can be measured: lower metrics.min_time_s to at "
-                        f"most {max(end - start - cycle, 0.0):.3g} s or lengthen duration")
-    for (d, c), s0 in zip(segments, starts):
-        rate = f * c
-        if s0 < duration and rate > 0 and 1.0 / (rate * dt) < tolerances.MIN_STEPS_PER_CYCLE:
-            limit = 1.0 / (rate * tolerances.MIN_STEPS_PER_CYCLE)
-            raise SpecError(f"{where}: dt = {dt:g} s gives {1.0 / (rate * dt):.3g} steps per gait cycle "
-                            f"(frequency_hz x c_omega = {rate:g} Hz); at least {tolerances.MIN_STEPS_PER_CYCLE} "
-                            f"are needed for results within ~2 %: use dt <= {limit:.3g} s")
 
 
 def _input_columns(used: set[str], n_act: int) -> list[Column]:
@@ -426,15 +366,6 @@ def parse_spec(text: str, source: str = "<string>") -> Spec:
     return spec
 
 
-_DESIGN_KEY = ("model", "n_elements", "n_actuators", "length_m", "radius_m", "density_kg_m3", "youngs_modulus_pa",
-               "head_ratio", "tail_ratio", "element_radius_m", "element_density_kg_m3", "element_youngs_modulus_pa",
-               "element_added_mass_kg")
-
-
-def _design_key(inputs: dict) -> tuple:
-    return tuple(tuple(v) if isinstance(v, list) else v for v in (inputs.get(k) for k in _DESIGN_KEY))
-
-
 def _validate_cases(spec: Spec) -> dict[tuple, tuple[float, Case]]:
     """Resolve every case (types, ranges, duplicates), fingerprint the grid, build case 0.
 
@@ -459,7 +390,7 @@ def _validate_cases(spec: Spec) -> dict[tuple, tuple[float, Case]]:
         memory = case_memory_bytes(case.inputs)
         if memory > spec.peak_case_bytes:
             spec.peak_case_bytes, spec.peak_case_index = memory, case.index
-        key = _design_key(case.inputs)
+        key = design_key(case.inputs)
         if key in designs or len(designs) < STIFF_MODE_DESIGNS:
             if case.inputs["dt"] > designs.get(key, (0.0, None))[0]:
                 designs[key] = (case.inputs["dt"], case)
@@ -475,44 +406,6 @@ def _validate_cases(spec: Spec) -> dict[tuple, tuple[float, Case]]:
     except (DesignError, GaitError, SimulationError) as exc:
         raise SpecError(f"case 0: {exc}") from None
     return designs
-
-
-#: Largest dense problem (degrees of freedom) whose stiffest mode is computed for the
-#: warning below: an eigenvalue solve of 1500 x 1500 takes about a second.
-_STIFF_MODE_MAX_DOF = 1500
-
-
-def stiff_mode_warning(designs: dict[tuple, tuple[float, Case]]) -> str | None:
-    """A warning if some design's largest dt exceeds what its stiffest mode allows for
-    trusted power figures (:data:`~eelsweep.tolerances.MAX_STIFF_MODE_OMEGA_DT`, which
-    says why this warns instead of refusing), naming the worst case; else None.
-
-    Corotational designs only: the rule was measured on that model, and the linear
-    model's energy budget does not close at large amplitude whatever the step (README).
-    """
-    from ..modal import modal_frequencies
-    from .case import build_objects
-
-    limit = tolerances.MAX_STIFF_MODE_OMEGA_DT
-    coarse = []  # (omega_max * dt, omega_max, dt, case)
-    checked = [(dt, case) for dt, case in designs.values() if case.inputs["model"] == "corotational"]
-    for dt, case in checked:
-        if 3 * (case.inputs["n_elements"] + 1) > _STIFF_MODE_MAX_DOF:
-            continue  # too large to solve here; the run's memory check speaks for it
-        try:
-            design = build_objects(case.inputs)[0]
-            omega_max = float(modal_frequencies(design, 3 * design.n_nodes - 3, model=case.inputs["model"])[-1])
-        except (DesignError, GaitError, SimulationError, ValueError, RuntimeError):
-            continue  # the case reports its own error when it runs
-        if omega_max * dt > limit:
-            coarse.append((omega_max * dt, omega_max, dt, case))
-    if not coarse:
-        return None
-    worst, omega_max, dt, case = max(coarse, key=lambda c: c[0])
-    return (f"dt is coarse for the stiffest mode of {len(coarse)} of {len(checked)} design(s) (worst: case "
-            f"{case.index}, dt = {dt:g} s, omega_max = {omega_max:.0f} rad/s, omega_max x dt = {worst:.0f} > {limit:g}): "
-            "speed and turning are unaffected, but the damping power and power_balance_error_rel are not resolved; "
-            f"use dt <= {limit / omega_max:.2g} s if the energy budget matters")
 
 
 def read_spec_text(path: str | os.PathLike) -> str:
