@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import NonlinearConstraint, differential_evolution, minimize
 
+from ..sweep.runner import WORKER_WAIT_S
 from .quantities import derived_values, peak_torque_nm
 from .search import BudgetSpent, Evaluation, Search, load_evaluations
 from .spec import OptimizationSpec, Stage, load_optimization_spec, parse_optimization_spec
@@ -56,18 +57,21 @@ class StageResult:
     name: str
     objective_label: str
     x: dict  # variable -> value of the best point
-    objective: float
+    objective: float  # the value the optimiser minimised (a maximised objective negated)
     feasible: bool
     eval_index: int
     metrics: dict  # scenario label -> {metric: value} at the best point
     n_evaluations: int
     n_simulations: int  # simulations these evaluations ran (in this or an earlier session)
     messages: dict = field(default_factory=dict)  # method -> scipy's stopping message
+    value: float = math.nan  # the best objective with the sign the spec asked for (Objective.reported)
+    sense: str = "min"  # "max", "min" or "mixed" (Objective.sense)
 
     def describe(self) -> str:
         xs = ", ".join(f"{k} = {v:.4g}" for k, v in self.x.items())
+        how = {"max": "maximised", "min": "minimised"}.get(self.sense, "minimised; maximised terms count negative")
         lines = [f"{self.name}: {self.objective_label}",
-                 f"  best objective {self.objective:.6g} at evaluation {self.eval_index}"
+                 f"  best objective {self.value:.6g} ({how}) at evaluation {self.eval_index}"
                  f"{'' if self.feasible else ' (INFEASIBLE: no feasible point found)'}",
                  f"  x: {xs}"]
         for label, m in self.metrics.items():
@@ -175,7 +179,7 @@ def _run_de(search: Search, spec: OptimizationSpec, stage: Stage, start: int) ->
         best = search.best(stage.name)
         used = search.n_evals - start
         search.note(f"{stage.name}: generation {fun.generation - 1}: {used} evaluations, "
-                    f"best objective {best.objective:.6g}")
+                    f"best objective {stage.objective.reported(best.objective):.6g}")
         # Stop before a generation that could overshoot the budget. A generation evaluates
         # at most one point per member (fewer when input constraints rule trials out, which
         # DE then never evaluates), so this never exceeds max_evaluations.
@@ -250,7 +254,7 @@ def _stage_result(search: Search, stage: Stage, start: int, messages: dict) -> S
         metrics[sc.label] = {k: row.get(k, math.nan) for k in REPORT_METRICS}
     return StageResult(stage.name, stage.objective.label, dict(zip(spec.names, best.x)), best.objective,
                        best.feasible, best.eval_index, metrics, len(evals), sum(ev.simulated for ev in evals),
-                       messages)
+                       messages, value=stage.objective.reported(best.objective), sense=stage.objective.sense)
 
 
 def _write_summary(path: Path, result: OptimizationResult, spec: OptimizationSpec) -> None:
@@ -281,6 +285,8 @@ def optimize(
     restart: bool = False,
     progress: bool = False,
     flush_seconds: float = 10.0,
+    oversubscribe: bool = False,
+    worker_wait_s: float = WORKER_WAIT_S,
 ) -> OptimizationResult:
     """Run the optimisation ``spec`` into ``out_dir``; resume it if it was interrupted.
 
@@ -291,6 +297,7 @@ def optimize(
         containing a newline).
     out_dir : path
         Results directory (created): every evaluation as Parquet (``results.parquet``),
+        and in ``_eelsweep/`` (where ``pandas.read_parquet(out_dir)`` does not look)
         ``summary.json``, and ``pareto.csv`` / ``pareto.png`` if the spec has ``[pareto]``.
         Rerunning the same spec into it resumes; a different spec is refused unless
         ``restart``.
@@ -306,6 +313,8 @@ def optimize(
         A line on stderr per DE generation and per stage.
     flush_seconds : float
         Longest time (s) finished rows wait in memory before a part file is written.
+    oversubscribe, worker_wait_s
+        As for :func:`eelsweep.sweep.run_sweep`.
 
     Returns
     -------
@@ -325,7 +334,8 @@ def optimize(
     t0 = time.perf_counter()
     stages: list[StageResult] = []
     with Search(spec, out_dir, jobs=jobs, backend=backend, scheduler=scheduler, restart=restart,
-                progress=progress, flush_seconds=flush_seconds) as search:
+                progress=progress, flush_seconds=flush_seconds, oversubscribe=oversubscribe,
+                worker_wait_s=worker_wait_s) as search:
         for stage in spec.stages:
             start = search.n_evals
             messages = {}
@@ -347,7 +357,7 @@ def optimize(
                 messages[spec.method] = _run_local(search, spec, stage, spec.method, x_start, budget)
             result = _stage_result(search, stage, start, messages)
             stages.append(result)
-            search.note(f"{stage.name}: done: best objective {result.objective:.6g} at evaluation "
+            search.note(f"{stage.name}: done: best objective {result.value:.6g} at evaluation "
                         f"{result.eval_index} ({result.n_evaluations} evaluations)")
         search.finish()
         out = search.store.path
@@ -362,13 +372,15 @@ def optimize(
             agg = spec.stages[0].objective.aggregate
             front, points = pareto_front(df, (p.x.quantity, p.x.goal), (p.y.quantity, p.y.goal), aggregate=agg,
                                          return_points=True)
-            front.to_csv(out / "pareto.csv", index=False)
-            plot_pareto(points, front, (p.x.quantity, p.x.goal), (p.y.quantity, p.y.goal), out / "pareto.png",
+            csv, png = search.store.sidecar("pareto.csv"), search.store.sidecar("pareto.png")
+            front.to_csv(csv, index=False)
+            plot_pareto(points, front, (p.x.quantity, p.x.goal), (p.y.quantity, p.y.goal), png,
                         title=f"{spec.name}: {len(front)} non-dominated of {len(points)} design points")
             result.pareto = front
-            result.files.update(pareto_csv=str(out / "pareto.csv"), pareto_png=str(out / "pareto.png"))
+            result.files.update(pareto_csv=str(csv), pareto_png=str(png))
         result.wall_time_s = time.perf_counter() - t0
-        _write_summary(out / "summary.json", result, spec)
-        result.files["summary"] = str(out / "summary.json")
+        summary = search.store.sidecar("summary.json")
+        _write_summary(summary, result, spec)
+        result.files["summary"] = str(summary)
         result.files["results"] = str(out / "results.parquet")
     return result

@@ -17,8 +17,8 @@ replay asks for a different case than the saved row at the same index (another s
 version, changed code), the run stops and says so rather than mixing two searches.
 
 The directory is a sweep results directory (:class:`eelsweep.sweep.store.ResultsDir`:
-lock, manifest, atomic part files), so ``pandas.read_parquet(DIR)`` reads it and
-``eelsweep show DIR`` ranks its cases.
+lock, manifest, atomic part files, damaged files set aside on resume), so
+``pandas.read_parquet(DIR)`` reads it and ``eelsweep show DIR`` ranks its cases.
 """
 
 from __future__ import annotations
@@ -36,8 +36,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..sweep.case import Chunk, failed_row
-from ..sweep.runner import BACKENDS, WorkerDied, make_backend
-from ..sweep.store import META_KEY, ResultsDir, SweepError, build_schema, provenance
+from ..sweep.resources import check_memory
+from ..sweep.runner import WORKER_WAIT_S, WorkerDied, cap_jobs, check_run_options, make_backend
+from ..sweep.store import META_KEY, ResultsDir, SweepError, build_schema, provenance, read_result
 from .quantities import EVALUATORS, QUANTITIES, derived_values, peak_torque_nm
 from .spec import Objective, OptimizationSpec, Stage
 
@@ -127,7 +128,7 @@ def _read_rows(store: ResultsDir) -> list[dict]:
     """Every saved row, each key once (``results.parquet`` first, then parts by name)."""
     rows, seen = [], set()
     for f in store.result_files():
-        table = pq.read_table(f)
+        table = read_result(f)
         if "eval_index" not in table.column_names:
             raise SweepError(f"{f} is a sweep result, not an optimisation's: choose another --out")
         for row in table.to_pylist():
@@ -157,8 +158,8 @@ def load_evaluations(out_dir: str | os.PathLike):
     files = store.result_files()
     if not files:
         raise SweepError(f"{out_dir}: no results (no *.parquet written by eelsweep optimize)")
+    rows = _read_rows(store)  # first: a damaged file is named (DamagedFile) before its schema is read
     schema = pq.read_schema(files[0])
-    rows = _read_rows(store)
     df = pd.DataFrame(rows, columns=schema.names)
     df.attrs["units"] = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in schema}
     df.attrs["inputs"] = [f.name for f in schema if (f.metadata or {}).get(b"role") == b"input"]
@@ -177,16 +178,15 @@ class Search:
 
     def __init__(self, spec: OptimizationSpec, out_dir, *, jobs: int = 1, backend: str = "loky",
                  scheduler: str | None = None, restart: bool = False, progress: bool = False,
-                 flush_seconds: float = 10.0):
-        if backend not in BACKENDS:
-            raise SweepError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
-        if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-            raise SweepError(f"jobs must be a positive integer (got {jobs!r})")
-        if scheduler and backend != "dask":
-            raise SweepError("--scheduler needs --backend dask")
+                 flush_seconds: float = 10.0, oversubscribe: bool = False, worker_wait_s: float = WORKER_WAIT_S):
+        check_run_options(backend, jobs, scheduler)
+        n_rows = _row_budget(spec)
+        if not scheduler:
+            check_memory(spec.base_spec, cap_jobs(jobs, n_rows, backend, scheduler, oversubscribe, quiet=True))
         self.spec = spec
         self.store = ResultsDir(out_dir)
-        self.jobs, self.backend, self.scheduler = jobs, backend, scheduler
+        self.jobs = cap_jobs(jobs, n_rows, backend, scheduler, oversubscribe)
+        self.backend, self.scheduler, self.worker_wait_s = backend, scheduler, worker_wait_s
         self.restart, self.progress, self.flush_seconds = restart, progress, flush_seconds
         self.schema = build_optimization_schema(spec)
         self.cache: dict[str, dict] = {}  # case_id -> row of its simulation
@@ -242,13 +242,8 @@ class Search:
     def finish(self) -> None:
         """Write the remaining rows and merge every part into ``results.parquet``."""
         self.flush()
-        parts = [p for p in self.store.result_files() if p.name != "results.parquet"]
-        if not parts:
-            return
-        rows = _read_rows(self.store)
-        self.store.write(rows, self.schema, "results.parquet")
-        for p in parts:
-            p.unlink()
+        if any(p.name != "results.parquet" for p in self.store.result_files()):
+            self.store.replace_parts(_read_rows(self.store), self.schema)
 
     def flush(self) -> None:
         if self._buffer:
@@ -429,7 +424,7 @@ class Search:
 
     def _get_pool(self):
         if self._pool is None:
-            self._pool = make_backend(self.backend, self.jobs, self.scheduler)
+            self._pool = make_backend(self.backend, self.jobs, self.scheduler, self.worker_wait_s)
         return self._pool
 
     def note(self, text: str) -> None:

@@ -24,15 +24,20 @@ taper preset (``taper``) fill the fields they define; fields set explicitly (in
 at most one axis (the axis wins).
 
 Everything is checked before anything runs: unknown names (with the nearest valid one),
-types, ranges, empty axes, duplicate cases; the real ``Design`` and ``Gait`` of case 0
-are built so their own checks fire too. Errors are :class:`SpecError` with a one-line
-message naming the field.
+types, ranges, empty axes, duplicate cases, and per case the fields that only make sense
+together (:mod:`eelsweep.sweep.checks`: the measured segment exists and outlasts
+``metrics.min_time_s`` by a gait cycle, ``dt`` resolves the gait); the real ``Design`` and
+``Gait`` of case 0 are built so their own checks fire too. Errors are :class:`SpecError`
+with a one-line message naming the field. A ``dt`` too coarse for the stiffest mode of a
+design only warns, and each case's memory is estimated for the run to check against the
+machine (:mod:`eelsweep.sweep.resources`).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import math
 import os
 import tomllib
@@ -54,14 +59,22 @@ from .params import (
     suggest,
     unknown_param,
 )
+from .checks import STIFF_MODE_DESIGNS, check_case, design_key, segment_rates, stiff_mode_warning
+from .resources import case_memory_bytes, case_memory_reason
 
 __all__ = ["Spec", "Case", "Column", "SpecError", "load_spec", "parse_spec", "case_id"]
+
+log = logging.getLogger(__name__)
 
 _TOP_KEYS = ("sweep", "base", "axes")
 _SWEEP_KEYS = ("name", "description")
 _GAIT_FIELDS = ("frequency_hz", "phase_step_rad", "c_a", "c_omega", "c_o", "direction")
 _SCHEDULED = ("c_a", "c_omega", "c_o", "direction")  # fields a schedule's segments set
 _CASE_ID_VERSION = "eelsweep-case-1"
+#: Grids of at least this many cases get an "expanding ..." line before validation,
+#: which resolves every case at about EXPAND_CASES_PER_S (measured: 21,500 a second).
+EXPAND_NOTE_CASES = 20_000
+EXPAND_CASES_PER_S = 20_000
 
 
 @dataclass(frozen=True)
@@ -186,6 +199,7 @@ class _Resolver:
             row[name] = get(name)
         if row["dt"] >= row["duration"]:
             raise SpecError(f"{where}: dt ({row['dt']:g} s) must be smaller than duration ({row['duration']:g} s)")
+        segments = segment_rates(explicit, row)
         # ----------------------------------------------------- optional columns
         for col in self.columns:
             if col.name in row:
@@ -206,6 +220,7 @@ class _Resolver:
                 row[col.name] = list(value) if value is not None else None
             else:  # metrics.* option
                 row[col.name] = get(col.name)
+        check_case(row, segments, where)
         return {c.name: row[c.name] for c in self.columns}
 
 
@@ -273,6 +288,10 @@ class Spec:
     n_cases: int
     hash: str
     n_steps: int  # total time steps of the whole grid (for run-time estimates)
+    n_element_steps: int = 0  # time steps times elements, summed over the grid (cost grows with both)
+    peak_case_bytes: int = 0  # estimated memory of the largest case (resources.case_memory_bytes)
+    peak_case_index: int = 0
+    peak_case_reason: str = ""
 
     def _resolver(self) -> _Resolver:
         n_act = sum(1 for c in self.columns if c.name.startswith("A_"))
@@ -343,15 +362,24 @@ def parse_spec(text: str, source: str = "<string>") -> Spec:
     n_act_values += [a["n_actuators"] for ax in axes for a in ax.assignments if "n_actuators" in a]
     columns = _input_columns(used, max(n_act_values))
     spec = Spec(text, source, name, meta.get("description", ""), base, axes, columns, n_cases, "", 0)
-    _validate_cases(spec)
+    if n_cases >= EXPAND_NOTE_CASES:
+        log.info("expanding %d cases to check each (about %.0f s)...", n_cases, n_cases / EXPAND_CASES_PER_S)
+    warning = stiff_mode_warning(_validate_cases(spec))
+    if warning:
+        log.warning("%s: %s", spec.name, warning)
     return spec
 
 
-def _validate_cases(spec: Spec) -> None:
-    """Resolve every case (types, ranges, duplicates), fingerprint the grid, build case 0."""
+def _validate_cases(spec: Spec) -> dict[tuple, tuple[float, Case]]:
+    """Resolve every case (types, ranges, duplicates), fingerprint the grid, build case 0.
+
+    Returns the first :data:`STIFF_MODE_DESIGNS` distinct designs (and model), each with
+    the largest dt it runs at and a case that does.
+    """
     digest = hashlib.sha256(json.dumps([(c.name, c.kind, c.unit) for c in spec.columns]).encode())
     seen: dict[str, int] = {}
-    steps = 0
+    designs: dict[tuple, tuple[float, Case]] = {}
+    steps = element_steps = 0
     first = None
     for case in spec.cases():
         if case.case_id in seen:
@@ -360,16 +388,28 @@ def _validate_cases(spec: Spec) -> None:
                             "axis varies; remove the duplicate")
         seen[case.case_id] = case.index
         digest.update(case.case_id.encode())
-        steps += round(case.inputs["duration"] / case.inputs["dt"])
+        n = round(case.inputs["duration"] / case.inputs["dt"])
+        steps += n
+        element_steps += n * case.inputs["n_elements"]
+        memory = case_memory_bytes(case.inputs)
+        if memory > spec.peak_case_bytes:
+            spec.peak_case_bytes, spec.peak_case_index = memory, case.index
+        key = design_key(case.inputs)
+        if key in designs or len(designs) < STIFF_MODE_DESIGNS:
+            if case.inputs["dt"] > designs.get(key, (0.0, None))[0]:
+                designs[key] = (case.inputs["dt"], case)
         first = first or case
     spec.hash = digest.hexdigest()[:16]
     spec.n_steps = steps
+    spec.n_element_steps = element_steps
+    spec.peak_case_reason = case_memory_reason(spec.case(spec.peak_case_index).inputs)
     from .case import build_objects  # here, not at import: case.py imports this module
 
     try:
         build_objects(first.inputs)
     except (DesignError, GaitError, SimulationError) as exc:
         raise SpecError(f"case 0: {exc}") from None
+    return designs
 
 
 def read_spec_text(path: str | os.PathLike) -> str:
