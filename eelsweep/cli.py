@@ -38,6 +38,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: loky's and multiprocessing's resource trackers (child processes that share our
+#: stderr) warn when the workers they track were killed mid-task (after Ctrl-C, or a
+#: coordinator killed with kill -9), after our one-line message: nothing for the user.
+_QUIET_CHILD_WARNINGS = "ignore:resource_tracker:UserWarning"
+
+
+def _quiet_child_warnings() -> None:
+    # PYTHONWARNINGS reaches the trackers, which start as new interpreters.
+    current = os.environ.get("PYTHONWARNINGS", "")
+    if _QUIET_CHILD_WARNINGS not in current:
+        os.environ["PYTHONWARNINGS"] = ",".join(filter(None, (current, _QUIET_CHILD_WARNINGS)))
+
+
 class _NoteHandler(logging.Handler):
     """Library notes as ``eelsweep: ...`` (warnings as ``eelsweep: warning: ...``) on the
     stderr of the moment (tests swap it)."""
@@ -66,6 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    _quiet_child_warnings()
     notes = logging.getLogger("eelsweep")
     handler = _NoteHandler()
     notes.addHandler(handler)
