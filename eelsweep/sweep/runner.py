@@ -481,10 +481,13 @@ def run_sweep(
                                        f"from the documented {STEPS_PER_S:.0f} steps/s; eelsweep plan calibrates")
             if warning:
                 log.warning("%s", warning)
+            if scheduler:  # an unreachable scheduler, or one without workers, fails before any compile
+                pool = make_backend(backend, jobs, scheduler, worker_wait_s)
             _jit_cache.note_if_cold()
             if backend != "serial":
                 _compile_here_first(spec)
-            pool = make_backend(backend, jobs, scheduler, worker_wait_s)
+            if pool is None:
+                pool = make_backend(backend, jobs, scheduler, worker_wait_s)
             summary.jobs = pool.workers
             summary.chunk_size = chunk_size or 0  # 0: adapt to the measured case time
             bar = tqdm(total=spec.n_cases, initial=summary.n_done_before, unit="case", desc=spec.name,
