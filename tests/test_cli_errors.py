@@ -25,7 +25,7 @@ def eelsweep(*args, timeout=120, **kw):
                           timeout=timeout, **kw)
 
 
-def one_line(proc, code: int, *fragments: str) -> None:
+def assert_one_line(proc, code: int, *fragments: str) -> None:
     assert proc.returncode == code, (proc.returncode, proc.stderr)
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
     for fragment in fragments:
@@ -71,21 +71,21 @@ def read_only_dir(path):
 def test_unusable_out_directories_are_one_line_usage_errors(spec, tmp_path):
     a_file = tmp_path / "a_file"
     a_file.write_text("x")
-    one_line(eelsweep("run", spec, "--out", a_file), 2, f"--out {a_file} is a file, not a directory")
-    one_line(eelsweep("run", spec, "--out", a_file / "sub"), 2, "a part of that path is a file")
+    assert_one_line(eelsweep("run", spec, "--out", a_file), 2, f"--out {a_file} is a file, not a directory")
+    assert_one_line(eelsweep("run", spec, "--out", a_file / "sub"), 2, "a part of that path is a file")
     with read_only_dir(tmp_path / "ro") as ro:
-        one_line(eelsweep("run", spec, "--out", ro / "out"), 2, "cannot write a results directory there")
+        assert_one_line(eelsweep("run", spec, "--out", ro / "out"), 2, "cannot write a results directory there")
     for virtual in ("/proc/eelsweep-out", "/sys/eelsweep-out"):
-        one_line(eelsweep("run", spec, "--out", virtual), 2, f"--out {virtual}: cannot write a results directory")
+        assert_one_line(eelsweep("run", spec, "--out", virtual), 2, f"--out {virtual}: cannot write a results directory")
 
 
 def test_bad_jobs_and_scheduler_addresses_are_usage_errors(spec, tmp_path, capsys):
-    one_line(eelsweep("run", spec, "--out", tmp_path / "out", "--jobs", "0"), 2,
+    assert_one_line(eelsweep("run", spec, "--out", tmp_path / "out", "--jobs", "0"), 2,
              "--jobs/-j: must be a positive integer (got '0')")
     with pytest.raises(SystemExit) as exit_info:
         cli_main(["plan", str(spec), "--jobs", "-3"])
     assert exit_info.value.code == 2 and "must be a positive integer (got '-3')" in capsys.readouterr().err
-    one_line(eelsweep("run", spec, "--out", tmp_path / "out", "--backend", "dask", "--scheduler", "127.0.0.1::8786"),
+    assert_one_line(eelsweep("run", spec, "--out", tmp_path / "out", "--backend", "dask", "--scheduler", "127.0.0.1::8786"),
              2, "--scheduler '127.0.0.1::8786' is not a Dask scheduler address", "e.g. tcp://127.0.0.1:8786")
     pytest.importorskip("distributed")
     for address in ("tcp://127.0.0.1:notaport", "foo://127.0.0.1:8786", "tcp://127.0.0.1:99999", "tcp://"):
@@ -97,7 +97,7 @@ def test_a_scheduler_without_workers_fails_fast(spec, tmp_path, dask_scheduler):
     t0 = time.monotonic()
     proc = eelsweep("run", spec, "--out", tmp_path / "out", "--backend", "dask", "--scheduler", dask_scheduler,
                     "--wait-workers", "1", timeout=60)
-    one_line(proc, 1, f"the Dask scheduler at {dask_scheduler} has no worker after 1 s", "dask worker")
+    assert_one_line(proc, 1, f"the Dask scheduler at {dask_scheduler} has no worker after 1 s", "dask worker")
     assert time.monotonic() - t0 < 20
 
 
@@ -106,7 +106,7 @@ def test_cases_that_failed_to_run_make_the_run_fail_unless_allowed(tmp_path):
     spec = tmp_path / "spec.toml"
     spec.write_text(SPEC + '[[axes]]\ncases = [{c_o = 0.0}, {n_elements = 21}]\n')  # 21 elements cannot carry 5 actuators
     proc = eelsweep("run", spec, "--out", tmp_path / "out", "--backend", "serial", "--no-progress")
-    one_line(proc, 1, "1 case(s) failed to run", "--allow-failed")
+    assert_one_line(proc, 1, "1 case(s) failed to run", "--allow-failed")
     assert "2/2 cases (1 ok, 1 error)" in proc.stdout
     proc = eelsweep("run", spec, "--out", tmp_path / "out", "--backend", "serial", "--allow-failed")
     assert proc.returncode == 0 and proc.stderr == ""
@@ -150,4 +150,4 @@ def test_ctrl_c_saves_and_exits_130(tmp_path):
 def test_a_full_disk_is_a_one_line_failure(spec, tmp_path):
     with tmpfs(tmp_path / "small", "size=16k") as small:  # room for the manifest, not for a part
         proc = eelsweep("run", spec, "--out", small / "out", "--backend", "serial", "--no-progress")
-    one_line(proc, 1, "cannot write results", "No space left on device", "rerun the same command")
+    assert_one_line(proc, 1, "cannot write results", "No space left on device", "rerun the same command")
