@@ -5,6 +5,7 @@ Design Optimization"; the decisions the paper leaves open are in the README.
 """
 
 from . import _jit_cache  # noqa: F401  (first: sets where the kernels are cached)
+from .errors import EelsweepError
 from .design import ACTUATOR_LAYOUTS, TAPER_PRESETS, Design, DesignError
 from .gait import GAIT_PRESETS, Gait, GaitError, Schedule, Segment, actuator_torques, gait_preset
 from .modal import modal_frequencies
@@ -17,6 +18,7 @@ from .optimize import optimize as run_optimization  # eelsweep.optimize stays th
 __version__ = "0.1.0"
 
 __all__ = [
+    "EelsweepError",
     "ACTUATOR_LAYOUTS", "TAPER_PRESETS", "Design", "DesignError",
     "GAIT_PRESETS", "Gait", "GaitError", "Schedule", "Segment", "actuator_torques", "gait_preset",
     "modal_frequencies",

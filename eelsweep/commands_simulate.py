@@ -30,6 +30,7 @@ from .metrics import (
     MetricsError,
     steady_metrics,
 )
+from .errors import OptionError  # noqa: F401 (re-exported)
 
 __all__ = ["register", "run", "build_run", "DEFAULT_DURATION_S"]
 
@@ -40,10 +41,6 @@ DEFAULT_DURATION_S = 15.0
 _MODELS = ("corotational", "linear")
 _DAMPING = ("default", "modal", "kelvin_voigt", "none")
 _INTEGRATORS = ("newmark", "generalized_alpha")
-
-
-class OptionError(ValueError):
-    """A bad command-line option; reported as one line with exit code 2."""
 
 
 def _one_line_error(parser: argparse.ArgumentParser):

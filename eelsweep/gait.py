@@ -20,6 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from .errors import GaitError  # noqa: F401 (re-exported)
 
 __all__ = [
     "Gait",
@@ -38,10 +39,6 @@ __all__ = [
 ]
 
 DIRECTIONS = ("forward", "reverse", "brake")
-
-
-class GaitError(ValueError):
-    """An invalid gait or schedule parameter; the message names the field."""
 
 
 def _finite(owner: str, name: str, value, *, low=None, high=None) -> float:

@@ -57,6 +57,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .gait import as_schedule
+from .errors import MetricsError  # noqa: F401 (re-exported)
 
 __all__ = [
     "CircleFit",
@@ -129,10 +130,6 @@ METRIC_UNITS: dict[str, str] = {
 }
 #: The metric keys alone, in order.
 METRIC_COLUMNS: tuple[str, ...] = tuple(METRIC_UNITS)
-
-
-class MetricsError(ValueError):
-    """Invalid arguments to a metrics function; the message names the argument."""
 
 
 # ------------------------------------------------------------------------ circle fits

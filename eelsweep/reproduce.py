@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from .errors import ReproduceError  # noqa: F401 (re-exported)
 
 __all__ = [
     "STUDIES",
@@ -60,7 +61,6 @@ __all__ = [
     "reproduce",
     "reduced_from_env",
     "study_spec",
-    "dump_spec",
     "search_table",
     "search_best",
     "degradation_table",
@@ -159,63 +159,9 @@ BRAKE_DURATIONS_S = {"full": tuple(sorted({*np.round(np.arange(1.0, 6.01, 0.25),
 _MODELS = ("corotational", "linear")
 
 
-class ReproduceError(RuntimeError):
-    """The reproduction cannot run as asked; the message says what to change."""
-
-
 def reduced_from_env() -> bool:
     """True when ``EELSWEEP_REDUCED`` is set to 1, true or yes (case-insensitive)."""
     return os.environ.get(REDUCED_ENV, "").strip().lower() in ("1", "true", "yes", "on")
-
-
-# ------------------------------------------------------------------------ spec text
-_BARE = set("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-")
-
-
-def _key(k: str) -> str:
-    return k if k and set(k) <= _BARE else json.dumps(k)
-
-
-def _value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            raise ReproduceError(f"cannot write the non-finite number {v!r} into a spec")
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)  # a JSON string is a valid TOML basic string
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + " }"
-    raise ReproduceError(f"cannot write {type(v).__name__} {v!r} into a spec")
-
-
-def dump_spec(doc: dict) -> str:
-    """TOML text of a parsed sweep spec (``[sweep]``, ``[base]``, ``[base.metrics]``, ``[[axes]]``).
-
-    Enough of TOML for sweep specs: scalars, lists and inline tables. Comments of the
-    original are not kept.
-    """
-    lines: list[str] = []
-    if doc.get("sweep"):
-        lines.append("[sweep]")
-        lines += [f"{_key(k)} = {_value(v)}" for k, v in doc["sweep"].items()]
-        lines.append("")
-    base = doc.get("base", {})
-    lines.append("[base]")
-    lines += [f"{_key(k)} = {_value(v)}" for k, v in base.items() if not isinstance(v, dict)]
-    for name, table in base.items():
-        if isinstance(table, dict):
-            lines += ["", f"[base.{_key(name)}]"]
-            lines += [f"{_key(k)} = {_value(v)}" for k, v in table.items()]
-    for axis in doc.get("axes", []):
-        lines += ["", "[[axes]]"]
-        lines += [f"{_key(k)} = {_value(v)}" for k, v in axis.items()]
-    return "\n".join(lines) + "\n"
 
 
 def study_spec(name: str, *, reduced: bool = False, models=_MODELS, spec_dir=None, layout: str | None = None):
@@ -235,20 +181,20 @@ def study_spec(name: str, *, reduced: bool = False, models=_MODELS, spec_dir=Non
         Run the study with this actuator layout (``[base] actuator_layout``) instead of
         the default; the layout study, which sweeps the layouts, is left as it is.
     """
-    from .sweep import parse_spec
+    from .sweep import parse_spec, spec_from_dict
 
     path = _spec_path(name, reduced, spec_dir)
     text = path.read_text(encoding="utf-8")
     models = tuple(models)
     override_layout = layout is not None and name != LAYOUT_STUDY
-    if set(models) != set(_MODELS) or override_layout:
-        doc = tomllib.loads(text)
-        if set(models) != set(_MODELS):
-            _limit_models(doc, models, path)
-        if override_layout:
-            doc.setdefault("base", {})["actuator_layout"] = layout
-        text = dump_spec(doc)
-    return parse_spec(text, str(path))
+    if set(models) == set(_MODELS) and not override_layout:
+        return parse_spec(text, str(path))
+    doc = tomllib.loads(text)
+    if set(models) != set(_MODELS):
+        _limit_models(doc, models, path)
+    if override_layout:
+        doc.setdefault("base", {})["actuator_layout"] = layout
+    return spec_from_dict(doc, str(path))
 
 
 def _spec_path(name: str, reduced: bool, spec_dir) -> Path:
@@ -318,10 +264,11 @@ class _Options:
 def _run_spec(spec, dest: Path, opt: _Options):
     """Run (or resume) one sweep into ``dest``; return its table."""
     from .sweep import SweepError, load, run_sweep
+    from .sweep.spec import text_suffix
 
     (opt.out / "specs").mkdir(parents=True, exist_ok=True)
-    (opt.out / "specs" / f"{dest.relative_to(opt.out / 'sweeps').as_posix().replace('/', '__')}.toml").write_text(
-        spec.text, encoding="utf-8")
+    stem = dest.relative_to(opt.out / "sweeps").as_posix().replace("/", "__")
+    (opt.out / "specs" / f"{stem}{text_suffix(spec.text)}").write_text(spec.text, encoding="utf-8")
     try:
         summary = run_sweep(spec, dest, jobs=opt.jobs, backend=opt.backend, restart=opt.restart,
                             progress=opt.progress)
@@ -371,7 +318,7 @@ def _inside(point, bounds) -> bool:
 
 def _refine_spec(doc: dict, name: str, model: str, tag: str, points, what: str):
     """A spec running ``points`` (ratio tuples) with the coarse spec's base, for one model."""
-    from .sweep import parse_spec
+    from .sweep import spec_from_dict
 
     letter = SEARCHES[name]["letter"]
     sub = copy.deepcopy(doc)
@@ -379,7 +326,7 @@ def _refine_spec(doc: dict, name: str, model: str, tag: str, points, what: str):
     sub["base"]["model"] = model
     sub["axes"] = [{"label": "points", "cases": [{f"{letter}_{j + 1}": float(v) for j, v in enumerate(p)}
                                                  for p in points]}]
-    return parse_spec(dump_spec(sub), f"{name}_refine_{tag}")
+    return spec_from_dict(sub, f"{name}_refine_{tag}")
 
 
 def _run_search(name: str, coarse_spec, coarse_df, opt: _Options) -> None:
@@ -387,7 +334,7 @@ def _run_search(name: str, coarse_spec, coarse_df, opt: _Options) -> None:
     info = SEARCHES[name]
     letter, n = info["letter"], len(info["paper"])
     refine = SEARCH_REFINE["reduced" if opt.reduced else "full"]
-    doc = tomllib.loads(coarse_spec.text)
+    doc = coarse_spec.doc
     for model in opt.models:
         rows = coarse_df[coarse_df["model"] == model]
         seen = {_point(r, letter, n): v for (_, r), v in zip(rows.iterrows(), _search_objective(rows, info))}
@@ -649,10 +596,9 @@ def _demo_cases(out: Path, demo: str):
     from .sweep import load
 
     df = load(out / "sweeps" / demo)
-    spec_text = df.attrs["eelsweep"]["spec_text"]
-    from .sweep import parse_spec
+    from .sweep.spec import spec_from_text
 
-    spec = parse_spec(spec_text, demo)
+    spec = spec_from_text(df.attrs["eelsweep"]["spec_text"], demo)
     first = {}
     for case in spec.cases():
         first.setdefault(case.inputs["model"], case.inputs)

@@ -12,6 +12,7 @@ import numpy as np
 from . import tolerances
 from .design import Design
 from .gait import Gait, Schedule, pack_gait
+from .errors import SimulationError  # noqa: F401 (re-exported)
 
 __all__ = ["Fluid", "Damping", "Result", "SimulationError", "simulate", "MODELS", "INTEGRATORS", "FRAMES",
            "STATUSES"]
@@ -28,10 +29,6 @@ DAMPING_KINDS = ("modal", "kelvin_voigt", "none")
 
 #: Kernel status codes and their names; anything but ``ok`` ended the run early.
 STATUSES = {0: "ok", 1: "diverged", 2: "newton_failed"}
-
-
-class SimulationError(ValueError):
-    """Invalid arguments to :func:`simulate`; the message names the argument."""
 
 
 @dataclass(frozen=True)

@@ -66,10 +66,15 @@ def dask_scheduler(tmp_path):
                              "--no-dashboard", "--scheduler-file", str(sched_file)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
+        # The scheduler creates the file before it writes it: wait for the whole document.
         deadline = time.monotonic() + 60
-        while not sched_file.exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        address = json.loads(sched_file.read_text())["address"]
+        address = None
+        while address is None and time.monotonic() < deadline:
+            try:
+                address = json.loads(sched_file.read_text())["address"]
+            except (FileNotFoundError, json.JSONDecodeError, KeyError):
+                time.sleep(0.1)
+        assert address is not None, "the dask scheduler wrote no scheduler file within 60 s"
         assert address.startswith("tcp://127.0.0.1:")
         yield address
     finally:

@@ -18,13 +18,12 @@ from eelsweep.reproduce import (
     STUDIES,
     ReproduceError,
     _neighbourhood,
-    dump_spec,
     expected_figures,
     reduced_from_env,
     reproduce,
     study_spec,
 )
-from eelsweep.sweep import load_spec, parse_spec
+from eelsweep.sweep import load_spec, parse_spec, spec_from_dict
 
 REPO = Path(__file__).resolve().parents[1]
 SPECS = REPO / "sweeps" / "paper"
@@ -90,18 +89,12 @@ def test_full_size_runs_are_long_enough_to_settle():
 
 
 @pytest.mark.parametrize("name", sorted(STUDIES))
-def test_dump_spec_round_trips_every_spec(name):
+def test_every_paper_spec_builds_the_same_from_its_dict(name):
     text = (SPECS / f"{name}.toml").read_text()
-    again = parse_spec(dump_spec(tomllib.loads(text)), name)
+    again = spec_from_dict(tomllib.loads(text), name)
     original = parse_spec(text, name)
     assert (again.n_cases, again.hash) == (original.n_cases, original.hash)
-
-
-def test_dump_spec_quotes_dotted_keys_and_refuses_non_finite_numbers():
-    doc = {"base": {"duration": 2.0}, "axes": [{"cases": [{"metrics.segment": 0}, {"metrics.segment": 1}]}]}
-    assert '"metrics.segment" = 0' in dump_spec(doc)
-    with pytest.raises(ReproduceError, match="non-finite number nan"):
-        dump_spec({"base": {"duration": math.nan}})
+    assert [c.inputs for c in again.cases()] == [c.inputs for c in original.cases()]
 
 
 def test_study_spec_limits_the_model_axis():

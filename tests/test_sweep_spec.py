@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
+import tomllib
 
 import pytest
 
@@ -260,3 +262,38 @@ def test_big_grids_say_they_are_expanding(tmp_path, capsys):
                     '[[axes]]\nparam = "c_a"\nstart = 0.5\nstop = 1.0\nnum = 100\n')
     assert cli_main(["plan", str(path), "--no-calibrate"]) == 0
     assert "eelsweep: expanding 20000 cases to check each (about 1 s)...\n" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------- specs built in code
+def test_spec_from_dict_equals_the_toml_spec_and_copies_its_input(write_spec):
+    from eelsweep.sweep import spec_from_dict
+
+    path = write_spec('[[axes]]\nparam = "c_o"\nvalues = [0.0, 0.5]\n')
+    doc = tomllib.loads(path.read_text())
+    built = spec_from_dict(doc, "built")
+    parsed = load_spec(path)
+    assert (built.n_cases, built.hash) == (parsed.n_cases, parsed.hash)
+    assert [c.inputs for c in built.cases()] == [c.inputs for c in parsed.cases()]
+    doc["axes"][0]["values"].append(1.0)  # the spec keeps its own copy
+    assert built.n_cases == 2 and built.doc["axes"][0]["values"] == [0.0, 0.5]
+    assert json.loads(built.text) == built.doc  # provenance of a spec built in code: its dict as JSON
+
+
+def test_spec_errors_carry_their_location():
+    from eelsweep.sweep import spec_from_dict
+
+    base = {"duration": 6.0, "dt": 2e-3, "metrics": {"min_time_s": 1.0}}
+    with pytest.raises(SpecError) as err:
+        spec_from_dict({"base": {**base, "dt": -1.0}})
+    assert (err.value.path, err.value.case_index) == ("base.dt", None)
+    with pytest.raises(SpecError) as err:
+        spec_from_dict({"base": base, "axes": [{"cases": [{"c_o": 0.1}, {"dt": 7.0}]}]})
+    assert err.value.case_index == 1 and str(err.value).startswith("case 1: dt (7 s) must be smaller")
+    with pytest.raises(SpecError) as err:
+        spec_from_dict({"base": base, "axes": [{"param": "c_o", "values": [0.0, 0.5, 0.0]}]})
+    assert (err.value.case_index, err.value.duplicate_of) == (2, 0)
+    with pytest.raises(SpecError) as err:
+        spec_from_dict({"base": base, "axes": [{"param": "c_o", "values": [0.0], "step": 1}]})
+    assert err.value.path == "axes[0]"
+    with pytest.raises(SpecError, match="a spec must be a table"):
+        spec_from_dict(["base"])

@@ -53,7 +53,6 @@ import hashlib
 import json
 import math
 import os
-import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -64,7 +63,7 @@ from ..simulate import SimulationError
 from ..sweep.case import build_objects
 from ..sweep.grid import Axis
 from ..sweep.params import PARAMETERS, SpecError, actuator_param, check_value, lookup, suggest, unknown_param
-from ..sweep.spec import Spec, parse_spec, read_spec_text
+from ..sweep.spec import Spec, read_spec_text, spec_from_dict
 from .quantities import EVALUATORS, QUANTITIES
 
 __all__ = [
@@ -301,48 +300,48 @@ def _kind(value) -> str:
 
 def _table(value, where: str, example: str) -> dict:
     if not isinstance(value, dict):
-        raise SpecError(f"{where}: must be a table, e.g. {example} (got {_kind(value)})")
+        raise SpecError(f"{where}: must be a table, e.g. {example} (got {_kind(value)})", path=where)
     return value
 
 
 def _keys(table: dict, allowed, where: str) -> None:
     for key in table:
         if key not in allowed:
-            raise SpecError(f"{where}: unknown key {key!r}{suggest(key, allowed)} (allowed: {', '.join(allowed)})")
+            raise SpecError(f"{where}: unknown key {key!r}{suggest(key, allowed)} (allowed: {', '.join(allowed)})", path=where)
 
 
 def _int(value, where: str, low: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
-        raise SpecError(f"{where}: must be an integer >= {low} (got {_kind(value)} {value!r})")
+        raise SpecError(f"{where}: must be an integer >= {low} (got {_kind(value)} {value!r})", path=where)
     if value < low:
-        raise SpecError(f"{where}: must be an integer >= {low} (got {value!r})")
+        raise SpecError(f"{where}: must be an integer >= {low} (got {value!r})", path=where)
     return value
 
 
 def _float(value, where: str, *, low: float | None = None, high: float | None = None, low_open=False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise SpecError(f"{where}: must be a finite number (got {_kind(value)} {value!r})")
+        raise SpecError(f"{where}: must be a finite number (got {_kind(value)} {value!r})", path=where)
     v = float(value)
     if low is not None and (v <= low if low_open else v < low) or high is not None and v > high:
         lo = "-inf" if low is None else f"{low:g}"
         hi = "inf" if high is None else f"{high:g}"
-        raise SpecError(f"{where}: must lie in {'(' if low_open else '['}{lo}, {hi}] (got {value!r})")
+        raise SpecError(f"{where}: must lie in {'(' if low_open else '['}{lo}, {hi}] (got {value!r})", path=where)
     return v
 
 
 def _choice(value, where: str, choices) -> str:
     if not isinstance(value, str) or value not in choices:
         hint = suggest(value, choices) if isinstance(value, str) else ""
-        raise SpecError(f"{where}: {value!r} is not one of {', '.join(choices)}{hint}")
+        raise SpecError(f"{where}: {value!r} is not one of {', '.join(choices)}{hint}", path=where)
     return value
 
 
 def _quantity(value, where: str) -> str:
     if not isinstance(value, str):
-        raise SpecError(f"{where}: must be the name of a metric such as 'speed_m_s' (got {_kind(value)} {value!r})")
+        raise SpecError(f"{where}: must be the name of a metric such as 'speed_m_s' (got {_kind(value)} {value!r})", path=where)
     if value not in QUANTITIES:
         raise SpecError(f"{where}: unknown metric {value!r}{suggest(value, QUANTITIES)} "
-                        "(eelsweep.optimize.QUANTITIES lists every metric and derived quantity)")
+                        "(eelsweep.optimize.QUANTITIES lists every metric and derived quantity)", path=where)
     return value
 
 
@@ -351,7 +350,7 @@ def _term(table, where: str, *, allow_scale=True) -> Term:
     _keys(table, _TERM_KEYS if allow_scale else _TERM_KEYS[:3], where)
     goals = [k for k in ("maximize", "minimize") if k in table]
     if len(goals) != 1:
-        raise SpecError(f"{where}: give exactly one of maximize or minimize (got {', '.join(goals) or 'neither'})")
+        raise SpecError(f"{where}: give exactly one of maximize or minimize (got {', '.join(goals) or 'neither'})", path=where)
     goal = goals[0]
     q = _quantity(table[goal], f"{where}.{goal}")
     weight = _float(table.get("weight", 1.0), f"{where}.weight", low=0.0, low_open=True) if "weight" in table else 1.0
@@ -373,25 +372,25 @@ def _parse_variables(table, base: dict) -> list[Variable]:
             raise unknown_param(name, where)
         if name == "taper":
             raise SpecError(f"{where}: taper is a list of presets; make head_ratio a variable instead "
-                            "(tail_ratio follows as 2 - head_ratio, as in Table IV)")
+                            "(tail_ratio follows as 2 - head_ratio, as in Table IV)", path=where)
         if p.kind != "float" or not p.column:
             raise SpecError(f"{where}: only float parameters can be decision variables ({name} is {p.kind}); "
-                            "set it in [base] or sweep it with eelsweep run")
+                            "set it in [base] or sweep it with eelsweep run", path=where)
         act = actuator_param(name)
         if act and act[1] > n_act:
-            raise SpecError(f"{where}: {name} names actuator {act[1]} but the design has n_actuators = {n_act}")
+            raise SpecError(f"{where}: {name} names actuator {act[1]} but the design has n_actuators = {n_act}", path=where)
         if isinstance(bounds, dict):
             _keys(bounds, ("low", "high"), where)
             if "low" not in bounds or "high" not in bounds:
-                raise SpecError(f"{where}: give both bounds: {name} = {{low = ..., high = ...}} or [low, high]")
+                raise SpecError(f"{where}: give both bounds: {name} = {{low = ..., high = ...}} or [low, high]", path=where)
             bounds = [bounds["low"], bounds["high"]]
         if not isinstance(bounds, list) or len(bounds) != 2:
-            raise SpecError(f"{where}: bounds must be [low, high], e.g. {name} = [0.0, 5.0] (got {bounds!r})")
+            raise SpecError(f"{where}: bounds must be [low, high], e.g. {name} = [0.0, 5.0] (got {bounds!r})", path=where)
         low = check_value(name, bounds[0], f"{where}[0]")
         high = check_value(name, bounds[1], f"{where}[1]")
         if not low < high:
             raise SpecError(f"{where}: bounds must be [low, high] with low < high (got [{low:g}, {high:g}]); "
-                            f"fix a value in [base] instead of a variable with equal bounds")
+                            f"fix a value in [base] instead of a variable with equal bounds", path=where)
         out.append(Variable(name, low, high, p.unit))
     return out
 
@@ -412,19 +411,19 @@ def _parse_scenarios(raw, variables: set[str]) -> tuple[Scenario, ...]:
             if key == "label":
                 continue
             if key in variables:
-                raise SpecError(f"{where}: {key} is a decision variable; a scenario may only set other parameters")
+                raise SpecError(f"{where}: {key} is a decision variable; a scenario may only set other parameters", path=where)
             if key == "metrics":
-                raise SpecError(f"{where}: metric options belong in [base.metrics], the same for every scenario")
+                raise SpecError(f"{where}: metric options belong in [base.metrics], the same for every scenario", path=where)
             overrides[key] = check_value(key, value, f"{where}.{key}")
         label = sc.get("label", ", ".join(f"{k} = {v}" for k, v in sc.items() if k != "label") or "nominal")
         if not isinstance(label, str) or not label:
-            raise SpecError(f"{where}.label: must be a non-empty string")
+            raise SpecError(f"{where}.label: must be a non-empty string", path=f"{where}.label")
         if label in labels:
-            raise SpecError(f"{where}.label: {label!r} is used by another scenario; give each a distinct label")
+            raise SpecError(f"{where}.label: {label!r} is used by another scenario; give each a distinct label", path=f"{where}.label")
         labels.add(label)
         key = json.dumps(sorted(overrides.items()), default=list)
         if key in seen:
-            raise SpecError(f"{where}: same overrides as scenarios[{seen[key]}]; remove one")
+            raise SpecError(f"{where}: same overrides as scenarios[{seen[key]}]; remove one", path=where)
         seen[key] = i
         out.append(Scenario(label, tuple(overrides.items())))
     return tuple(out)
@@ -435,7 +434,7 @@ def _parse_objective(table, variables: set[str], need_terms: bool):
     _keys(table, _OBJ_KEYS, "objective")
     forms = [k for k in ("maximize", "minimize", "terms") if k in table]
     if len(forms) > 1:
-        raise SpecError(f"objective: give one of maximize, minimize or terms (got {', '.join(forms)})")
+        raise SpecError(f"objective: give one of maximize, minimize or terms (got {', '.join(forms)})", path="objective")
     terms: tuple[Term, ...] = ()
     if forms == ["terms"]:
         raw = table["terms"]
@@ -450,7 +449,7 @@ def _parse_objective(table, variables: set[str], need_terms: bool):
     aggregate = _choice(table.get("aggregate", "worst"), "objective.aggregate", AGGREGATES)
     steady = table.get("require_steady", False)
     if not isinstance(steady, bool):
-        raise SpecError(f"objective.require_steady: must be true or false (got {steady!r})")
+        raise SpecError(f"objective.require_steady: must be true or false (got {steady!r})", path="objective.require_steady")
     penalty = _float(table.get("penalty", DEFAULT_PENALTY), "objective.penalty", low=0.0, low_open=True)
     scenarios = _parse_scenarios(table.get("scenarios"), variables)
     return terms, scenarios, aggregate, steady, penalty
@@ -470,19 +469,19 @@ def _parse_constraints(raw) -> tuple[Constraint, ...]:
             stray = [k for k in ("metric", "min", "max") if k in c]
             if stray:
                 raise SpecError(f"{where}: torque_limit_nm is a constraint by itself; put {stray[0]} in another "
-                                "[[constraints]] table")
+                                "[[constraints]] table", path=where)
             limit = _float(c["torque_limit_nm"], f"{where}.torque_limit_nm", low=0.0, low_open=True)
             out.append(Constraint("peak_torque_nm", None, limit, where))
             continue
         if "metric" not in c:
-            raise SpecError(f"{where}: give torque_limit_nm = ..., or metric = \"...\" with min and/or max")
+            raise SpecError(f"{where}: give torque_limit_nm = ..., or metric = \"...\" with min and/or max", path=where)
         q = _quantity(c["metric"], f"{where}.metric")
         low = _float(c["min"], f"{where}.min") if "min" in c else None
         high = _float(c["max"], f"{where}.max") if "max" in c else None
         if low is None and high is None:
-            raise SpecError(f"{where}: give min and/or max for {q}")
+            raise SpecError(f"{where}: give min and/or max for {q}", path=where)
         if low is not None and high is not None and not low < high:
-            raise SpecError(f"{where}: min ({low:g}) must be smaller than max ({high:g})")
+            raise SpecError(f"{where}: min ({low:g}) must be smaller than max ({high:g})", path=where)
         out.append(Constraint(q, low, high, where))
     return tuple(out)
 
@@ -493,15 +492,15 @@ def _parse_pareto(table) -> Pareto:
     for axis in ("x", "y"):
         if axis not in table:
             raise SpecError(f"pareto: give both objectives, x = {{maximize = ...}} and y = {{minimize = ...}} "
-                            f"(missing {axis})")
+                            f"(missing {axis})", path="pareto")
     x, y = _term(table["x"], "pareto.x"), _term(table["y"], "pareto.y")
     if "weight" in table["x"] or "weight" in table["y"]:
         raise SpecError("pareto: x and y take no weight; list the scan's weights of x in pareto.weights")
     if x.quantity == y.quantity:
-        raise SpecError(f"pareto: x and y are both {x.quantity}; a front needs two different quantities")
+        raise SpecError(f"pareto: x and y are both {x.quantity}; a front needs two different quantities", path="pareto")
     weights = table.get("weights", [])
     if not isinstance(weights, list):
-        raise SpecError(f"pareto.weights: must be a list of weights in [0, 1] (got {_kind(weights)})")
+        raise SpecError(f"pareto.weights: must be a list of weights in [0, 1] (got {_kind(weights)})", path="pareto.weights")
     ws = tuple(_float(w, f"pareto.weights[{i}]", low=0.0, high=1.0) for i, w in enumerate(weights))
     if len(set(ws)) != len(ws):
         raise SpecError("pareto.weights: a weight is repeated; list each once")
@@ -525,10 +524,10 @@ def _parse_de(table) -> dict:
         m = table["mutation"]
         if isinstance(m, list):
             if len(m) != 2:
-                raise SpecError(f"{w}.mutation: a dithering range is [low, high] (got {m!r})")
+                raise SpecError(f"{w}.mutation: a dithering range is [low, high] (got {m!r})", path=f"{w}.mutation")
             lo, hi = (_float(v, f"{w}.mutation[{i}]", low=0.0, high=2.0) for i, v in enumerate(m))
             if not lo < hi:
-                raise SpecError(f"{w}.mutation: [low, high] needs low < high (got {m!r})")
+                raise SpecError(f"{w}.mutation: [low, high] needs low < high (got {m!r})", path=f"{w}.mutation")
             out["mutation"] = (lo, hi)
         else:
             out["mutation"] = _float(m, f"{w}.mutation", low=0.0, high=2.0)
@@ -558,67 +557,29 @@ def _parse_local(table) -> dict:
 
 
 # ---------------------------------------------------------- [base] -> sweep spec
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
-
-
-def _toml_key(key: str) -> str:
-    return key if _BARE_KEY.match(key) else json.dumps(key)
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else ("nan" if math.isnan(v) else ("inf" if v > 0 else "-inf"))
-    if isinstance(v, str):
-        return json.dumps(v)  # a JSON string is a valid TOML basic string
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
-    raise SpecError(f"base: cannot use a value of type {type(v).__name__} ({v!r})")  # pragma: no cover
-
-
-def _sweep_text(name: str, base: dict, raw_scenarios: list[dict]) -> str:
-    """The [base] table, plus the scenarios as one ``cases`` axis, as a sweep spec.
+def _base_spec(name: str, base: dict, scenarios) -> Spec:
+    """The [base] table, plus the scenarios' overrides as one ``cases`` axis, as a sweep spec.
 
     The axis only tells the sweep which optional columns (per-element arrays, schedule
     segments) the scenarios use; single cases are resolved later by replacing the axes.
+    Errors of a case are given back as the scenario's (or [base]'s, without scenarios).
     """
-    lines = ["[sweep]", f"name = {json.dumps(name)}", "[base]"]
-    for key, value in base.items():
-        if key != "metrics":
-            lines.append(f"{_toml_key(key)} = {_toml_value(value)}")
-    if isinstance(base.get("metrics"), dict):
-        lines.append("[base.metrics]")
-        lines += [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in base["metrics"].items()]
-    cases = [sc for sc in raw_scenarios if sc]
-    if cases:
-        lines += ["[[axes]]", f"cases = {_toml_value(cases)}"]
-    return "\n".join(lines) + "\n"
-
-
-def _base_spec(name: str, base, scenarios, raw_scenarios) -> Spec:
+    with_overrides = [i for i, sc in enumerate(scenarios) if sc.overrides]
+    doc = {"sweep": {"name": name}, "base": base}
+    if with_overrides:
+        doc["axes"] = [{"cases": [dict(scenarios[i].overrides) for i in with_overrides]}]
     try:
-        return parse_spec(_sweep_text(name, base, raw_scenarios), "[base]")
+        return spec_from_dict(doc, "[base]")
     except SpecError as exc:
-        msg = str(exc)
-        m = re.match(r"^cases (\d+) and (\d+) have identical inputs", msg)
-        if m:
-            with_overrides = [i for i, sc in enumerate(scenarios) if sc.overrides]
-            a, b = (with_overrides[int(g)] for g in m.groups())
+        if exc.case_index is None:
+            raise
+        if exc.duplicate_of is not None:
+            a, b = with_overrides[exc.duplicate_of], with_overrides[exc.case_index]
             raise SpecError(f"objective.scenarios[{b}]: resolves to the same case as scenarios[{a}] "
-                            "(its overrides repeat [base] values); remove one") from None
-        m = re.match(r"^(?:case (\d+)|axes\[0\]\.cases\[(\d+)\][^:]*): (.*)$", msg)
-        if m and any(sc.overrides for sc in scenarios):
-            k = int(m.group(1) or m.group(2))
-            with_overrides = [i for i, sc in enumerate(scenarios) if sc.overrides]
-            raise SpecError(f"objective.scenarios[{with_overrides[k]}]: {m.group(3)}") from None
-        if m and m.group(1):
-            raise SpecError(f"base: {m.group(3)}") from None
-        raise
+                            "(its overrides repeat [base] values); remove one", path=f"objective.scenarios[{b}]") from None
+        detail = str(exc).removeprefix(f"case {exc.case_index}: ")
+        where = f"objective.scenarios[{with_overrides[exc.case_index]}]" if with_overrides else "base"
+        raise SpecError(f"{where}: {detail}", path=where) from None
 
 
 # ---------------------------------------------------------------------- entry
@@ -633,7 +594,7 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{source}: not valid TOML: {exc}") from None
+        raise SpecError(f"{source}: not valid TOML: {exc}", path=source) from None
     for key in doc:
         if key not in _TOP_KEYS:
             raise SpecError(f"unknown top-level table {key!r}{suggest(key, _TOP_KEYS)} (an optimisation spec has "
@@ -642,21 +603,21 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
     _keys(opt, _OPT_KEYS, "optimize")
     for key in ("name", "description"):
         if key in opt and not isinstance(opt[key], str):
-            raise SpecError(f"optimize.{key}: must be a string (got {opt[key]!r})")
+            raise SpecError(f"optimize.{key}: must be a string (got {opt[key]!r})", path=f"optimize.{key}")
     name = opt.get("name") or (Path(source).stem if source != "<string>" else "optimization")
     method = _choice(opt.get("method", "differential_evolution"), "optimize.method", METHODS)
     polish = _choice(opt.get("polish", "powell"), "optimize.polish", POLISH_METHODS)
     if method != "differential_evolution" and "polish" in opt:
         raise SpecError(f"optimize.polish: only differential_evolution is polished; {method} is already a local "
-                        "method (remove polish)")
+                        "method (remove polish)", path="optimize.polish")
     seed = _int(opt.get("seed", 0), "optimize.seed", 0)
     max_evals = _int(opt["max_evaluations"], "optimize.max_evaluations", 1) if "max_evaluations" in opt else None
     evaluator = opt.get("evaluator", "simulate")
     if not isinstance(evaluator, str) or (evaluator != "simulate" and evaluator not in EVALUATORS):
         raise SpecError(f"optimize.evaluator: {evaluator!r} is not registered; register it with "
-                        f"eelsweep.optimize.register_evaluator({evaluator!r}, fn) first, or use 'simulate'")
+                        f"eelsweep.optimize.register_evaluator({evaluator!r}, fn) first, or use 'simulate'", path="optimize.evaluator")
     if "differential_evolution" in opt and method != "differential_evolution":
-        raise SpecError(f"optimize.differential_evolution: options for a method not used (method = {method!r})")
+        raise SpecError(f"optimize.differential_evolution: options for a method not used (method = {method!r})", path="optimize.differential_evolution")
     de = _parse_de(opt.get("differential_evolution", {}))
     local = _parse_local(opt.get("local", {}))
 
@@ -670,7 +631,7 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
         head = next(v for v in variables if v.name == "head_ratio")
         if head.high >= 2.0:
             raise SpecError(f"variables.head_ratio: the upper bound ({head.high:g}) must be < 2, because "
-                            "tail_ratio = 2 - head_ratio must stay positive")
+                            "tail_ratio = 2 - head_ratio must stay positive", path="variables.head_ratio")
 
     pareto = _parse_pareto(doc["pareto"]) if "pareto" in doc else None
     scan = bool(pareto and pareto.weights)
@@ -678,9 +639,6 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
         raise SpecError("objective: missing; add [objective] with maximize = \"speed_m_s\" (or a [pareto] table "
                         "with weights for a weighted-sum scan)")
     terms, scenarios, aggregate, steady, penalty = _parse_objective(doc.get("objective", {}), names, not scan)
-    # The TOML values of the scenario overrides, for the generated sweep text.
-    raw_scenarios = [{k: v for k, v in sc.items() if k != "label"}
-                     for sc in (doc.get("objective", {}).get("scenarios") or [])]
     if coupled and any(k == "tail_ratio" for sc in scenarios for k, _ in sc.overrides):
         raise SpecError("objective.scenarios: tail_ratio follows head_ratio (a variable); a scenario cannot set it")
     stages = []
@@ -693,16 +651,16 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
             stages.append(Stage(f"scan w={w:g}", Objective(scan_terms, scenarios, aggregate, steady, penalty)))
     constraints = _parse_constraints(doc.get("constraints"))
 
-    base_spec = _base_spec(name, base, scenarios, raw_scenarios)
+    base_spec = _base_spec(name, base, scenarios)
     x0 = None
     if "x0" in opt:
         raw = _table(opt["x0"], "optimize.x0", "[optimize.x0] with A_1 = 5.0")
         for key in raw:
             if key not in names:
-                raise SpecError(f"optimize.x0: {key!r} is not a decision variable{suggest(key, names)}")
+                raise SpecError(f"optimize.x0: {key!r} is not a decision variable{suggest(key, names)}", path="optimize.x0")
         missing = [v.name for v in variables if v.name not in raw]
         if missing:
-            raise SpecError(f"optimize.x0: give a start value for every variable (missing {', '.join(missing)})")
+            raise SpecError(f"optimize.x0: give a start value for every variable (missing {', '.join(missing)})", path="optimize.x0")
         x0 = tuple(_float(raw[v.name], f"optimize.x0.{v.name}", low=v.low, high=v.high) for v in variables)
 
     spec = OptimizationSpec(text, source, name, opt.get("description", ""), "", method, polish, seed, max_evals,
@@ -712,7 +670,7 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
         pop = max(5, de["popsize"] * len(variables))
         if max_evals < pop:
             raise SpecError(f"optimize.max_evaluations: {max_evals} is less than one DE population ({pop} = popsize "
-                            f"{de['popsize']} x {len(variables)} variables, at least 5); raise it or lower popsize")
+                            f"{de['popsize']} x {len(variables)} variables, at least 5); raise it or lower popsize", path="optimize.max_evaluations")
     _check_corners(spec)
     canonical = json.dumps(doc, sort_keys=True, default=str)
     spec.hash = hashlib.sha256(f"{_HASH_VERSION}:{canonical}:{base_spec.hash}".encode()).hexdigest()[:16]
@@ -730,17 +688,17 @@ def _check_corners(spec: OptimizationSpec) -> None:
                 cid, inputs = spec.resolve(spec.assignment(x), sc)
                 if cid in ids:
                     raise SpecError(f"objective.scenarios[{i}]: resolves to the same case as scenarios[{ids[cid]}] "
-                                    "(its overrides repeat [base] values); remove one")
+                                    "(its overrides repeat [base] values); remove one", path=f"objective.scenarios[{i}]")
                 ids[cid] = i
                 build_objects(inputs)
             except SpecError as exc:
                 if str(exc).startswith("objective.scenarios"):
                     raise
                 raise SpecError(f"variables: at their {corner} bounds ({sc.label}): "
-                                f"{str(exc).removeprefix('case 0: ')}") from None
+                                f"{str(exc).removeprefix('case 0: ')}", path="variables") from None
             except (DesignError, GaitError, SimulationError) as exc:
                 raise SpecError(f"variables: at their {corner} bounds ({sc.label}) the case is invalid: {exc}; "
-                                "narrow the bounds") from None
+                                "narrow the bounds", path="variables") from None
 
 
 def load_optimization_spec(path: str | os.PathLike) -> OptimizationSpec:

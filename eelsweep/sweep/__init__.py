@@ -11,7 +11,7 @@ axis forms, :mod:`eelsweep.sweep.params` for every parameter name, and
 
 from .params import PARAMETERS, SpecError
 from .runner import BACKENDS, Estimate, RunSummary, estimate, run_sweep
-from .spec import Case, Spec, load_spec, parse_spec
+from .spec import Case, Spec, load_spec, parse_spec, spec_from_dict
 from .store import SweepError, load
 
 __all__ = [
@@ -27,5 +27,6 @@ __all__ = [
     "load",
     "load_spec",
     "parse_spec",
+    "spec_from_dict",
     "run_sweep",
 ]

@@ -52,7 +52,7 @@ def check_case(row: dict, segments: list[tuple[float, float]], where: str) -> No
     seg = n_seg - 1 if seg is None else seg
     if not -n_seg <= seg < n_seg:
         raise SpecError(f"{where}: metrics.segment = {seg} but the schedule has {n_seg} segment(s): "
-                        f"use an index in [{-n_seg}, {n_seg - 1}]")
+                        f"use an index in [{-n_seg}, {n_seg - 1}]", path=where)
     seg %= n_seg
     starts = [0.0]
     for d, _ in segments:
@@ -60,7 +60,7 @@ def check_case(row: dict, segments: list[tuple[float, float]], where: str) -> No
     start, end = starts[seg], min(starts[seg + 1], duration)
     if start >= duration:
         raise SpecError(f"{where}: metrics.segment {seg} starts at {start:g} s but duration is {duration:g} s: "
-                        "lengthen duration or measure an earlier segment")
+                        "lengthen duration or measure an earlier segment", path=where)
     min_time = row.get("metrics.min_time_s")
     min_time = PARAMETERS["metrics.min_time_s"].default if min_time is None else min_time
     rate = f * segments[seg][1]
@@ -72,14 +72,14 @@ def check_case(row: dict, segments: list[tuple[float, float]], where: str) -> No
         short = f"less than one gait cycle ({cycle:.3g} s)" if cycle else "nothing"
         raise SpecError(f"{where}: metrics.min_time_s = {min_time:g} s leaves {max(span, 0.0):.3g} s of the measured "
                         f"{measured}, {short}, so no steady metric can be measured: lower metrics.min_time_s to at "
-                        f"most {max(end - start - cycle, 0.0):.3g} s or lengthen duration")
+                        f"most {max(end - start - cycle, 0.0):.3g} s or lengthen duration", path=where)
     for (_, c_omega), s0 in zip(segments, starts):
         rate = f * c_omega
         if s0 < duration and rate > 0 and 1.0 / (rate * dt) < tolerances.MIN_STEPS_PER_CYCLE:
             limit = 1.0 / (rate * tolerances.MIN_STEPS_PER_CYCLE)
             raise SpecError(f"{where}: dt = {dt:g} s gives {1.0 / (rate * dt):.3g} steps per gait cycle "
                             f"(frequency_hz x c_omega = {rate:g} Hz); at least {tolerances.MIN_STEPS_PER_CYCLE} "
-                            f"are needed for results within ~2 %: use dt <= {limit:.3g} s")
+                            f"are needed for results within ~2 %: use dt <= {limit:.3g} s", path=where)
 
 
 _DESIGN_KEY = ("model", "n_elements", "n_actuators", "length_m", "radius_m", "density_kg_m3", "youngs_modulus_pa",

@@ -20,6 +20,7 @@ from ..design import ACTUATOR_LAYOUTS, TAPER_PRESETS, Design
 from ..gait import DIRECTIONS, GAIT_PRESETS, SCHEDULE_PRESETS
 from ..metrics import steady_metrics
 from ..simulate import DAMPING_KINDS, FRAMES, INTEGRATORS, MODELS
+from ..errors import SpecError  # noqa: F401 (re-exported)
 
 __all__ = [
     "Param",
@@ -32,10 +33,6 @@ __all__ = [
     "check_value",
     "actuator_param",
 ]
-
-
-class SpecError(ValueError):
-    """An invalid sweep spec; the message names the field (``base.dt``, ``axes[1].values``)."""
 
 
 #: Amplitude ratios ``A_j`` live in this interval (the paper swept A_j in [0, 5]).
@@ -196,7 +193,7 @@ def _param_names_for_suggestion() -> list[str]:
 
 
 def unknown_param(name: str, where: str) -> SpecError:
-    return SpecError(f"{where}: unknown parameter {name!r}{suggest(name, _param_names_for_suggestion())}")
+    return SpecError(f"{where}: unknown parameter {name!r}{suggest(name, _param_names_for_suggestion())}", path=where)
 
 
 def _type_name(value) -> str:
@@ -207,18 +204,18 @@ def _type_name(value) -> str:
 def _number(p: Param, value, where: str, *, integer: bool) -> float | int:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         want = "an integer" if integer else "a number"
-        raise SpecError(f"{where}: {p.name} must be {want} (got {_type_name(value)} {value!r})")
+        raise SpecError(f"{where}: {p.name} must be {want} (got {_type_name(value)} {value!r})", path=where)
     if integer and not isinstance(value, int):
-        raise SpecError(f"{where}: {p.name} must be an integer (got {value!r})")
+        raise SpecError(f"{where}: {p.name} must be an integer (got {value!r})", path=where)
     if not math.isfinite(value):
-        raise SpecError(f"{where}: {p.name} must be finite (got {value!r})")
+        raise SpecError(f"{where}: {p.name} must be finite (got {value!r})", path=where)
     below = p.low is not None and (value <= p.low if p.low_open else value < p.low)
     above = p.high is not None and value > p.high
     if below or above:
         if p.low is not None and p.high is None:
             rule = f"> {p.low:g}" if p.low_open else f">= {p.low:g}"
-            raise SpecError(f"{where}: {p.name} must be {rule} (got {value!r})")
-        raise SpecError(f"{where}: {p.name} must lie in {p.describe_range()} (got {value!r})")
+            raise SpecError(f"{where}: {p.name} must be {rule} (got {value!r})", path=where)
+        raise SpecError(f"{where}: {p.name} must lie in {p.describe_range()} (got {value!r})", path=where)
     return int(value) if integer else float(value)
 
 
@@ -240,19 +237,19 @@ def check_value(name: str, value, where: str):
         return _number(p, value, where, integer=True)
     if p.kind == "bool":
         if not isinstance(value, bool):
-            raise SpecError(f"{where}: {p.name} must be true or false (got {_type_name(value)} {value!r})")
+            raise SpecError(f"{where}: {p.name} must be true or false (got {_type_name(value)} {value!r})", path=where)
         return value
     if p.kind == "str":
         if not isinstance(value, str):
-            raise SpecError(f"{where}: {p.name} must be a string (got {_type_name(value)} {value!r})")
+            raise SpecError(f"{where}: {p.name} must be a string (got {_type_name(value)} {value!r})", path=where)
         if name == "taper":
             return _taper_label(value, where)
         if p.choices is not None and value not in p.choices:
-            raise SpecError(f"{where}: {p.name} {value!r} is not one of {', '.join(p.choices)}{suggest(value, p.choices)}")
+            raise SpecError(f"{where}: {p.name} {value!r} is not one of {', '.join(p.choices)}{suggest(value, p.choices)}", path=where)
         return value
     if p.kind == "floats":
         if not isinstance(value, list) or not value:
-            raise SpecError(f"{where}: {p.name} must be a non-empty list of numbers (got {_type_name(value)} {value!r})")
+            raise SpecError(f"{where}: {p.name} must be a non-empty list of numbers (got {_type_name(value)} {value!r})", path=where)
         return tuple(_number(p, v, f"{where}[{i}]", integer=False) for i, v in enumerate(value))
     if p.kind == "segments":
         return _segments(value, where)
@@ -270,22 +267,22 @@ def _taper_label(value: str, where: str) -> str:
     except ValueError:
         pass
     raise SpecError(f"{where}: taper {value!r} is not one of {', '.join(TAPER_PRESETS)}{suggest(key, TAPER_PRESETS)}"
-                    " (set head_ratio and tail_ratio for any other taper)")
+                    " (set head_ratio and tail_ratio for any other taper)", path=where)
 
 
 def _segments(value, where: str) -> tuple[tuple[tuple[str, object], ...], ...]:
     if not isinstance(value, list) or not value:
-        raise SpecError(f"{where}: segments must be a non-empty list of tables (got {_type_name(value)})")
+        raise SpecError(f"{where}: segments must be a non-empty list of tables (got {_type_name(value)})", path=where)
     out = []
     for i, seg in enumerate(value):
         w = f"{where}[{i}]"
         if not isinstance(seg, dict):
-            raise SpecError(f"{w}: a segment must be a table like {{duration_s = 5.0, c_a = 1.0}}")
+            raise SpecError(f"{w}: a segment must be a table like {{duration_s = 5.0, c_a = 1.0}}", path=w)
         for key in seg:
             if key not in _SEGMENT_KEYS:
-                raise SpecError(f"{w}: unknown segment key {key!r}{suggest(key, _SEGMENT_KEYS)}")
+                raise SpecError(f"{w}: unknown segment key {key!r}{suggest(key, _SEGMENT_KEYS)}", path=w)
         if "duration_s" not in seg:
-            raise SpecError(f"{w}: a segment needs duration_s")
+            raise SpecError(f"{w}: a segment needs duration_s", path=w)
         duration = Param("duration_s", "float", "s", "segment duration", "gait", low=0.0, low_open=True)
         clean = {"duration_s": _number(duration, seg["duration_s"], f"{w}.duration_s", integer=False)}
         for key in ("c_a", "c_omega", "c_o", "direction"):
@@ -293,7 +290,7 @@ def _segments(value, where: str) -> tuple[tuple[tuple[str, object], ...], ...]:
                 clean[key] = check_value(key, seg[key], f"{w}.{key}")
         if "label" in seg:
             if not isinstance(seg["label"], str):
-                raise SpecError(f"{w}.label: must be a string")
+                raise SpecError(f"{w}.label: must be a string", path=f"{w}.label")
             clean["label"] = seg["label"]
         out.append(tuple(clean.items()))
     return tuple(out)

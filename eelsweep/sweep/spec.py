@@ -35,13 +35,15 @@ machine (:mod:`eelsweep.sweep.resources`).
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import logging
 import math
 import os
 import tomllib
-from dataclasses import dataclass, fields
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from ..design import TAPER_PRESETS, DesignError
@@ -62,7 +64,8 @@ from .params import (
 from .checks import STIFF_MODE_DESIGNS, check_case, design_key, segment_rates, stiff_mode_warning
 from .resources import case_memory_bytes, case_memory_reason
 
-__all__ = ["Spec", "Case", "Column", "SpecError", "load_spec", "parse_spec", "case_id"]
+__all__ = ["Spec", "Case", "Column", "SpecError", "load_spec", "parse_spec", "spec_from_dict", "spec_from_text",
+           "case_id"]
 
 log = logging.getLogger(__name__)
 
@@ -153,11 +156,11 @@ class _Resolver:
         scheduled = "schedule" in explicit or "segments" in explicit
         if scheduled:
             if "schedule" in explicit and "segments" in explicit:
-                raise SpecError(f"{where}: set schedule (a preset) or segments (inline), not both")
+                raise SpecError(f"{where}: set schedule (a preset) or segments (inline), not both", path=where)
             clash = [f for f in _SCHEDULED if f in explicit]
             if clash:
                 raise SpecError(f"{where}: {clash[0]} has no effect with a schedule (its segments set "
-                                f"{', '.join(_SCHEDULED)}); remove {clash[0]} or the schedule")
+                                f"{', '.join(_SCHEDULED)}); remove {clash[0]} or the schedule", path=where)
         for name in _GAIT_FIELDS:
             row[name] = None if scheduled and name in _SCHEDULED else explicit.get(name, gait[name])
         scale = get("amplitude_scale_nm")
@@ -173,14 +176,14 @@ class _Resolver:
             if len(vec) != n:
                 origin = source if source in explicit else f"gait preset {preset!r}"
                 raise SpecError(f"{where}: {origin} gives {len(vec)} {label} but n_actuators = {n}; "
-                                f"give {source} with {n} values")
+                                f"give {source} with {n} values", path=where)
         vectors = {"A": ratios, "O": offsets, "e": func}
         for name, value in explicit.items():
             act = actuator_param(name)
             if act:
                 letter, j = act
                 if j > n:
-                    raise SpecError(f"{where}: {name} names actuator {j} but the design has n_actuators = {n}")
+                    raise SpecError(f"{where}: {name} names actuator {j} but the design has n_actuators = {n}", path=where)
                 vectors[letter][j - 1] = value
         for letter in "AOe":
             for j in range(1, self.n_act + 1):
@@ -191,14 +194,14 @@ class _Resolver:
         row["frame"] = get("frame")
         if row["frame"] != "consistent" and model != "linear":
             raise SpecError(f"{where}: frame = {row['frame']!r} applies to the linear model only (model = {model!r}); "
-                            "set model = 'linear' for those cases or leave frame at 'consistent'")
+                            "set model = 'linear' for those cases or leave frame at 'consistent'", path=where)
         kind = get("damping")
         row["damping"] = Damping.default(model).kind if kind == "default" else kind
         for name in ("damping_zeta", "integrator", "rho_inf", "fluid", "drag_coefficient", "fluid_density_kg_m3",
                      "duration", "dt", "record_every"):
             row[name] = get(name)
         if row["dt"] >= row["duration"]:
-            raise SpecError(f"{where}: dt ({row['dt']:g} s) must be smaller than duration ({row['duration']:g} s)")
+            raise SpecError(f"{where}: dt ({row['dt']:g} s) must be smaller than duration ({row['duration']:g} s)", path=where)
         segments = segment_rates(explicit, row)
         # ----------------------------------------------------- optional columns
         for col in self.columns:
@@ -216,7 +219,7 @@ class _Resolver:
             elif col.name.startswith("element_"):
                 value = explicit.get(col.name)
                 if value is not None and len(value) != n_el:
-                    raise SpecError(f"{where}: {col.name} has {len(value)} values; n_elements = {n_el} needs one per element")
+                    raise SpecError(f"{where}: {col.name} has {len(value)} values; n_elements = {n_el} needs one per element", path=where)
                 row[col.name] = list(value) if value is not None else None
             else:  # metrics.* option
                 row[col.name] = get(col.name)
@@ -251,17 +254,17 @@ def _input_columns(used: set[str], n_act: int) -> list[Column]:
 
 def _parse_base(base, where="base") -> dict:
     if not isinstance(base, dict):
-        raise SpecError(f"{where}: must be a table ([base])")
+        raise SpecError(f"{where}: must be a table ([base])", path=where)
     out = {}
     for key, value in base.items():
         if key == "metrics":
             if not isinstance(value, dict):
-                raise SpecError(f"{where}.metrics: must be a table ([base.metrics])")
+                raise SpecError(f"{where}.metrics: must be a table ([base.metrics])", path=f"{where}.metrics")
             for mkey, mvalue in value.items():
                 name = f"metrics.{mkey}"
                 if lookup(name) is None:
                     options = [n.split(".", 1)[1] for n in PARAMETERS if n.startswith("metrics.")]
-                    raise SpecError(f"{where}.metrics: unknown metric option {mkey!r}{suggest(mkey, options)}")
+                    raise SpecError(f"{where}.metrics: unknown metric option {mkey!r}{suggest(mkey, options)}", path=f"{where}.metrics")
                 out[name] = check_value(name, mvalue, f"{where}.metrics.{mkey}")
             continue
         if lookup(key) is None:
@@ -274,7 +277,9 @@ def _parse_base(base, where="base") -> dict:
 class Spec:
     """A validated sweep: base values, axes, input columns and the grid's fingerprint.
 
-    Build one with :func:`load_spec` (a file) or :func:`parse_spec` (TOML text).
+    Build one with :func:`load_spec` (a file), :func:`parse_spec` (TOML text) or
+    :func:`spec_from_dict` (a dict, in code). ``text`` is the spec as written (TOML) or,
+    for a spec built in code, its dict as JSON; ``doc`` is the dict.
     ``cases()`` yields every :class:`Case` in grid order (last axis fastest).
     """
 
@@ -292,6 +297,7 @@ class Spec:
     peak_case_bytes: int = 0  # estimated memory of the largest case (resources.case_memory_bytes)
     peak_case_index: int = 0
     peak_case_reason: str = ""
+    doc: dict = field(default_factory=dict)  # the validated spec as a dict (spec_from_dict's input, copied)
 
     def _resolver(self) -> _Resolver:
         n_act = sum(1 for c in self.columns if c.name.startswith("A_"))
@@ -303,7 +309,7 @@ class Spec:
         for i, assignment in enumerate(expand(self.axes)):
             if i < start:
                 continue
-            inputs = resolve({**self.base, **assignment}, f"case {i}")
+            inputs = _resolve_case(resolve, {**self.base, **assignment}, i)
             yield Case(i, case_id(inputs), inputs)
 
     def case(self, index: int) -> Case:
@@ -314,12 +320,21 @@ class Spec:
         for axis in reversed(self.axes):
             rest, k = divmod(rest, len(axis))
             assignment = {**axis.assignments[k], **assignment}
-        inputs = self._resolver()({**self.base, **assignment}, f"case {index}")
+        inputs = _resolve_case(self._resolver(), {**self.base, **assignment}, index)
         return Case(index, case_id(inputs), inputs)
 
 
+def _resolve_case(resolve: _Resolver, explicit: dict, index: int) -> dict:
+    try:
+        return resolve(explicit, f"case {index}")
+    except SpecError as exc:
+        exc.case_index = index
+        raise
+
+
 def parse_spec(text: str, source: str = "<string>") -> Spec:
-    """Parse and validate a spec from TOML text (see the module docstring).
+    """Parse and validate a spec from TOML text: :func:`tomllib.loads`, then
+    :func:`spec_from_dict` (see the module docstring).
 
     Raises
     ------
@@ -329,45 +344,88 @@ def parse_spec(text: str, source: str = "<string>") -> Spec:
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{source}: not valid TOML: {exc}") from None
+        raise SpecError(f"{source}: not valid TOML: {exc}", path=source) from None
+    return spec_from_dict(doc, source, text=text)
+
+
+def spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: str | None = None) -> Spec:
+    """Validate a spec given as a dict of the TOML vocabulary (``sweep``, ``base``,
+    ``axes``), as :func:`tomllib.loads` would return it, and build the :class:`Spec`.
+
+    This is how code builds specs (the optimiser, the paper pipeline, sensitivity
+    analysis): no TOML is written to be parsed again. ``doc`` is deep-copied, so the
+    caller may change its dict afterwards. ``text`` is the document the dict came from
+    (a spec file's TOML), kept for provenance; a spec built in code records the dict as
+    JSON instead (:func:`spec_from_text` reads either back).
+
+    Raises
+    ------
+    SpecError
+        For any invalid field; the message is one line naming it, and ``path`` /
+        ``case_index`` locate it.
+    """
+    if not isinstance(doc, Mapping):
+        raise SpecError(f"{source}: a spec must be a table of [sweep], [base], [[axes]] (got {type(doc).__name__})", path=source)
+    doc = copy.deepcopy(dict(doc))
     for key in doc:
         if key not in _TOP_KEYS:
-            raise SpecError(f"unknown top-level table {key!r}{suggest(key, _TOP_KEYS)} (a spec has [sweep], [base], [[axes]])")
+            raise SpecError(f"unknown top-level table {key!r}{suggest(key, _TOP_KEYS)} (a spec has [sweep], [base], "
+                            "[[axes]])", path=str(key))
     meta = doc.get("sweep", {})
     if not isinstance(meta, dict):
-        raise SpecError("sweep: must be a table ([sweep])")
+        raise SpecError("sweep: must be a table ([sweep])", path="sweep")
     for key, value in meta.items():
         if key not in _SWEEP_KEYS:
-            raise SpecError(f"sweep: unknown key {key!r}{suggest(key, _SWEEP_KEYS)}")
+            raise SpecError(f"sweep: unknown key {key!r}{suggest(key, _SWEEP_KEYS)}", path="sweep")
         if not isinstance(value, str):
-            raise SpecError(f"sweep.{key}: must be a string (got {value!r})")
-    name = meta.get("name") or (Path(source).stem if source != "<string>" else "sweep")
+            raise SpecError(f"sweep.{key}: must be a string (got {value!r})", path=f"sweep.{key}")
+    name = meta.get("name") or (Path(source).stem if not source.startswith("<") else "sweep")
     base = _parse_base(doc.get("base", {}))
     raw_axes = doc.get("axes", [])
     if not isinstance(raw_axes, list):
-        raise SpecError("axes: write each axis as an [[axes]] table")
+        raise SpecError("axes: write each axis as an [[axes]] table", path="axes")
     axes = [parse_axis(a, f"axes[{i}]") for i, a in enumerate(raw_axes)]
     owner: dict[str, int] = {}
     for i, axis in enumerate(axes):
         for p in axis.params:
             if p in owner:
                 raise SpecError(f"axes[{i}]: parameter {p!r} is already varied by axes[{owner[p]}]; "
-                                "vary it on one axis (use zip to move parameters together)")
+                                "vary it on one axis (use zip to move parameters together)", path=f"axes[{i}]")
             owner[p] = i
     n_cases = grid_size(axes)
     if n_cases > MAX_CASES:
-        raise SpecError(f"axes: the grid has {n_cases} cases, more than {MAX_CASES}; check the ranges")
+        raise SpecError(f"axes: the grid has {n_cases} cases, more than {MAX_CASES}; check the ranges", path="axes")
     used = set(base) | set(owner)
     n_act_values = [base.get("n_actuators", PARAMETERS["n_actuators"].default)]
     n_act_values += [a["n_actuators"] for ax in axes for a in ax.assignments if "n_actuators" in a]
     columns = _input_columns(used, max(n_act_values))
-    spec = Spec(text, source, name, meta.get("description", ""), base, axes, columns, n_cases, "", 0)
+    if text is None:
+        text = json.dumps(doc, indent=1)
+    spec = Spec(text, source, name, meta.get("description", ""), base, axes, columns, n_cases, "", 0, doc=doc)
     if n_cases >= EXPAND_NOTE_CASES:
         log.info("expanding %d cases to check each (about %.0f s)...", n_cases, n_cases / EXPAND_CASES_PER_S)
     warning = stiff_mode_warning(_validate_cases(spec))
     if warning:
         log.warning("%s: %s", spec.name, warning)
     return spec
+
+
+def text_suffix(text: str) -> str:
+    """The file suffix of a :attr:`Spec.text`: ``.json`` for a spec built in code (a
+    TOML document never starts with ``{``), ``.toml`` for a spec file."""
+    return ".json" if text.lstrip().startswith("{") else ".toml"
+
+
+def spec_from_text(text: str, source: str = "<string>") -> Spec:
+    """The spec of a :attr:`Spec.text` as results files record it: TOML (a spec file) or
+    JSON (a spec built in code). A TOML document never starts with ``{``."""
+    if text_suffix(text) == ".json":
+        try:
+            doc = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise SpecError(f"{source}: not valid JSON: {exc}", path=source) from None
+        return spec_from_dict(doc, source, text=text)
+    return parse_spec(text, source)
 
 
 def _validate_cases(spec: Spec) -> dict[tuple, tuple[float, Case]]:
@@ -385,7 +443,7 @@ def _validate_cases(spec: Spec) -> dict[tuple, tuple[float, Case]]:
         if case.case_id in seen:
             raise SpecError(f"cases {seen[case.case_id]} and {case.index} have identical inputs: an axis repeats a "
                             "value (members of a union that share a value), or an explicit field overrides what an "
-                            "axis varies; remove the duplicate")
+                            "axis varies; remove the duplicate", case_index=case.index, duplicate_of=seen[case.case_id])
         seen[case.case_id] = case.index
         digest.update(case.case_id.encode())
         n = round(case.inputs["duration"] / case.inputs["dt"])
@@ -408,7 +466,7 @@ def _validate_cases(spec: Spec) -> dict[tuple, tuple[float, Case]]:
     try:
         build_objects(first.inputs)
     except (DesignError, GaitError, SimulationError) as exc:
-        raise SpecError(f"case 0: {exc}") from None
+        raise SpecError(f"case 0: {exc}", path="case 0", case_index=first.index) from None
     return designs
 
 
@@ -418,9 +476,9 @@ def read_spec_text(path: str | os.PathLike) -> str:
     try:
         return path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise SpecError(f"{path}: no such spec file") from None
+        raise SpecError(f"{path}: no such spec file", path=path) from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError(f"{path}: cannot read the spec ({exc})") from None
+        raise SpecError(f"{path}: cannot read the spec ({exc})", path=path) from None
 
 
 def load_spec(path: str | os.PathLike) -> Spec:

@@ -46,7 +46,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .case import metric_columns
-from .spec import Spec
+from .spec import Spec, text_suffix
+from ..errors import SweepError, SweepInputError, DamagedFile  # noqa: F401 (re-exported)
 
 __all__ = ["SweepError", "SweepInputError", "DamagedFile", "ResultsDir", "load", "build_schema", "provenance",
            "read_result", "PACKAGES", "META_DIR"]
@@ -63,32 +64,6 @@ _ARROW = {"float": pa.float64(), "int": pa.int64(), "str": pa.string(), "bool": 
           "floats": pa.list_(pa.float64()), "segments": pa.string()}
 
 log = logging.getLogger(__name__)
-
-
-class SweepError(RuntimeError):
-    """A sweep cannot run or be read as asked (directory in use, scheduler gone, ...).
-
-    ``exit_code`` is what the command line exits with: 1, a run that failed.
-    """
-
-    exit_code = 1
-
-
-class SweepInputError(SweepError):
-    """What was asked cannot work (an unusable ``--out``, ``--jobs`` or ``--scheduler``,
-    a sweep that does not fit in memory): the command line exits with 2."""
-
-    exit_code = 2
-
-
-class DamagedFile(SweepError):
-    """A file of a results directory that cannot be read; ``path`` names it."""
-
-    def __init__(self, path: Path, reason: str):
-        self.path = Path(path)
-        self.reason = reason
-        super().__init__(f"{self.path}: unreadable ({reason}); rerun the same eelsweep run or optimize command "
-                         f"to move it to {self.path.parent / META_DIR / 'quarantine'} and run its cases again")
 
 
 def _field(name: str, kind: str, unit: str, role: str, doc: str = "") -> pa.Field:
@@ -356,7 +331,7 @@ class ResultsDir:
                 raise SweepInputError(
                     f"{self.path} holds results of a different spec ({manifest.get('spec_source')}, hash "
                     f"{manifest.get('spec_hash')}; this one is {spec.hash}): pass --restart to discard them, "
-                    f"or choose another --out (the old spec is in {self.meta_dir / 'spec.toml'})")
+                    f"or choose another --out (the old spec is in {self.meta_dir}/spec.*)")
             if manifest.get("schema") != fingerprint:
                 raise SweepInputError(f"{self.path} was written with other columns (another eelsweep version): "
                                       "pass --restart to discard its results, or choose another --out")
@@ -366,7 +341,7 @@ class ResultsDir:
         _atomic_write_text(self.manifest_path, json.dumps(manifest, indent=1))
 
     def _new_manifest(self, spec: Spec, fingerprint: str) -> dict:
-        _atomic_write_text(self.meta_dir / "spec.toml", spec.text)
+        _atomic_write_text(self.meta_dir / f"spec{text_suffix(spec.text)}", spec.text)
         return {"format": FORMAT_VERSION, "spec_name": spec.name, "spec_source": spec.source,
                 "spec_hash": spec.hash, "n_cases": spec.n_cases, "schema": fingerprint, "runs": []}
 
