@@ -16,7 +16,8 @@ from __future__ import annotations
 from pathlib import Path
 
 __all__ = [
-    "EelsweepError", "InputError", "DesignError", "GaitError", "SimulationError", "MetricsError", "SpecError",
+    "EelsweepError", "InputError", "DesignError", "GaitError", "SimulationError", "ControlError", "TaskError",
+    "MetricsError", "SpecError",
     "OptionError", "DocBlockError", "SweepError", "SweepInputError", "DamagedFile", "ReproduceError",
 ]
 
@@ -43,6 +44,14 @@ class GaitError(InputError):
 
 class SimulationError(InputError):
     """Invalid arguments to :func:`~eelsweep.simulate.simulate`; the message names the argument."""
+
+
+class ControlError(InputError):
+    """An invalid controller parameter (:mod:`eelsweep.control`); the message names the field."""
+
+
+class TaskError(InputError):
+    """An invalid task or course (:mod:`eelsweep.tasks`, :mod:`eelsweep.course`); the message names the field."""
 
 
 class MetricsError(InputError):

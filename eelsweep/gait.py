@@ -276,6 +276,14 @@ class GaitTable(NamedTuple):
     ``t_start[s]``: segment start (s); ``phase_start[s]``: accumulated phase there (rad);
     ``omega[s]``: phase rate 2 pi f C_omega (rad/s); ``amplitude``, ``phase``, ``offset``
     (n_seg, n_act): the effective ``e_j C_A A_j``, ``phi_j`` and ``e_j C_O O_j``.
+
+    Closed loop (a controller in the time loop, :mod:`eelsweep.control`): ``drive`` holds
+    the plan of the corrections ``dC_A``, ``dC_omega``, ``dC_O`` the controller adds to the
+    gait's own multipliers (see :func:`_retarget`); the torque is then
+    ``(amplitude + dC_A unit_amplitude) sin(Phi + phi_j) + offset + dC_O unit_offset`` with
+    ``Phi`` advanced at ``omega + dC_omega unit_omega``: ``unit_amplitude = e_j A_j`` (head
+    <-> tail flipped when braking), ``unit_offset = e_j O_j``, ``unit_omega = 2 pi f``.
+    Open loop, ``drive`` is empty and the kernels take the schedule path alone.
     """
 
     t_start: np.ndarray
@@ -284,13 +292,31 @@ class GaitTable(NamedTuple):
     amplitude: np.ndarray
     phase: np.ndarray
     offset: np.ndarray
+    unit_amplitude: np.ndarray
+    unit_offset: np.ndarray
+    unit_omega: float
+    drive: np.ndarray
 
 
-def pack_gait(gait: Gait | Schedule) -> GaitTable:
-    """Flatten a gait or schedule into the arrays the time-loop kernel reads."""
+#: Layout of ``GaitTable.drive``: the anchor time of the current ramps, the integral of
+#: dC_omega from 0 to it, then per channel (C_A, C_omega, C_O, in that order) the value at
+#: the anchor, the target, the signed slope (1/s) and the time the target is reached.
+DRIVE_T, DRIVE_INTEGRAL, DRIVE_CHANNELS = 0, 1, 2
+DRIVE_SIZE = DRIVE_CHANNELS + 4 * 3
+
+
+def pack_gait(gait: Gait | Schedule, *, driven: bool = False) -> GaitTable:
+    """Flatten a gait or schedule into the arrays the time-loop kernel reads.
+
+    ``driven=True`` (a plain gait only) adds a fresh drive plan with every correction
+    at zero, for a controller to steer; each run needs its own (the kernel writes it).
+    """
     schedule = gait.schedule() if isinstance(gait, Gait) else gait
     if not isinstance(schedule, Schedule):
         raise GaitError(f"expected a Gait or a Schedule, got {type(gait).__name__}")
+    if driven and len(schedule.segments) != 1:
+        raise GaitError("a controller steers one gait, not a schedule: give a Gait (its c_a, c_omega, c_o are the "
+                        "trim the controller corrects)")
     base = schedule.gait
     A = np.asarray(base.amplitudes_nm)
     O = np.asarray(base.offsets_nm)
@@ -310,7 +336,11 @@ def pack_gait(gait: Gait | Schedule) -> GaitTable:
         amplitude[s] = e * seg.c_a * ratio
         phase[s] = -sign * j * base.phase_step_rad
         offset[s] = e * seg.c_o * O
-    return GaitTable(t_start, phase_start, omega, amplitude, phase, offset)
+    last = schedule.segments[-1]
+    unit_amplitude = e * (A[::-1] if last.direction == "brake" else A)
+    drive = np.zeros(DRIVE_SIZE if driven else 0)
+    return GaitTable(t_start, phase_start, omega, amplitude, phase, offset, unit_amplitude, e * O,
+                     2.0 * math.pi * base.frequency_hz, drive)
 
 
 def actuator_torques(gait: Gait | Schedule, t) -> np.ndarray:
@@ -336,7 +366,10 @@ def _segment_at(table, t):
 @njit(cache=True)
 def _phase_at(table, s, t):
     """Accumulated gait phase Phi(t) (rad) inside segment ``s``."""
-    return table.phase_start[s] + table.omega[s] * (t - table.t_start[s])
+    big_phi = table.phase_start[s] + table.omega[s] * (t - table.t_start[s])
+    if table.drive.shape[0]:  # closed loop: plus what the controller's dC_omega added
+        big_phi += table.unit_omega * _drive_integral(table.drive, t)
+    return big_phi
 
 
 @njit(cache=True)
@@ -344,6 +377,59 @@ def _torques(table, t, out):
     """Fill ``out[j]`` with tau_j(t) (N m) for every actuator; returns the segment index."""
     s = _segment_at(table, t)
     big_phi = _phase_at(table, s, t)
+    if table.drive.shape[0]:
+        # Closed loop: corrections of zero leave every product and sum below as the open
+        # loop's (x + 0 * u == x), so a controller with zero gains repeats it bit for bit.
+        da = _drive_value(table.drive, 0, t)
+        do = _drive_value(table.drive, 2, t)
+        for j in range(out.shape[0]):
+            out[j] = ((table.amplitude[s, j] + da * table.unit_amplitude[j]) * math.sin(big_phi + table.phase[s, j])
+                      + (table.offset[s, j] + do * table.unit_offset[j]))
+        return s
     for j in range(out.shape[0]):
         out[j] = table.amplitude[s, j] * math.sin(big_phi + table.phase[s, j]) + table.offset[s, j]
     return s
+
+
+@njit(cache=True)
+def _drive_value(plan, channel, t):
+    """Correction of ``channel`` (0 = C_A, 1 = C_omega, 2 = C_O) at time ``t`` >= the anchor:
+    a ramp from its value at the anchor to its target at a fixed slope, then the target."""
+    o = DRIVE_CHANNELS + 4 * channel
+    if t >= plan[o + 3]:
+        return plan[o + 1]
+    return plan[o] + plan[o + 2] * (t - plan[DRIVE_T])
+
+
+@njit(cache=True)
+def _drive_integral(plan, t):
+    """Integral of the C_omega correction from 0 to ``t`` (s): exact for the ramp, so the
+    phase stays accumulated however the frequency is steered."""
+    o = DRIVE_CHANNELS + 4
+    t0 = plan[DRIVE_T]
+    t_end = plan[o + 3]
+    if t <= t_end:
+        h = t - t0
+        return plan[DRIVE_INTEGRAL] + plan[o] * h + 0.5 * plan[o + 2] * h * h
+    return plan[DRIVE_INTEGRAL] + 0.5 * (plan[o] + plan[o + 1]) * (t_end - t0) + plan[o + 1] * (t - t_end)
+
+
+@njit(cache=True)
+def _retarget(plan, t, targets, slew_per_s):
+    """From time ``t`` on, ramp each correction from its present value to ``targets[c]``
+    at no more than ``slew_per_s`` (1/s; inf: at once), so the torque never jumps."""
+    integral = _drive_integral(plan, t)
+    for c in range(3):
+        o = DRIVE_CHANNELS + 4 * c
+        now = _drive_value(plan, c, t)
+        change = targets[c] - now
+        plan[o] = now
+        plan[o + 1] = targets[c]
+        if change == 0.0 or slew_per_s == math.inf:
+            plan[o + 2] = 0.0
+            plan[o + 3] = t
+        else:
+            plan[o + 2] = math.copysign(slew_per_s, change)
+            plan[o + 3] = t + abs(change) / slew_per_s
+    plan[DRIVE_T] = t
+    plan[DRIVE_INTEGRAL] = integral

@@ -116,6 +116,10 @@ class Result:
     cut_back_steps: int = 0
     #: The linear model's frame re-zeroing (:data:`FRAMES`).
     frame: str = "consistent"
+    #: The controller of a closed-loop run (None: open loop) and what it measured and
+    #: commanded at each of its samples (:class:`eelsweep.control.ControlLog`).
+    controller: object = None
+    control: object = None
     extra: dict = field(default_factory=dict)
 
     @property
@@ -286,6 +290,7 @@ def simulate(
     record_every: int = 10,
     max_newton_iterations: int = tolerances.MAX_NEWTON_ITERATIONS,
     progress: np.ndarray | None = None,
+    controller=None,
 ) -> Result:
     """Simulate the robot swimming from ``q0`` (default: straight, at rest, on the x axis).
 
@@ -322,6 +327,10 @@ def simulate(
         An int64 array of length >= 1 whose first entry the kernel sets to the number
         of steps done, after every step; read it from another thread (the kernel
         releases the GIL) to show progress. ``round(duration / dt)`` steps in all.
+    controller : eelsweep.control.Controller, optional
+        Close the loop: the controller samples the robot in the time loop and corrects
+        the gait's ``c_a``, ``c_omega``, ``c_o`` (a plain ``Gait``, not a schedule);
+        ``Result.control`` logs its samples. None (default) runs the gait open loop.
 
     Returns
     -------
@@ -330,6 +339,7 @@ def simulate(
         runaway state) or ``"newton_failed"``, and a failed run keeps its samples up to
         the failure, with ``failed_at`` the time of the failed step.
     """
+    from .control import INACTIVE, ControlLog, Controller, pack_controller
     from .integrate import _run
 
     design = Design() if design is None else design
@@ -370,9 +380,17 @@ def simulate(
     q_init = _check_state("q0", q0, n_nodes)
     v_init = _check_state("v0", v0, n_nodes)
 
+    if controller is not None:
+        if not isinstance(controller, Controller):
+            raise SimulationError(f"controller must be an eelsweep.control.Controller or None (got {type(controller).__name__})")
+        if not isinstance(gait, Gait):
+            raise SimulationError("a controller steers a Gait, not a Schedule: its c_a, c_omega, c_o are the trim "
+                                  "the controller corrects")
+
     stepper = build_stepper(dt, integrator, rho_inf, max_newton_iterations)
     structure = _cached_structure(design, model, damping, fluid, stepper, frame)
-    table = pack_gait(gait)
+    table = pack_gait(gait, driven=controller is not None)
+    ctl = INACTIVE if controller is None else pack_controller(controller, gait, duration, dt)
     n_steps = int(round(duration / dt))
     n_rec = n_steps // int(record_every) + 1
     records = _allocate_records(n_rec, n_nodes, design.n_actuators)
@@ -392,7 +410,7 @@ def simulate(
 
     start = time.perf_counter()
     code, steps_done, n_written, iterations, cut_back = _run(
-        structure, stepper, table, q_state, v_state, pose, n_steps, int(record_every), records, progress
+        structure, stepper, table, q_state, v_state, pose, n_steps, int(record_every), records, progress, ctl
     )
     wall = time.perf_counter() - start
     status = STATUSES[int(code)]
@@ -413,5 +431,5 @@ def simulate(
         **arrays, status=status, failed_at=failed_at, message=message, design=design, gait=gait,
         model=model, damping=damping, fluid=fluid, dt=float(dt), duration=float(duration),
         n_steps=int(steps_done), newton_iterations=int(iterations), wall_time_s=wall, cut_back_steps=int(cut_back),
-        frame=frame,
+        frame=frame, controller=controller, control=None if controller is None else ControlLog.of(ctl),
     )
