@@ -11,6 +11,9 @@ from .gait import GAIT_PRESETS, Gait, GaitError, Schedule, Segment, actuator_tor
 from .modal import modal_frequencies
 from .simulate import Damping, Fluid, Result, SimulationError, simulate
 from .metrics import steady_metrics
+from .control import Controller
+from .course import Course, task_metrics
+from .tasks import TASK_PRESETS, Task, task_preset
 from .sweep import SpecError, SweepError, estimate, load, load_spec, run_sweep
 from .optimize import load_evaluations, pareto_front
 from .optimize import optimize as run_optimization  # eelsweep.optimize stays the subpackage
@@ -24,6 +27,7 @@ __all__ = [
     "modal_frequencies",
     "Damping", "Fluid", "Result", "SimulationError", "simulate",
     "steady_metrics",
+    "Controller", "Course", "Task", "TASK_PRESETS", "task_preset", "task_metrics",
     "SpecError", "SweepError", "estimate", "load", "load_spec", "run_sweep",
     "load_evaluations", "pareto_front", "run_optimization",
 ]

@@ -1,7 +1,9 @@
 """Figures of a simulated run: the centre-of-mass path with body outlines, and an animation.
 
 Drawn like the paper's demonstration figures (Figs. 4 and 5): the CoM path coloured by
-schedule segment, the body drawn at regular intervals of simulated time. Matplotlib is
+schedule segment, the body drawn at regular intervals of simulated time; for a task's
+run (``simulate(design, task)``) the course too: gates, waypoints with their
+acceptance circles, obstacles, numbered in order, and where each target was passed. Matplotlib is
 used with the non-interactive Agg backend, so nothing here needs a display.
 """
 
@@ -20,7 +22,7 @@ from matplotlib.patches import Polygon  # noqa: E402
 
 from .gait import as_schedule  # noqa: E402
 
-__all__ = ["SEGMENT_COLOURS", "segment_colours", "body_outline", "plot_path", "animate_run"]
+__all__ = ["SEGMENT_COLOURS", "segment_colours", "body_outline", "plot_course", "plot_path", "animate_run"]
 
 #: Colours of the paper's demo figures, by segment label; other labels take the
 #: default colour cycle in order.
@@ -33,6 +35,8 @@ SEGMENT_COLOURS: dict[str, str] = {
     "brake": "tab:red",
     "stopped": "tab:cyan",
 }
+#: A completed task's path is drawn up to this long (s) after its last target.
+TASK_TAIL_S = 3.0
 _CYCLE = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
 
 
@@ -79,6 +83,41 @@ def _segment_runs(seg: np.ndarray):
     return [(int(a), int(min(b, seg.size))) for a, b in zip(starts, stops)]
 
 
+def plot_course(ax, course, passed_at: list[tuple[float, float]] = ()) -> None:
+    """Draw a :class:`eelsweep.course.Course` into ``ax``: gates as thick segments with
+    posts, waypoints with their acceptance circles, obstacles filled, targets numbered
+    in order; ``passed_at`` marks where each passed target was passed."""
+    from matplotlib.patches import Circle
+
+    from .course import Gate, Waypoint
+
+    for o in course.obstacles:
+        ax.add_patch(Circle((o.x_m, o.y_m), o.radius_m, facecolor="tab:red", edgecolor="darkred", alpha=0.7, zorder=2))
+    labelled = set()
+    for k, target in enumerate(course.targets, start=1):
+        if isinstance(target, Gate):
+            name = None if "gate" in labelled else "gates"
+            labelled.add("gate")
+            ax.plot([target.x1_m, target.x2_m], [target.y1_m, target.y2_m], color="tab:green", linewidth=3.0,
+                    solid_capstyle="butt", zorder=2, label=name)
+            ax.plot([target.x1_m, target.x2_m], [target.y1_m, target.y2_m], "s", color="darkgreen", markersize=4, zorder=2)
+        elif isinstance(target, Waypoint):
+            name = None if "wp" in labelled else "waypoints (acceptance circle)"
+            labelled.add("wp")
+            ax.add_patch(Circle(target.point, target.radius_m, fill=False, linestyle="--", edgecolor="tab:purple",
+                                zorder=2))
+            ax.plot(*target.point, "+", color="tab:purple", markersize=7, zorder=2, label=name)
+        else:
+            continue  # a heading goal has no place on the map
+        ax.annotate(str(k), target.point, textcoords="offset points", xytext=(4, 4), fontsize=8, color="0.2")
+    if course.obstacles:
+        ax.plot([], [], "o", color="tab:red", alpha=0.7, label="obstacles")
+    if passed_at:
+        xy = np.asarray(passed_at, dtype=float)
+        ax.plot(xy[:, 0], xy[:, 1], "*", color="gold", markeredgecolor="k", markersize=9, zorder=5,
+                label="target passed")
+
+
 def plot_path(result, path: str | Path | None = None, *, outline_every_s: float = 1.0, ax=None,
               title: str | None = None, dpi: int = 120):
     """Draw the CoM path coloured by segment with body outlines every ``outline_every_s``.
@@ -109,6 +148,15 @@ def plot_path(result, path: str | Path | None = None, *, outline_every_s: float 
     com = np.asarray(result.com, dtype=float)
     seg = np.asarray(result.segment, dtype=int)
     nodes = np.asarray(result.nodes, dtype=float)
+    task = getattr(result, "task", None)
+    passes: list[float] = []
+    if task is not None:
+        from .course import task_passes
+
+        passes = task_passes(result)
+        if len(passes) == len(task.course.targets):  # completed: the swim after it is not the task's
+            keep = t <= passes[-1] + TASK_TAIL_S
+            t, com, seg, nodes = t[keep], com[keep], seg[keep], nodes[keep]
     labels, colours = _labels(result), segment_colours(result)
     bounds = as_schedule(result.gait).boundaries_s
     radius = _node_radius(result.design)
@@ -131,6 +179,8 @@ def plot_path(result, path: str | Path | None = None, *, outline_every_s: float 
             name = f"{labels[s]} ({bounds[s]:g}-{end:g} s)"
         ax.plot(com[a:b, 0], com[a:b, 1], color=colours[s], linewidth=1.8, zorder=3, label=name)
     ax.plot(com[0, 0], com[0, 1], "k^", markersize=6, zorder=4, label="start")
+    if task is not None:
+        plot_course(ax, task.course, [tuple(np.interp(tp, t, com[:, k]) for k in range(2)) for tp in passes])
     if not result.ok:
         ax.plot(com[-1, 0], com[-1, 1], "kx", markersize=9, zorder=4, label=f"{result.status} at {t[-1]:.3g} s")
     ax.set_aspect("equal", adjustable="datalim")
@@ -143,6 +193,13 @@ def plot_path(result, path: str | Path | None = None, *, outline_every_s: float 
         d = result.design
         title = (f"head/tail {d.head_ratio:.2f}/{d.tail_ratio:.2f}, {result.model} model, "
                  f"{t[-1]:.3g} s simulated ({result.status})")
+        if task is not None:
+            from .course import task_metrics
+
+            m = task_metrics(result)
+            done = (f"completed in {m.task_completion_time_s:.1f} s" if m.task_completed else
+                    f"not completed ({m.task_targets_passed} of {m.task_n_targets} targets)")
+            title = f"task {task.name}: {done}, {m.task_collisions} collision(s)\n{title}"
     ax.set_title(title, fontsize=10)
     if path is not None:
         fig.savefig(path, bbox_inches="tight")

@@ -120,6 +120,8 @@ class Result:
     #: commanded at each of its samples (:class:`eelsweep.control.ControlLog`).
     controller: object = None
     control: object = None
+    #: The task of a run of ``simulate(design, task)`` (:class:`eelsweep.tasks.Task`).
+    task: object = None
     extra: dict = field(default_factory=dict)
 
     @property
@@ -275,9 +277,9 @@ def _allocate_records(n_rec: int, n_nodes: int, n_act: int):
 
 def simulate(
     design: Design | None = None,
-    gait: Gait | Schedule | None = None,
+    gait=None,
     *,
-    duration: float,
+    duration: float | None = None,
     dt: float = 1e-3,
     model: str = "corotational",
     frame: str = "consistent",
@@ -298,10 +300,13 @@ def simulate(
     ----------
     design : Design, optional
         Shape and material (default: the paper's robot).
-    gait : Gait or Schedule, optional
-        Control law (default: the paper's Table III gait, swimming straight).
+    gait : Gait, Schedule or eelsweep.tasks.Task, optional
+        Control law (default: the paper's Table III gait, swimming straight). A ``Task``
+        runs its gait under its controller on its course (``Result.task``;
+        :func:`eelsweep.course.task_metrics` measures how it went).
     duration : float
-        Simulated time (s); the run takes ``round(duration / dt)`` steps.
+        Simulated time (s); the run takes ``round(duration / dt)`` steps. Required for a
+        gait; a task's default is its time limit.
     dt : float
         Fixed time step (s).
     model : {"corotational", "linear"}
@@ -341,13 +346,23 @@ def simulate(
     """
     from .control import INACTIVE, ControlLog, Controller, pack_controller
     from .integrate import _run
+    from .tasks import Task
 
     design = Design() if design is None else design
     gait = Gait() if gait is None else gait
+    task = None
+    if isinstance(gait, Task):
+        task, gait = gait, gait.gait
+        if controller is not None:
+            raise SimulationError("give the controller in the Task (task.replace(controller=...)), not as controller=")
+        controller = task.controller
+        duration = task.time_limit_s if duration is None else duration
+    if duration is None:
+        raise SimulationError("duration is required: the simulated time in seconds, e.g. duration=20.0")
     if not isinstance(design, Design):
         raise SimulationError(f"design must be a Design (got {type(design).__name__})")
     if not isinstance(gait, (Gait, Schedule)):
-        raise SimulationError(f"gait must be a Gait or a Schedule (got {type(gait).__name__})")
+        raise SimulationError(f"gait must be a Gait, a Schedule or a Task (got {type(gait).__name__})")
     if gait.n_actuators != design.n_actuators:
         raise SimulationError(
             f"the gait drives {gait.n_actuators} actuators but the design has {design.n_actuators}; "
@@ -431,5 +446,5 @@ def simulate(
         **arrays, status=status, failed_at=failed_at, message=message, design=design, gait=gait,
         model=model, damping=damping, fluid=fluid, dt=float(dt), duration=float(duration),
         n_steps=int(steps_done), newton_iterations=int(iterations), wall_time_s=wall, cut_back_steps=int(cut_back),
-        frame=frame, controller=controller, control=None if controller is None else ControlLog.of(ctl),
+        frame=frame, controller=controller, control=None if controller is None else ControlLog.of(ctl), task=task,
     )
