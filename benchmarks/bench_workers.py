@@ -51,7 +51,7 @@ from eelsweep.metrics import steady_metrics  # noqa: E402
 from eelsweep.simulate import simulate  # noqa: E402
 from eelsweep.sweep import load, parse_spec, run_sweep  # noqa: E402
 from eelsweep.sweep.case import Chunk, build_objects, run_chunk  # noqa: E402
-from eelsweep.sweep.runner import make_backend  # noqa: E402
+from eelsweep.sweep.backends import make_backend  # noqa: E402
 
 #: Issue 6 targets: 2 workers give >= 1.8x the throughput of 1, per-case overhead < 5 %.
 TARGET_RATIO = 1.8

@@ -30,7 +30,7 @@ from .metrics import (
     MetricsError,
     steady_metrics,
 )
-from .errors import OptionError  # noqa: F401 (re-exported)
+from .errors import InputError
 
 __all__ = ["register", "run", "build_run", "DEFAULT_DURATION_S"]
 
@@ -41,6 +41,10 @@ DEFAULT_DURATION_S = 15.0
 _MODELS = ("corotational", "linear")
 _DAMPING = ("default", "modal", "kelvin_voigt", "none")
 _INTEGRATORS = ("newmark", "generalized_alpha")
+
+
+class OptionError(InputError):
+    """A bad command-line option; reported as one line with exit code 2."""
 
 
 def _one_line_error(parser: argparse.ArgumentParser):

@@ -13,9 +13,13 @@ import math
 from dataclasses import dataclass, fields
 
 import numpy as np
-from .errors import DesignError  # noqa: F401 (re-exported)
+from .errors import InputError
 
 __all__ = ["Design", "DesignError", "TAPER_PRESETS", "ACTUATOR_LAYOUTS"]
+
+
+class DesignError(InputError):
+    """An invalid design parameter; the message names the field and the fix."""
 
 
 #: The 11 head/tail radius-factor pairs of the paper's Table IV, keyed by their label.

@@ -19,11 +19,15 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from .errors import DocBlockError  # noqa: F401 (re-exported)
+from .errors import InputError
 
 __all__ = ["fill", "fill_file", "DocBlockError", "markdown_table"]
 
 _BEGIN = re.compile(r"<!-- BEGIN generated:(?P<name>[\w-]+)(?P<note>[^>]*)-->\n")
+
+
+class DocBlockError(InputError):
+    """A document's generated blocks do not match what the command produces."""
 
 
 def fill(text: str, blocks: dict[str, str], *, source: str = "document") -> str:

@@ -1,24 +1,37 @@
-"""Every error eelsweep raises on purpose, under one base.
+"""The base classes of every error eelsweep raises on purpose.
 
-Each layer has its own class, named for what was wrong, and all derive from
-:class:`EelsweepError`, so a caller (the command line, a notebook, a batch script) can
-catch one class to tell "eelsweep refused this, and says why in one line" from a bug.
-Errors about a value someone gave are also ``ValueError``s; errors of a run that could
-not be carried out are also ``RuntimeError``s. The command line exits with
-``exit_code``: 2 for input it cannot use, 1 for a run that failed.
+Each layer defines its own error, named for what was wrong, in its own module, and all
+derive from :class:`EelsweepError`, so a caller (the command line, a notebook, a batch
+script) can catch one class to tell "eelsweep refused this, and says why in one line"
+from a bug. Errors about a value someone gave derive from :class:`InputError` (a
+``ValueError``); errors of a run that could not be carried out are also
+``RuntimeError``s. The command line exits with ``exit_code``: 2 for input it cannot
+use, 1 for a run that failed.
 
-The classes live here, in one place; their modules re-export them, so
-``eelsweep.design.DesignError`` and ``eelsweep.errors.DesignError`` are the same class.
+=========================================  ====================================  =====
+class                                      raised for                            exit
+=========================================  ====================================  =====
+``design.DesignError``                     a design parameter                    2
+``gait.GaitError``                         a gait or schedule parameter          2
+``simulate.SimulationError``               an argument of ``simulate``           2
+``metrics.MetricsError``                   an argument of a metrics function     2
+``sweep.params.SpecError``                 a field of a spec (``path``,          2
+                                           ``case_index`` locate it)
+``commands_simulate.OptionError``          a command-line option                 2
+``docblocks.DocBlockError``                a document's generated blocks         2
+``sweep.store.SweepInputError``            an unusable ``--out``/``--jobs``/...  2
+``sweep.store.SweepError``                 a run that cannot go on               1
+``sweep.store.DamagedFile``                an unreadable results file            1
+``reproduce.ReproduceError``               the paper pipeline as asked           1
+=========================================  ====================================  =====
+
+The classes live beside the code that raises them (so a table's ``error`` column keeps
+naming them as ``eelsweep.design.DesignError``); only the bases live here.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-
-__all__ = [
-    "EelsweepError", "InputError", "DesignError", "GaitError", "SimulationError", "MetricsError", "SpecError",
-    "OptionError", "DocBlockError", "SweepError", "SweepInputError", "DamagedFile", "ReproduceError",
-]
+__all__ = ["EelsweepError", "InputError"]
 
 
 class EelsweepError(Exception):
@@ -31,74 +44,3 @@ class InputError(EelsweepError, ValueError):
     """A value someone gave cannot be used; the message names it and the fix."""
 
     exit_code = 2
-
-
-class DesignError(InputError):
-    """An invalid design parameter; the message names the field and the fix."""
-
-
-class GaitError(InputError):
-    """An invalid gait or schedule parameter; the message names the field."""
-
-
-class SimulationError(InputError):
-    """Invalid arguments to :func:`~eelsweep.simulate.simulate`; the message names the argument."""
-
-
-class MetricsError(InputError):
-    """Invalid arguments to a metrics function; the message names the argument."""
-
-
-class OptionError(InputError):
-    """A bad command-line option; reported as one line with exit code 2."""
-
-
-class DocBlockError(InputError):
-    """A document's generated blocks do not match what the command produces."""
-
-
-class SpecError(InputError):
-    """An invalid spec (sweep, optimisation, sensitivity, task); the message names the field.
-
-    Attributes
-    ----------
-    path : str or None
-        Where in the spec the error is, as written in the message (``base.dt``,
-        ``axes[1].values``), when it is one field.
-    case_index : int or None
-        The case (grid order) the error was found in, when it is a case's.
-    duplicate_of : int or None
-        For two cases with identical inputs, the earlier one (``case_index`` is the later).
-    """
-
-    def __init__(self, message: str, *, path: str | None = None, case_index: int | None = None,
-                 duplicate_of: int | None = None):
-        super().__init__(message)
-        self.path = path
-        self.case_index = case_index
-        self.duplicate_of = duplicate_of
-
-
-class SweepError(EelsweepError, RuntimeError):
-    """A run cannot be carried out or read as asked (directory in use, scheduler gone, ...)."""
-
-
-class SweepInputError(SweepError):
-    """What was asked cannot work (an unusable ``--out``, ``--jobs`` or ``--scheduler``,
-    a sweep that does not fit in memory): the command line exits with 2."""
-
-    exit_code = 2
-
-
-class DamagedFile(SweepError):
-    """A file of a results directory that cannot be read; ``path`` names it."""
-
-    def __init__(self, path: Path, reason: str, *, meta_dir: str = "_eelsweep"):
-        self.path = Path(path)
-        self.reason = reason
-        super().__init__(f"{self.path}: unreadable ({reason}); rerun the same eelsweep run or optimize command "
-                         f"to move it to {self.path.parent / meta_dir / 'quarantine'} and run its cases again")
-
-
-class ReproduceError(EelsweepError, RuntimeError):
-    """The paper's reproduction cannot run as asked; the message says what to change."""

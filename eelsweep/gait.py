@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
-from .errors import GaitError  # noqa: F401 (re-exported)
+from .errors import InputError
 
 __all__ = [
     "Gait",
@@ -39,6 +39,10 @@ __all__ = [
 ]
 
 DIRECTIONS = ("forward", "reverse", "brake")
+
+
+class GaitError(InputError):
+    """An invalid gait or schedule parameter; the message names the field."""
 
 
 def _finite(owner: str, name: str, value, *, low=None, high=None) -> float:

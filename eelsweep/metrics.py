@@ -57,7 +57,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .gait import as_schedule
-from .errors import MetricsError  # noqa: F401 (re-exported)
+from .errors import InputError
 
 __all__ = [
     "CircleFit",
@@ -130,6 +130,10 @@ METRIC_UNITS: dict[str, str] = {
 }
 #: The metric keys alone, in order.
 METRIC_COLUMNS: tuple[str, ...] = tuple(METRIC_UNITS)
+
+
+class MetricsError(InputError):
+    """Invalid arguments to a metrics function; the message names the argument."""
 
 
 # ------------------------------------------------------------------------ circle fits

@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from .errors import ReproduceError  # noqa: F401 (re-exported)
+from .errors import EelsweepError
 
 __all__ = [
     "STUDIES",
@@ -157,6 +157,10 @@ BRAKE_DURATIONS_S = {"full": tuple(sorted({*np.round(np.arange(1.0, 6.01, 0.25),
                      "reduced": (2.0, 3.55)}
 
 _MODELS = ("corotational", "linear")
+
+
+class ReproduceError(EelsweepError, RuntimeError):
+    """The paper's reproduction cannot run as asked; the message says what to change."""
 
 
 def reduced_from_env() -> bool:

@@ -12,7 +12,7 @@ import numpy as np
 from . import tolerances
 from .design import Design
 from .gait import Gait, Schedule, pack_gait
-from .errors import SimulationError  # noqa: F401 (re-exported)
+from .errors import InputError
 
 __all__ = ["Fluid", "Damping", "Result", "SimulationError", "simulate", "MODELS", "INTEGRATORS", "FRAMES",
            "STATUSES"]
@@ -29,6 +29,10 @@ DAMPING_KINDS = ("modal", "kelvin_voigt", "none")
 
 #: Kernel status codes and their names; anything but ``ok`` ended the run early.
 STATUSES = {0: "ok", 1: "diverged", 2: "newton_failed"}
+
+
+class SimulationError(InputError):
+    """Invalid arguments to :func:`~eelsweep.simulate.simulate`; the message names the argument."""
 
 
 @dataclass(frozen=True)

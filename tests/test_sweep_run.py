@@ -103,10 +103,10 @@ def test_resume_refuse_changed_spec_restart(write_spec, tmp_path):
 def test_an_interrupted_run_keeps_its_finished_rows(write_spec, tmp_path, monkeypatch):
     # Ctrl-C in the coordinator once two one-case tasks have finished (serial backend:
     # each task runs at submission, so the count is exact).
-    import eelsweep.sweep.runner as runner
+    import eelsweep.sweep.backends as backends
 
     calls = []
-    real = runner.auto_chunk_size
+    real = backends.auto_chunk_size
 
     def interrupting(*args):
         calls.append(args)
@@ -114,7 +114,7 @@ def test_an_interrupted_run_keeps_its_finished_rows(write_spec, tmp_path, monkey
             raise KeyboardInterrupt
         return 1
 
-    monkeypatch.setattr(runner, "auto_chunk_size", interrupting)
+    monkeypatch.setattr(backends, "auto_chunk_size", interrupting)
     spec = write_spec(GRID)
     out = tmp_path / "out"
     with pytest.raises(KeyboardInterrupt):
@@ -122,7 +122,7 @@ def test_an_interrupted_run_keeps_its_finished_rows(write_spec, tmp_path, monkey
     assert not (out / "results.parquet").exists()
     saved = pd.read_parquet(out)
     assert sorted(saved["case_index"]) == [0, 1]
-    monkeypatch.setattr(runner, "auto_chunk_size", real)
+    monkeypatch.setattr(backends, "auto_chunk_size", real)
     resumed = run_sweep(spec, out, backend="serial")
     assert (resumed.n_done_before, resumed.n_run, resumed.counts) == (2, 4, {"ok": 6})
     assert [p.name for p in out.glob("*.parquet")] == ["results.parquet"]

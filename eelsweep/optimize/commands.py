@@ -52,8 +52,8 @@ def optimize_command(args) -> int:
 
 
 def pareto_command(args) -> int:
+    from ..sweep.store import load
     from .pareto import pareto_front, plot_pareto
-    from .search import load_evaluations
 
     try:
         x, y = args.x, args.y
@@ -63,14 +63,7 @@ def pareto_command(args) -> int:
     except ValueError as exc:
         return _error(f"--x/--y: {exc}", 2)
     try:
-        try:
-            df = load_evaluations(args.dir)
-        except SweepError as exc:
-            if "is a sweep result" not in str(exc):
-                raise
-            from ..sweep.store import load
-
-            df = load(args.dir)
+        df = load(args.dir)  # an optimisation's evaluations or a sweep's cases
     except SweepError as exc:
         return _error(str(exc), exc.exit_code)
     try:

@@ -121,33 +121,6 @@ def derived_values(row: dict) -> dict:
 
 
 # ---------------------------------------------------------------------- evaluators
-#: Registered analytic evaluators: name -> function(inputs: dict) -> dict of metrics.
-EVALUATORS: dict[str, Callable[[dict], dict]] = {}
-
-
-def register_evaluator(name: str, fn: Callable[[dict], dict] | None = None):
-    """Register ``fn`` as the evaluator ``name`` (usable as a decorator).
-
-    ``fn(inputs)`` receives a case's resolved inputs (``A_1``, ``frequency_hz``, ...: the
-    input columns of the results table) and returns a dict of metric values, e.g.
-    ``{"speed_m_s": 0.8, "mean_power_w": 120.0}``; metrics it leaves out are NaN, and it
-    may set ``"status"`` to something other than ``"ok"`` to report a failed case. It
-    runs in the process that calls :func:`eelsweep.optimize.optimize`, never in workers,
-    and replaces the simulation entirely: it exists so tests can check the optimiser
-    against an objective whose optimum is known in closed form.
-    """
-    if not isinstance(name, str) or not name or name == "simulate":
-        raise ValueError(f"register_evaluator: name must be a non-empty string other than 'simulate' (got {name!r})")
-
-    def add(f):
-        if not callable(f):
-            raise TypeError(f"register_evaluator({name!r}): {f!r} is not callable")
-        EVALUATORS[name] = f
-        return f
-
-    return add if fn is None else add(fn)
-
-
-def unregister_evaluator(name: str) -> None:
-    """Remove the evaluator ``name`` (no error if it is not registered)."""
-    EVALUATORS.pop(name, None)
+# The registry of analytic evaluators is the sweep's (eelsweep.sweep.case), shared by
+# sweeps, optimisation and sensitivity analysis; re-exported here where it began.
+from ..sweep.case import EVALUATORS, register_evaluator, unregister_evaluator  # noqa: E402,F401

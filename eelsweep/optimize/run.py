@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import NonlinearConstraint, differential_evolution, minimize
 
-from ..sweep.runner import WORKER_WAIT_S
+from ..sweep.backends import WORKER_WAIT_S
 from .quantities import derived_values, peak_torque_nm
 from .search import BudgetSpent, Evaluation, Search, load_evaluations
 from .spec import OptimizationSpec, Stage, load_optimization_spec, parse_optimization_spec

@@ -29,17 +29,17 @@ import os
 import sys
 import time
 import uuid
-from collections import deque
 from dataclasses import dataclass
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..sweep.case import Chunk, failed_row
+from ..sweep.backends import WORKER_WAIT_S, cap_jobs, check_run_options, make_backend, run_cases
+from ..sweep.case import failed_row
 from ..sweep.resources import check_memory
-from ..sweep.runner import WORKER_WAIT_S, WorkerDied, cap_jobs, check_run_options, make_backend
+from ..sweep.runner import STEPS_PER_S, STEPS_PER_S_ELEMENTS
 from ..sweep.store import META_KEY, ResultsDir, SweepError, build_schema, provenance, read_result
-from .quantities import EVALUATORS, QUANTITIES, derived_values, peak_torque_nm
+from .quantities import derived_values, peak_torque_nm
 from .spec import Objective, OptimizationSpec, Stage
 
 __all__ = ["Search", "SEARCH_COLUMNS", "Evaluation", "build_optimization_schema", "load_evaluations", "BudgetSpent"]
@@ -93,35 +93,6 @@ def build_optimization_schema(spec: OptimizationSpec) -> pa.Schema:
     extra = [pa.field(name, _ARROW[kind], metadata={"unit": unit, "role": "search", "description": doc})
              for name, kind, unit, doc in SEARCH_COLUMNS]
     return pa.schema(list(base) + extra)
-
-
-@dataclass
-class _StoreSpec:
-    """What :class:`ResultsDir` and :func:`provenance` read of a spec."""
-
-    name: str
-    source: str
-    hash: str
-    text: str
-    n_cases: int
-
-
-def _row_budget(spec: OptimizationSpec) -> int:
-    """Largest number of rows the spec can write (the manifest's ``n_cases``)."""
-    n = len(spec.variables)
-    total = 0
-    for stage in spec.stages:
-        if spec.method == "differential_evolution":
-            pop = max(5, spec.de["popsize"] * n)
-            evals = pop * (spec.de["maxiter"] + 1)
-            if spec.polish != "none":
-                evals += spec.local["max_evaluations"]
-        else:
-            evals = spec.local["max_evaluations"]
-        if spec.max_evaluations is not None:
-            evals = min(evals, spec.max_evaluations)
-        total += evals * len(stage.objective.scenarios)
-    return int(total)
 
 
 def _read_rows(store: ResultsDir) -> list[dict]:
@@ -180,7 +151,7 @@ class Search:
                  scheduler: str | None = None, restart: bool = False, progress: bool = False,
                  flush_seconds: float = 10.0, oversubscribe: bool = False, worker_wait_s: float = WORKER_WAIT_S):
         check_run_options(backend, jobs, scheduler)
-        n_rows = _row_budget(spec)
+        n_rows = spec.n_cases
         if not scheduler:
             check_memory(spec.base_spec, cap_jobs(jobs, n_rows, backend, scheduler, oversubscribe, quiet=True))
         self.spec = spec
@@ -214,12 +185,11 @@ class Search:
 
     def open(self) -> None:
         spec = self.spec
-        store_spec = _StoreSpec(spec.name, spec.source, spec.hash, spec.text, _row_budget(spec))
-        info = provenance(store_spec)
+        info = provenance(spec)
         info["variables"] = list(spec.names)
         info["kind"] = "optimization"
         self.schema = self.schema.with_metadata({META_KEY: json.dumps(info).encode()})
-        self.store.open(store_spec, self.schema, info, restart=self.restart)
+        self.store.open(spec, self.schema, info, restart=self.restart)
         self._opened = True
         for row in _read_rows(self.store):
             ran = not row["cached"] and row["status"] != "infeasible"
@@ -375,52 +345,17 @@ class Search:
     def _run_cases(self, todo: list[tuple[str, dict]], fresh: set) -> None:
         if not todo:
             return
-        if self.spec.evaluator != "simulate":
-            fn = EVALUATORS.get(self.spec.evaluator)
-            if fn is None:
-                raise SweepError(f"evaluator {self.spec.evaluator!r} is no longer registered")
-            for cid, inputs in todo:
-                t0 = time.perf_counter()
-                out = dict(fn(dict(inputs)))
-                row = _analytic_row(cid, inputs, out, time.perf_counter() - t0)
-                self.cache[cid] = row
-                fresh.add(cid)
+
+        def take(rows):
+            for r in rows:
+                self.cache[r["case_id"]] = r
+                fresh.add(r["case_id"])
                 self.simulations_run += 1
-            return
-        pool = self._get_pool()
-        size = max(1, math.ceil(len(todo) / (4 * pool.workers)))
-        pending = deque(todo[i:i + size] for i in range(0, len(todo), size))
-        retry: deque = deque()
-        in_flight: dict = {}
 
-        def submit(cases, level):
-            in_flight[pool.submit(Chunk(tuple((0, cid, inputs) for cid, inputs in cases)))] = (cases, level)
-
-        while pending or retry or in_flight:
-            while len(in_flight) < pool.max_in_flight and (pending or retry):
-                if retry:
-                    submit([retry.popleft()], 1)
-                else:
-                    submit(pending.popleft(), 0)
-            for fut in pool.wait(list(in_flight), timeout=1.0):
-                cases, level = in_flight.pop(fut)
-                try:
-                    rows = pool.result(fut)
-                except WorkerDied as exc:
-                    pool.recover()
-                    if level == 0:
-                        retry.extend(cases)  # every case of the lost task again, alone
-                        continue
-                    cid, inputs = cases[0]
-                    rows = [failed_row(0, cid, inputs, "worker_died",
-                                       f"the worker process died running this case alone ({exc})")]
-                except Exception as exc:  # infrastructure failure: the cases become error rows
-                    msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
-                    rows = [failed_row(0, cid, inputs, "error", msg) for cid, inputs in cases]
-                for r in rows:
-                    self.cache[r["case_id"]] = r
-                    fresh.add(r["case_id"])
-                    self.simulations_run += 1
+        cases = [(0, cid, inputs) for cid, inputs in todo]
+        pool = self._get_pool() if self.spec.evaluator == "simulate" else None
+        run_cases(cases, pool, take, n_cases=len(cases), per_case_s=_guess_case_s(todo[0][1]),
+                  evaluator=self.spec.evaluator)
 
     def _get_pool(self):
         if self._pool is None:
@@ -432,19 +367,7 @@ class Search:
             print(text, file=sys.stderr, flush=True)
 
 
-def _analytic_row(cid: str, inputs: dict, out: dict, wall: float) -> dict:
-    """The row of a case scored by a registered evaluator instead of a simulation."""
-    from ..metrics import failed_metrics
-
-    metrics = failed_metrics("ok").as_dict()
-    unknown = [k for k in out if k not in metrics]
-    if unknown:
-        raise SweepError(f"evaluator returned {unknown[0]!r}, which is not a metric column "
-                         f"(QUANTITIES lists them: {', '.join(q for q in QUANTITIES if QUANTITIES[q].source == 'metric')})")
-    metrics.update(out)
-    metrics["steady"] = bool(out.get("steady", True))
-    row = {"case_id": cid, "case_index": 0, "status": metrics.pop("status"), "error": ""}
-    row.update(inputs)
-    row.update(metrics)
-    row["wall_time_s"] = wall
-    return row
+def _guess_case_s(inputs: dict) -> float:
+    """A case's wall time (s) at the documented rate, until cases have been timed."""
+    steps = inputs["duration"] / inputs["dt"] * inputs["n_elements"] / STEPS_PER_S_ELEMENTS
+    return steps / STEPS_PER_S

@@ -264,6 +264,23 @@ class OptimizationSpec:
         return tuple(v.name for v in self.variables)
 
     @property
+    def n_cases(self) -> int:
+        """Largest number of rows the search can write (a results directory's ``n_cases``)."""
+        n = len(self.variables)
+        total = 0
+        for stage in self.stages:
+            if self.method == "differential_evolution":
+                evals = max(5, self.de["popsize"] * n) * (self.de["maxiter"] + 1)
+                if self.polish != "none":
+                    evals += self.local["max_evaluations"]
+            else:
+                evals = self.local["max_evaluations"]
+            if self.max_evaluations is not None:
+                evals = min(evals, self.max_evaluations)
+            total += evals * len(stage.objective.scenarios)
+        return int(total)
+
+    @property
     def bounds(self) -> list[tuple[float, float]]:
         return [(v.low, v.high) for v in self.variables]
 

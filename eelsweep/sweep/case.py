@@ -21,13 +21,15 @@ import os
 import time
 import traceback
 from dataclasses import dataclass
+from typing import Callable
 
 from ..design import Design
 from ..gait import SCHEDULE_PRESETS, Gait, Schedule, Segment
 from ..metrics import METRIC_UNITS, failed_metrics, steady_metrics
 from ..simulate import Damping, Fluid, simulate
 
-__all__ = ["Chunk", "build_objects", "run_chunk", "run_case", "failed_row", "metric_columns", "FAULT_ENV"]
+__all__ = ["Chunk", "build_objects", "run_chunk", "run_case", "failed_row", "evaluated_row", "metric_columns", "FAULT_ENV",
+           "EVALUATORS", "register_evaluator", "unregister_evaluator"]
 
 #: Environment variable naming case indices whose worker must die (fault injection).
 FAULT_ENV = "EELSWEEP_FAULT_EXIT_CASES"
@@ -39,10 +41,44 @@ _DESIGN_FIELDS = ("n_elements", "n_actuators", "length_m", "radius_m", "density_
 
 @dataclass(frozen=True)
 class Chunk:
-    """A task for one worker: cases as ``(case_index, case_id, inputs)`` tuples."""
+    """A task for one worker: cases as ``(case_index, case_id, inputs)`` tuples, and
+    what evaluates them: ``"simulate"`` or a registered analytic evaluator's name."""
 
     cases: tuple[tuple[int, str, dict], ...]
     fault_exit: frozenset = frozenset()
+    evaluator: str = "simulate"
+
+
+#: Registered analytic evaluators: name -> function(inputs: dict) -> dict of metrics.
+EVALUATORS: dict[str, Callable[[dict], dict]] = {}
+
+
+def register_evaluator(name: str, fn: Callable[[dict], dict] | None = None):
+    """Register ``fn`` as the evaluator ``name`` (usable as a decorator).
+
+    ``fn(inputs)`` receives a case's resolved inputs (``A_1``, ``frequency_hz``, ...: the
+    input columns of the results table) and returns a dict of metric values, e.g.
+    ``{"speed_m_s": 0.8, "mean_power_w": 120.0}``; metrics it leaves out are NaN, and it
+    may set ``"status"`` to something other than ``"ok"`` to report a failed case. It
+    runs in the process that runs the sweep or optimisation, never in workers, and
+    replaces the simulation entirely: it exists so tests can check the machinery (the
+    optimiser, sensitivity analysis) against answers known in closed form.
+    """
+    if not isinstance(name, str) or not name or name == "simulate":
+        raise ValueError(f"register_evaluator: name must be a non-empty string other than 'simulate' (got {name!r})")
+
+    def add(f):
+        if not callable(f):
+            raise TypeError(f"register_evaluator({name!r}): {f!r} is not callable")
+        EVALUATORS[name] = f
+        return f
+
+    return add if fn is None else add(fn)
+
+
+def unregister_evaluator(name: str) -> None:
+    """Remove the evaluator ``name`` (no error if it is not registered)."""
+    EVALUATORS.pop(name, None)
 
 
 def build_objects(inputs: dict):
@@ -136,6 +172,31 @@ def run_case(index: int, cid: str, inputs: dict, fault_exit=frozenset()) -> dict
     return _row(index, cid, inputs, metrics, "", wall)
 
 
+def evaluated_row(index: int, cid: str, inputs: dict, evaluator: str) -> dict:
+    """The row of a case scored by a registered evaluator instead of a simulation.
+
+    Raises SweepError if the evaluator returns a name that is not a metric column (a
+    fault of the evaluator, not of the case)."""
+    from .store import SweepError
+
+    fn = EVALUATORS.get(evaluator)
+    if fn is None:
+        raise SweepError(f"evaluator {evaluator!r} is no longer registered")
+    t0 = time.perf_counter()
+    out = dict(fn(dict(inputs)))
+    wall = time.perf_counter() - t0
+    metrics = failed_metrics("ok").as_dict()
+    unknown = [k for k in out if k not in metrics]
+    if unknown:
+        raise SweepError(f"evaluator {evaluator!r} returned {unknown[0]!r}, which is not a metric column "
+                         f"(metric columns: {', '.join(metrics)})")
+    metrics.update(out)
+    metrics["steady"] = bool(out.get("steady", True))
+    return _row(index, cid, inputs, metrics, "", wall)
+
+
 def run_chunk(chunk: Chunk) -> list[dict]:
     """Run every case of ``chunk`` in order; the worker-side entry point."""
+    if chunk.evaluator != "simulate":
+        return [evaluated_row(i, cid, inputs, chunk.evaluator) for i, cid, inputs in chunk.cases]
     return [run_case(i, cid, inputs, chunk.fault_exit) for i, cid, inputs in chunk.cases]

@@ -20,7 +20,7 @@ from ..design import ACTUATOR_LAYOUTS, TAPER_PRESETS, Design
 from ..gait import DIRECTIONS, GAIT_PRESETS, SCHEDULE_PRESETS
 from ..metrics import steady_metrics
 from ..simulate import DAMPING_KINDS, FRAMES, INTEGRATORS, MODELS
-from ..errors import SpecError  # noqa: F401 (re-exported)
+from ..errors import InputError
 
 __all__ = [
     "Param",
@@ -33,6 +33,28 @@ __all__ = [
     "check_value",
     "actuator_param",
 ]
+
+
+class SpecError(InputError):
+    """An invalid spec (sweep, optimisation, sensitivity, task); the message names the field.
+
+    Attributes
+    ----------
+    path : str or None
+        Where in the spec the error is, as written in the message (``base.dt``,
+        ``axes[1].values``), when it is one field.
+    case_index : int or None
+        The case (grid order) the error was found in, when it is a case's.
+    duplicate_of : int or None
+        For two cases with identical inputs, the earlier one (``case_index`` is the later).
+    """
+
+    def __init__(self, message: str, *, path: str | None = None, case_index: int | None = None,
+                 duplicate_of: int | None = None):
+        super().__init__(message)
+        self.path = path
+        self.case_index = case_index
+        self.duplicate_of = duplicate_of
 
 
 #: Amplitude ratios ``A_j`` live in this interval (the paper swept A_j in [0, 5]).

@@ -47,7 +47,7 @@ import pyarrow.parquet as pq
 
 from .case import metric_columns
 from .spec import Spec, text_suffix
-from ..errors import SweepError, SweepInputError, DamagedFile  # noqa: F401 (re-exported)
+from ..errors import EelsweepError
 
 __all__ = ["SweepError", "SweepInputError", "DamagedFile", "ResultsDir", "load", "build_schema", "provenance",
            "read_result", "PACKAGES", "META_DIR"]
@@ -64,6 +64,27 @@ _ARROW = {"float": pa.float64(), "int": pa.int64(), "str": pa.string(), "bool": 
           "floats": pa.list_(pa.float64()), "segments": pa.string()}
 
 log = logging.getLogger(__name__)
+
+
+class SweepError(EelsweepError, RuntimeError):
+    """A run cannot be carried out or read as asked (directory in use, scheduler gone, ...)."""
+
+
+class SweepInputError(SweepError):
+    """What was asked cannot work (an unusable ``--out``, ``--jobs`` or ``--scheduler``,
+    a sweep that does not fit in memory): the command line exits with 2."""
+
+    exit_code = 2
+
+
+class DamagedFile(SweepError):
+    """A file of a results directory that cannot be read; ``path`` names it."""
+
+    def __init__(self, path: Path, reason: str):
+        self.path = Path(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: unreadable ({reason}); rerun the same eelsweep run or optimize command "
+                         f"to move it to {self.path.parent / META_DIR / 'quarantine'} and run its cases again")
 
 
 def _field(name: str, kind: str, unit: str, role: str, doc: str = "") -> pa.Field:
@@ -494,10 +515,15 @@ def _merge(tables: list[pa.Table]) -> pa.Table:
 def load(out_dir: str | os.PathLike):
     """The results of a sweep as a pandas DataFrame, one row per case in case order.
 
+    Every results directory loads with this one function: an optimisation's (``eelsweep
+    optimize``) comes back as :func:`eelsweep.optimize.load_evaluations` gives it, one
+    row per (design point, scenario) in evaluation order, with the search columns.
+
     Parameters
     ----------
     out_dir : path
-        The ``--out`` directory of ``eelsweep run`` / :func:`eelsweep.sweep.run_sweep`.
+        The ``--out`` directory of ``eelsweep run`` / :func:`eelsweep.sweep.run_sweep`
+        (or of ``eelsweep optimize``).
 
     Returns
     -------
@@ -518,6 +544,10 @@ def load(out_dir: str | os.PathLike):
     files = store.result_files()
     if not files:
         raise SweepError(f"{out_dir}: no results (no *.parquet written by eelsweep run)")
+    if results_kind(store) == "optimization":
+        from ..optimize.search import load_evaluations
+
+        return load_evaluations(out_dir)
     table = _read_rows(files)
     df = table.to_pandas()
     df.attrs["units"] = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in table.schema}
@@ -527,3 +557,14 @@ def load(out_dir: str | os.PathLike):
     manifest = store.manifest() or {}
     df.attrs["n_cases"] = manifest.get("n_cases", df.attrs["eelsweep"].get("n_cases", len(df)))
     return df
+
+
+def results_kind(store: ResultsDir) -> str:
+    """``"sweep"`` or ``"optimization"``: what wrote the directory (its files' provenance)."""
+    files = store.result_files()
+    try:
+        meta = pq.read_schema(files[0]).metadata or {} if files else {}
+        info = json.loads(meta[META_KEY]) if META_KEY in meta else {}
+    except (OSError, ValueError, pa.ArrowException):
+        return "sweep"  # the sweep reader names the damaged file
+    return info.get("kind", "sweep")

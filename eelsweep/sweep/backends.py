@@ -1,0 +1,451 @@
+"""Where cases run: one worker loop over serial, loky and Dask backends.
+
+:func:`run_cases` is the only place that hands cases to workers and takes rows back;
+sweeps (:func:`eelsweep.sweep.run_sweep`), optimisation (:class:`eelsweep.optimize.search.Search`),
+sensitivity analysis and the paper pipeline all run their cases through it, so they share
+one retry policy:
+
+1. cases go out in chunks (about :data:`TARGET_TASK_S` of work each, at least four tasks
+   per worker among the cases left, so the last tasks finish together);
+2. every case of a task whose worker died (a segfault, ``os._exit``, the OOM killer) is
+   retried alone;
+3. a case whose single-case task dies again is run once more with nothing else in
+   flight, and if its worker dies then too its row gets status ``worker_died``.
+
+Innocent cases that shared a broken pool are thus re-run, and the guilty one is
+identified without guessing. An exception of the backend itself (not of a case: those
+are rows already) turns the task's cases into rows with status ``error``.
+
+Backends: ``loky`` (local processes, the default), ``dask`` (a Dask distributed
+scheduler given by address, or a LocalCluster on 127.0.0.1), and ``serial`` (in this
+process; for debugging, no crash isolation). All run the same worker function on the
+same inputs with one BLAS thread (the dense eigen solves and inverses behind the damping
+round differently on more threads, which a trajectory amplifies to ~1e-7), so the rows
+are identical, bit for bit, whatever the backend and ``jobs``. A case evaluated by a
+registered analytic evaluator (:func:`register_evaluator`, for tests against closed-form
+answers) runs in this process, through the same loop.
+
+A loky worker whose coordinator dies (``kill -9``) exits within :data:`PARENT_POLL_S`.
+"""
+
+from __future__ import annotations
+
+import collections
+import concurrent.futures as cf
+import functools
+import logging
+import math
+import os
+import time
+from dataclasses import dataclass
+from typing import Callable, Iterable
+
+from .case import EVALUATORS, Chunk, failed_row, register_evaluator, run_chunk, unregister_evaluator
+from .resources import capped_jobs
+from .store import SweepError, SweepInputError
+
+__all__ = ["run_cases", "CaseRun", "make_backend", "check_run_options", "cap_jobs", "auto_chunk_size", "BACKENDS",
+           "WorkerDied", "WORKER_WAIT_S", "EVALUATORS", "register_evaluator", "unregister_evaluator"]
+
+BACKENDS = ("loky", "dask", "serial")
+#: Aim for tasks of about this much work (s): long enough that shipping a task costs
+#: well under 1 % of it, short enough for a live progress bar and even load.
+TARGET_TASK_S = 2.0
+# Workers run one case at a time on one core; BLAS threads would only oversubscribe it.
+_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+#: How often (s) a loky worker checks that its coordinator is still alive.
+PARENT_POLL_S = 0.5
+#: Default wait (s) for a Dask scheduler given by address to have a worker.
+WORKER_WAIT_S = 10.0
+#: How long (s) the loop waits for a task before it calls ``on_idle`` again.
+POLL_S = 1.0
+
+log = logging.getLogger(__name__)
+
+
+class WorkerDied(Exception):
+    """The worker process running a task died (raised by a backend's ``result``)."""
+
+
+# ------------------------------------------------------------------------ backends
+@functools.lru_cache(maxsize=1)
+def _blas_controller():
+    # Finding the loaded BLAS libraries takes ~0.3 ms; limiting them then ~10 us a task.
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+def run_chunk_one_blas_thread(chunk: Chunk) -> list[dict]:
+    """:func:`~eelsweep.sweep.case.run_chunk` with BLAS held to one thread, as in a loky
+    worker (its environment says so); the limit is lifted again afterwards, so a Dask
+    worker someone else started is left as it was."""
+    with _blas_controller().limit(limits=1):
+        return run_chunk(chunk)
+
+
+class _Serial:
+    """Runs each task in this process at submission (no parallelism, no isolation)."""
+
+    name, workers, max_in_flight = "serial", 1, 1
+
+    def __init__(self, clear_caches: bool = True):
+        # Packed structures and modes this process computed earlier (with every BLAS
+        # thread) would be reused by the cases; computed again on one thread they match
+        # the other backends' bit for bit. (An analytic evaluator simulates nothing.)
+        if clear_caches:
+            from ..modal import _eigen
+            from ..simulate import _cached_structure
+
+            _cached_structure.cache_clear()
+            _eigen.cache_clear()
+
+    def submit(self, chunk):
+        fut = cf.Future()
+        try:
+            fut.set_result(run_chunk_one_blas_thread(chunk))
+        except Exception as exc:
+            fut.set_exception(exc)
+        return fut
+
+    def wait(self, futures, timeout):
+        return [f for f in futures if f.done()]
+
+    def result(self, fut):
+        return fut.result()
+
+    def recover(self):
+        pass
+
+    def close(self, interrupted=False):
+        pass
+
+
+def _init_worker(coordinator: int):
+    """Worker initializer. Ctrl-C is the coordinator's to handle (it saves the finished
+    rows, then stops the workers; a worker interrupted mid-case would report it as a
+    failure of that case). And a worker outlives no coordinator: when that dies
+    (``kill -9``, the OOM killer) a thread notices within PARENT_POLL_S (the kernels
+    release the GIL, so it runs mid-case too) and ends the process."""
+    import signal
+    import threading
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Started as the coordinator's child, the worker is handed to another parent when it
+    # dies; otherwise (it died before this ran, or another start method) its pid is gone.
+    child = os.getppid() == coordinator
+
+    def coordinator_alive() -> bool:
+        if child:
+            return os.getppid() == coordinator
+        try:
+            os.kill(coordinator, 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:  # alive, and someone else's: not ours to judge
+            pass
+        return True
+
+    def exit_when_orphaned():
+        while coordinator_alive():
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=exit_when_orphaned, name="eelsweep-orphan-watch", daemon=True).start()
+
+
+class _Loky:
+    """A loky process pool (joblib's), reused across sweeps; rebuilt after a crash."""
+
+    name = "loky"
+
+    def __init__(self, jobs: int):
+        from joblib.externals.loky import get_reusable_executor
+        from joblib.externals.loky.process_executor import BrokenProcessPool
+
+        self._get = get_reusable_executor
+        self._broken = (BrokenProcessPool, cf.process.BrokenProcessPool)
+        self.workers = jobs
+        # One task per worker, plus one waiting in loky's queue: a worker that finishes a
+        # task starts the next at once instead of idling until the coordinator has heard
+        # of it and submitted another. A crash then takes down at most jobs + 1 tasks,
+        # one of them not yet started; their cases are retried one by one like the rest.
+        self.max_in_flight = jobs + 1
+        self.recover()
+
+    def recover(self):
+        self.executor = self._get(max_workers=self.workers, timeout=120, env=_THREAD_ENV,
+                                  initializer=_init_worker, initargs=(os.getpid(),))
+
+    def submit(self, chunk):
+        try:
+            return self.executor.submit(run_chunk_one_blas_thread, chunk)
+        except self._broken + (RuntimeError,):
+            self.recover()
+            return self.executor.submit(run_chunk_one_blas_thread, chunk)
+
+    def wait(self, futures, timeout):
+        return cf.wait(futures, timeout=timeout, return_when=cf.FIRST_COMPLETED).done
+
+    def result(self, fut):
+        try:
+            return fut.result()
+        except self._broken as exc:
+            raise WorkerDied(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
+
+    def close(self, interrupted=False):
+        if interrupted:
+            self.executor.shutdown(wait=False, kill_workers=True)
+
+
+class _Dask:
+    """Tasks on a Dask distributed scheduler: ``scheduler`` or a loopback LocalCluster."""
+
+    name = "dask"
+
+    def __init__(self, jobs: int, scheduler: str | None, worker_wait_s: float = WORKER_WAIT_S):
+        distributed = _import_distributed()
+        import dask  # there whenever distributed is
+
+        self._distributed = distributed
+        self.cluster = None
+        if scheduler:
+            try:
+                self.client = distributed.Client(scheduler, timeout="15s")
+            except (OSError, TimeoutError) as exc:
+                raise SweepError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+            try:
+                self.client.wait_for_workers(1, timeout=worker_wait_s)
+            except (TimeoutError, OSError):
+                self.client.close()
+                raise SweepError(f"the Dask scheduler at {scheduler} has no worker after {worker_wait_s:g} s: start "
+                                 f"some (dask worker {scheduler}) or wait longer (--wait-workers)") from None
+        else:
+            # allowed-failures = 0: our own retry ladder isolates crashing cases, so the
+            # scheduler need not rerun a task on fresh workers before reporting it.
+            with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+                self.cluster = distributed.LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
+                                                        host="127.0.0.1", dashboard_address=None,
+                                                        silence_logs=logging.ERROR, env=dict(_THREAD_ENV))
+            self.client = distributed.Client(self.cluster)
+        info = self.client.scheduler_info()["workers"]
+        self.workers = max(1, sum(w.get("nthreads", 1) for w in info.values()))
+        self.max_in_flight = 2 * self.workers
+
+    def submit(self, chunk):
+        return self.client.submit(run_chunk_one_blas_thread, chunk, pure=False)
+
+    def wait(self, futures, timeout):
+        try:
+            return self._distributed.wait(list(futures), timeout=timeout, return_when="FIRST_COMPLETED").done
+        except TimeoutError:
+            return []
+
+    def result(self, fut):
+        try:
+            return fut.result()
+        except self._distributed.KilledWorker as exc:
+            raise WorkerDied(f"KilledWorker: {exc}") from None
+        finally:
+            fut.release()
+
+    def recover(self):
+        pass
+
+    def close(self, interrupted=False):
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def _import_distributed():
+    try:
+        import distributed
+    except ImportError:
+        raise SweepError("the dask backend needs dask[distributed]: pip install 'eelsweep[dask]'") from None
+    return distributed
+
+
+def _check_dask_address(address: str) -> None:
+    """Refuse a scheduler address Dask cannot parse before connecting (a failed Client
+    prints tracebacks as it is collected)."""
+    _import_distributed()
+    from distributed.comm.addressing import parse_address, parse_host_port
+    from distributed.comm.registry import get_backend
+
+    try:
+        scheme, location = parse_address(address)
+        get_backend(scheme)
+        if scheme != "inproc":
+            _, port = parse_host_port(location)
+            if not 0 < int(port) < 65536:
+                raise ValueError(f"port {port} is not in 1..65535")
+    except (ValueError, TypeError) as exc:
+        raise SweepInputError(f"--scheduler {address!r} is not a Dask scheduler address ({exc}): write "
+                              "tcp://HOST:PORT, e.g. tcp://127.0.0.1:8786") from None
+
+
+def make_backend(name: str, jobs: int, scheduler: str | None, worker_wait_s: float = WORKER_WAIT_S):
+    if name == "loky":
+        return _Loky(jobs)
+    if name == "dask":
+        return _Dask(jobs, scheduler, worker_wait_s)
+    if name == "serial":
+        return _Serial()
+    raise SweepInputError(f"unknown backend {name!r}; choose one of {', '.join(BACKENDS)}")
+
+
+def check_run_options(backend: str, jobs, scheduler: str | None) -> None:
+    """The checks every command that runs cases makes of its options (SweepInputError)."""
+    if backend not in BACKENDS:
+        raise SweepInputError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise SweepInputError(f"--jobs must be a positive integer (got {jobs!r})")
+    if scheduler and backend != "dask":
+        raise SweepInputError("--scheduler needs --backend dask")
+    if scheduler:
+        _check_dask_address(scheduler)
+
+
+def cap_jobs(jobs: int, n_cases: int, backend: str, scheduler: str | None, oversubscribe: bool, *,
+             quiet: bool = False) -> int:
+    """The workers to start for ``n_cases`` cases (:func:`resources.capped_jobs`), with a
+    one-line note when that is fewer than ``jobs`` (unless ``quiet``). The serial backend
+    is this process; a given Dask scheduler brings its own workers."""
+    if backend == "serial":
+        return 1
+    if scheduler:
+        return jobs
+    capped, why = capped_jobs(jobs, n_cases, oversubscribe=oversubscribe)
+    if capped < jobs and not quiet:
+        log.info("--jobs %d capped at %d: %s", jobs, capped, why)
+    return capped
+
+
+def auto_chunk_size(per_case_s: float, n_left: int, workers: int) -> int:
+    """Cases per task: about ``TARGET_TASK_S`` of work, but at least 4 tasks per worker
+    among the ``n_left`` cases still to hand out (so the last tasks finish together)."""
+    by_time = max(1, round(TARGET_TASK_S / max(per_case_s, 1e-6)))
+    by_balance = max(1, math.ceil(n_left / (4 * workers)))
+    return int(min(by_time, by_balance))
+
+
+
+
+# ---------------------------------------------------------------------- the loop
+@dataclass
+class CaseRun:
+    """What :func:`run_cases` did: rows returned, tasks lost to dying workers, the
+    largest chunk handed out, and the mean wall time of a case so far (s)."""
+
+    n_rows: int = 0
+    tasks_lost: int = 0
+    largest_chunk: int = 0
+    per_case_s: float = math.nan
+
+
+def run_cases(cases: Iterable[tuple[int, str, dict]], pool, on_rows: Callable[[list[dict]], None], *,
+              n_cases: int, per_case_s: float, chunk_size: int | None = None, fault_exit: frozenset = frozenset(),
+              evaluator: str = "simulate", on_idle: Callable[[], None] | None = None) -> CaseRun:
+    """Run ``cases`` (``(case_index, case_id, inputs)``) on ``pool`` and hand every row
+    to ``on_rows`` as tasks finish (see the module docstring for the retry policy).
+
+    Parameters
+    ----------
+    cases : iterable of (int, str, dict)
+        Consumed lazily, a chunk at a time (a grid of millions is never listed).
+    pool
+        A backend from :func:`make_backend`.
+    on_rows : callable
+        Receives each finished task's rows (in case order within the task); it may
+        write them, count them, cache them.
+    n_cases : int
+        How many ``cases`` there are (for the chunk size).
+    per_case_s : float
+        First guess of a case's wall time (s), until cases have been timed.
+    chunk_size : int, optional
+        Cases per task; default adaptive (:func:`auto_chunk_size`).
+    fault_exit : frozenset
+        Case indices whose worker must die (fault-injection tests only).
+    evaluator : str
+        ``"simulate"`` or a name given to :func:`register_evaluator` (which runs in this
+        process, whatever ``pool`` is).
+    on_idle : callable, optional
+        Called after every wait of at most :data:`POLL_S`, rows or not (to flush buffers
+        on time).
+
+    Returns
+    -------
+    CaseRun
+    """
+    if evaluator != "simulate":
+        if evaluator not in EVALUATORS:
+            raise SweepError(f"evaluator {evaluator!r} is not registered; register it with "
+                             f"eelsweep.sweep.backends.register_evaluator({evaluator!r}, fn) first")
+        # Registered functions exist in this process only; one case a task, so an
+        # interrupt loses nothing that finished.
+        pool, chunk_size = _Serial(clear_caches=False), 1
+    todo = iter(cases)
+    n_left = n_cases
+    timing = [per_case_s, 1]  # case wall time so far (s), seeded with the guess
+    stats = CaseRun()
+    exhausted = False
+    retry = collections.deque()    # level 1: single cases from a task whose worker died
+    isolate = collections.deque()  # level 2: single cases to run with nothing else in flight
+    in_flight: dict = {}
+
+    def submit(chunk_cases, level):
+        in_flight[pool.submit(Chunk(tuple(chunk_cases), fault_exit, evaluator))] = (chunk_cases, level)
+
+    while True:
+        exclusive = any(level == 2 for _, level in in_flight.values())
+        while not exclusive and len(in_flight) < pool.max_in_flight:
+            if retry:
+                submit([retry.popleft()], 1)
+            elif not exhausted:
+                size = chunk_size or auto_chunk_size(timing[0] / timing[1], n_left, pool.workers)
+                chunk = [c for _, c in zip(range(size), todo)]
+                n_left -= len(chunk)
+                stats.largest_chunk = max(stats.largest_chunk, len(chunk))
+                if chunk:
+                    submit(chunk, 0)
+                else:
+                    exhausted = True
+            elif isolate and not in_flight:
+                submit([isolate.popleft()], 2)
+                exclusive = True
+            else:
+                break
+        if not in_flight:
+            break
+        for fut in pool.wait(list(in_flight), timeout=POLL_S):
+            chunk_cases, level = in_flight.pop(fut)
+            try:
+                rows = pool.result(fut)
+            except WorkerDied as exc:
+                stats.tasks_lost += 1
+                pool.recover()
+                if level == 2:
+                    index, cid, inputs = chunk_cases[0]
+                    rows = [failed_row(index, cid, inputs, "worker_died",
+                                       f"the worker process died running this case alone ({exc})")]
+                else:
+                    (retry if level == 0 else isolate).extend(chunk_cases)
+                    log.warning("a worker died; %d case(s) will be retried one by one", len(chunk_cases))
+                    rows = []
+            except SweepError:
+                raise  # a fault of the evaluator's own (e.g. a column that does not exist)
+            except Exception as exc:  # infrastructure failure: keep the cases as error rows
+                msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
+                rows = [failed_row(index, cid, inputs, "error", msg) for index, cid, inputs in chunk_cases]
+            for r in rows:
+                if math.isfinite(r["wall_time_s"]):
+                    timing[0] += r["wall_time_s"]
+                    timing[1] += 1
+            stats.n_rows += len(rows)
+            if rows:
+                on_rows(rows)
+        if on_idle is not None:
+            on_idle()
+    stats.per_case_s = timing[0] / timing[1]
+    return stats
