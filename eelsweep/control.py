@@ -50,7 +50,7 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 from numba import njit
 
-from .errors import ControlError
+from .errors import InputError
 from .gait import DRIVE_CHANNELS, Gait, _phase_at, _retarget
 
 __all__ = [
@@ -68,6 +68,10 @@ __all__ = [
     "LOG_FIELDS",
     "pack_controller",
 ]
+
+class ControlError(InputError):
+    """An invalid controller parameter; the message names the field."""
+
 
 SENSOR_POINTS = ("com", "head")
 SPEED_CHANNELS = ("c_a", "c_omega", "both")

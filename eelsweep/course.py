@@ -44,7 +44,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-from .errors import TaskError
+from .errors import InputError
 
 __all__ = [
     "TaskError",
@@ -61,6 +61,10 @@ __all__ = [
 ]
 
 G_M_S2 = 9.80665
+
+
+class TaskError(InputError):
+    """An invalid task, course or task parameter; the message names the field."""
 
 
 def _num(owner, name, value, *, positive=False, nonneg=False) -> float:

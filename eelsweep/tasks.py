@@ -30,8 +30,7 @@ import math
 from dataclasses import dataclass, field, replace
 
 from .control import Controller, FixedHeading, HeadingPID, LineOfSight, Sensor, SpeedPI
-from .course import Course, Gate, HeadingGoal, Obstacle, Waypoint, task_metrics
-from .errors import TaskError
+from .course import Course, Gate, HeadingGoal, Obstacle, TaskError, Waypoint, task_metrics
 from .gait import Gait, Schedule
 
 __all__ = ["Task", "TaskError", "TASK_PRESETS", "TASK_PARAMETERS", "task_preset", "apply_task_params", "task_metrics"]
