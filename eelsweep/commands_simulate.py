@@ -1,4 +1,8 @@
-"""``eelsweep simulate``: one run of one design and gait (or schedule), its steady metrics.
+"""``eelsweep simulate``: one run of one design and gait (or schedule, or task), its metrics.
+
+With ``--task NAME`` the gait swims a course under the task's controller
+(:mod:`eelsweep.tasks`): the task metrics are printed before the steady ones, and
+``--plot`` draws the course with the path.
 
 Exit codes: 0 the run finished ok, 1 it did not (diverged, Newton failed; the metrics
 are still printed, with the status), 2 bad options (one line on stderr, no traceback).
@@ -21,7 +25,7 @@ import numpy as np
 
 from ._jit_cache import note_if_cold
 from .design import ACTUATOR_LAYOUTS, Design, DesignError
-from .gait import DIRECTIONS, GAIT_PRESETS, SCHEDULE_PRESETS, GaitError, gait_preset, schedule_preset
+from .gait import DIRECTIONS, GAIT_PRESETS, SCHEDULE_PRESETS, GaitError, Schedule, gait_preset, schedule_preset
 from .metrics import (
     DEFAULT_MIN_TIME_S,
     DEFAULT_SETTLE_TOL,
@@ -30,7 +34,10 @@ from .metrics import (
     MetricsError,
     steady_metrics,
 )
+from .control import ControlError
+from .course import TASK_METRIC_UNITS, TaskError, task_metrics
 from .errors import InputError
+from .tasks import TASK_PARAMETERS, TASK_PRESETS, task_preset
 
 __all__ = ["register", "run", "build_run", "DEFAULT_DURATION_S"]
 
@@ -77,6 +84,14 @@ def register(subparsers) -> argparse.ArgumentParser:
     g.add_argument("--frequency", type=float, metavar="HZ", help="oscillation frequency f (Hz)")
     g.add_argument("--functionality", metavar="E1,E2,...",
                    help="actuator functionality in [0, 1], head first, e.g. 1,1,0.5,1,1")
+
+    k = p.add_argument_group("task (closed loop)")
+    k.add_argument("--task", metavar="NAME",
+                   help=f"swim a course under its controller: {', '.join(TASK_PRESETS)}; the gait options set the trim "
+                        "the controller corrects, --duration defaults to the task's time limit")
+    k.add_argument("--task-set", metavar="NAME=VALUE", action="append", default=[],
+                   help="a controller setting of the task, e.g. heading_kp=2.0 or lookahead_m=1.5 (repeatable; "
+                        "names: eelsweep params)")
 
     d = p.add_argument_group("design")
     d.add_argument("--taper", metavar="H/T", help="head/tail radius factors, a paper Table IV label such as 1.25/0.75")
@@ -138,6 +153,32 @@ def _functionality(text: str) -> tuple[float, ...]:
     return values
 
 
+def _task_settings(items: list[str]) -> dict:
+    """``--task-set NAME=VALUE`` options as typed controller settings."""
+    out = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or name not in TASK_PARAMETERS:
+            from .sweep.params import suggest
+
+            hint = suggest(name, TASK_PARAMETERS) if sep else ""
+            raise OptionError(f"--task-set takes NAME=VALUE with NAME one of {', '.join(TASK_PARAMETERS)} "
+                              f"(got {item!r}{hint and ' ' + hint.lstrip('; ')})")
+        kind = TASK_PARAMETERS[name].kind
+        try:
+            if kind == "bool":
+                if text.lower() not in ("true", "false", "1", "0"):
+                    raise ValueError
+                out[name] = text.lower() in ("true", "1")
+            else:
+                out[name] = {"float": float, "int": int, "str": str}[kind](text)
+        except ValueError:
+            raise OptionError(f"--task-set {name} must be {'an integer' if kind == 'int' else 'true or false' if kind == 'bool' else 'a number'} "
+                              f"(got {text!r})") from None
+    return out
+
+
 def build_run(args: argparse.Namespace) -> dict:
     """Turn parsed options into ``simulate`` keyword arguments (raises on a bad option)."""
     from .simulate import FRAMES, Damping, Fluid
@@ -168,6 +209,10 @@ def build_run(args: argparse.Namespace) -> dict:
         base_kw["functionality"] = _functionality(args.functionality)
     if args.preset not in GAIT_PRESETS:
         raise OptionError(f"--preset must be one of {', '.join(GAIT_PRESETS)} (got {args.preset!r})")
+    if args.task is not None and args.schedule is not None:
+        raise OptionError("--task cannot be combined with --schedule: the task's controller steers one gait")
+    if args.task_set and args.task is None:
+        raise OptionError("--task-set needs --task: it changes a setting of the task's controller")
     if args.schedule is not None:
         for option in ("c_a", "c_omega", "c_o", "direction"):
             if getattr(args, option) is not None:
@@ -188,6 +233,11 @@ def build_run(args: argparse.Namespace) -> dict:
             f"the gait has {gait.n_actuators} actuators but the design has {design.n_actuators}: "
             f"give --n-actuators {gait.n_actuators} or a matching --functionality"
         )
+    if args.task is not None:  # the task steers the gait for its time limit (or --duration)
+        if args.task not in TASK_PRESETS:
+            raise OptionError(f"--task must be one of {', '.join(TASK_PRESETS)} (got {args.task!r})")
+        gait = task_preset(args.task, gait=gait, time_limit_s=args.duration, **_task_settings(args.task_set))
+        duration = gait.time_limit_s
     if not (math.isfinite(duration) and duration > 0):
         raise OptionError(f"--duration must be a positive number of seconds (got {duration!r})")
     if not (math.isfinite(args.dt) and args.dt > 0):
@@ -196,7 +246,7 @@ def build_run(args: argparse.Namespace) -> dict:
         raise OptionError(f"--outline-every must be >= 0 seconds (got {args.outline_every!r})")
     kind = Damping.default(args.model).kind if args.damping == "default" else args.damping
     damping = Damping(kind, args.zeta)
-    n_seg = len(gait.segments) if hasattr(gait, "segments") else 1
+    n_seg = len(gait.segments) if isinstance(gait, Schedule) else 1
     # Checked before the run, so a typo does not cost a long simulation.
     if args.segment is not None and not -n_seg <= args.segment < n_seg:
         raise OptionError(f"--segment must lie in [{-n_seg}, {n_seg - 1}] for this schedule (got {args.segment})")
@@ -254,13 +304,13 @@ def _format(value) -> str:
     return f"{value:.6g}"
 
 
-def _table(metrics: dict) -> str:
+def _table(metrics: dict, units: dict = METRIC_UNITS) -> str:
     width = max(len(k) for k in metrics)
     lines = []
     for key, value in metrics.items():
         if key in ("message", "note") and not value:
             continue
-        unit = METRIC_UNITS.get(key, "")
+        unit = units.get(key, "")
         lines.append(f"{key:<{width}}  {_format(value):>14}  {unit}".rstrip())
     return "\n".join(lines)
 
@@ -281,7 +331,7 @@ def run(args: argparse.Namespace) -> int:
     prog = "eelsweep simulate"
     try:
         kwargs = build_run(args)
-    except (OptionError, DesignError, GaitError, SimulationError) as exc:
+    except (OptionError, DesignError, GaitError, SimulationError, TaskError, ControlError) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     label = f"simulating {kwargs['duration']:g} s ({math.ceil(kwargs['duration'] / kwargs['dt'])} steps)"
@@ -295,6 +345,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     values = metrics.as_dict()
+    task = result.task
+    task_values = task_metrics(result).as_dict() if task is not None else None
     facts = {
         "model": result.model, "damping": result.damping.kind, "dt_s": result.dt, "duration_s": result.duration,
         "n_steps": result.n_steps, "newton_iterations": result.newton_iterations,
@@ -302,15 +354,24 @@ def run(args: argparse.Namespace) -> int:
         "head_ratio": result.design.head_ratio, "tail_ratio": result.design.tail_ratio,
         "gait": args.schedule or args.preset,
     }
+    if task is not None:
+        facts["task"] = task.name
     if args.json:
         doc = {"metrics": {k: _json_safe(v) for k, v in values.items()}, "units": METRIC_UNITS,
                "run": {k: _json_safe(v) for k, v in facts.items()}}
+        if task_values is not None:
+            doc["task_metrics"] = {k: _json_safe(v) for k, v in task_values.items()}
+            doc["task_units"] = TASK_METRIC_UNITS
         print(json.dumps(doc, indent=2))
     else:
         rate = result.n_steps / result.wall_time_s if result.wall_time_s > 0 else math.inf
         print(f"{facts['gait']} on design {result.design.head_ratio:.2f}/{result.design.tail_ratio:.2f}, "
               f"{result.model} model, {result.damping.kind} damping: {result.n_steps} steps of {result.dt:g} s "
               f"in {result.wall_time_s:.2f} s ({rate:.0f} steps/s), status {result.status}")
+        if task_values is not None:
+            print(f"task {task.name}:")
+            print(_table(task_values, TASK_METRIC_UNITS))
+            print("steady metrics of the run:")
         print(_table(values))
     try:
         if args.plot:

@@ -28,12 +28,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
-from .control import Controller, FixedHeading, HeadingPID, LineOfSight, Sensor, SpeedPI
+from .control import SENSOR_POINTS, Controller, FixedHeading, HeadingPID, LineOfSight, Sensor, SpeedPI
 from .course import Course, Gate, HeadingGoal, Obstacle, TaskError, Waypoint, task_metrics
 from .gait import Gait, Schedule
 
-__all__ = ["Task", "TaskError", "TASK_PRESETS", "TASK_PARAMETERS", "task_preset", "apply_task_params", "task_metrics"]
+__all__ = ["Task", "TaskError", "TaskParam", "TASK_PRESETS", "TASK_PARAMETERS", "task_preset", "apply_task_params",
+           "task_param_values", "task_metrics"]
 
 
 @dataclass(frozen=True)
@@ -131,26 +133,56 @@ def _u_turn() -> Task:
 TASK_PRESETS = {"sprint": _sprint, "slalom": _slalom, "figure_eight": _figure_eight, "u_turn": _u_turn}
 
 
-#: Every controller setting a sweep or :func:`task_preset` may name: flat name ->
-#: (part of the controller, field, unit, description).
-TASK_PARAMETERS: dict[str, tuple[str, str, str, str]] = {
-    "heading_kp": ("heading", "kp", "1/rad", "heading law: C_O per rad of heading error"),
-    "heading_ki": ("heading", "ki", "1/(rad s)", "heading law: C_O per rad s of integrated error"),
-    "heading_kd": ("heading", "kd", "s/rad", "heading law: C_O per rad/s of heading rate"),
-    "c_o_max": ("heading", "c_o_max", "1", "heading law: largest |C_O|"),
-    "speed_set_m_s": ("speed", "speed_m_s", "m/s", "speed law set point (adds the speed law if the task has none)"),
-    "speed_kp": ("speed", "kp", "s/m", "speed law: C_A per m/s of speed error"),
-    "speed_ki": ("speed", "ki", "1/m", "speed law: C_A per m of integrated error"),
-    "lookahead_m": ("guidance", "lookahead_m", "m", "line-of-sight lookahead distance (0 = pure pursuit)"),
-    "acceptance_radius_m": ("guidance", "acceptance_radius_m", "m", "line-of-sight: distance at which a waypoint is reached"),
-    "control_every_steps": ("controller", "every_steps", "1", "controller sample period in steps (0 = once per gait cycle)"),
-    "slew_per_s": ("controller", "slew_per_s", "1/s", "largest rate of change of each multiplier"),
-    "sensor_point": ("sensor", "point", "", "what the sensor measures: com or head"),
-    "sensor_average": ("sensor", "average", "", "average the measurement over the last sample interval"),
-    "position_noise_m": ("sensor", "position_noise_m", "m", "standard deviation of the position noise"),
-    "heading_noise_rad": ("sensor", "heading_noise_rad", "rad", "standard deviation of the heading noise"),
-    "noise_seed": ("sensor", "seed", "1", "seed of the sensor noise"),
+class TaskParam(NamedTuple):
+    """A controller setting with a flat name: where it lives (``part``: heading, speed,
+    guidance, controller or sensor; ``field`` there), its kind (float, int, bool, str),
+    unit, description, lower bound and valid strings."""
+
+    part: str
+    field: str
+    kind: str
+    unit: str
+    doc: str
+    low: float | None = None
+    choices: tuple[str, ...] | None = None
+    low_open: bool = False
+
+
+_T = TaskParam
+#: Every controller setting a sweep or :func:`task_preset` may name, by flat name.
+TASK_PARAMETERS: dict[str, TaskParam] = {
+    "heading_kp": _T("heading", "kp", "float", "1/rad", "heading law: C_O per rad of heading error", 0.0),
+    "heading_ki": _T("heading", "ki", "float", "1/(rad s)", "heading law: C_O per rad s of integrated error", 0.0),
+    "heading_kd": _T("heading", "kd", "float", "s/rad", "heading law: C_O per rad/s of heading rate", 0.0),
+    "c_o_max": _T("heading", "c_o_max", "float", "1", "heading law: largest |C_O|", 0.0),
+    "speed_set_m_s": _T("speed", "speed_m_s", "float", "m/s", "speed law set point (adds the speed law if the task has none)"),
+    "speed_kp": _T("speed", "kp", "float", "s/m", "speed law: C_A per m/s of speed error", 0.0),
+    "speed_ki": _T("speed", "ki", "float", "1/m", "speed law: C_A per m of integrated error", 0.0),
+    "lookahead_m": _T("guidance", "lookahead_m", "float", "m", "line-of-sight lookahead distance (0 = pure pursuit)", 0.0),
+    "acceptance_radius_m": _T("guidance", "acceptance_radius_m", "float", "m",
+                              "line of sight: distance at which a waypoint is reached", 0.0, low_open=True),
+    "control_every_steps": _T("controller", "every_steps", "int", "1",
+                              "controller sample period in steps (0 = once per gait cycle)", 0),
+    "slew_per_s": _T("controller", "slew_per_s", "float", "1/s", "largest rate of change of each multiplier", 0.0,
+                     low_open=True),
+    "sensor_point": _T("sensor", "point", "str", "", "what the sensor measures", choices=SENSOR_POINTS),
+    "sensor_average": _T("sensor", "average", "bool", "", "average each measurement over the last sample interval"),
+    "position_noise_m": _T("sensor", "position_noise_m", "float", "m", "standard deviation of the position noise", 0.0),
+    "heading_noise_rad": _T("sensor", "heading_noise_rad", "float", "rad", "standard deviation of the heading noise", 0.0),
+    "noise_seed": _T("sensor", "seed", "int", "1", "seed of the sensor noise", 0),
 }
+
+
+def task_param_values(task: Task) -> dict:
+    """The value of every :data:`TASK_PARAMETERS` setting in ``task``'s controller; None
+    for those it does not have (no speed law, no line of sight, open loop)."""
+    ctl = task.controller
+    out = {}
+    for name, p in TASK_PARAMETERS.items():
+        owner = None if ctl is None else {"heading": ctl.heading, "speed": ctl.speed, "sensor": ctl.sensor,
+                                          "controller": ctl, "guidance": ctl.guidance}[p.part]
+        out[name] = getattr(owner, p.field, None) if owner is not None else None
+    return out
 
 
 def apply_task_params(task: Task, waypoints=None, **params) -> Task:
@@ -182,8 +214,8 @@ def apply_task_params(task: Task, waypoints=None, **params) -> Task:
             from .sweep.params import suggest
 
             raise TaskError(f"unknown task parameter {name!r}{suggest(name, TASK_PARAMETERS)}")
-        part, fld, _, _ = TASK_PARAMETERS[name]
-        parts[part][fld] = value
+        p = TASK_PARAMETERS[name]
+        parts[p.part][p.field] = value
     if parts["heading"]:
         if ctl.heading is None:
             raise TaskError(f"task {task.name!r} has no heading law, so {next(iter(parts['heading']))} has no effect")

@@ -25,6 +25,7 @@ from typing import Callable
 
 from ..design import Design
 from ..gait import SCHEDULE_PRESETS, Gait, Schedule, Segment
+from ..course import TASK_METRIC_UNITS, failed_task_metrics, task_metrics
 from ..metrics import METRIC_UNITS, failed_metrics, steady_metrics
 from ..simulate import Damping, Fluid, simulate
 
@@ -82,9 +83,11 @@ def unregister_evaluator(name: str) -> None:
 
 
 def build_objects(inputs: dict):
-    """The real objects of a case: ``(design, gait_or_schedule, simulate_kwargs, metric_kwargs)``.
+    """The real objects of a case: ``(design, gait_or_schedule_or_task, simulate_kwargs, metric_kwargs)``.
 
-    Raises the objects' own errors (``DesignError``, ``GaitError``, ``SimulationError``).
+    A case with a ``task`` gets the :class:`eelsweep.tasks.Task` steering its gait.
+    Raises the objects' own errors (``DesignError``, ``GaitError``, ``SimulationError``,
+    ``TaskError``, ``ControlError``).
     """
     design = Design(**{k: (tuple(inputs[k]) if isinstance(inputs.get(k), list) else inputs[k])
                        for k in _DESIGN_FIELDS if inputs.get(k) is not None})
@@ -107,6 +110,12 @@ def build_objects(inputs: dict):
     else:
         gait = Gait(**gait_kwargs, c_a=inputs["c_a"], c_omega=inputs["c_omega"], c_o=inputs["c_o"],
                     direction=inputs["direction"])
+    if inputs.get("task"):  # closed loop: the task steers this gait for the case's duration
+        from ..tasks import TASK_PARAMETERS, task_preset
+
+        settings = {k: inputs[k] for k in TASK_PARAMETERS if inputs.get(k) is not None}
+        waypoints = json.loads(inputs["waypoints"]) if inputs.get("waypoints") else None
+        gait = task_preset(inputs["task"], gait=gait, time_limit_s=inputs["duration"], waypoints=waypoints, **settings)
     fluid = Fluid(inputs["drag_coefficient"], inputs["fluid_density_kg_m3"]) if inputs["fluid"] else None
     sim = dict(duration=inputs["duration"], dt=inputs["dt"], model=inputs["model"], frame=inputs["frame"],
                damping=Damping(inputs["damping"], inputs["damping_zeta"]), fluid=fluid,
@@ -115,11 +124,24 @@ def build_objects(inputs: dict):
     return design, gait, sim, metric_kwargs
 
 
-def metric_columns() -> list[tuple[str, str, str]]:
-    """``(name, unit, kind)`` of every metric column; kind is float, int, bool or str."""
-    sample = failed_metrics("ok").as_dict()
+def metric_columns(tasks: bool = False) -> list[tuple[str, str, str]]:
+    """``(name, unit, kind)`` of every metric column; kind is float, int, bool or str.
+
+    ``tasks``: the table of a spec with closed-loop tasks also has the task metrics
+    (:data:`eelsweep.course.TASK_METRIC_UNITS`), after the steady ones; other tables are
+    unchanged, so their schema (and the results directories written before) stay valid.
+    """
+    sample = _empty_metrics(tasks)
+    units = {**METRIC_UNITS, **TASK_METRIC_UNITS}
     kinds = {bool: "bool", int: "int", float: "float", str: "str"}
-    return [(name, METRIC_UNITS.get(name, ""), kinds[type(sample[name])]) for name in sample]
+    return [(name, units.get(name, ""), kinds[type(sample[name])]) for name in sample]
+
+
+def _empty_metrics(tasks: bool, status: str = "ok", message: str = "") -> dict:
+    out = failed_metrics(status, message=message).as_dict()
+    if tasks:
+        out.update(failed_task_metrics().as_dict())
+    return out
 
 
 def _last_line(exc: BaseException) -> str:
@@ -128,7 +150,7 @@ def _last_line(exc: BaseException) -> str:
 
 def failed_row(index: int, cid: str, inputs: dict, status: str, error: str, wall_time_s: float = math.nan) -> dict:
     """The row of a case that produced no metrics (status ``error``, ``worker_died``, ...)."""
-    metrics = failed_metrics(status, message=error).as_dict()
+    metrics = _empty_metrics("task" in inputs, status, error)
     return _row(index, cid, inputs, metrics, error, wall_time_s)
 
 
@@ -166,6 +188,8 @@ def run_case(index: int, cid: str, inputs: dict, fault_exit=frozenset()) -> dict
         t0 = time.perf_counter()
         result = simulate(design, gait, **sim)
         metrics = steady_metrics(result, **metric_kwargs).as_dict()
+        if "task" in inputs:  # a spec with tasks: task metrics in every row (empty for a case without one)
+            metrics.update((task_metrics(result) if result.task is not None else failed_task_metrics()).as_dict())
         wall = time.perf_counter() - t0
     except Exception as exc:  # a bad case must not stop the sweep
         return failed_row(index, cid, inputs, "error", _last_line(exc))
@@ -185,7 +209,7 @@ def evaluated_row(index: int, cid: str, inputs: dict, evaluator: str) -> dict:
     t0 = time.perf_counter()
     out = dict(fn(dict(inputs)))
     wall = time.perf_counter() - t0
-    metrics = failed_metrics("ok").as_dict()
+    metrics = _empty_metrics("task" in inputs)
     unknown = [k for k in out if k not in metrics]
     if unknown:
         raise SweepError(f"evaluator {evaluator!r} returned {unknown[0]!r}, which is not a metric column "

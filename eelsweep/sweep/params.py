@@ -5,7 +5,10 @@ here. The same names are the input columns of the results table, so what a user 
 is what they later filter on. Per-actuator values use numbered names (1 = head, as in the
 paper): ``A_1 .. A_n`` amplitude ratios, ``O_1 .. O_n`` offsets, ``e_1 .. e_n``
 functionality. Metric options are ``metrics.<name>``, one per keyword of
-:func:`eelsweep.metrics.steady_metrics`.
+:func:`eelsweep.metrics.steady_metrics`. A closed-loop task is ``task = "slalom"`` (any of
+:data:`eelsweep.tasks.TASK_PRESETS`), its controller settings the flat names of
+:data:`eelsweep.tasks.TASK_PARAMETERS` (``heading_kp``, ``lookahead_m``, ...) and its
+course may be replaced by ``waypoints``.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from ..design import ACTUATOR_LAYOUTS, TAPER_PRESETS, Design
 from ..gait import DIRECTIONS, GAIT_PRESETS, SCHEDULE_PRESETS
 from ..metrics import steady_metrics
 from ..simulate import DAMPING_KINDS, FRAMES, INTEGRATORS, MODELS
+from ..tasks import TASK_PARAMETERS, TASK_PRESETS
 from ..errors import InputError
 
 __all__ = [
@@ -68,8 +72,9 @@ DEFAULT_AMPLITUDE_SCALE_NM = 4.0
 class Param:
     """One sweepable parameter.
 
-    ``kind`` is ``float``, ``int``, ``str``, ``bool``, ``floats`` (a list of numbers) or
-    ``segments`` (a list of schedule-segment tables). ``low``/``high`` bound numbers (and
+    ``kind`` is ``float``, ``int``, ``str``, ``bool``, ``floats`` (a list of numbers),
+    ``segments`` (a list of schedule-segment tables) or ``points`` (a list of [x, y]
+    pairs). ``low``/``high`` bound numbers (and
     every entry of ``floats``); ``low_open`` makes ``low`` exclusive. ``choices`` lists the
     valid strings. ``column`` is false for aliases that only feed other columns.
     """
@@ -152,8 +157,15 @@ PARAMETERS: dict[str, Param] = {
         _P("duration", "float", "s", "simulated time", "simulation", 20.0, low=0.0, low_open=True),
         _P("dt", "float", "s", "time step", "simulation", 1e-3, low=0.0, low_open=True),
         _P("record_every", "int", "1", "record every this many steps", "simulation", 10, low=1),
+        # -------------------------------------------------------------------- task
+        _P("task", "str", "", "closed-loop task (eelsweep.tasks): a course and the controller that swims it; "
+           "duration defaults to its time limit", "task", choices=tuple(TASK_PRESETS), preset=True),
+        _P("waypoints", "points", "m", "the task's course replaced by these [x, y] waypoints, in order", "task"),
     )
 }
+#: The task's controller settings (eelsweep.tasks.TASK_PARAMETERS), one column each.
+PARAMETERS.update({name: Param(name, tp.kind, tp.unit, tp.doc, "task", low=tp.low, low_open=tp.low_open,
+                                 choices=tp.choices) for name, tp in TASK_PARAMETERS.items()})
 
 # Per-actuator parameters (j = 1 is the head actuator).
 _ACTUATOR_RE = re.compile(r"^(A|O|e)_([1-9][0-9]*)$")
@@ -275,6 +287,8 @@ def check_value(name: str, value, where: str):
         return tuple(_number(p, v, f"{where}[{i}]", integer=False) for i, v in enumerate(value))
     if p.kind == "segments":
         return _segments(value, where)
+    if p.kind == "points":
+        return _points(value, where)
     raise AssertionError(p.kind)  # pragma: no cover
 
 
@@ -315,4 +329,17 @@ def _segments(value, where: str) -> tuple[tuple[tuple[str, object], ...], ...]:
                 raise SpecError(f"{w}.label: must be a string", path=f"{w}.label")
             clean["label"] = seg["label"]
         out.append(tuple(clean.items()))
+    return tuple(out)
+
+
+def _points(value, where: str) -> tuple[tuple[float, float], ...]:
+    if not isinstance(value, list) or not value:
+        raise SpecError(f"{where}: waypoints must be a non-empty list of [x, y] pairs in m (got {_type_name(value)})",
+                        path=where)
+    xy = Param("waypoints", "float", "m", "waypoint coordinate", "task")
+    out = []
+    for i, pair in enumerate(value):
+        if not (isinstance(pair, list) and len(pair) == 2):
+            raise SpecError(f"{where}[{i}]: a waypoint is an [x, y] pair in m (got {pair!r})", path=f"{where}[{i}]")
+        out.append(tuple(_number(xy, v, f"{where}[{i}]", integer=False) for v in pair))
     return tuple(out)

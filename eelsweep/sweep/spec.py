@@ -61,6 +61,9 @@ from .params import (
     suggest,
     unknown_param,
 )
+from ..control import ControlError
+from ..course import TaskError
+from ..tasks import TASK_PARAMETERS, TASK_PRESETS, task_param_values, task_preset
 from .checks import STIFF_MODE_DESIGNS, check_case, design_key, segment_rates, stiff_mode_warning
 from .resources import case_memory_bytes, case_memory_reason
 
@@ -188,6 +191,9 @@ class _Resolver:
         for letter in "AOe":
             for j in range(1, self.n_act + 1):
                 row[f"{letter}_{j}"] = float(vectors[letter][j - 1]) if j <= n else None
+        # ------------------------------------------------------------------ task
+        task_row = _resolve_task(explicit, scheduled, where)
+        row.update(task_row)
         # ------------------------------------------------------------ simulation
         model = get("model")
         row["model"] = model
@@ -200,6 +206,9 @@ class _Resolver:
         for name in ("damping_zeta", "integrator", "rho_inf", "fluid", "drag_coefficient", "fluid_density_kg_m3",
                      "duration", "dt", "record_every"):
             row[name] = get(name)
+        if task_row.get("task") and "duration" not in explicit:  # a task runs for its time limit
+            row["duration"] = task_row.pop("_time_limit_s")
+        row.pop("_time_limit_s", None)
         if row["dt"] >= row["duration"]:
             raise SpecError(f"{where}: dt ({row['dt']:g} s) must be smaller than duration ({row['duration']:g} s)", path=where)
         segments = segment_rates(explicit, row)
@@ -227,6 +236,33 @@ class _Resolver:
         return {c.name: row[c.name] for c in self.columns}
 
 
+_TASK_COLUMNS = ("task", *TASK_PARAMETERS)
+
+
+def _resolve_task(explicit: dict, scheduled: bool, where: str) -> dict:
+    """The task columns of a case: the task's name and the value of every controller
+    setting it runs with (its preset's unless set), the waypoints as JSON, and
+    ``_time_limit_s`` (the duration unless set). Empty for a case without a task."""
+    settings = {k: explicit[k] for k in TASK_PARAMETERS if k in explicit}
+    if "task" not in explicit:
+        named = next((k for k in (*settings, "waypoints") if k in explicit), None)
+        if named:
+            raise SpecError(f"{where}: {named} is a task setting, but the case has no task: set task to one of "
+                            f"{', '.join(TASK_PRESETS)}", path=where)
+        return {}
+    if scheduled:
+        raise SpecError(f"{where}: a task's controller steers one gait, not a schedule: remove schedule/segments "
+                        "or the task", path=where)
+    waypoints = explicit.get("waypoints")
+    try:
+        task = task_preset(explicit["task"], waypoints=waypoints, **settings)
+    except (TaskError, ControlError) as exc:
+        raise SpecError(f"{where}: {exc}", path=where) from None
+    row = {"task": task.name, **task_param_values(task), "_time_limit_s": task.time_limit_s}
+    row["waypoints"] = json.dumps([list(p) for p in waypoints]) if waypoints is not None else ""
+    return row
+
+
 def _input_columns(used: set[str], n_act: int) -> list[Column]:
     def col(name):
         p: Param = PARAMETERS[name]
@@ -242,6 +278,10 @@ def _input_columns(used: set[str], n_act: int) -> list[Column]:
         for j in range(1, n_act + 1):
             p = lookup(f"{letter}_{j}")
             out.append(Column(p.name, p.kind, p.unit, p.doc))
+    if "task" in used:  # columns of closed-loop tasks only when the spec has one
+        out += [col(n) for n in _TASK_COLUMNS]
+        if "waypoints" in used:
+            out.append(Column("waypoints", "points", "m", "the task's waypoints as JSON [[x, y], ...] (m)"))
     out += [col(n) for n in ("model", "frame", "damping", "damping_zeta", "integrator", "rho_inf", "fluid", "drag_coefficient",
                              "fluid_density_kg_m3", "duration", "dt", "record_every")]
     for name, p in PARAMETERS.items():
@@ -298,6 +338,11 @@ class Spec:
     peak_case_index: int = 0
     peak_case_reason: str = ""
     doc: dict = field(default_factory=dict)  # the validated spec as a dict (spec_from_dict's input, copied)
+
+    @property
+    def has_task(self) -> bool:
+        """Whether the cases run closed-loop tasks (the table then has task metric columns)."""
+        return any(c.name == "task" for c in self.columns)
 
     def _resolver(self) -> _Resolver:
         n_act = sum(1 for c in self.columns if c.name.startswith("A_"))
@@ -465,7 +510,7 @@ def _validate_cases(spec: Spec) -> dict[tuple, tuple[float, Case]]:
 
     try:
         build_objects(first.inputs)
-    except (DesignError, GaitError, SimulationError) as exc:
+    except (DesignError, GaitError, SimulationError, TaskError, ControlError) as exc:
         raise SpecError(f"case 0: {exc}", path="case 0", case_index=first.index) from None
     return designs
 

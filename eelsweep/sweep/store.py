@@ -61,7 +61,7 @@ META_DIR = "_eelsweep"
 #: Sidecars that older versions wrote beside the parts; a run moves them into META_DIR.
 _LEGACY_SIDECARS = ("summary.json", "pareto.csv", "pareto.png")
 _ARROW = {"float": pa.float64(), "int": pa.int64(), "str": pa.string(), "bool": pa.bool_(),
-          "floats": pa.list_(pa.float64()), "segments": pa.string()}
+          "floats": pa.list_(pa.float64()), "segments": pa.string(), "points": pa.string()}
 
 log = logging.getLogger(__name__)
 
@@ -103,7 +103,8 @@ def build_schema(spec: Spec) -> pa.Schema:
         _field("error", "str", "", "status", "last line of the traceback of a case that raised"),
     ]
     out += [_field(c.name, c.kind, c.unit, "input", c.doc) for c in spec.columns]
-    out += [_field(name, kind, unit, "metric") for name, unit, kind in metric_columns() if name != "status"]
+    out += [_field(name, kind, unit, "metric") for name, unit, kind in metric_columns(tasks=spec.has_task)
+            if name != "status"]
     out.append(_field("wall_time_s", "float", "s", "timing", "wall time of simulate + metrics in the worker"))
     return pa.schema(out)
 
