@@ -32,7 +32,11 @@ BENCHMARKS = (
     ("steps", "bench_steps.py", "Steps per second at 20-160 elements, against the naive reference"),
     ("workers", "bench_workers.py", "Sweep throughput on 1 and 2 workers, per-case overhead"),
     ("dt", "bench_dt.py", "The step size a user needs"),
+    ("control", "bench_control.py", "Closed-loop overhead: controllers in the time loop against the open loop"),
 )
+#: Sections whose script can also rewrite them alone (``--doc BENCHMARKS.md``): written
+#: between generated-block markers named ``bench-<name>``.
+DOC_BLOCKS = ("control",)
 
 
 def wait_quiet(max_wait_s: float, quiet_cores: float) -> dict:
@@ -105,6 +109,11 @@ def _noise_lines(data: dict, waits: dict) -> list[str]:
                          f"{g['quiet_rounds']} of {len(cap['all'])} rounds quiet.")
     for model, m in data["dt"]["models"].items():
         lines.append(f"- step size, {model}: other work used {m['load']['other_cores']:.2f} CPUs.")
+    c = data["control"]
+    spreads = [r["loop_us_per_step"]["spread_rel"] for r in c["results"] if r.get("status") == "ok"]
+    if spreads:
+        lines.append(f"- closed loop: (max - min) / median over the repeats of one case ranged {100 * min(spreads):.0f} % "
+                     f"to {100 * max(spreads):.0f} %; other work used {c['load']['timed_runs']['other_cores']:.2f} CPUs.")
     return lines
 
 
@@ -222,9 +231,13 @@ def write_markdown(path: Path, meta: dict, data: dict, texts: dict, cmds: dict, 
         *_highlights(data),
         "",
     ]
-    for i, (name, _, title) in enumerate(BENCHMARKS, 1):
-        out += [f"## {i}. {title}", "", f"`{_display_cmd(cmds[name])}` ({times[name]:.0f} s)", "", "```text",
-                texts[name].rstrip().removesuffix(f"wrote {cmds[name][3]}").rstrip(), "```", ""]
+    for i, (name, script, title) in enumerate(BENCHMARKS, 1):
+        body = [f"`{_display_cmd(cmds[name])}` ({times[name]:.0f} s)", "", "```text",
+                texts[name].rstrip().removesuffix(f"wrote {cmds[name][3]}").rstrip(), "```"]
+        if name in DOC_BLOCKS:
+            body = [f"<!-- BEGIN generated:bench-{name} (python benchmarks/{script} --doc BENCHMARKS.md) -->", *body,
+                    f"<!-- END generated:bench-{name} -->"]
+        out += [f"## {i}. {title}", "", *body, ""]
     path.write_text("\n".join(out) + "\n")
 
 

@@ -19,9 +19,10 @@ gait phase keeps being accumulated whatever C_omega does. Positive offsets turn 
 robot clockwise (README), so a heading error to the left (counter-clockwise, positive)
 gets a negative C_O.
 
-Everything runs in the time-loop kernel (:func:`eelsweep.integrate._run` calls
-:func:`_control_step` once per accepted step): no Python call and no allocation per
-step. The sensor noise comes from Numba's generator, seeded with ``Sensor.seed`` at the
+Everything runs in the time-loop kernel: after every accepted step
+:func:`eelsweep.integrate._run` asks :func:`_control_due` (inlined: the sensor average,
+one comparison) and at a sample calls :func:`_control_sample` (the laws), which also
+works out the step of the next sample. No Python call and no allocation per step. The sensor noise comes from Numba's generator, seeded with ``Sensor.seed`` at the
 first step of every run, so the same seed gives the same trajectory in any process or
 thread (Numba's generator state is per thread). An open-loop run passes
 :data:`INACTIVE`, which ``_run`` skips with one test per step.
@@ -51,7 +52,7 @@ import numpy as np
 from numba import njit
 
 from .errors import InputError
-from .gait import DRIVE_CHANNELS, Gait, _phase_at, _retarget
+from .gait import DRIVE_CHANNELS, Gait, _driven_phase, _retarget
 
 __all__ = [
     "ControlError",
@@ -74,6 +75,7 @@ class ControlError(InputError):
 
 
 SENSOR_POINTS = ("com", "head")
+_MODEL_LINEAR = 1  # integrate.MODEL_LINEAR (integrate imports this module, not the reverse)
 SPEED_CHANNELS = ("c_a", "c_omega", "both")
 #: Entries of each law's memory array.
 MEMORY_SIZE = 4
@@ -333,21 +335,37 @@ class Controller:
 
 
 # ------------------------------------------------------------------ kernel bundle
+class Sense(NamedTuple):
+    """The part of a controller the time loop touches at every step: the ``_S_*`` state
+    slots (the sensor's running sums, the step of the next sample) and what measuring
+    needs (the structure's centre-of-mass weights, ``Structure.com_x`` etc.). Small on
+    purpose: a bundle of many arrays used in the loop costs a reference count for each."""
+
+    state: np.ndarray
+    com_x: np.ndarray
+    com_y: np.ndarray
+    x_ref: np.ndarray
+    total_mass: float
+    point: int
+    average: bool
+    linear: bool
+
+
 class ControlTable(NamedTuple):
     """A controller packed for the time-loop kernel (see :func:`pack_controller`).
 
-    ``trim``: the gait's (C_A, C_omega, C_O). ``state`` holds the sampling schedule and
-    the last sample (the ``_S_*`` slots); ``*_memory`` are the laws' own; ``command`` is
-    where a sample assembles the three corrections. ``log`` gets one row per sample,
-    columns :data:`LOG_FIELDS`.
+    ``trim``: the gait's (C_A, C_omega, C_O); ``dt`` the run's step (s). ``sense`` is what
+    every step uses; ``*_memory`` are the laws' own; ``command`` is where a sample
+    assembles the three corrections. ``log`` gets one row per sample, columns
+    :data:`LOG_FIELDS`.
     """
 
     active: bool
     every_steps: int
     slew_per_s: float
+    dt: float
     trim: np.ndarray
-    sensor_point: int
-    sensor_average: bool
+    sense: Sense
     position_noise_m: float
     heading_noise_rad: float
     seed: int
@@ -361,7 +379,6 @@ class ControlTable(NamedTuple):
     speed_kind: int
     speed: np.ndarray
     speed_memory: np.ndarray
-    state: np.ndarray
     command: np.ndarray
     log: np.ndarray
 
@@ -373,14 +390,15 @@ class ControlTable(NamedTuple):
 LOG_FIELDS = ("t", "x", "y", "heading", "speed", "heading_set", "speed_set", "c_a", "c_omega", "c_o", "target")
 
 # state slots
-_S_STARTED, _S_NEXT_PHASE, _S_SUM_X, _S_SUM_Y, _S_SUM_H, _S_COUNT = 0, 1, 2, 3, 4, 5
-_S_PREV_T, _S_PREV_X, _S_PREV_Y, _S_PREV_H, _S_HAVE_PREV, _S_N_LOG = 6, 7, 8, 9, 10, 11
-_STATE_SIZE = 12
+_S_NEXT_STEP, _S_STARTED, _S_NEXT_PHASE, _S_SUM_X, _S_SUM_Y, _S_SUM_H, _S_COUNT = 0, 1, 2, 3, 4, 5, 6
+_S_PREV_T, _S_PREV_X, _S_PREV_Y, _S_PREV_H, _S_HAVE_PREV, _S_N_LOG = 7, 8, 9, 10, 11, 12
+_STATE_SIZE = 13
 
 _EMPTY = np.zeros(0)
 #: The controller of an open-loop run: ``_run`` tests ``active`` and does nothing else.
-INACTIVE = ControlTable(False, 0, math.inf, np.zeros(3), 0, False, 0.0, 0.0, 0, 0, _EMPTY, np.zeros((0, 2)), _EMPTY,
-                        0, _EMPTY, _EMPTY, 0, _EMPTY, _EMPTY, _EMPTY, _EMPTY, np.zeros((0, len(LOG_FIELDS))))
+INACTIVE = ControlTable(False, 0, math.inf, 0.0, np.zeros(3), Sense(_EMPTY, _EMPTY, _EMPTY, _EMPTY, 0.0, 0, False, False),
+                        0.0, 0.0, 0, 0, _EMPTY, np.zeros((0, 2)), _EMPTY, 0, _EMPTY, _EMPTY, 0, _EMPTY, _EMPTY, _EMPTY,
+                        np.zeros((0, len(LOG_FIELDS))))
 
 
 def _log_rows(controller: Controller, gait: Gait, duration: float, dt: float) -> int:
@@ -393,8 +411,9 @@ def _log_rows(controller: Controller, gait: Gait, duration: float, dt: float) ->
     return int(math.ceil(duration * gait.frequency_hz * c_omega)) + 2
 
 
-def pack_controller(controller: Controller, gait: Gait, duration: float, dt: float) -> ControlTable:
-    """Pack ``controller`` steering ``gait`` for a run of ``duration`` (s) at step ``dt`` (s).
+def pack_controller(controller: Controller, gait: Gait, duration: float, dt: float, structure) -> ControlTable:
+    """Pack ``controller`` steering ``gait`` for a run of ``duration`` (s) at step ``dt`` (s)
+    of the structure ``structure`` (:class:`eelsweep.integrate.Structure`).
 
     Every array is new: the kernel writes the memories, the state and the log.
     """
@@ -406,13 +425,17 @@ def pack_controller(controller: Controller, gait: Gait, duration: float, dt: flo
     g = controller.guidance
     waypoints = np.asarray(g.waypoints, dtype=float).reshape(-1, 2) if isinstance(g, LineOfSight) else np.zeros((0, 2))
     h, s, sensor = controller.heading, controller.speed, controller.sensor
+    state = np.zeros(_STATE_SIZE)
+    state[_S_NEXT_STEP] = 1.0  # the first step samples
+    sense = Sense(state, structure.com_x, structure.com_y, structure.x_ref, float(structure.total_mass),
+                  SENSOR_POINTS.index(sensor.point), bool(sensor.average), structure.model == _MODEL_LINEAR)
     return ControlTable(
         active=True,
         every_steps=int(controller.every_steps),
         slew_per_s=float(controller.slew_per_s),
+        dt=float(dt),
         trim=np.array([gait.c_a, gait.c_omega, gait.c_o]),
-        sensor_point=SENSOR_POINTS.index(sensor.point),
-        sensor_average=bool(sensor.average),
+        sense=sense,
         position_noise_m=float(sensor.position_noise_m),
         heading_noise_rad=float(sensor.heading_noise_rad),
         seed=int(sensor.seed),
@@ -426,7 +449,6 @@ def pack_controller(controller: Controller, gait: Gait, duration: float, dt: flo
         speed_kind=0 if s is None else int(s.kind),
         speed=_EMPTY if s is None else s.pack(),
         speed_memory=np.zeros(MEMORY_SIZE),
-        state=np.zeros(_STATE_SIZE),
         command=np.zeros(3),
         log=np.full((_log_rows(controller, gait, duration, dt), len(LOG_FIELDS)), np.nan),
     )
@@ -450,7 +472,7 @@ class ControlLog:
 
     @classmethod
     def of(cls, table: ControlTable) -> "ControlLog":
-        n = int(table.state[_S_N_LOG])
+        n = int(table.sense.state[_S_N_LOG])
         cols = {name: table.log[:n, k].copy() for k, name in enumerate(LOG_FIELDS)}
         cols["target"] = cols["target"].astype(np.int64)
         return cls(**cols)
@@ -466,31 +488,34 @@ def _wrap(a):
     return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
 
 
-@njit(cache=True)
-def _measure(st, point, linear, q, pose):
-    """``(x, y, psi)`` of the centre of mass (``point`` 0, heading = mean nodal angle) or of
-    the head node (1), in the fixed frame; ``pose`` and the reference positions enter
-    for the linear model's floating frame, as in ``integrate._record``."""
-    n_nodes = st.x_ref.shape[0]
+@njit(cache=True, inline="always")
+def _measure(sense, q, pose):
+    """``(x, y, psi)`` of the centre of mass (``sense.point`` 0, heading = mean nodal angle)
+    or of the head node (1), in the fixed frame; ``pose`` and the reference positions
+    enter for the linear model's floating frame, as in ``integrate._record``."""
+    n_nodes = sense.x_ref.shape[0]
+    linear = sense.linear
     c = math.cos(pose[2])
     s = math.sin(pose[2])
-    if point == 1:
+    if sense.point == 1:
         o = 3 * (n_nodes - 1)
-        px = q[o] + (st.x_ref[n_nodes - 1] if linear else 0.0)
+        px = q[o] + (sense.x_ref[n_nodes - 1] if linear else 0.0)
         py = q[o + 1]
         return pose[0] + c * px - s * py, pose[1] + s * px + c * py, pose[2] + q[o + 2]
     cx = 0.0
     cy = 0.0
     h = 0.0
+    com_x = sense.com_x
+    com_y = sense.com_y
     for i in range(n_nodes):
         o = 3 * i
-        px = q[o] + (st.x_ref[i] if linear else 0.0)
+        px = q[o] + (sense.x_ref[i] if linear else 0.0)
         py = q[o + 1]
-        cx += st.com_x[o] * px + st.com_x[o + 1] * py + st.com_x[o + 2] * q[o + 2]
-        cy += st.com_y[o] * px + st.com_y[o + 1] * py + st.com_y[o + 2] * q[o + 2]
+        cx += com_x[o] * px + com_x[o + 1] * py + com_x[o + 2] * q[o + 2]
+        cy += com_y[o] * px + com_y[o + 1] * py + com_y[o + 2] * q[o + 2]
         h += q[o + 2]
-    cx /= st.total_mass
-    cy /= st.total_mass
+    cx /= sense.total_mass
+    cy /= sense.total_mass
     return pose[0] + c * cx - s * cy, pose[1] + s * cx + c * cy, pose[2] + h / n_nodes
 
 
@@ -598,34 +623,59 @@ def _speed_law(ctl, speed, speed_set, interval, targets):
                                            ctl.trim[0], ctl.trim[1])
 
 
-@njit(cache=True)
-def _control_step(ctl, st, gait, q, pose, linear, t, step):
-    """Called by the time loop after every accepted step (time ``t``, step number ``step``
-    >= 1): accumulate the sensor average, and at a sample run the laws and retarget
-    ``gait.drive``. Nothing is allocated."""
-    s = ctl.state
-    if ctl.sensor_average:
-        x, y, h = _measure(st, ctl.sensor_point, linear, q, pose)
+@njit(cache=True, inline="always")
+def _control_due(sense, q, pose, step):
+    """Called by the time loop after every accepted step (number ``step`` >= 1) of a
+    closed-loop run: add the state to the sensor average, and say whether this step is
+    a sample (then the loop calls :func:`_control_sample`). Inlined; it touches only
+    ``sense``, so a step that is no sample costs a comparison (and the average's sums)."""
+    s = sense.state
+    if sense.average:
+        x, y, h = _measure(sense, q, pose)
         s[_S_SUM_X] += x
         s[_S_SUM_Y] += y
         s[_S_SUM_H] += h
         s[_S_COUNT] += 1.0
+    return step >= s[_S_NEXT_STEP]
+
+
+@njit(cache=True)
+def _next_cycle_step(gait, step, dt, target):
+    """The first step after ``step`` whose end time has the gait phase at ``target`` or
+    past it, under the drive plan as it stands (it changes at samples only). The phase
+    is strictly increasing (C_omega stays > 0), so a doubling search then bisection over
+    step numbers finds it, with the phase computed as at every step."""
+    lo = step
+    hi = step + 1
+    while _driven_phase(gait, hi * dt) < target:
+        lo = hi
+        hi = step + 2 * (hi - step)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if _driven_phase(gait, mid * dt) < target:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+@njit(cache=True)
+def _control_sample(ctl, gait, q, pose, step):
+    """One controller sample at the end of step ``step``: the measurement (averaged or
+    not, plus noise), guidance, the laws, ``gait.drive`` retargeted, the next sample's
+    step. Nothing is allocated."""
+    s = ctl.sense.state
+    t = step * ctl.dt
+    two_pi = 2.0 * math.pi
     if s[_S_STARTED] == 0.0:  # the first step of the run samples, and seeds the noise
         s[_S_STARTED] = 1.0
         np.random.seed(ctl.seed)
-        two_pi = 2.0 * math.pi
-        s[_S_NEXT_PHASE] = two_pi * (math.floor(_phase_at(gait, 0, t) / two_pi) + 1.0)
-    elif ctl.every_steps > 0:
-        if step % ctl.every_steps != 0:
-            return
-    else:
-        phase = _phase_at(gait, 0, t)
-        if phase < s[_S_NEXT_PHASE]:
-            return
+        s[_S_NEXT_PHASE] = two_pi * (math.floor(_driven_phase(gait, t) / two_pi) + 1.0)
+    elif ctl.every_steps == 0:
+        phase = _driven_phase(gait, t)
         while s[_S_NEXT_PHASE] <= phase:
-            s[_S_NEXT_PHASE] += 2.0 * math.pi
-    # ---------------------------------------------------------------- the sample
-    if ctl.sensor_average:
+            s[_S_NEXT_PHASE] += two_pi
+    if ctl.sense.average:
         x = s[_S_SUM_X] / s[_S_COUNT]
         y = s[_S_SUM_Y] / s[_S_COUNT]
         h = s[_S_SUM_H] / s[_S_COUNT]
@@ -634,7 +684,7 @@ def _control_step(ctl, st, gait, q, pose, linear, t, step):
         s[_S_SUM_H] = 0.0
         s[_S_COUNT] = 0.0
     else:
-        x, y, h = _measure(st, ctl.sensor_point, linear, q, pose)
+        x, y, h = _measure(ctl.sense, q, pose)
     if ctl.position_noise_m > 0.0:
         x += np.random.normal(0.0, ctl.position_noise_m)
         y += np.random.normal(0.0, ctl.position_noise_m)
@@ -670,3 +720,7 @@ def _control_step(ctl, st, gait, q, pose, linear, t, step):
     s[_S_PREV_Y] = y
     s[_S_PREV_H] = h
     s[_S_HAVE_PREV] = 1.0
+    if ctl.every_steps > 0:  # the multiples of every_steps
+        s[_S_NEXT_STEP] = (step // ctl.every_steps + 1) * ctl.every_steps
+    else:
+        s[_S_NEXT_STEP] = _next_cycle_step(gait, step, ctl.dt, s[_S_NEXT_PHASE])

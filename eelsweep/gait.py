@@ -395,6 +395,14 @@ def _torques(table, t, out):
     return s
 
 
+@njit(cache=True, inline="always")
+def _driven_phase(table, t):
+    """:func:`_phase_at` of a one-segment, closed-loop table: for the controller's
+    once-a-cycle test, inlined into the time loop."""
+    return (table.phase_start[0] + table.omega[0] * (t - table.t_start[0])
+            + table.unit_omega * _drive_integral(table.drive, t))
+
+
 @njit(cache=True)
 def _drive_value(plan, channel, t):
     """Correction of ``channel`` (0 = C_A, 1 = C_omega, 2 = C_O) at time ``t`` >= the anchor:
@@ -405,7 +413,7 @@ def _drive_value(plan, channel, t):
     return plan[o] + plan[o + 2] * (t - plan[DRIVE_T])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _drive_integral(plan, t):
     """Integral of the C_omega correction from 0 to ``t`` (s): exact for the ramp, so the
     phase stays accumulated however the frequency is steered."""

@@ -54,7 +54,7 @@ from .banded import (
     _symmetric_matvec_add,
 )
 from .beam import _corotational_forces, _corotational_strain_energy, _kelvin_voigt_power
-from .control import _control_step
+from .control import _control_due, _control_sample
 from .fluid import _drag_forces, _drag_power
 from .gait import _phase_at, _torques
 
@@ -372,8 +372,8 @@ def _set_constant_tangent(st, sp, h, out):
 def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl):
     """Advance ``n_steps`` from state ``(q, v)`` (model coordinates; ``pose`` for linear).
 
-    ``ctl`` is a controller (:mod:`eelsweep.control`), called after every accepted step
-    to steer ``gait.drive``, or ``control.INACTIVE`` for the open loop.
+    ``ctl`` is a controller (:mod:`eelsweep.control`), asked after every accepted step
+    whether to sample and steer ``gait.drive``, or ``control.INACTIVE`` for the open loop.
     ``progress[0]`` is set to the number of steps done after every step: the kernel
     releases the GIL, so another thread can read it to show progress while it runs.
 
@@ -598,8 +598,8 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl):
         if linear:
             _rezero_frame(st, q, v, a, pose)
         progress[0] = step + 1
-        if ctl.active:  # closed loop: sample, and steer the torques from here on
-            _control_step(ctl, st, gait, q, pose, linear, (step + 1) * dt, step + 1)
+        if ctl.active and _control_due(ctl.sense, q, pose, step + 1):  # closed loop: a sample
+            _control_sample(ctl, gait, q, pose, step + 1)
         if (step + 1) % record_every == 0:
             _record(st, rec, n_rec, (step + 1) * dt, q, v, pose, gait, tau, works, mv)
             n_rec += 1

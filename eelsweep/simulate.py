@@ -409,7 +409,7 @@ def simulate(
     stepper = build_stepper(dt, integrator, rho_inf, max_newton_iterations)
     structure = _cached_structure(design, model, damping, fluid, stepper, frame)
     table = pack_gait(gait, driven=controller is not None)
-    ctl = INACTIVE if controller is None else pack_controller(controller, gait, duration, dt)
+    ctl = INACTIVE if controller is None else pack_controller(controller, gait, duration, dt, structure)
     n_steps = int(round(duration / dt))
     n_rec = n_steps // int(record_every) + 1
     records = _allocate_records(n_rec, n_nodes, design.n_actuators)

@@ -45,7 +45,7 @@ def quick_run(tmp_path_factory):
     proc = subprocess.run([sys.executable, str(BENCH / "run_all.py"), "--quick", "--results-dir", str(out)],
                           cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
-    data = {name: json.loads((out / f"{name}.json").read_text()) for name in ("steps", "workers", "dt")}
+    data = {name: json.loads((out / f"{name}.json").read_text()) for name in ("steps", "workers", "dt", "control")}
     return out, data, (out / "BENCHMARKS.md").read_text()
 
 
@@ -197,16 +197,37 @@ def test_dt_json(quick_run):
     assert [t["target"] for t in d["targets"]] == [2000, 2000]  # both corotational variants
 
 
+def test_control_json(quick_run):
+    _, data, md = quick_run
+    d = data["control"]
+    rows = {r["case"]: r for r in d["results"]}
+    assert list(rows) == ["open loop", "heading hold", "slalom", "every step"]
+    for name, r in rows.items():
+        assert r["status"] == "ok", r
+        assert r["n_steps"] == 1000 and _positive(r["loop_us_per_step"]["median"])
+        assert 1.0 <= r["iterations_per_step"] < 10
+        assert math.isfinite(r["overhead_pct"]) and math.isfinite(r["overhead_cpu_pct"])
+    assert rows["open loop"]["overhead_pct"] == 0.0 and rows["open loop"]["controller_samples"] == 0
+    assert rows["heading hold"]["controller_samples"] == 2  # the first step, then one gait cycle in 1 s
+    assert rows["every step"]["controller_samples"] == 1000
+    expect = 100 * (rows["slalom"]["loop_us_per_step"]["median"] / rows["open loop"]["loop_us_per_step"]["median"] - 1)
+    assert rows["slalom"]["overhead_pct"] == pytest.approx(expect)
+    assert [(t["name"], t["target"]) for t in d["targets"]] == [("closed-loop overhead %, heading hold", 10.0),
+                                                                ("closed-loop overhead %, slalom", 10.0)]
+    # its section is a generated block that bench_control.py --doc rewrites alone
+    assert "<!-- BEGIN generated:bench-control (python benchmarks/bench_control.py --doc BENCHMARKS.md) -->" in md
+
+
 def test_markdown_has_machine_commands_and_every_table(quick_run):
     out, data, md = quick_run
     for heading in ("# Benchmarks", "## Machine", "## Targets (issue 6)", "## Noise", "## 1. Steps per second",
-                    "## 2. Sweep throughput", "## 3. The step size"):
+                    "## 2. Sweep throughput", "## 3. The step size", "## 4. Closed-loop overhead"):
         assert heading in md, heading
     meta = data["steps"]["meta"]
     assert meta["cpu"] in md and meta["numba"] in md and data["steps"]["meta"]["git_revision"].split("+")[0] in md
     assert "python benchmarks/run_all.py --quick" in md
-    for name in ("steps", "workers", "dt"):
+    for name in ("steps", "workers", "dt", "control"):
         first_line = data[name]["table"].splitlines()[0]
         assert first_line in md, name
-    assert md.count("```text") == 3
+    assert md.count("```text") == 4
     assert "quick mode" in md

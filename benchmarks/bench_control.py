@@ -1,0 +1,197 @@
+"""What a controller in the time loop costs: closed-loop runs against the open loop of the same length.
+
+Run from the repository root::
+
+    python benchmarks/bench_control.py                         # table on stdout (~1 min)
+    python benchmarks/bench_control.py --json out.json         # and the figures as JSON
+    python benchmarks/bench_control.py --doc BENCHMARKS.md     # and rewrite its block there
+    python benchmarks/bench_control.py --quick                 # short runs (~5 s)
+
+The same design (20 elements), gait (paper Table III), dt (1 ms) and simulated time for
+every case; the cases differ only in the controller (``eelsweep.control``):
+
+* ``open loop``: no controller (``control.INACTIVE``: one test per step);
+* ``heading hold``: the default controller holding heading 0: once per gait cycle, the
+  averaging sensor (a centre-of-mass measurement every step), heading PD;
+* ``slalom``: the slalom task's controller with a speed law and sensor noise on top:
+  line of sight through five gates, heading PD, speed PI, Gaussian noise;
+* ``every step``: the laws run at every step, sensor not averaged (the costliest
+  setting, far faster than any actuator needs).
+
+Timed runs go round-robin over the cases after a warm-up (A, B, C, D, A, B, ...), so a
+burst of other work lands on every case alike; the overhead of a case is its median
+time-loop time over the open loop's. A closed loop swims another path than the open
+loop, which can change Newton's iterations per step: they are reported beside the
+times, and the overhead per Newton iteration shows the controller's own cost. The
+issue-12 target (a closed-loop run costs at most 10 % more than the open-loop run of
+the same length) is judged on the heading-hold and slalom cases' medians.
+"""
+
+from __future__ import annotations
+
+import _common  # noqa: F401  (first: pins the thread pools before numpy/numba load)
+
+import argparse  # noqa: E402
+import math  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+
+from _common import LoadMonitor, background_load, fmt, provenance, publish, summary, table, verdict  # noqa: E402
+
+from eelsweep.control import Controller, FixedHeading, HeadingPID, Sensor, SpeedPI  # noqa: E402
+from eelsweep.design import Design  # noqa: E402
+from eelsweep.gait import Gait  # noqa: E402
+from eelsweep.simulate import simulate  # noqa: E402
+from eelsweep.tasks import task_preset  # noqa: E402
+
+#: Issue 12: closed loop at most this much (%) over the open loop of the same length.
+TARGET_OVERHEAD_PCT = 10.0
+#: The cases judged against the target (the realistic controllers).
+JUDGED = ("heading hold", "slalom")
+
+
+def cases() -> dict[str, Controller | None]:
+    slalom = task_preset("slalom").controller
+    return {
+        "open loop": None,
+        "heading hold": Controller(guidance=FixedHeading(0.0)),
+        "slalom": slalom.replace(speed=SpeedPI(speed_m_s=0.5, kp=2.0, ki=0.1),
+                                 sensor=Sensor(position_noise_m=0.01, heading_noise_rad=0.02, seed=1)),
+        "every step": Controller(heading=HeadingPID(), guidance=FixedHeading(0.0), every_steps=1,
+                                 sensor=Sensor(average=False)),
+    }
+
+
+def time_once(design, gait, controller, duration: float, dt: float) -> dict:
+    c0, t0 = time.process_time(), time.perf_counter()
+    r = simulate(design, gait, duration=duration, dt=dt, controller=controller)
+    call, cpu = time.perf_counter() - t0, time.process_time() - c0
+    if not r.ok:
+        return dict(status=r.status, message=r.message)
+    return dict(status="ok", loop_s=r.wall_time_s, call_s=call, call_cpu_s=cpu, n_steps=int(r.n_steps),
+                iterations=int(r.newton_iterations), samples=len(r.control) if r.control is not None else 0)
+
+
+def measure(args) -> dict:
+    design, gait = Design(), Gait()
+    ctls = cases()
+    rows = {name: dict(case=name, status="ok", message="", _runs=[]) for name in ctls}
+    for name, ctl in ctls.items():  # warm-up: compile or load the kernels outside any timing
+        w = simulate(design, gait, duration=20 * args.dt, dt=args.dt, controller=ctl)
+        if not w.ok:
+            rows[name].update(status=w.status, message=w.message)
+    with LoadMonitor() as load:
+        for _ in range(args.repeats):
+            for name, ctl in ctls.items():
+                if rows[name]["status"] != "ok":
+                    continue
+                got = time_once(design, gait, ctl, args.duration, args.dt)
+                if got["status"] != "ok":
+                    rows[name].update(status=got["status"], message=got["message"])
+                else:
+                    rows[name]["_runs"].append(got)
+    for name, row in rows.items():
+        runs = row.pop("_runs")
+        if row["status"] != "ok" or not runs:
+            continue
+        n = runs[0]["n_steps"]
+        row.update(
+            n_steps=n,
+            loop_us_per_step=summary([1e6 * r["loop_s"] / n for r in runs], higher_is_better=False),
+            cpu_us_per_step=summary([1e6 * r["call_cpu_s"] / n for r in runs], higher_is_better=False),
+            iterations_per_step=runs[0]["iterations"] / n,
+            controller_samples=runs[0]["samples"],
+        )
+    base = rows["open loop"]
+    for name, row in rows.items():
+        if row["status"] != "ok" or base["status"] != "ok":
+            continue
+        # median over the paired rounds would be noisier than the ratio of medians here:
+        # one burst of load in one round moves one pair; the medians ignore it
+        row["overhead_pct"] = 100.0 * (row["loop_us_per_step"]["median"] / base["loop_us_per_step"]["median"] - 1.0)
+        row["overhead_cpu_pct"] = 100.0 * (row["cpu_us_per_step"]["median"] / base["cpu_us_per_step"]["median"] - 1.0)
+        per_it = row["loop_us_per_step"]["median"] / row["iterations_per_step"]
+        row["overhead_per_iteration_pct"] = 100.0 * (
+            per_it / (base["loop_us_per_step"]["median"] / base["iterations_per_step"]) - 1.0)
+    targets = []
+    for name in JUDGED:
+        r = rows[name]
+        ok = r["status"] == "ok" and "overhead_pct" in r
+        targets.append(dict(name=f"closed-loop overhead %, {name}", target=TARGET_OVERHEAD_PCT,
+                            median=r["overhead_pct"] if ok else None, best=None,
+                            verdict=verdict(r["overhead_pct"], TARGET_OVERHEAD_PCT, at_least=False) if ok else "failed",
+                            per_cpu_s=r["overhead_cpu_pct"] if ok else None))
+    return dict(results=list(rows.values()), targets=targets, load=dict(timed_runs=load.as_dict()),
+                duration_s=args.duration, dt=args.dt, repeats=args.repeats)
+
+
+def report(out: dict, meta: dict) -> str:
+    cols = [("case", 13), ("us/step med", 11), ("best", 7), ("spread", 7), ("CPU us/step", 11), ("it/step", 7),
+            ("samples", 7), ("overhead", 9), ("per CPU", 8), ("per iteration", 13)]
+    lines = []
+    for r in out["results"]:
+        if r["status"] != "ok":
+            lines.append([r["case"], f"[{r['status']}]"] + ["-"] * 8)
+            continue
+        lt = r["loop_us_per_step"]
+        lines.append([r["case"], fmt(lt["median"], ".2f"), fmt(lt["best"], ".2f"), fmt(100 * lt["spread_rel"], ".0f") + "%",
+                      fmt(r["cpu_us_per_step"]["median"], ".2f"), fmt(r["iterations_per_step"], ".3f"),
+                      str(r["controller_samples"]), fmt(r.get("overhead_pct"), "+.1f") + "%",
+                      fmt(r.get("overhead_cpu_pct"), "+.1f") + "%", fmt(r.get("overhead_per_iteration_pct"), "+.1f") + "%"])
+    ld = out["load"]["timed_runs"]
+    text = [
+        f"Closed loop against open loop: paper robot (20 elements) and gait, dt = {out['dt'] * 1e3:g} ms, "
+        f"{out['duration_s']:g} s simulated per timed run, {out['repeats']} runs per case round-robin after a "
+        f"warm-up, one core; revision {meta['git_revision']}",
+        table(cols, lines),
+        "",
+        "us/step: time-loop microseconds per step (Result.wall_time_s; median, best); spread: (max - min) / median; "
+        "CPU us/step: whole simulate() call per CPU second of this process; it/step: Newton iterations per step "
+        "(a closed loop swims another path); samples: controller samples in the run; overhead: median time over "
+        "the open loop's (per CPU: the same on CPU time; per iteration: divided by Newton iterations first).",
+        "",
+        f"Target (issue 12, closed loop <= {TARGET_OVERHEAD_PCT:g} % over the open loop of the same length, on the "
+        "median):",
+        table([("figure", 38), ("target", 7), ("median", 7), ("verdict", 7), ("per CPU", 8)],
+              [[t["name"], f"<= {t['target']:g}", fmt(t["median"], "+.1f"), t["verdict"], fmt(t["per_cpu_s"], "+.1f")]
+               for t in out["targets"]]),
+        "",
+        f"Machine load during the timed runs: {ld['busy_cores']:.2f} CPUs busy, of which other work "
+        f"{ld['other_cores']:.2f} (this benchmark {ld['own_cores']:.2f}).",
+    ]
+    for r in out["results"]:
+        if r["status"] != "ok":
+            text.append(f"{r['case']}: {r['message']}")
+    return "\n".join(text)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--json", type=__import__("pathlib").Path, help="write the figures to this JSON file")
+    p.add_argument("--doc", type=__import__("pathlib").Path,
+                   help="rewrite the generated block 'bench-control' of this file (BENCHMARKS.md)")
+    p.add_argument("--duration", type=float, default=10.0, help="simulated time per timed run (s)")
+    p.add_argument("--repeats", type=int, default=7, help="timed runs per case (median, best reported)")
+    p.add_argument("--dt", type=float, default=1e-3, help="time step (s)")
+    p.add_argument("--quick", action="store_true", help="1 s runs, 3 repeats (~5 s)")
+    args = p.parse_args(argv)
+    if args.quick:
+        args.duration, args.repeats = 1.0, 3
+    meta = provenance()
+    meta["background_load"] = background_load(1.0)
+    meta.update(quick=args.quick)
+    out = measure(args)
+    text = report(out, meta)
+    code = publish(text, args.json, meta, out)
+    if args.doc:
+        from eelsweep.docblocks import fill_file
+
+        cmd = "python benchmarks/bench_control.py" + "".join(
+            f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
+        fill_file(args.doc, {"bench-control": f"`{cmd}`\n\n```text\n{text}\n```"})
+        print(f"rewrote the bench-control block of {args.doc}")
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
