@@ -9,6 +9,7 @@ optimiser and the bookkeeping without simulating. One test at the end simulates.
 from __future__ import annotations
 
 import json
+import math
 import re
 
 import numpy as np
@@ -470,3 +471,68 @@ def test_a_maximised_objective_is_reported_with_its_real_sign(evaluator, tmp_pat
                    tmp_path / "min", backend="serial")
     assert low.best.sense == "min" and low.best.value == low.best.objective == pytest.approx(0.5, abs=1e-3)
     assert "(minimised)" in low.best.describe()
+
+
+# ----------------------------------------------------------------------- tasks
+TASK_OPT = """
+[optimize]
+method = "nelder-mead"
+max_evaluations = 6
+[optimize.x0]
+heading_kp = 1.5
+[base]
+task = "sprint"
+waypoints = [[2.0, 1.0]]
+duration = 10.0
+dt = 2e-3
+[variables]
+heading_kp = [0.2, 4.0]
+[objective]
+minimize = "task_time_penalised_s"
+scenarios = [{label = "healthy"}, {label = "e_1 = 0.5", e_1 = 0.5}]
+aggregate = "worst"
+[[constraints]]
+metric = "task_collisions"
+max = 0
+"""
+
+
+@pytest.mark.usefixtures("compiled_kernels")
+def test_an_optimisation_on_task_metrics_scores_the_worst_scenario(tmp_path):
+    result = optimize(TASK_OPT, tmp_path / "opt", backend="serial")
+    df = load_evaluations(tmp_path / "opt")
+    assert result.n_evaluations == 6 and (df["status"] == "ok").all() and df["task_completed"].all()
+    assert (df["task_time_penalised_s"] == df["task_completion_time_s"]).all()  # completed: the time itself
+    worst = df.groupby("eval_index")["task_completion_time_s"].max()
+    assert result.best.objective == pytest.approx(worst.min())
+    assert df.attrs["units"]["task_time_penalised_s"] == "s" and df.attrs["units"]["task_collisions"] == "1"
+    assert QUANTITIES["task_collisions"].source == "metric" and QUANTITIES["task_time_penalised_s"].unit == "s"
+
+
+def test_task_time_penalised_ranks_incomplete_runs_after_complete_ones():
+    from eelsweep.optimize.quantities import derived_values
+
+    done = dict(task_completed=True, task_completion_time_s=41.0, task_n_targets=5, task_targets_passed=5, duration=80.0)
+    three = dict(done, task_completed=False, task_completion_time_s=math.nan, task_targets_passed=3)
+    one = dict(three, task_targets_passed=1)
+    values = [derived_values(r)["task_time_penalised_s"] for r in (done, three, one)]
+    assert values == [41.0, 80.0 * (1 + 2 / 5), 80.0 * (1 + 4 / 5)]
+    assert math.isnan(derived_values({"speed_m_s": 1.0})["task_time_penalised_s"])  # not a task's row
+
+
+def test_task_quantities_need_a_task_in_base():
+    text = TASK_OPT.replace('task = "sprint"\nwaypoints = [[2.0, 1.0]]\n', "").replace(
+        "[variables]\nheading_kp = [0.2, 4.0]", "[variables]\nA_1 = [0.0, 5.0]").replace("heading_kp = 1.5", "A_1 = 2.0")
+    with pytest.raises(SpecError, match=r"objective \(objective\): task_time_penalised_s is a task metric, but \[base\] "
+                                        "has no task: add task = one of sprint"):
+        parse_optimization_spec(text)
+
+
+def test_peak_torque_of_a_task_is_its_controllers_saturation_bound():
+    from eelsweep.sweep import spec_from_dict
+
+    inputs = spec_from_dict({"base": {"task": "slalom", "c_o_max": 0.8, "speed_set_m_s": 0.5, "e_2": 0.5,
+                                      "dt": 2e-3}}).case(0).inputs
+    # SpeedPI's default high is C_A = 1.5; A = [20, 20, 16, 4, 4], O = [3.5, 5.5, 6.5, 6.5, 3.5] N m
+    expected = max(e * (1.5 * a + 0.8 * o) for e, a, o in zip((1, 0.5, 1, 1, 1), (20, 20, 16, 4, 4), (3.5, 5.5, 6.5, 6.5, 3.5)))
+    assert peak_torque_nm(inputs) == pytest.approx(expected)

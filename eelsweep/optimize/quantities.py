@@ -12,11 +12,21 @@ future work need but the metrics do not hold directly:
 ``curvature_1_m``
     ``1 / turning_radius_m`` (1/m), 0 for a straight path. Maximise it to minimise the
     turning radius: a straight swimmer's radius is +inf, which no optimiser can descend.
+``task_time_penalised_s``
+    For a closed-loop task (``task = ...`` in ``[base]``): ``task_completion_time_s`` if
+    the course was completed, else the time limit times ``1 + (targets missed) /
+    (targets)``. So every completed run beats every run that did not complete, and of
+    those the one that got further scores better: an objective differential evolution
+    can climb, where the completion time alone is NaN (a failed point) off the course.
+    The task metrics themselves (``task_collisions``, ``task_energy_j``, ...;
+    :data:`eelsweep.course.TASK_METRIC_UNITS`) are quantities too, for a spec with a task.
 ``peak_torque_nm``
     ``max_j max_t |tau_j(t)| = max over segments and actuators of e_j (|C_A A'_j| + |C_O O_j|)``
     (N m) with A'_j the torque amplitude (reversed head <-> tail in a braking segment):
     the largest torque the gait asks of any actuator. It depends on the inputs only, so a
-    constraint on it is checked before anything is simulated.
+    constraint on it is checked before anything is simulated. For a closed-loop task it
+    is the bound the controller's saturations allow: ``C_O`` at ``c_o_max``, ``C_A`` at the
+    speed law's ``high``.
 
 An *evaluator* turns a case's resolved inputs into its metrics. ``"simulate"`` (the
 default) runs the simulator through the sweep's case runner; tests and studies may
@@ -34,6 +44,7 @@ from typing import Callable
 import numpy as np
 
 from ..gait import pack_gait
+from ..tasks import Task
 from ..sweep.case import build_objects, metric_columns
 
 __all__ = [
@@ -78,22 +89,38 @@ def _curvature(row: dict) -> float:
     return 1.0 / r if (math.isfinite(r) and r > 0.0) else math.nan
 
 
+def _task_time_penalised(row: dict) -> float:
+    if "task_completed" not in row:  # not a task's row
+        return math.nan
+    if row["task_completed"]:
+        return float(row["task_completion_time_s"])
+    n, passed, limit = row.get("task_n_targets"), row.get("task_targets_passed"), row.get("duration")
+    if not n or passed is None or limit is None:
+        return math.nan
+    return float(limit) * (1.0 + (n - passed) / n)
+
+
 _DERIVED: dict[str, Callable[[dict], float]] = {
     "speed_per_power_m_j": _speed_per_power,
     "abs_angular_velocity_rad_s": _abs_omega,
     "curvature_1_m": _curvature,
+    "task_time_penalised_s": _task_time_penalised,
 }
 
 
 def _build() -> dict[str, Quantity]:
     out = {}
-    for name, unit, kind in metric_columns():
+    for name, unit, kind in metric_columns(tasks=True):
         if kind in ("float", "int") and name not in ("segment_index",):
-            out[name] = Quantity(name, unit, f"steady_metrics {name}", "metric")
+            source = "task_metrics" if name.startswith("task_") else "steady_metrics"
+            out[name] = Quantity(name, unit, f"{source} {name}", "metric")
     out["speed_per_power_m_j"] = Quantity("speed_per_power_m_j", "m/J", "speed_m_s / mean_power_w", "derived")
     out["abs_angular_velocity_rad_s"] = Quantity("abs_angular_velocity_rad_s", "rad/s", "|angular_velocity_rad_s|",
                                                  "derived")
     out["curvature_1_m"] = Quantity("curvature_1_m", "1/m", "1 / turning_radius_m (0 for a straight path)", "derived")
+    out["task_time_penalised_s"] = Quantity("task_time_penalised_s", "s",
+                                            "completion time, or time limit x (1 + missed / targets) if not completed",
+                                            "derived")
     out["peak_torque_nm"] = Quantity("peak_torque_nm", "N m",
                                      "largest torque amplitude + offset any actuator is asked for", "input")
     return out
@@ -111,8 +138,24 @@ def peak_torque_nm(inputs: dict) -> float:
     ``max_{s, j} |amplitude[s, j]| + |offset[s, j]|``.
     """
     _, gait, _, _ = build_objects(inputs)
+    if isinstance(gait, Task):
+        return _task_peak_torque_nm(gait)
     table = pack_gait(gait)
     return float(np.max(np.abs(table.amplitude) + np.abs(table.offset)))
+
+
+def _task_peak_torque_nm(task: Task) -> float:
+    """The largest torque a task's controller can ask of any actuator: its multipliers at
+    the saturation limits of its laws (``c_o_max``; the speed law's ``high`` on C_A),
+    the gait's own where a law does not set them."""
+    g, ctl = task.gait, task.controller
+    c_a, c_o = abs(g.c_a), abs(g.c_o)
+    if ctl is not None and ctl.heading is not None:
+        c_o = ctl.heading.c_o_max
+    if ctl is not None and ctl.speed is not None and ctl.speed.channel != "c_omega":
+        c_a = ctl.speed.high
+    e = np.asarray(g.functionality)
+    return float(np.max(e * (c_a * np.abs(g.amplitudes_nm) + c_o * np.abs(g.offsets_nm))))
 
 
 def derived_values(row: dict) -> dict:

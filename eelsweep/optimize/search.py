@@ -61,6 +61,7 @@ SEARCH_COLUMNS = (
     ("speed_per_power_m_j", "float", "m/J", "speed_m_s / mean_power_w"),
     ("abs_angular_velocity_rad_s", "float", "rad/s", "|angular_velocity_rad_s|"),
     ("curvature_1_m", "float", "1/m", "1 / turning_radius_m (0 for a straight path)"),
+    ("task_time_penalised_s", "float", "s", "completion time, or time limit x (1 + missed / targets) if not completed"),
     ("peak_torque_nm", "float", "N m", "largest torque amplitude + offset asked of any actuator in this scenario"),
 )
 _ARROW = {"int": pa.int64(), "str": pa.string(), "float": pa.float64(), "bool": pa.bool_()}

@@ -57,6 +57,8 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..control import ControlError
+from ..course import TaskError
 from ..design import DesignError
 from ..gait import GaitError
 from ..simulate import SimulationError
@@ -64,6 +66,7 @@ from ..sweep.case import build_objects
 from ..sweep.grid import Axis
 from ..sweep.params import PARAMETERS, SpecError, actuator_param, check_value, lookup, suggest, unknown_param
 from ..sweep.spec import Spec, read_spec_text, spec_from_dict
+from ..tasks import TASK_PRESETS
 from .quantities import EVALUATORS, QUANTITIES
 
 __all__ = [
@@ -669,6 +672,15 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
     constraints = _parse_constraints(doc.get("constraints"))
 
     base_spec = _base_spec(name, base, scenarios)
+    if not base_spec.has_task:  # task quantities are NaN in every row without a task: refuse now
+        named = [(f"objective ({st.name})", t.quantity) for st in stages for t in st.objective.terms]
+        named += [(c.where, c.quantity) for c in constraints]
+        if pareto:
+            named += [("pareto.x", pareto.x.quantity), ("pareto.y", pareto.y.quantity)]
+        for where, q in named:
+            if q.startswith("task_"):
+                raise SpecError(f"{where}: {q} is a task metric, but [base] has no task: add task = one of "
+                                f"{', '.join(TASK_PRESETS)} to [base]", path=where)
     x0 = None
     if "x0" in opt:
         raw = _table(opt["x0"], "optimize.x0", "[optimize.x0] with A_1 = 5.0")
@@ -713,7 +725,7 @@ def _check_corners(spec: OptimizationSpec) -> None:
                     raise
                 raise SpecError(f"variables: at their {corner} bounds ({sc.label}): "
                                 f"{str(exc).removeprefix('case 0: ')}", path="variables") from None
-            except (DesignError, GaitError, SimulationError) as exc:
+            except (DesignError, GaitError, SimulationError, TaskError, ControlError) as exc:
                 raise SpecError(f"variables: at their {corner} bounds ({sc.label}) the case is invalid: {exc}; "
                                 "narrow the bounds", path="variables") from None
 
