@@ -43,11 +43,14 @@ from .quantities import derived_values, peak_torque_nm
 from .search import BudgetSpent, Evaluation, Search, load_evaluations
 from .spec import OptimizationSpec, Stage, load_optimization_spec, parse_optimization_spec
 
-__all__ = ["optimize", "OptimizationResult", "StageResult", "REPORT_METRICS"]
+__all__ = ["optimize", "OptimizationResult", "StageResult", "REPORT_METRICS", "REPORT_TASK_METRICS"]
 
 #: Metrics shown for the best point of each stage (CLI, summary.json).
 REPORT_METRICS = ("speed_m_s", "velocity_along_heading_m_s", "angular_velocity_rad_s", "turning_radius_m",
                   "mean_power_w", "cost_of_transport", "speed_per_power_m_j", "peak_torque_nm", "steady", "status")
+#: The same for a spec with a closed-loop task: how each scenario did on the course.
+REPORT_TASK_METRICS = ("task_completed", "task_completion_time_s", "task_targets_passed", "task_collisions",
+                       "task_mean_cross_track_m", "task_energy_j", "task_cost_of_transport", "peak_torque_nm", "status")
 
 
 @dataclass
@@ -251,7 +254,8 @@ def _stage_result(search: Search, stage: Stage, start: int, messages: dict) -> S
         if row:
             row.update(derived_values(row))
             row["peak_torque_nm"] = peak_torque_nm({c.name: row[c.name] for c in spec.base_spec.columns})
-        metrics[sc.label] = {k: row.get(k, math.nan) for k in REPORT_METRICS}
+        keys = REPORT_TASK_METRICS if spec.base_spec.has_task else REPORT_METRICS
+        metrics[sc.label] = {k: row.get(k, math.nan) for k in keys}
     return StageResult(stage.name, stage.objective.label, dict(zip(spec.names, best.x)), best.objective,
                        best.feasible, best.eval_index, metrics, len(evals), sum(ev.simulated for ev in evals),
                        messages, value=stage.objective.reported(best.objective), sense=stage.objective.sense)
