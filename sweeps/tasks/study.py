@@ -8,12 +8,13 @@
 Each stage is a resumable results directory under ``--out`` (default ``out/tasks``):
 
 1. ``tune/``: ``eelsweep optimize sweeps/tasks/slalom_tune.toml``, the heading PD gains
-   and lookahead that swim the slalom fastest in the worst of 1.00/1.00, 1.25/0.75 and
-   1.50/0.50 (healthy, no collision);
+   and lookahead with the least mean completion time of the slalom over the 11 tapers
+   (healthy, no collision): the gains, tuned once;
 2. ``slalom/``: the 11 tapers x (healthy, e_1 .. e_5 = 0.5) on the slalom with those gains;
 3. ``steady/``: what the paper measures instead, per taper: the steady straight speed and
    the forward turning radius at C_O = 1 (paper gait, open loop);
-4. the figure ``sweeps/tasks/figures/slalom_tapers.png`` (the three tuning designs' paths).
+4. the figure ``sweeps/tasks/figures/slalom_tapers.png`` (the paths of 1.00/1.00, 1.25/0.75
+   and 1.50/0.50, healthy).
 
 Every number of TASKS.md is in a block written here, with the revision it was measured at.
 """
@@ -111,15 +112,22 @@ def tuning_block(gains: dict, tuning) -> str:
         return ("Gains not tuned (`--reduced`): the slalom preset's own, "
                 + ", ".join(f"{k} = {v:.3g}" for k, v in gains.items()) + ".")
     result, evals = tuning
-    best = evals[evals["eval_index"] == result.best.eval_index].set_index("scenario")
+    best = evals[evals["eval_index"] == result.best.eval_index]
     rows = [[g, f"{gains[g]:.3g}", {"heading_kp": "C_O per rad", "heading_kd": "C_O per rad/s",
                                       "lookahead_m": "m"}[g]] for g in GAINS]
-    per = "; ".join(f"{s} {best.loc[s, 'task_completion_time_s']:.1f} s" for s in best.index)
+    done = int(best["task_completed"].sum())
+    hits = int(best["task_collisions"].sum())
     return (markdown_table(["gain", "tuned value", "unit"], rows) + "\n\n"
-            f"Worst of the three tuning designs {result.best.objective:.1f} s ({per}), no collision; "
-            f"{result.n_evaluations} design points, {result.n_simulations} simulations "
-            f"(differential evolution, seed {result_seed()}). Measured at revision `{_revision(evals)}` by "
-            f"`{COMMAND}`.")
+            f"Mean of task_time_penalised_s over the {len(best)} tuning designs at these gains: "
+            f"{result.best.objective:.1f} s ({done} of {len(best)} completed the slalom, {hits} buoy(s) touched); "
+            f"{result.n_evaluations} gain sets tried, {result.n_simulations} simulations (differential evolution, "
+            f"seed {result_seed()}, then {load_spec_polish()}). Measured at revision `{_revision(evals)}` by `{COMMAND}`.")
+
+
+def load_spec_polish() -> str:
+    from eelsweep.optimize import load_optimization_spec
+
+    return f"a {load_optimization_spec(TUNE_SPEC).polish} polish"
 
 
 def result_seed() -> int:
@@ -229,7 +237,7 @@ def figure(gains: dict, path: Path, tapers=("1.00/1.00", "1.25/0.75", "1.50/0.50
     ax.grid(True, alpha=0.3)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title("slalom, gains tuned once: centre-of-mass paths of three Table IV designs", fontsize=10)
+    ax.set_title("slalom, gains tuned once: centre-of-mass paths of three Table IV designs, healthy", fontsize=10)
     ax.legend(loc="lower right", fontsize=8, framealpha=0.85, ncol=2)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, bbox_inches="tight")
