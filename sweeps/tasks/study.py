@@ -120,14 +120,9 @@ def tuning_block(gains: dict, tuning) -> str:
     return (markdown_table(["gain", "tuned value", "unit"], rows) + "\n\n"
             f"Mean of task_time_penalised_s over the {len(best)} tuning designs at these gains: "
             f"{result.best.objective:.1f} s ({done} of {len(best)} completed the slalom, {hits} buoy(s) touched); "
-            f"{result.n_evaluations} gain sets tried, {result.n_simulations} simulations (differential evolution, "
-            f"seed {result_seed()}, then {load_spec_polish()}). Measured at revision `{_revision(evals)}` by `{COMMAND}`.")
-
-
-def load_spec_polish() -> str:
-    from eelsweep.optimize import load_optimization_spec
-
-    return f"a {load_optimization_spec(TUNE_SPEC).polish} polish"
+            f"{result.n_evaluations} gain sets tried, {result.n_simulations} simulations "
+            f"({', '.join(dict.fromkeys(evals['method']))}, seed {result_seed()}). "
+            f"Measured at revision `{_revision(evals)}` by `{COMMAND}`.")
 
 
 def result_seed() -> int:
