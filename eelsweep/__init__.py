@@ -14,6 +14,7 @@ from .metrics import steady_metrics
 from .sweep import SpecError, SweepError, estimate, load, load_spec, run_sweep
 from .optimize import load_evaluations, pareto_front
 from .optimize import optimize as run_optimization  # eelsweep.optimize stays the subpackage
+from .sensitivity import load_indices, run_sensitivity
 
 __version__ = "0.1.0"
 
@@ -26,4 +27,5 @@ __all__ = [
     "steady_metrics",
     "SpecError", "SweepError", "estimate", "load", "load_spec", "run_sweep",
     "load_evaluations", "pareto_front", "run_optimization",
+    "load_indices", "run_sensitivity",
 ]

@@ -62,7 +62,7 @@ from ..gait import GaitError
 from ..simulate import SimulationError
 from ..sweep.case import build_objects
 from ..sweep.grid import Axis
-from ..sweep.params import PARAMETERS, SpecError, actuator_param, check_value, lookup, suggest, unknown_param
+from ..sweep.params import PARAMETERS, Param, SpecError, actuator_param, check_value, lookup, suggest, unknown_param
 from ..sweep.spec import Spec, read_spec_text, spec_from_dict
 from .quantities import EVALUATORS, QUANTITIES
 
@@ -359,26 +359,46 @@ def _term(table, where: str, *, allow_scale=True) -> Term:
 
 
 # ------------------------------------------------------------------ parsing
+def variable_param(name: str, where: str, base: dict, *, what: str = "decision variables", elsewhere: str =
+                   "set it in [base] or sweep it with eelsweep run") -> Param:
+    """The parameter a variable called ``name`` varies: a float column of the sweep
+    vocabulary (``taper`` is refused in favour of ``head_ratio``; an actuator beyond
+    ``n_actuators`` of ``base`` too). Shared with the sensitivity specs, whose variables
+    follow the same rules."""
+    p = lookup(name)
+    if p is None:
+        raise unknown_param(name, where)
+    if name == "taper":
+        raise SpecError(f"{where}: taper is a list of presets; make head_ratio a variable instead "
+                        "(tail_ratio follows as 2 - head_ratio, as in Table IV)", path=where)
+    if p.kind != "float" or not p.column:
+        raise SpecError(f"{where}: only float parameters can be {what} ({name} is {p.kind}); {elsewhere}", path=where)
+    n_act = base.get("n_actuators", PARAMETERS["n_actuators"].default)
+    act = actuator_param(name)
+    if act and act[1] > n_act:
+        raise SpecError(f"{where}: {name} names actuator {act[1]} but the design has n_actuators = {n_act}", path=where)
+    return p
+
+
+def coupled_tail(names, base: dict, head_high: float | None = None, where: str = "variables.head_ratio") -> bool:
+    """Whether ``tail_ratio`` follows as ``2 - head_ratio`` (Table IV keeps the mean radius):
+    head_ratio is a variable and tail_ratio is neither a variable nor set in ``base``.
+    ``head_high``, the largest head_ratio the variable takes, must then stay below 2."""
+    coupled = "head_ratio" in names and "tail_ratio" not in names and "tail_ratio" not in base
+    if coupled and head_high is not None and head_high >= 2.0:
+        raise SpecError(f"{where}: the upper bound ({head_high:g}) must be < 2, because "
+                        "tail_ratio = 2 - head_ratio must stay positive", path=where)
+    return coupled
+
+
 def _parse_variables(table, base: dict) -> list[Variable]:
     table = _table(table, "variables", "[variables] with A_1 = [0.0, 5.0]")
     if not table:
         raise SpecError("variables: no decision variables; add at least one, e.g. A_1 = [0.0, 5.0] under [variables]")
-    n_act = base.get("n_actuators", PARAMETERS["n_actuators"].default)
     out = []
     for name, bounds in table.items():
         where = f"variables.{name}"
-        p = lookup(name)
-        if p is None:
-            raise unknown_param(name, where)
-        if name == "taper":
-            raise SpecError(f"{where}: taper is a list of presets; make head_ratio a variable instead "
-                            "(tail_ratio follows as 2 - head_ratio, as in Table IV)", path=where)
-        if p.kind != "float" or not p.column:
-            raise SpecError(f"{where}: only float parameters can be decision variables ({name} is {p.kind}); "
-                            "set it in [base] or sweep it with eelsweep run", path=where)
-        act = actuator_param(name)
-        if act and act[1] > n_act:
-            raise SpecError(f"{where}: {name} names actuator {act[1]} but the design has n_actuators = {n_act}", path=where)
+        p = variable_param(name, where, base)
         if isinstance(bounds, dict):
             _keys(bounds, ("low", "high"), where)
             if "low" not in bounds or "high" not in bounds:
@@ -626,12 +646,8 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
         raise SpecError("base: must be a table ([base])")
     variables = _parse_variables(doc.get("variables", {}), base)
     names = {v.name for v in variables}
-    coupled = "head_ratio" in names and "tail_ratio" not in names and "tail_ratio" not in base
-    if coupled:
-        head = next(v for v in variables if v.name == "head_ratio")
-        if head.high >= 2.0:
-            raise SpecError(f"variables.head_ratio: the upper bound ({head.high:g}) must be < 2, because "
-                            "tail_ratio = 2 - head_ratio must stay positive", path="variables.head_ratio")
+    head = next((v for v in variables if v.name == "head_ratio"), None)
+    coupled = coupled_tail(names, base, head.high if head else None)
 
     pareto = _parse_pareto(doc["pareto"]) if "pareto" in doc else None
     scan = bool(pareto and pareto.weights)

@@ -116,6 +116,16 @@ def _cell(value) -> str:
 
 
 def show_command(args) -> int:
+    from ..sensitivity.report import is_sensitivity_dir  # a sensitivity directory holds a sweep in cases/
+
+    if is_sensitivity_dir(args.dir):
+        from ..sensitivity.report import show
+
+        try:
+            print(show(args.dir, top=args.top), end="")
+        except SweepError as exc:
+            return _error(str(exc), exc.exit_code)
+        return 0
     try:
         df = load(args.dir)
     except SweepError as exc:
@@ -220,8 +230,9 @@ def register(subparsers) -> None:
     r.set_defaults(func=run_command)
 
     s = subparsers.add_parser("show", help="summarise a results directory: counts by status, best cases",
-                              description="Print case counts by status and the best cases by a metric.")
-    s.add_argument("dir", metavar="DIR", help="results directory of eelsweep run")
+                              description="Print case counts by status and the best cases by a metric; for a "
+                                          "sensitivity directory, the ranking of the variables per output.")
+    s.add_argument("dir", metavar="DIR", help="results directory of eelsweep run, optimize or sensitivity")
     s.add_argument("--by", default="speed_m_s", help="metric to rank by (default speed_m_s)")
     s.add_argument("--top", type=int, default=5, help="rows to show (default 5)")
     s.add_argument("--ascending", action="store_true", help="smallest first (e.g. --by turning_radius_m)")

@@ -1,0 +1,74 @@
+"""``eelsweep sensitivity``: a thin command-line wrapper over :func:`run_sensitivity`.
+
+Exit codes as for ``eelsweep run``: 0 done, 1 a run that failed (directory in use,
+scheduler unreachable) or an output whose analysis was refused for failed samples (its
+samples are listed in DIR/failures.csv), 2 an invalid spec, option or ``--out`` (one line
+on stderr), 130 interrupted (finished cases are saved; rerun the same command to resume).
+``eelsweep show DIR`` prints the ranking again (:func:`eelsweep.sensitivity.report.show`).
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+
+from ..sweep.commands import add_worker_options
+from ..sweep.params import SpecError
+from ..sweep.store import SweepError
+
+__all__ = ["register", "sensitivity_command"]
+
+
+def _error(msg: str, code: int) -> int:
+    print(f"eelsweep: error: {msg}", file=sys.stderr)
+    return code
+
+
+def sensitivity_command(args) -> int:
+    from .run import run_sensitivity
+
+    def _term(signum, frame):  # a polite kill saves finished cases like Ctrl-C does
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, _term)
+    try:
+        result = run_sensitivity(args.spec, args.out, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
+                                 restart=args.restart, retry_failed=args.retry_failed, progress=not args.no_progress,
+                                 flush_seconds=args.flush_seconds, oversubscribe=args.oversubscribe,
+                                 worker_wait_s=args.wait_workers)
+    except SpecError as exc:
+        return _error(str(exc), 2)
+    except SweepError as exc:
+        return _error(str(exc), exc.exit_code)
+    except KeyboardInterrupt:
+        print(f"eelsweep: interrupted; finished cases are saved in {args.out}: rerun the same command to resume",
+              file=sys.stderr)
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    print(result.describe(top=args.top))
+    refused = [a for a in result.analyses if a.status == "refused"]
+    if refused:
+        return _error(f"{len(refused)} output(s) not analysed ({', '.join(a.output.label for a in refused)}): "
+                      f"their failed samples are listed in {result.files['failures']}; widen duration, narrow the "
+                      "variables, or allow dropping with [sensitivity] max_failed_fraction", 1)
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add ``sensitivity`` to the ``eelsweep`` command line."""
+    p = subparsers.add_parser("sensitivity", help="global sensitivity analysis (Sobol' or Morris, with SALib)",
+                              description="Sample the variables of SPEC with SALib, run every sample as a case "
+                                          "into --out/cases (resumable), and write indices.csv, indices.png and "
+                                          "the ranking. Rerun the same command to resume.")
+    p.add_argument("spec", metavar="SPEC", help="sensitivity spec (TOML), e.g. sweeps/sensitivity/morris.toml")
+    p.add_argument("--out", "-o", required=True, metavar="DIR", help="results directory (created)")
+    add_worker_options(p)
+    p.add_argument("--restart", action="store_true", help="discard earlier results in DIR")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="run again the cases with status error or worker_died (e.g. after fixing a bug)")
+    p.add_argument("--flush-seconds", type=float, default=10.0, metavar="S",
+                   help="write finished cases at least every S seconds (default 10; 0 = after every task)")
+    p.add_argument("--top", type=int, default=5, help="ranked variables to print per output (default 5)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=sensitivity_command)

@@ -1,0 +1,496 @@
+"""Sensitivity specs: a TOML file (or a dict) -> validated method, variables, outputs, scenarios.
+
+A spec (``sweeps/sensitivity/*.toml`` are commented examples)::
+
+    [sensitivity]
+    name = "paper_robot"               # optional; default: the file name
+    method = "sobol"                   # or "morris"
+    n = 256                            # Sobol: base samples N (a power of 2); Morris: trajectories r
+    seed = 1                           # sampling (and bootstrap) seed: the same spec, the same samples
+    second_order = false               # Sobol only: also S2 (costs N (2D + 2) instead of N (D + 2) runs)
+    num_levels = 4                     # Morris only: grid levels p (even)
+    num_resamples = 1000               # bootstrap resamples of the confidence intervals
+    conf_level = 0.95
+    require_steady = true              # a run that never settled counts as failed (below)
+    max_failed_fraction = 0.0          # share of sample groups that may be dropped (below)
+    outputs = ["speed_m_s", "turning_radius_m@turn", "cost_of_transport"]
+
+    [base]                             # every case starts here, exactly as in a sweep spec
+    duration = 30.0
+    [base.metrics]
+    min_time_s = 4.0
+
+    [scenarios.turn]                   # a second gait of every sample: overrides of [base]
+    c_o = 1.0
+
+    [variables]                        # NAME = [low, high] (uniform), or a SALib distribution
+    A_1 = [0.0, 5.0]
+    frequency_hz = {dist = "triang", low = 1.0, high = 2.0, peak = 1.5}
+    youngs_modulus_pa = {dist = "logunif", low = 0.5, high = 2.0, relative = true}   # x0.5 .. x2 of [base]
+
+**Variables** are float parameters of the sweep vocabulary (``eelsweep params``), under the
+optimiser's rules (:func:`eelsweep.optimize.spec.variable_param`): ``head_ratio`` makes
+``tail_ratio = 2 - head_ratio`` unless ``tail_ratio`` is set, ``taper`` is refused in its
+favour. A distribution is one of SALib's, with named parameters: ``unif`` and ``logunif``
+(``low``, ``high``), ``triang`` (``low``, ``high``, ``peak``), ``norm`` (``mean``, ``sd``),
+``truncnorm`` (``low``, ``high``, ``mean``, ``sd``), ``lognorm`` (``mean``, ``sd`` of ln x).
+``relative = true`` samples a factor on the parameter's ``[base]`` value instead of the
+value itself (the indices are then those of the factor, which ranks the same).
+
+**Outputs** are quantities of :data:`eelsweep.optimize.QUANTITIES` (every numeric metric
+column, and the derived ``curvature_1_m``, ``speed_per_power_m_j``, ...). ``Q@NAME``
+measures ``Q`` under ``[scenarios.NAME]``: forward speed and the turning radius at
+``C_O = 1`` are two gaits of the same design, so each sample that an output of a scenario
+needs is run once more with that scenario's overrides. A scenario no output names is
+refused (it would cost runs for nothing), as is one that repeats ``[base]``.
+
+**Failed evaluations.** A case whose status is not ``ok``, that did not reach a steady
+state (with ``require_steady``, for every output measured on a run), or whose output is
+not finite (the +inf turning radius of a straight path) has no value to analyse. SALib's
+estimators need the sample design whole, so such a sample removes its whole *group* from
+that output's analysis: its Morris trajectory, or its Saltelli block (one base sample:
+``A``, ``B`` and every ``AB_i``), which is the same estimator with one base sample fewer.
+With ``max_failed_fraction = 0`` (the default) any failure refuses the output's analysis;
+otherwise up to that share of groups may be dropped. Either way ``failures.csv`` lists
+every failed sample with its reason, and ``indices.csv`` says how many groups each
+output used. Dropping is only fair if failures do not depend on the output's own values
+(a design that diverges at high amplitude biases what remains): the report says so.
+
+Everything is checked before anything runs, with one-line :class:`~eelsweep.errors.SpecError`
+messages naming the field; the ``[base]`` table and the scenarios are checked by the sweep
+machinery itself.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import os
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..optimize.quantities import EVALUATORS, QUANTITIES
+from ..optimize.spec import coupled_tail, variable_param
+from ..sweep.params import SpecError, check_value, suggest
+from ..sweep.spec import read_spec_text, spec_from_dict
+
+__all__ = ["SensitivitySpec", "Variable", "Output", "METHODS", "DISTRIBUTIONS", "load_sensitivity_spec",
+           "parse_sensitivity_spec", "sensitivity_spec_from_dict"]
+
+METHODS = ("sobol", "morris")
+#: SALib's distributions, each with its parameters in the order of SALib's ``bounds``.
+DISTRIBUTIONS = {
+    "unif": ("low", "high"),
+    "logunif": ("low", "high"),
+    "triang": ("low", "high", "peak"),
+    "norm": ("mean", "sd"),
+    "truncnorm": ("low", "high", "mean", "sd"),
+    "lognorm": ("mean", "sd"),
+}
+#: Defaults of ``[sensitivity]``. 1000 resamples: the bootstrap costs milliseconds next
+#: to the runs, and SALib's default of 100 leaves the intervals themselves noisy.
+DEFAULTS = dict(method="sobol", n=64, seed=0, second_order=False, num_levels=4, num_resamples=1000,
+                conf_level=0.95, require_steady=True, max_failed_fraction=0.0, evaluator="simulate")
+
+_TOP_KEYS = ("sensitivity", "base", "variables", "scenarios", "outputs")
+_SENS_KEYS = ("name", "description", *DEFAULTS, "outputs")
+_HASH_VERSION = "eelsweep-sensitivity-1"
+
+
+@dataclass(frozen=True)
+class Variable:
+    """An uncertain input: a float parameter, its SALib distribution and how it applies."""
+
+    name: str
+    dist: str
+    params: tuple[float, ...]  # the distribution's parameters, named by DISTRIBUTIONS[dist]
+    relative: bool  # the sample is a factor on the parameter's [base] value
+    unit: str
+
+    @property
+    def salib_bounds(self) -> list[float]:
+        """The distribution as SALib's ``bounds`` entry (``triang`` takes its peak as a
+        fraction of the width)."""
+        if self.dist == "triang":
+            low, high, peak = self.params
+            return [low, high, (peak - low) / (high - low)]
+        return list(self.params)
+
+    @property
+    def label(self) -> str:
+        return f"{self.name} (x base)" if self.relative else self.name
+
+
+@dataclass(frozen=True)
+class Output:
+    """A quantity to analyse, measured under a scenario (``""``: the ``[base]`` gait)."""
+
+    quantity: str
+    scenario: str
+
+    @property
+    def label(self) -> str:
+        return f"{self.quantity}@{self.scenario}" if self.scenario else self.quantity
+
+
+@dataclass
+class SensitivitySpec:
+    """A validated sensitivity spec. Build one with :func:`load_sensitivity_spec`,
+    :func:`parse_sensitivity_spec` or :func:`sensitivity_spec_from_dict`."""
+
+    text: str
+    source: str
+    name: str
+    description: str
+    method: str
+    n: int
+    seed: int
+    second_order: bool
+    num_levels: int
+    num_resamples: int
+    conf_level: float
+    require_steady: bool
+    max_failed_fraction: float
+    evaluator: str
+    variables: tuple[Variable, ...]
+    outputs: tuple[Output, ...]
+    scenarios: dict  # name -> {parameter: value} overrides, in the order written
+    base: dict  # the [base] table as written (its metrics too): the evaluation sweep's base
+    base_values: dict  # each variable's value in the [base] configuration
+    coupled_tail: bool
+    hash: str = ""
+    doc: dict = field(default_factory=dict)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(v.name for v in self.variables)
+
+    @property
+    def used_scenarios(self) -> tuple[str, ...]:
+        """The scenarios the outputs measure, ``""`` (the base gait) first if used."""
+        names = {o.scenario for o in self.outputs}
+        return tuple(s for s in ("", *self.scenarios) if s in names)
+
+    def problem(self) -> dict:
+        """The SALib problem definition."""
+        return {"num_vars": len(self.variables), "names": list(self.names),
+                "bounds": [v.salib_bounds for v in self.variables], "dists": [v.dist for v in self.variables]}
+
+    def assignment(self, x) -> dict:
+        """The explicit parameter values of one sample ``x`` (a value per variable)."""
+        out = {}
+        for v, xi in zip(self.variables, x):
+            out[v.name] = float(xi) * self.base_values[v.name] if v.relative else float(xi)
+        if self.coupled_tail:
+            out["tail_ratio"] = 2.0 - out["head_ratio"]
+        return out
+
+    @property
+    def group_size(self) -> int:
+        """Rows of one sample group: a Morris trajectory (D + 1) or a Saltelli block."""
+        d = len(self.variables)
+        if self.method == "morris":
+            return d + 1
+        return 2 * d + 2 if self.second_order else d + 2
+
+    @property
+    def n_samples(self) -> int:
+        return self.n * self.group_size
+
+
+# ------------------------------------------------------------------ checks
+def _kind(value) -> str:
+    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "a list",
+            dict: "a table"}.get(type(value), type(value).__name__)
+
+
+def _int(value, where: str, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise SpecError(f"{where}: must be an integer >= {low} (got {_kind(value)} {value!r})", path=where)
+    return value
+
+
+def _number(value, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SpecError(f"{where}: must be a finite number (got {_kind(value)} {value!r})", path=where)
+    return float(value)
+
+
+def _bool(value, where: str) -> bool:
+    if not isinstance(value, bool):
+        raise SpecError(f"{where}: must be true or false (got {_kind(value)} {value!r})", path=where)
+    return value
+
+
+def _keys(table: dict, allowed, where: str) -> None:
+    for key in table:
+        if key not in allowed:
+            raise SpecError(f"{where}: unknown key {key!r}{suggest(key, allowed)} (allowed: {', '.join(allowed)})",
+                            path=where)
+
+
+def _table(value, where: str, example: str) -> dict:
+    if not isinstance(value, dict):
+        raise SpecError(f"{where}: must be a table, e.g. {example} (got {_kind(value)})", path=where)
+    return value
+
+
+def _parse_options(table: dict) -> dict:
+    w = "sensitivity"
+    _keys(table, _SENS_KEYS, w)
+    out = dict(DEFAULTS)
+    for key in ("name", "description"):
+        if key in table and not isinstance(table[key], str):
+            raise SpecError(f"{w}.{key}: must be a string (got {table[key]!r})", path=f"{w}.{key}")
+    method = table.get("method", DEFAULTS["method"])
+    if method not in METHODS:
+        hint = suggest(method, METHODS) if isinstance(method, str) else ""
+        raise SpecError(f"{w}.method: {method!r} is not one of {', '.join(METHODS)}{hint}", path=f"{w}.method")
+    out["method"] = method
+    if "n" in table:
+        out["n"] = _int(table["n"], f"{w}.n", 2 if method == "morris" else 1)
+    n = out["n"]
+    if method == "sobol" and n & (n - 1):
+        lo = 1 << (n.bit_length() - 1)
+        raise SpecError(f"{w}.n: Sobol' sampling needs a power of 2 base samples (its convergence holds only "
+                        f"then; got {n}): use {lo} or {2 * lo}", path=f"{w}.n")
+    if method == "morris" and n < 2:
+        raise SpecError(f"{w}.n: Morris needs at least 2 trajectories (got {n})", path=f"{w}.n")
+    out["seed"] = _int(table.get("seed", 0), f"{w}.seed", 0)
+    if "second_order" in table:
+        if method != "sobol":
+            raise SpecError(f"{w}.second_order: second-order indices come from Sobol' sampling; remove it or set "
+                            "method = \"sobol\"", path=f"{w}.second_order")
+        out["second_order"] = _bool(table["second_order"], f"{w}.second_order")
+    if "num_levels" in table:
+        if method != "morris":
+            raise SpecError(f"{w}.num_levels: the grid levels are Morris's; remove it or set method = \"morris\"",
+                            path=f"{w}.num_levels")
+        levels = _int(table["num_levels"], f"{w}.num_levels", 2)
+        if levels % 2:
+            raise SpecError(f"{w}.num_levels: Morris needs an even number of levels (got {levels}): use "
+                            f"{levels - 1} or {levels + 1}", path=f"{w}.num_levels")
+        out["num_levels"] = levels
+    if "num_resamples" in table:
+        out["num_resamples"] = _int(table["num_resamples"], f"{w}.num_resamples", 10)
+    if "conf_level" in table:
+        c = _number(table["conf_level"], f"{w}.conf_level")
+        if not 0.0 < c < 1.0:
+            raise SpecError(f"{w}.conf_level: must lie in (0, 1), e.g. 0.95 (got {c:g})", path=f"{w}.conf_level")
+        out["conf_level"] = c
+    if "require_steady" in table:
+        out["require_steady"] = _bool(table["require_steady"], f"{w}.require_steady")
+    if "max_failed_fraction" in table:
+        f = _number(table["max_failed_fraction"], f"{w}.max_failed_fraction")
+        if not 0.0 <= f < 1.0:
+            raise SpecError(f"{w}.max_failed_fraction: must lie in [0, 1) (got {f:g})", path=f"{w}.max_failed_fraction")
+        out["max_failed_fraction"] = f
+    evaluator = table.get("evaluator", "simulate")
+    if not isinstance(evaluator, str) or (evaluator != "simulate" and evaluator not in EVALUATORS):
+        raise SpecError(f"{w}.evaluator: {evaluator!r} is not registered; register it with "
+                        f"eelsweep.optimize.register_evaluator({evaluator!r}, fn) first, or use 'simulate'",
+                        path=f"{w}.evaluator")
+    out["evaluator"] = evaluator
+    return out
+
+
+def _parse_variable(name: str, raw, base: dict) -> Variable:
+    where = f"variables.{name}"
+    p = variable_param(name, where, base, what="sensitivity variables",
+                       elsewhere="set it in [base] (or in a scenario) instead")
+    relative = False
+    if isinstance(raw, list):
+        if len(raw) != 2:
+            raise SpecError(f"{where}: give [low, high] (uniform) or a distribution table such as "
+                            f"{{dist = \"norm\", mean = ..., sd = ...}} (got {raw!r})", path=where)
+        dist, params = "unif", [_number(v, f"{where}[{i}]") for i, v in enumerate(raw)]
+    elif isinstance(raw, dict):
+        dist = raw.get("dist", "unif")
+        if dist not in DISTRIBUTIONS:
+            hint = suggest(dist, DISTRIBUTIONS) if isinstance(dist, str) else ""
+            raise SpecError(f"{where}.dist: {dist!r} is not one of SALib's {', '.join(DISTRIBUTIONS)}{hint}",
+                            path=f"{where}.dist")
+        keys = DISTRIBUTIONS[dist]
+        _keys(raw, ("dist", "relative", *keys), where)
+        missing = [k for k in keys if k not in raw]
+        if missing:
+            raise SpecError(f"{where}: the {dist} distribution needs {', '.join(keys)} (missing {', '.join(missing)})",
+                            path=where)
+        params = [_number(raw[k], f"{where}.{k}") for k in keys]
+        relative = _bool(raw.get("relative", False), f"{where}.relative")
+    else:
+        raise SpecError(f"{where}: give [low, high] (uniform) or a distribution table, e.g. "
+                        f"{name} = {{dist = \"logunif\", low = 0.5, high = 2.0}} (got {_kind(raw)})", path=where)
+    named = dict(zip(DISTRIBUTIONS[dist], params))
+    if "low" in named and not named["low"] < named["high"]:
+        raise SpecError(f"{where}: needs low < high (got low = {named['low']:g}, high = {named['high']:g}); fix a "
+                        "value in [base] instead of a variable with equal bounds", path=where)
+    if dist == "logunif" and named["low"] <= 0:
+        raise SpecError(f"{where}: logunif needs low > 0 (got {named['low']:g})", path=where)
+    if dist == "triang" and not named["low"] <= named["peak"] <= named["high"]:
+        raise SpecError(f"{where}.peak: must lie in [low, high] = [{named['low']:g}, {named['high']:g}] "
+                        f"(got {named['peak']:g})", path=f"{where}.peak")
+    if "sd" in named and named["sd"] <= 0:
+        raise SpecError(f"{where}.sd: must be > 0 (got {named['sd']:g})", path=f"{where}.sd")
+    if "low" in named and not relative:  # a bounded support inside the parameter's range
+        for key in ("low", "high"):
+            check_value(name, named[key], f"{where}.{key}")
+    return Variable(name, dist, tuple(params), relative, "x base" if relative else p.unit)
+
+
+def _parse_outputs(raw, scenarios: dict) -> tuple[Output, ...]:
+    where = "sensitivity.outputs"
+    if not isinstance(raw, list) or not raw:
+        raise SpecError(f"{where}: give the quantities to analyse, e.g. outputs = [\"speed_m_s\", "
+                        "\"turning_radius_m@turn\"]", path=where)
+    out, seen = [], set()
+    for i, item in enumerate(raw):
+        w = f"{where}[{i}]"
+        if not isinstance(item, str):
+            raise SpecError(f"{w}: must be a quantity name such as 'speed_m_s' (got {_kind(item)} {item!r})", path=w)
+        quantity, _, scenario = item.partition("@")
+        if quantity not in QUANTITIES:
+            raise SpecError(f"{w}: unknown quantity {quantity!r}{suggest(quantity, QUANTITIES)} "
+                            "(eelsweep.optimize.QUANTITIES lists every metric and derived quantity)", path=w)
+        if "@" in item and scenario not in scenarios:
+            known = f"; the spec has {', '.join(scenarios)}" if scenarios else ""
+            raise SpecError(f"{w}: no scenario {scenario!r}{suggest(scenario, scenarios)}: add [scenarios.{scenario}] "
+                            f"with its overrides{known}", path=w)
+        o = Output(quantity, scenario)
+        if o.label in seen:
+            raise SpecError(f"{w}: {o.label} is listed twice; list each output once", path=w)
+        seen.add(o.label)
+        out.append(o)
+    return tuple(out)
+
+
+def _parse_scenarios(raw, names: set[str], coupled: bool) -> dict:
+    table = _table(raw, "scenarios", "[scenarios.turn] with c_o = 1.0")
+    out = {}
+    for label, overrides in table.items():
+        where = f"scenarios.{label}"
+        overrides = _table(overrides, where, "{c_o = 1.0}")
+        if not overrides:
+            raise SpecError(f"{where}: a scenario needs at least one override, e.g. c_o = 1.0", path=where)
+        clean = {}
+        for key, value in overrides.items():
+            if key in names:
+                raise SpecError(f"{where}: {key} is a variable; a scenario may only set other parameters", path=where)
+            if key == "metrics":
+                raise SpecError(f"{where}: metric options belong in [base.metrics], the same for every scenario",
+                                path=where)
+            if key == "tail_ratio" and coupled:
+                raise SpecError(f"{where}: tail_ratio follows head_ratio (a variable); a scenario cannot set it",
+                                path=where)
+            clean[key] = check_value(key, value, f"{where}.{key}")
+        out[label] = clean
+    return out
+
+
+def _base_inputs(name: str, base: dict, scenarios: dict) -> dict:
+    """The resolved inputs of ``[base]``, checked by the sweep machinery as a one-case
+    sweep; each scenario is checked the same way, as a case of its own."""
+    try:
+        inputs = spec_from_dict({"sweep": {"name": name}, "base": base}, "[base]").case(0).inputs
+    except SpecError as exc:
+        if exc.case_index is None:
+            raise
+        raise SpecError(f"base: {str(exc).removeprefix('case 0: ')}", path="base") from None
+    labels = list(scenarios)
+    if labels:
+        doc = {"sweep": {"name": name}, "base": base, "axes": [{"cases": [dict(scenarios[s]) for s in labels]}]}
+        try:
+            spec = spec_from_dict(doc, "[scenarios]")
+        except SpecError as exc:
+            if exc.case_index is None:
+                raise
+            label = labels[exc.case_index]
+            if exc.duplicate_of is not None:
+                raise SpecError(f"scenarios.{label}: resolves to the same case as scenarios."
+                                f"{labels[exc.duplicate_of]}; remove one", path=f"scenarios.{label}") from None
+            detail = str(exc).removeprefix(f"case {exc.case_index}: ")
+            raise SpecError(f"scenarios.{label}: {detail}", path=f"scenarios.{label}") from None
+        for case in spec.cases():
+            if case.inputs == inputs:
+                label = labels[case.index]
+                raise SpecError(f"scenarios.{label}: its overrides repeat [base] values, so it measures the base gait "
+                                f"again; change an override or write the output without @{label}",
+                                path=f"scenarios.{label}")
+    return inputs
+
+
+# ---------------------------------------------------------------------- entry
+def sensitivity_spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: str | None = None) -> SensitivitySpec:
+    """Validate a sensitivity spec given as a dict of the TOML vocabulary (see the module
+    docstring) and build the :class:`SensitivitySpec`.
+
+    Raises
+    ------
+    SpecError
+        For any invalid field; the message is one line naming it and the fix.
+    """
+    if not isinstance(doc, Mapping):
+        raise SpecError(f"{source}: a spec must be a table of [sensitivity], [base], [variables], ... "
+                        f"(got {type(doc).__name__})", path=source)
+    doc = copy.deepcopy(dict(doc))
+    for key in doc:
+        if key not in _TOP_KEYS:
+            raise SpecError(f"unknown top-level table {key!r}{suggest(key, _TOP_KEYS)} (a sensitivity spec has "
+                            "[sensitivity], [base], [variables], [scenarios.NAME])", path=str(key))
+    table = _table(doc.get("sensitivity", {}), "sensitivity", "[sensitivity] with method = \"sobol\"")
+    opts = _parse_options(table)
+    if "outputs" in doc and "outputs" in table:
+        raise SpecError("outputs: given both at the top and in [sensitivity]; keep one", path="outputs")
+    base = _table(doc.get("base", {}), "base", "[base] with duration = 30.0")
+    raw_vars = _table(doc.get("variables", {}), "variables", "[variables] with A_1 = [0.0, 5.0]")
+    if not raw_vars:
+        raise SpecError("variables: no variables; add at least one, e.g. A_1 = [0.0, 5.0] under [variables]",
+                        path="variables")
+    variables = tuple(_parse_variable(name, raw, base) for name, raw in raw_vars.items())
+    names = {v.name for v in variables}
+    head = next((v for v in variables if v.name == "head_ratio"), None)
+    head_high = None
+    if head is not None:
+        named = dict(zip(DISTRIBUTIONS[head.dist], head.params))
+        head_high = named.get("high", math.inf) * (float(base.get("head_ratio", 1.0)) if head.relative else 1.0)
+    coupled = coupled_tail(names, base, head_high)
+    scenarios = _parse_scenarios(doc.get("scenarios", {}), names, coupled)
+    outputs = _parse_outputs(doc.get("outputs", table.get("outputs")), scenarios)
+    unused = [s for s in scenarios if s not in {o.scenario for o in outputs}]
+    if unused:
+        raise SpecError(f"scenarios.{unused[0]}: no output names it (write e.g. \"speed_m_s@{unused[0]}\" in "
+                        "outputs), so its runs would be wasted; remove it", path=f"scenarios.{unused[0]}")
+    name = table.get("name") or (Path(source).stem if not source.startswith("<") else "sensitivity")
+    inputs = _base_inputs(name, base, scenarios)
+    base_values = {v.name: inputs[v.name] for v in variables}
+    for v in variables:
+        if v.relative and not (isinstance(base_values[v.name], float) and base_values[v.name] != 0.0):
+            raise SpecError(f"variables.{v.name}: relative = true needs a non-zero [base] value of {v.name} (it is "
+                            f"{base_values[v.name]!r}); give the values themselves instead", path=f"variables.{v.name}")
+    if text is None:
+        text = json.dumps(doc, indent=1)
+    spec = SensitivitySpec(text, source, name, table.get("description", ""), opts["method"], opts["n"], opts["seed"],
+                           opts["second_order"], opts["num_levels"], opts["num_resamples"], opts["conf_level"],
+                           opts["require_steady"], opts["max_failed_fraction"], opts["evaluator"], variables, outputs,
+                           scenarios, base, base_values, coupled, doc=doc)
+    canonical = json.dumps(doc, sort_keys=True, default=str)
+    spec.hash = hashlib.sha256(f"{_HASH_VERSION}:{canonical}".encode()).hexdigest()[:16]
+    return spec
+
+
+def parse_sensitivity_spec(text: str, source: str = "<string>") -> SensitivitySpec:
+    """Parse and validate a sensitivity spec from TOML text (see the module docstring)."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{source}: not valid TOML: {exc}", path=source) from None
+    return sensitivity_spec_from_dict(doc, source, text=text)
+
+
+def load_sensitivity_spec(path: str | os.PathLike) -> SensitivitySpec:
+    """Read and validate the sensitivity spec file at ``path``."""
+    return parse_sensitivity_spec(read_spec_text(path), str(path))
