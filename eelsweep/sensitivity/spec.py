@@ -63,9 +63,11 @@ machinery itself.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import hashlib
 import json
+import logging
 import math
 import os
 import tomllib
@@ -391,9 +393,27 @@ def _parse_scenarios(raw, names: set[str], coupled: bool) -> dict:
     return out
 
 
+@contextlib.contextmanager
+def _no_spec_warnings():
+    """Silence the sweep spec's warnings (a dt coarse for the stiffest mode) while
+    ``[base]`` alone is checked: the evaluation sweep warns once, for every design."""
+    logger = logging.getLogger("eelsweep.sweep.spec")
+    before = logger.disabled
+    logger.disabled = True
+    try:
+        yield
+    finally:
+        logger.disabled = before
+
+
 def _base_inputs(name: str, base: dict, scenarios: dict) -> dict:
     """The resolved inputs of ``[base]``, checked by the sweep machinery as a one-case
     sweep; each scenario is checked the same way, as a case of its own."""
+    with _no_spec_warnings():
+        return _check_base(name, base, scenarios)
+
+
+def _check_base(name: str, base: dict, scenarios: dict) -> dict:
     try:
         inputs = spec_from_dict({"sweep": {"name": name}, "base": base}, "[base]").case(0).inputs
     except SpecError as exc:
