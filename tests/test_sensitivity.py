@@ -7,7 +7,6 @@ pipeline as a simulation), then the handling of failed samples, exact resume aft
 
 from __future__ import annotations
 
-import inspect
 import json
 import math
 import os
@@ -21,11 +20,11 @@ import pandas as pd
 import pytest
 
 from eelsweep.cli import main as cli_main
-from eelsweep.errors import SpecError
+from eelsweep.sweep import SpecError
 from eelsweep.sensitivity import load_indices, run_sensitivity, sensitivity_spec_from_dict
 from eelsweep.sensitivity.analytic import ISHIGAMI_OUTPUT, ishigami, ishigami_indices
 from eelsweep.sensitivity.run import analyse, draw_samples, evaluation_spec
-from eelsweep.sweep import load, run_sweep, spec_from_dict
+from eelsweep.sweep import load, spec_from_dict
 
 PI = math.pi
 #: A short linear run (1000 steps): these tests check the plumbing, not the physics.
@@ -68,8 +67,6 @@ def test_salib_estimators_on_our_samples_recover_the_ishigami_indices():
     assert min(m.indices["mu_star"]) > 1.0 and m.indices["sigma"][2] > m.indices["mu_star"][2]
 
 
-@pytest.mark.skipif("evaluator" not in inspect.signature(run_sweep).parameters,
-                    reason="run_sweep(..., evaluator=NAME) lands with the backends refactor on main")
 def test_ishigami_through_the_pipeline_recovers_the_analytic_indices(tmp_path):
     result = run_sensitivity(sensitivity_spec_from_dict(ishigami_doc()), tmp_path / "ish")
     assert result.complete and result.sweep.n_cases == 1024 * 5

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-from ..optimize.quantities import register_evaluator
+from ..sweep.backends import register_evaluator
 
 __all__ = ["ISHIGAMI_A", "ISHIGAMI_B", "ISHIGAMI_INPUTS", "ISHIGAMI_OUTPUT", "ishigami", "ishigami_indices"]
 

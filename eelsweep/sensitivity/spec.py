@@ -75,7 +75,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..optimize.quantities import EVALUATORS, QUANTITIES
+from ..optimize.quantities import QUANTITIES
+from ..sweep.backends import EVALUATORS
 from ..optimize.spec import coupled_tail, variable_param
 from ..sweep.params import SpecError, check_value, suggest
 from ..sweep.spec import read_spec_text, spec_from_dict
@@ -294,7 +295,7 @@ def _parse_options(table: dict) -> dict:
     evaluator = table.get("evaluator", "simulate")
     if not isinstance(evaluator, str) or (evaluator != "simulate" and evaluator not in EVALUATORS):
         raise SpecError(f"{w}.evaluator: {evaluator!r} is not registered; register it with "
-                        f"eelsweep.optimize.register_evaluator({evaluator!r}, fn) first, or use 'simulate'",
+                        f"eelsweep.sweep.backends.register_evaluator({evaluator!r}, fn) first, or use 'simulate'",
                         path=f"{w}.evaluator")
     out["evaluator"] = evaluator
     return out
