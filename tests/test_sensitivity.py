@@ -76,6 +76,10 @@ def test_ishigami_through_the_pipeline_recovers_the_analytic_indices(tmp_path):
         for key in ("S1", "ST"):
             assert abs(df.loc[name, key] - exact[key][i]) <= df.loc[name, f"{key}_conf"], (name, key)
     assert list(df.sort_values("rank").index) == ["O_1", "O_2", "O_3"]  # ST: 0.56, 0.44, 0.24
+    # The order is resolved at 95 % (paired bootstrap of the ST differences), though the
+    # ST intervals of O_1 and O_2 side by side would overlap at this N.
+    assert list(df.sort_values("rank")["separated"]) == [True, True, False]
+    assert df.loc["O_1", "ST"] - df.loc["O_1", "ST_conf"] < df.loc["O_2", "ST"] + df.loc["O_2", "ST_conf"]
     cases = load(tmp_path / "ish" / "cases")
     assert len(cases) == 5120 and cases["case_id"].is_unique and (cases["status"] == "ok").all()
 
@@ -264,3 +268,16 @@ def test_show_prints_the_ranking_of_a_sensitivity_directory(tmp_path, capsys):
     assert (cases.loc[samples["case_id@turn"], "c_o"] == 1.0).all()
     assert (cases.loc[samples["case_id"], "c_o"] == 0.0).all()
     assert np.allclose(cases.loc[samples["case_id"], "A_1"], samples["A_1"])
+
+
+def test_the_example_specs_are_valid():
+    from eelsweep.sensitivity import load_sensitivity_spec
+
+    from pathlib import Path
+
+    folder = Path(__file__).resolve().parents[1] / "sweeps" / "sensitivity"
+    morris = load_sensitivity_spec(folder / "morris.toml")
+    assert morris.method == "morris" and len(morris.variables) == 14 and morris.used_scenarios == ("", "turn")
+    assert morris.coupled_tail and morris.base_values["youngs_modulus_pa"] == 1e6
+    ishigami = load_sensitivity_spec(folder / "ishigami.toml")
+    assert ishigami.evaluator == "ishigami" and ishigami.n_samples == 5120

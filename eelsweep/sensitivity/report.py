@@ -14,9 +14,10 @@ too many failed samples, ``constant``: nothing to apportion), ``variable`` and
 ``variable_2`` (set on the S2 rows only), then for Sobol ``S1``, ``S1_conf``, ``ST``,
 ``ST_conf`` (and ``S2``, ``S2_conf``), for Morris ``mu``, ``mu_star``, ``mu_star_conf``,
 ``sigma``; ``rank`` (1 = most influential: by ST for Sobol, by mu* for Morris),
-``separated`` (its interval lies wholly above the next-ranked variable's: the order of the
-two is resolved at ``conf_level``), ``groups_used`` and ``groups``. Each ``*_conf`` is the
-half-width of SALib's bootstrap interval.
+``separated`` (its order against the next-ranked variable is resolved at ``conf_level``:
+for Sobol' the bootstrap interval of the difference of the two ST excludes 0, for Morris
+the two mu* intervals do not overlap), ``groups_used`` and ``groups``. Each ``*_conf`` is
+the half-width of SALib's bootstrap interval.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..sweep.store import SweepError, _version
+from ..sweep.store import SweepError
 from .run import CASES_DIR, SensitivityResult
 
 __all__ = ["write_report", "ranking_text", "resolved_ranks", "load_indices", "is_sensitivity_dir", "show",
@@ -63,8 +64,7 @@ def indices_frame(result: SensitivityResult) -> pd.DataFrame:
             order = sorted(range(len(block)), key=lambda j: (-_finite(block[j][key]), j))
             for rank, j in enumerate(order, start=1):
                 block[j]["rank"] = rank
-                nxt = block[order[rank]] if rank < len(order) else None
-                block[j]["separated"] = bool(nxt is not None and block[j][key] - block[j][conf] > nxt[key] + nxt[conf])
+                block[j]["separated"] = rank < len(order) and _separated(a, spec, key, conf, j, order[rank])
             block = [block[j] for j in order]
         if a.status == "ok" and spec.method == "sobol" and spec.second_order:
             for i, vi in enumerate(spec.variables):
@@ -81,6 +81,26 @@ def indices_frame(result: SensitivityResult) -> pd.DataFrame:
     df["rank"] = df["rank"].astype("Int64")
     df["separated"] = df["separated"].astype("boolean")
     return df
+
+
+def _separated(a, spec, key: str, conf: str, j: int, k: int) -> bool:
+    """Whether variable ``j`` ranks above ``k`` at ``conf_level``.
+
+    Sobol': the bootstrap interval of ``ST_j - ST_k`` excludes 0. SALib draws one set of
+    resamples for all variables, so the difference is taken resample by resample (its
+    spread is far below the sum of the two half-widths: the estimates share their
+    samples) and its half-width is SALib's own form, ``z x std``. Morris (SALib keeps no
+    resamples): the two mu* intervals do not overlap, which is stricter.
+    """
+    values = a.indices
+    if spec.method == "sobol" and "ST_conf_all" in values:
+        from scipy.stats import norm
+
+        boot = np.asarray(values["ST_conf_all"], dtype=float)
+        diff = boot[:, j] - boot[:, k]
+        half = norm.ppf(0.5 + spec.conf_level / 2) * np.std(diff, ddof=1)
+        return bool(values[key][j] - values[key][k] - half > 0)
+    return bool(values[key][j] - values[conf][j] > values[key][k] + values[conf][k])
 
 
 def _finite(x: float) -> float:
@@ -190,6 +210,15 @@ def plot_indices(indices: pd.DataFrame, path, title: str = "") -> None:
     os.replace(tmp, path)
 
 
+def _salib_version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("SALib")
+    except metadata.PackageNotFoundError:  # pragma: no cover - a dependency
+        return "unknown"
+
+
 def _write_text(path: Path, text: str) -> None:
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
     tmp.write_text(text, encoding="utf-8")
@@ -222,7 +251,7 @@ def write_report(result: SensitivityResult) -> None:
         "outputs": [{"output": a.output.label, "status": a.status, "reason": a.reason, "groups": a.n_groups,
                      "groups_used": a.n_groups_used, "failed_samples": len(a.failed)} for a in result.analyses],
         "case_status": result.sweep.counts, "git_revision": result.git_revision,
-        "versions": {"SALib": _version("SALib"), "eelsweep": _version("eelsweep")},
+        "versions": {**cases.attrs.get("eelsweep", {}).get("versions", {}), "SALib": _salib_version()},
     }
     _write_text(files[SUMMARY_FILE], json.dumps(summary, indent=1, default=str))
     result.files = {"indices": str(files["indices.csv"]), "plot": str(files["indices.png"]),

@@ -214,8 +214,11 @@ def analyse(spec: SensitivitySpec, samples: SampleSet, rows: dict) -> list[Outpu
         with warnings.catch_warnings(), np.errstate(divide="ignore", invalid="ignore"):
             warnings.simplefilter("ignore", RuntimeWarning)
             if spec.method == "sobol":
+                # keep_resamples: the bootstrap estimates, one resample for every variable
+                # alike, from which the report tests each ranking by its paired difference.
                 res = sobol.analyze(problem, yk, calc_second_order=spec.second_order,
-                                    num_resamples=spec.num_resamples, conf_level=spec.conf_level, seed=seed)
+                                    num_resamples=spec.num_resamples, conf_level=spec.conf_level, seed=seed,
+                                    keep_resamples=True)
             else:
                 res = morris.analyze(problem, samples.X[keep], yk, num_resamples=spec.num_resamples,
                                      conf_level=spec.conf_level, num_levels=spec.num_levels, seed=seed)

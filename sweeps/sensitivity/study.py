@@ -29,6 +29,8 @@ import time
 import tomllib
 from pathlib import Path
 
+import numpy as np
+
 HERE = Path(__file__).resolve().parent
 STRAIGHT = ("speed_m_s", "cost_of_transport", "speed_per_power_m_j")
 TURN = ("turning_radius_m@turn", "curvature_1_m@turn")
@@ -93,6 +95,32 @@ def convergence(result, sizes) -> dict:
     return out
 
 
+def needed_n(result, output: str, ranks: int = 5) -> tuple[int | None, list]:
+    """The base samples N at which ranks 1..``ranks`` of ``output`` would be resolved.
+
+    Each pair (k, k + 1) is resolved once the half-width of the bootstrap interval of
+    ``ST_k - ST_k+1`` falls below their gap; that half-width shrinks as 1 / sqrt(N), so
+    the pair needs ``N x (half / gap)^2``. Returns the largest over the pairs (None if a
+    gap is 0) and the pairs' ``(k, gap, half)``.
+    """
+    from scipy.stats import norm
+
+    a = next(x for x in result.analyses if x.output.label == output)
+    st = np.asarray(a.indices["ST"])
+    boot = np.asarray(a.indices["ST_conf_all"])
+    order = np.argsort(-st, kind="stable")
+    z = norm.ppf(0.5 + result.spec.conf_level / 2)
+    pairs, worst = [], 0.0
+    for k in range(min(ranks, len(order) - 1)):
+        i, j = order[k], order[k + 1]
+        gap, half = st[i] - st[j], z * np.std(boot[:, i] - boot[:, j], ddof=1)
+        pairs.append((k + 1, gap, half))
+        if gap <= 0:
+            return None, pairs
+        worst = max(worst, result.spec.n * (half / gap) ** 2)
+    return int(math.ceil(worst)), pairs
+
+
 def morris_block(result, keep, straight, turn) -> str:
     from eelsweep.docblocks import markdown_table
     from eelsweep.sweep import load
@@ -142,8 +170,15 @@ def sobol_block(result, conv) -> str:
         b = df[(df["output"] == o) & (df["variable_2"].fillna("") == "")].sort_values("rank")
         k = resolved_ranks(df, o)
         sizes = ", ".join(f"N = {n}: {conv[o][n]}" for n in sorted(conv[o]))
+        need, pairs = needed_n(result, o)
+        need_text = (f"resolving the first five needs N = {need}" + (
+            f" (about {2 ** math.ceil(math.log2(need))} as a power of 2, {2 ** math.ceil(math.log2(need)) * (len(spec.variables) + 2)} "
+            "runs)" if need > spec.n else ", reached") if need else "a gap among the first five is 0")
+        gaps = "; ".join(f"{r}-{r + 1}: gap {g:.3f}, ± {h:.3f}" for r, g, h in pairs)
         lines.append(f"**{o}** ({a.n_groups_used} of {a.n_groups} blocks{'; ' + a.reason if a.reason else ''}): the "
-                     f"intervals resolve the first {k} rank(s) (by prefix of the design: {sizes}).")
+                     f"intervals resolve the first {k} rank(s) (by prefix of the design: {sizes}); {need_text}, "
+                     f"from the ST differences of neighbouring ranks and their paired intervals ({gaps}), which "
+                     "shrink as 1/sqrt(N).")
         lines.append("")
         rows = [[r["rank"], f"`{r['variable']}`", f"{_fmt(r['S1'])} ± {_fmt(r['S1_conf'], 2)}",
                  f"{_fmt(r['ST'])} ± {_fmt(r['ST_conf'], 2)}", "yes" if r["separated"] else "no"]
@@ -212,6 +247,17 @@ def durations_block(out: Path, durations, jobs: int) -> str:
             + f" (--jobs {jobs}).")
 
 
+def _head() -> str:
+    """The revision of the checkout this script analyses with (``+`` if files differ)."""
+    import subprocess
+
+    def git(*a):
+        return subprocess.run(["git", "-C", str(HERE), *a], capture_output=True, text=True).stdout.strip()
+
+    rev = git("rev-parse", "--short=7", "HEAD") or "unknown"
+    return rev + (" with uncommitted changes" if git("status", "--porcelain", "--untracked-files=no") else "")
+
+
 def main(argv=None) -> int:
     from eelsweep.docblocks import fill_file
     from eelsweep.sensitivity import run_sensitivity, sensitivity_spec_from_dict
@@ -248,9 +294,11 @@ def main(argv=None) -> int:
         blocks["degradation"] = degradation_block(results["straight"], results["turning"])
         n_sims = morris.sweep.n_cases + sum(r.sweep.n_cases for r in results.values())
         ran = morris.sweep.n_run + sum(r.sweep.n_run for r in results.values())
-        blocks["run"] = (f"{n_sims} simulations ({ran} run by this call), {time.perf_counter() - t0:.0f} s wall with "
-                         f"`python sweeps/sensitivity/study.py --jobs {args.jobs}` at revision "
-                         f"`{(morris.git_revision or 'unknown')[:7]}`, load average {load:.1f} at the start (2 cores).")
+        simulated = sorted({(r.git_revision or "unknown")[:7] for r in (morris, *results.values())})
+        blocks["run"] = (f"{n_sims} simulations ({ran} run by this call, {time.perf_counter() - t0:.0f} s wall with "
+                         f"`python sweeps/sensitivity/study.py --jobs {args.jobs}`, load average {load:.1f} at the start, "
+                         f"2 cores), simulated at revision {', '.join(f'`{r}`' for r in simulated)}, indices computed at "
+                         f"`{_head()}`.")
         for name, res in (("morris", morris), *results.items()):
             dest = HERE / "figures" / f"{name}.png"
             dest.parent.mkdir(exist_ok=True)
