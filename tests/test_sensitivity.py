@@ -281,3 +281,20 @@ def test_the_example_specs_are_valid():
     assert morris.coupled_tail and morris.base_values["youngs_modulus_pa"] == 1e6
     ishigami = load_sensitivity_spec(folder / "ishigami.toml")
     assert ishigami.evaluator == "ishigami" and ishigami.n_samples == 5120
+
+
+def test_a_log_output_analyses_the_logarithm_and_refuses_what_has_none():
+    doc = ishigami_doc("sobol", 64)
+    doc["sensitivity"]["outputs"] = ["log(turning_radius_m)", "turning_radius_m"]
+    spec = sensitivity_spec_from_dict(doc)
+    assert [o.label for o in spec.outputs] == ["log(turning_radius_m)", "turning_radius_m"]
+    samples = draw_samples(spec)
+    rows = fake_rows(spec, samples, value=lambda a: {"turning_radius_m": math.exp(a["O_1"] + 0.1 * a["O_2"])})
+    log_r, r = analyse(spec, samples, rows)
+    # ln R = O_1 + 0.1 O_2 is additive: S1 = ST, shares 1 : 0.01 : 0, which R itself is not.
+    assert log_r.indices["S1"][0] == pytest.approx(100 / 101, abs=0.02) and abs(log_r.indices["ST"][2]) < 1e-12
+    assert r.indices["ST"][0] - r.indices["S1"][0] > 0.0
+    rows[int(samples.unique_of[7])]["turning_radius_m"] = -1.0
+    log_r, r = analyse(spec, samples, rows)
+    assert log_r.status == "refused" and "turning_radius_m = -1: no logarithm" in log_r.failed[0][1]
+    assert r.status == "ok"

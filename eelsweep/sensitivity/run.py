@@ -142,8 +142,17 @@ def evaluation_spec(spec: SensitivitySpec, samples: SampleSet) -> Spec:
 
 
 # ---------------------------------------------------------------------- analysis
-def _case_value(row: dict, quantity: str, require_steady: bool) -> tuple[float, str]:
-    """``(value, reason)`` of a quantity in one case's row; ``reason`` is "" when usable."""
+def _case_value(row: dict, output: Output, require_steady: bool) -> tuple[float, str]:
+    """``(value, reason)`` of an output in one case's row; ``reason`` is "" when usable."""
+    value, reason = _quantity_value(row, output.quantity, require_steady)
+    if reason or not output.log:
+        return value, reason
+    if value <= 0.0:
+        return math.nan, f"{output.quantity} = {value:.6g}: no logarithm"
+    return math.log(value), ""
+
+
+def _quantity_value(row: dict, quantity: str, require_steady: bool) -> tuple[float, str]:
     source = QUANTITIES[quantity].source
     if row["status"] != "ok":
         return math.nan, f"status {row['status']}" + (f" ({row['error']})" if row.get("error") else "")
@@ -173,7 +182,7 @@ def output_values(spec: SensitivitySpec, samples: SampleSet, rows: dict, output:
             if index not in rows:
                 raise SweepError(f"case {index} (sample {r}) has no row in the results: rerun the same command to "
                                  "run it")
-            per_case[index] = _case_value(rows[index], output.quantity, spec.require_steady)
+            per_case[index] = _case_value(rows[index], output, spec.require_steady)
         y[r], reason = per_case[index]
         reasons.append(reason)
     return y, reasons

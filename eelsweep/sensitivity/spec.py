@@ -44,6 +44,12 @@ measures ``Q`` under ``[scenarios.NAME]``: forward speed and the turning radius 
 needs is run once more with that scenario's overrides. A scenario no output names is
 refused (it would cost runs for nothing), as is one that repeats ``[base]``.
 
+``log(Q)`` (``log(turning_radius_m)@turn``) analyses the natural logarithm of a positive
+quantity. Variance-based indices apportion the variance, which a few extreme samples of
+a heavy-tailed output decide (the cost of transport of a nearly stalled design, the
+radius of a nearly straight path); the logarithm apportions relative changes instead, and
+ranks ``Q`` and ``1 / Q`` alike.
+
 **Failed evaluations.** A case whose status is not ``ok``, that did not reach a steady
 state (with ``require_steady``, for every output measured on a run), or whose output is
 not finite (the +inf turning radius of a straight path) has no value to analyse. SALib's
@@ -134,10 +140,12 @@ class Output:
 
     quantity: str
     scenario: str
+    log: bool = False  # analyse ln(quantity): a positive, heavy-tailed output (see the module docstring)
 
     @property
     def label(self) -> str:
-        return f"{self.quantity}@{self.scenario}" if self.scenario else self.quantity
+        q = f"log({self.quantity})" if self.log else self.quantity
+        return f"{q}@{self.scenario}" if self.scenario else q
 
 
 @dataclass
@@ -356,6 +364,8 @@ def _parse_outputs(raw, scenarios: dict) -> tuple[Output, ...]:
         if not isinstance(item, str):
             raise SpecError(f"{w}: must be a quantity name such as 'speed_m_s' (got {_kind(item)} {item!r})", path=w)
         quantity, _, scenario = item.partition("@")
+        log = quantity.startswith("log(") and quantity.endswith(")")
+        quantity = quantity[4:-1] if log else quantity
         if quantity not in QUANTITIES:
             raise SpecError(f"{w}: unknown quantity {quantity!r}{suggest(quantity, QUANTITIES)} "
                             "(eelsweep.optimize.QUANTITIES lists every metric and derived quantity)", path=w)
@@ -363,7 +373,7 @@ def _parse_outputs(raw, scenarios: dict) -> tuple[Output, ...]:
             known = f"; the spec has {', '.join(scenarios)}" if scenarios else ""
             raise SpecError(f"{w}: no scenario {scenario!r}{suggest(scenario, scenarios)}: add [scenarios.{scenario}] "
                             f"with its overrides{known}", path=w)
-        o = Output(quantity, scenario)
+        o = Output(quantity, scenario, log)
         if o.label in seen:
             raise SpecError(f"{w}: {o.label} is listed twice; list each output once", path=w)
         seen.add(o.label)

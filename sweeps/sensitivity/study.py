@@ -9,11 +9,12 @@ Stages (each resumable, into ``OUT/<name>``):
 
 1. ``morris.toml``: Morris screening of the 14 variables for five outputs.
 2. Survivors: per gait, the variables whose mu* reaches ``--keep`` (10 %) of the largest
-   mu* of some output of that gait (``speed_m_s``, ``cost_of_transport`` and
-   ``speed_per_power_m_j`` at C_O = 0; ``turning_radius_m`` and ``curvature_1_m`` at
-   C_O = 1), at least ``--min-survivors`` of them (the next by mu* otherwise).
+   mu* of some output of that gait (``speed_m_s`` and the cost of transport, as it is and
+   as its logarithm, at C_O = 0; the turning radius and its logarithm at C_O = 1), at
+   least ``--min-survivors`` of them (the next by mu* otherwise).
 3. Sobol' on each gait's survivors, the others fixed at the paper's values (``[base]``),
-   ``--n`` base samples (a power of 2), from the Morris spec's own distributions.
+   ``--n-straight`` / ``--n-turning`` base samples (powers of 2), from the Morris spec's
+   own distributions.
 4. Convergence: the same estimators on the first N/8, N/4, N/2 base samples (a prefix of
    a Sobol' design is the design of that size), to state the sample size that resolves
    the top five.
@@ -32,8 +33,8 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-STRAIGHT = ("speed_m_s", "cost_of_transport", "speed_per_power_m_j")
-TURN = ("turning_radius_m@turn", "curvature_1_m@turn")
+STRAIGHT = ("speed_m_s", "cost_of_transport", "log(cost_of_transport)")
+TURN = ("turning_radius_m@turn", "log(turning_radius_m)@turn")
 #: The paper's degradation conclusion, as actuator groups (1 = head).
 FRONT, BACK = ("A_1", "A_2"), ("A_4", "A_5")
 
@@ -195,7 +196,8 @@ def degradation_block(straight, turn) -> str:
         return float(b["ST"].sum()), [n for n in names if n in set(b["variable"])]
 
     lines = []
-    for result, output in ((straight, "speed_m_s"), (turn, "turning_radius_m@turn"), (turn, "curvature_1_m@turn")):
+    for result, output in ((straight, "speed_m_s"), (straight, "log(cost_of_transport)"),
+                           (turn, "turning_radius_m@turn"), (turn, "log(turning_radius_m)@turn")):
         if result is None:
             continue
         front, fn = total(result, output, FRONT)
@@ -205,9 +207,9 @@ def degradation_block(straight, turn) -> str:
                      f"the back ones ({', '.join(bn) or 'none survived'}) {back:.3f}: the {more} actuators matter more.")
     if turn is not None:
         df = turn.indices
-        off = df[(df["output"] == "turning_radius_m@turn") & df["variable"].str.startswith("O_")]
+        off = df[(df["output"] == "log(turning_radius_m)@turn") & df["variable"].str.startswith("O_")]
         if not off.empty:
-            lines.append("- offsets for `turning_radius_m@turn`: " + ", ".join(
+            lines.append("- offsets for `log(turning_radius_m)@turn`: " + ", ".join(
                 f"`{r['variable']}` ST {r['ST']:.3f}" for r in off.sort_values("variable").to_dict("records")) + ".")
     return "\n".join(lines)
 
@@ -265,7 +267,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/sensitivity")
     ap.add_argument("--jobs", type=int, default=1)
-    ap.add_argument("--n", type=int, default=256, help="Sobol' base samples (a power of 2; default 256)")
+    ap.add_argument("--n-straight", type=int, default=512, help="Sobol' base samples at C_O = 0 (a power of 2)")
+    ap.add_argument("--n-turning", type=int, default=256, help="Sobol' base samples at C_O = 1 (a power of 2)")
     ap.add_argument("--keep", type=float, default=0.1, help="survivor threshold, a share of the largest mu*")
     ap.add_argument("--min-survivors", type=int, default=6)
     ap.add_argument("--durations", help="only the duration check: comma-separated durations (s)")
@@ -284,11 +287,12 @@ def main(argv=None) -> int:
         turn_names = survivors(morris.indices, TURN, args.keep, args.min_survivors)
         blocks["morris"] = morris_block(morris, args.keep, straight_names, turn_names)
         results = {}
-        for gait, names, outputs in (("straight", straight_names, STRAIGHT), ("turning", turn_names, TURN)):
-            doc = sobol_doc(morris_doc(), names, outputs, args.n, f"paper_robot_sobol_{gait}")
+        for gait, names, outputs, n in (("straight", straight_names, STRAIGHT, args.n_straight),
+                                        ("turning", turn_names, TURN, args.n_turning)):
+            doc = sobol_doc(morris_doc(), names, outputs, n, f"paper_robot_sobol_{gait}")
             res = run_sensitivity(sensitivity_spec_from_dict(doc, f"study.py ({gait})"), out / f"sobol_{gait}",
                                   jobs=args.jobs)
-            conv = convergence(res, [args.n // 8, args.n // 4, args.n // 2, args.n])
+            conv = convergence(res, [n // 8, n // 4, n // 2, n])
             blocks[f"sobol_{gait}"] = sobol_block(res, conv)
             results[gait] = res
         blocks["degradation"] = degradation_block(results["straight"], results["turning"])
