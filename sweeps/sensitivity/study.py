@@ -219,15 +219,19 @@ def durations_block(out: Path, durations, jobs: int) -> str:
     from eelsweep.docblocks import markdown_table
     from eelsweep.sensitivity import run_sensitivity, sensitivity_spec_from_dict
 
-    tops, walls = {}, {}
+    from eelsweep.sweep import load
+
+    tops, cost, ran, revs = {}, {}, {}, set()
     for d in durations:
         doc = morris_doc()
         doc["base"]["duration"] = d
         doc["base"]["metrics"]["min_time_s"] = d / 2
         doc["sensitivity"]["name"] = f"paper_robot_morris_{d:g}s"
-        t0 = time.perf_counter()
         r = run_sensitivity(sensitivity_spec_from_dict(doc), out / f"morris_{d:g}s", jobs=jobs)
-        walls[d] = time.perf_counter() - t0
+        cases = load(out / f"morris_{d:g}s" / "cases")
+        cost[d] = float(cases["wall_time_s"].mean())
+        revs.add((cases.attrs["eelsweep"].get("git_revision") or "unknown")[:7])
+        ran[d] = (r.sweep.n_run, r.sweep.n_cases)
         df = r.indices
         for a in r.analyses:
             b = df[df["output"] == a.output.label].sort_values("rank")
@@ -245,8 +249,10 @@ def durations_block(out: Path, durations, jobs: int) -> str:
             cells.append(f"{', '.join(top)} ({same}/5 of the {max(durations):g} s top five)")
         rows.append(cells)
     return (markdown_table(["output", *[f"{d:g} s: Morris top five by mu*" for d in durations]], rows)
-            + "\n\nWall time per duration: " + ", ".join(f"{d:g} s runs {walls[d]:.0f} s" for d in durations)
-            + f" (--jobs {jobs}).")
+            + "\n\nMean time per case (simulation and metrics, in a worker): "
+            + ", ".join(f"{d:g} s runs {cost[d]:.3f} s" for d in durations)
+            + f"; {sum(n for n, _ in ran.values())} of {sum(c for _, c in ran.values())} simulations run by this call; "
+            f"simulated at revision {', '.join(f'`{r}`' for r in sorted(revs))}, ranked at `{_head()}`.")
 
 
 def _head() -> str:
