@@ -20,7 +20,7 @@ import os
 import sys
 
 #: Modules that contribute sub-commands, in the order ``--help`` lists them.
-COMMAND_MODULES = ("eelsweep.commands_simulate", "eelsweep.sweep.commands", "eelsweep.reproduce", "eelsweep.optimize.commands")
+COMMAND_MODULES = ("eelsweep.commands_simulate", "eelsweep.sweep.commands", "eelsweep.paper.commands", "eelsweep.optimize.commands")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -22,7 +22,7 @@
 #
 # Inputs: `trajectories/demo1.parquet` and `tables/demo1.csv` of `eelsweep reproduce`.
 # %%
-from eelsweep.reproduce import notebook_setup
+from eelsweep.paper import notebook_setup
 
 OUT, FIGURES, TAG = notebook_setup()  # before pyplot: off-screen when run as a script
 
@@ -33,7 +33,7 @@ import pandas as pd
 MODELS = ("corotational", "linear")
 from eelsweep import Design
 from eelsweep.plotting import SEGMENT_COLOURS, body_outline
-from eelsweep.reproduce import load_trajectories
+from eelsweep.paper import load_trajectories
 
 # %%
 traj = load_trajectories(OUT, "demo1")

@@ -21,7 +21,7 @@
 # first). The second figure repeats Demo 2 with other brake durations
 # (`tables/demo2_brake.csv`): the velocity as the brake ends and the drift after it.
 # %%
-from eelsweep.reproduce import notebook_setup
+from eelsweep.paper import notebook_setup
 
 OUT, FIGURES, TAG = notebook_setup()  # before pyplot: off-screen when run as a script
 
@@ -31,7 +31,7 @@ import pandas as pd
 
 MODELS = ("corotational", "linear")
 from eelsweep.plotting import SEGMENT_COLOURS
-from eelsweep.reproduce import load_trajectories
+from eelsweep.paper import load_trajectories
 
 # %%
 traj = load_trajectories(OUT, "demo2")

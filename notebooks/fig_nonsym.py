@@ -21,7 +21,7 @@
 # for all three designs; tau_3 and tau_4 matter most for the turning radius, tau_1 and tau_2
 # mostly for the reverse turning radius of the asymmetric designs.
 # %%
-from eelsweep.reproduce import notebook_setup
+from eelsweep.paper import notebook_setup
 
 OUT, FIGURES, TAG = notebook_setup()  # before pyplot: off-screen when run as a script
 

@@ -20,7 +20,7 @@
 # suffers most from the front actuators tau_1..tau_3, tau_2 most; the turning radius from
 # tau_3 and tau_4.
 # %%
-from eelsweep.reproduce import notebook_setup
+from eelsweep.paper import notebook_setup
 
 OUT, FIGURES, TAG = notebook_setup()  # before pyplot: off-screen when run as a script
 

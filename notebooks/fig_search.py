@@ -18,10 +18,10 @@
 # as the one with the highest steady forward speed over A_j in [0, 5], and its offset ratio
 # [3.5 5.5 6.5 6.5 3.5] as the one with the highest steady angular velocity over O_j in
 # [0, 5]. eelsweep searches a coarse grid ({1, 3, 5}^5) and refines around each model's best
-# point (`eelsweep.reproduce.SEARCH_REFINE`). Drawn: the best ratio of each model beside the
+# point (`eelsweep.paper.SEARCH_REFINE`). Drawn: the best ratio of each model beside the
 # paper's (both scaled to a largest entry of 1), and every evaluated point's score.
 # %%
-from eelsweep.reproduce import notebook_setup
+from eelsweep.paper import notebook_setup
 
 OUT, FIGURES, TAG = notebook_setup()  # before pyplot: off-screen when run as a script
 
@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 
 MODELS = ("corotational", "linear")
-from eelsweep.reproduce import SEARCHES, search_best, search_table
+from eelsweep.paper import SEARCHES, search_best, search_table
 
 # %%
 tables = {name: search_table(OUT, name) for name in SEARCHES}

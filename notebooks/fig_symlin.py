@@ -21,7 +21,7 @@
 # reverse speed; at 0.75 they are similar; at 0.5 they swim faster in reverse; they turn
 # much tighter forward, and similarly in reverse until the head/tail ratio passes 1.3/0.7.
 # %%
-from eelsweep.reproduce import notebook_setup
+from eelsweep.paper import notebook_setup
 
 OUT, FIGURES, TAG = notebook_setup()  # before pyplot: off-screen when run as a script
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from eelsweep.reproduce import FIGURES, OUT_ENV, expected_figures
+from eelsweep.paper import FIGURES, OUT_ENV, expected_figures
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -38,7 +38,7 @@ def test_notebook_is_a_percent_script_without_outputs(script):
 
 
 def test_notebook_setup_reads_the_output_switch(tmp_path, monkeypatch):
-    from eelsweep.reproduce import notebook_setup
+    from eelsweep.paper import notebook_setup
 
     monkeypatch.setenv(OUT_ENV, str(tmp_path / "paper"))
     out, figures, tag = notebook_setup()

@@ -7,7 +7,8 @@ import fnmatch
 import tomllib
 from pathlib import Path
 
-from eelsweep import reproduce
+import eelsweep
+from eelsweep.paper import studies
 
 REPO = Path(__file__).resolve().parents[1]
 SETUPTOOLS = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
@@ -37,7 +38,7 @@ def test_the_paper_specs_and_notebooks_are_package_data():
 
 
 def test_reproduce_prefers_the_checkout_and_falls_back_on_the_installed_copy(tmp_path):
-    assert reproduce.DEFAULT_SPEC_DIR == REPO / "sweeps" / "paper"  # these tests run from a checkout
-    assert reproduce.DEFAULT_NOTEBOOK_DIR == REPO / "notebooks"
-    installed = reproduce._checkout_or_installed(tmp_path / "no-checkout", "_paper_specs")
-    assert installed == Path(reproduce.__file__).resolve().parent / "_paper_specs"
+    assert studies.DEFAULT_SPEC_DIR == REPO / "sweeps" / "paper"  # these tests run from a checkout
+    assert studies.DEFAULT_NOTEBOOK_DIR == REPO / "notebooks"
+    installed = studies._checkout_or_installed(tmp_path / "no-checkout", "_paper_specs")
+    assert installed == Path(eelsweep.__file__).resolve().parent / "_paper_specs"

@@ -12,17 +12,17 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from eelsweep.reproduce import (
+from eelsweep.paper import (
     FIGURES,
     REDUCED_ENV,
     STUDIES,
     ReproduceError,
-    _neighbourhood,
     expected_figures,
     reduced_from_env,
     reproduce,
     study_spec,
 )
+from eelsweep.paper.refine import _neighbourhood
 from eelsweep.sweep import load_spec, parse_spec, spec_from_dict
 
 REPO = Path(__file__).resolve().parents[1]
@@ -231,14 +231,14 @@ def test_layout_study_table_has_every_variant_and_its_brake(reduced_run):
     brake = t.groupby(["actuator_layout", "model", "frame"])["demo2_u_after_brake_m_s"].first()
     # The layouts are not equivalent: the symmetric pairs' 1.5 tau l_sec brakes harder.
     assert brake["symmetric_pairs", "corotational", "consistent"] < brake["authors", "corotational", "consistent"] - 0.05
-    from eelsweep.reproduce import _layouts_block
+    from eelsweep.paper.blocks import _layouts_block
 
     block = _layouts_block(t)
     assert block.count("\n| symmetric_pairs |") == 3 and "authors' published frame" in block
 
 
 def test_reproduction_blocks_need_a_full_run(reduced_run):
-    from eelsweep.reproduce import reproduction_blocks
+    from eelsweep.paper import reproduction_blocks
 
     with pytest.raises(ReproduceError, match="holds a reduced run; REPRODUCTION.md is written from a full run only"):
         reproduction_blocks(reduced_run)
