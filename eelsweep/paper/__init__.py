@@ -35,14 +35,13 @@ verdicts), :mod:`.notebooks` (the figure notebooks) and :mod:`.blocks` (the gene
 blocks of REPRODUCTION.md).
 """
 
-from ..errors import ReproduceError
 from .blocks import reproduction_blocks
 from .brake import BRAKE_DURATIONS_S, SCHEDULE_BRAKE_S, brake_table
 from .claims import CLAIMS, evaluate_claims
 from .notebooks import FIGURES, OUT_ENV, expected_figures, notebook_setup, run_notebooks
 from .pipeline import reproduce
 from .refine import SEARCH_REFINE, SEARCHES, Refine
-from .studies import LAYOUT_STUDY, MODELS, REDUCED_ENV, STUDIES, reduced_from_env, study_spec
+from .studies import LAYOUT_STUDY, MODELS, REDUCED_ENV, STUDIES, ReproduceError, reduced_from_env, study_spec
 from .tables import degradation_table, demo_table, designs_table, layouts_table, search_best, search_table
 from .trajectories import load_trajectories
 

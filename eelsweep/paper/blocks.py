@@ -15,11 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ReproduceError
 from .brake import SCHEDULE_BRAKE_S, zero_crossing
 from .claims import fmt
 from .refine import refine_dir
-from .studies import MODELS, RECORD_FILE
+from .studies import MODELS, RECORD_FILE, ReproduceError
 
 __all__ = ["reproduction_blocks"]
 

@@ -5,10 +5,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..errors import ReproduceError
 from .blocks import reproduction_blocks
 from .pipeline import reproduce
-from .studies import MODELS, REDUCED_ENV, STUDIES
+from .studies import MODELS, REDUCED_ENV, STUDIES, ReproduceError
 
 __all__ = ["register", "reproduce_command"]
 

@@ -19,12 +19,12 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import ReproduceError
 from .brake import brake_table
 from .claims import claims_markdown, evaluate_claims
 from .notebooks import run_notebooks
 from .refine import SEARCH_REFINE, SEARCHES, refine_dir, refine_search
-from .studies import DEFAULT_NOTEBOOK_DIR, MODELS, RECORD_FILE, STUDIES, parse_models, reduced_from_env, study_spec
+from .studies import (DEFAULT_NOTEBOOK_DIR, MODELS, RECORD_FILE, STUDIES, ReproduceError, parse_models,
+                      reduced_from_env, study_spec)
 from .tables import degradation_table, demo_table, designs_table, layouts_table, search_best, search_table
 from .trajectories import save_trajectories
 

@@ -23,7 +23,8 @@ import itertools
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import ReproduceError
+from .studies import ReproduceError
+
 
 __all__ = ["SEARCHES", "Refine", "SEARCH_REFINE", "point_columns", "search_objective", "in_bounds",
            "scaled_into_box", "refine_dir", "refine_search"]

@@ -12,10 +12,14 @@ import os
 import tomllib
 from pathlib import Path
 
-from ..errors import ReproduceError
+from ..errors import EelsweepError
 
-__all__ = ["STUDIES", "LAYOUT_STUDY", "MODELS", "REDUCED_ENV", "RECORD_FILE", "DEFAULT_SPEC_DIR",
+__all__ = ["ReproduceError", "STUDIES", "LAYOUT_STUDY", "MODELS", "REDUCED_ENV", "RECORD_FILE", "DEFAULT_SPEC_DIR",
            "DEFAULT_NOTEBOOK_DIR", "reduced_from_env", "study_spec", "parse_models"]
+
+class ReproduceError(EelsweepError, RuntimeError):
+    """The paper's reproduction cannot run as asked; the message says what to change."""
+
 
 #: Environment variable that switches on reduced mode (``1``, ``true``, ``yes``).
 REDUCED_ENV = "EELSWEEP_REDUCED"

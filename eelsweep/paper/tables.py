@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ReproduceError
 from .brake import SCHEDULE_BRAKE_S, brake_run
 from .refine import SEARCHES, in_bounds, point_columns, refine_dir, scaled_into_box, search_objective
+from .studies import ReproduceError
 from .trajectories import demo_cases, load_trajectories
 
 __all__ = ["demo_table", "search_table", "search_best", "degradation_table", "designs_table", "layouts_table"]
