@@ -143,6 +143,53 @@ def test_axes_neighbourhood_moves_one_coordinate_at_a_time():
         _neighbourhood((1.0,), 1.0, (0.0, 5.0), "cube")
 
 
+def test_refinement_climbs_the_lattice_to_the_best_point():
+    # A known answer without simulating: the rounds' "runs" score each point by its
+    # distance to a target on the lattice, so the search must end there and stop.
+    from eelsweep.paper import Refine
+    from eelsweep.paper.refine import point_columns, refine_search
+
+    columns = point_columns("amplitude_search")
+    assert columns == ["A_1", "A_2", "A_3", "A_4", "A_5"]
+    target = (4.0, 2.0, 5.0, 0.0, 3.0)
+    runs, seen = [], {}
+
+    def run(spec, tag):
+        runs.append(tag)
+        rows = []
+        for case in spec.cases():
+            point = tuple(case.inputs[c] for c in columns)
+            seen[point] = -sum((a - b) ** 2 for a, b in zip(point, target))
+            rows.append({"model": case.inputs["model"], "status": "ok", **dict(zip(columns, point)),
+                         "velocity_along_heading_m_s": seen[point]})
+        return pd.DataFrame(rows)
+
+    coarse = study_spec("amplitude_search", reduced=True, models=("linear",))
+    df = run(coarse, "coarse")
+    assert max(seen, key=seen.get) != target
+    refine_search("amplitude_search", coarse, df, models=("linear",), refine=Refine((1.0,), (20,), "axes"),
+                  run=run, say=lambda text: None)
+    assert max(seen, key=seen.get) == target
+    assert runs[:3] == ["coarse", "linear-paper", "linear-s1-r1"] and len(runs) < 2 + 20  # stopped, not capped
+    assert (5.0, 5.0, 4.0, 1.0, 1.0) in seen  # the paper's answer was scored too
+
+
+def test_brake_study_takes_table_vi_from_the_schedule():
+    from eelsweep.paper.brake import BRAKE_DURATIONS_S, BRAKE_SEGMENT, SCHEDULE_BRAKE_S, STOPPED_SEGMENT
+
+    assert (BRAKE_SEGMENT, STOPPED_SEGMENT, SCHEDULE_BRAKE_S) == (2, 3, 3.55)
+    full = BRAKE_DURATIONS_S["full"]
+    assert len(full) == 21 + 1 and full[0] == 1.0 and full[-1] == 6.0 and SCHEDULE_BRAKE_S in full
+
+
+def test_zero_crossing_interpolates_between_the_runs_around_it():
+    from eelsweep.paper.brake import zero_crossing
+
+    b = pd.DataFrame({"brake_s": [3.0, 1.0, 2.0], "u_after_brake_m_s": [-0.3, 0.2, 0.1]})
+    assert zero_crossing(b) == pytest.approx(2.0 + 0.1 / 0.4)  # unsorted input, sign change from 2 s to 3 s
+    assert math.isnan(zero_crossing(b.assign(u_after_brake_m_s=[0.3, 0.2, 0.1])))
+
+
 # ------------------------------------------------------------- reduced end to end
 def _png_size(path: Path) -> tuple[int, int]:
     data = path.read_bytes()
