@@ -15,7 +15,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from .errors import DesignError  # noqa: F401 (re-exported)
 
-__all__ = ["Design", "DesignError", "TAPER_PRESETS", "ACTUATOR_LAYOUTS"]
+__all__ = ["Design", "DesignError", "TAPER_PRESETS", "ACTUATOR_LAYOUTS", "taper_label"]
 
 
 #: The 11 head/tail radius-factor pairs of the paper's Table IV, keyed by their label.
@@ -25,6 +25,21 @@ TAPER_PRESETS: dict[str, tuple[float, float]] = {
     f"{h:.2f}/{2.0 - h:.2f}": (h, round(2.0 - h, 10))
     for h in (1.50, 1.45, 1.40, 1.35, 1.30, 1.25, 1.20, 1.15, 1.10, 1.05, 1.00)
 }
+
+
+def taper_label(label: str) -> str:
+    """The key of :data:`TAPER_PRESETS` that ``label`` names (``"1.5/0.5"`` is
+    ``"1.50/0.50"``); the one reading of a taper label, for designs, specs and options."""
+    key = label.strip()
+    if key not in TAPER_PRESETS:
+        try:
+            h, t = (float(x) for x in key.split("/"))
+            key = f"{h:.2f}/{t:.2f}"
+        except ValueError:
+            pass
+    if key not in TAPER_PRESETS:
+        raise DesignError(f"unknown taper preset {label!r}; choose one of {', '.join(TAPER_PRESETS)}")
+    return key
 
 #: How an actuator's internal torque couple reaches the nodes (FORMULATION section 5).
 #: Bending moment over the section's quarters, tail to head, for a torque ``tau``:
@@ -150,16 +165,7 @@ class Design:
     @classmethod
     def from_taper(cls, label: str, **overrides) -> "Design":
         """One of the paper's Table IV designs by its label, e.g. ``"1.25/0.75"``."""
-        key = label.strip()
-        if key not in TAPER_PRESETS:
-            try:
-                h, t = (float(x) for x in key.split("/"))
-                key = f"{h:.2f}/{t:.2f}"
-            except ValueError:
-                pass
-        if key not in TAPER_PRESETS:
-            raise DesignError(f"unknown taper preset {label!r}; choose one of {', '.join(TAPER_PRESETS)}")
-        h, t = TAPER_PRESETS[key]
+        h, t = TAPER_PRESETS[taper_label(label)]
         return cls(head_ratio=h, tail_ratio=t, **overrides)
 
     def replace(self, **changes) -> "Design":

@@ -1223,7 +1223,7 @@ def register(subparsers) -> None:
                     "trajectories, write the tables, the claim-by-claim comparison and the figures (notebooks/). "
                     f"Rerunning resumes. --reduced (or {REDUCED_ENV}=1) runs tiny grids with short runs.")
     p.add_argument("--out", "-o", required=True, metavar="DIR", help="output directory (created)")
-    from .sweep.commands import positive_int
+    from .cli.sweep import positive_int
 
     p.add_argument("--jobs", "-j", type=positive_int, default=1, help="worker processes for the sweeps (default 1)")
     p.add_argument("--reduced", action="store_true",

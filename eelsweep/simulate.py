@@ -14,8 +14,8 @@ from .design import Design
 from .gait import Gait, Schedule, pack_gait
 from .errors import SimulationError  # noqa: F401 (re-exported)
 
-__all__ = ["Fluid", "Damping", "Result", "SimulationError", "simulate", "MODELS", "INTEGRATORS", "FRAMES",
-           "STATUSES"]
+__all__ = ["Fluid", "Damping", "Result", "SimulationError", "simulate", "check_time_step", "MODELS", "INTEGRATORS",
+           "FRAMES", "STATUSES", "DEFAULT_DURATION_S"]
 
 MODELS = ("corotational", "linear")
 #: How the linear model's floating frame is re-zeroed after each step: ``consistent``
@@ -26,6 +26,11 @@ MODELS = ("corotational", "linear")
 FRAMES = ("consistent", "authors_published")
 INTEGRATORS = ("newmark", "generalized_alpha")
 DAMPING_KINDS = ("modal", "kelvin_voigt", "none")
+
+#: Simulated time (s) of a run when neither a sweep spec nor ``eelsweep simulate`` says:
+#: the start-up transient (``metrics.DEFAULT_MIN_TIME_S``) plus over twenty gait cycles
+#: at the paper's 1.5 Hz. A schedule preset run from the command line lasts its own length.
+DEFAULT_DURATION_S = 20.0
 
 #: Kernel status codes and their names; anything but ``ok`` ended the run early.
 STATUSES = {0: "ok", 1: "diverged", 2: "newton_failed"}
@@ -70,8 +75,9 @@ class Damping:
 
     @staticmethod
     def default(model: str) -> "Damping":
-        """Modal zeta = 0.7 for the linear model, Kelvin-Voigt zeta = 0.7 for the corotational."""
-        return Damping("modal" if model == "linear" else "kelvin_voigt", 0.7)
+        """Modal damping for the linear model, Kelvin-Voigt for the corotational, at the
+        default ``zeta``."""
+        return Damping("modal" if model == "linear" else "kelvin_voigt")
 
 
 @dataclass
@@ -152,7 +158,7 @@ def _resolve_damping(damping, model: str) -> Damping:
     if isinstance(damping, str):
         if damping not in DAMPING_KINDS:
             raise SimulationError(f"damping must be one of default, {', '.join(DAMPING_KINDS)} or a Damping (got {damping!r})")
-        return Damping(damping, 0.7 if damping != "none" else 0.0)
+        return Damping(damping) if damping != "none" else Damping(damping, 0.0)
     if not isinstance(damping, Damping):
         raise SimulationError(f"damping must be a string or a Damping (got {type(damping).__name__})")
     return damping
@@ -269,6 +275,15 @@ def _allocate_records(n_rec: int, n_nodes: int, n_act: int):
     )
 
 
+def check_time_step(duration: float, dt: float) -> None:
+    """Refuse a step no smaller than the run: a single step has no motion to measure.
+
+    The one rule for ``simulate``, ``eelsweep simulate`` and sweep specs alike.
+    """
+    if dt >= duration:
+        raise SimulationError(f"dt ({dt:g} s) must be smaller than duration ({duration:g} s)")
+
+
 def simulate(
     design: Design | None = None,
     gait: Gait | Schedule | None = None,
@@ -355,8 +370,7 @@ def simulate(
     for name, value in (("duration", duration), ("dt", dt)):
         if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and value > 0):
             raise SimulationError(f"{name} must be a positive finite number of seconds (got {value!r})")
-    if dt > duration:
-        raise SimulationError(f"dt ({dt}) must not exceed duration ({duration})")
+    check_time_step(duration, dt)
     if not (isinstance(rho_inf, (int, float)) and 0.0 <= rho_inf <= 1.0):
         raise SimulationError(f"rho_inf must lie in [0, 1] (got {rho_inf!r})")
     if isinstance(record_every, bool) or not isinstance(record_every, (int, np.integer)) or record_every < 1:

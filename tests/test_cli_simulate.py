@@ -11,7 +11,10 @@ import threading
 import numpy as np
 import pytest
 
-from eelsweep import cli, commands_simulate
+from eelsweep import cli
+from eelsweep.cli import simulate as commands_simulate
+from eelsweep.simulate import DEFAULT_DURATION_S
+from eelsweep.sweep.case import build_objects
 from eelsweep.metrics import METRIC_COLUMNS
 
 FAST = ["--dt", "2e-3", "--min-time", "1"]
@@ -65,15 +68,16 @@ def test_gait_overrides_reach_the_simulation(capsys):
 def test_options_build_the_design_and_gait():
     args = parser().parse_args(["simulate", "--taper", "1.25/0.75", "--functionality", "1,1,0.5,1,0",
                                 "--c-a", "0.75", "--model", "linear", "--damping", "none", "--duration", "3"])
-    kw = commands_simulate.build_run(args)
-    assert (kw["design"].head_ratio, kw["design"].tail_ratio) == (1.25, 0.75)
-    assert kw["gait"].functionality == (1.0, 1.0, 0.5, 1.0, 0.0) and kw["gait"].c_a == 0.75
-    assert kw["model"] == "linear" and kw["damping"].kind == "none" and kw["duration"] == 3.0
-    sched = commands_simulate.build_run(parser().parse_args(["simulate", "--schedule", "demo2", "--preset", "authors_straight"]))
-    assert sched["duration"] == pytest.approx(30.0) and len(sched["gait"].segments) == 4
-    assert sched["gait"].gait.phase_step_rad == pytest.approx(2 * np.pi / (1.33 * 5))
-    default = commands_simulate.build_run(parser().parse_args(["simulate", "--model", "linear"]))
-    assert default["damping"].kind == "modal" and default["duration"] == commands_simulate.DEFAULT_DURATION_S
+    design, gait, sim, _ = build_objects(commands_simulate.case_inputs(args))
+    assert (design.head_ratio, design.tail_ratio) == (1.25, 0.75)
+    assert gait.functionality == (1.0, 1.0, 0.5, 1.0, 0.0) and gait.c_a == 0.75
+    assert sim["model"] == "linear" and sim["damping"].kind == "none" and sim["duration"] == 3.0
+    _, sched, sim, _ = build_objects(commands_simulate.case_inputs(
+        parser().parse_args(["simulate", "--schedule", "demo2", "--preset", "authors_straight"])))
+    assert sim["duration"] == pytest.approx(30.0) and len(sched.segments) == 4
+    assert sched.gait.phase_step_rad == pytest.approx(2 * np.pi / (1.33 * 5))
+    _, _, default, _ = build_objects(commands_simulate.case_inputs(parser().parse_args(["simulate", "--model", "linear"])))
+    assert default["damping"].kind == "modal" and default["duration"] == DEFAULT_DURATION_S
 
 
 @pytest.mark.parametrize(
@@ -87,7 +91,7 @@ def test_options_build_the_design_and_gait():
         (["--direction", "up"], r"--direction must be one of forward, reverse, brake \(got 'up'\)"),
         (["--functionality", "1,1,x"], r"--functionality must be comma-separated numbers in \[0, 1\], e.g. 1,1,0.5,1,1"),
         (["--functionality", "1,1,2,1,1"], r"Gait.functionality values must lie in \[0.0, 1.0\]"),
-        (["--functionality", "1,1,1"], r"Gait.functionality has 3 values; the gait has 5 actuators"),
+        (["--functionality", "1,1,1"], r"--functionality has 3 values; the gait has 5 actuators"),
         (["--n-elements", "21"], r"Design.n_elements \(21\) must be a multiple of Design.n_actuators \(5\)"),
         (["--schedule", "demo1", "--segment", "3"], r"--segment must lie in \[-3, 2\] for this schedule \(got 3\)"),
         (["--duration", "-1"], r"--duration must be a positive number of seconds \(got -1.0\)"),

@@ -165,7 +165,7 @@ def test_newton_limit_is_honoured():
     [
         (dict(duration=-1.0), r"duration must be a positive finite number of seconds \(got -1.0\)"),
         (dict(duration=1.0, dt=0.0), r"dt must be a positive finite number of seconds"),
-        (dict(duration=0.01, dt=0.1), r"dt \(0.1\) must not exceed duration \(0.01\)"),
+        (dict(duration=0.01, dt=0.1), r"dt \(0.1 s\) must be smaller than duration \(0.01 s\)"),
         (dict(duration=1.0, model="rigid"), r"model must be one of corotational, linear \(got 'rigid'\)"),
         (dict(duration=1.0, integrator="euler"), r"integrator must be one of newmark, generalized_alpha"),
         (dict(duration=1.0, rho_inf=1.5), r"rho_inf must lie in \[0, 1\] \(got 1.5\)"),

@@ -60,7 +60,7 @@ def test_dask_cli_scheduler_and_worker(write_spec, tmp_path, dask_scheduler):
                                "--nthreads", "1", "--nworkers", "2", "--no-dashboard"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        run = subprocess.run([sys.executable, "-m", "eelsweep.sweep.commands", "run", str(spec), "--out",
+        run = subprocess.run([sys.executable, "-m", "eelsweep.cli", "run", str(spec), "--out",
                               str(tmp_path / "cli"), "--backend", "dask", "--scheduler", dask_scheduler, "--no-progress"],
                              capture_output=True, text=True, timeout=300)
         assert run.returncode == 0, run.stderr

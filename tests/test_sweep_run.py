@@ -16,7 +16,7 @@ import pytest
 
 from eelsweep.sweep import SweepError, load, run_sweep
 from eelsweep.sweep.case import FAULT_ENV
-from eelsweep.sweep.commands import main as sweep_cli
+from eelsweep.cli import main as sweep_cli
 
 pytestmark = pytest.mark.usefixtures("compiled_kernels")
 

@@ -10,7 +10,9 @@ import tomllib
 import pytest
 
 from eelsweep.sweep import SpecError, load_spec, parse_spec
-from eelsweep.sweep.commands import main as sweep_cli
+from eelsweep.sweep.params import PARAMETERS
+from eelsweep.sweep.spec import spec_from_dict
+from eelsweep.cli import main as sweep_cli
 
 BASE = """
 [base]
@@ -297,3 +299,68 @@ def test_spec_errors_carry_their_location():
     assert err.value.path == "axes[0]"
     with pytest.raises(SpecError, match="a spec must be a table"):
         spec_from_dict(["base"])
+
+
+def test_every_parameter_default_is_the_default_of_what_it_stands_for():
+    import dataclasses
+    import inspect
+
+    from eelsweep import metrics
+    from eelsweep.design import Design
+    from eelsweep.simulate import DEFAULT_DURATION_S, Damping, Fluid, simulate
+
+    def field(cls, name):
+        return {f.name: f.default for f in dataclasses.fields(cls)}[name]
+
+    keyword = {k: p.default for k, p in inspect.signature(simulate).parameters.items()}
+    stands_for = {name: field(Design, name) for name in ("head_ratio", "tail_ratio", "n_elements", "n_actuators",
+                                                         "length_m", "radius_m", "density_kg_m3", "youngs_modulus_pa",
+                                                         "actuator_layout")}
+    stands_for.update({name: keyword[name] for name in ("model", "frame", "integrator", "rho_inf", "dt", "record_every")})
+    stands_for.update(damping_zeta=field(Damping, "zeta"), drag_coefficient=field(Fluid, "drag_coefficient"),
+                      fluid_density_kg_m3=field(Fluid, "density_kg_m3"), fluid=keyword["fluid"] is not None,
+                      duration=DEFAULT_DURATION_S, damping="default")
+    stands_for.update({f"metrics.{k}": p.default for k, p in inspect.signature(metrics.steady_metrics).parameters.items()
+                       if p.kind is inspect.Parameter.KEYWORD_ONLY})
+    assert stands_for["metrics.min_time_s"] == metrics.DEFAULT_MIN_TIME_S
+    assert Damping.default("linear").zeta == Damping.default("corotational").zeta == field(Damping, "zeta")
+    for name, default in stands_for.items():
+        got = PARAMETERS[name].default
+        assert got == default and type(got) is type(default), (name, got, default)
+    # Parameters with a default of their own (not a library default) are named here.
+    own = {"gait": "paper", "amplitude_scale_nm": 4.0}
+    for name, p in PARAMETERS.items():
+        if p.default is not None and name not in stands_for:
+            assert own.get(name) == p.default, f"{name}: say what its default {p.default!r} stands for"
+
+
+@pytest.mark.parametrize(
+    "argv, base",
+    [
+        (["--taper", "1.25/0.75", "--c-o", "0.5", "--duration", "6", "--dt", "2e-3", "--zeta", "0.5", "--min-time", "2",
+          "--n-elements", "10", "--youngs-modulus", "2e6", "--no-fluid", "--functionality", "1,1,0.5,1,1",
+          "--density", "900", "--actuator-layout", "end_couple", "--n-actuators", "5", "--settle-tol", "0.01",
+          "--straight-angle", "5"],
+         {"taper": "1.25/0.75", "c_o": 0.5, "duration": 6.0, "dt": 2e-3, "damping_zeta": 0.5, "n_elements": 10,
+          "youngs_modulus_pa": 2e6, "fluid": False, "functionality": [1.0, 1.0, 0.5, 1.0, 1.0], "density_kg_m3": 900.0,
+          "actuator_layout": "end_couple", "n_actuators": 5,
+          "metrics": {"min_time_s": 2.0, "settle_tol": 0.01, "straight_angle_deg": 5.0}}),
+        (["--schedule", "demo1", "--preset", "authors_straight", "--dt", "2e-3", "--segment", "1"],
+         {"schedule": "demo1", "gait": "authors_straight", "duration": 21.0, "dt": 2e-3, "metrics": {"segment": 1}}),
+        (["--model", "linear", "--frame", "authors_published", "--frequency", "1.2", "--record-every", "5"],
+         {"model": "linear", "frame": "authors_published", "frequency_hz": 1.2, "record_every": 5}),
+        (["--c-a", "0.8", "--c-omega", "1.1", "--direction", "reverse", "--integrator", "generalized_alpha",
+          "--rho-inf", "0.8", "--damping", "kelvin_voigt", "--duration", "8"],
+         {"c_a": 0.8, "c_omega": 1.1, "direction": "reverse", "integrator": "generalized_alpha", "rho_inf": 0.8,
+          "damping": "kelvin_voigt", "duration": 8.0}),
+    ],
+)
+def test_simulate_options_resolve_as_the_spec_keys_they_set(argv, base):
+    import argparse
+
+    from eelsweep.cli import simulate as simulate_command
+
+    parser = argparse.ArgumentParser()
+    simulate_command.register(parser.add_subparsers())
+    options = simulate_command.case_inputs(parser.parse_args(["simulate", *argv]))
+    assert options == spec_from_dict({"base": base}).case(0).inputs

@@ -16,10 +16,10 @@ import math
 import re
 from dataclasses import dataclass, fields
 
-from ..design import ACTUATOR_LAYOUTS, TAPER_PRESETS, Design
+from ..design import ACTUATOR_LAYOUTS, TAPER_PRESETS, Design, DesignError, taper_label
 from ..gait import DIRECTIONS, GAIT_PRESETS, SCHEDULE_PRESETS
 from ..metrics import steady_metrics
-from ..simulate import DAMPING_KINDS, FRAMES, INTEGRATORS, MODELS
+from ..simulate import DAMPING_KINDS, DEFAULT_DURATION_S, FRAMES, INTEGRATORS, MODELS, Damping, Fluid, simulate
 from ..errors import SpecError  # noqa: F401 (re-exported)
 
 __all__ = [
@@ -71,8 +71,19 @@ class Param:
         return f"{'(' if self.low_open else '['}{lo}, {hi}]"
 
 
+# Defaults are read from the objects they stand for (the dataclasses and simulate's
+# keywords), never retyped: a spec key, a command-line option and the library cannot
+# disagree (tests/test_sweep_spec.py checks every one).
+def _field_default(cls, name):
+    return {f.name: f.default for f in fields(cls)}[name]
+
+
 def _design_default(name):
-    return {f.name: f.default for f in fields(Design)}[name]
+    return _field_default(Design, name)
+
+
+def _simulate_default(name):
+    return inspect.signature(simulate).parameters[name].default
 
 
 _P = Param
@@ -116,20 +127,27 @@ PARAMETERS: dict[str, Param] = {
         _P("functionality", "floats", "1", "actuator functionality in [0, 1], head first (sets e_j)", "gait",
            low=0.0, high=1.0, column=False),
         # --------------------------------------------------------------- simulation
-        _P("model", "str", "", "structural model", "simulation", "corotational", choices=MODELS),
+        _P("model", "str", "", "structural model", "simulation", _simulate_default("model"),
+           choices=MODELS),
         _P("frame", "str", "", "linear model's frame re-zeroing: 'authors_published' leaves the rates unrotated, "
-           "as the authors' code", "simulation", "consistent", choices=FRAMES),
+           "as the authors' code", "simulation", _simulate_default("frame"), choices=FRAMES),
         _P("damping", "str", "", "structural damping kind; 'default' = modal for linear, kelvin_voigt for corotational",
            "simulation", "default", choices=(*DAMPING_KINDS, "default")),
-        _P("damping_zeta", "float", "1", "damping ratio zeta", "simulation", 0.7, low=0.0),
-        _P("integrator", "str", "", "time integrator", "simulation", "newmark", choices=INTEGRATORS),
-        _P("rho_inf", "float", "1", "generalized-alpha spectral radius (1 = Newmark)", "simulation", 1.0, low=0.0, high=1.0),
-        _P("fluid", "bool", "", "false switches the fluid off", "simulation", True),
-        _P("drag_coefficient", "float", "1", "drag coefficient C_D", "simulation", 0.167, low=0.0),
-        _P("fluid_density_kg_m3", "float", "kg/m^3", "fluid density", "simulation", 1000.0, low=0.0),
-        _P("duration", "float", "s", "simulated time", "simulation", 20.0, low=0.0, low_open=True),
-        _P("dt", "float", "s", "time step", "simulation", 1e-3, low=0.0, low_open=True),
-        _P("record_every", "int", "1", "record every this many steps", "simulation", 10, low=1),
+        _P("damping_zeta", "float", "1", "damping ratio zeta", "simulation", _field_default(Damping, "zeta"), low=0.0),
+        _P("integrator", "str", "", "time integrator", "simulation", _simulate_default("integrator"),
+           choices=INTEGRATORS),
+        _P("rho_inf", "float", "1", "generalized-alpha spectral radius (1 = Newmark)", "simulation", _simulate_default("rho_inf"),
+           low=0.0, high=1.0),
+        _P("fluid", "bool", "", "false switches the fluid off", "simulation",
+           _simulate_default("fluid") is not None),
+        _P("drag_coefficient", "float", "1", "drag coefficient C_D", "simulation", _field_default(Fluid, "drag_coefficient"),
+           low=0.0),
+        _P("fluid_density_kg_m3", "float", "kg/m^3", "fluid density", "simulation",
+           _field_default(Fluid, "density_kg_m3"), low=0.0),
+        _P("duration", "float", "s", "simulated time", "simulation", DEFAULT_DURATION_S, low=0.0, low_open=True),
+        _P("dt", "float", "s", "time step", "simulation", _simulate_default("dt"), low=0.0, low_open=True),
+        _P("record_every", "int", "1", "record every this many steps", "simulation", _simulate_default("record_every"),
+           low=1),
     )
 }
 
@@ -257,15 +275,11 @@ def check_value(name: str, value, where: str):
 
 
 def _taper_label(value: str, where: str) -> str:
-    key = value.strip()
-    if key in TAPER_PRESETS:
-        return key
     try:
-        h, t = (float(x) for x in key.split("/"))
-        if f"{h:.2f}/{t:.2f}" in TAPER_PRESETS:
-            return f"{h:.2f}/{t:.2f}"
-    except ValueError:
+        return taper_label(value)
+    except DesignError:
         pass
+    key = value.strip()
     raise SpecError(f"{where}: taper {value!r} is not one of {', '.join(TAPER_PRESETS)}{suggest(key, TAPER_PRESETS)}"
                     " (set head_ratio and tail_ratio for any other taper)", path=where)
 

@@ -48,7 +48,7 @@ from pathlib import Path
 
 from ..design import TAPER_PRESETS, DesignError
 from ..gait import GAIT_PRESETS, SCHEDULE_PRESETS, Gait, GaitError
-from ..simulate import Damping, SimulationError
+from ..simulate import Damping, SimulationError, check_time_step
 from .grid import MAX_CASES, Axis, expand, grid_size, parse_axis
 from .params import (
     DEFAULT_AMPLITUDE_SCALE_NM,
@@ -65,7 +65,7 @@ from .checks import STIFF_MODE_DESIGNS, check_case, design_key, segment_rates, s
 from .resources import case_memory_bytes, case_memory_reason
 
 __all__ = ["Spec", "Case", "Column", "SpecError", "load_spec", "parse_spec", "spec_from_dict", "spec_from_text",
-           "case_id"]
+           "case_id", "resolve_inputs"]
 
 log = logging.getLogger(__name__)
 
@@ -128,11 +128,13 @@ def _segments_json(segments) -> str:
 
 
 class _Resolver:
-    """Turns explicit assignments into the canonical input row of a case."""
+    """Turns explicit assignments into the canonical input row of a case; ``check``
+    also applies :func:`~eelsweep.sweep.checks.check_case`."""
 
-    def __init__(self, columns: list[Column], n_act: int):
+    def __init__(self, columns: list[Column], n_act: int, check: bool = True):
         self.columns = columns
         self.n_act = n_act
+        self.check = check
 
     def __call__(self, explicit: dict, where: str) -> dict:
         def get(name):
@@ -200,8 +202,10 @@ class _Resolver:
         for name in ("damping_zeta", "integrator", "rho_inf", "fluid", "drag_coefficient", "fluid_density_kg_m3",
                      "duration", "dt", "record_every"):
             row[name] = get(name)
-        if row["dt"] >= row["duration"]:
-            raise SpecError(f"{where}: dt ({row['dt']:g} s) must be smaller than duration ({row['duration']:g} s)", path=where)
+        try:
+            check_time_step(row["duration"], row["dt"])
+        except SimulationError as exc:
+            raise SpecError(f"{where}: {exc}", path=where) from None
         segments = segment_rates(explicit, row)
         # ----------------------------------------------------- optional columns
         for col in self.columns:
@@ -223,8 +227,22 @@ class _Resolver:
                 row[col.name] = list(value) if value is not None else None
             else:  # metrics.* option
                 row[col.name] = get(col.name)
-        check_case(row, segments, where)
+        if self.check:
+            check_case(row, segments, where)
         return {c.name: row[c.name] for c in self.columns}
+
+
+def resolve_inputs(explicit: dict, where: str = "inputs", *, check: bool = True) -> dict:
+    """The input row of one case (column -> value, as a results table holds it) from its
+    explicit assignments, resolved as a spec resolves a case (see the module docstring).
+
+    ``explicit`` maps parameter names to values as :func:`~eelsweep.sweep.params.check_value`
+    returns them. ``check=False`` skips :func:`~eelsweep.sweep.checks.check_case`: the
+    rules that refuse a case with nothing to measure, which ``eelsweep simulate`` (a
+    look at any single run) does not apply. Errors are :class:`SpecError` naming ``where``.
+    """
+    n_act = explicit.get("n_actuators", PARAMETERS["n_actuators"].default)
+    return _Resolver(_input_columns(set(explicit), n_act), n_act, check)(explicit, where)
 
 
 def _input_columns(used: set[str], n_act: int) -> list[Column]:

@@ -1,12 +1,15 @@
 """Command line: ``eelsweep <command> ...``; each command parses and calls one library function.
 
-Commands live beside the code they drive; each module exposes ``register(subparsers)``
-which adds its sub-parser(s) and sets ``func`` to a callable taking the parsed args and
-returning the exit code.
+Every command module is listed in :data:`COMMAND_MODULES` and exposes
+``register(subparsers)``, which adds its sub-parser(s) and sets ``func`` to a callable
+taking the parsed args and returning the exit code: ``simulate`` (one run), ``sweep``
+(``plan``, ``run``, ``show``, ``params``), ``optimize`` (``optimize``, ``pareto``).
+A new command is a module with ``register`` and a line in that list.
 
 Whatever a command lets escape still ends in one line and a meaningful exit code
-(:func:`main`): 2 for usage and input errors, 1 for a run that failed (including the
-machine: out of memory, a full disk), 130 for Ctrl-C; a closed output pipe
+(:func:`main`): an :class:`~eelsweep.errors.EelsweepError` its own ``exit_code`` (2 for
+usage and input errors, 1 for a run that failed), 1 for the machine (out of memory, a
+full disk), 130 for Ctrl-C; a closed output pipe
 (``eelsweep show DIR | head``) ends quietly with 0. Notes and warnings of the library
 (``logging`` under ``eelsweep``) are shown on stderr as ``eelsweep: ...`` lines.
 """
@@ -19,8 +22,10 @@ import logging
 import os
 import sys
 
+from ..errors import EelsweepError
+
 #: Modules that contribute sub-commands, in the order ``--help`` lists them.
-COMMAND_MODULES = ("eelsweep.commands_simulate", "eelsweep.sweep.commands", "eelsweep.reproduce", "eelsweep.optimize.commands")
+COMMAND_MODULES = ("eelsweep.cli.simulate", "eelsweep.cli.sweep", "eelsweep.reproduce", "eelsweep.cli.optimize")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -89,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
         code = int(args.func(args) or 0)
         sys.stdout.flush()  # now, not at exit, so that a closed pipe is handled below
         return code
+    except EelsweepError as exc:  # the library refused, and says why in one line
+        return _error(str(exc), exc.exit_code)
     except BrokenPipeError:
         return _quiet_broken_pipe()
     except KeyboardInterrupt:
@@ -103,6 +110,3 @@ def main(argv: list[str] | None = None) -> int:
         notes.removeHandler(handler)
         notes.propagate = True
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -5,7 +5,8 @@ Exit codes: 0 done (a sweep whose cases diverged still succeeded: those are rows
 ending ``error`` or ``worker_died``, unless ``--allow-failed``), 2 an invalid spec,
 option or ``--out``, or a sweep too large for the memory (one line on stderr, no
 traceback), 130 interrupted (completed rows are saved; rerun the same command to
-resume). ``eelsweep.cli`` turns what escapes a command into the same one-line errors.
+resume). Library errors (an invalid spec, a directory in use) reach
+:func:`eelsweep.cli.main`, which prints their one line and exits with their code.
 """
 
 from __future__ import annotations
@@ -16,13 +17,14 @@ import math
 import signal
 import sys
 
-from .params import SpecError
-from .resources import check_memory, format_bytes, long_run_warning
-from .runner import BACKENDS, RETRY_STATUSES, WORKER_WAIT_S, cap_jobs, estimate, run_sweep
-from .spec import load_spec
-from .store import SweepError, load
+from ..sweep.params import AMPLITUDE_RATIO_RANGE, PARAMETERS, suggest
+from ..sweep.resources import check_memory, format_bytes, long_run_warning
+from ..sweep.runner import BACKENDS, RETRY_STATUSES, WORKER_WAIT_S, cap_jobs, estimate, run_sweep
+from ..sweep.spec import load_spec
+from ..sweep.store import load
 
-__all__ = ["register", "plan_command", "run_command", "show_command", "params_command", "positive_int"]
+__all__ = ["register", "plan_command", "run_command", "show_command", "params_command", "positive_int",
+           "add_worker_options"]
 
 log = logging.getLogger(__name__)
 
@@ -52,14 +54,9 @@ def _error(msg: str, code: int) -> int:
 
 
 def plan_command(args) -> int:
-    try:
-        spec = load_spec(args.spec)
-        jobs = cap_jobs(args.jobs, spec.n_cases, "loky", None, args.oversubscribe)
-        check_memory(spec, jobs)
-    except SpecError as exc:
-        return _error(str(exc), 2)
-    except SweepError as exc:
-        return _error(str(exc), exc.exit_code)
+    spec = load_spec(args.spec)
+    jobs = cap_jobs(args.jobs, spec.n_cases, "loky", None, args.oversubscribe)
+    check_memory(spec, jobs)
     axes = " x ".join(f"{a.label} ({len(a)})" for a in spec.axes) or "no axes: the base case alone"
     print(f"{spec.name}: {spec.n_cases} case(s) = {axes}")
     print(f"  {spec.n_steps} time steps in all; about {format_bytes(spec.peak_case_bytes)} for the largest case; "
@@ -87,10 +84,6 @@ def run_command(args) -> int:
                             retry_failed=args.retry_failed, progress=not args.no_progress,
                             flush_seconds=args.flush_seconds, compact=not args.no_compact,
                             oversubscribe=args.oversubscribe, worker_wait_s=args.wait_workers)
-    except SpecError as exc:
-        return _error(str(exc), 2)
-    except SweepError as exc:
-        return _error(str(exc), exc.exit_code)
     except KeyboardInterrupt:
         print(f"eelsweep: interrupted; completed cases are saved in {args.out}: rerun the same command to resume",
               file=sys.stderr)
@@ -116,10 +109,7 @@ def _cell(value) -> str:
 
 
 def show_command(args) -> int:
-    try:
-        df = load(args.dir)
-    except SweepError as exc:
-        return _error(str(exc), exc.exit_code)
+    df = load(args.dir)
     n_cases = df.attrs.get("n_cases", len(df))
     meta = df.attrs.get("eelsweep", {})
     print(f"{meta.get('spec_name', args.dir)}: {len(df)}/{n_cases} cases in {args.dir}")
@@ -127,8 +117,6 @@ def show_command(args) -> int:
         print(f"  {status:<14} {n}")
     if args.by not in df.columns:
         numeric = [c for c, u in df.attrs["units"].items() if u and c in df.columns and df[c].dtype.kind == "f"]
-        from .params import suggest
-
         return _error(f"--by {args.by!r} is not a column{suggest(args.by, numeric)}", 2)
     inputs = [c for c in df.attrs["inputs"] if df[c].astype(str).nunique() > 1]
     ranked = df[df[args.by].notna()].sort_values(args.by, ascending=args.ascending, kind="stable").head(args.top)
@@ -151,8 +139,6 @@ _PRESET_FIELDS = ("frequency_hz", "phase_step_rad", "c_a", "c_omega", "c_o", "di
 
 
 def params_command(args) -> int:
-    from .params import AMPLITUDE_RATIO_RANGE, PARAMETERS
-
     def default(p):
         if isinstance(p.default, bool):
             return str(p.default).lower()
@@ -231,14 +217,3 @@ def register(subparsers) -> None:
                               description="List the parameter names of sweep specs with unit, default and range.")
     q.set_defaults(func=params_command)
 
-
-def main(argv=None) -> int:
-    """Run these commands without the rest of the CLI: ``python -m eelsweep.sweep.commands``."""
-    parser = argparse.ArgumentParser(prog="eelsweep")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    return int(args.func(args) or 0)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

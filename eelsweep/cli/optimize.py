@@ -3,19 +3,19 @@
 Exit codes as for ``eelsweep run``: 0 done, 1 a runtime failure (directory in use,
 scheduler unreachable), 2 an invalid spec, option or ``--out`` (one line on stderr, no
 traceback), 130 interrupted (finished evaluations are saved; rerun the same command to
-resume). Failed cases are part of an optimisation (penalised points), so they do not
-change the exit code.
+resume). Library errors reach :func:`eelsweep.cli.main`, which prints their one line and
+exits with their code. Failed cases are part of an optimisation (penalised points), so
+they do not change the exit code.
 """
 
 from __future__ import annotations
 
-import argparse
 import signal
 import sys
 
-from ..sweep.commands import add_worker_options
-from ..sweep.params import SpecError
+from ..optimize.pareto import parse_axis_spec
 from ..sweep.store import ResultsDir, SweepError
+from .sweep import add_worker_options
 
 __all__ = ["register", "optimize_command", "pareto_command"]
 
@@ -26,7 +26,7 @@ def _error(msg: str, code: int) -> int:
 
 
 def optimize_command(args) -> int:
-    from .run import optimize
+    from ..optimize.run import optimize
 
     def _term(signum, frame):  # a polite kill saves finished evaluations like Ctrl-C does
         raise KeyboardInterrupt
@@ -36,10 +36,6 @@ def optimize_command(args) -> int:
         result = optimize(args.spec, args.out, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
                           restart=args.restart, progress=not args.no_progress, flush_seconds=args.flush_seconds,
                           oversubscribe=args.oversubscribe, worker_wait_s=args.wait_workers)
-    except SpecError as exc:
-        return _error(str(exc), 2)
-    except SweepError as exc:
-        return _error(str(exc), exc.exit_code)
     except KeyboardInterrupt:
         print(f"eelsweep: interrupted; finished evaluations are saved in {args.out}: rerun the same command to "
               "resume", file=sys.stderr)
@@ -52,27 +48,21 @@ def optimize_command(args) -> int:
 
 
 def pareto_command(args) -> int:
-    from .pareto import pareto_front, plot_pareto
-    from .search import load_evaluations
+    from ..optimize.pareto import pareto_front, plot_pareto
+    from ..optimize.search import load_evaluations
 
     try:
-        x, y = args.x, args.y
-        from .pareto import parse_axis_spec
-
-        x, y = parse_axis_spec(x), parse_axis_spec(y)
+        x, y = parse_axis_spec(args.x), parse_axis_spec(args.y)
     except ValueError as exc:
         return _error(f"--x/--y: {exc}", 2)
     try:
-        try:
-            df = load_evaluations(args.dir)
-        except SweepError as exc:
-            if "is a sweep result" not in str(exc):
-                raise
-            from ..sweep.store import load
-
-            df = load(args.dir)
+        df = load_evaluations(args.dir)
     except SweepError as exc:
-        return _error(str(exc), exc.exit_code)
+        if "is a sweep result" not in str(exc):
+            raise
+        from ..sweep.store import load
+
+        df = load(args.dir)
     try:
         front, points = pareto_front(df, x, y, aggregate=args.aggregate, return_points=True)
     except ValueError as exc:
@@ -117,14 +107,3 @@ def register(subparsers) -> None:
                         "does not look)")
     p.set_defaults(func=pareto_command)
 
-
-def main(argv=None) -> int:
-    """These commands without the rest of the CLI: ``python -m eelsweep.optimize.commands``."""
-    parser = argparse.ArgumentParser(prog="eelsweep")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    return int(args.func(args) or 0)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

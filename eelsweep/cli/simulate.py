@@ -1,0 +1,340 @@
+"""``eelsweep simulate``: one run of one design and gait (or schedule), its steady metrics.
+
+Exit codes: 0 the run finished ok, 1 it did not (diverged, Newton failed; the metrics
+are still printed, with the status), 2 bad options (one line on stderr, no traceback).
+
+Progress: the kernel writes the number of steps done into a small array after every
+step and releases the GIL, so the simulation runs in a worker thread while a tqdm bar
+(on stderr; on a terminal only unless ``--progress`` is given) follows that count with
+rate and ETA. The summary line then gives the wall time and steps per second.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import threading
+
+import numpy as np
+
+from .._jit_cache import note_if_cold
+from ..design import taper_label
+from ..errors import EelsweepError, OptionError  # noqa: F401 (OptionError re-exported)
+from ..gait import GAIT_PRESETS, SCHEDULE_PRESETS
+from ..metrics import METRIC_UNITS, steady_metrics
+from ..simulate import DEFAULT_DURATION_S, check_time_step
+from ..sweep.case import build_objects
+from ..sweep.params import PARAMETERS
+from ..sweep.spec import resolve_inputs
+
+__all__ = ["register", "run", "case_inputs", "OPTION_PARAMS"]
+
+#: The sweep parameter (``eelsweep params``) each option sets. An option takes its
+#: default, choices and meaning from that parameter, and the options become a case's
+#: input row exactly as a spec's keys do (:func:`case_inputs`), so the command and a
+#: spec cannot disagree. ``--no-fluid`` sets ``fluid = false``.
+OPTION_PARAMS = {
+    "preset": "gait", "schedule": "schedule", "c_a": "c_a", "c_omega": "c_omega", "c_o": "c_o",
+    "direction": "direction", "frequency": "frequency_hz", "functionality": "functionality",
+    "taper": "taper", "n_elements": "n_elements", "n_actuators": "n_actuators",
+    "youngs_modulus": "youngs_modulus_pa", "density": "density_kg_m3", "actuator_layout": "actuator_layout",
+    "model": "model", "frame": "frame", "damping": "damping", "zeta": "damping_zeta",
+    "integrator": "integrator", "rho_inf": "rho_inf", "duration": "duration", "dt": "dt",
+    "record_every": "record_every", "segment": "metrics.segment", "min_time": "metrics.min_time_s",
+    "settle_tol": "metrics.settle_tol", "straight_angle": "metrics.straight_angle_deg",
+}
+#: Options whose parameter a schedule's segments set.
+_SCHEDULED = ("c_a", "c_omega", "c_o", "direction")
+
+
+def _flag(dest: str) -> str:
+    return "--" + dest.replace("_", "-")
+
+
+def _default(dest: str) -> str:
+    value = PARAMETERS[OPTION_PARAMS[dest]].default
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _choices(dest: str) -> str:
+    return ", ".join(PARAMETERS[OPTION_PARAMS[dest]].choices)
+
+
+def _one_line_error(parser: argparse.ArgumentParser):
+    def error(message: str):
+        sys.stderr.write(f"{parser.prog}: error: {message} (see {parser.prog} --help)\n")
+        raise SystemExit(2)
+
+    return error
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    """Add the ``simulate`` sub-command to an argparse ``subparsers`` object."""
+    p = subparsers.add_parser(
+        "simulate",
+        help="simulate one design and gait or schedule; print its steady-swimming metrics",
+        description="Simulate one design and gait (or schedule preset) and print the steady-swimming "
+        "metrics of the last schedule segment (or --segment). Each option sets the sweep parameter of "
+        "the same meaning (eelsweep params).",
+    )
+    # Options are checked in one place and every error is one line (argparse's own too).
+    p.error = _one_line_error(p)
+    # Every default is None ("not given"): the parameter's default applies (case_inputs).
+    g = p.add_argument_group("gait")
+    g.add_argument("--preset", metavar="NAME",
+                   help=f"gait preset: {_choices('preset')} (default: {_default('preset')}); the base gait of --schedule")
+    g.add_argument("--schedule", metavar="NAME", help=f"schedule preset: {_choices('schedule')}")
+    g.add_argument("--c-a", type=float, metavar="X", help="amplitude multiplier C_A")
+    g.add_argument("--c-omega", type=float, metavar="X", help="frequency multiplier C_omega (>= 0)")
+    g.add_argument("--c-o", type=float, metavar="X", help="offset multiplier C_O (sign sets the turn)")
+    g.add_argument("--direction", metavar="DIR", help=f"one of {_choices('direction')}")
+    g.add_argument("--frequency", type=float, metavar="HZ", help="oscillation frequency f (Hz)")
+    g.add_argument("--functionality", metavar="E1,E2,...",
+                   help="actuator functionality in [0, 1], head first, e.g. 1,1,0.5,1,1")
+
+    d = p.add_argument_group("design")
+    d.add_argument("--taper", metavar="H/T", help="head/tail radius factors, a paper Table IV label such as 1.25/0.75")
+    d.add_argument("--n-elements", type=int, metavar="N", help=f"finite elements (default {_default('n_elements')})")
+    d.add_argument("--n-actuators", type=int, metavar="N", help=f"actuators (default {_default('n_actuators')})")
+    d.add_argument("--youngs-modulus", type=float, metavar="PA",
+                   help=f"Young's modulus (Pa, default {_default('youngs_modulus')})")
+    d.add_argument("--density", type=float, metavar="KG_M3", help=f"body density (kg/m^3, default {_default('density')})")
+    d.add_argument("--actuator-layout", metavar="NAME",
+                   help=f"one of {_choices('actuator_layout')} (default {_default('actuator_layout')})")
+
+    s = p.add_argument_group("simulation")
+    s.add_argument("--model", metavar="NAME", help=f"one of {_choices('model')} (default {_default('model')})")
+    s.add_argument("--frame", metavar="NAME",
+                   help=f"linear model's frame re-zeroing: {_choices('frame')} (default {_default('frame')}); "
+                        "authors_published leaves the rates unrotated, as the authors' code")
+    s.add_argument("--damping", metavar="KIND",
+                   help=f"one of {_choices('damping')} (default: modal for linear, kelvin_voigt for corotational)")
+    s.add_argument("--zeta", type=float, help=f"damping ratio (default {_default('zeta')})")
+    s.add_argument("--integrator", metavar="NAME", help=f"one of {_choices('integrator')} (default {_default('integrator')})")
+    s.add_argument("--rho-inf", type=float, help=f"generalized-alpha spectral radius (default {_default('rho_inf')})")
+    s.add_argument("--no-fluid", action="store_true", help="switch the fluid off")
+    s.add_argument("--duration", type=float, metavar="S",
+                   help=f"simulated time (s); default: the schedule's length, or {DEFAULT_DURATION_S:g} s for a gait")
+    s.add_argument("--dt", type=float, metavar="S", help=f"time step (s, default {_default('dt')})")
+    s.add_argument("--record-every", type=int, metavar="N", help=f"record every N steps (default {_default('record_every')})")
+
+    m = p.add_argument_group("metrics")
+    m.add_argument("--segment", type=int, metavar="I", help="schedule segment to measure (default: the last, -1)")
+    m.add_argument("--min-time", type=float, metavar="S",
+                   help=f"transient always discarded after the segment starts (s, default {_default('min_time')})")
+    m.add_argument("--settle-tol", type=float,
+                   help=f"relative cycle-to-cycle change of a settled run (default {_default('settle_tol')})")
+    m.add_argument("--straight-angle", type=float, metavar="DEG",
+                   help=f"heading change below which a path is straight (deg, default {_default('straight_angle')})")
+
+    o = p.add_argument_group("output")
+    o.add_argument("--json", action="store_true", help="print the metrics and run facts as JSON")
+    o.add_argument("--plot", metavar="FILE.png", help="draw the CoM path and body outlines")
+    o.add_argument("--outline-every", type=float, default=1.0, metavar="S", help="time between drawn bodies (s, default 1)")
+    o.add_argument("--animate", metavar="FILE.gif", help="write an animation of the run")
+    prog = o.add_mutually_exclusive_group()
+    prog.add_argument("--progress", dest="progress", action="store_true", default=None, help="always show the progress line")
+    prog.add_argument("--no-progress", dest="progress", action="store_false", help="never show the progress line")
+    p.set_defaults(func=run)
+    return p
+
+
+# ---------------------------------------------------------------------------- options
+def _choice(dest: str, value: str) -> str:
+    choices = PARAMETERS[OPTION_PARAMS[dest]].choices
+    if value not in choices:
+        raise OptionError(f"{_flag(dest)} must be one of {', '.join(choices)} (got {value!r})")
+    return value
+
+
+def _functionality(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise OptionError(f"--functionality must be comma-separated numbers in [0, 1], e.g. 1,1,0.5,1,1 (got {text!r})") from None
+    return values
+
+
+def case_inputs(args: argparse.Namespace) -> dict:
+    """The parsed options as the input row of one sweep case (column -> value), for
+    :func:`eelsweep.sweep.case.build_objects`.
+
+    The options the user gave become parameters (:data:`OPTION_PARAMS`) and are resolved
+    as a spec's ``[base]`` would be; what this adds are the checks worded for options
+    (which option, and its fix). The spec's refusal of a case with nothing to measure
+    (:func:`~eelsweep.sweep.checks.check_case`) does not apply: a single run may be short.
+    Raises :class:`~eelsweep.errors.EelsweepError` subclasses on a bad option.
+    """
+    given = {dest: getattr(args, dest) for dest in OPTION_PARAMS if getattr(args, dest) is not None}
+
+    def value(dest):
+        return given[dest] if dest in given else PARAMETERS[OPTION_PARAMS[dest]].default
+
+    for dest in ("model", "frame", "damping", "integrator", "direction", "actuator_layout", "preset", "schedule"):
+        if dest in given:
+            _choice(dest, given[dest])
+    if value("frame") != "consistent" and value("model") != "linear":
+        raise OptionError(f"--frame {value('frame')} applies to the linear model only: add --model linear")
+    if "taper" in given:
+        given["taper"] = taper_label(given["taper"])
+    if "functionality" in given:
+        given["functionality"] = _functionality(given["functionality"])
+    if "schedule" in given:
+        for dest in _SCHEDULED:
+            if dest in given:
+                raise OptionError(f"{_flag(dest)} cannot be combined with --schedule: the schedule's segments set it")
+        segments = SCHEDULE_PRESETS[given["schedule"]]
+        given.setdefault("duration", float(sum(seg.duration_s for seg in segments)))
+    else:
+        segments = (None,)
+    n_gait = len(GAIT_PRESETS[value("preset")]["amplitudes_nm"])
+    if "functionality" in given and len(given["functionality"]) != n_gait:
+        raise OptionError(f"--functionality has {len(given['functionality'])} values; the gait has {n_gait} actuators")
+    if value("n_actuators") != n_gait:
+        raise OptionError(f"the gait has {n_gait} actuators but the design has {value('n_actuators')}: "
+                          f"give --n-actuators {n_gait} or a matching --functionality")
+    for dest in ("duration", "dt"):
+        if not (math.isfinite(value(dest)) and value(dest) > 0):
+            raise OptionError(f"{_flag(dest)} must be a positive number of seconds (got {value(dest)!r})")
+    check_time_step(value("duration"), value("dt"))
+    if args.outline_every < 0:
+        raise OptionError(f"--outline-every must be >= 0 seconds (got {args.outline_every!r})")
+    # Checked before the run, so a typo does not cost a long simulation.
+    n_seg = len(segments)
+    if "segment" in given and not -n_seg <= given["segment"] < n_seg:
+        raise OptionError(f"--segment must lie in [{-n_seg}, {n_seg - 1}] for this schedule (got {given['segment']})")
+    for dest in ("min_time", "settle_tol", "straight_angle"):
+        if not (math.isfinite(value(dest)) and value(dest) >= 0):
+            raise OptionError(f"{_flag(dest)} must be a non-negative number (got {value(dest)!r})")
+    explicit = {OPTION_PARAMS[dest]: v for dest, v in given.items()}
+    if args.no_fluid:
+        explicit["fluid"] = False
+    return resolve_inputs(explicit, "options", check=False)
+
+
+# ---------------------------------------------------------------------------- running
+def _with_progress(enabled, label: str, n_steps: int, run):
+    """Call ``run(progress)`` in a worker thread while a tqdm bar follows ``progress[0]``.
+
+    The kernel writes the number of steps done into ``progress`` and releases the GIL,
+    so the bar moves while it runs.
+    """
+    from tqdm import tqdm
+
+    disable = None if enabled is None else not enabled  # None: only on a terminal
+    progress = np.zeros(1, dtype=np.int64)
+    outcome = {}
+
+    def work():
+        try:
+            outcome["result"] = run(progress)
+        except BaseException as exc:  # re-raised in the calling thread
+            outcome["error"] = exc
+
+    thread = threading.Thread(target=work, daemon=True)
+    with tqdm(total=n_steps, desc=label, unit="step", unit_scale=True, file=sys.stderr, disable=disable,
+              leave=False) as bar:
+        thread.start()
+        while thread.is_alive():
+            thread.join(0.25)
+            bar.n = int(progress[0])
+            bar.refresh()
+        # Once more after the join: a run that ends before the first look (a short one,
+        # or a busy machine) would otherwise leave the bar at its start.
+        bar.n = int(progress[0])
+        bar.refresh()
+    if "error" in outcome:
+        raise outcome["error"]
+    return outcome["result"]
+
+
+def _format(value) -> str:
+    if isinstance(value, bool) or isinstance(value, str):
+        return str(value)
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    return f"{value:.6g}"
+
+
+def _table(metrics: dict) -> str:
+    width = max(len(k) for k in metrics)
+    lines = []
+    for key, value in metrics.items():
+        if key in ("message", "note") and not value:
+            continue
+        unit = METRIC_UNITS.get(key, "")
+        lines.append(f"{key:<{width}}  {_format(value):>14}  {unit}".rstrip())
+    return "\n".join(lines)
+
+
+def _json_safe(value):
+    # Strict JSON has no NaN or infinity: they become null (the flags say why).
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, np.generic):
+        return _json_safe(value.item())
+    return value
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``eelsweep simulate``; returns the exit code."""
+    from ..simulate import simulate
+
+    prog = "eelsweep simulate"
+    try:
+        inputs = case_inputs(args)
+        design, gait, sim, metric_kwargs = build_objects(inputs)
+    except EelsweepError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    label = f"simulating {sim['duration']:g} s ({math.ceil(sim['duration'] / sim['dt'])} steps)"
+    note_if_cold()
+    try:
+        n_steps = int(round(sim["duration"] / sim["dt"]))
+        result = _with_progress(args.progress, label, n_steps,
+                                lambda progress: simulate(design, gait, **sim, progress=progress))
+        metrics = steady_metrics(result, **metric_kwargs)
+    except EelsweepError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    values = metrics.as_dict()
+    facts = {
+        "model": result.model, "damping": result.damping.kind, "dt_s": result.dt, "duration_s": result.duration,
+        "n_steps": result.n_steps, "newton_iterations": result.newton_iterations,
+        "cut_back_steps": result.cut_back_steps, "wall_time_s": result.wall_time_s,
+        "head_ratio": result.design.head_ratio, "tail_ratio": result.design.tail_ratio,
+        "gait": inputs.get("schedule") or inputs["gait"],
+    }
+    if args.json:
+        doc = {"metrics": {k: _json_safe(v) for k, v in values.items()}, "units": METRIC_UNITS,
+               "run": {k: _json_safe(v) for k, v in facts.items()}}
+        print(json.dumps(doc, indent=2))
+    else:
+        rate = result.n_steps / result.wall_time_s if result.wall_time_s > 0 else math.inf
+        print(f"{facts['gait']} on design {result.design.head_ratio:.2f}/{result.design.tail_ratio:.2f}, "
+              f"{result.model} model, {result.damping.kind} damping: {result.n_steps} steps of {result.dt:g} s "
+              f"in {result.wall_time_s:.2f} s ({rate:.0f} steps/s), status {result.status}")
+        print(_table(values))
+    try:
+        if args.plot:
+            import matplotlib.pyplot as plt
+
+            from ..plotting import plot_path
+
+            plt.close(plot_path(result, args.plot, outline_every_s=args.outline_every))
+            if not args.json:
+                print(f"wrote {args.plot}")
+        if args.animate:
+            from ..plotting import animate_run
+
+            frames = animate_run(result, args.animate)
+            if not args.json:
+                print(f"wrote {args.animate} ({frames} frames)")
+    except (OSError, ValueError) as exc:
+        print(f"{prog}: error: could not write the figure: {exc}", file=sys.stderr)
+        return 2
+    return 0 if result.ok else 1
