@@ -49,20 +49,13 @@ def optimize_command(args) -> int:
 
 def pareto_command(args) -> int:
     from ..optimize.pareto import pareto_front, plot_pareto
-    from ..optimize.search import load_evaluations
+    from ..sweep.store import load
 
     try:
         x, y = parse_axis_spec(args.x), parse_axis_spec(args.y)
     except ValueError as exc:
         return _error(f"--x/--y: {exc}", 2)
-    try:
-        df = load_evaluations(args.dir)
-    except SweepError as exc:
-        if "is a sweep result" not in str(exc):
-            raise
-        from ..sweep.store import load
-
-        df = load(args.dir)
+    df = load(args.dir)  # an optimisation's evaluations or a sweep's cases
     try:
         front, points = pareto_front(df, x, y, aggregate=args.aggregate, return_points=True)
     except ValueError as exc:

@@ -21,7 +21,7 @@ import numpy as np
 
 from .._jit_cache import note_if_cold
 from ..design import taper_label
-from ..errors import EelsweepError, OptionError  # noqa: F401 (OptionError re-exported)
+from ..errors import EelsweepError, InputError
 from ..gait import GAIT_PRESETS, SCHEDULE_PRESETS
 from ..metrics import METRIC_UNITS, steady_metrics
 from ..simulate import DEFAULT_DURATION_S, check_time_step
@@ -29,7 +29,7 @@ from ..sweep.case import build_objects
 from ..sweep.params import PARAMETERS
 from ..sweep.spec import resolve_inputs
 
-__all__ = ["register", "run", "case_inputs", "OPTION_PARAMS"]
+__all__ = ["register", "run", "case_inputs", "OPTION_PARAMS", "OptionError"]
 
 #: The sweep parameter (``eelsweep params``) each option sets. An option takes its
 #: default, choices and meaning from that parameter, and the options become a case's
@@ -60,6 +60,10 @@ def _default(dest: str) -> str:
 
 def _choices(dest: str) -> str:
     return ", ".join(PARAMETERS[OPTION_PARAMS[dest]].choices)
+
+
+class OptionError(InputError):
+    """A bad command-line option; reported as one line with exit code 2."""
 
 
 def _one_line_error(parser: argparse.ArgumentParser):
