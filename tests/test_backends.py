@@ -72,7 +72,7 @@ def test_run_cases_hands_back_every_row_once_in_any_chunking(plane):
 
 
 def test_every_error_class_derives_from_the_base():
-    from eelsweep.commands_simulate import OptionError
+    from eelsweep.cli.simulate import OptionError
     from eelsweep.docblocks import DocBlockError
     from eelsweep.metrics import MetricsError
     from eelsweep.paper import ReproduceError

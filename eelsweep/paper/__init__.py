@@ -32,7 +32,8 @@ One module per concern: :mod:`.studies` (the specs and where they are),
 refinement), :mod:`.trajectories` (the demos' paths), :mod:`.brake` (the brake-timing
 study), :mod:`.tables` (the table builders), :mod:`.claims` (the claim checks and
 verdicts), :mod:`.notebooks` (the figure notebooks) and :mod:`.blocks` (the generated
-blocks of REPRODUCTION.md).
+blocks of REPRODUCTION.md). The command, ``eelsweep reproduce``, is
+:mod:`eelsweep.cli.paper`.
 """
 
 from .blocks import reproduction_blocks

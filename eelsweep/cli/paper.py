@@ -1,13 +1,19 @@
-"""``eelsweep reproduce``: parses its options and calls :func:`~eelsweep.paper.reproduce`."""
+"""``eelsweep reproduce``: a thin command-line wrapper over :func:`eelsweep.paper.reproduce`.
+
+Exit codes: 0 done, 1 a reproduction that cannot run as asked (another spec's results
+in ``--out``, a missing spec, a notebook that failed, a document whose generated blocks
+do not fit: :class:`~eelsweep.paper.ReproduceError`, which reaches
+:func:`eelsweep.cli.main`, which prints its one line), 2 a bad option, 130 interrupted
+(finished cases are saved; rerun the same command to resume).
+"""
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
 
-from .blocks import reproduction_blocks
-from .pipeline import reproduce
-from .studies import MODELS, REDUCED_ENV, STUDIES, ReproduceError
+from ..paper import MODELS, REDUCED_ENV, STUDIES, ReproduceError, reproduce, reproduction_blocks
+from .sweep import positive_int
 
 __all__ = ["register", "reproduce_command"]
 
@@ -23,12 +29,9 @@ def reproduce_command(args) -> int:
 
             try:
                 fill_file(args.doc, reproduction_blocks(args.out, baseline=args.baseline))
-            except (DocBlockError, OSError) as exc:
+            except (DocBlockError, OSError) as exc:  # the run is done: a document that does not fit fails it (1)
                 raise ReproduceError(str(exc)) from None
             print(f"eelsweep: wrote the generated blocks of {args.doc}", file=sys.stderr)
-    except ReproduceError as exc:
-        print(f"eelsweep: error: {exc}", file=sys.stderr)
-        return 1
     except KeyboardInterrupt:
         print(f"eelsweep: interrupted; finished cases are saved in {args.out}: rerun the same command to resume",
               file=sys.stderr)
@@ -50,8 +53,6 @@ def register(subparsers) -> None:
                     "trajectories, write the tables, the claim-by-claim comparison and the figures (notebooks/). "
                     f"Rerunning resumes. --reduced (or {REDUCED_ENV}=1) runs tiny grids with short runs.")
     p.add_argument("--out", "-o", required=True, metavar="DIR", help="output directory (created)")
-    from ..sweep.commands import positive_int
-
     p.add_argument("--jobs", "-j", type=positive_int, default=1, help="worker processes for the sweeps (default 1)")
     p.add_argument("--reduced", action="store_true",
                    help=f"tiny grids and 4 s runs (CI); the same as {REDUCED_ENV}=1")
