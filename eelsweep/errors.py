@@ -22,7 +22,7 @@ class                                      raised for                           
 ``sweep.store.SweepInputError``            an unusable ``--out``/``--jobs``/...  2
 ``sweep.store.SweepError``                 a run that cannot go on               1
 ``sweep.store.DamagedFile``                an unreadable results file            1
-``reproduce.ReproduceError``               the paper pipeline as asked           1
+``paper.ReproduceError``                   the paper pipeline as asked           1
 =========================================  ====================================  =====
 
 The classes live beside the code that raises them (so a table's ``error`` column keeps

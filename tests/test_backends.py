@@ -75,7 +75,7 @@ def test_every_error_class_derives_from_the_base():
     from eelsweep.cli.simulate import OptionError
     from eelsweep.docblocks import DocBlockError
     from eelsweep.metrics import MetricsError
-    from eelsweep.reproduce import ReproduceError
+    from eelsweep.paper import ReproduceError
     from eelsweep.sweep.store import DamagedFile, SweepInputError
 
     inputs = (eelsweep.DesignError, eelsweep.GaitError, eelsweep.SimulationError, MetricsError, eelsweep.SpecError,

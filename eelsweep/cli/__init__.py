@@ -3,8 +3,9 @@
 Every command module is listed in :data:`COMMAND_MODULES` and exposes
 ``register(subparsers)``, which adds its sub-parser(s) and sets ``func`` to a callable
 taking the parsed args and returning the exit code: ``simulate`` (one run), ``sweep``
-(``plan``, ``run``, ``show``, ``params``), ``optimize`` (``optimize``, ``pareto``).
-A new command is a module with ``register`` and a line in that list.
+(``plan``, ``run``, ``show``, ``params``), ``paper`` (``reproduce``), ``optimize``
+(``optimize``, ``pareto``). A new command is a module with ``register`` and a line in
+that list.
 
 Whatever a command lets escape still ends in one line and a meaningful exit code
 (:func:`main`): an :class:`~eelsweep.errors.EelsweepError` its own ``exit_code`` (2 for
@@ -25,7 +26,7 @@ import sys
 from ..errors import EelsweepError
 
 #: Modules that contribute sub-commands, in the order ``--help`` lists them.
-COMMAND_MODULES = ("eelsweep.cli.simulate", "eelsweep.cli.sweep", "eelsweep.reproduce", "eelsweep.cli.optimize")
+COMMAND_MODULES = ("eelsweep.cli.simulate", "eelsweep.cli.sweep", "eelsweep.cli.paper", "eelsweep.cli.optimize")
 
 
 class _Parser(argparse.ArgumentParser):
