@@ -57,6 +57,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .gait import as_schedule
+from .circlefit import CircleFit, _taubin_many, fit_circle_kasa, fit_circle_taubin  # noqa: F401 (re-exported)
 from .errors import InputError
 
 __all__ = [
@@ -134,123 +135,6 @@ METRIC_COLUMNS: tuple[str, ...] = tuple(METRIC_UNITS)
 
 class MetricsError(InputError):
     """Invalid arguments to a metrics function; the message names the argument."""
-
-
-# ------------------------------------------------------------------------ circle fits
-class CircleFit(NamedTuple):
-    """A fitted circle: centre ``(x_c, y_c)`` (m), ``radius`` (m; +inf for collinear
-    points) and the RMS geometric residual ``rms`` (m)."""
-
-    x_c: float
-    y_c: float
-    radius: float
-    rms: float
-
-
-def _points(x, y) -> tuple[np.ndarray, np.ndarray]:
-    x = np.asarray(x, dtype=float).ravel()
-    y = np.asarray(y, dtype=float).ravel()
-    if x.shape != y.shape:
-        raise MetricsError(f"circle fit: x and y must have the same length (got {x.size} and {y.size})")
-    if x.size < 3:
-        raise MetricsError(f"circle fit needs at least 3 points (got {x.size})")
-    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
-        raise MetricsError("circle fit: x and y must be finite")
-    return x, y
-
-
-def _finish(x, y, xm, ym, a, b, c, d) -> CircleFit:
-    """Circle from the algebraic parameters of a(x^2+y^2) + b x + c y + d = 0 (centred)."""
-    scale = max(float(np.max(np.hypot(x - xm, y - ym))), np.finfo(float).tiny)
-    # A vanishing quadratic coefficient is a straight line: the radius is infinite.
-    if abs(a) * scale < 1e-12 * math.hypot(b, c):
-        return CircleFit(math.nan, math.nan, math.inf, math.nan)
-    xc, yc = -b / (2 * a), -c / (2 * a)
-    r = math.sqrt(max(b * b + c * c - 4 * a * d, 0.0)) / (2 * abs(a))
-    resid = np.hypot(x - xm - xc, y - ym - yc) - r
-    return CircleFit(float(xc + xm), float(yc + ym), float(r), float(np.sqrt(np.mean(resid**2))))
-
-
-def fit_circle_taubin(x, y) -> CircleFit:
-    """Taubin algebraic circle fit (nearly unbiased on short arcs).
-
-    The points are centred on their centroid first. Taubin's fit minimises
-    sum (a z_i + b x_i + c y_i + d)^2 subject to the gradient-weighted constraint
-    4 a^2 mean(z) + b^2 + c^2 = 1 (z = x^2 + y^2); with ``d = -a mean(z)`` this is the
-    smallest right singular vector of ``[(z - mean z) / (2 sqrt(mean z)), x, y]``
-    (Chernov, *Circular and Linear Regression*, 2010, section 5.9; his ``TaubinSVD``).
-
-    Parameters
-    ----------
-    x, y : array_like
-        Point coordinates (m), at least 3 points.
-
-    Returns
-    -------
-    CircleFit
-        Centre, radius (+inf for collinear points) and RMS geometric residual (m).
-    """
-    x, y = _points(x, y)
-    xm, ym = float(np.mean(x)), float(np.mean(y))
-    u, v = x - xm, y - ym
-    z = u * u + v * v
-    zm = float(np.mean(z))
-    if zm == 0.0:
-        raise MetricsError("circle fit: all points coincide")
-    root = 2.0 * math.sqrt(zm)
-    _, _, vt = np.linalg.svd(np.column_stack([(z - zm) / root, u, v]), full_matrices=False)
-    p = vt[-1]
-    a = p[0] / root
-    return _finish(x, y, xm, ym, a, p[1], p[2], -zm * a)
-
-
-def _taubin_many(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """Radius and RMS residual of :func:`fit_circle_taubin` for each row of ``x``, ``y``
-    (m fits of n points each), in one batched SVD.
-
-    Row by row these are the floating-point operations of the one-fit function
-    (reductions along rows, one small SVD per row), so the numbers agree with it; the
-    batch only saves the per-call overhead of m small fits. None if some row's points
-    are not finite or all coincide (``fit_circle_taubin`` says which).
-    """
-    xm = np.mean(x, axis=1, keepdims=True)
-    ym = np.mean(y, axis=1, keepdims=True)
-    u, v = x - xm, y - ym
-    z = u * u + v * v
-    zm = np.mean(z, axis=1, keepdims=True)
-    if not np.all(zm > 0.0):  # NaN for non-finite points, 0 for coincident ones
-        return None
-    root = 2.0 * np.sqrt(zm)
-    _, _, vt = np.linalg.svd(np.stack([(z - zm) / root, u, v], axis=-1), full_matrices=False)
-    a = vt[:, -1, 0] / root[:, 0]
-    b, c = vt[:, -1, 1], vt[:, -1, 2]
-    d = -zm[:, 0] * a
-    # _finish, for every row at once
-    scale = np.maximum(np.max(np.hypot(u, v), axis=1), np.finfo(float).tiny)
-    line = np.abs(a) * scale < 1e-12 * np.hypot(b, c)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xc, yc = -b / (2 * a), -c / (2 * a)
-        radius = np.sqrt(np.maximum(b * b + c * c - 4 * a * d, 0.0)) / (2 * np.abs(a))
-        resid = np.hypot(u - xc[:, None], v - yc[:, None]) - radius[:, None]
-        rms = np.sqrt(np.mean(resid**2, axis=1))
-    radius[line], rms[line] = math.inf, math.nan
-    return radius, rms
-
-
-def fit_circle_kasa(x, y) -> CircleFit:
-    """Kasa algebraic circle fit: least squares of x^2 + y^2 + b x + c y + d = 0.
-
-    Kept for comparison: it is biased towards small radii on partial arcs
-    (FORMULATION section 7), so the metrics use :func:`fit_circle_taubin`.
-    """
-    x, y = _points(x, y)
-    xm, ym = float(np.mean(x)), float(np.mean(y))
-    u, v = x - xm, y - ym
-    design = np.column_stack([u, v, np.ones_like(u)])
-    (b, c, d), _, rank, _ = np.linalg.lstsq(design, -(u * u + v * v), rcond=None)
-    if rank < 3:  # collinear points: no circle, the line is the limit of infinite radius
-        return CircleFit(math.nan, math.nan, math.inf, math.nan)
-    return _finish(x, y, xm, ym, 1.0, b, c, d)
 
 
 # -------------------------------------------------------------------------- the result

@@ -5,7 +5,7 @@ Layout of ``DIR``::
     DIR/part-<run>-<seq>.parquet    rows, written atomically (see below)
     DIR/results.parquet             all rows in case order, once a sweep completes
     DIR/_eelsweep/manifest.json     spec hash, case count, schema fingerprint, run history
-    DIR/_eelsweep/spec.toml         the spec text
+    DIR/_eelsweep/spec.toml         the spec text (spec.json for a spec built in code)
     DIR/_eelsweep/lock              held (flock) by the run writing to DIR
     DIR/_eelsweep/tmp/              files being written, moved into DIR once complete
     DIR/_eelsweep/compacting/       parts being merged into results.parquet
@@ -25,6 +25,10 @@ moves back what ``results.parquet`` lacks and drops the rest; :func:`load` reads
 A resume reads every result file first: one that is unreadable (truncated, empty,
 overwritten) is named, moved to ``quarantine/`` and its cases, now missing, run again;
 an unreadable manifest is moved there too and rebuilt from the result files' metadata.
+
+The module is longer than most (~570 lines) because each of those guarantees (atomic
+parts, crash-safe compaction, quarantine, the lock, the rebuilt manifest) is a small
+piece of the one lifecycle of a directory, and reads best beside the others.
 """
 
 from __future__ import annotations
