@@ -17,12 +17,12 @@ class                                      raised for                           
 ``metrics.MetricsError``                   an argument of a metrics function     2
 ``sweep.params.SpecError``                 a field of a spec (``path``,          2
                                            ``case_index`` locate it)
-``commands_simulate.OptionError``          a command-line option                 2
+``cli.simulate.OptionError``               a command-line option                 2
 ``docblocks.DocBlockError``                a document's generated blocks         2
 ``sweep.store.SweepInputError``            an unusable ``--out``/``--jobs``/...  2
 ``sweep.store.SweepError``                 a run that cannot go on               1
 ``sweep.store.DamagedFile``                an unreadable results file            1
-``reproduce.ReproduceError``               the paper pipeline as asked           1
+``paper.ReproduceError``                   the paper pipeline as asked           1
 =========================================  ====================================  =====
 
 The classes live beside the code that raises them (so a table's ``error`` column keeps

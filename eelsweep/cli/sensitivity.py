@@ -4,7 +4,9 @@ Exit codes as for ``eelsweep run``: 0 done, 1 a run that failed (directory in us
 scheduler unreachable) or an output whose analysis was refused for failed samples (its
 samples are listed in DIR/failures.csv), 2 an invalid spec, option or ``--out`` (one line
 on stderr), 130 interrupted (finished cases are saved; rerun the same command to resume).
-``eelsweep show DIR`` prints the ranking again (:func:`eelsweep.sensitivity.report.show`).
+Library errors reach :func:`eelsweep.cli.main`, which prints their one line and exits with
+their code. ``eelsweep show DIR`` prints the ranking again
+(:func:`eelsweep.sensitivity.report.show`).
 """
 
 from __future__ import annotations
@@ -12,9 +14,7 @@ from __future__ import annotations
 import signal
 import sys
 
-from ..sweep.commands import add_worker_options
-from ..sweep.params import SpecError
-from ..sweep.store import SweepError
+from .sweep import add_worker_options
 
 __all__ = ["register", "sensitivity_command"]
 
@@ -25,7 +25,7 @@ def _error(msg: str, code: int) -> int:
 
 
 def sensitivity_command(args) -> int:
-    from .run import run_sensitivity
+    from ..sensitivity.run import run_sensitivity
 
     def _term(signum, frame):  # a polite kill saves finished cases like Ctrl-C does
         raise KeyboardInterrupt
@@ -36,10 +36,6 @@ def sensitivity_command(args) -> int:
                                  restart=args.restart, retry_failed=args.retry_failed, progress=not args.no_progress,
                                  flush_seconds=args.flush_seconds, oversubscribe=args.oversubscribe,
                                  worker_wait_s=args.wait_workers)
-    except SpecError as exc:
-        return _error(str(exc), 2)
-    except SweepError as exc:
-        return _error(str(exc), exc.exit_code)
     except KeyboardInterrupt:
         print(f"eelsweep: interrupted; finished cases are saved in {args.out}: rerun the same command to resume",
               file=sys.stderr)
