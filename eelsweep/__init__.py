@@ -17,6 +17,7 @@ from .tasks import TASK_PRESETS, Task, task_preset
 from .sweep import SpecError, SweepError, estimate, load, load_spec, run_sweep
 from .optimize import load_evaluations, pareto_front
 from .optimize import optimize as run_optimization  # eelsweep.optimize stays the subpackage
+from .sensitivity import load_indices, run_sensitivity
 
 __version__ = "0.1.0"
 
@@ -30,4 +31,5 @@ __all__ = [
     "Controller", "Course", "Task", "TASK_PRESETS", "task_preset", "task_metrics",
     "SpecError", "SweepError", "estimate", "load", "load_spec", "run_sweep",
     "load_evaluations", "pareto_front", "run_optimization",
+    "load_indices", "run_sensitivity",
 ]
