@@ -23,6 +23,6 @@ def test_the_study_fills_every_block_of_its_document(tmp_path):
     text = doc.read_text(encoding="utf-8")
     assert "old" not in text and text.startswith("prose\n")
     assert "| 1.00/1.00 | 45.3 |" in text  # the symmetric robot with the preset's gains, healthy
-    assert "missed gate" in text and text.count("Measured at revision `") == 2
+    assert "not passed" in text and text.count("Measured at revision `") == 2
     assert "Fastest on the slalom, healthy: **1.00/1.00**" in text
     assert fig.stat().st_size > 10_000

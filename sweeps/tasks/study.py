@@ -94,7 +94,7 @@ def _time_cell(r) -> str:
     if r["status"] != "ok":
         return r["status"]
     if not r["task_completed"]:
-        return f"missed gate {int(r['task_targets_passed']) + 1}"
+        return f"gate {int(r['task_targets_passed']) + 1} not passed"
     hits = int(r["task_collisions"])
     return f"{r['task_completion_time_s']:.1f}" + (f" ({hits} hit{'s' if hits > 1 else ''})" if hits else "")
 
@@ -146,8 +146,9 @@ def slalom_block(slalom) -> str:
     rows.sort(key=lambda r: r[0], reverse=True)  # 1.50/0.50 first, as Table IV
     n_done = int(slalom["task_completed"].sum())
     return (markdown_table(["taper (head/tail)", *(names[s] for s in scenarios), "worst case"], rows) + "\n\n"
-            f"Completion time of the slalom (s); 'missed gate k': gate k was not passed by the time limit "
-            f"({slalom['duration'].iloc[0]:g} s); 'hit': buoys touched. {n_done} of {len(slalom)} runs completed. "
+            f"Completion time of the slalom (s); 'gate k not passed': the run reached its time limit "
+            f"({slalom['duration'].iloc[0]:g} s) without passing gate k (missed, or too slow to reach it); "
+            f"'hit': buoys touched. {n_done} of {len(slalom)} runs completed. "
             f"Measured at revision `{_revision(slalom)}` by `{COMMAND}`.")
 
 
@@ -177,12 +178,16 @@ def answer_block(slalom, steady) -> str:
     rows = []
     for k in sorted(t_h, reverse=True):
         h = healthy.loc[k]
-        rows.append([k, f"{t_h[k]:.1f}" if math.isfinite(t_h[k]) else "-", r_time[k],
+        done_k = math.isfinite(t_h[k])
+        rows.append([k, f"{t_h[k]:.1f}" if done_k else "-", r_time[k],
                      f"{worst[k]:.1f}" if math.isfinite(worst[k]) else "-", r_worst[k],
+                     f"{h['task_path_length_m']:.1f}" if done_k else "-",
+                     f"{h['task_path_length_m'] / t_h[k]:.3f}" if done_k else "-",
                      f"{h['task_mean_cross_track_m']:.2f}", f"{h['task_energy_j'] / 1e3:.2f}",
                      f"{speed[k]:.3f}" + ("*" if k in unsteady else ""), r_speed[k], f"{radius[k]:.2f}", r_radius[k]])
-    table = markdown_table(["taper", "slalom (s)", "rank", "worst case (s)", "rank", "mean cross-track (m)",
-                            "energy (kJ)", "straight speed (m/s)", "rank", "turning radius at C_O = 1 (m)", "rank"], rows)
+    table = markdown_table(["taper", "slalom (s)", "rank", "worst case (s)", "rank", "path (m)",
+                            "mean speed on it (m/s)", "mean cross-track (m)", "energy (kJ)", "straight speed (m/s)",
+                            "rank", "turning radius at C_O = 1 (m)", "rank"], rows)
     fastest, robust = min(t_h, key=t_h.get), min(worst, key=worst.get)
     tightest, quickest = min(radius, key=radius.get), max(speed, key=speed.get)
     done = [k for k in t_h if math.isfinite(t_h[k])]
