@@ -29,7 +29,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["to_blocks", "from_blocks", "to_general_blocks", "from_general_blocks"]
+__all__ = ["to_blocks", "from_blocks", "to_general_blocks", "from_general_blocks", "to_padded_rows"]
+
+#: Dense matrices for the modal kernels (eelsweep/modal_step.py) have their rows padded
+#: with zeros to a multiple of this many columns: LLVM vectorises a loop over a row 4
+#: doubles wide and interleaves 4 such vectors, so an unpadded row of 42 would leave 10
+#: values to a scalar remainder loop.
+ROW_PAD = 16
 
 
 def to_general_blocks(dense: np.ndarray) -> np.ndarray:
@@ -65,6 +71,14 @@ def from_blocks(blocks: np.ndarray) -> np.ndarray:
     """The dense symmetric matrix held in ``blocks`` (not a factor)."""
     general = np.concatenate([blocks, blocks[:, 1:].transpose(0, 1, 3, 2)], axis=1)
     return from_general_blocks(general)
+
+
+def to_padded_rows(dense: np.ndarray) -> np.ndarray:
+    """A dense ``(n, n)`` matrix with each row padded with zeros to a multiple of ``ROW_PAD``."""
+    n = dense.shape[0]
+    out = np.zeros((n, -(-n // ROW_PAD) * ROW_PAD))
+    out[:, :n] = dense
+    return out
 
 
 # ----------------------------------------------------------------------------- kernels

@@ -26,10 +26,11 @@ the geometry, which makes ``S`` unsymmetric, so it is factored by block LU.
   when the contraction-rate estimate ``r / (1 - r) |dq|`` is below ``NEWTON_STEP_TOL``.
 * corotational model: ``q`` is absolute.
 * linear model: ``q`` holds displacements in a floating body frame with pose
-  ``(X, Y, psi)``; ``M``, ``K`` and ``C`` are constant. With dense modal damping ``S``
-  without the fluid term is inverted once, in :func:`eelsweep.simulate.build_structure`
-  (a dense LU per step would cost O(n^3)), and Newton converges in two iterations, the
-  fluid Jacobian being ~1e-3 of ``S`` at dt = 1e-3. After every step the frame is
+  ``(X, Y, psi)``; ``M``, ``K`` and ``C`` are constant. With modal damping (dense ``C``)
+  the Newton iterations run in modal coordinates, where ``S`` without the fluid term is
+  diagonal (:mod:`eelsweep.modal_step`; a dense LU per step would cost O(n^3)), and
+  Newton converges in two iterations, the fluid Jacobian being ~1e-3 of ``S`` at
+  dt = 1e-3. After every step the frame is
   re-zeroed: the nodes' mean displacement and mean rotation move into the pose, and
   positions, velocities and accelerations are re-expressed in the new frame (the
   authors' published code rotates the positions only, ``frame="authors_published"``;
@@ -50,12 +51,15 @@ from .banded import (
     _block_lu,
     _block_lu_solve,
     _block_matvec_add,
+    _blocks_add,
+    _blocks_set,
     _general_blocks_add,
     _symmetric_matvec_add,
 )
 from .beam import _corotational_forces, _corotational_strain_energy, _kelvin_voigt_power
 from .fluid import _drag_forces, _drag_power
 from .gait import _phase_at, _torques
+from .modal_step import _linear_damping_power, _linear_iterate, _linear_step_rhs
 
 __all__ = ["Structure", "Stepper", "Records", "CODE_OK", "CODE_DIVERGED", "CODE_NEWTON_FAILED"]
 
@@ -72,9 +76,12 @@ class Structure(NamedTuple):
     ``mass``, ``stiffness``, ``damping`` are block tridiagonal (see :mod:`eelsweep.banded`);
     ``stiffness`` and ``damping`` are used by the linear model only (the corotational
     model computes both per element, with ``kv_alpha`` its Kelvin-Voigt coefficient).
-    Modal damping is dense: then ``damping_dense`` holds ``C`` and ``tangent_inverse``
-    the inverse of the linear model's constant Newton matrix for this step size (both
-    are 0 x 0 otherwise).
+    Modal damping is dense: then ``damping_dense`` holds ``C`` (for the initial
+    acceleration), and the time loop uses its axial and lateral blocks,
+    ``damping_axial`` (n_nodes, Pa) and ``damping_lateral`` (2 n_nodes, Pl), and those
+    of the inverse of the linear model's constant Newton matrix for this step size,
+    ``inverse_axial`` and ``inverse_lateral`` (:mod:`eelsweep.modal_step`; rows padded
+    with zeros). All are 0 x 0 otherwise.
     ``com_x``, ``com_y`` are the mass-matrix row sums over the x and y DOFs: the centre
     of mass is ``(com_x . p, com_y . p) / total_mass`` for nodal positions ``p``.
     """
@@ -88,7 +95,10 @@ class Structure(NamedTuple):
     stiffness: np.ndarray
     damping: np.ndarray
     damping_dense: np.ndarray
-    tangent_inverse: np.ndarray
+    damping_axial: np.ndarray
+    damping_lateral: np.ndarray
+    inverse_axial: np.ndarray
+    inverse_lateral: np.ndarray
     x_ref: np.ndarray
     com_x: np.ndarray
     com_y: np.ndarray
@@ -194,13 +204,12 @@ def _powers(st, v, tau, geometry, normals, scratch):
     p_fluid = _drag_power(v, normals, st.node_drag, st.head_drag)
     if st.model == MODEL_COROTATIONAL:
         p_damp = _kelvin_voigt_power(v, geometry, st.element_length, st.axial_stiffness, st.bending_stiffness, st.kv_alpha)
+    elif st.inverse_axial.shape[0]:
+        p_damp = 0.0  # modal damping: the caller's (_linear_damping_power)
     else:
         for k in range(scratch.shape[0]):
             scratch[k] = 0.0
-        if st.damping_dense.shape[0]:
-            _symmetric_matvec_add(st.damping_dense, v, 1.0, scratch)
-        else:
-            _block_matvec_add(st.damping, v, 1.0, scratch)
+        _block_matvec_add(st.damping, v, 1.0, scratch)
         p_damp = _dot(scratch, v)
     return p_act, p_fluid, p_damp
 
@@ -227,16 +236,30 @@ def _dot(a, b):
 
 @njit(cache=True)
 def _mass_moment(st, w, x_offset):
-    """``(com_x . w, com_y . w)``: mass-weighted sums of a nodal vector, ``x_offset`` added to x."""
-    sx = 0.0
-    sy = 0.0
-    for k in range(w.shape[0]):
-        wk = w[k]
-        if k % 3 == 0 and x_offset:
-            wk += st.x_ref[k // 3]
-        sx += st.com_x[k] * wk
-        sy += st.com_y[k] * wk
-    return sx, sy
+    """``(com_x . w, com_y . w)``: mass-weighted sums of a nodal vector, ``x_offset`` added to x.
+
+    One partial sum per kind of DOF (x, y, theta), so the three chains of additions
+    run side by side instead of one 3 n_nodes long (latency bound: the frame re-zeroing
+    takes six of these a step).
+    """
+    xx = 0.0
+    xy = 0.0
+    xt = 0.0
+    yx = 0.0
+    yy = 0.0
+    yt = 0.0
+    for i in range(st.x_ref.shape[0]):
+        o = 3 * i
+        w0 = w[o] + st.x_ref[i] if x_offset else w[o]
+        w1 = w[o + 1]
+        w2 = w[o + 2]
+        xx += st.com_x[o] * w0
+        xy += st.com_x[o + 1] * w1
+        xt += st.com_x[o + 2] * w2
+        yx += st.com_y[o] * w0
+        yy += st.com_y[o + 1] * w1
+        yt += st.com_y[o + 2] * w2
+    return xx + xy + xt, yx + yy + yt
 
 
 @njit(cache=True)
@@ -376,8 +399,8 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
 
     Newton as in the module docstring. A step that fails from the extrapolated
     predictor is retried from constant velocity; one that still fails is cut back into
-    2, 4, ... up to ``2**sp.max_cutbacks`` equal sub-steps (not with dense modal damping,
-    whose inverse tangent is made for dt only). A step that fails even so ends the run:
+    2, 4, ... up to ``2**sp.max_cutbacks`` equal sub-steps (not with modal damping,
+    whose modal Newton matrix is made for dt only). A step that fails even so ends the run:
     diverged if its state became non-finite or ran away, newton_failed otherwise.
 
     Returns ``(status code, steps completed, samples written, Newton iterations, steps
@@ -390,12 +413,13 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     k_scale = 1.0 - af_
     ca = 0.5 / sp.beta - 1.0
     linear = st.model == MODEL_LINEAR
-    dense_tangent = st.tangent_inverse.shape[0] > 0
+    modal = st.inverse_axial.shape[0] > 0
     n_nodes = st.x_ref.shape[0]
     # Newton's tangent S (general blocks, factored in place by block LU) is rebuilt from
     # its constant part, set up here for dt, and the state-dependent part that _forces
-    # adds (corotational elements, drag). With dense modal damping the linear model
-    # applies instead the constant inverse made by build_structure, drag left out.
+    # adds (corotational elements, drag). With modal damping the linear model applies
+    # instead the constant inverse made by build_structure, drag left out
+    # (eelsweep/modal_step.py).
     tangent = np.zeros((n_nodes, 3, 3, 3))
     constant_tangent = np.zeros((n_nodes, 3, 3, 3))
     _set_constant_tangent(st, sp, dt, constant_tangent)
@@ -415,6 +439,20 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     f_damp = np.zeros(n)
     f_ext = np.zeros(n)
     mv = np.zeros(n)
+    # modal damping: the step's constant right-hand side, the damping force in it, the
+    # right-hand side of the last solve, drag now and at the last iteration; a vector in
+    # block layout; the structural part of S (eelsweep/modal_step.py)
+    n_modal = n if modal else 0
+    rhs = np.zeros(n_modal)
+    cw = np.zeros(n_modal)
+    b = np.zeros(n_modal)
+    drag = np.zeros(n_modal)
+    drag_last = np.zeros(n_modal)
+    blk = np.zeros(st.inverse_axial.shape[1] + st.inverse_lateral.shape[1])
+    structural = np.zeros_like(st.mass)
+    if modal:
+        _blocks_set(structural, st.mass, (1.0 - sp.alpha_m) / (sp.beta * dt * dt))
+        _blocks_add(structural, st.stiffness, k_scale)
     geometry = np.zeros((st.axial_stiffness.shape[0], 3))  # element directions, for _powers
     normals = np.zeros((n_nodes + 1, 2))  # drag directions, for _powers
     tau = np.zeros(st.actuator.shape[1])
@@ -434,6 +472,8 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
         return CODE_DIVERGED, 0, 0, 0, 0
     _block_ldlt_solve(mass_factor, a)
     powers[0], powers[1], powers[2] = _powers(st, v, tau, geometry, normals, mv)
+    if modal:
+        powers[2] = _dot(f_damp, v)
     _record(st, rec, 0, 0.0, q, v, pose, gait, tau, works, mv)
     saved[0, :] = q
     saved[1, :] = v
@@ -461,6 +501,8 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
             for sub in range(n_sub):
                 t_s = t0 + sub * h
                 _torques(gait, t_s + k_scale * h, tau)
+                if modal:
+                    _linear_step_rhs(st, sp, h, q, v, a, tau, rhs, cw, dq, res, blk)
                 # Predictor: quadratic extrapolation of the last three increments (error
                 # ~1e-8 m at dt = 1e-3), constant velocity before there are three. Not
                 # the usual constant-acceleration predictor: the trapezoidal rule does not
@@ -485,38 +527,39 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
                             qf[k] = q[k] + k_scale * d[k]
                             vf[k] = k_scale * vk + af_ * v[k]
                             a_m[k] = (1.0 - sp.alpha_m) * ak + sp.alpha_m * a[k]
-                        # A fresh tangent at the predictor, and again while the corrections
-                        # are large (at large dt the state moves far within a step and a
-                        # stale tangent contracts slowly); otherwise modified Newton
-                        refresh = not dense_tangent and (it == 0 or previous_step > sp.refresh_step)
-                        if refresh:
-                            tangent[:] = constant_tangent
-                        _forces(st, qf, vf, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, geometry, normals)
-                        for k in range(n):
-                            res[k] = f_int[k] + f_damp[k] - f_ext[k]
-                        _block_matvec_add(st.mass, a_m, 1.0, res)
-                        r_max = 0.0
-                        for k in range(n):
-                            r_max = max(r_max, abs(res[k]))
-                        if not math.isfinite(r_max):
-                            break
-                        if r_max < sp.residual_tol:
-                            converged = True
-                            break
-                        if refresh and not _block_lu(tangent):
-                            break
-                        if dense_tangent:
-                            for k in range(n):
-                                dq[k] = 0.0
-                            _symmetric_matvec_add(st.tangent_inverse, res, -1.0, dq)
+                        if modal:  # the linear model with modal damping needs no residual
+                            refresh = False
+                            step_max = _linear_iterate(st, it, qf, vf, d, rhs, b, drag, drag_last, tangent, normals, blk)
+                            if not math.isfinite(step_max):
+                                break
                         else:
+                            # A fresh tangent at the predictor, and again while the corrections
+                            # are large (at large dt the state moves far within a step and a
+                            # stale tangent contracts slowly); otherwise modified Newton
+                            refresh = it == 0 or previous_step > sp.refresh_step
+                            if refresh:
+                                tangent[:] = constant_tangent
+                            _forces(st, qf, vf, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, geometry, normals)
+                            for k in range(n):
+                                res[k] = f_int[k] + f_damp[k] - f_ext[k]
+                            _block_matvec_add(st.mass, a_m, 1.0, res)
+                            r_max = 0.0
+                            for k in range(n):
+                                r_max = max(r_max, abs(res[k]))
+                            if not math.isfinite(r_max):
+                                break
+                            if r_max < sp.residual_tol:
+                                converged = True
+                                break
+                            if refresh and not _block_lu(tangent):
+                                break
                             for k in range(n):
                                 dq[k] = -res[k]
                             _block_lu_solve(tangent, dq)
-                        step_max = 0.0
-                        for k in range(n):
-                            d[k] += dq[k]
-                            step_max = max(step_max, abs(dq[k]))
+                            step_max = 0.0
+                            for k in range(n):
+                                d[k] += dq[k]
+                                step_max = max(step_max, abs(dq[k]))
                         # Stop when the error left after this correction is below
                         # tolerance: by the quadratic estimate after a fresh tangent, or
                         # with a contraction rate r at about r / (1 - r) |dq| (Hairer &
@@ -561,6 +604,8 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
                 if af_ != 0.0:  # generalized-alpha took the torques at t_{n+1-alpha_f}
                     _torques(gait, t_s + h, tau)
                 p_act, p_fluid, p_damp = _powers(st, v, tau, geometry, normals, mv)
+                if modal:
+                    p_damp = _linear_damping_power(st, sp, h, v, d, b, cw, structural, f_damp, blk)
                 works[0] += 0.5 * h * (powers[0] + p_act)
                 works[1] += 0.5 * h * (powers[1] + p_fluid)
                 works[2] += 0.5 * h * (powers[2] + p_damp)
@@ -570,7 +615,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
             if not failed:
                 break
             # cut back: start the step again as twice as many sub-steps
-            if dense_tangent or level == sp.max_cutbacks:
+            if modal or level == sp.max_cutbacks:
                 return first_code, step, n_rec, iterations, cut_back
             if level == 0:  # no work was added by the failed step
                 saved_works[:3] = works

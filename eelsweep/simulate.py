@@ -165,7 +165,7 @@ def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid |
     ``stepper`` (from :func:`build_stepper`) is needed for the linear model with modal
     damping, whose constant Newton matrix is dense and inverted here, once.
     """
-    from .banded import to_blocks
+    from .banded import to_blocks, to_padded_rows
     from .beam import corotational_mass_matrix, linear_matrices
     from .fluid import drag_coefficients
     from .integrate import MODEL_COROTATIONAL, MODEL_LINEAR, Structure
@@ -187,6 +187,9 @@ def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid |
             c1 = (1.0 - stepper.alpha_f) * stepper.gamma / (stepper.beta * stepper.dt)
             tangent_inverse = np.linalg.inv(c0 * M + c1 * damping_dense + (1.0 - stepper.alpha_f) * K)
             tangent_inverse = 0.5 * (tangent_inverse + tangent_inverse.T)  # the kernel relies on symmetry
+            axial = np.arange(0, M.shape[0], 3)
+            if np.any(M[axial][:, _lateral_dofs(M)]) or np.any(K[axial][:, _lateral_dofs(M)]):
+                raise RuntimeError("the linear model's M and K couple axial and lateral DOFs; modal_step assumes not")
         else:
             damp = to_blocks(kv_alpha * K)
     else:
@@ -214,7 +217,12 @@ def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid |
         stiffness=stiffness,
         damping=damp,
         damping_dense=np.ascontiguousarray(damping_dense),
-        tangent_inverse=np.ascontiguousarray(tangent_inverse),
+        # the axial and lateral blocks (eelsweep/modal_step.py); what lies outside them is
+        # the eigen solver's round-off (~2e-14 of C), the exact matrices have zeros there
+        damping_axial=to_padded_rows(damping_dense[0::3, 0::3]),
+        damping_lateral=to_padded_rows(_lateral_block(damping_dense)),
+        inverse_axial=to_padded_rows(tangent_inverse[0::3, 0::3]),
+        inverse_lateral=to_padded_rows(_lateral_block(tangent_inverse)),
         x_ref=np.ascontiguousarray(x_ref),
         com_x=np.ascontiguousarray(com_x),
         com_y=np.ascontiguousarray(com_y),
@@ -224,6 +232,17 @@ def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid |
         actuator=np.ascontiguousarray(design.actuator_matrix()),
         rotate_rates=frame != "authors_published",
     )
+
+
+def _lateral_dofs(dense: np.ndarray) -> np.ndarray:
+    """Indices of the y and theta DOFs (y_0, theta_0, y_1, ...)."""
+    return np.flatnonzero(np.arange(dense.shape[0]) % 3)
+
+
+def _lateral_block(dense: np.ndarray) -> np.ndarray:
+    """The rows and columns of the y and theta DOFs of a dense matrix."""
+    lateral = _lateral_dofs(dense)
+    return dense[np.ix_(lateral, lateral)]
 
 
 @functools.lru_cache(maxsize=16)
