@@ -441,14 +441,15 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     mv = np.zeros(n)
     # modal damping: the step's constant right-hand side, the damping force in it, the
     # right-hand side of the last solve, drag now and at the last iteration; a vector in
-    # block layout; the structural part of S (eelsweep/modal_step.py)
+    # axial and lateral blocks; the structural part of S (eelsweep/modal_step.py)
     n_modal = n if modal else 0
     rhs = np.zeros(n_modal)
     cw = np.zeros(n_modal)
     b = np.zeros(n_modal)
     drag = np.zeros(n_modal)
     drag_last = np.zeros(n_modal)
-    blk = np.zeros(st.inverse_axial.shape[1] + st.inverse_lateral.shape[1])
+    blk_ax = np.zeros(st.inverse_axial.shape[1])
+    blk_lat = np.zeros(st.inverse_lateral.shape[1])
     structural = np.zeros_like(st.mass)
     if modal:
         _blocks_set(structural, st.mass, (1.0 - sp.alpha_m) / (sp.beta * dt * dt))
@@ -502,7 +503,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
                 t_s = t0 + sub * h
                 _torques(gait, t_s + k_scale * h, tau)
                 if modal:
-                    _linear_step_rhs(st, sp, h, q, v, a, tau, rhs, cw, dq, res, blk)
+                    _linear_step_rhs(st, sp, h, q, v, a, tau, rhs, cw, dq, res, blk_ax, blk_lat)
                 # Predictor: quadratic extrapolation of the last three increments (error
                 # ~1e-8 m at dt = 1e-3), constant velocity before there are three. Not
                 # the usual constant-acceleration predictor: the trapezoidal rule does not
@@ -529,7 +530,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
                             a_m[k] = (1.0 - sp.alpha_m) * ak + sp.alpha_m * a[k]
                         if modal:  # the linear model with modal damping needs no residual
                             refresh = False
-                            step_max = _linear_iterate(st, it, qf, vf, d, rhs, b, drag, drag_last, tangent, normals, blk)
+                            step_max = _linear_iterate(st, it, qf, vf, d, rhs, b, drag, drag_last, tangent, normals, blk_ax, blk_lat)
                             if not math.isfinite(step_max):
                                 break
                         else:
@@ -605,7 +606,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
                     _torques(gait, t_s + h, tau)
                 p_act, p_fluid, p_damp = _powers(st, v, tau, geometry, normals, mv)
                 if modal:
-                    p_damp = _linear_damping_power(st, sp, h, v, d, b, cw, structural, f_damp, blk)
+                    p_damp = _linear_damping_power(st, sp, h, v, d, b, cw, structural, f_damp, blk_ax, blk_lat)
                 works[0] += 0.5 * h * (powers[0] + p_act)
                 works[1] += 0.5 * h * (powers[1] + p_fluid)
                 works[2] += 0.5 * h * (powers[2] + p_damp)

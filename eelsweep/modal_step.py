@@ -19,8 +19,8 @@ frame, so ``M`` and ``K`` couple the axial DOFs (x) only to each other and the l
 ones (y, theta) only to each other, and so do ``C`` (built on their modes) and ``S^-1``.
 They are held as the two blocks, ``n_nodes`` and ``2 n_nodes`` square (5/9 of the
 entries; rows padded with zeros, :func:`eelsweep.banded.to_padded_rows`). Products with
-them leave their result in *block layout*, the axial DOFs first (``Pa`` entries, the
-padded axial row length), then the lateral ones ``y_0, theta_0, y_1, ...`` (``Pl``).
+them leave their result in two blocks too, the axial DOFs (``Pa`` entries, the padded
+axial row length) and the lateral ones ``y_0, theta_0, y_1, ...`` (``Pl``).
 
 Per step of two iterations at 20 elements: 2 688 + 2 688 + 1 680 multiply-adds with the
 blocks (damping force, first and second solve), against 4 x 3 969 + 3 969 with the
@@ -37,20 +37,23 @@ from .fluid import _drag_forces
 
 # ----------------------------------------------------------------------------- kernels
 @njit(cache=True)
-def _split_matvec(phi_ax, phi_lat, x, out, angles):
-    """``out = A x`` in block layout for a symmetric ``A`` held as its axial and lateral
-    blocks ``phi_ax`` (n_nodes, Pa), ``phi_lat`` (2 n_nodes, Pl); ``x`` (n_dof,) nodal.
+def _split_matvec(a_ax, a_lat, x, out_ax, out_lat, angles):
+    """``out = A x`` for a symmetric ``A`` held as its axial and lateral blocks ``a_ax``
+    (n_nodes, Pa) and ``a_lat`` (2 n_nodes, Pl); ``x`` (n_dof,) nodal, ``out_ax`` (Pa,) and
+    ``out_lat`` (Pl,) the result's blocks.
 
     Sums of rows (no reduction, so they vectorise over the padded row), four rows per
-    pass over ``out``: one load and store of ``out`` serve four multiply-adds. With
-    ``angles`` False the theta DOFs are skipped, as if ``x`` were zero there (a change in
-    drag, which acts on x and y only).
+    pass: one load and store of the result serve four multiply-adds. With ``angles``
+    False the theta DOFs are skipped, as if ``x`` were zero there (a change in drag,
+    which acts on x and y only).
     """
-    for k in range(out.shape[0]):
-        out[k] = 0.0
-    n_nodes = phi_ax.shape[0]
-    pa = phi_ax.shape[1]
-    pl = phi_lat.shape[1]
+    n_nodes = a_ax.shape[0]
+    pa = a_ax.shape[1]
+    pl = a_lat.shape[1]
+    for k in range(pa):
+        out_ax[k] = 0.0
+    for k in range(pl):
+        out_lat[k] = 0.0
     i = 0
     while i + 4 <= n_nodes:
         x0 = x[3 * i]
@@ -58,12 +61,12 @@ def _split_matvec(phi_ax, phi_lat, x, out, angles):
         x2 = x[3 * i + 6]
         x3 = x[3 * i + 9]
         for k in range(pa):
-            out[k] = out[k] + phi_ax[i, k] * x0 + phi_ax[i + 1, k] * x1 + phi_ax[i + 2, k] * x2 + phi_ax[i + 3, k] * x3
+            out_ax[k] = out_ax[k] + a_ax[i, k] * x0 + a_ax[i + 1, k] * x1 + a_ax[i + 2, k] * x2 + a_ax[i + 3, k] * x3
         i += 4
     while i < n_nodes:
         x0 = x[3 * i]
         for k in range(pa):
-            out[k] += phi_ax[i, k] * x0
+            out_ax[k] += a_ax[i, k] * x0
         i += 1
     i = 0
     if angles:  # lateral rows 2i (y_i) and 2i + 1 (theta_i) of two nodes per pass
@@ -74,15 +77,15 @@ def _split_matvec(phi_ax, phi_lat, x, out, angles):
             x2 = x[3 * i + 4]
             x3 = x[3 * i + 5]
             for k in range(pl):
-                out[pa + k] = (out[pa + k] + phi_lat[r, k] * x0 + phi_lat[r + 1, k] * x1
-                               + phi_lat[r + 2, k] * x2 + phi_lat[r + 3, k] * x3)
+                out_lat[k] = (out_lat[k] + a_lat[r, k] * x0 + a_lat[r + 1, k] * x1
+                              + a_lat[r + 2, k] * x2 + a_lat[r + 3, k] * x3)
             i += 2
         while i < n_nodes:
             r = 2 * i
             x0 = x[3 * i + 1]
             x1 = x[3 * i + 2]
             for k in range(pl):
-                out[pa + k] = out[pa + k] + phi_lat[r, k] * x0 + phi_lat[r + 1, k] * x1
+                out_lat[k] = out_lat[k] + a_lat[r, k] * x0 + a_lat[r + 1, k] * x1
             i += 1
     else:  # the y rows only, of four nodes per pass
         while i + 4 <= n_nodes:
@@ -92,35 +95,34 @@ def _split_matvec(phi_ax, phi_lat, x, out, angles):
             x2 = x[3 * i + 7]
             x3 = x[3 * i + 10]
             for k in range(pl):
-                out[pa + k] = (out[pa + k] + phi_lat[r, k] * x0 + phi_lat[r + 2, k] * x1
-                               + phi_lat[r + 4, k] * x2 + phi_lat[r + 6, k] * x3)
+                out_lat[k] = (out_lat[k] + a_lat[r, k] * x0 + a_lat[r + 2, k] * x1
+                              + a_lat[r + 4, k] * x2 + a_lat[r + 6, k] * x3)
             i += 4
         while i < n_nodes:
             r = 2 * i
             x0 = x[3 * i + 1]
             for k in range(pl):
-                out[pa + k] += phi_lat[r, k] * x0
+                out_lat[k] += a_lat[r, k] * x0
             i += 1
 
 
 @njit(cache=True)
-def _scatter_add(blk, pa, scale, out):
-    """``out += scale * blk``: a vector in block layout (axial part ``pa`` long) added to a
-    nodal one."""
+def _scatter_add(blk_ax, blk_lat, out):
+    """``out += blk``: a vector held as axial and lateral blocks added to a nodal one."""
     for i in range(out.shape[0] // 3):
-        out[3 * i] += scale * blk[i]
-        out[3 * i + 1] += scale * blk[pa + 2 * i]
-        out[3 * i + 2] += scale * blk[pa + 2 * i + 1]
+        out[3 * i] += blk_ax[i]
+        out[3 * i + 1] += blk_lat[2 * i]
+        out[3 * i + 2] += blk_lat[2 * i + 1]
 
 
 @njit(cache=True)
-def _linear_step_rhs(st, sp, h, q, v, a, tau, rhs, cw, x, w, blk):
+def _linear_step_rhs(st, sp, h, q, v, a, tau, rhs, cw, x, w, blk_ax, blk_lat):
     """The parts of a linear step ``h`` that do not depend on its increment ``d``.
 
     ``rhs = f_act - (M a_m + K q_f + C v_f)`` and ``cw = C v_f`` (the damping force, for
     :func:`_linear_damping_power`) at ``d = 0``, where ``a_m``, ``v_f`` and ``q_f = q`` are
-    the Newmark/alpha-level states. ``x``, ``w`` (n_dof,) and ``blk`` (block layout) are
-    overwritten.
+    the Newmark/alpha-level states. ``x``, ``w`` (n_dof,), ``blk_ax`` and ``blk_lat``
+    (the padded block rows' lengths) are overwritten.
     """
     n = q.shape[0]
     c0 = 1.0 / (sp.beta * h * h)
@@ -132,8 +134,8 @@ def _linear_step_rhs(st, sp, h, q, v, a, tau, rhs, cw, x, w, blk):
         w[k] = kf * (v[k] + h * ((1.0 - sp.gamma) * a[k] + sp.gamma * ak)) + sp.alpha_f * v[k]
         rhs[k] = 0.0
         cw[k] = 0.0
-    _split_matvec(st.damping_axial, st.damping_lateral, w, blk, True)
-    _scatter_add(blk, st.damping_axial.shape[1], 1.0, cw)
+    _split_matvec(st.damping_axial, st.damping_lateral, w, blk_ax, blk_lat, True)
+    _scatter_add(blk_ax, blk_lat, cw)
     _block_matvec_add(st.mass, x, -1.0, rhs)
     _block_matvec_add(st.stiffness, q, -1.0, rhs)
     for k in range(n):
@@ -146,7 +148,7 @@ def _linear_step_rhs(st, sp, h, q, v, a, tau, rhs, cw, x, w, blk):
 
 
 @njit(cache=True)
-def _linear_iterate(st, it, qf, vf, d, rhs, b, drag, drag_last, blocks, normals, blk):
+def _linear_iterate(st, it, qf, vf, d, rhs, b, drag, drag_last, blocks, normals, blk_ax, blk_lat):
     """One Newton iteration ``d <- S^-1 (rhs + f_drag(d))`` of the linear model with modal
     damping; returns the largest correction.
 
@@ -155,10 +157,9 @@ def _linear_iterate(st, it, qf, vf, d, rhs, b, drag, drag_last, blocks, normals,
     state for ``d``; ``b`` receives the right-hand side the new ``d`` solves, ``S d = b``;
     ``drag``, ``drag_last`` (n_dof,): drag now and at the last iteration; ``blocks`` is
     not touched (no tangent is assembled); ``normals`` receives the drag directions;
-    ``blk`` (block layout) is overwritten.
+    ``blk_ax``, ``blk_lat`` (the padded block rows' lengths) are overwritten.
     """
     n = d.shape[0]
-    pa = st.inverse_axial.shape[1]
     for k in range(n):
         drag[k] = 0.0
     _drag_forces(qf, vf, st.node_drag, st.head_drag, drag, blocks, 0.0, 0.0, False, normals)
@@ -166,11 +167,11 @@ def _linear_iterate(st, it, qf, vf, d, rhs, b, drag, drag_last, blocks, normals,
     if it == 0:
         for k in range(n):
             b[k] = rhs[k] + drag[k]
-        _split_matvec(st.inverse_axial, st.inverse_lateral, b, blk, True)
+        _split_matvec(st.inverse_axial, st.inverse_lateral, b, blk_ax, blk_lat, True)
         for i in range(n // 3):
-            x0 = blk[i]
-            x1 = blk[pa + 2 * i]
-            x2 = blk[pa + 2 * i + 1]
+            x0 = blk_ax[i]
+            x1 = blk_lat[2 * i]
+            x2 = blk_lat[2 * i + 1]
             o = 3 * i
             step_max = max(step_max, abs(x0 - d[o]), abs(x1 - d[o + 1]), abs(x2 - d[o + 2]))
             d[o] = x0
@@ -180,17 +181,19 @@ def _linear_iterate(st, it, qf, vf, d, rhs, b, drag, drag_last, blocks, normals,
         for k in range(n):
             drag_last[k] = drag[k] - drag_last[k]
             b[k] += drag_last[k]
-        _split_matvec(st.inverse_axial, st.inverse_lateral, drag_last, blk, False)
-        for k in range(blk.shape[0]):
-            step_max = max(step_max, abs(blk[k]))
-        _scatter_add(blk, pa, 1.0, d)
+        _split_matvec(st.inverse_axial, st.inverse_lateral, drag_last, blk_ax, blk_lat, False)
+        for k in range(blk_ax.shape[0]):
+            step_max = max(step_max, abs(blk_ax[k]))
+        for k in range(blk_lat.shape[0]):
+            step_max = max(step_max, abs(blk_lat[k]))
+        _scatter_add(blk_ax, blk_lat, d)
     for k in range(n):
         drag_last[k] = drag[k]
     return step_max
 
 
 @njit(cache=True)
-def _linear_damping_power(st, sp, h, v, d, b, cw, structural, cv, blk):
+def _linear_damping_power(st, sp, h, v, d, b, cw, structural, cv, blk_ax, blk_lat):
     """Damping power ``v^T C v`` (W) at the end of a linear step with modal damping.
 
     Newmark (``alpha_f = 0``): ``v = v_f + c_c d`` with ``C v_f = cw``
@@ -199,15 +202,15 @@ def _linear_damping_power(st, sp, h, v, d, b, cw, structural, cv, blk):
     ``C v = cw + b - structural d``: no dense product. The identity loses a few digits to cancellation (the damping term
     is ~1e-2 of ``S`` for the slowest modes at dt = 1 ms): ~1e-11 relative in the power,
     far below what the Newton tolerance leaves in ``v``. Generalized-alpha's ``v_f`` is
-    not ``v``, so it pays the product. ``cv`` (n_dof,) receives ``C v``; ``blk`` (block
-    layout) is overwritten.
+    not ``v``, so it pays the product. ``cv`` (n_dof,) receives ``C v``; ``blk_ax``,
+    ``blk_lat`` are overwritten.
     """
     n = v.shape[0]
     for k in range(n):
         cv[k] = 0.0
     if sp.alpha_f != 0.0:
-        _split_matvec(st.damping_axial, st.damping_lateral, v, blk, True)
-        _scatter_add(blk, st.damping_axial.shape[1], 1.0, cv)
+        _split_matvec(st.damping_axial, st.damping_lateral, v, blk_ax, blk_lat, True)
+        _scatter_add(blk_ax, blk_lat, cv)
     else:
         _block_matvec_add(structural, d, -1.0, cv)
         for k in range(n):
