@@ -27,10 +27,10 @@ the geometry, which makes ``S`` unsymmetric, so it is factored by block LU.
 * corotational model: ``q`` is absolute.
 * linear model: ``q`` holds displacements in a floating body frame with pose
   ``(X, Y, psi)``; ``M``, ``K`` and ``C`` are constant. With modal damping (dense ``C``)
-  the Newton iterations run in modal coordinates, where ``S`` without the fluid term is
-  diagonal (:mod:`eelsweep.modal_step`; a dense LU per step would cost O(n^3)), and
-  Newton converges in two iterations, the fluid Jacobian being ~1e-3 of ``S`` at
-  dt = 1e-3. After every step the frame is
+  ``S`` without the fluid term is inverted once, in :func:`eelsweep.simulate.build_structure`
+  (a dense LU per step would cost O(n^3)), and applied in fixed-point form, the damping
+  force formed once a step (:mod:`eelsweep.modal_step`); Newton converges in two
+  iterations, the fluid Jacobian being ~1e-3 of ``S`` at dt = 1e-3. After every step the frame is
   re-zeroed: the nodes' mean displacement and mean rotation move into the pose, and
   positions, velocities and accelerations are re-expressed in the new frame (the
   authors' published code rotates the positions only, ``frame="authors_published"``;
@@ -400,7 +400,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     Newton as in the module docstring. A step that fails from the extrapolated
     predictor is retried from constant velocity; one that still fails is cut back into
     2, 4, ... up to ``2**sp.max_cutbacks`` equal sub-steps (not with modal damping,
-    whose modal Newton matrix is made for dt only). A step that fails even so ends the run:
+    whose inverse Newton matrix is made for dt only). A step that fails even so ends the run:
     diverged if its state became non-finite or ran away, newton_failed otherwise.
 
     Returns ``(status code, steps completed, samples written, Newton iterations, steps
