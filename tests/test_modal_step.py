@@ -60,8 +60,9 @@ def test_blocks_hold_the_dense_damping_and_inverse(n_elements):
 
 
 @pytest.mark.parametrize("angles", [True, False])
-def test_split_product_matches_dense(angles):
-    st, _ = structure()
+@pytest.mark.parametrize("n_elements", [5, 10, 15, 20])  # 6, 11, 16, 21 nodes: every remainder of the 4-row passes
+def test_split_product_matches_dense(angles, n_elements):
+    st, _ = structure(n_elements=n_elements)
     a = from_axial_lateral(st.inverse_axial, st.inverse_lateral)
     x = RNG.standard_normal(a.shape[0])
     out_ax = np.full(st.inverse_axial.shape[1], np.nan)
