@@ -11,7 +11,11 @@ each process warms up, then times ``--repeats`` runs of every variant round-robi
 figures are medians over all runs of a side: steps per second of the time loop
 (``Result.wall_time_s``) and of the whole call per CPU second of the process, the
 steadier one on a machine shared with other work, and their new/old ratios, measured
-in the same minutes; the machine's load over the run is printed with them.
+in the same minutes; the machine's load over the run is printed with them. On a loaded
+machine a side's process can land in a busier minute than the other's, so with
+``--reference`` (a variant whose code both sides share, e.g. corotational when only the
+linear model changed) each run is also divided by the reference run next to it in the
+same process, and the new/old ratio of those medians is printed: the steadiest figure.
 benchmarks/NOTES.md records such A/B figures.
 """
 
@@ -64,6 +68,7 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=float, default=20.0, help="simulated time per run (s), from rest")
     p.add_argument("--repeats", type=int, default=2, help="runs per variant and process")
     p.add_argument("--rounds", type=int, default=4, help="processes per side, alternated")
+    p.add_argument("--reference", choices=list(VARIANTS), help="variant to normalise each run by (same process)")
     p.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.child:
@@ -71,6 +76,8 @@ def main(argv=None) -> int:
         return 0
     if args.old is None:
         p.error("--old is required: the checkout to compare this one with")
+    if args.reference and args.reference not in args.variants:
+        args.variants.append(args.reference)
     sides = {"old": args.old.resolve(), "new": args.new.resolve()}
     runs = {s: {v: [] for v in args.variants} for s in sides}
     revisions = {s: subprocess.run(["git", "-C", str(path), "describe", "--always", "--dirty"], capture_output=True,
@@ -85,6 +92,9 @@ def main(argv=None) -> int:
                 out = json.loads(subprocess.run(cmd, env=env, cwd=sides[s], capture_output=True, text=True,
                                                 check=True).stdout)
                 for v, got in out.items():
+                    if args.reference:  # the reference run of the same repeat, same process
+                        for g, ref in zip(got, out[args.reference]):
+                            g["rel"] = g["cpu"] / ref["cpu"]
                     runs[s][v].extend(got)
     ld = load.as_dict()
     print(f"A/B at {args.elements} elements, dt = 1 ms, {args.duration:g} s from rest per run, {args.rounds} processes "
@@ -101,6 +111,10 @@ def main(argv=None) -> int:
         print(f"{v:13s} loop/s old {med['loop'][0]:8.0f} new {med['loop'][1]:8.0f} ({med['loop'][1] / med['loop'][0]:.2f}x)"
               f" | per CPU-s old {med['cpu'][0]:8.0f} new {med['cpu'][1]:8.0f} ({med['cpu'][1] / med['cpu'][0]:.2f}x)"
               f" | it/step old {o[0]['it']:.2f} new {n[0]['it']:.2f} | {len(o)} runs a side")
+        if args.reference and v != args.reference:
+            ro, rn = statistics.median(x["rel"] for x in o), statistics.median(x["rel"] for x in n)
+            print(f"{'':13s} per CPU-s relative to {args.reference} in the same process: old {ro:.3f} new {rn:.3f} "
+                  f"({rn / ro:.2f}x)")
     return 0
 
 
