@@ -14,6 +14,8 @@ class                                      raised for                           
 ``design.DesignError``                     a design parameter                    2
 ``gait.GaitError``                         a gait or schedule parameter          2
 ``simulate.SimulationError``               an argument of ``simulate``           2
+``control.ControlError``                   a controller parameter                2
+``course.TaskError``                       a task, course or task parameter      2
 ``metrics.MetricsError``                   an argument of a metrics function     2
 ``sweep.params.SpecError``                 a field of a spec (``path``,          2
                                            ``case_index`` locate it)

@@ -1,4 +1,10 @@
-"""``eelsweep simulate``: one run of one design and gait (or schedule), its steady metrics.
+"""``eelsweep simulate``: one run of one design and gait (or schedule, or task), its metrics.
+
+With ``--task NAME`` the gait swims a course under the task's controller
+(:mod:`eelsweep.tasks`; ``--task-set NAME=VALUE`` changes a controller setting, any task
+parameter of ``eelsweep params``): the task metrics are printed before the steady ones,
+and ``--plot`` draws the course with the path. The duration defaults to the task's time
+limit.
 
 Exit codes: 0 the run finished ok, 1 it did not (diverged, Newton failed; the metrics
 are still printed, with the status), 2 bad options (one line on stderr, no traceback).
@@ -28,6 +34,9 @@ from ..simulate import DEFAULT_DURATION_S, check_time_step
 from ..sweep.case import build_objects
 from ..sweep.params import PARAMETERS
 from ..sweep.spec import resolve_inputs
+from ..course import TASK_METRIC_UNITS, task_metrics
+from ..sweep.params import check_value, suggest
+from ..tasks import TASK_PARAMETERS, task_preset
 
 __all__ = ["register", "run", "case_inputs", "OPTION_PARAMS", "OptionError"]
 
@@ -43,7 +52,7 @@ OPTION_PARAMS = {
     "model": "model", "frame": "frame", "damping": "damping", "zeta": "damping_zeta",
     "integrator": "integrator", "rho_inf": "rho_inf", "duration": "duration", "dt": "dt",
     "record_every": "record_every", "segment": "metrics.segment", "min_time": "metrics.min_time_s",
-    "settle_tol": "metrics.settle_tol", "straight_angle": "metrics.straight_angle_deg",
+    "settle_tol": "metrics.settle_tol", "straight_angle": "metrics.straight_angle_deg", "task": "task",
 }
 #: Options whose parameter a schedule's segments set.
 _SCHEDULED = ("c_a", "c_omega", "c_o", "direction")
@@ -97,6 +106,14 @@ def register(subparsers) -> argparse.ArgumentParser:
     g.add_argument("--frequency", type=float, metavar="HZ", help="oscillation frequency f (Hz)")
     g.add_argument("--functionality", metavar="E1,E2,...",
                    help="actuator functionality in [0, 1], head first, e.g. 1,1,0.5,1,1")
+
+    k = p.add_argument_group("task (closed loop)")
+    k.add_argument("--task", metavar="NAME",
+                   help=f"swim a course under its controller: {_choices('task')}; the gait options set the trim the "
+                        "controller corrects, --duration defaults to the task's time limit")
+    k.add_argument("--task-set", metavar="NAME=VALUE", action="append", default=[],
+                   help="a controller setting of the task, e.g. heading_kp=2.0 or lookahead_m=1.5 (repeatable; the "
+                        "task parameters of eelsweep params)")
 
     d = p.add_argument_group("design")
     d.add_argument("--taper", metavar="H/T", help="head/tail radius factors, a paper Table IV label such as 1.25/0.75")
@@ -161,6 +178,27 @@ def _functionality(text: str) -> tuple[float, ...]:
     return values
 
 
+def _task_settings(items: list[str]) -> dict:
+    """``--task-set NAME=VALUE`` options as checked task parameters (NAME -> value)."""
+    out = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or name not in TASK_PARAMETERS:
+            hint = suggest(name, TASK_PARAMETERS) if sep else ""
+            raise OptionError(f"--task-set takes NAME=VALUE with NAME one of {', '.join(TASK_PARAMETERS)} "
+                              f"(got {item!r}{hint})")
+        kind = TASK_PARAMETERS[name].kind
+        try:
+            value = {"float": float, "int": int, "str": str,
+                     "bool": lambda v: {"true": True, "false": False}[v.lower()]}[kind](text.strip())
+        except (ValueError, KeyError):
+            want = {"int": "an integer", "bool": "true or false"}.get(kind, "a number")
+            raise OptionError(f"--task-set {name} must be {want} (got {text!r})") from None
+        out[name] = check_value(name, value, f"--task-set {name}")
+    return out
+
+
 def case_inputs(args: argparse.Namespace) -> dict:
     """The parsed options as the input row of one sweep case (column -> value), for
     :func:`eelsweep.sweep.case.build_objects`.
@@ -176,9 +214,16 @@ def case_inputs(args: argparse.Namespace) -> dict:
     def value(dest):
         return given[dest] if dest in given else PARAMETERS[OPTION_PARAMS[dest]].default
 
-    for dest in ("model", "frame", "damping", "integrator", "direction", "actuator_layout", "preset", "schedule"):
+    for dest in ("model", "frame", "damping", "integrator", "direction", "actuator_layout", "preset", "schedule", "task"):
         if dest in given:
             _choice(dest, given[dest])
+    settings = _task_settings(args.task_set)
+    if settings and "task" not in given:
+        raise OptionError("--task-set needs --task: it changes a setting of the task's controller")
+    if "task" in given:
+        if "schedule" in given:
+            raise OptionError("--task cannot be combined with --schedule: the task's controller steers one gait")
+        given.setdefault("duration", task_preset(given["task"]).time_limit_s)
     if value("frame") != "consistent" and value("model") != "linear":
         raise OptionError(f"--frame {value('frame')} applies to the linear model only: add --model linear")
     if "taper" in given:
@@ -213,6 +258,7 @@ def case_inputs(args: argparse.Namespace) -> dict:
         if not (math.isfinite(value(dest)) and value(dest) >= 0):
             raise OptionError(f"{_flag(dest)} must be a non-negative number (got {value(dest)!r})")
     explicit = {OPTION_PARAMS[dest]: v for dest, v in given.items()}
+    explicit.update(settings)
     if args.no_fluid:
         explicit["fluid"] = False
     return resolve_inputs(explicit, "options", check=False)
@@ -264,13 +310,13 @@ def _format(value) -> str:
     return f"{value:.6g}"
 
 
-def _table(metrics: dict) -> str:
+def _table(metrics: dict, units: dict = METRIC_UNITS) -> str:
     width = max(len(k) for k in metrics)
     lines = []
     for key, value in metrics.items():
         if key in ("message", "note") and not value:
             continue
-        unit = METRIC_UNITS.get(key, "")
+        unit = units.get(key, "")
         lines.append(f"{key:<{width}}  {_format(value):>14}  {unit}".rstrip())
     return "\n".join(lines)
 
@@ -306,6 +352,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return exc.exit_code
     values = metrics.as_dict()
+    task = result.task
+    task_values = task_metrics(result).as_dict() if task is not None else None
     facts = {
         "model": result.model, "damping": result.damping.kind, "dt_s": result.dt, "duration_s": result.duration,
         "n_steps": result.n_steps, "newton_iterations": result.newton_iterations,
@@ -313,15 +361,24 @@ def run(args: argparse.Namespace) -> int:
         "head_ratio": result.design.head_ratio, "tail_ratio": result.design.tail_ratio,
         "gait": inputs.get("schedule") or inputs["gait"],
     }
+    if task is not None:
+        facts["task"] = task.name
     if args.json:
         doc = {"metrics": {k: _json_safe(v) for k, v in values.items()}, "units": METRIC_UNITS,
                "run": {k: _json_safe(v) for k, v in facts.items()}}
+        if task_values is not None:
+            doc["task_metrics"] = {k: _json_safe(v) for k, v in task_values.items()}
+            doc["task_units"] = TASK_METRIC_UNITS
         print(json.dumps(doc, indent=2))
     else:
         rate = result.n_steps / result.wall_time_s if result.wall_time_s > 0 else math.inf
         print(f"{facts['gait']} on design {result.design.head_ratio:.2f}/{result.design.tail_ratio:.2f}, "
               f"{result.model} model, {result.damping.kind} damping: {result.n_steps} steps of {result.dt:g} s "
               f"in {result.wall_time_s:.2f} s ({rate:.0f} steps/s), status {result.status}")
+        if task_values is not None:
+            print(f"task {task.name}:")
+            print(_table(task_values, TASK_METRIC_UNITS))
+            print("steady metrics of the run:")
         print(_table(values))
     try:
         if args.plot:
