@@ -22,6 +22,7 @@ benchmarks/NOTES.md records such A/B figures.
 from __future__ import annotations
 
 import _common  # noqa: F401  (first: pins the thread pools before numpy/numba load)
+# isort: split
 
 import argparse  # noqa: E402
 import json  # noqa: E402

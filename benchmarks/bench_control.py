@@ -30,6 +30,7 @@ the same length) is judged on the heading-hold and slalom cases' medians.
 from __future__ import annotations
 
 import _common  # noqa: F401  (first: pins the thread pools before numpy/numba load)
+# isort: split
 
 import argparse  # noqa: E402
 import math  # noqa: E402

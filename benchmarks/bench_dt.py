@@ -31,6 +31,7 @@ are the integrator's.
 from __future__ import annotations
 
 import _common  # noqa: F401  (first: pins the thread pools before numpy/numba load)
+# isort: split
 
 import argparse  # noqa: E402
 import math  # noqa: E402

@@ -17,6 +17,7 @@ figures from one run on one machine. See README.md.
 from __future__ import annotations
 
 import _common  # noqa: F401  (first: pins the thread pools before numpy/numba load)
+# isort: split
 
 import argparse  # noqa: E402
 import math  # noqa: E402

@@ -36,6 +36,7 @@ load reach every configuration alike, and every ratio is taken within one round.
 from __future__ import annotations
 
 import _common  # noqa: F401  (first: pins the thread pools before numpy/numba load)
+# isort: split
 
 import argparse  # noqa: E402
 import math  # noqa: E402

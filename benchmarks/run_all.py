@@ -15,6 +15,7 @@ was, it is measured and written beside the figures.
 from __future__ import annotations
 
 import _common  # noqa: F401  (first: pins the thread pools of this process too)
+# isort: split
 
 import argparse  # noqa: E402
 import json  # noqa: E402

@@ -5,6 +5,7 @@ Design Optimization"; the decisions the paper leaves open are in the README.
 """
 
 from . import _jit_cache  # noqa: F401  (first: sets where the kernels are cached)
+# isort: split
 from .errors import EelsweepError
 from .design import ACTUATOR_LAYOUTS, TAPER_PRESETS, Design, DesignError
 from .gait import GAIT_PRESETS, Gait, GaitError, Schedule, Segment, actuator_torques, gait_preset
