@@ -10,38 +10,23 @@ they do not change the exit code.
 
 from __future__ import annotations
 
-import signal
-import sys
 
 from ..optimize.pareto import parse_axis_spec
-from ..sweep.store import ResultsDir, SweepError
-from .sweep import add_worker_options
+from ..sweep.store import ResultsDir
+from .sweep import add_worker_options, error, resumable
 
 __all__ = ["register", "optimize_command", "pareto_command"]
-
-
-def _error(msg: str, code: int) -> int:
-    print(f"eelsweep: error: {msg}", file=sys.stderr)
-    return code
 
 
 def optimize_command(args) -> int:
     from ..optimize.run import optimize
 
-    def _term(signum, frame):  # a polite kill saves finished evaluations like Ctrl-C does
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, _term)
-    try:
-        result = optimize(args.spec, args.out, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
-                          restart=args.restart, progress=not args.no_progress, flush_seconds=args.flush_seconds,
-                          oversubscribe=args.oversubscribe, worker_wait_s=args.wait_workers)
-    except KeyboardInterrupt:
-        print(f"eelsweep: interrupted; finished evaluations are saved in {args.out}: rerun the same command to "
-              "resume", file=sys.stderr)
-        return 130
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    result, code = resumable(lambda: optimize(
+        args.spec, args.out, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler, restart=args.restart,
+        progress=not args.no_progress, flush_seconds=args.flush_seconds, oversubscribe=args.oversubscribe,
+        worker_wait_s=args.wait_workers), args.out, "finished evaluations")
+    if code:
+        return code
     print(result.describe())
     print(f"  load with: eelsweep.optimize.load_evaluations({str(args.out)!r})")
     return 0
@@ -54,12 +39,12 @@ def pareto_command(args) -> int:
     try:
         x, y = parse_axis_spec(args.x), parse_axis_spec(args.y)
     except ValueError as exc:
-        return _error(f"--x/--y: {exc}", 2)
+        return error(f"--x/--y: {exc}", 2)
     df = load(args.dir)  # an optimisation's evaluations or a sweep's cases
     try:
         front, points = pareto_front(df, x, y, aggregate=args.aggregate, return_points=True)
     except ValueError as exc:
-        return _error(str(exc), 2)
+        return error(str(exc), 2)
     # Beside the rows a CSV or PNG would stop pandas.read_parquet(DIR): the reserved folder.
     prefix = args.out or str(ResultsDir(args.dir).sidecar(f"pareto-{x[0]}-{y[0]}"))
     front.to_csv(f"{prefix}.csv", index=False)

@@ -11,41 +11,22 @@ their code. ``eelsweep show DIR`` prints the ranking again
 
 from __future__ import annotations
 
-import signal
-import sys
 
-from .sweep import add_worker_options
+from .sweep import add_worker_options, error, resumable
 
 __all__ = ["register", "sensitivity_command"]
-
-
-def _error(msg: str, code: int) -> int:
-    print(f"eelsweep: error: {msg}", file=sys.stderr)
-    return code
 
 
 def sensitivity_command(args) -> int:
     from ..sensitivity.run import run_sensitivity
 
-    def _term(signum, frame):  # a polite kill saves finished cases like Ctrl-C does
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, _term)
-    try:
-        result = run_sensitivity(args.spec, args.out, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
-                                 restart=args.restart, retry_failed=args.retry_failed, progress=not args.no_progress,
-                                 flush_seconds=args.flush_seconds, oversubscribe=args.oversubscribe,
-                                 worker_wait_s=args.wait_workers)
-    except KeyboardInterrupt:
-        print(f"eelsweep: interrupted; finished cases are saved in {args.out}: rerun the same command to resume",
-              file=sys.stderr)
-        return 130
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    result, code = resumable(lambda: run_sensitivity(args.spec, args.out, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler, restart=args.restart, retry_failed=args.retry_failed, progress=not args.no_progress, flush_seconds=args.flush_seconds, oversubscribe=args.oversubscribe, worker_wait_s=args.wait_workers), args.out, "finished cases")
+    if code:
+        return code
     print(result.describe(top=args.top))
     refused = [a for a in result.analyses if a.status == "refused"]
     if refused:
-        return _error(f"{len(refused)} output(s) not analysed ({', '.join(a.output.label for a in refused)}): "
+        return error(f"{len(refused)} output(s) not analysed ({', '.join(a.output.label for a in refused)}): "
                       f"their failed samples are listed in {result.files['failures']}; widen duration, narrow the "
                       "variables, or allow dropping with [sensitivity] max_failed_fraction", 1)
     return 0

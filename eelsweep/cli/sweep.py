@@ -48,9 +48,27 @@ def _fmt_duration(seconds: float) -> str:
     return f"{seconds / 3600:.1f} h"
 
 
-def _error(msg: str, code: int) -> int:
+def error(msg: str, code: int) -> int:
     print(f"eelsweep: error: {msg}", file=sys.stderr)
     return code
+
+
+def resumable(run, out, saved: str):
+    """``run()`` with a polite kill (SIGTERM) taken as Ctrl-C, which every run survives by
+    saving its finished work. Returns ``(result, 0)``, or ``(None, 130)`` once the user is
+    told that the ``saved`` things are in ``out`` and how to resume."""
+
+    def _term(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, _term)
+    try:
+        return run(), 0
+    except KeyboardInterrupt:
+        print(f"eelsweep: interrupted; {saved} are saved in {out}: rerun the same command to resume", file=sys.stderr)
+        return None, 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def plan_command(args) -> int:
@@ -73,23 +91,13 @@ def plan_command(args) -> int:
 
 
 def run_command(args) -> int:
-    # A polite kill (SIGTERM) saves completed rows like Ctrl-C does.
-    def _term(signum, frame):
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, _term)
-    try:
-        summary = run_sweep(args.spec, args.out, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
-                            chunk_size=args.chunk_size, restart=args.restart,
-                            retry_failed=args.retry_failed, progress=not args.no_progress,
-                            flush_seconds=args.flush_seconds, compact=not args.no_compact,
-                            oversubscribe=args.oversubscribe, worker_wait_s=args.wait_workers)
-    except KeyboardInterrupt:
-        print(f"eelsweep: interrupted; completed cases are saved in {args.out}: rerun the same command to resume",
-              file=sys.stderr)
-        return 130
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    summary, code = resumable(lambda: run_sweep(
+        args.spec, args.out, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
+        chunk_size=args.chunk_size, restart=args.restart, retry_failed=args.retry_failed,
+        progress=not args.no_progress, flush_seconds=args.flush_seconds, compact=not args.no_compact,
+        oversubscribe=args.oversubscribe, worker_wait_s=args.wait_workers), args.out, "completed cases")
+    if code:
+        return code
     print(summary.describe())
     if summary.tasks_lost:
         print(f"  {summary.tasks_lost} task(s) lost a worker; their cases were retried (status worker_died marks "
@@ -97,7 +105,7 @@ def run_command(args) -> int:
     print(f"  load with: eelsweep.load({str(args.out)!r})  or  pandas.read_parquet({str(args.out)!r})")
     failed = sum(summary.counts.get(s, 0) for s in RETRY_STATUSES)
     if failed and not args.allow_failed:
-        return _error(f"{failed} case(s) failed to run ({', '.join(RETRY_STATUSES)}; their error column says why): "
+        return error(f"{failed} case(s) failed to run ({', '.join(RETRY_STATUSES)}; their error column says why): "
                       "fix the cause and rerun with --retry-failed, or pass --allow-failed to exit 0 anyway", 1)
     return 0
 
@@ -122,7 +130,7 @@ def show_command(args) -> int:
         print(f"  {status:<14} {n}")
     if args.by not in df.columns:
         numeric = [c for c, u in df.attrs["units"].items() if u and c in df.columns and df[c].dtype.kind == "f"]
-        return _error(f"--by {args.by!r} is not a column{suggest(args.by, numeric)}", 2)
+        return error(f"--by {args.by!r} is not a column{suggest(args.by, numeric)}", 2)
     inputs = [c for c in df.attrs["inputs"] if df[c].astype(str).nunique() > 1]
     ranked = df[df[args.by].notna()].sort_values(args.by, ascending=args.ascending, kind="stable").head(args.top)
     if ranked.empty:
