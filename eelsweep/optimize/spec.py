@@ -64,7 +64,7 @@ from ..gait import GaitError
 from ..simulate import SimulationError
 from ..sweep.case import build_objects
 from ..sweep.grid import Axis
-from ..sweep.params import PARAMETERS, Param, SpecError, actuator_param, check_value, lookup, suggest, unknown_param
+from ..sweep.params import PARAMETERS, Param, SpecError, actuator_param, check_value, expect_choice, expect_int, expect_keys, expect_number, expect_table, kind_name, lookup, suggest, unknown_param
 from ..sweep.spec import Spec, read_spec_text, spec_from_dict
 from ..tasks import TASK_PRESETS
 from .quantities import EVALUATORS, QUANTITIES
@@ -313,52 +313,9 @@ class OptimizationSpec:
 
 
 # ------------------------------------------------------------------ checks
-def _kind(value) -> str:
-    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "a list",
-            dict: "a table"}.get(type(value), type(value).__name__)
-
-
-def _table(value, where: str, example: str) -> dict:
-    if not isinstance(value, dict):
-        raise SpecError(f"{where}: must be a table, e.g. {example} (got {_kind(value)})", path=where)
-    return value
-
-
-def _keys(table: dict, allowed, where: str) -> None:
-    for key in table:
-        if key not in allowed:
-            raise SpecError(f"{where}: unknown key {key!r}{suggest(key, allowed)} (allowed: {', '.join(allowed)})", path=where)
-
-
-def _int(value, where: str, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise SpecError(f"{where}: must be an integer >= {low} (got {_kind(value)} {value!r})", path=where)
-    if value < low:
-        raise SpecError(f"{where}: must be an integer >= {low} (got {value!r})", path=where)
-    return value
-
-
-def _float(value, where: str, *, low: float | None = None, high: float | None = None, low_open=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise SpecError(f"{where}: must be a finite number (got {_kind(value)} {value!r})", path=where)
-    v = float(value)
-    if low is not None and (v <= low if low_open else v < low) or high is not None and v > high:
-        lo = "-inf" if low is None else f"{low:g}"
-        hi = "inf" if high is None else f"{high:g}"
-        raise SpecError(f"{where}: must lie in {'(' if low_open else '['}{lo}, {hi}] (got {value!r})", path=where)
-    return v
-
-
-def _choice(value, where: str, choices) -> str:
-    if not isinstance(value, str) or value not in choices:
-        hint = suggest(value, choices) if isinstance(value, str) else ""
-        raise SpecError(f"{where}: {value!r} is not one of {', '.join(choices)}{hint}", path=where)
-    return value
-
-
 def _quantity(value, where: str) -> str:
     if not isinstance(value, str):
-        raise SpecError(f"{where}: must be the name of a metric such as 'speed_m_s' (got {_kind(value)} {value!r})", path=where)
+        raise SpecError(f"{where}: must be the name of a metric such as 'speed_m_s' (got {kind_name(value)} {value!r})", path=where)
     if value not in QUANTITIES:
         raise SpecError(f"{where}: unknown metric {value!r}{suggest(value, QUANTITIES)} "
                         "(eelsweep.optimize.QUANTITIES lists every metric and derived quantity)", path=where)
@@ -366,15 +323,15 @@ def _quantity(value, where: str) -> str:
 
 
 def _term(table, where: str, *, allow_scale=True) -> Term:
-    table = _table(table, where, '{maximize = "speed_m_s"}')
-    _keys(table, _TERM_KEYS if allow_scale else _TERM_KEYS[:3], where)
+    table = expect_table(table, where, '{maximize = "speed_m_s"}')
+    expect_keys(table, _TERM_KEYS if allow_scale else _TERM_KEYS[:3], where)
     goals = [k for k in ("maximize", "minimize") if k in table]
     if len(goals) != 1:
         raise SpecError(f"{where}: give exactly one of maximize or minimize (got {', '.join(goals) or 'neither'})", path=where)
     goal = goals[0]
     q = _quantity(table[goal], f"{where}.{goal}")
-    weight = _float(table.get("weight", 1.0), f"{where}.weight", low=0.0, low_open=True) if "weight" in table else 1.0
-    scale = _float(table["scale"], f"{where}.scale", low=0.0, low_open=True) if "scale" in table else 1.0
+    weight = expect_number(table.get("weight", 1.0), f"{where}.weight", low=0.0, low_open=True) if "weight" in table else 1.0
+    scale = expect_number(table["scale"], f"{where}.scale", low=0.0, low_open=True) if "scale" in table else 1.0
     return Term(q, "max" if goal == "maximize" else "min", weight, scale)
 
 
@@ -412,7 +369,7 @@ def coupled_tail(names, base: dict, head_high: float | None = None, where: str =
 
 
 def _parse_variables(table, base: dict) -> list[Variable]:
-    table = _table(table, "variables", "[variables] with A_1 = [0.0, 5.0]")
+    table = expect_table(table, "variables", "[variables] with A_1 = [0.0, 5.0]")
     if not table:
         raise SpecError("variables: no decision variables; add at least one, e.g. A_1 = [0.0, 5.0] under [variables]")
     out = []
@@ -420,7 +377,7 @@ def _parse_variables(table, base: dict) -> list[Variable]:
         where = f"variables.{name}"
         p = variable_param(name, where, base)
         if isinstance(bounds, dict):
-            _keys(bounds, ("low", "high"), where)
+            expect_keys(bounds, ("low", "high"), where)
             if "low" not in bounds or "high" not in bounds:
                 raise SpecError(f"{where}: give both bounds: {name} = {{low = ..., high = ...}} or [low, high]", path=where)
             bounds = [bounds["low"], bounds["high"]]
@@ -445,7 +402,7 @@ def _parse_scenarios(raw, variables: set[str]) -> tuple[Scenario, ...]:
     out, labels, seen = [], set(), {}
     for i, sc in enumerate(raw):
         where = f"objective.scenarios[{i}]"
-        sc = _table(sc, where, '{label = "e_2 = 0.5", e_2 = 0.5}')
+        sc = expect_table(sc, where, '{label = "e_2 = 0.5", e_2 = 0.5}')
         overrides = {}
         for key, value in sc.items():
             if key == "label":
@@ -470,8 +427,8 @@ def _parse_scenarios(raw, variables: set[str]) -> tuple[Scenario, ...]:
 
 
 def _parse_objective(table, variables: set[str], need_terms: bool):
-    table = _table(table, "objective", '[objective] with maximize = "speed_m_s"')
-    _keys(table, _OBJ_KEYS, "objective")
+    table = expect_table(table, "objective", '[objective] with maximize = "speed_m_s"')
+    expect_keys(table, _OBJ_KEYS, "objective")
     forms = [k for k in ("maximize", "minimize", "terms") if k in table]
     if len(forms) > 1:
         raise SpecError(f"objective: give one of maximize, minimize or terms (got {', '.join(forms)})", path="objective")
@@ -486,11 +443,11 @@ def _parse_objective(table, variables: set[str], need_terms: bool):
         terms = (_term({forms[0]: table[forms[0]]}, "objective"),)
     elif need_terms:
         raise SpecError("objective: give maximize, minimize or terms, e.g. maximize = \"speed_m_s\"")
-    aggregate = _choice(table.get("aggregate", "worst"), "objective.aggregate", AGGREGATES)
+    aggregate = expect_choice(table.get("aggregate", "worst"), "objective.aggregate", AGGREGATES)
     steady = table.get("require_steady", False)
     if not isinstance(steady, bool):
         raise SpecError(f"objective.require_steady: must be true or false (got {steady!r})", path="objective.require_steady")
-    penalty = _float(table.get("penalty", DEFAULT_PENALTY), "objective.penalty", low=0.0, low_open=True)
+    penalty = expect_number(table.get("penalty", DEFAULT_PENALTY), "objective.penalty", low=0.0, low_open=True)
     scenarios = _parse_scenarios(table.get("scenarios"), variables)
     return terms, scenarios, aggregate, steady, penalty
 
@@ -503,21 +460,21 @@ def _parse_constraints(raw) -> tuple[Constraint, ...]:
     out = []
     for i, c in enumerate(raw):
         where = f"constraints[{i}]"
-        c = _table(c, where, "[[constraints]] with torque_limit_nm = 20.0")
-        _keys(c, _CON_KEYS, where)
+        c = expect_table(c, where, "[[constraints]] with torque_limit_nm = 20.0")
+        expect_keys(c, _CON_KEYS, where)
         if "torque_limit_nm" in c:
             stray = [k for k in ("metric", "min", "max") if k in c]
             if stray:
                 raise SpecError(f"{where}: torque_limit_nm is a constraint by itself; put {stray[0]} in another "
                                 "[[constraints]] table", path=where)
-            limit = _float(c["torque_limit_nm"], f"{where}.torque_limit_nm", low=0.0, low_open=True)
+            limit = expect_number(c["torque_limit_nm"], f"{where}.torque_limit_nm", low=0.0, low_open=True)
             out.append(Constraint("peak_torque_nm", None, limit, where))
             continue
         if "metric" not in c:
             raise SpecError(f"{where}: give torque_limit_nm = ..., or metric = \"...\" with min and/or max", path=where)
         q = _quantity(c["metric"], f"{where}.metric")
-        low = _float(c["min"], f"{where}.min") if "min" in c else None
-        high = _float(c["max"], f"{where}.max") if "max" in c else None
+        low = expect_number(c["min"], f"{where}.min") if "min" in c else None
+        high = expect_number(c["max"], f"{where}.max") if "max" in c else None
         if low is None and high is None:
             raise SpecError(f"{where}: give min and/or max for {q}", path=where)
         if low is not None and high is not None and not low < high:
@@ -527,8 +484,8 @@ def _parse_constraints(raw) -> tuple[Constraint, ...]:
 
 
 def _parse_pareto(table) -> Pareto:
-    table = _table(table, "pareto", '[pareto] with x = {maximize = "speed_m_s"}, y = {minimize = "mean_power_w"}')
-    _keys(table, _PARETO_KEYS, "pareto")
+    table = expect_table(table, "pareto", '[pareto] with x = {maximize = "speed_m_s"}, y = {minimize = "mean_power_w"}')
+    expect_keys(table, _PARETO_KEYS, "pareto")
     for axis in ("x", "y"):
         if axis not in table:
             raise SpecError(f"pareto: give both objectives, x = {{maximize = ...}} and y = {{minimize = ...}} "
@@ -540,59 +497,59 @@ def _parse_pareto(table) -> Pareto:
         raise SpecError(f"pareto: x and y are both {x.quantity}; a front needs two different quantities", path="pareto")
     weights = table.get("weights", [])
     if not isinstance(weights, list):
-        raise SpecError(f"pareto.weights: must be a list of weights in [0, 1] (got {_kind(weights)})", path="pareto.weights")
-    ws = tuple(_float(w, f"pareto.weights[{i}]", low=0.0, high=1.0) for i, w in enumerate(weights))
+        raise SpecError(f"pareto.weights: must be a list of weights in [0, 1] (got {kind_name(weights)})", path="pareto.weights")
+    ws = tuple(expect_number(w, f"pareto.weights[{i}]", low=0.0, high=1.0) for i, w in enumerate(weights))
     if len(set(ws)) != len(ws):
         raise SpecError("pareto.weights: a weight is repeated; list each once")
     return Pareto(x, y, ws)
 
 
 def _parse_de(table) -> dict:
-    table = _table(table, "optimize.differential_evolution", "{popsize = 8, maxiter = 20}")
-    _keys(table, tuple(DE_DEFAULTS), "optimize.differential_evolution")
+    table = expect_table(table, "optimize.differential_evolution", "{popsize = 8, maxiter = 20}")
+    expect_keys(table, tuple(DE_DEFAULTS), "optimize.differential_evolution")
     w = "optimize.differential_evolution"
     out = dict(DE_DEFAULTS)
     if "popsize" in table:
-        out["popsize"] = _int(table["popsize"], f"{w}.popsize", 1)
+        out["popsize"] = expect_int(table["popsize"], f"{w}.popsize", 1)
     if "maxiter" in table:
-        out["maxiter"] = _int(table["maxiter"], f"{w}.maxiter", 0)
+        out["maxiter"] = expect_int(table["maxiter"], f"{w}.maxiter", 0)
     if "tol" in table:
-        out["tol"] = _float(table["tol"], f"{w}.tol", low=0.0)
+        out["tol"] = expect_number(table["tol"], f"{w}.tol", low=0.0)
     if "atol" in table:
-        out["atol"] = _float(table["atol"], f"{w}.atol", low=0.0)
+        out["atol"] = expect_number(table["atol"], f"{w}.atol", low=0.0)
     if "mutation" in table:
         m = table["mutation"]
         if isinstance(m, list):
             if len(m) != 2:
                 raise SpecError(f"{w}.mutation: a dithering range is [low, high] (got {m!r})", path=f"{w}.mutation")
-            lo, hi = (_float(v, f"{w}.mutation[{i}]", low=0.0, high=2.0) for i, v in enumerate(m))
+            lo, hi = (expect_number(v, f"{w}.mutation[{i}]", low=0.0, high=2.0) for i, v in enumerate(m))
             if not lo < hi:
                 raise SpecError(f"{w}.mutation: [low, high] needs low < high (got {m!r})", path=f"{w}.mutation")
             out["mutation"] = (lo, hi)
         else:
-            out["mutation"] = _float(m, f"{w}.mutation", low=0.0, high=2.0)
+            out["mutation"] = expect_number(m, f"{w}.mutation", low=0.0, high=2.0)
     if "recombination" in table:
-        out["recombination"] = _float(table["recombination"], f"{w}.recombination", low=0.0, high=1.0)
+        out["recombination"] = expect_number(table["recombination"], f"{w}.recombination", low=0.0, high=1.0)
     if "strategy" in table:
-        out["strategy"] = _choice(table["strategy"], f"{w}.strategy", DE_STRATEGIES)
+        out["strategy"] = expect_choice(table["strategy"], f"{w}.strategy", DE_STRATEGIES)
     if "init" in table:
-        out["init"] = _choice(table["init"], f"{w}.init", DE_INITS)
+        out["init"] = expect_choice(table["init"], f"{w}.init", DE_INITS)
     return out
 
 
 def _parse_local(table) -> dict:
     w = "optimize.local"
-    table = _table(table, w, "{max_evaluations = 60}")
-    _keys(table, tuple(LOCAL_DEFAULTS), w)
+    table = expect_table(table, w, "{max_evaluations = 60}")
+    expect_keys(table, tuple(LOCAL_DEFAULTS), w)
     out = dict(LOCAL_DEFAULTS)
     if "max_evaluations" in table:
-        out["max_evaluations"] = _int(table["max_evaluations"], f"{w}.max_evaluations", 1)
+        out["max_evaluations"] = expect_int(table["max_evaluations"], f"{w}.max_evaluations", 1)
     for key in ("initial_step", "fd_step"):
         if key in table:
-            out[key] = _float(table[key], f"{w}.{key}", low=0.0, high=0.5, low_open=True)
+            out[key] = expect_number(table[key], f"{w}.{key}", low=0.0, high=0.5, low_open=True)
     for key in ("xtol", "ftol"):
         if key in table:
-            out[key] = _float(table[key], f"{w}.{key}", low=0.0, low_open=True)
+            out[key] = expect_number(table[key], f"{w}.{key}", low=0.0, low_open=True)
     return out
 
 
@@ -639,19 +596,19 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
         if key not in _TOP_KEYS:
             raise SpecError(f"unknown top-level table {key!r}{suggest(key, _TOP_KEYS)} (an optimisation spec has "
                             "[optimize], [base], [variables], [objective], [[constraints]], [pareto])")
-    opt = _table(doc.get("optimize", {}), "optimize", "[optimize] with method = \"differential_evolution\"")
-    _keys(opt, _OPT_KEYS, "optimize")
+    opt = expect_table(doc.get("optimize", {}), "optimize", "[optimize] with method = \"differential_evolution\"")
+    expect_keys(opt, _OPT_KEYS, "optimize")
     for key in ("name", "description"):
         if key in opt and not isinstance(opt[key], str):
             raise SpecError(f"optimize.{key}: must be a string (got {opt[key]!r})", path=f"optimize.{key}")
     name = opt.get("name") or (Path(source).stem if source != "<string>" else "optimization")
-    method = _choice(opt.get("method", "differential_evolution"), "optimize.method", METHODS)
-    polish = _choice(opt.get("polish", "powell"), "optimize.polish", POLISH_METHODS)
+    method = expect_choice(opt.get("method", "differential_evolution"), "optimize.method", METHODS)
+    polish = expect_choice(opt.get("polish", "powell"), "optimize.polish", POLISH_METHODS)
     if method != "differential_evolution" and "polish" in opt:
         raise SpecError(f"optimize.polish: only differential_evolution is polished; {method} is already a local "
                         "method (remove polish)", path="optimize.polish")
-    seed = _int(opt.get("seed", 0), "optimize.seed", 0)
-    max_evals = _int(opt["max_evaluations"], "optimize.max_evaluations", 1) if "max_evaluations" in opt else None
+    seed = expect_int(opt.get("seed", 0), "optimize.seed", 0)
+    max_evals = expect_int(opt["max_evaluations"], "optimize.max_evaluations", 1) if "max_evaluations" in opt else None
     evaluator = opt.get("evaluator", "simulate")
     if not isinstance(evaluator, str) or (evaluator != "simulate" and evaluator not in EVALUATORS):
         raise SpecError(f"optimize.evaluator: {evaluator!r} is not registered; register it with "
@@ -699,14 +656,14 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
                                 f"{', '.join(TASK_PRESETS)} to [base]", path=where)
     x0 = None
     if "x0" in opt:
-        raw = _table(opt["x0"], "optimize.x0", "[optimize.x0] with A_1 = 5.0")
+        raw = expect_table(opt["x0"], "optimize.x0", "[optimize.x0] with A_1 = 5.0")
         for key in raw:
             if key not in names:
                 raise SpecError(f"optimize.x0: {key!r} is not a decision variable{suggest(key, names)}", path="optimize.x0")
         missing = [v.name for v in variables if v.name not in raw]
         if missing:
             raise SpecError(f"optimize.x0: give a start value for every variable (missing {', '.join(missing)})", path="optimize.x0")
-        x0 = tuple(_float(raw[v.name], f"optimize.x0.{v.name}", low=v.low, high=v.high) for v in variables)
+        x0 = tuple(expect_number(raw[v.name], f"optimize.x0.{v.name}", low=v.low, high=v.high) for v in variables)
 
     spec = OptimizationSpec(text, source, name, opt.get("description", ""), "", method, polish, seed, max_evals,
                             evaluator, de, local, tuple(variables), x0, coupled, constraints, tuple(stages), pareto,

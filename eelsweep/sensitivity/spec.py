@@ -84,7 +84,7 @@ from pathlib import Path
 from ..optimize.quantities import QUANTITIES
 from ..sweep.backends import EVALUATORS
 from ..optimize.spec import coupled_tail, variable_param
-from ..sweep.params import SpecError, check_value, suggest
+from ..sweep.params import SpecError, check_value, expect_bool, expect_int, expect_keys, expect_number, expect_table, kind_name, suggest
 from ..sweep.spec import read_spec_text, spec_from_dict
 
 __all__ = ["SensitivitySpec", "Variable", "Output", "METHODS", "DISTRIBUTIONS", "load_sensitivity_spec",
@@ -214,45 +214,9 @@ class SensitivitySpec:
 
 
 # ------------------------------------------------------------------ checks
-def _kind(value) -> str:
-    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "a list",
-            dict: "a table"}.get(type(value), type(value).__name__)
-
-
-def _int(value, where: str, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise SpecError(f"{where}: must be an integer >= {low} (got {_kind(value)} {value!r})", path=where)
-    return value
-
-
-def _number(value, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise SpecError(f"{where}: must be a finite number (got {_kind(value)} {value!r})", path=where)
-    return float(value)
-
-
-def _bool(value, where: str) -> bool:
-    if not isinstance(value, bool):
-        raise SpecError(f"{where}: must be true or false (got {_kind(value)} {value!r})", path=where)
-    return value
-
-
-def _keys(table: dict, allowed, where: str) -> None:
-    for key in table:
-        if key not in allowed:
-            raise SpecError(f"{where}: unknown key {key!r}{suggest(key, allowed)} (allowed: {', '.join(allowed)})",
-                            path=where)
-
-
-def _table(value, where: str, example: str) -> dict:
-    if not isinstance(value, dict):
-        raise SpecError(f"{where}: must be a table, e.g. {example} (got {_kind(value)})", path=where)
-    return value
-
-
 def _parse_options(table: dict) -> dict:
     w = "sensitivity"
-    _keys(table, _SENS_KEYS, w)
+    expect_keys(table, _SENS_KEYS, w)
     out = dict(DEFAULTS)
     for key in ("name", "description"):
         if key in table and not isinstance(table[key], str):
@@ -263,7 +227,7 @@ def _parse_options(table: dict) -> dict:
         raise SpecError(f"{w}.method: {method!r} is not one of {', '.join(METHODS)}{hint}", path=f"{w}.method")
     out["method"] = method
     if "n" in table:
-        out["n"] = _int(table["n"], f"{w}.n", 2 if method == "morris" else 1)
+        out["n"] = expect_int(table["n"], f"{w}.n", 2 if method == "morris" else 1)
     n = out["n"]
     if method == "sobol" and n & (n - 1):
         lo = 1 << (n.bit_length() - 1)
@@ -271,32 +235,32 @@ def _parse_options(table: dict) -> dict:
                         f"then; got {n}): use {lo} or {2 * lo}", path=f"{w}.n")
     if method == "morris" and n < 2:
         raise SpecError(f"{w}.n: Morris needs at least 2 trajectories (got {n})", path=f"{w}.n")
-    out["seed"] = _int(table.get("seed", 0), f"{w}.seed", 0)
+    out["seed"] = expect_int(table.get("seed", 0), f"{w}.seed", 0)
     if "second_order" in table:
         if method != "sobol":
             raise SpecError(f"{w}.second_order: second-order indices come from Sobol' sampling; remove it or set "
                             "method = \"sobol\"", path=f"{w}.second_order")
-        out["second_order"] = _bool(table["second_order"], f"{w}.second_order")
+        out["second_order"] = expect_bool(table["second_order"], f"{w}.second_order")
     if "num_levels" in table:
         if method != "morris":
             raise SpecError(f"{w}.num_levels: the grid levels are Morris's; remove it or set method = \"morris\"",
                             path=f"{w}.num_levels")
-        levels = _int(table["num_levels"], f"{w}.num_levels", 2)
+        levels = expect_int(table["num_levels"], f"{w}.num_levels", 2)
         if levels % 2:
             raise SpecError(f"{w}.num_levels: Morris needs an even number of levels (got {levels}): use "
                             f"{levels - 1} or {levels + 1}", path=f"{w}.num_levels")
         out["num_levels"] = levels
     if "num_resamples" in table:
-        out["num_resamples"] = _int(table["num_resamples"], f"{w}.num_resamples", 10)
+        out["num_resamples"] = expect_int(table["num_resamples"], f"{w}.num_resamples", 10)
     if "conf_level" in table:
-        c = _number(table["conf_level"], f"{w}.conf_level")
+        c = expect_number(table["conf_level"], f"{w}.conf_level")
         if not 0.0 < c < 1.0:
             raise SpecError(f"{w}.conf_level: must lie in (0, 1), e.g. 0.95 (got {c:g})", path=f"{w}.conf_level")
         out["conf_level"] = c
     if "require_steady" in table:
-        out["require_steady"] = _bool(table["require_steady"], f"{w}.require_steady")
+        out["require_steady"] = expect_bool(table["require_steady"], f"{w}.require_steady")
     if "max_failed_fraction" in table:
-        f = _number(table["max_failed_fraction"], f"{w}.max_failed_fraction")
+        f = expect_number(table["max_failed_fraction"], f"{w}.max_failed_fraction")
         if not 0.0 <= f < 1.0:
             raise SpecError(f"{w}.max_failed_fraction: must lie in [0, 1) (got {f:g})", path=f"{w}.max_failed_fraction")
         out["max_failed_fraction"] = f
@@ -318,7 +282,7 @@ def _parse_variable(name: str, raw, base: dict) -> Variable:
         if len(raw) != 2:
             raise SpecError(f"{where}: give [low, high] (uniform) or a distribution table such as "
                             f"{{dist = \"norm\", mean = ..., sd = ...}} (got {raw!r})", path=where)
-        dist, params = "unif", [_number(v, f"{where}[{i}]") for i, v in enumerate(raw)]
+        dist, params = "unif", [expect_number(v, f"{where}[{i}]") for i, v in enumerate(raw)]
     elif isinstance(raw, dict):
         dist = raw.get("dist", "unif")
         if dist not in DISTRIBUTIONS:
@@ -326,16 +290,16 @@ def _parse_variable(name: str, raw, base: dict) -> Variable:
             raise SpecError(f"{where}.dist: {dist!r} is not one of SALib's {', '.join(DISTRIBUTIONS)}{hint}",
                             path=f"{where}.dist")
         keys = DISTRIBUTIONS[dist]
-        _keys(raw, ("dist", "relative", *keys), where)
+        expect_keys(raw, ("dist", "relative", *keys), where)
         missing = [k for k in keys if k not in raw]
         if missing:
             raise SpecError(f"{where}: the {dist} distribution needs {', '.join(keys)} (missing {', '.join(missing)})",
                             path=where)
-        params = [_number(raw[k], f"{where}.{k}") for k in keys]
-        relative = _bool(raw.get("relative", False), f"{where}.relative")
+        params = [expect_number(raw[k], f"{where}.{k}") for k in keys]
+        relative = expect_bool(raw.get("relative", False), f"{where}.relative")
     else:
         raise SpecError(f"{where}: give [low, high] (uniform) or a distribution table, e.g. "
-                        f"{name} = {{dist = \"logunif\", low = 0.5, high = 2.0}} (got {_kind(raw)})", path=where)
+                        f"{name} = {{dist = \"logunif\", low = 0.5, high = 2.0}} (got {kind_name(raw)})", path=where)
     named = dict(zip(DISTRIBUTIONS[dist], params))
     if "low" in named and not named["low"] < named["high"]:
         raise SpecError(f"{where}: needs low < high (got low = {named['low']:g}, high = {named['high']:g}); fix a "
@@ -362,7 +326,7 @@ def _parse_outputs(raw, scenarios: dict) -> tuple[Output, ...]:
     for i, item in enumerate(raw):
         w = f"{where}[{i}]"
         if not isinstance(item, str):
-            raise SpecError(f"{w}: must be a quantity name such as 'speed_m_s' (got {_kind(item)} {item!r})", path=w)
+            raise SpecError(f"{w}: must be a quantity name such as 'speed_m_s' (got {kind_name(item)} {item!r})", path=w)
         quantity, _, scenario = item.partition("@")
         log = quantity.startswith("log(") and quantity.endswith(")")
         quantity = quantity[4:-1] if log else quantity
@@ -382,11 +346,11 @@ def _parse_outputs(raw, scenarios: dict) -> tuple[Output, ...]:
 
 
 def _parse_scenarios(raw, names: set[str], coupled: bool) -> dict:
-    table = _table(raw, "scenarios", "[scenarios.turn] with c_o = 1.0")
+    table = expect_table(raw, "scenarios", "[scenarios.turn] with c_o = 1.0")
     out = {}
     for label, overrides in table.items():
         where = f"scenarios.{label}"
-        overrides = _table(overrides, where, "{c_o = 1.0}")
+        overrides = expect_table(overrides, where, "{c_o = 1.0}")
         if not overrides:
             raise SpecError(f"{where}: a scenario needs at least one override, e.g. c_o = 1.0", path=where)
         clean = {}
@@ -472,12 +436,12 @@ def sensitivity_spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: st
         if key not in _TOP_KEYS:
             raise SpecError(f"unknown top-level table {key!r}{suggest(key, _TOP_KEYS)} (a sensitivity spec has "
                             "[sensitivity], [base], [variables], [scenarios.NAME])", path=str(key))
-    table = _table(doc.get("sensitivity", {}), "sensitivity", "[sensitivity] with method = \"sobol\"")
+    table = expect_table(doc.get("sensitivity", {}), "sensitivity", "[sensitivity] with method = \"sobol\"")
     opts = _parse_options(table)
     if "outputs" in doc and "outputs" in table:
         raise SpecError("outputs: given both at the top and in [sensitivity]; keep one", path="outputs")
-    base = _table(doc.get("base", {}), "base", "[base] with duration = 30.0")
-    raw_vars = _table(doc.get("variables", {}), "variables", "[variables] with A_1 = [0.0, 5.0]")
+    base = expect_table(doc.get("base", {}), "base", "[base] with duration = 30.0")
+    raw_vars = expect_table(doc.get("variables", {}), "variables", "[variables] with A_1 = [0.0, 5.0]")
     if not raw_vars:
         raise SpecError("variables: no variables; add at least one, e.g. A_1 = [0.0, 5.0] under [variables]",
                         path="variables")

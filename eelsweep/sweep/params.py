@@ -36,6 +36,13 @@ __all__ = [
     "suggest",
     "check_value",
     "actuator_param",
+    "kind_name",
+    "expect_table",
+    "expect_keys",
+    "expect_int",
+    "expect_number",
+    "expect_bool",
+    "expect_choice",
 ]
 
 
@@ -357,3 +364,57 @@ def _points(value, where: str) -> tuple[tuple[float, float], ...]:
             raise SpecError(f"{where}[{i}]: a waypoint is an [x, y] pair in m (got {pair!r})", path=f"{where}[{i}]")
         out.append(tuple(_number(xy, v, f"{where}[{i}]", integer=False) for v in pair))
     return tuple(out)
+
+
+# ---------------------------------------------------------- checkers of spec fields
+# Shared by every spec that is not a sweep parameter table (optimisation, sensitivity),
+# so a field is refused in the same words whichever spec it is in.
+def kind_name(value) -> str:
+    """What a TOML value is, in words: ``a table``, ``an integer``, ..."""
+    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "a list",
+            dict: "a table"}.get(type(value), type(value).__name__)
+
+
+def expect_table(value, where: str, example: str) -> dict:
+    if not isinstance(value, dict):
+        raise SpecError(f"{where}: must be a table, e.g. {example} (got {kind_name(value)})", path=where)
+    return value
+
+
+def expect_keys(table: dict, allowed, where: str) -> None:
+    for key in table:
+        if key not in allowed:
+            raise SpecError(f"{where}: unknown key {key!r}{suggest(key, allowed)} (allowed: {', '.join(allowed)})",
+                            path=where)
+
+
+def expect_int(value, where: str, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise SpecError(f"{where}: must be an integer >= {low} (got {kind_name(value)} {value!r})", path=where)
+    if value < low:
+        raise SpecError(f"{where}: must be an integer >= {low} (got {value!r})", path=where)
+    return value
+
+
+def expect_number(value, where: str, *, low: float | None = None, high: float | None = None, low_open=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SpecError(f"{where}: must be a finite number (got {kind_name(value)} {value!r})", path=where)
+    v = float(value)
+    if low is not None and (v <= low if low_open else v < low) or high is not None and v > high:
+        lo = "-inf" if low is None else f"{low:g}"
+        hi = "inf" if high is None else f"{high:g}"
+        raise SpecError(f"{where}: must lie in {'(' if low_open else '['}{lo}, {hi}] (got {value!r})", path=where)
+    return v
+
+
+def expect_bool(value, where: str) -> bool:
+    if not isinstance(value, bool):
+        raise SpecError(f"{where}: must be true or false (got {kind_name(value)} {value!r})", path=where)
+    return value
+
+
+def expect_choice(value, where: str, choices) -> str:
+    if not isinstance(value, str) or value not in choices:
+        hint = suggest(value, choices) if isinstance(value, str) else ""
+        raise SpecError(f"{where}: {value!r} is not one of {', '.join(choices)}{hint}", path=where)
+    return value
