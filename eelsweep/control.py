@@ -40,6 +40,9 @@ A law is one frozen dataclass and one ``@njit`` kernel:
    role's output;
 3. one more ``elif kind == ...`` in the role's dispatcher (``_guide``, ``_heading_law`` or
    ``_speed_law``), and the class in :data:`LAWS`.
+
+Why ~700 lines: every law is a dataclass (validation, packing) beside its kernel, so a
+reader sees a law's parameters and its equation together; the kernels are at the bottom.
 """
 
 from __future__ import annotations

@@ -46,6 +46,10 @@ The rule, in order:
 
 A run that did not finish ok yields :func:`failed_metrics`: its status and message,
 NaN values, ``steady`` false.
+
+Why ~600 lines: the module is this one rule and its steps (stroboscopic sampling with
+Hermite interpolation, the settling test, phase averaging, lateral amplitudes); the
+circle fits, a concern of their own, are in :mod:`eelsweep.circlefit`.
 """
 
 from __future__ import annotations

@@ -44,6 +44,11 @@ column of the results table under the name the spec gave it. Everything is check
 before anything runs, with one-line :class:`~eelsweep.sweep.SpecError` messages that
 name the field and say how to fix it. The ``[base]`` table is validated by the sweep
 machinery itself (it becomes a one-case sweep spec), so its rules are the sweep's.
+
+Why ~700 lines: seven tables (``[optimize]`` with its two method tables, ``[variables]``,
+``[objective]`` with scenarios, ``[[constraints]]``, ``[pareto]``), each with checks that
+name their field and fix; the generic field checkers are the sweep's
+(:mod:`eelsweep.sweep.params`), shared with the sensitivity specs.
 """
 
 from __future__ import annotations

@@ -31,6 +31,10 @@ together (:mod:`eelsweep.sweep.checks`: the measured segment exists and outlasts
 with a one-line message naming the field. A ``dt`` too coarse for the stiffest mode of a
 design only warns, and each case's memory is estimated for the run to check against the
 machine (:mod:`eelsweep.sweep.resources`).
+
+Why ~550 lines: the resolution of a case (presets, explicit fields, per-actuator names,
+task columns) is one function that must read as one rule; splitting it would scatter
+the order of precedence above over several modules.
 """
 
 from __future__ import annotations
