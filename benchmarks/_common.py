@@ -34,9 +34,16 @@ _CLK_TCK = os.sysconf("SC_CLK_TCK")
 def git_revision() -> str:
     """Short revision of the checkout, ``+dirty`` if tracked files differ from it."""
     try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=10)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
-                               capture_output=True, text=True, timeout=10)
+        out = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=10
+        )
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
         rev = out.stdout.strip() or "unknown"
         return rev + ("+dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
@@ -109,7 +116,7 @@ def _own_cpu_seconds() -> float:
             raw = Path(f"/proc/{entry}/stat").read_text()
         except OSError:
             continue
-        rest = raw[raw.rfind(")") + 2:].split()  # fields after "pid (comm)"
+        rest = raw[raw.rfind(")") + 2 :].split()  # fields after "pid (comm)"
         pid = int(entry)
         ppid[pid] = int(rest[1])
         cpu[pid] = (int(rest[11]) + int(rest[12])) / _CLK_TCK  # utime + stime
@@ -154,8 +161,9 @@ class LoadMonitor:
         return False
 
     def as_dict(self) -> dict:
-        return dict(wall_s=self.wall_s, busy_cores=self.busy_cores, own_cores=self.own_cores,
-                    other_cores=self.other_cores)
+        return dict(
+            wall_s=self.wall_s, busy_cores=self.busy_cores, own_cores=self.own_cores, other_cores=self.other_cores
+        )
 
 
 def background_load(seconds: float = 1.0) -> dict:
@@ -165,17 +173,21 @@ def background_load(seconds: float = 1.0) -> dict:
     return load.as_dict()
 
 
-_SPIN = ("import time\n"
-         "t0 = time.perf_counter(); n = 0\n"
-         "while time.perf_counter() - t0 < {s}:\n"
-         "    for _ in range(2000): pass\n"
-         "    n += 1\n"
-         "print(n)\n")
+_SPIN = (
+    "import time\n"
+    "t0 = time.perf_counter(); n = 0\n"
+    "while time.perf_counter() - t0 < {s}:\n"
+    "    for _ in range(2000): pass\n"
+    "    n += 1\n"
+    "print(n)\n"
+)
 
 
 def _spin(n_procs: int, seconds: float) -> int:
-    procs = [subprocess.Popen([sys.executable, "-S", "-c", _SPIN.format(s=seconds)], stdout=subprocess.PIPE, text=True)
-             for _ in range(n_procs)]
+    procs = [
+        subprocess.Popen([sys.executable, "-S", "-c", _SPIN.format(s=seconds)], stdout=subprocess.PIPE, text=True)
+        for _ in range(n_procs)
+    ]
     return sum(int(p.communicate()[0]) for p in procs)
 
 
@@ -209,6 +221,7 @@ def summary(values: list[float], *, higher_is_better: bool = True) -> dict:
 # ------------------------------------------------------------------------ output
 def table(columns: list[tuple[str, int]], rows: list[list[str]]) -> str:
     """A plain fixed-width table: ``columns`` = [(header, width)], first column left-aligned."""
+
     def line(cells):
         return " ".join(f"{c:<{w}}" if i == 0 else f"{c:>{w}}" for i, (c, (_, w)) in enumerate(zip(cells, columns)))
 

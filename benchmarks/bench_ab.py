@@ -22,6 +22,7 @@ benchmarks/NOTES.md records such A/B figures.
 from __future__ import annotations
 
 import _common  # noqa: F401  (first: pins the thread pools before numpy/numba load)
+
 # isort: split
 
 import argparse  # noqa: E402
@@ -36,7 +37,11 @@ from pathlib import Path  # noqa: E402
 from _common import ROOT, LoadMonitor  # noqa: E402
 
 #: name -> (model, damping kind): the variants of bench_steps.py.
-VARIANTS = {"linear": ("linear", "modal"), "linear-kv": ("linear", "kelvin_voigt"), "corotational": ("corotational", "kelvin_voigt")}
+VARIANTS = {
+    "linear": ("linear", "modal"),
+    "linear-kv": ("linear", "kelvin_voigt"),
+    "corotational": ("corotational", "kelvin_voigt"),
+}
 
 
 def child(variants: list[str], n_elements: int, duration: float, repeats: int) -> None:
@@ -55,8 +60,14 @@ def child(variants: list[str], n_elements: int, duration: float, repeats: int) -
             c0 = time.thread_time()
             r = simulate(design, gait, duration=duration, dt=1e-3, model=model, damping=Damping(kind, 0.7))
             cpu = time.thread_time() - c0
-            runs[v].append(dict(status=r.status, loop=r.n_steps / r.wall_time_s, cpu=r.n_steps / cpu,
-                                it=r.newton_iterations / max(r.n_steps, 1)))
+            runs[v].append(
+                dict(
+                    status=r.status,
+                    loop=r.n_steps / r.wall_time_s,
+                    cpu=r.n_steps / cpu,
+                    it=r.newton_iterations / max(r.n_steps, 1),
+                )
+            )
     print(json.dumps(runs))
 
 
@@ -81,27 +92,50 @@ def main(argv=None) -> int:
         args.variants.append(args.reference)
     sides = {"old": args.old.resolve(), "new": args.new.resolve()}
     runs = {s: {v: [] for v in args.variants} for s in sides}
-    revisions = {s: subprocess.run(["git", "-C", str(path), "describe", "--always", "--dirty"], capture_output=True,
-                                   text=True).stdout.strip() or "unknown" for s, path in sides.items()}
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", "--variants", *args.variants,
-           "--elements", str(args.elements), "--duration", str(args.duration), "--repeats", str(args.repeats)]
+    revisions = {
+        s: subprocess.run(
+            ["git", "-C", str(path), "describe", "--always", "--dirty"], capture_output=True, text=True
+        ).stdout.strip()
+        or "unknown"
+        for s, path in sides.items()
+    }
+    cmd = [
+        sys.executable,
+        str(Path(__file__).resolve()),
+        "--child",
+        "--variants",
+        *args.variants,
+        "--elements",
+        str(args.elements),
+        "--duration",
+        str(args.duration),
+        "--repeats",
+        str(args.repeats),
+    ]
     load_start = os.getloadavg()[0]
     with LoadMonitor() as load:
         for r in range(args.rounds):
             for s in ("old", "new") if r % 2 == 0 else ("new", "old"):
                 env = dict(os.environ, PYTHONPATH=str(sides[s]))
-                out = json.loads(subprocess.run(cmd, env=env, cwd=sides[s], capture_output=True, text=True,
-                                                check=True).stdout)
+                out = json.loads(
+                    subprocess.run(cmd, env=env, cwd=sides[s], capture_output=True, text=True, check=True).stdout
+                )
                 for v, got in out.items():
                     if args.reference:  # the reference run of the same repeat, same process
                         for g, ref in zip(got, out[args.reference]):
                             g["rel"] = g["cpu"] / ref["cpu"]
                     runs[s][v].extend(got)
     ld = load.as_dict()
-    print(f"A/B at {args.elements} elements, dt = 1 ms, {args.duration:g} s from rest per run, {args.rounds} processes "
-          f"x {args.repeats} runs per side: old {revisions['old']} ({sides['old']}), new {revisions['new']} ({sides['new']})")
-    print(f"load: {ld['busy_cores']:.2f} CPUs busy over {ld['wall_s']:.0f} s, of which other work {ld['other_cores']:.2f}; "
-          f"load average {load_start:.2f} -> {os.getloadavg()[0]:.2f}")
+    print(
+        f"A/B at {args.elements} elements, dt = 1 ms, {args.duration:g} s from rest per run, {args.rounds} processes "
+        f"x {args.repeats} runs per side: old {revisions['old']} ({sides['old']}), "
+        f"new {revisions['new']} ({sides['new']})"
+    )
+    print(
+        f"load: {ld['busy_cores']:.2f} CPUs busy over {ld['wall_s']:.0f} s, "
+        f"of which other work {ld['other_cores']:.2f}; "
+        f"load average {load_start:.2f} -> {os.getloadavg()[0]:.2f}"
+    )
     for v in args.variants:
         o, n = runs["old"][v], runs["new"][v]
         bad = [x["status"] for x in o + n if x["status"] != "ok"]
@@ -109,13 +143,18 @@ def main(argv=None) -> int:
             print(f"{v:13s} not ok: {sorted(set(bad))}")
             continue
         med = {k: (statistics.median(x[k] for x in o), statistics.median(x[k] for x in n)) for k in ("loop", "cpu")}
-        print(f"{v:13s} loop/s old {med['loop'][0]:8.0f} new {med['loop'][1]:8.0f} ({med['loop'][1] / med['loop'][0]:.2f}x)"
-              f" | per CPU-s old {med['cpu'][0]:8.0f} new {med['cpu'][1]:8.0f} ({med['cpu'][1] / med['cpu'][0]:.2f}x)"
-              f" | it/step old {o[0]['it']:.2f} new {n[0]['it']:.2f} | {len(o)} runs a side")
+        print(
+            f"{v:13s} loop/s old {med['loop'][0]:8.0f} new {med['loop'][1]:8.0f} "
+            f"({med['loop'][1] / med['loop'][0]:.2f}x)"
+            f" | per CPU-s old {med['cpu'][0]:8.0f} new {med['cpu'][1]:8.0f} ({med['cpu'][1] / med['cpu'][0]:.2f}x)"
+            f" | it/step old {o[0]['it']:.2f} new {n[0]['it']:.2f} | {len(o)} runs a side"
+        )
         if args.reference and v != args.reference:
             ro, rn = statistics.median(x["rel"] for x in o), statistics.median(x["rel"] for x in n)
-            print(f"{'':13s} per CPU-s relative to {args.reference} in the same process: old {ro:.3f} new {rn:.3f} "
-                  f"({rn / ro:.2f}x)")
+            print(
+                f"{'':13s} per CPU-s relative to {args.reference} in the same process: old {ro:.3f} new {rn:.3f} "
+                f"({rn / ro:.2f}x)"
+            )
     return 0
 
 

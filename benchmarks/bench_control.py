@@ -30,10 +30,10 @@ the same length) is judged on the heading-hold and slalom cases' medians.
 from __future__ import annotations
 
 import _common  # noqa: F401  (first: pins the thread pools before numpy/numba load)
+
 # isort: split
 
 import argparse  # noqa: E402
-import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 
@@ -56,10 +56,13 @@ def cases() -> dict[str, Controller | None]:
     return {
         "open loop": None,
         "heading hold": Controller(guidance=FixedHeading(0.0)),
-        "slalom": slalom.replace(speed=SpeedPI(speed_m_s=0.5, kp=2.0, ki=0.1),
-                                 sensor=Sensor(position_noise_m=0.01, heading_noise_rad=0.02, seed=1)),
-        "every step": Controller(heading=HeadingPID(), guidance=FixedHeading(0.0), every_steps=1,
-                                 sensor=Sensor(average=False)),
+        "slalom": slalom.replace(
+            speed=SpeedPI(speed_m_s=0.5, kp=2.0, ki=0.1),
+            sensor=Sensor(position_noise_m=0.01, heading_noise_rad=0.02, seed=1),
+        ),
+        "every step": Controller(
+            heading=HeadingPID(), guidance=FixedHeading(0.0), every_steps=1, sensor=Sensor(average=False)
+        ),
     }
 
 
@@ -69,8 +72,15 @@ def time_once(design, gait, controller, duration: float, dt: float) -> dict:
     call, cpu = time.perf_counter() - t0, time.process_time() - c0
     if not r.ok:
         return dict(status=r.status, message=r.message)
-    return dict(status="ok", loop_s=r.wall_time_s, call_s=call, call_cpu_s=cpu, n_steps=int(r.n_steps),
-                iterations=int(r.newton_iterations), samples=len(r.control) if r.control is not None else 0)
+    return dict(
+        status="ok",
+        loop_s=r.wall_time_s,
+        call_s=call,
+        call_cpu_s=cpu,
+        n_steps=int(r.n_steps),
+        iterations=int(r.newton_iterations),
+        samples=len(r.control) if r.control is not None else 0,
+    )
 
 
 def measure(args) -> dict:
@@ -113,32 +123,65 @@ def measure(args) -> dict:
         row["overhead_cpu_pct"] = 100.0 * (row["cpu_us_per_step"]["median"] / base["cpu_us_per_step"]["median"] - 1.0)
         per_it = row["loop_us_per_step"]["median"] / row["iterations_per_step"]
         row["overhead_per_iteration_pct"] = 100.0 * (
-            per_it / (base["loop_us_per_step"]["median"] / base["iterations_per_step"]) - 1.0)
+            per_it / (base["loop_us_per_step"]["median"] / base["iterations_per_step"]) - 1.0
+        )
     targets = []
     for name in JUDGED:
         r = rows[name]
         ok = r["status"] == "ok" and "overhead_pct" in r
-        targets.append(dict(name=f"closed-loop overhead %, {name}", target=TARGET_OVERHEAD_PCT,
-                            median=r["overhead_pct"] if ok else None, best=None,
-                            verdict=verdict(r["overhead_pct"], TARGET_OVERHEAD_PCT, at_least=False) if ok else "failed",
-                            per_cpu_s=r["overhead_cpu_pct"] if ok else None))
-    return dict(results=list(rows.values()), targets=targets, load=dict(timed_runs=load.as_dict()),
-                duration_s=args.duration, dt=args.dt, repeats=args.repeats)
+        targets.append(
+            dict(
+                name=f"closed-loop overhead %, {name}",
+                target=TARGET_OVERHEAD_PCT,
+                median=r["overhead_pct"] if ok else None,
+                best=None,
+                verdict=verdict(r["overhead_pct"], TARGET_OVERHEAD_PCT, at_least=False) if ok else "failed",
+                per_cpu_s=r["overhead_cpu_pct"] if ok else None,
+            )
+        )
+    return dict(
+        results=list(rows.values()),
+        targets=targets,
+        load=dict(timed_runs=load.as_dict()),
+        duration_s=args.duration,
+        dt=args.dt,
+        repeats=args.repeats,
+    )
 
 
 def report(out: dict, meta: dict) -> str:
-    cols = [("case", 13), ("us/step med", 11), ("best", 7), ("spread", 7), ("CPU us/step", 11), ("it/step", 7),
-            ("samples", 7), ("overhead", 9), ("per CPU", 8), ("per iteration", 13)]
+    cols = [
+        ("case", 13),
+        ("us/step med", 11),
+        ("best", 7),
+        ("spread", 7),
+        ("CPU us/step", 11),
+        ("it/step", 7),
+        ("samples", 7),
+        ("overhead", 9),
+        ("per CPU", 8),
+        ("per iteration", 13),
+    ]
     lines = []
     for r in out["results"]:
         if r["status"] != "ok":
             lines.append([r["case"], f"[{r['status']}]"] + ["-"] * 8)
             continue
         lt = r["loop_us_per_step"]
-        lines.append([r["case"], fmt(lt["median"], ".2f"), fmt(lt["best"], ".2f"), fmt(100 * lt["spread_rel"], ".0f") + "%",
-                      fmt(r["cpu_us_per_step"]["median"], ".2f"), fmt(r["iterations_per_step"], ".3f"),
-                      str(r["controller_samples"]), fmt(r.get("overhead_pct"), "+.1f") + "%",
-                      fmt(r.get("overhead_cpu_pct"), "+.1f") + "%", fmt(r.get("overhead_per_iteration_pct"), "+.1f") + "%"])
+        lines.append(
+            [
+                r["case"],
+                fmt(lt["median"], ".2f"),
+                fmt(lt["best"], ".2f"),
+                fmt(100 * lt["spread_rel"], ".0f") + "%",
+                fmt(r["cpu_us_per_step"]["median"], ".2f"),
+                fmt(r["iterations_per_step"], ".3f"),
+                str(r["controller_samples"]),
+                fmt(r.get("overhead_pct"), "+.1f") + "%",
+                fmt(r.get("overhead_cpu_pct"), "+.1f") + "%",
+                fmt(r.get("overhead_per_iteration_pct"), "+.1f") + "%",
+            ]
+        )
     ld = out["load"]["timed_runs"]
     text = [
         f"Closed loop against open loop: paper robot (20 elements) and gait, dt = {out['dt'] * 1e3:g} ms, "
@@ -153,9 +196,13 @@ def report(out: dict, meta: dict) -> str:
         "",
         f"Target (issue 12, closed loop <= {TARGET_OVERHEAD_PCT:g} % over the open loop of the same length, on the "
         "median):",
-        table([("figure", 38), ("target", 7), ("median", 7), ("verdict", 7), ("per CPU", 8)],
-              [[t["name"], f"<= {t['target']:g}", fmt(t["median"], "+.1f"), t["verdict"], fmt(t["per_cpu_s"], "+.1f")]
-               for t in out["targets"]]),
+        table(
+            [("figure", 38), ("target", 7), ("median", 7), ("verdict", 7), ("per CPU", 8)],
+            [
+                [t["name"], f"<= {t['target']:g}", fmt(t["median"], "+.1f"), t["verdict"], fmt(t["per_cpu_s"], "+.1f")]
+                for t in out["targets"]
+            ],
+        ),
         "",
         f"Machine load during the timed runs: {ld['busy_cores']:.2f} CPUs busy, of which other work "
         f"{ld['other_cores']:.2f} (this benchmark {ld['own_cores']:.2f}).",
@@ -169,8 +216,11 @@ def report(out: dict, meta: dict) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--json", type=__import__("pathlib").Path, help="write the figures to this JSON file")
-    p.add_argument("--doc", type=__import__("pathlib").Path,
-                   help="rewrite the generated block 'bench-control' of this file (BENCHMARKS.md)")
+    p.add_argument(
+        "--doc",
+        type=__import__("pathlib").Path,
+        help="rewrite the generated block 'bench-control' of this file (BENCHMARKS.md)",
+    )
     p.add_argument("--duration", type=float, default=10.0, help="simulated time per timed run (s)")
     p.add_argument("--repeats", type=int, default=7, help="timed runs per case (median, best reported)")
     p.add_argument("--dt", type=float, default=1e-3, help="time step (s)")
@@ -188,7 +238,8 @@ def main(argv=None) -> int:
         from eelsweep.docblocks import fill_file
 
         cmd = "python benchmarks/bench_control.py" + "".join(
-            f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
+            f" {a}" for a in (argv if argv is not None else sys.argv[1:])
+        )
         fill_file(args.doc, {"bench-control": f"`{cmd}`\n\n```text\n{text}\n```"})
         print(f"rewrote the bench-control block of {args.doc}")
     return code

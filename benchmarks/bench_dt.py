@@ -31,6 +31,7 @@ are the integrator's.
 from __future__ import annotations
 
 import _common  # noqa: F401  (first: pins the thread pools before numpy/numba load)
+
 # isort: split
 
 import argparse  # noqa: E402
@@ -39,7 +40,7 @@ import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from _common import LoadMonitor, background_load, fmt, provenance, summary, table, publish, verdict  # noqa: E402
+from _common import LoadMonitor, background_load, fmt, provenance, publish, summary, table, verdict  # noqa: E402
 
 from eelsweep.design import Design  # noqa: E402
 from eelsweep.gait import Gait  # noqa: E402
@@ -72,13 +73,25 @@ def run_once(variant: str, gait: Gait, dt: float, duration: float, metrics: bool
     c0, t0 = time.process_time(), time.perf_counter()
     r = simulate(Design(), gait, duration=duration, dt=dt, model=model, record_every=record_every, **integrator)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    row = dict(dt=dt, status=r.status, message=r.message, wall_s=wall, cpu_s=cpu, loop_s=r.wall_time_s,
-               n_steps=int(r.n_steps), newton_iterations_per_step=r.newton_iterations / max(int(r.n_steps), 1))
+    row = dict(
+        dt=dt,
+        status=r.status,
+        message=r.message,
+        wall_s=wall,
+        cpu_s=cpu,
+        loop_s=r.wall_time_s,
+        n_steps=int(r.n_steps),
+        newton_iterations_per_step=r.newton_iterations / max(int(r.n_steps), 1),
+    )
     if r.ok and metrics:
         m = steady_metrics(r).as_dict()
-        row.update(speed_m_s=m["speed_m_s"], velocity_along_heading_m_s=m["velocity_along_heading_m_s"],
-                   angular_velocity_rad_s=m["angular_velocity_rad_s"], steady=bool(m["steady"]),
-                   sim_s_per_wall_s=duration / wall)
+        row.update(
+            speed_m_s=m["speed_m_s"],
+            velocity_along_heading_m_s=m["velocity_along_heading_m_s"],
+            angular_velocity_rad_s=m["angular_velocity_rad_s"],
+            steady=bool(m["steady"]),
+            sim_s_per_wall_s=duration / wall,
+        )
     return row
 
 
@@ -133,8 +146,15 @@ def series(variant: str, gait: Gait, dts: list[float], duration: float) -> list[
 def measure(args) -> dict:
     dts = [d * 1e-3 for d in args.dts]
     straight, turning = Gait(), Gait(c_o=TURN_C_O)
-    out = dict(duration_s=args.duration, tolerance=args.tolerance, require_steady=args.require_steady, record_interval_s=RECORD_INTERVAL_S,
-               turning_c_o=TURN_C_O, models={}, targets=[])
+    out = dict(
+        duration_s=args.duration,
+        tolerance=args.tolerance,
+        require_steady=args.require_steady,
+        record_interval_s=RECORD_INTERVAL_S,
+        turning_c_o=TURN_C_O,
+        models={},
+        targets=[],
+    )
     for model in args.variants:  # a variant name
         run_once(model, straight, dts[0], 20 * dts[0], metrics=False)  # compile / load the kernels outside any timing
         with LoadMonitor() as ld:
@@ -151,11 +171,18 @@ def measure(args) -> dict:
         if t_rows:
             tl = richardson(t_rows, "angular_velocity_rad_s")
             for r in t_rows:
-                r["omega_error_rel"] = ((r["angular_velocity_rad_s"] - tl["limit"]) / tl["limit"]
-                                        if r["status"] == "ok" and math.isfinite(tl["limit"]) else math.nan)
-            m.update(turning=t_rows, omega_limit=tl,
-                     largest_good_dt_turning=largest_good(t_rows, "angular_velocity_rad_s", tl["limit"], args.tolerance,
-                                                           args.require_steady))
+                r["omega_error_rel"] = (
+                    (r["angular_velocity_rad_s"] - tl["limit"]) / tl["limit"]
+                    if r["status"] == "ok" and math.isfinite(tl["limit"])
+                    else math.nan
+                )
+            m.update(
+                turning=t_rows,
+                omega_limit=tl,
+                largest_good_dt_turning=largest_good(
+                    t_rows, "angular_velocity_rad_s", tl["limit"], args.tolerance, args.require_steady
+                ),
+            )
         if good is not None:
             run_once(model, straight, good, 20 * good, metrics=False)
             rates, loop_rates, cpu_rates = [], [], []
@@ -164,28 +191,51 @@ def measure(args) -> dict:
                 rates.append(args.duration / r["wall_s"])
                 loop_rates.append(args.duration / r["loop_s"])
                 cpu_rates.append(args.duration / r["cpu_s"] if r["cpu_s"] > 0 else math.nan)
-            m["at_largest_good_dt"] = dict(dt=good, sim_s_per_wall_s=summary(rates), loop_sim_s_per_wall_s=summary(loop_rates),
-                                           sim_s_per_cpu_s=summary(cpu_rates),
-                                           steps_per_s_median=summary(rates)["median"] / good)
+            m["at_largest_good_dt"] = dict(
+                dt=good,
+                sim_s_per_wall_s=summary(rates),
+                loop_sim_s_per_wall_s=summary(loop_rates),
+                sim_s_per_cpu_s=summary(cpu_rates),
+                steps_per_s_median=summary(rates)["median"] / good,
+            )
         out["models"][model] = m
         target = TARGET_SIM_S_PER_S.get(VARIANTS[model][0])
         if target is not None:
             at = m.get("at_largest_good_dt")
             med = at["sim_s_per_wall_s"]["median"] if at else None
-            out["targets"].append(dict(name=f"{model} simulated s per wall s", target=target, median=med,
-                                       best=at["sim_s_per_wall_s"]["best"] if at else None, verdict=verdict(med, target),
-                                       per_cpu_s=at["sim_s_per_cpu_s"]["median"] if at else None))
+            out["targets"].append(
+                dict(
+                    name=f"{model} simulated s per wall s",
+                    target=target,
+                    median=med,
+                    best=at["sim_s_per_wall_s"]["best"] if at else None,
+                    verdict=verdict(med, target),
+                    per_cpu_s=at["sim_s_per_cpu_s"]["median"] if at else None,
+                )
+            )
     return out
 
 
 def report(out: dict, args) -> str:
-    text = [f"Step size: paper gait (straight) and c_o = {out['turning_c_o']:g} (turning), default design, "
-            f"{out['duration_s']:g} s runs, samples every {out['record_interval_s'] * 1e3:g} ms, "
-            f"tolerance {100 * out['tolerance']:g} % of the dt -> 0 limit", ""]
+    text = [
+        f"Step size: paper gait (straight) and c_o = {out['turning_c_o']:g} (turning), default design, "
+        f"{out['duration_s']:g} s runs, samples every {out['record_interval_s'] * 1e3:g} ms, "
+        f"tolerance {100 * out['tolerance']:g} % of the dt -> 0 limit",
+        "",
+    ]
     for model, m in out["models"].items():
         turning = {r["dt"]: r for r in m.get("turning", [])}
-        cols = [("dt ms", 6), ("status", 13), ("it/step", 7), ("speed m/s", 10), ("error", 9), ("steady", 6),
-                ("sim s/wall s", 12), ("omega rad/s", 11), ("omega error", 11)]
+        cols = [
+            ("dt ms", 6),
+            ("status", 13),
+            ("it/step", 7),
+            ("speed m/s", 10),
+            ("error", 9),
+            ("steady", 6),
+            ("sim s/wall s", 12),
+            ("omega rad/s", 11),
+            ("omega error", 11),
+        ]
         rows = []
         dts = sorted(set([r["dt"] for r in m["straight"]] + list(turning)))
         by_dt = {r["dt"]: r for r in m["straight"]}
@@ -198,9 +248,14 @@ def report(out: dict, args) -> str:
             elif r["status"] != "ok":
                 cells += [r["status"], fmt(r["newton_iterations_per_step"], ".2f")] + ["-"] * 4
             else:
-                cells += ["ok", fmt(r["newton_iterations_per_step"], ".2f"), fmt(r["speed_m_s"], ".6f"),
-                          fmt(100 * r["speed_error_rel"], "+.3f") + "%", "yes" if r["steady"] else "no",
-                          fmt(r["sim_s_per_wall_s"], ".0f")]
+                cells += [
+                    "ok",
+                    fmt(r["newton_iterations_per_step"], ".2f"),
+                    fmt(r["speed_m_s"], ".6f"),
+                    fmt(100 * r["speed_error_rel"], "+.3f") + "%",
+                    "yes" if r["steady"] else "no",
+                    fmt(r["sim_s_per_wall_s"], ".0f"),
+                ]
             if t is None:
                 cells += ["-", "-"]
             elif t["status"] != "ok":
@@ -211,56 +266,82 @@ def report(out: dict, args) -> str:
         lim = m["speed_limit"]
         text.append(f"{model}:")
         text.append(table(cols, rows))
-        text.append(f"speed limit (Richardson, dt = {', '.join(fmt(h * 1e3, 'g') for h in lim.get('from_dt', []))} ms): "
-                    f"{fmt(lim['limit'], '.6f')} m/s; observed order {fmt(lim['observed_order'], '.2f')}, "
-                    f"extrapolated with p = {fmt(lim['order_used'], 'g')}")
+        text.append(
+            f"speed limit (Richardson, dt = {', '.join(fmt(h * 1e3, 'g') for h in lim.get('from_dt', []))} ms): "
+            f"{fmt(lim['limit'], '.6f')} m/s; observed order {fmt(lim['observed_order'], '.2f')}, "
+            f"extrapolated with p = {fmt(lim['order_used'], 'g')}"
+        )
         if "omega_limit" in m:
             tl = m["omega_limit"]
-            text.append(f"turning angular velocity limit: {fmt(tl['limit'], '.6f')} rad/s; observed order "
-                        f"{fmt(tl['observed_order'], '.2f')}, p = {fmt(tl['order_used'], 'g')}; largest dt within tolerance: "
-                        f"{fmt((m['largest_good_dt_turning'] or math.nan) * 1e3, 'g')} ms")
+            text.append(
+                f"turning angular velocity limit: {fmt(tl['limit'], '.6f')} rad/s; observed order "
+                f"{fmt(tl['observed_order'], '.2f')}, p = {fmt(tl['order_used'], 'g')}; largest dt within tolerance: "
+                f"{fmt((m['largest_good_dt_turning'] or math.nan) * 1e3, 'g')} ms"
+            )
         good = m["largest_good_dt"]
         if good is None:
             text.append("largest dt within tolerance: none")
         else:
             at = m["at_largest_good_dt"]
-            text.append(f"largest dt within tolerance (straight speed): {good * 1e3:g} ms -> "
-                        f"{at['sim_s_per_wall_s']['median']:.0f} simulated s per wall s (median of "
-                        f"{len(at['sim_s_per_wall_s']['all'])}, best {at['sim_s_per_wall_s']['best']:.0f}; time loop "
-                        f"alone {at['loop_sim_s_per_wall_s']['median']:.0f}; per CPU second of the call "
-                        f"{at['sim_s_per_cpu_s']['median']:.0f})")
+            text.append(
+                f"largest dt within tolerance (straight speed): {good * 1e3:g} ms -> "
+                f"{at['sim_s_per_wall_s']['median']:.0f} simulated s per wall s (median of "
+                f"{len(at['sim_s_per_wall_s']['all'])}, best {at['sim_s_per_wall_s']['best']:.0f}; time loop "
+                f"alone {at['loop_sim_s_per_wall_s']['median']:.0f}; per CPU second of the call "
+                f"{at['sim_s_per_cpu_s']['median']:.0f})"
+            )
         for gait_name in ("straight", "turning"):
             for r in m.get(gait_name, []):
                 if r["status"] != "ok":
                     text.append(f"{gait_name} gait stopped at dt = {r['dt'] * 1e3:g} ms: {r['message']}")
         text.append(f"machine load: {m['load']['busy_cores']:.2f} CPUs busy, other work {m['load']['other_cores']:.2f}")
         text.append("")
-    text.append("error = (figure - limit) / limit; sim s/wall s = simulated seconds per second of the whole "
-                "simulate() call (one run; the timed figure at the largest good dt is a median of repeats).")
+    text.append(
+        "error = (figure - limit) / limit; sim s/wall s = simulated seconds per second of the whole "
+        "simulate() call (one run; the timed figure at the largest good dt is a median of repeats)."
+    )
     if out["targets"]:
         text.append("")
         text.append("Targets (issue 6, judged on the median):")
-        t_rows = [[t["name"], fmt(t["target"]), fmt(t["median"]), fmt(t["best"]), t["verdict"], fmt(t["per_cpu_s"])]
-                  for t in out["targets"]]
-        text.append(table([("figure", 56), ("target", 7), ("median", 7), ("best", 7), ("verdict", 7),
-                           ("per CPU-s", 10)], t_rows))
+        t_rows = [
+            [t["name"], fmt(t["target"]), fmt(t["median"]), fmt(t["best"]), t["verdict"], fmt(t["per_cpu_s"])]
+            for t in out["targets"]
+        ]
+        text.append(
+            table(
+                [("figure", 56), ("target", 7), ("median", 7), ("best", 7), ("verdict", 7), ("per CPU-s", 10)], t_rows
+            )
+        )
     return "\n".join(text)
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--json", type=Path, help="write the figures to this JSON file")
-    p.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS), metavar="VARIANT",
-                   help=f"model and integrator variants (default: all of {', '.join(VARIANTS)})")
+    p.add_argument(
+        "--variants",
+        nargs="+",
+        choices=list(VARIANTS),
+        default=list(VARIANTS),
+        metavar="VARIANT",
+        help=f"model and integrator variants (default: all of {', '.join(VARIANTS)})",
+    )
     p.add_argument("--dts", type=float, nargs="+", default=list(DTS_MS), help="step sizes (ms), ascending")
     p.add_argument("--duration", type=float, default=25.0, help="simulated time per run (s)")
     p.add_argument("--tolerance", type=float, default=0.01, help="relative distance from the limit that is 'good'")
     p.add_argument("--repeats", type=int, default=5, help="timed runs at the largest good dt")
     p.add_argument("--no-turning", dest="turning", action="store_false", help="skip the turning gait")
-    p.add_argument("--allow-unsteady", dest="require_steady", action="store_false",
-                   help="count a run without a steady window as good (short runs)")
-    p.add_argument("--quick", action="store_true",
-                   help="8 s runs (too short to settle: --allow-unsteady), dt = 0.5, 1, 2, 5 ms, 2 repeats (~5 s)")
+    p.add_argument(
+        "--allow-unsteady",
+        dest="require_steady",
+        action="store_false",
+        help="count a run without a steady window as good (short runs)",
+    )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="8 s runs (too short to settle: --allow-unsteady), dt = 0.5, 1, 2, 5 ms, 2 repeats (~5 s)",
+    )
     args = p.parse_args(argv)
     if args.quick:
         args.duration, args.dts, args.repeats, args.require_steady = 8.0, [0.5, 1.0, 2.0, 5.0], 2, False

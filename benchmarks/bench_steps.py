@@ -17,6 +17,7 @@ figures from one run on one machine. See README.md.
 from __future__ import annotations
 
 import _common  # noqa: F401  (first: pins the thread pools before numpy/numba load)
+
 # isort: split
 
 import argparse  # noqa: E402
@@ -25,8 +26,7 @@ import sys  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
-
-from _common import ROOT, LoadMonitor, background_load, fmt, provenance, summary, table, publish, verdict  # noqa: E402
+from _common import ROOT, LoadMonitor, background_load, fmt, provenance, publish, summary, table, verdict  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "tests"))  # for naive.py
 
@@ -66,8 +66,14 @@ def time_once(design: Design, gait: Gait, variant: str, duration: float, dt: flo
     elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     if not r.ok:
         return dict(status=r.status, message=r.message)
-    return dict(status="ok", call_s=elapsed, call_cpu_s=cpu, loop_s=r.wall_time_s, n_steps=int(r.n_steps),
-                iterations=int(r.newton_iterations))
+    return dict(
+        status="ok",
+        call_s=elapsed,
+        call_cpu_s=cpu,
+        loop_s=r.wall_time_s,
+        n_steps=int(r.n_steps),
+        iterations=int(r.newton_iterations),
+    )
 
 
 def time_naive(design: Design, gait: Gait, variant: str, duration: float, dt: float) -> dict:
@@ -79,8 +85,9 @@ def time_naive(design: Design, gait: Gait, variant: str, duration: float, dt: fl
     r = simulate_naive(design, gait, duration=duration, dt=dt, model=model, damping=damping)
     elapsed = time.perf_counter() - t0
     n_steps = r.t.size - 1
-    return dict(steps_per_s=n_steps / elapsed, n_steps=n_steps, wall_s=elapsed,
-                iterations_per_step=float(np.mean(r.iterations)))
+    return dict(
+        steps_per_s=n_steps / elapsed, n_steps=n_steps, wall_s=elapsed, iterations_per_step=float(np.mean(r.iterations))
+    )
 
 
 def cost_exponent(n: list[int], seconds_per_step: list[float]) -> float:
@@ -94,9 +101,21 @@ def measure(args) -> dict:
     gait = Gait()
     cases = [(v, n) for v in args.variants for n in args.elements]
     designs = {n: Design(n_elements=n) for n in args.elements}
-    rows = {c: dict(variant=c[0], model=VARIANTS[c[0]][0], damping=_damping_label(c[0]), n_elements=c[1],
-                    dt=args.dt, duration_s=args.duration, repeats=args.repeats, status="ok", message="",
-                    _runs=[]) for c in cases}
+    rows = {
+        c: dict(
+            variant=c[0],
+            model=VARIANTS[c[0]][0],
+            damping=_damping_label(c[0]),
+            n_elements=c[1],
+            dt=args.dt,
+            duration_s=args.duration,
+            repeats=args.repeats,
+            status="ok",
+            message="",
+            _runs=[],
+        )
+        for c in cases
+    }
     for c in cases:
         w = warm_up(designs[c[1]], gait, c[0], args.dt)
         if not w.ok:  # a failed run's step rate means nothing: report the failure instead
@@ -133,9 +152,12 @@ def measure(args) -> dict:
                 ns_per_element_step=1e9 / (loop["median"] * row["n_elements"]),
                 newton_iterations_per_step=runs[0]["iterations"] / max(n_steps, 1),
             )
-        print(f"  measured {row['variant']} n_e={row['n_elements']}: "
-              + (f"{row['loop_steps_per_s']['median']:.0f} steps/s" if row["status"] == "ok" else row["status"]),
-              file=sys.stderr, flush=True)
+        print(
+            f"  measured {row['variant']} n_e={row['n_elements']}: "
+            + (f"{row['loop_steps_per_s']['median']:.0f} steps/s" if row["status"] == "ok" else row["status"]),
+            file=sys.stderr,
+            flush=True,
+        )
     naive_load = None
     if args.naive_duration > 0:
         with LoadMonitor() as nl:
@@ -145,8 +167,11 @@ def measure(args) -> dict:
                 row["naive"] = dict(nv, duration_s=args.naive_duration)
                 if row["status"] == "ok":
                     row["speedup"] = row["call_steps_per_s"]["median"] / nv["steps_per_s"]
-                print(f"  naive {row['variant']} n_e={row['n_elements']}: {nv['steps_per_s']:.1f} steps/s",
-                      file=sys.stderr, flush=True)
+                print(
+                    f"  naive {row['variant']} n_e={row['n_elements']}: {nv['steps_per_s']:.1f} steps/s",
+                    file=sys.stderr,
+                    flush=True,
+                )
         naive_load = nl.as_dict()
 
     scaling = {}
@@ -169,39 +194,78 @@ def measure(args) -> dict:
         ok = r["status"] == "ok"
         med = r["loop_steps_per_s"]["median"] if ok else None
         best = r["loop_steps_per_s"]["best"] if ok else None
-        targets.append(dict(name=f"{v} steps/s at 20 elements", target=target, median=med, best=best,
-                            verdict=verdict(med, target),
-                            per_cpu_s=r["call_steps_per_cpu_s"]["median"] if ok else None))
-    return dict(results=[rows[c] for c in cases], scaling=scaling, targets=targets,
-                load=dict(timed_runs=fast_load, naive=naive_load))
+        targets.append(
+            dict(
+                name=f"{v} steps/s at 20 elements",
+                target=target,
+                median=med,
+                best=best,
+                verdict=verdict(med, target),
+                per_cpu_s=r["call_steps_per_cpu_s"]["median"] if ok else None,
+            )
+        )
+    return dict(
+        results=[rows[c] for c in cases],
+        scaling=scaling,
+        targets=targets,
+        load=dict(timed_runs=fast_load, naive=naive_load),
+    )
 
 
 def report(out: dict, args) -> str:
-    cols = [("variant", 13), ("damping", 12), ("n_e", 4), ("loop/s med", 11), ("best", 9), ("spread", 7),
-            ("call/s med", 11), ("per CPU-s", 10), ("setup ms", 9), ("ns/(el.step)", 12), ("it/step", 7), ("naive/s", 9),
-            ("speed-up", 9)]
+    cols = [
+        ("variant", 13),
+        ("damping", 12),
+        ("n_e", 4),
+        ("loop/s med", 11),
+        ("best", 9),
+        ("spread", 7),
+        ("call/s med", 11),
+        ("per CPU-s", 10),
+        ("setup ms", 9),
+        ("ns/(el.step)", 12),
+        ("it/step", 7),
+        ("naive/s", 9),
+        ("speed-up", 9),
+    ]
     lines = []
     for r in out["results"]:
         naive = fmt(r["naive"]["steps_per_s"], ".1f") if "naive" in r else "-"
         if r["status"] != "ok":
-            lines.append([r["variant"], r["damping"], str(r["n_elements"]), f"[{r['status']}]"] + ["-"] * 7 + [naive, "-"])
+            lines.append(
+                [r["variant"], r["damping"], str(r["n_elements"]), f"[{r['status']}]"] + ["-"] * 7 + [naive, "-"]
+            )
             continue
-        lines.append([
-            r["variant"], r["damping"], str(r["n_elements"]), fmt(r["loop_steps_per_s"]["median"]),
-            fmt(r["loop_steps_per_s"]["best"]), fmt(100 * r["loop_steps_per_s"]["spread_rel"], ".0f") + "%",
-            fmt(r["call_steps_per_s"]["median"]), fmt(r["call_steps_per_cpu_s"]["median"]),
-            fmt(r["setup_ms"]["median"], ".1f"),
-            fmt(r["ns_per_element_step"], ".0f"), fmt(r["newton_iterations_per_step"], ".2f"), naive,
-            (fmt(r["speedup"], ".0f") + "x") if "speedup" in r else "-",
-        ])
-    text = [f"Steps per second: paper gait, dt = {args.dt * 1e3:g} ms, {args.duration:g} s simulated per timed run "
-            f"({round(args.duration / args.dt)} steps), {args.repeats} runs per case after a warm-up, one core",
-            table(cols, lines), ""]
-    text.append("loop/s: steps per second of the time loop (Result.wall_time_s); call/s: of the whole simulate() "
-                "call; per CPU-s: whole call per CPU second of this process (median; waiting for a core is not in it); "
-                "setup ms: call minus loop (validation, matrices, modal analysis, result arrays); "
-                "spread: (max - min) / median of the runs; speed-up: call/s over the naive reference's call/s "
-                f"({args.naive_duration:g} s simulated, same process, run after the fast runs).")
+        lines.append(
+            [
+                r["variant"],
+                r["damping"],
+                str(r["n_elements"]),
+                fmt(r["loop_steps_per_s"]["median"]),
+                fmt(r["loop_steps_per_s"]["best"]),
+                fmt(100 * r["loop_steps_per_s"]["spread_rel"], ".0f") + "%",
+                fmt(r["call_steps_per_s"]["median"]),
+                fmt(r["call_steps_per_cpu_s"]["median"]),
+                fmt(r["setup_ms"]["median"], ".1f"),
+                fmt(r["ns_per_element_step"], ".0f"),
+                fmt(r["newton_iterations_per_step"], ".2f"),
+                naive,
+                (fmt(r["speedup"], ".0f") + "x") if "speedup" in r else "-",
+            ]
+        )
+    text = [
+        f"Steps per second: paper gait, dt = {args.dt * 1e3:g} ms, {args.duration:g} s simulated per timed run "
+        f"({round(args.duration / args.dt)} steps), {args.repeats} runs per case after a warm-up, one core",
+        table(cols, lines),
+        "",
+    ]
+    text.append(
+        "loop/s: steps per second of the time loop (Result.wall_time_s); call/s: of the whole simulate() "
+        "call; per CPU-s: whole call per CPU second of this process (median; waiting for a core is not in it); "
+        "setup ms: call minus loop (validation, matrices, modal analysis, result arrays); "
+        "spread: (max - min) / median of the runs; speed-up: call/s over the naive reference's call/s "
+        f"({args.naive_duration:g} s simulated, same process, run after the fast runs)."
+    )
     if out["scaling"]:
         text.append("")
         text.append("Cost per element and step (time loop, ns); 'exponent' p fits time per step ~ n_e^p (1 = linear):")
@@ -209,21 +273,39 @@ def report(out: dict, args) -> str:
         sc_rows = []
         for v, s in out["scaling"].items():
             by_n = dict(zip(s["n_elements"], s["ns_per_element_step"]))
-            sc_rows.append([v] + [fmt(by_n.get(n), ".0f") for n in args.elements]
-                           + [fmt(s["exponent"], ".2f"), fmt(s["ratio_last_to_first"], ".2f")])
+            sc_rows.append(
+                [v]
+                + [fmt(by_n.get(n), ".0f") for n in args.elements]
+                + [fmt(s["exponent"], ".2f"), fmt(s["ratio_last_to_first"], ".2f")]
+            )
         text.append(table(sc_cols, sc_rows))
     if out["targets"]:
         text.append("")
         text.append("Targets (issue 6; time loop at 20 elements, judged on the median):")
-        t_rows = [[t["name"], fmt(t["target"]), fmt(t["median"]), fmt(t["best"]), t["verdict"], fmt(t["per_cpu_s"])]
-                  for t in out["targets"]]
-        text.append(table([("figure", 34), ("target", 9), ("median", 9), ("best", 9), ("verdict", 7),
-                           ("whole call per CPU-s", 21)], t_rows))
+        t_rows = [
+            [t["name"], fmt(t["target"]), fmt(t["median"]), fmt(t["best"]), t["verdict"], fmt(t["per_cpu_s"])]
+            for t in out["targets"]
+        ]
+        text.append(
+            table(
+                [
+                    ("figure", 34),
+                    ("target", 9),
+                    ("median", 9),
+                    ("best", 9),
+                    ("verdict", 7),
+                    ("whole call per CPU-s", 21),
+                ],
+                t_rows,
+            )
+        )
     text.append("")
     text.append(f"(paper: {PAPER_STEPS_PER_S:.0f} steps/s at 20 elements)")
     ld = out["load"]["timed_runs"]
-    text.append(f"Machine load during the timed runs: {ld['busy_cores']:.2f} CPUs busy, of which other work "
-                f"{ld['other_cores']:.2f} (this benchmark {ld['own_cores']:.2f}).")
+    text.append(
+        f"Machine load during the timed runs: {ld['busy_cores']:.2f} CPUs busy, of which other work "
+        f"{ld['other_cores']:.2f} (this benchmark {ld['own_cores']:.2f})."
+    )
     for r in out["results"]:
         if r["status"] != "ok":
             text.append(f"{r['variant']} n_e={r['n_elements']}: {r['message']}")
@@ -234,13 +316,21 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--json", type=__import__("pathlib").Path, help="write the figures to this JSON file")
     p.add_argument("--elements", type=int, nargs="+", default=[20, 40, 80, 160], help="element counts (multiples of 5)")
-    p.add_argument("--variants", "--models", nargs="+", choices=list(VARIANTS), default=list(VARIANTS),
-                   help="corotational, linear (modal damping) and/or linear-kv (Kelvin-Voigt damping)")
+    p.add_argument(
+        "--variants",
+        "--models",
+        nargs="+",
+        choices=list(VARIANTS),
+        default=list(VARIANTS),
+        help="corotational, linear (modal damping) and/or linear-kv (Kelvin-Voigt damping)",
+    )
     p.add_argument("--duration", type=float, default=2.0, help="simulated time per timed run (s)")
     p.add_argument("--repeats", type=int, default=7, help="timed runs per case (median, best reported)")
     p.add_argument("--naive-duration", type=float, default=0.2, help="simulated time of the naive run (s); 0 skips it")
     p.add_argument("--dt", type=float, default=1e-3, help="time step (s)")
-    p.add_argument("--quick", action="store_true", help="20 and 40 elements, 0.5 s runs, 3 repeats, 0.05 s naive (~5 s)")
+    p.add_argument(
+        "--quick", action="store_true", help="20 and 40 elements, 0.5 s runs, 3 repeats, 0.05 s naive (~5 s)"
+    )
     args = p.parse_args(argv)
     if args.quick:
         args.elements, args.duration, args.repeats, args.naive_duration = [20, 40], 0.5, 3, 0.05

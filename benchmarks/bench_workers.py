@@ -8,8 +8,8 @@ Run from the repository root::
 
 Two grids by default: 24 cases (6 tapers x 4 turning offsets; a small sweep, where the
 last tasks and the fixed cost of a sweep weigh) and 96 cases (6 x 16; closer to the
-long sweeps the targets are about). One round is: every case simulated directly in this process (``simulate()`` alone, then
-``steady_metrics``: the *pure* time), then the same grid through
+long sweeps the targets are about). One round is: every case simulated directly in this
+process (``simulate()`` alone, then ``steady_metrics``: the *pure* time), then the same grid through
 ``eelsweep.sweep.run_sweep`` with ``jobs=1``, then with ``jobs=2`` (loky backend, each
 into a fresh temporary directory). Rounds alternate so slow drifts in the machine's
 load reach every configuration alike, and every ratio is taken within one round.
@@ -36,6 +36,7 @@ load reach every configuration alike, and every ratio is taken within one round.
 from __future__ import annotations
 
 import _common  # noqa: F401  (first: pins the thread pools before numpy/numba load)
+
 # isort: split
 
 import argparse  # noqa: E402
@@ -46,13 +47,13 @@ import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from _common import LoadMonitor, background_load, capacity_ratio, fmt, provenance, summary, table, publish, verdict  # noqa: E402
+from _common import LoadMonitor, background_load, capacity_ratio, fmt, provenance, publish, summary, table, verdict  # noqa: E402
 
 from eelsweep.metrics import steady_metrics  # noqa: E402
 from eelsweep.simulate import simulate  # noqa: E402
 from eelsweep.sweep import load, parse_spec, run_sweep  # noqa: E402
-from eelsweep.sweep.case import Chunk, build_objects, run_chunk  # noqa: E402
 from eelsweep.sweep.backends import make_backend  # noqa: E402
+from eelsweep.sweep.case import Chunk, build_objects, run_chunk  # noqa: E402
 
 #: Issue 6 targets: 2 workers give >= 1.8x the throughput of 1, per-case overhead < 5 %.
 TARGET_RATIO = 1.8
@@ -183,9 +184,16 @@ def timed_sweep(spec, warm, fixed, jobs: int, workdir: Path, tag: str) -> dict:
     if len(bad):
         raise RuntimeError(f"{len(bad)} case(s) of the jobs={jobs} sweep did not finish ok: {bad.error.iloc[0]}")
     ld = load_.as_dict()
-    return dict(jobs=jobs, wall_s=wall, warm_sweep_s=warm_s, fixed_sweep_s=fixed_s,
-                in_worker_s=float(df.wall_time_s.sum()), own_cpu_s=ld["own_cores"] * ld["wall_s"],
-                largest_chunk=summary_.largest_chunk, load=ld)
+    return dict(
+        jobs=jobs,
+        wall_s=wall,
+        warm_sweep_s=warm_s,
+        fixed_sweep_s=fixed_s,
+        in_worker_s=float(df.wall_time_s.sum()),
+        own_cpu_s=ld["own_cores"] * ld["wall_s"],
+        largest_chunk=summary_.largest_chunk,
+        load=ld,
+    )
 
 
 def measure(args, n_offsets: int, n_rounds: int) -> dict:
@@ -225,17 +233,36 @@ def measure(args, n_offsets: int, n_rounds: int) -> dict:
             cap_after = capacity_ratio(args.capacity_seconds) if probe else math.nan
             # The round's capacity is the lower of the probes around it: two free cores
             # at the start say nothing if another session started mid-round.
-            rnd.update(capacity_before=cap_before, capacity_after=cap_after, waited_s=waited,
-                       capacity_ratio=min(cap_before, cap_after) if probe else math.nan)
+            rnd.update(
+                capacity_before=cap_before,
+                capacity_after=cap_after,
+                waited_s=waited,
+                capacity_ratio=min(cap_before, cap_after) if probe else math.nan,
+            )
             rounds.append(rnd)
-            print(f"  round {k}: pure {rnd['pure']['simulate_s']:.2f} s, "
-                  + ", ".join(f"jobs={j} {rnd[f'jobs{j}']['wall_s']:.2f} s" for j in args.jobs),
-                  file=sys.stderr, flush=True)
+            print(
+                f"  round {k}: pure {rnd['pure']['simulate_s']:.2f} s, "
+                + ", ".join(f"jobs={j} {rnd[f'jobs{j}']['wall_s']:.2f} s" for j in args.jobs),
+                file=sys.stderr,
+                flush=True,
+            )
 
     per_jobs = {}
     for j in args.jobs:
-        acc = {k: [] for k in ("tput", "pct", "ms", "marginal_pct", "cpu_pct", "in_worker_pct", "machinery_pct",
-                               "fixed_s", "other")}
+        acc = {
+            k: []
+            for k in (
+                "tput",
+                "pct",
+                "ms",
+                "marginal_pct",
+                "cpu_pct",
+                "in_worker_pct",
+                "machinery_pct",
+                "fixed_s",
+                "other",
+            )
+        }
         for rnd in rounds:
             s = rnd[f"jobs{j}"]
             pure = rnd["pure"]["simulate_s"]
@@ -268,11 +295,19 @@ def measure(args, n_offsets: int, n_rounds: int) -> dict:
     case_s = [rnd["pure"]["simulate_s"] / n for rnd in rounds]
     metrics_ms = [1e3 * rnd["pure"]["metrics_s"] / n for rnd in rounds]
     out = dict(
-        grid=dict(n_cases=n, duration_s=args.duration, dt=args.dt, model=args.model, rounds=n_rounds,
-                  steps_per_case=round(args.duration / args.dt)),
-        pure=dict(simulate_s_per_case=summary(case_s, higher_is_better=False),
-                  metrics_ms_per_case=summary(metrics_ms, higher_is_better=False),
-                  other_cores=summary([rnd["pure"]["load"]["other_cores"] for rnd in rounds], higher_is_better=False)),
+        grid=dict(
+            n_cases=n,
+            duration_s=args.duration,
+            dt=args.dt,
+            model=args.model,
+            rounds=n_rounds,
+            steps_per_case=round(args.duration / args.dt),
+        ),
+        pure=dict(
+            simulate_s_per_case=summary(case_s, higher_is_better=False),
+            metrics_ms_per_case=summary(metrics_ms, higher_is_better=False),
+            other_cores=summary([rnd["pure"]["load"]["other_cores"] for rnd in rounds], higher_is_better=False),
+        ),
         per_jobs={str(j): v for j, v in per_jobs.items()},
         rounds=rounds,
         quiet_capacity=args.quiet_capacity,
@@ -293,114 +328,226 @@ def measure(args, n_offsets: int, n_rounds: int) -> dict:
             out["ratio_capacity_projection"] = summary([2.0 * r / c for r, c in zip(ratios, caps)])
             # Quiet: two free cores at both probes, and next to no other work during
             # either sweep (measured directly; a probe cannot see load that came and went).
-            quiet = [r for r, c, rnd in zip(ratios, caps, rounds)
-                     if c >= args.quiet_capacity and max(rnd["jobs1"]["load"]["other_cores"],
-                                                         rnd["jobs2"]["load"]["other_cores"]) < QUIET_OTHER_CORES]
+            quiet = [
+                r
+                for r, c, rnd in zip(ratios, caps, rounds)
+                if c >= args.quiet_capacity
+                and max(rnd["jobs1"]["load"]["other_cores"], rnd["jobs2"]["load"]["other_cores"]) < QUIET_OTHER_CORES
+            ]
             out["quiet_rounds"] = len(quiet)
             out["ratio_quiet_rounds"] = summary(quiet) if quiet else None
-        out["ratio_cpu_projection"] = summary([2.0 * rnd["jobs1"]["own_cpu_s"] / rnd["jobs2"]["own_cpu_s"]
-                                               for rnd in rounds])
-        out["targets"].append(dict(name=f"throughput jobs=2 / jobs=1, {n} cases", target=TARGET_RATIO,
-                                   median=out["ratio_2_over_1"]["median"], best=out["ratio_2_over_1"]["best"],
-                                   verdict=verdict(out["ratio_2_over_1"]["median"], TARGET_RATIO)))
+        out["ratio_cpu_projection"] = summary(
+            [2.0 * rnd["jobs1"]["own_cpu_s"] / rnd["jobs2"]["own_cpu_s"] for rnd in rounds]
+        )
+        out["targets"].append(
+            dict(
+                name=f"throughput jobs=2 / jobs=1, {n} cases",
+                target=TARGET_RATIO,
+                median=out["ratio_2_over_1"]["median"],
+                best=out["ratio_2_over_1"]["best"],
+                verdict=verdict(out["ratio_2_over_1"]["median"], TARGET_RATIO),
+            )
+        )
     for j in args.jobs:
         o = per_jobs[j]["overhead_pct"]
-        out["targets"].append(dict(name=f"per-case overhead %, jobs={j}, {n} cases", target=TARGET_OVERHEAD_PCT,
-                                   median=o["median"], best=o["best"],
-                                   verdict=verdict(o["median"], TARGET_OVERHEAD_PCT, at_least=False)))
+        out["targets"].append(
+            dict(
+                name=f"per-case overhead %, jobs={j}, {n} cases",
+                target=TARGET_OVERHEAD_PCT,
+                median=o["median"],
+                best=o["best"],
+                verdict=verdict(o["median"], TARGET_OVERHEAD_PCT, at_least=False),
+            )
+        )
     return out
 
 
 def report(out: dict) -> str:
     g = out["grid"]
     pure = out["pure"]
-    text = [f"Sweep throughput: {g['n_cases']} cases ({g['model']}, paper gait over taper x c_o), "
-            f"{g['duration_s']:g} s simulated each at dt = {g['dt'] * 1e3:g} ms ({g['steps_per_case']} steps), "
-            f"loky backend, {g['rounds']} round(s)",
-            f"pure simulate() per case: median {pure['simulate_s_per_case']['median'] * 1e3:.0f} ms, "
-            f"best {pure['simulate_s_per_case']['best'] * 1e3:.0f} ms; steady_metrics per case "
-            f"{pure['metrics_ms_per_case']['median']:.1f} ms", ""]
-    cols = [("jobs", 5), ("cases/s med", 12), ("best", 7), ("overhead ms", 12), ("overhead %", 11), ("best %", 7),
-            ("marginal %", 11), ("CPU %", 7), ("in-worker %", 12), ("machinery %", 12), ("fixed s", 8),
-            ("pool start s", 13), ("other CPUs", 11)]
+    text = [
+        f"Sweep throughput: {g['n_cases']} cases ({g['model']}, paper gait over taper x c_o), "
+        f"{g['duration_s']:g} s simulated each at dt = {g['dt'] * 1e3:g} ms ({g['steps_per_case']} steps), "
+        f"loky backend, {g['rounds']} round(s)",
+        f"pure simulate() per case: median {pure['simulate_s_per_case']['median'] * 1e3:.0f} ms, "
+        f"best {pure['simulate_s_per_case']['best'] * 1e3:.0f} ms; steady_metrics per case "
+        f"{pure['metrics_ms_per_case']['median']:.1f} ms",
+        "",
+    ]
+    cols = [
+        ("jobs", 5),
+        ("cases/s med", 12),
+        ("best", 7),
+        ("overhead ms", 12),
+        ("overhead %", 11),
+        ("best %", 7),
+        ("marginal %", 11),
+        ("CPU %", 7),
+        ("in-worker %", 12),
+        ("machinery %", 12),
+        ("fixed s", 8),
+        ("pool start s", 13),
+        ("other CPUs", 11),
+    ]
     rows = []
     for j, v in out["per_jobs"].items():
-        rows.append([j, fmt(v["throughput_cases_per_s"]["median"], ".2f"), fmt(v["throughput_cases_per_s"]["best"], ".2f"),
-                     fmt(v["overhead_ms_per_case"]["median"], ".1f"), fmt(v["overhead_pct"]["median"], ".1f"),
-                     fmt(v["overhead_pct"]["best"], ".1f"), fmt(v["marginal_overhead_pct"]["median"], ".1f"),
-                     fmt(v["cpu_overhead_pct"]["median"], ".1f"), fmt(v["in_worker_overhead_pct"]["median"], ".1f"),
-                     fmt(v["machinery_overhead_pct"]["median"], ".1f"), fmt(v["fixed_sweep_s"]["median"], ".2f"),
-                     fmt(v["pool_start_s"], ".2f"), fmt(v["other_cores"]["median"], ".2f")])
+        rows.append(
+            [
+                j,
+                fmt(v["throughput_cases_per_s"]["median"], ".2f"),
+                fmt(v["throughput_cases_per_s"]["best"], ".2f"),
+                fmt(v["overhead_ms_per_case"]["median"], ".1f"),
+                fmt(v["overhead_pct"]["median"], ".1f"),
+                fmt(v["overhead_pct"]["best"], ".1f"),
+                fmt(v["marginal_overhead_pct"]["median"], ".1f"),
+                fmt(v["cpu_overhead_pct"]["median"], ".1f"),
+                fmt(v["in_worker_overhead_pct"]["median"], ".1f"),
+                fmt(v["machinery_overhead_pct"]["median"], ".1f"),
+                fmt(v["fixed_sweep_s"]["median"], ".2f"),
+                fmt(v["pool_start_s"], ".2f"),
+                fmt(v["other_cores"]["median"], ".2f"),
+            ]
+        )
     text.append(table(cols, rows))
     if "ratio_2_over_1" in out:
         r = out["ratio_2_over_1"]
         text.append("")
-        text.append(f"throughput ratio jobs=2 / jobs=1: median {r['median']:.2f}, best {r['best']:.2f} "
-                    f"(rounds: {', '.join(f'{x:.2f}' for x in r['all'])})")
+        text.append(
+            f"throughput ratio jobs=2 / jobs=1: median {r['median']:.2f}, best {r['best']:.2f} "
+            f"(rounds: {', '.join(f'{x:.2f}' for x in r['all'])})"
+        )
         if out.get("capacity_ratio"):
             cap = out["capacity_ratio"]
-            text.append(f"capacity: two CPU-bound processes of this session did {cap['median']:.2f}x the work of one "
-                        f"(rounds: {', '.join(f'{x:.2f}' for x in cap['all'])}; 2.00 = two free cores) -> "
-                        f"ratio x 2 / capacity: median {out['ratio_capacity_projection']['median']:.2f}")
+            text.append(
+                f"capacity: two CPU-bound processes of this session did {cap['median']:.2f}x the work of one "
+                f"(rounds: {', '.join(f'{x:.2f}' for x in cap['all'])}; 2.00 = two free cores) -> "
+                f"ratio x 2 / capacity: median {out['ratio_capacity_projection']['median']:.2f}"
+            )
             q = out.get("ratio_quiet_rounds")
-            text.append(f"quiet rounds (capacity >= {out['quiet_capacity']:g} before and after, other work "
-                        f"< {QUIET_OTHER_CORES:g} CPUs during both sweeps): "
-                        f"{out['quiet_rounds']} of {len(cap['all'])}"
-                        + (f", ratio median {q['median']:.2f}, best {q['best']:.2f}" if q else ""))
+            text.append(
+                f"quiet rounds (capacity >= {out['quiet_capacity']:g} before and after, other work "
+                f"< {QUIET_OTHER_CORES:g} CPUs during both sweeps): "
+                f"{out['quiet_rounds']} of {len(cap['all'])}"
+                + (f", ratio median {q['median']:.2f}, best {q['best']:.2f}" if q else "")
+            )
         c = out["ratio_cpu_projection"]
-        text.append(f"CPU-time projection for two free cores, 2 x CPU(jobs=1) / CPU(jobs=2): median {c['median']:.2f} "
-                    "(an estimate: blind to cache and memory contention between the workers)")
+        text.append(
+            f"CPU-time projection for two free cores, 2 x CPU(jobs=1) / CPU(jobs=2): median {c['median']:.2f} "
+            "(an estimate: blind to cache and memory contention between the workers)"
+        )
     if out["rounds"] and "jobs1" in out["rounds"][0] and "jobs2" in out["rounds"][0]:
         text.append("")
-        r_rows = [[str(r["round"]), fmt(r["capacity_before"], ".2f"), fmt(r["capacity_after"], ".2f"),
-                   fmt(r["waited_s"], ".0f"), fmt(r["pure"]["simulate_s"], ".2f"), fmt(r["jobs1"]["wall_s"], ".2f"),
-                   fmt(r["jobs2"]["wall_s"], ".2f"), fmt(r["jobs1"]["wall_s"] / r["jobs2"]["wall_s"], ".2f"),
-                   fmt(r["jobs1"]["load"]["other_cores"], ".2f"), fmt(r["jobs2"]["load"]["other_cores"], ".2f")]
-                  for r in out["rounds"]]
-        text.append(table([("round", 5), ("capacity in", 11), ("out", 5), ("waited s", 8), ("pure s", 7),
-                           ("jobs=1 s", 8), ("jobs=2 s", 8), ("ratio", 6), ("other j=1", 9), ("other j=2", 9)], r_rows))
+        r_rows = [
+            [
+                str(r["round"]),
+                fmt(r["capacity_before"], ".2f"),
+                fmt(r["capacity_after"], ".2f"),
+                fmt(r["waited_s"], ".0f"),
+                fmt(r["pure"]["simulate_s"], ".2f"),
+                fmt(r["jobs1"]["wall_s"], ".2f"),
+                fmt(r["jobs2"]["wall_s"], ".2f"),
+                fmt(r["jobs1"]["wall_s"] / r["jobs2"]["wall_s"], ".2f"),
+                fmt(r["jobs1"]["load"]["other_cores"], ".2f"),
+                fmt(r["jobs2"]["load"]["other_cores"], ".2f"),
+            ]
+            for r in out["rounds"]
+        ]
+        text.append(
+            table(
+                [
+                    ("round", 5),
+                    ("capacity in", 11),
+                    ("out", 5),
+                    ("waited s", 8),
+                    ("pure s", 7),
+                    ("jobs=1 s", 8),
+                    ("jobs=2 s", 8),
+                    ("ratio", 6),
+                    ("other j=1", 9),
+                    ("other j=2", 9),
+                ],
+                r_rows,
+            )
+        )
     text.append("")
-    text.append("overhead = (sweep wall x jobs - sum of pure simulate() times) / cases, in ms and as % of one "
-                "case's pure simulate() time; in-worker % = (sum of the rows' wall_time_s [simulate + metrics "
-                "inside the worker] - pure) / cases; machinery % = the rest (pickling, scheduling, Parquet, idle "
-                "workers at the end); marginal % = overhead % without the fixed cost of a sweep ('fixed s': a one-case "
-                "sweep on the warm pool: store, provenance, compaction), i.e. the per-case figure of a long sweep; "
-                "CPU % = (CPU seconds of this process and its workers during the sweep - pure simulate() CPU "
-                "seconds) / cases, as % of a case's pure CPU time: insensitive to other work on the machine, but "
-                "blind to idle workers. pool start = a first sweep on a new pool (spawn, imports, kernel cache "
-                "load; paid once per sweep, not per case). other CPUs = CPUs kept busy by other work on the "
-                "machine during the timed sweeps (median over rounds).")
+    text.append(
+        "overhead = (sweep wall x jobs - sum of pure simulate() times) / cases, in ms and as % of one "
+        "case's pure simulate() time; in-worker % = (sum of the rows' wall_time_s [simulate + metrics "
+        "inside the worker] - pure) / cases; machinery % = the rest (pickling, scheduling, Parquet, idle "
+        "workers at the end); marginal % = overhead % without the fixed cost of a sweep ('fixed s': a one-case "
+        "sweep on the warm pool: store, provenance, compaction), i.e. the per-case figure of a long sweep; "
+        "CPU % = (CPU seconds of this process and its workers during the sweep - pure simulate() CPU "
+        "seconds) / cases, as % of a case's pure CPU time: insensitive to other work on the machine, but "
+        "blind to idle workers. pool start = a first sweep on a new pool (spawn, imports, kernel cache "
+        "load; paid once per sweep, not per case). other CPUs = CPUs kept busy by other work on the "
+        "machine during the timed sweeps (median over rounds)."
+    )
     return "\n".join(text)
 
 
 def report_targets(targets: list[dict]) -> str:
-    t_rows = [[t["name"], fmt(t["target"], "g"), fmt(t["median"], ".2f"), fmt(t["best"], ".2f"), t["verdict"]]
-              for t in targets]
-    return "\n".join(["Targets (issue 6, judged on the median):",
-                      table([("figure", 40), ("target", 7), ("median", 7), ("best", 7), ("verdict", 7)], t_rows)])
+    t_rows = [
+        [t["name"], fmt(t["target"], "g"), fmt(t["median"], ".2f"), fmt(t["best"], ".2f"), t["verdict"]]
+        for t in targets
+    ]
+    return "\n".join(
+        [
+            "Targets (issue 6, judged on the median):",
+            table([("figure", 40), ("target", 7), ("median", 7), ("best", 7), ("verdict", 7)], t_rows),
+        ]
+    )
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--json", type=Path, help="write the figures to this JSON file")
-    p.add_argument("--tapers", type=int, default=6, choices=range(1, len(TAPERS) + 1), metavar="N",
-                   help=f"taper presets in the grid (1-{len(TAPERS)})")
-    p.add_argument("--offsets", type=int, nargs="+", default=[4, 16], metavar="N",
-                   help=f"turning offsets c_o of each grid, evenly over [0, {C_O_MAX}] (4: 0, 0.25, 0.5, 0.75); "
-                        "one grid per value (default 4 and 16: 24 and 96 cases)")
+    p.add_argument(
+        "--tapers",
+        type=int,
+        default=6,
+        choices=range(1, len(TAPERS) + 1),
+        metavar="N",
+        help=f"taper presets in the grid (1-{len(TAPERS)})",
+    )
+    p.add_argument(
+        "--offsets",
+        type=int,
+        nargs="+",
+        default=[4, 16],
+        metavar="N",
+        help=f"turning offsets c_o of each grid, evenly over [0, {C_O_MAX}] (4: 0, 0.25, 0.5, 0.75); "
+        "one grid per value (default 4 and 16: 24 and 96 cases)",
+    )
     p.add_argument("--duration", type=float, default=20.0, help="simulated time per case (s)")
     p.add_argument("--dt", type=float, default=1e-3, help="time step (s)")
     p.add_argument("--min-time", type=float, default=4.0, help="steady_metrics min_time_s (s)")
     p.add_argument("--model", choices=("corotational", "linear"), default="corotational")
-    p.add_argument("--rounds", type=int, nargs="+", default=[4, 2],
-                   help="rounds of pure / jobs=1 / jobs=2 for each grid (median, best reported)")
+    p.add_argument(
+        "--rounds",
+        type=int,
+        nargs="+",
+        default=[4, 2],
+        help="rounds of pure / jobs=1 / jobs=2 for each grid (median, best reported)",
+    )
     p.add_argument("--jobs", type=int, nargs="+", default=[1, 2], help="worker counts to time")
-    p.add_argument("--capacity-seconds", type=float, default=1.0,
-                   help="length (s) of each CPU-capacity probe per round (1 and 2 spinning processes); 0 skips it")
-    p.add_argument("--quiet-capacity", type=float, default=1.8,
-                   help="a round counts as quiet when the capacity probe gives at least this (2 = two free cores)")
-    p.add_argument("--round-wait", type=float, default=30.0,
-                   help="seconds to wait at most, before each round, for a quiet machine (re-probing)")
+    p.add_argument(
+        "--capacity-seconds",
+        type=float,
+        default=1.0,
+        help="length (s) of each CPU-capacity probe per round (1 and 2 spinning processes); 0 skips it",
+    )
+    p.add_argument(
+        "--quiet-capacity",
+        type=float,
+        default=1.8,
+        help="a round counts as quiet when the capacity probe gives at least this (2 = two free cores)",
+    )
+    p.add_argument(
+        "--round-wait",
+        type=float,
+        default=30.0,
+        help="seconds to wait at most, before each round, for a quiet machine (re-probing)",
+    )
     p.add_argument("--quick", action="store_true", help="4 cases of 4 s, 1 round (~10 s)")
     args = p.parse_args(argv)
     if args.quick:

@@ -15,6 +15,7 @@ was, it is measured and written beside the figures.
 from __future__ import annotations
 
 import _common  # noqa: F401  (first: pins the thread pools of this process too)
+
 # isort: split
 
 import argparse  # noqa: E402
@@ -77,8 +78,10 @@ def _target_rows(data: dict) -> list[str]:
             spec = ">= " + target if "overhead" not in t["name"] else "< " + target
             digits = ",.0f" if (t.get("median") or 0) >= 100 else ".2f"
             cpu = fmt(t.get("per_cpu_s"), digits)
-            rows.append(f"| {t['name']} | {spec} | {fmt(t['median'], digits)} | {fmt(t['best'], digits)} | "
-                        f"**{t['verdict']}** | {cpu} | {name} |")
+            rows.append(
+                f"| {t['name']} | {spec} | {fmt(t['median'], digits)} | {fmt(t['best'], digits)} | "
+                f"**{t['verdict']}** | {cpu} | {name} |"
+            )
     return rows
 
 
@@ -87,34 +90,49 @@ def _noise_lines(data: dict, waits: dict) -> list[str]:
     for name, _, _ in BENCHMARKS:
         d, w = data[name], waits[name]
         bg = d["meta"].get("background_load", {})
-        quiet = ("no wait asked" if w.get("quiet") is None else "quiet" if w["quiet"]
-                 else f"not quiet after waiting {w['waited_s']:.0f} s")
-        lines.append(f"- `{name}`: before it, other work kept {w['other_cores']:.2f} of {d['meta']['cores']} CPUs "
-                     f"busy ({quiet}); at its start {fmt(bg.get('other_cores'), '.2f')}.")
+        quiet = (
+            "no wait asked"
+            if w.get("quiet") is None
+            else "quiet"
+            if w["quiet"]
+            else f"not quiet after waiting {w['waited_s']:.0f} s"
+        )
+        lines.append(
+            f"- `{name}`: before it, other work kept {w['other_cores']:.2f} of {d['meta']['cores']} CPUs "
+            f"busy ({quiet}); at its start {fmt(bg.get('other_cores'), '.2f')}."
+        )
     s = data["steps"]
     spreads = [r["loop_steps_per_s"]["spread_rel"] for r in s["results"] if r.get("status") == "ok"]
     if spreads:
-        lines.append(f"- steps/s: (max - min) / median over the repeats of one case ranged "
-                     f"{100 * min(spreads):.0f} % to {100 * max(spreads):.0f} %; other work used "
-                     f"{s['load']['timed_runs']['other_cores']:.2f} CPUs on average during the timed runs.")
+        lines.append(
+            f"- steps/s: (max - min) / median over the repeats of one case ranged "
+            f"{100 * min(spreads):.0f} % to {100 * max(spreads):.0f} %; other work used "
+            f"{s['load']['timed_runs']['other_cores']:.2f} CPUs on average during the timed runs."
+        )
     for g in data["workers"]["grids"]:
         n = g["grid"]["n_cases"]
         for j, v in g["per_jobs"].items():
-            lines.append(f"- sweeps of {n} cases, jobs={j}: other work used {v['other_cores']['median']:.2f} CPUs "
-                         f"(median over rounds, {fmt(v['other_cores']['best'], '.2f')} to "
-                         f"{fmt(v['other_cores']['worst'], '.2f')}).")
+            lines.append(
+                f"- sweeps of {n} cases, jobs={j}: other work used {v['other_cores']['median']:.2f} CPUs "
+                f"(median over rounds, {fmt(v['other_cores']['best'], '.2f')} to "
+                f"{fmt(v['other_cores']['worst'], '.2f')})."
+            )
         cap = g.get("capacity_ratio")
         if cap:
-            lines.append(f"- sweeps of {n} cases: capacity (two spinning processes of this session / one) "
-                         f"{', '.join(f'{x:.2f}' for x in cap['all'])} over the rounds (2.00 = two free cores); "
-                         f"{g['quiet_rounds']} of {len(cap['all'])} rounds quiet.")
+            lines.append(
+                f"- sweeps of {n} cases: capacity (two spinning processes of this session / one) "
+                f"{', '.join(f'{x:.2f}' for x in cap['all'])} over the rounds (2.00 = two free cores); "
+                f"{g['quiet_rounds']} of {len(cap['all'])} rounds quiet."
+            )
     for model, m in data["dt"]["models"].items():
         lines.append(f"- step size, {model}: other work used {m['load']['other_cores']:.2f} CPUs.")
     c = data["control"]
     spreads = [r["loop_us_per_step"]["spread_rel"] for r in c["results"] if r.get("status") == "ok"]
     if spreads:
-        lines.append(f"- closed loop: (max - min) / median over the repeats of one case ranged {100 * min(spreads):.0f} % "
-                     f"to {100 * max(spreads):.0f} %; other work used {c['load']['timed_runs']['other_cores']:.2f} CPUs.")
+        lines.append(
+            f"- closed loop: (max - min) / median over the repeats of one case ranged {100 * min(spreads):.0f} % "
+            f"to {100 * max(spreads):.0f} %; other work used {c['load']['timed_runs']['other_cores']:.2f} CPUs."
+        )
     return lines
 
 
@@ -123,9 +141,11 @@ def _highlights(data: dict) -> list[str]:
     lines = []
     st = data["steps"]
     for v, sc in st["scaling"].items():
-        lines.append(f"- `{v}`: time per step ~ n_e^{sc['exponent']:.2f} over n_e = "
-                     f"{', '.join(str(n) for n in sc['n_elements'])} ({sc['ns_per_element_step'][0]:.0f} -> "
-                     f"{sc['ns_per_element_step'][-1]:.0f} ns per element-step).")
+        lines.append(
+            f"- `{v}`: time per step ~ n_e^{sc['exponent']:.2f} over n_e = "
+            f"{', '.join(str(n) for n in sc['n_elements'])} ({sc['ns_per_element_step'][0]:.0f} -> "
+            f"{sc['ns_per_element_step'][-1]:.0f} ns per element-step)."
+        )
     ups = [r["speedup"] for r in st["results"] if "speedup" in r]
     if ups:
         lines.append(f"- speed-up over the naive dense reference, same run: {min(ups):.0f}x to {max(ups):.0f}x.")
@@ -138,39 +158,58 @@ def _highlights(data: dict) -> list[str]:
             f"- step size, {model}: observed order {fmt(lim.get('observed_order'), '.2f')} in dt; straight speed "
             f"within {100 * data['dt']['tolerance']:g} % of its limit up to dt = {fmt(good and good * 1e3, 'g')} ms"
             + (f" ({at['sim_s_per_wall_s']['median']:.0f} simulated s per wall s)" if at else "")
-            + f"; turning rate up to {fmt(turn and turn * 1e3, 'g')} ms.")
+            + f"; turning rate up to {fmt(turn and turn * 1e3, 'g')} ms."
+        )
     for w in data["workers"]["grids"]:
         if "ratio_cpu_projection" not in w:
             continue
         cap, q = w.get("capacity_ratio"), w.get("ratio_quiet_rounds")
+        pure = w["pure"]
+        metrics_pct = 100 * pure["metrics_ms_per_case"]["median"] / 1e3 / pure["simulate_s_per_case"]["median"]
         lines.append(
             f"- sweeps of {w['grid']['n_cases']} cases: measured jobs=2 / jobs=1 = {w['ratio_2_over_1']['median']:.2f}"
             + (f" (over the {w['quiet_rounds']} quiet round(s): {q['median']:.2f})" if q else "")
-            + (f"; two CPU-bound processes of this session could do {cap['median']:.2f}x the work of one "
-               f"(2.00 = two free cores); scaled to two free cores {w['ratio_capacity_projection']['median']:.2f}"
-               if cap else "")
+            + (
+                f"; two CPU-bound processes of this session could do {cap['median']:.2f}x the work of one "
+                f"(2.00 = two free cores); scaled to two free cores {w['ratio_capacity_projection']['median']:.2f}"
+                if cap
+                else ""
+            )
             + f"; CPU-time projection {w['ratio_cpu_projection']['median']:.2f} (projections are estimates). "
             f"Per-case overhead, jobs=1: {w['per_jobs']['1']['overhead_pct']['median']:.1f} %, of which "
-            f"steady_metrics {100 * w['pure']['metrics_ms_per_case']['median'] / 1e3 / w['pure']['simulate_s_per_case']['median']:.1f} %.")
+            f"steady_metrics {metrics_pct:.1f} %."
+        )
     return lines
 
 
 def speed_summary(meta: dict, data: dict) -> str:
     """The README's speed figures: this run's targets and highlights, with its revision."""
-    return "\n".join([
-        f"Measured by `python benchmarks/run_all.py` at revision `{meta['git_revision']}` on {meta['date'][:10]} "
-        f"(load average {meta['load_average'][0]:.2f} at the start; the whole report is BENCHMARKS.md):",
-        "",
-        "| figure | target | median | best | verdict | per CPU-s | section |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
-        *_target_rows(data),
-        "",
-        *_highlights(data),
-    ])
+    return "\n".join(
+        [
+            f"Measured by `python benchmarks/run_all.py` at revision `{meta['git_revision']}` on {meta['date'][:10]} "
+            f"(load average {meta['load_average'][0]:.2f} at the start; the whole report is BENCHMARKS.md):",
+            "",
+            "| figure | target | median | best | verdict | per CPU-s | section |",
+            "| --- | --- | --- | --- | --- | --- | --- |",
+            *_target_rows(data),
+            "",
+            *_highlights(data),
+        ]
+    )
 
 
-def write_markdown(path: Path, meta: dict, data: dict, texts: dict, cmds: dict, times: dict, waits: dict,
-                   command: str, total_s: float, quick: bool) -> None:
+def write_markdown(
+    path: Path,
+    meta: dict,
+    data: dict,
+    texts: dict,
+    cmds: dict,
+    times: dict,
+    waits: dict,
+    command: str,
+    total_s: float,
+    quick: bool,
+) -> None:
     out = [
         "# Benchmarks",
         "",
@@ -218,14 +257,17 @@ def write_markdown(path: Path, meta: dict, data: dict, texts: dict, cmds: dict, 
         "Read a figure taken while other work used a whole CPU as a lower bound: single-core "
         "rates lose up to about half, and two workers cannot show a 2x gain when only one "
         "core is free."
-        + (" Moreover the kernel's autogroup scheduler is on (`sched_autogroup_enabled = 1`): CPU "
-           "time is shared fairly between sessions, not between processes, so while other sessions "
-           "are busy this benchmark's processes together get one session's share, however many "
-           "workers it starts; the measured jobs=2 / jobs=1 ratio is then a figure of the machine's "
-           "load, not of eelsweep. The worker benchmark measures that capacity (two spinning "
-           "processes against one) in every round and prints the ratio scaled by it beside the "
-           "measured one."
-           if meta.get("sched_autogroup") == 1 else ""),
+        + (
+            " Moreover the kernel's autogroup scheduler is on (`sched_autogroup_enabled = 1`): CPU "
+            "time is shared fairly between sessions, not between processes, so while other sessions "
+            "are busy this benchmark's processes together get one session's share, however many "
+            "workers it starts; the measured jobs=2 / jobs=1 ratio is then a figure of the machine's "
+            "load, not of eelsweep. The worker benchmark measures that capacity (two spinning "
+            "processes against one) in every round and prints the ratio scaled by it beside the "
+            "measured one."
+            if meta.get("sched_autogroup") == 1
+            else ""
+        ),
         "",
         "## What the tables say",
         "",
@@ -233,11 +275,19 @@ def write_markdown(path: Path, meta: dict, data: dict, texts: dict, cmds: dict, 
         "",
     ]
     for i, (name, script, title) in enumerate(BENCHMARKS, 1):
-        body = [f"`{_display_cmd(cmds[name])}` ({times[name]:.0f} s)", "", "```text",
-                texts[name].rstrip().removesuffix(f"wrote {cmds[name][3]}").rstrip(), "```"]
+        body = [
+            f"`{_display_cmd(cmds[name])}` ({times[name]:.0f} s)",
+            "",
+            "```text",
+            texts[name].rstrip().removesuffix(f"wrote {cmds[name][3]}").rstrip(),
+            "```",
+        ]
         if name in DOC_BLOCKS:
-            body = [f"<!-- BEGIN generated:bench-{name} (python benchmarks/{script} --doc BENCHMARKS.md) -->", *body,
-                    f"<!-- END generated:bench-{name} -->"]
+            body = [
+                f"<!-- BEGIN generated:bench-{name} (python benchmarks/{script} --doc BENCHMARKS.md) -->",
+                *body,
+                f"<!-- END generated:bench-{name} -->",
+            ]
         out += [f"## {i}. {title}", "", *body, ""]
     path.write_text("\n".join(out) + "\n")
 
@@ -246,17 +296,30 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="every benchmark in --quick mode (~30 s); output to a temp dir")
     p.add_argument("--out", type=Path, help="the Markdown file (default: BENCHMARKS.md; --quick: in the results dir)")
-    p.add_argument("--results-dir", type=Path,
-                   help="where the JSON files go (default: benchmarks/results/latest; --quick: a temp dir)")
-    p.add_argument("--wait-quiet", type=float, default=None,
-                   help="seconds to wait at most for a quiet machine before each benchmark (default 60; --quick 0)")
+    p.add_argument(
+        "--results-dir",
+        type=Path,
+        help="where the JSON files go (default: benchmarks/results/latest; --quick: a temp dir)",
+    )
+    p.add_argument(
+        "--wait-quiet",
+        type=float,
+        default=None,
+        help="seconds to wait at most for a quiet machine before each benchmark (default 60; --quick 0)",
+    )
     p.add_argument("--quiet-cores", type=float, default=0.3, help="quiet = other work uses fewer CPUs than this")
-    p.add_argument("--readme", type=Path, help="also rewrite the generated block 'speed' of this file (README.md) "
-                                               "with the targets and what the tables say")
+    p.add_argument(
+        "--readme",
+        type=Path,
+        help="also rewrite the generated block 'speed' of this file (README.md) "
+        "with the targets and what the tables say",
+    )
     args = p.parse_args(argv)
     wait = args.wait_quiet if args.wait_quiet is not None else (0.0 if args.quick else 60.0)
     if args.results_dir is None:
-        args.results_dir = Path(tempfile.mkdtemp(prefix="eelsweep-bench-")) if args.quick else HERE / "results" / "latest"
+        args.results_dir = (
+            Path(tempfile.mkdtemp(prefix="eelsweep-bench-")) if args.quick else HERE / "results" / "latest"
+        )
     args.results_dir.mkdir(parents=True, exist_ok=True)
     out_md = args.out or (args.results_dir / "BENCHMARKS.md" if args.quick else ROOT / "BENCHMARKS.md")
     command = "python benchmarks/run_all.py" + (" " + " ".join(argv if argv is not None else sys.argv[1:])).rstrip()
@@ -264,7 +327,9 @@ def main(argv=None) -> int:
     t_start = time.perf_counter()
     data, texts, cmds, times, waits = {}, {}, {}, {}, {}
     for name, script, _ in BENCHMARKS:
-        waits[name] = wait_quiet(wait, args.quiet_cores) if wait > 0 else dict(background_load(1.0), waited_s=0.0, quiet=None)
+        waits[name] = (
+            wait_quiet(wait, args.quiet_cores) if wait > 0 else dict(background_load(1.0), waited_s=0.0, quiet=None)
+        )
         print(f"== {script} (other work: {waits[name]['other_cores']:.2f} CPUs)", file=sys.stderr, flush=True)
         json_path = args.results_dir / f"{name}.json"
         cmds[name], texts[name], times[name] = run_benchmark(script, json_path, args.quick)

@@ -36,17 +36,23 @@ __all__ = [
     "corotational_mass_matrix",
 ]
 
+
 def linear_element_mass(mu: float, l: float) -> np.ndarray:
     """Consistent mass of a frame element (paper eq. for m_i), ``mu`` in kg/m."""
-    return mu * l / 420.0 * np.array(
-        [
-            [140, 0, 0, 70, 0, 0],
-            [0, 156, 22 * l, 0, 54, -13 * l],
-            [0, 22 * l, 4 * l * l, 0, 13 * l, -3 * l * l],
-            [70, 0, 0, 140, 0, 0],
-            [0, 54, 13 * l, 0, 156, -22 * l],
-            [0, -13 * l, -3 * l * l, 0, -22 * l, 4 * l * l],
-        ]
+    return (
+        mu
+        * l
+        / 420.0
+        * np.array(
+            [
+                [140, 0, 0, 70, 0, 0],
+                [0, 156, 22 * l, 0, 54, -13 * l],
+                [0, 22 * l, 4 * l * l, 0, 13 * l, -3 * l * l],
+                [70, 0, 0, 140, 0, 0],
+                [0, 54, 13 * l, 0, 156, -22 * l],
+                [0, -13 * l, -3 * l * l, 0, -22 * l, 4 * l * l],
+            ]
+        )
     )
 
 
@@ -91,7 +97,9 @@ def linear_matrices(design: Design) -> tuple[np.ndarray, np.ndarray]:
     """Dense consistent mass and stiffness ``(M, K)`` of the linear model."""
     l = design.element_length_m
     M = assemble(linear_element_mass(mu, l) for mu in design.mass_per_length)
-    K = assemble(linear_element_stiffness(ea, ei, l) for ea, ei in zip(design.axial_stiffness, design.bending_stiffness))
+    K = assemble(
+        linear_element_stiffness(ea, ei, l) for ea, ei in zip(design.axial_stiffness, design.bending_stiffness)
+    )
     return M, K
 
 

@@ -22,7 +22,8 @@ gets a negative C_O.
 Everything runs in the time-loop kernel: after every accepted step
 :func:`eelsweep.integrate._run` asks :func:`_control_due` (inlined: the sensor average,
 one comparison) and at a sample calls :func:`_control_sample` (the laws), which also
-works out the step of the next sample. No Python call and no allocation per step. The sensor noise comes from Numba's generator, seeded with ``Sensor.seed`` at the
+works out the step of the next sample. No Python call and no allocation per step. The
+sensor noise comes from Numba's generator, seeded with ``Sensor.seed`` at the
 first step of every run, so the same seed gives the same trajectory in any process or
 thread (Numba's generator state is per thread). An open-loop run passes
 :data:`INACTIVE`, which ``_run`` skips with one test per step.
@@ -72,6 +73,7 @@ __all__ = [
     "LOG_FIELDS",
     "pack_controller",
 ]
+
 
 class ControlError(InputError):
     """An invalid controller parameter; the message names the field."""
@@ -159,14 +161,21 @@ class LineOfSight:
         try:
             wp = np.asarray(self.waypoints, dtype=float)
         except (TypeError, ValueError):
-            raise ControlError(f"LineOfSight.waypoints must be a list of (x, y) points in m (got {self.waypoints!r})") from None
+            raise ControlError(
+                f"LineOfSight.waypoints must be a list of (x, y) points in m (got {self.waypoints!r})"
+            ) from None
         if wp.ndim != 2 or wp.shape[1] != 2 or wp.shape[0] == 0:
-            raise ControlError(f"LineOfSight.waypoints must be a non-empty list of (x, y) points in m (got {self.waypoints!r})")
+            raise ControlError(
+                f"LineOfSight.waypoints must be a non-empty list of (x, y) points in m (got {self.waypoints!r})"
+            )
         if not np.all(np.isfinite(wp)):
             raise ControlError("LineOfSight.waypoints must be finite")
         _set(self, "waypoints", tuple((float(x), float(y)) for x, y in wp))
-        _set(self, "acceptance_radius_m", _finite("LineOfSight", "acceptance_radius_m", self.acceptance_radius_m,
-                                                  low=0.0, low_open=True))
+        _set(
+            self,
+            "acceptance_radius_m",
+            _finite("LineOfSight", "acceptance_radius_m", self.acceptance_radius_m, low=0.0, low_open=True),
+        )
         _set(self, "lookahead_m", _finite("LineOfSight", "lookahead_m", self.lookahead_m, low=0.0))
         v = float(self.speed_m_s)
         if not math.isnan(v):
@@ -237,12 +246,15 @@ class SpeedPI:
         if self.high < self.low:
             raise ControlError(f"SpeedPI.high ({self.high:g}) must not be below low ({self.low:g})")
         if self.channel != "c_a" and self.low <= 0.0:
-            raise ControlError("SpeedPI.low must be > 0 when the law drives c_omega: a frozen phase stops the "
-                               "controller's once-per-cycle sampling; raise low or use channel='c_a'")
+            raise ControlError(
+                "SpeedPI.low must be > 0 when the law drives c_omega: a frozen phase stops the "
+                "controller's once-per-cycle sampling; raise low or use channel='c_a'"
+            )
 
     def pack(self) -> np.ndarray:
-        return np.array([self.speed_m_s, self.kp, self.ki, float(SPEED_CHANNELS.index(self.channel)),
-                         self.low, self.high])
+        return np.array(
+            [self.speed_m_s, self.kp, self.ki, float(SPEED_CHANNELS.index(self.channel)), self.low, self.high]
+        )
 
 
 #: Every law, by channel and kind (the kernels' dispatchers use the same numbers).
@@ -321,8 +333,9 @@ class Controller:
         if self.speed is not None and not isinstance(self.speed, tuple(LAWS["speed"].values())):
             raise ControlError(f"Controller.speed must be a SpeedPI or None (got {type(self.speed).__name__})")
         if not isinstance(self.guidance, tuple(LAWS["guidance"].values())):
-            raise ControlError("Controller.guidance must be a FixedHeading or a LineOfSight "
-                               f"(got {type(self.guidance).__name__})")
+            raise ControlError(
+                f"Controller.guidance must be a FixedHeading or a LineOfSight (got {type(self.guidance).__name__})"
+            )
         if not isinstance(self.sensor, Sensor):
             raise ControlError(f"Controller.sensor must be a Sensor (got {type(self.sensor).__name__})")
         e = self.every_steps
@@ -399,9 +412,29 @@ _STATE_SIZE = 13
 
 _EMPTY = np.zeros(0)
 #: The controller of an open-loop run: ``_run`` tests ``active`` and does nothing else.
-INACTIVE = ControlTable(False, 0, math.inf, 0.0, np.zeros(3), Sense(_EMPTY, _EMPTY, _EMPTY, _EMPTY, 0.0, 0, False, False),
-                        0.0, 0.0, 0, 0, _EMPTY, np.zeros((0, 2)), _EMPTY, 0, _EMPTY, _EMPTY, 0, _EMPTY, _EMPTY, _EMPTY,
-                        np.zeros((0, len(LOG_FIELDS))))
+INACTIVE = ControlTable(
+    False,
+    0,
+    math.inf,
+    0.0,
+    np.zeros(3),
+    Sense(_EMPTY, _EMPTY, _EMPTY, _EMPTY, 0.0, 0, False, False),
+    0.0,
+    0.0,
+    0,
+    0,
+    _EMPTY,
+    np.zeros((0, 2)),
+    _EMPTY,
+    0,
+    _EMPTY,
+    _EMPTY,
+    0,
+    _EMPTY,
+    _EMPTY,
+    _EMPTY,
+    np.zeros((0, len(LOG_FIELDS))),
+)
 
 
 def _log_rows(controller: Controller, gait: Gait, duration: float, dt: float) -> int:
@@ -423,15 +456,25 @@ def pack_controller(controller: Controller, gait: Gait, duration: float, dt: flo
     if not isinstance(controller, Controller):
         raise ControlError(f"controller must be a Controller (got {type(controller).__name__})")
     if controller.every_steps == 0 and not (gait.frequency_hz > 0 and gait.c_omega > 0):
-        raise ControlError("a controller sampling once per gait cycle needs a running gait (frequency_hz and c_omega "
-                           "> 0): set Controller.every_steps to sample every k steps instead")
+        raise ControlError(
+            "a controller sampling once per gait cycle needs a running gait (frequency_hz and c_omega "
+            "> 0): set Controller.every_steps to sample every k steps instead"
+        )
     g = controller.guidance
     waypoints = np.asarray(g.waypoints, dtype=float).reshape(-1, 2) if isinstance(g, LineOfSight) else np.zeros((0, 2))
     h, s, sensor = controller.heading, controller.speed, controller.sensor
     state = np.zeros(_STATE_SIZE)
     state[_S_NEXT_STEP] = 1.0  # the first step samples
-    sense = Sense(state, structure.com_x, structure.com_y, structure.x_ref, float(structure.total_mass),
-                  SENSOR_POINTS.index(sensor.point), bool(sensor.average), structure.model == _MODEL_LINEAR)
+    sense = Sense(
+        state,
+        structure.com_x,
+        structure.com_y,
+        structure.x_ref,
+        float(structure.total_mass),
+        SENSOR_POINTS.index(sensor.point),
+        bool(sensor.average),
+        structure.model == _MODEL_LINEAR,
+    )
     return ControlTable(
         active=True,
         every_steps=int(controller.every_steps),
@@ -549,7 +592,11 @@ def _line_of_sight(p, waypoints, mem, x, y):
     mem[0] = k
     if k >= n:  # after the last waypoint: hold the last leg's direction
         if n >= 2:
-            return math.atan2(waypoints[n - 1, 1] - waypoints[n - 2, 1], waypoints[n - 1, 0] - waypoints[n - 2, 0]), p[2], k
+            return (
+                math.atan2(waypoints[n - 1, 1] - waypoints[n - 2, 1], waypoints[n - 1, 0] - waypoints[n - 2, 0]),
+                p[2],
+                k,
+            )
         return math.atan2(waypoints[0, 1] - y, waypoints[0, 0] - x), p[2], k
     wx = waypoints[k, 0]
     wy = waypoints[k, 1]
@@ -622,8 +669,9 @@ def _speed_law(ctl, speed, speed_set, interval, targets):
     """Set ``targets[0]``, ``targets[1]`` (dC_A, dC_omega); keep them without a law."""
     if ctl.speed_kind == 1:
         set_point = speed_set if not math.isnan(speed_set) else ctl.speed[0]
-        targets[0], targets[1] = _speed_pi(ctl.speed, ctl.speed_memory, set_point - speed, interval,
-                                           ctl.trim[0], ctl.trim[1])
+        targets[0], targets[1] = _speed_pi(
+            ctl.speed, ctl.speed_memory, set_point - speed, interval, ctl.trim[0], ctl.trim[1]
+        )
 
 
 @njit(cache=True, inline="always")
@@ -714,7 +762,10 @@ def _control_sample(ctl, gait, q, pose, step):
     if n < ctl.log.shape[0]:
         row = ctl.log[n]
         row[0], row[1], row[2], row[3], row[4] = t, x, y, h, speed
-        row[5], row[6] = psi_d, speed_set if not math.isnan(speed_set) else (ctl.speed[0] if ctl.speed_kind else math.nan)
+        row[5], row[6] = (
+            psi_d,
+            speed_set if not math.isnan(speed_set) else (ctl.speed[0] if ctl.speed_kind else math.nan),
+        )
         row[7], row[8], row[9] = ctl.trim[0] + targets[0], ctl.trim[1] + targets[1], ctl.trim[2] + targets[2]
         row[10] = target
         s[_S_N_LOG] = n + 1

@@ -260,7 +260,6 @@ def _inside_obstacles(nodes_xy: np.ndarray, obstacles) -> np.ndarray:
 def _first_pass(target, t, com, heading, free, i0: int, t0: float) -> tuple[float, int] | None:
     """Time and sample segment of the first passing of ``target`` at or after sample
     ``i0`` and time ``t0``, at a collision-free sample; None if it never happens."""
-    n = t.size
     if isinstance(target, Gate):
         a = np.array([target.x1_m, target.y1_m])
         b = np.array([target.x2_m, target.y2_m])
@@ -320,7 +319,9 @@ def _course_of(result, course):
     if course is None:
         task = getattr(result, "task", None)
         if task is None:
-            raise TaskError("task_metrics needs a course: the run has no task (simulate(design, task)), so pass course=")
+            raise TaskError(
+                "task_metrics needs a course: the run has no task (simulate(design, task)), so pass course="
+            )
         course = task.course
     if not isinstance(course, Course):
         raise TaskError(f"task_metrics course must be a Course (got {type(course).__name__})")
@@ -345,8 +346,13 @@ def task_passes(result, course: Course | None = None) -> list[float]:
     task's), in order, as far as it got."""
     course = _course_of(result, course)
     nodes = np.asarray(result.nodes, dtype=float)[:, :, :2]
-    return _passes(course, np.asarray(result.t, float), np.asarray(result.com, float), np.asarray(result.heading, float),
-                   _inside_obstacles(nodes, course.obstacles))
+    return _passes(
+        course,
+        np.asarray(result.t, float),
+        np.asarray(result.com, float),
+        np.asarray(result.heading, float),
+        _inside_obstacles(nodes, course.obstacles),
+    )
 
 
 def task_metrics(result, course: Course | None = None) -> TaskMetrics:

@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, fields
 
 import numpy as np
+
 from .errors import InputError
 
 __all__ = ["Design", "DesignError", "TAPER_PRESETS", "ACTUATOR_LAYOUTS", "taper_label"]
@@ -44,6 +45,7 @@ def taper_label(label: str) -> str:
     if key not in TAPER_PRESETS:
         raise DesignError(f"unknown taper preset {label!r}; choose one of {', '.join(TAPER_PRESETS)}")
     return key
+
 
 #: How an actuator's internal torque couple reaches the nodes (FORMULATION section 5).
 #: Bending moment over the section's quarters, tail to head, for a torque ``tau``:
@@ -135,10 +137,11 @@ class Design:
                 raise DesignError(f"Design.{name} must be a positive integer (got {value!r})")
             object.__setattr__(self, name, int(value))
         if self.n_elements % self.n_actuators:
+            nearest = self.n_actuators * max(1, round(self.n_elements / self.n_actuators))
             raise DesignError(
                 f"Design.n_elements ({self.n_elements}) must be a multiple of "
                 f"Design.n_actuators ({self.n_actuators}): every actuator spans the same "
-                f"number of elements; try n_elements={self.n_actuators * max(1, round(self.n_elements / self.n_actuators))}"
+                f"number of elements; try n_elements={nearest}"
             )
         for name in ("length_m", "radius_m", "density_kg_m3", "youngs_modulus_pa", "head_ratio", "tail_ratio"):
             object.__setattr__(self, name, _positive(name, getattr(self, name)))

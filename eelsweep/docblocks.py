@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+
 from .errors import InputError
 
 __all__ = ["fill", "fill_file", "DocBlockError", "markdown_table"]
@@ -42,14 +43,16 @@ def fill(text: str, blocks: dict[str, str], *, source: str = "document") -> str:
         if end < 0:
             raise DocBlockError(f"{source}: block {name!r} has no '{end_marker}'")
         if name in blocks:
-            out += [text[pos:begin.end()], blocks[name].rstrip("\n") + "\n"]
+            out += [text[pos : begin.end()], blocks[name].rstrip("\n") + "\n"]
             pos = end
             seen.add(name)
     out.append(text[pos:])
     missing = sorted(set(blocks) - seen)
     if missing:
-        raise DocBlockError(f"{source}: no place for the generated block(s) {', '.join(missing)}; "
-                            f"add '<!-- BEGIN generated:{missing[0]} -->' ... '<!-- END generated:{missing[0]} -->'")
+        raise DocBlockError(
+            f"{source}: no place for the generated block(s) {', '.join(missing)}; "
+            f"add '<!-- BEGIN generated:{missing[0]} -->' ... '<!-- END generated:{missing[0]} -->'"
+        )
     return "".join(out)
 
 
@@ -64,6 +67,7 @@ def fill_file(path, blocks: dict[str, str]) -> None:
 
 def markdown_table(header: list[str], rows: list[list]) -> str:
     """A GitHub Markdown table; ``|`` inside cells is written as ``/``."""
+
     def line(cells):
         return "| " + " | ".join(str(c).replace("|", "/") for c in cells) + " |"
 

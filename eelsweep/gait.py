@@ -20,6 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+
 from .errors import InputError
 
 __all__ = [
@@ -105,14 +106,20 @@ class Gait:
         n = len(self.amplitudes_nm)
         set_(self, "offsets_nm", _vector("Gait", "offsets_nm", self.offsets_nm))
         if len(self.offsets_nm) != n:
-            raise GaitError(f"Gait.offsets_nm has {len(self.offsets_nm)} values; amplitudes_nm has {n}: give one per actuator")
+            raise GaitError(
+                f"Gait.offsets_nm has {len(self.offsets_nm)} values; amplitudes_nm has {n}: give one per actuator"
+            )
         set_(self, "frequency_hz", _finite("Gait", "frequency_hz", self.frequency_hz, low=0.0))
         set_(self, "phase_step_rad", _finite("Gait", "phase_step_rad", self.phase_step_rad))
         for name in ("c_a", "c_omega", "c_o"):
             set_(self, name, _finite("Gait", name, getattr(self, name)))
         if self.c_omega < 0:
             raise GaitError("Gait.c_omega must be >= 0: swim backwards with direction='reverse' instead")
-        e = (1.0,) * n if self.functionality is None else _vector("Gait", "functionality", self.functionality, low=0.0, high=1.0)
+        e = (
+            (1.0,) * n
+            if self.functionality is None
+            else _vector("Gait", "functionality", self.functionality, low=0.0, high=1.0)
+        )
         if len(e) != n:
             raise GaitError(f"Gait.functionality has {len(e)} values; the gait has {n} actuators")
         set_(self, "functionality", e)
@@ -192,10 +199,18 @@ class Schedule:
 
 
 # -------------------------------------------------------------------------- presets
-_PAPER = dict(amplitudes_nm=(20.0, 20.0, 16.0, 4.0, 4.0), frequency_hz=1.5,
-              phase_step_rad=2.0 * math.pi / 5.0, offsets_nm=(3.5, 5.5, 6.5, 6.5, 3.5))
-_AUTHORS = dict(amplitudes_nm=(20.0, 20.0, 16.0, 4.0, 4.0), frequency_hz=1.5,
-                phase_step_rad=2.0 * math.pi / (1.33 * 5.0), offsets_nm=(1.5, 5.5, 6.5, 6.5, 3.5))
+_PAPER = dict(
+    amplitudes_nm=(20.0, 20.0, 16.0, 4.0, 4.0),
+    frequency_hz=1.5,
+    phase_step_rad=2.0 * math.pi / 5.0,
+    offsets_nm=(3.5, 5.5, 6.5, 6.5, 3.5),
+)
+_AUTHORS = dict(
+    amplitudes_nm=(20.0, 20.0, 16.0, 4.0, 4.0),
+    frequency_hz=1.5,
+    phase_step_rad=2.0 * math.pi / (1.33 * 5.0),
+    offsets_nm=(1.5, 5.5, 6.5, 6.5, 3.5),
+)
 
 #: Named gaits: the paper's Table III set and the authors' code set (FORMULATION section 5).
 GAIT_PRESETS: dict[str, dict] = {
@@ -319,8 +334,10 @@ def pack_gait(gait: Gait | Schedule, *, driven: bool = False) -> GaitTable:
     if not isinstance(schedule, Schedule):
         raise GaitError(f"expected a Gait or a Schedule, got {type(gait).__name__}")
     if driven and len(schedule.segments) != 1:
-        raise GaitError("a controller steers one gait, not a schedule: give a Gait (its c_a, c_omega, c_o are the "
-                        "trim the controller corrects)")
+        raise GaitError(
+            "a controller steers one gait, not a schedule: give a Gait (its c_a, c_omega, c_o are the "
+            "trim the controller corrects)"
+        )
     base = schedule.gait
     A = np.asarray(base.amplitudes_nm)
     O = np.asarray(base.offsets_nm)
@@ -343,8 +360,18 @@ def pack_gait(gait: Gait | Schedule, *, driven: bool = False) -> GaitTable:
     last = schedule.segments[-1]
     unit_amplitude = e * (A[::-1] if last.direction == "brake" else A)
     drive = np.zeros(DRIVE_SIZE if driven else 0)
-    return GaitTable(t_start, phase_start, omega, amplitude, phase, offset, unit_amplitude, e * O,
-                     2.0 * math.pi * base.frequency_hz, drive)
+    return GaitTable(
+        t_start,
+        phase_start,
+        omega,
+        amplitude,
+        phase,
+        offset,
+        unit_amplitude,
+        e * O,
+        2.0 * math.pi * base.frequency_hz,
+        drive,
+    )
 
 
 def actuator_torques(gait: Gait | Schedule, t) -> np.ndarray:
@@ -387,8 +414,9 @@ def _torques(table, t, out):
         da = _drive_value(table.drive, 0, t)
         do = _drive_value(table.drive, 2, t)
         for j in range(out.shape[0]):
-            out[j] = ((table.amplitude[s, j] + da * table.unit_amplitude[j]) * math.sin(big_phi + table.phase[s, j])
-                      + (table.offset[s, j] + do * table.unit_offset[j]))
+            out[j] = (table.amplitude[s, j] + da * table.unit_amplitude[j]) * math.sin(big_phi + table.phase[s, j]) + (
+                table.offset[s, j] + do * table.unit_offset[j]
+            )
         return s
     for j in range(out.shape[0]):
         out[j] = table.amplitude[s, j] * math.sin(big_phi + table.phase[s, j]) + table.offset[s, j]
@@ -399,8 +427,11 @@ def _torques(table, t, out):
 def _driven_phase(table, t):
     """:func:`_phase_at` of a one-segment, closed-loop table: for the controller's
     once-a-cycle test, inlined into the time loop."""
-    return (table.phase_start[0] + table.omega[0] * (t - table.t_start[0])
-            + table.unit_omega * _drive_integral(table.drive, t))
+    return (
+        table.phase_start[0]
+        + table.omega[0] * (t - table.t_start[0])
+        + table.unit_omega * _drive_integral(table.drive, t)
+    )
 
 
 @njit(cache=True)

@@ -60,9 +60,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .gait import as_schedule
 from .circlefit import CircleFit, _taubin_many, fit_circle_kasa, fit_circle_taubin  # noqa: F401 (re-exported)
 from .errors import InputError
+from .gait import as_schedule
 
 __all__ = [
     "CircleFit",
@@ -196,8 +196,15 @@ assert tuple(f.name for f in fields(SteadyMetrics)) == METRIC_COLUMNS
 _NUMBER_FIELDS = tuple(f.name for f in fields(SteadyMetrics) if f.type == "float")
 
 
-def failed_metrics(status: str, *, message: str = "", failed_at_s: float = math.nan,
-                   segment_index: int = -1, segment_label: str = "", note: str = "") -> SteadyMetrics:
+def failed_metrics(
+    status: str,
+    *,
+    message: str = "",
+    failed_at_s: float = math.nan,
+    segment_index: int = -1,
+    segment_label: str = "",
+    note: str = "",
+) -> SteadyMetrics:
     """Metrics of a run that produced no usable steady state: every number NaN.
 
     Parameters
@@ -211,8 +218,15 @@ def failed_metrics(status: str, *, message: str = "", failed_at_s: float = math.
     values = {name: math.nan for name in _NUMBER_FIELDS}
     values["failed_at_s"] = float(failed_at_s)
     return SteadyMetrics(
-        status=str(status), message=str(message), steady=False, is_straight=False, n_cycles_used=0,
-        segment_index=int(segment_index), segment_label=str(segment_label), note=str(note), **values,
+        status=str(status),
+        message=str(message),
+        steady=False,
+        is_straight=False,
+        n_cycles_used=0,
+        segment_index=int(segment_index),
+        segment_label=str(segment_label),
+        note=str(note),
+        **values,
     )
 
 
@@ -239,10 +253,15 @@ class _Record(NamedTuple):
 
     @classmethod
     def of(cls, result) -> "_Record":
-        return cls(np.asarray(result.t, dtype=float), np.asarray(result.phase, dtype=float),
-                   np.asarray(result.com, dtype=float), np.asarray(result.com_velocity, dtype=float),
-                   np.asarray(result.heading, dtype=float), np.asarray(result.nodes_rate, dtype=float),
-                   float(result.frequency_hz))
+        return cls(
+            np.asarray(result.t, dtype=float),
+            np.asarray(result.phase, dtype=float),
+            np.asarray(result.com, dtype=float),
+            np.asarray(result.com_velocity, dtype=float),
+            np.asarray(result.heading, dtype=float),
+            np.asarray(result.nodes_rate, dtype=float),
+            float(result.frequency_hz),
+        )
 
 
 class _Hermite(NamedTuple):
@@ -471,7 +490,11 @@ def steady_metrics(
     MetricsError
         For a bad argument, or a segment the run never reached.
     """
-    for name, value in (("min_time_s", min_time_s), ("settle_tol", settle_tol), ("straight_angle_deg", straight_angle_deg)):
+    for name, value in (
+        ("min_time_s", min_time_s),
+        ("settle_tol", settle_tol),
+        ("straight_angle_deg", straight_angle_deg),
+    ):
         if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
             raise MetricsError(f"steady_metrics {name} must be a non-negative finite number (got {value!r})")
     if isinstance(n_phases, bool) or not isinstance(n_phases, (int, np.integer)) or n_phases < 1:
@@ -481,12 +504,20 @@ def steady_metrics(
     if segment is None:
         segment = n_seg - 1
     if isinstance(segment, bool) or not isinstance(segment, (int, np.integer)) or not -n_seg <= segment < n_seg:
-        raise MetricsError(f"steady_metrics segment must be an integer in [{-n_seg}, {n_seg - 1}] for this schedule (got {segment!r})")
+        raise MetricsError(
+            f"steady_metrics segment must be an integer in [{-n_seg}, {n_seg - 1}] for this schedule (got {segment!r})"
+        )
     segment = int(segment) % n_seg
     label = schedule.segments[segment].label or f"segment {segment}"
     if not result.ok:
-        return failed_metrics(result.status, message=result.message, failed_at_s=result.failed_at,
-                              segment_index=segment, segment_label=label, note="the simulation did not finish ok")
+        return failed_metrics(
+            result.status,
+            message=result.message,
+            failed_at_s=result.failed_at,
+            segment_index=segment,
+            segment_label=label,
+            note="the simulation did not finish ok",
+        )
 
     t = np.asarray(result.t, dtype=float)
     seg_start = float(schedule.boundaries_s[segment])
@@ -498,10 +529,14 @@ def steady_metrics(
         )
 
     def missing(note: str) -> SteadyMetrics:
-        return failed_metrics(result.status, message=result.message, segment_index=segment, segment_label=label, note=note)
+        return failed_metrics(
+            result.status, message=result.message, segment_index=segment, segment_label=label, note=note
+        )
 
     if seg_start + min_time_s >= seg_end:
-        return missing(f"the measured span ({seg_end - seg_start:g} s) is not longer than min_time_s ({min_time_s:g} s)")
+        return missing(
+            f"the measured span ({seg_end - seg_start:g} s) is not longer than min_time_s ({min_time_s:g} s)"
+        )
     rec = _Record.of(result)
     strobe = _strobes(rec, seg_start + min_time_s, seg_end, [0.0])[0]
     if strobe.t.size < 2:
@@ -521,7 +556,9 @@ def steady_metrics(
     steady = cyc_speed.size - k0 >= MIN_STEADY_CYCLES
     if not steady:
         k0 = 0
-        notes.append(f"not settled to {settle_tol:g} over {MIN_STEADY_CYCLES} cycles: every cycle after min_time_s used")
+        notes.append(
+            f"not settled to {settle_tol:g} over {MIN_STEADY_CYCLES} cycles: every cycle after min_time_s used"
+        )
     i0, i1 = k0, strobe.t.size - 1
     ta, tb = float(strobe.t[i0]), float(strobe.t[i1])
     span = tb - ta

@@ -77,8 +77,9 @@ def _split_matvec(a_ax, a_lat, x, out_ax, out_lat, angles):
             x2 = x[3 * i + 4]
             x3 = x[3 * i + 5]
             for k in range(pl):
-                out_lat[k] = (out_lat[k] + a_lat[r, k] * x0 + a_lat[r + 1, k] * x1
-                              + a_lat[r + 2, k] * x2 + a_lat[r + 3, k] * x3)
+                out_lat[k] = (
+                    out_lat[k] + a_lat[r, k] * x0 + a_lat[r + 1, k] * x1 + a_lat[r + 2, k] * x2 + a_lat[r + 3, k] * x3
+                )
             i += 2
         while i < n_nodes:
             r = 2 * i
@@ -95,8 +96,9 @@ def _split_matvec(a_ax, a_lat, x, out_ax, out_lat, angles):
             x2 = x[3 * i + 7]
             x3 = x[3 * i + 10]
             for k in range(pl):
-                out_lat[k] = (out_lat[k] + a_lat[r, k] * x0 + a_lat[r + 2, k] * x1
-                              + a_lat[r + 4, k] * x2 + a_lat[r + 6, k] * x3)
+                out_lat[k] = (
+                    out_lat[k] + a_lat[r, k] * x0 + a_lat[r + 2, k] * x1 + a_lat[r + 4, k] * x2 + a_lat[r + 6, k] * x3
+                )
             i += 4
         while i < n_nodes:
             r = 2 * i

@@ -37,7 +37,17 @@ SEGMENT_COLOURS: dict[str, str] = {
 }
 #: A completed task's path is drawn up to this long (s) after its last target.
 TASK_TAIL_S = 3.0
-_CYCLE = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
+_CYCLE = (
+    "tab:blue",
+    "tab:orange",
+    "tab:green",
+    "tab:red",
+    "tab:purple",
+    "tab:brown",
+    "tab:pink",
+    "tab:olive",
+    "tab:cyan",
+)
 
 
 def _labels(result) -> list[str]:
@@ -98,14 +108,24 @@ def plot_course(ax, course, passed_at: list[tuple[float, float]] = ()) -> None:
         if isinstance(target, Gate):
             name = None if "gate" in labelled else "gates"
             labelled.add("gate")
-            ax.plot([target.x1_m, target.x2_m], [target.y1_m, target.y2_m], color="tab:green", linewidth=3.0,
-                    solid_capstyle="butt", zorder=2, label=name)
-            ax.plot([target.x1_m, target.x2_m], [target.y1_m, target.y2_m], "s", color="darkgreen", markersize=4, zorder=2)
+            ax.plot(
+                [target.x1_m, target.x2_m],
+                [target.y1_m, target.y2_m],
+                color="tab:green",
+                linewidth=3.0,
+                solid_capstyle="butt",
+                zorder=2,
+                label=name,
+            )
+            ax.plot(
+                [target.x1_m, target.x2_m], [target.y1_m, target.y2_m], "s", color="darkgreen", markersize=4, zorder=2
+            )
         elif isinstance(target, Waypoint):
             name = None if "wp" in labelled else "waypoints (acceptance circle)"
             labelled.add("wp")
-            ax.add_patch(Circle(target.point, target.radius_m, fill=False, linestyle="--", edgecolor="tab:purple",
-                                zorder=2))
+            ax.add_patch(
+                Circle(target.point, target.radius_m, fill=False, linestyle="--", edgecolor="tab:purple", zorder=2)
+            )
             ax.plot(*target.point, "+", color="tab:purple", markersize=7, zorder=2, label=name)
         else:
             continue  # a heading goal has no place on the map
@@ -114,12 +134,20 @@ def plot_course(ax, course, passed_at: list[tuple[float, float]] = ()) -> None:
         ax.plot([], [], "o", color="tab:red", alpha=0.7, label="obstacles")
     if passed_at:
         xy = np.asarray(passed_at, dtype=float)
-        ax.plot(xy[:, 0], xy[:, 1], "*", color="gold", markeredgecolor="k", markersize=9, zorder=5,
-                label="target passed")
+        ax.plot(
+            xy[:, 0], xy[:, 1], "*", color="gold", markeredgecolor="k", markersize=9, zorder=5, label="target passed"
+        )
 
 
-def plot_path(result, path: str | Path | None = None, *, outline_every_s: float = 1.0, ax=None,
-              title: str | None = None, dpi: int = 120):
+def plot_path(
+    result,
+    path: str | Path | None = None,
+    *,
+    outline_every_s: float = 1.0,
+    ax=None,
+    title: str | None = None,
+    dpi: int = 120,
+):
     """Draw the CoM path coloured by segment with body outlines every ``outline_every_s``.
 
     Parameters
@@ -166,8 +194,17 @@ def plot_path(result, path: str | Path | None = None, *, outline_every_s: float 
         for ti in times:
             i = int(np.argmin(np.abs(t - ti)))
             colour = colours[seg[i]]
-            ax.add_patch(Polygon(body_outline(nodes[i], radius), closed=True, facecolor=colour,
-                                 edgecolor=colour, alpha=0.25, linewidth=0.6, zorder=1))
+            ax.add_patch(
+                Polygon(
+                    body_outline(nodes[i], radius),
+                    closed=True,
+                    facecolor=colour,
+                    edgecolor=colour,
+                    alpha=0.25,
+                    linewidth=0.6,
+                    zorder=1,
+                )
+            )
             ax.plot(nodes[i, -1, 0], nodes[i, -1, 1], "o", color=colour, markersize=2.0, zorder=2)
     seen = set()
     for a, b in _segment_runs(seg):
@@ -191,14 +228,19 @@ def plot_path(result, path: str | Path | None = None, *, outline_every_s: float 
     ax.legend(loc="best", fontsize=8, framealpha=0.85)
     if title is None:
         d = result.design
-        title = (f"head/tail {d.head_ratio:.2f}/{d.tail_ratio:.2f}, {result.model} model, "
-                 f"{t[-1]:.3g} s simulated ({result.status})")
+        title = (
+            f"head/tail {d.head_ratio:.2f}/{d.tail_ratio:.2f}, {result.model} model, "
+            f"{t[-1]:.3g} s simulated ({result.status})"
+        )
         if task is not None:
             from .course import task_metrics
 
             m = task_metrics(result)
-            done = (f"completed in {m.task_completion_time_s:.1f} s" if m.task_completed else
-                    f"not completed ({m.task_targets_passed} of {m.task_n_targets} targets)")
+            done = (
+                f"completed in {m.task_completion_time_s:.1f} s"
+                if m.task_completed
+                else f"not completed ({m.task_targets_passed} of {m.task_n_targets} targets)"
+            )
             title = f"task {task.name}: {done}, {m.task_collisions} collision(s)\n{title}"
     ax.set_title(title, fontsize=10)
     if path is not None:
@@ -206,8 +248,9 @@ def plot_path(result, path: str | Path | None = None, *, outline_every_s: float 
     return fig
 
 
-def animate_run(result, path: str | Path, *, fps: int = 15, speedup: float = 2.0, max_frames: int = 300,
-                dpi: int = 80) -> int:
+def animate_run(
+    result, path: str | Path, *, fps: int = 15, speedup: float = 2.0, max_frames: int = 300, dpi: int = 80
+) -> int:
     """Write an animated GIF of the swimming body and its CoM trail (pillow writer).
 
     Parameters

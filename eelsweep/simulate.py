@@ -11,11 +11,22 @@ import numpy as np
 
 from . import tolerances
 from .design import Design
-from .gait import Gait, Schedule, pack_gait
 from .errors import InputError
+from .gait import Gait, Schedule, pack_gait
 
-__all__ = ["Fluid", "Damping", "Result", "SimulationError", "simulate", "check_time_step", "MODELS", "INTEGRATORS",
-           "FRAMES", "STATUSES", "DEFAULT_DURATION_S"]
+__all__ = [
+    "Fluid",
+    "Damping",
+    "Result",
+    "SimulationError",
+    "simulate",
+    "check_time_step",
+    "MODELS",
+    "INTEGRATORS",
+    "FRAMES",
+    "STATUSES",
+    "DEFAULT_DURATION_S",
+]
 
 MODELS = ("corotational", "linear")
 #: How the linear model's floating frame is re-zeroed after each step: ``consistent``
@@ -167,15 +178,18 @@ def _resolve_damping(damping, model: str) -> Damping:
         return Damping.default(model)
     if isinstance(damping, str):
         if damping not in DAMPING_KINDS:
-            raise SimulationError(f"damping must be one of default, {', '.join(DAMPING_KINDS)} or a Damping (got {damping!r})")
+            raise SimulationError(
+                f"damping must be one of default, {', '.join(DAMPING_KINDS)} or a Damping (got {damping!r})"
+            )
         return Damping(damping) if damping != "none" else Damping(damping, 0.0)
     if not isinstance(damping, Damping):
         raise SimulationError(f"damping must be a string or a Damping (got {type(damping).__name__})")
     return damping
 
 
-def build_structure(design: Design, model: str, damping: Damping, fluid: Fluid | None, stepper=None,
-                    frame: str = "consistent"):
+def build_structure(
+    design: Design, model: str, damping: Damping, fluid: Fluid | None, stepper=None, frame: str = "consistent"
+):
     """Pack a design for the time-loop kernel (see :class:`eelsweep.integrate.Structure`).
 
     ``stepper`` (from :func:`build_stepper`) is needed for the linear model with modal
@@ -282,12 +296,20 @@ def build_stepper(dt: float, integrator: str, rho_inf: float, max_newton_iterati
         gamma = 0.5 - alpha_m + alpha_f
         beta = 0.25 * (1.0 - alpha_m + alpha_f) ** 2
     return Stepper(
-        dt=float(dt), beta=beta, gamma=gamma, alpha_m=alpha_m, alpha_f=alpha_f,
-        step_tol=tolerances.NEWTON_STEP_TOL, residual_tol=tolerances.NEWTON_RESIDUAL_TOL,
-        refresh_step=tolerances.NEWTON_REFRESH_STEP, kappa_floor=tolerances.NEWTON_KAPPA_FLOOR,
+        dt=float(dt),
+        beta=beta,
+        gamma=gamma,
+        alpha_m=alpha_m,
+        alpha_f=alpha_f,
+        step_tol=tolerances.NEWTON_STEP_TOL,
+        residual_tol=tolerances.NEWTON_RESIDUAL_TOL,
+        refresh_step=tolerances.NEWTON_REFRESH_STEP,
+        kappa_floor=tolerances.NEWTON_KAPPA_FLOOR,
         quadratic_tol=tolerances.NEWTON_QUADRATIC_TOL,
-        verify_every=tolerances.NEWTON_VERIFY_EVERY, max_cutbacks=tolerances.MAX_CUTBACKS,
-        max_iterations=int(max_newton_iterations), divergence_limit=tolerances.DIVERGENCE_LIMIT,
+        verify_every=tolerances.NEWTON_VERIFY_EVERY,
+        max_cutbacks=tolerances.MAX_CUTBACKS,
+        max_iterations=int(max_newton_iterations),
+        divergence_limit=tolerances.DIVERGENCE_LIMIT,
         rate_floor=tolerances.NEWTON_RATE_FLOOR,
     )
 
@@ -297,10 +319,21 @@ def _allocate_records(n_rec: int, n_nodes: int, n_act: int):
 
     z = lambda *shape: np.zeros(shape)  # noqa: E731
     return Records(
-        t=z(n_rec), nodes=z(n_rec, n_nodes, 3), nodes_rate=z(n_rec, n_nodes, 3), com=z(n_rec, 2),
-        com_velocity=z(n_rec, 2), heading=z(n_rec), phase=z(n_rec), segment=np.zeros(n_rec, dtype=np.int64),
-        torque=z(n_rec, n_act), power=z(n_rec), work_actuator=z(n_rec), work_fluid=z(n_rec),
-        work_damping=z(n_rec), kinetic_energy=z(n_rec), strain_energy=z(n_rec),
+        t=z(n_rec),
+        nodes=z(n_rec, n_nodes, 3),
+        nodes_rate=z(n_rec, n_nodes, 3),
+        com=z(n_rec, 2),
+        com_velocity=z(n_rec, 2),
+        heading=z(n_rec),
+        phase=z(n_rec),
+        segment=np.zeros(n_rec, dtype=np.int64),
+        torque=z(n_rec, n_act),
+        power=z(n_rec),
+        work_actuator=z(n_rec),
+        work_fluid=z(n_rec),
+        work_damping=z(n_rec),
+        kinetic_energy=z(n_rec),
+        strain_energy=z(n_rec),
     )
 
 
@@ -382,7 +415,7 @@ def simulate(
         runaway state) or ``"newton_failed"``, and a failed run keeps its samples up to
         the failure, with ``failed_at`` the time of the failed step.
     """
-    from .control import INACTIVE, ControlLog, Controller, pack_controller
+    from .control import INACTIVE, Controller, ControlLog, pack_controller
     from .integrate import _run
     from .tasks import Task
 
@@ -411,8 +444,10 @@ def simulate(
     if frame not in FRAMES:
         raise SimulationError(f"frame must be one of {', '.join(FRAMES)} (got {frame!r})")
     if frame != "consistent" and model != "linear":
-        raise SimulationError(f"frame={frame!r} applies to the linear model's floating frame only; "
-                              "use model='linear' or the default frame='consistent'")
+        raise SimulationError(
+            f"frame={frame!r} applies to the linear model's floating frame only; "
+            "use model='linear' or the default frame='consistent'"
+        )
     if integrator not in INTEGRATORS:
         raise SimulationError(f"integrator must be one of {', '.join(INTEGRATORS)} (got {integrator!r})")
     for name, value in (("duration", duration), ("dt", dt)):
@@ -423,7 +458,11 @@ def simulate(
         raise SimulationError(f"rho_inf must lie in [0, 1] (got {rho_inf!r})")
     if isinstance(record_every, bool) or not isinstance(record_every, (int, np.integer)) or record_every < 1:
         raise SimulationError(f"record_every must be a positive integer number of steps (got {record_every!r})")
-    if isinstance(max_newton_iterations, bool) or not isinstance(max_newton_iterations, (int, np.integer)) or max_newton_iterations < 1:
+    if (
+        isinstance(max_newton_iterations, bool)
+        or not isinstance(max_newton_iterations, (int, np.integer))
+        or max_newton_iterations < 1
+    ):
         raise SimulationError(f"max_newton_iterations must be a positive integer (got {max_newton_iterations!r})")
     if fluid is not None and not isinstance(fluid, Fluid):
         raise SimulationError(f"fluid must be a Fluid or None (got {type(fluid).__name__})")
@@ -434,10 +473,13 @@ def simulate(
 
     if controller is not None:
         if not isinstance(controller, Controller):
-            raise SimulationError(f"controller must be an eelsweep.control.Controller or None (got {type(controller).__name__})")
+            raise SimulationError(
+                f"controller must be an eelsweep.control.Controller or None (got {type(controller).__name__})"
+            )
         if not isinstance(gait, Gait):
-            raise SimulationError("a controller steers a Gait, not a Schedule: its c_a, c_omega, c_o are the trim "
-                                  "the controller corrects")
+            raise SimulationError(
+                "a controller steers a Gait, not a Schedule: its c_a, c_omega, c_o are the trim the controller corrects"
+            )
 
     stepper = build_stepper(dt, integrator, rho_inf, max_newton_iterations)
     structure = _cached_structure(design, model, damping, fluid, stepper, frame)
@@ -469,8 +511,10 @@ def simulate(
     if status == "ok":
         failed_at, message = math.nan, ""
         if cut_back:
-            message = (f"{cut_back} of {steps_done} steps were taken as sub-steps, Newton having failed at "
-                       f"dt = {dt:g} s; a smaller dt may run faster")
+            message = (
+                f"{cut_back} of {steps_done} steps were taken as sub-steps, Newton having failed at "
+                f"dt = {dt:g} s; a smaller dt may run faster"
+            )
     else:
         failed_at = (steps_done + 1) * dt
         message = {
@@ -480,8 +524,23 @@ def simulate(
     cut = slice(0, int(n_written))
     arrays = {name: getattr(records, name)[cut] for name in records._fields}
     return Result(
-        **arrays, status=status, failed_at=failed_at, message=message, design=design, gait=gait,
-        model=model, damping=damping, fluid=fluid, dt=float(dt), duration=float(duration),
-        n_steps=int(steps_done), newton_iterations=int(iterations), wall_time_s=wall, cut_back_steps=int(cut_back),
-        frame=frame, controller=controller, control=None if controller is None else ControlLog.of(ctl), task=task,
+        **arrays,
+        status=status,
+        failed_at=failed_at,
+        message=message,
+        design=design,
+        gait=gait,
+        model=model,
+        damping=damping,
+        fluid=fluid,
+        dt=float(dt),
+        duration=float(duration),
+        n_steps=int(steps_done),
+        newton_iterations=int(iterations),
+        wall_time_s=wall,
+        cut_back_steps=int(cut_back),
+        frame=frame,
+        controller=controller,
+        control=None if controller is None else ControlLog.of(ctl),
+        task=task,
     )

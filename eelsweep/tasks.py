@@ -34,8 +34,17 @@ from .control import SENSOR_POINTS, Controller, FixedHeading, HeadingPID, LineOf
 from .course import Course, Gate, HeadingGoal, Obstacle, TaskError, Waypoint, task_metrics
 from .gait import Gait, Schedule
 
-__all__ = ["Task", "TaskError", "TaskParam", "TASK_PRESETS", "TASK_PARAMETERS", "task_preset", "apply_task_params",
-           "task_param_values", "task_metrics"]
+__all__ = [
+    "Task",
+    "TaskError",
+    "TaskParam",
+    "TASK_PRESETS",
+    "TASK_PARAMETERS",
+    "task_preset",
+    "apply_task_params",
+    "task_param_values",
+    "task_metrics",
+]
 
 
 @dataclass(frozen=True)
@@ -61,8 +70,10 @@ class Task:
         if not isinstance(self.gait, (Gait, Schedule)):
             raise TaskError(f"Task.gait must be a Gait or a Schedule (got {type(self.gait).__name__})")
         if self.controller is not None and not isinstance(self.gait, Gait):
-            raise TaskError("Task.gait must be a Gait when the task has a controller (it steers one gait); "
-                            "a Schedule runs open loop: controller=None")
+            raise TaskError(
+                "Task.gait must be a Gait when the task has a controller (it steers one gait); "
+                "a Schedule runs open loop: controller=None"
+            )
         t = self.time_limit_s
         if isinstance(t, bool) or not isinstance(t, (int, float)) or not (math.isfinite(t) and t > 0):
             raise TaskError(f"Task.time_limit_s must be a positive number of seconds (got {t!r})")
@@ -85,8 +96,9 @@ class Task:
 
 
 def _los_controller(course: Course, acceptance_radius_m: float, lookahead_m: float, **heading) -> Controller:
-    return Controller(heading=HeadingPID(**heading),
-                      guidance=LineOfSight(tuple(course.points), acceptance_radius_m, lookahead_m))
+    return Controller(
+        heading=HeadingPID(**heading), guidance=LineOfSight(tuple(course.points), acceptance_radius_m, lookahead_m)
+    )
 
 
 def _sprint() -> Task:
@@ -155,20 +167,35 @@ TASK_PARAMETERS: dict[str, TaskParam] = {
     "heading_ki": _T("heading", "ki", "float", "1/(rad s)", "heading law: C_O per rad s of integrated error", 0.0),
     "heading_kd": _T("heading", "kd", "float", "s/rad", "heading law: C_O per rad/s of heading rate", 0.0),
     "c_o_max": _T("heading", "c_o_max", "float", "1", "heading law: largest |C_O|", 0.0),
-    "speed_set_m_s": _T("speed", "speed_m_s", "float", "m/s", "speed law set point (adds the speed law if the task has none)"),
+    "speed_set_m_s": _T(
+        "speed", "speed_m_s", "float", "m/s", "speed law set point (adds the speed law if the task has none)"
+    ),
     "speed_kp": _T("speed", "kp", "float", "s/m", "speed law: C_A per m/s of speed error", 0.0),
     "speed_ki": _T("speed", "ki", "float", "1/m", "speed law: C_A per m of integrated error", 0.0),
-    "lookahead_m": _T("guidance", "lookahead_m", "float", "m", "line-of-sight lookahead distance (0 = pure pursuit)", 0.0),
-    "acceptance_radius_m": _T("guidance", "acceptance_radius_m", "float", "m",
-                              "line of sight: distance at which a waypoint is reached", 0.0, low_open=True),
-    "control_every_steps": _T("controller", "every_steps", "int", "1",
-                              "controller sample period in steps (0 = once per gait cycle)", 0),
-    "slew_per_s": _T("controller", "slew_per_s", "float", "1/s", "largest rate of change of each multiplier", 0.0,
-                     low_open=True),
+    "lookahead_m": _T(
+        "guidance", "lookahead_m", "float", "m", "line-of-sight lookahead distance (0 = pure pursuit)", 0.0
+    ),
+    "acceptance_radius_m": _T(
+        "guidance",
+        "acceptance_radius_m",
+        "float",
+        "m",
+        "line of sight: distance at which a waypoint is reached",
+        0.0,
+        low_open=True,
+    ),
+    "control_every_steps": _T(
+        "controller", "every_steps", "int", "1", "controller sample period in steps (0 = once per gait cycle)", 0
+    ),
+    "slew_per_s": _T(
+        "controller", "slew_per_s", "float", "1/s", "largest rate of change of each multiplier", 0.0, low_open=True
+    ),
     "sensor_point": _T("sensor", "point", "str", "", "what the sensor measures", choices=SENSOR_POINTS),
     "sensor_average": _T("sensor", "average", "bool", "", "average each measurement over the last sample interval"),
     "position_noise_m": _T("sensor", "position_noise_m", "float", "m", "standard deviation of the position noise", 0.0),
-    "heading_noise_rad": _T("sensor", "heading_noise_rad", "float", "rad", "standard deviation of the heading noise", 0.0),
+    "heading_noise_rad": _T(
+        "sensor", "heading_noise_rad", "float", "rad", "standard deviation of the heading noise", 0.0
+    ),
     "noise_seed": _T("sensor", "seed", "int", "1", "seed of the sensor noise", 0),
 }
 
@@ -179,8 +206,17 @@ def task_param_values(task: Task) -> dict:
     ctl = task.controller
     out = {}
     for name, p in TASK_PARAMETERS.items():
-        owner = None if ctl is None else {"heading": ctl.heading, "speed": ctl.speed, "sensor": ctl.sensor,
-                                          "controller": ctl, "guidance": ctl.guidance}[p.part]
+        owner = (
+            None
+            if ctl is None
+            else {
+                "heading": ctl.heading,
+                "speed": ctl.speed,
+                "sensor": ctl.sensor,
+                "controller": ctl,
+                "guidance": ctl.guidance,
+            }[p.part]
+        )
         out[name] = getattr(owner, p.field, None) if owner is not None else None
     return out
 
@@ -194,7 +230,9 @@ def apply_task_params(task: Task, waypoints=None, **params) -> Task:
     """
     ctl = task.controller
     if ctl is None and (params or waypoints is not None):
-        raise TaskError(f"task {task.name!r} runs open loop (no controller): it has no {next(iter(params), 'waypoints')}")
+        raise TaskError(
+            f"task {task.name!r} runs open loop (no controller): it has no {next(iter(params), 'waypoints')}"
+        )
     course = task.course
     if waypoints is not None:
         try:
@@ -229,13 +267,17 @@ def apply_task_params(task: Task, waypoints=None, **params) -> Task:
         ctl = ctl.replace(speed=replace(law, **parts["speed"]))
     if parts["guidance"]:
         if not isinstance(ctl.guidance, LineOfSight):
-            raise TaskError(f"task {task.name!r} steers to a fixed heading, so {next(iter(parts['guidance']))} "
-                            "(a line-of-sight setting) has no effect")
+            raise TaskError(
+                f"task {task.name!r} steers to a fixed heading, so {next(iter(parts['guidance']))} "
+                "(a line-of-sight setting) has no effect"
+            )
         ctl = ctl.replace(guidance=replace(ctl.guidance, **parts["guidance"]))
         if "acceptance_radius_m" in parts["guidance"] and waypoints is None:
             r = parts["guidance"]["acceptance_radius_m"]
-            course = Course(tuple(replace(t, radius_m=r) if isinstance(t, Waypoint) else t for t in course.targets),
-                            course.obstacles)
+            course = Course(
+                tuple(replace(t, radius_m=r) if isinstance(t, Waypoint) else t for t in course.targets),
+                course.obstacles,
+            )
     if parts["sensor"]:
         ctl = ctl.replace(sensor=Sensor(**{**ctl.sensor.__dict__, **parts["sensor"]}))
     if parts["controller"]:
@@ -243,8 +285,9 @@ def apply_task_params(task: Task, waypoints=None, **params) -> Task:
     return replace(task, controller=ctl, course=course)
 
 
-def task_preset(name: str, *, gait: Gait | None = None, time_limit_s: float | None = None, waypoints=None,
-                **params) -> Task:
+def task_preset(
+    name: str, *, gait: Gait | None = None, time_limit_s: float | None = None, waypoints=None, **params
+) -> Task:
     """A built-in task (:data:`TASK_PRESETS`), optionally with its gait, time limit,
     waypoints or controller settings (:data:`TASK_PARAMETERS`) changed."""
     if name not in TASK_PRESETS:

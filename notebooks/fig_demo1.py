@@ -32,14 +32,26 @@ import pandas as pd
 
 MODELS = ("corotational", "linear")
 from eelsweep import Design
-from eelsweep.plotting import SEGMENT_COLOURS, body_outline
 from eelsweep.paper import load_trajectories
+from eelsweep.plotting import SEGMENT_COLOURS, body_outline
 
 # %%
 traj = load_trajectories(OUT, "demo1")
 table = pd.read_csv(OUT / "tables" / "demo1.csv")
-table[["model", "label", "c_a", "c_o", "speed_m_s", "angular_velocity_rad_s", "turning_radius_m",
-       "transient_s", "entry_jump", "steady"]]
+table[
+    [
+        "model",
+        "label",
+        "c_a",
+        "c_o",
+        "speed_m_s",
+        "angular_velocity_rad_s",
+        "turning_radius_m",
+        "transient_s",
+        "entry_jump",
+        "steady",
+    ]
+]
 
 # %%
 design = Design()  # the demos use the paper's symmetric robot
@@ -59,13 +71,22 @@ def draw_demo(ax, g, rows, outline_every_s=1.0):
         idx = np.append(idx, min(idx[-1] + 1, len(t) - 1))
         radius = row["turning_radius_m"]
         extra = f", R = {radius:.2f} m" if np.isfinite(radius) else ""
-        ax.plot(g["com_x"].to_numpy()[idx], g["com_y"].to_numpy()[idx], color=colour, lw=1.8,
-                label=f"{row['label']} (C_A={row['c_a']:g}, C_O={row['c_o']:g}): {row['speed_m_s']:.2f} m/s{extra}")
+        ax.plot(
+            g["com_x"].to_numpy()[idx],
+            g["com_y"].to_numpy()[idx],
+            color=colour,
+            lw=1.8,
+            label=f"{row['label']} (C_A={row['c_a']:g}, C_O={row['c_o']:g}): {row['speed_m_s']:.2f} m/s{extra}",
+        )
     for ti in np.arange(0.0, t[-1] + 1e-9, outline_every_s):
         i = int(np.argmin(np.abs(t - ti)))
-        xyz = np.column_stack([[g[f"x_{j}"].iloc[i] for j in range(n_nodes)],
-                               [g[f"y_{j}"].iloc[i] for j in range(n_nodes)],
-                               [g[f"theta_{j}"].iloc[i] for j in range(n_nodes)]])
+        xyz = np.column_stack(
+            [
+                [g[f"x_{j}"].iloc[i] for j in range(n_nodes)],
+                [g[f"y_{j}"].iloc[i] for j in range(n_nodes)],
+                [g[f"theta_{j}"].iloc[i] for j in range(n_nodes)],
+            ]
+        )
         colour = SEGMENT_COLOURS.get(rows.set_index("segment").loc[seg[i], "label"], "0.5")
         ax.fill(*body_outline(xyz, node_radius).T, color=colour, alpha=0.25, lw=0)
         ax.plot(xyz[-1, 0], xyz[-1, 1], "o", color=colour, ms=2)

@@ -30,8 +30,8 @@ import numpy as np
 import pandas as pd
 
 MODELS = ("corotational", "linear")
-from eelsweep.plotting import SEGMENT_COLOURS
 from eelsweep.paper import load_trajectories
+from eelsweep.plotting import SEGMENT_COLOURS
 
 # %%
 traj = load_trajectories(OUT, "demo2")
@@ -53,12 +53,18 @@ for model in MODELS:
         idx = np.append(idx, min(idx[-1] + 1, len(g) - 1))
         colour = SEGMENT_COLOURS.get(row["label"], "0.5")
         label = f"{row['label']}" if model == MODELS[0] else None
-        axes[0].plot(g["com_x"].to_numpy()[idx], g["com_y"].to_numpy()[idx], styles[model], color=colour, lw=1.6,
-                     label=label)
+        axes[0].plot(
+            g["com_x"].to_numpy()[idx], g["com_y"].to_numpy()[idx], styles[model], color=colour, lw=1.6, label=label
+        )
         axes[1].plot(g["t"].to_numpy()[idx], g["u_m_s"].to_numpy()[idx], styles[model], color=colour, lw=1.6)
     end = g.iloc[-1]
-    axes[0].plot(end["com_x"], end["com_y"], "kx" if model == "corotational" else "k+", ms=8,
-                 label=f"{model} at {end['t']:.0f} s")
+    axes[0].plot(
+        end["com_x"],
+        end["com_y"],
+        "kx" if model == "corotational" else "k+",
+        ms=8,
+        label=f"{model} at {end['t']:.0f} s",
+    )
 axes[0].plot(0, 0, "k^", ms=6, label="start")
 axes[0].set_aspect("equal", adjustable="datalim")
 axes[0].set_xlabel("x (m)")
@@ -68,14 +74,16 @@ axes[0].legend(fontsize=7, ncol=3)
 axes[0].set_title("CoM path (solid corotational, dashed linear)", fontsize=10)
 for _, row in table[table["model"] == table["model"].iloc[0]].iterrows():
     axes[1].axvline(row["start_s"], color="0.7", lw=0.8)
-    axes[1].text(row["start_s"] + 0.2, 0.02, row["label"], fontsize=8, color="0.3",
-                 transform=axes[1].get_xaxis_transform())
+    axes[1].text(
+        row["start_s"] + 0.2, 0.02, row["label"], fontsize=8, color="0.3", transform=axes[1].get_xaxis_transform()
+    )
 axes[1].axhline(0.0, color="k", lw=0.8)
 axes[1].set_xlabel("t (s)")
 axes[1].set_ylabel("velocity along heading (m/s), cycle mean")
 axes[1].grid(alpha=0.3)
-axes[1].set_title("Velocity: after the 3.55 s brake the robot moves tail first and coasts (normal-only drag)",
-                  fontsize=10)
+axes[1].set_title(
+    "Velocity: after the 3.55 s brake the robot moves tail first and coasts (normal-only drag)", fontsize=10
+)
 fig.suptitle("Demo 2 (Table VI): accelerate, cruise, brake, stopped" + TAG, fontsize=11)
 fig.tight_layout()
 fig.savefig(FIGURES / "demo2.png", bbox_inches="tight")

@@ -40,19 +40,29 @@ for model in MODELS:
     if g_model.empty:
         continue
     actuators = sorted(set(g_model["actuator"]))
-    fig, axes = plt.subplots(2, len(actuators), figsize=(3.4 * len(actuators), 7), dpi=110, sharey="row",
-                             squeeze=False)
+    fig, axes = plt.subplots(2, len(actuators), figsize=(3.4 * len(actuators), 7), dpi=110, sharey="row", squeeze=False)
     for c, j in enumerate(actuators):
-        for r, (turning, col, ylabel) in enumerate(((False, "linear_speed_m_s", "linear speed (m/s)"),
-                                                     (True, "turning_radius_m", "turning radius (m)"))):
+        for r, (turning, col, ylabel) in enumerate(
+            ((False, "linear_speed_m_s", "linear speed (m/s)"), (True, "turning_radius_m", "turning radius (m)"))
+        ):
             ax = axes[r, c]
             for taper, colour in colours.items():
                 for direction, style in (("forward", "-"), ("reverse", ":")):
-                    g = g_model[(g_model["taper"] == taper) & (g_model["actuator"] == j)
-                                & (g_model["turning"] == turning) & (g_model["direction"] == direction)]
+                    g = g_model[
+                        (g_model["taper"] == taper)
+                        & (g_model["actuator"] == j)
+                        & (g_model["turning"] == turning)
+                        & (g_model["direction"] == direction)
+                    ]
                     g = g.sort_values("functionality")
-                    ax.plot(100 * g["functionality"], g[col], "o" + style, ms=2.5, color=colour,
-                            label=f"{taper} {direction}")
+                    ax.plot(
+                        100 * g["functionality"],
+                        g[col],
+                        "o" + style,
+                        ms=2.5,
+                        color=colour,
+                        label=f"{taper} {direction}",
+                    )
             if turning:  # radii span 0.02-4 m (a 1.5/0.5 body nearly spins in place): log scale
                 ax.set_yscale("log")
             ax.set_title(f"tau_{j} degraded", fontsize=10)
@@ -61,7 +71,9 @@ for model in MODELS:
                 ax.set_ylabel(ylabel)
             ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=7)
-    fig.suptitle(f"Fig. nonsym ({model} model): designs 1.5/0.5, 1.25/0.75, 1/1; forward solid, reverse dotted" + TAG,
-                 fontsize=11)
+    fig.suptitle(
+        f"Fig. nonsym ({model} model): designs 1.5/0.5, 1.25/0.75, 1/1; forward solid, reverse dotted" + TAG,
+        fontsize=11,
+    )
     fig.tight_layout()
     fig.savefig(FIGURES / f"nonsym_{model}.png", bbox_inches="tight")

@@ -33,10 +33,12 @@ tab = pd.read_csv(OUT / "tables" / "degradation_symmetric.csv")
 tab.head()
 
 # %%
-panels = [("forward straight", "linear_speed_m_s", "forward: linear speed (m/s)"),
-          ("reverse straight", "linear_speed_m_s", "reverse: linear speed (m/s)"),
-          ("forward turning", "turning_radius_m", "forward: turning radius (m)"),
-          ("reverse turning", "turning_radius_m", "reverse: turning radius (m)")]
+panels = [
+    ("forward straight", "linear_speed_m_s", "forward: linear speed (m/s)"),
+    ("reverse straight", "linear_speed_m_s", "reverse: linear speed (m/s)"),
+    ("forward turning", "turning_radius_m", "forward: turning radius (m)"),
+    ("reverse turning", "turning_radius_m", "reverse: turning radius (m)"),
+]
 models = [m for m in MODELS if m in set(tab["model"])]
 fig, axes = plt.subplots(len(models), 4, figsize=(16, 3.8 * len(models)), dpi=110, squeeze=False)
 for r, model in enumerate(models):

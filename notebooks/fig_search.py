@@ -39,8 +39,10 @@ pd.concat(best.values(), keys=best.keys())
 
 # %%
 fig, axes = plt.subplots(2, 2, figsize=(12, 8), dpi=110)
-units = {"amplitude_search": ("amplitude ratio A_j (x 4 N m)", "steady forward speed (m/s)"),
-         "offset_search": ("torque offset O_j (N m)", "steady |angular velocity| (rad/s)")}
+units = {
+    "amplitude_search": ("amplitude ratio A_j (x 4 N m)", "steady forward speed (m/s)"),
+    "offset_search": ("torque offset O_j (N m)", "steady |angular velocity| (rad/s)"),
+}
 for row, name in enumerate(SEARCHES):
     info = SEARCHES[name]
     letter = info["letter"]
@@ -52,8 +54,13 @@ for row, name in enumerate(SEARCHES):
     ax.bar(x - 0.4 + width / 2, paper / paper.max(), width, color="0.6", label=f"paper {list(info['paper'])}")
     for k, (_, b) in enumerate(best[name].iterrows()):
         vec = np.array([b[f"{letter}_{j}"] for j in x])
-        ax.bar(x - 0.4 + width * (k + 1.5), vec / vec.max(), width, color=f"C{k}",
-               label=f"{b['model']} best {vec.tolist()}: {b['objective']:.3f}")
+        ax.bar(
+            x - 0.4 + width * (k + 1.5),
+            vec / vec.max(),
+            width,
+            color=f"C{k}",
+            label=f"{b['model']} best {vec.tolist()}: {b['objective']:.3f}",
+        )
     ax.set_xticks(x, [f"{letter}_{j}" for j in x])
     ax.set_ylabel("ratio / largest entry")
     ax.set_title(f"{name.replace('_', ' ')}: best ratio (head = 1)", fontsize=10)
@@ -65,7 +72,9 @@ for row, name in enumerate(SEARCHES):
         if g.empty:
             continue
         scores = np.sort(g["objective"].to_numpy())[::-1]
-        ax.plot(np.arange(1, scores.size + 1), scores, ".", ms=3, color=f"C{k}", label=f"{model} ({scores.size} points)")
+        ax.plot(
+            np.arange(1, scores.size + 1), scores, ".", ms=3, color=f"C{k}", label=f"{model} ({scores.size} points)"
+        )
         b = best[name][best[name]["model"] == model]
         for key, marker in (("paper_point_objective", "*"), ("paper_scaled_objective", "P")):
             same = key == "paper_scaled_objective" and np.isclose(b[key].iloc[0], b["paper_point_objective"].iloc[0])

@@ -36,18 +36,33 @@ tab.pivot_table(index=["model", "taper"], columns=["kind", "level", "direction"]
 # %%
 models = [m for m in MODELS if m in set(tab["model"])]
 levels = sorted(set(tab["level"]), reverse=True)
-fig, axes = plt.subplots(len(levels), 2 * len(models), figsize=(5.2 * 2 * len(models), 3.3 * len(levels)), dpi=110,
-                         squeeze=False)
-for c, (kind, col, ylabel, lname) in enumerate((("straight", "linear_speed_m_s", "linear speed (m/s)", "C_A"),
-                                                 ("turning", "turning_radius_m", "turning radius (m)", "C_O"))):
+fig, axes = plt.subplots(
+    len(levels), 2 * len(models), figsize=(5.2 * 2 * len(models), 3.3 * len(levels)), dpi=110, squeeze=False
+)
+for c, (kind, col, ylabel, lname) in enumerate(
+    (
+        ("straight", "linear_speed_m_s", "linear speed (m/s)", "C_A"),
+        ("turning", "turning_radius_m", "turning radius (m)", "C_O"),
+    )
+):
     for m, model in enumerate(models):
         for r, level in enumerate(levels):
             ax = axes[r, c * len(models) + m]
             for direction, style in (("forward", "o-"), ("reverse", "s--")):
-                g = tab[(tab["model"] == model) & (tab["kind"] == kind) & (tab["level"] == level)
-                        & (tab["direction"] == direction)].sort_values("head_ratio")
-                ax.plot(g["head_ratio"], g[col], style, ms=4, color="C0" if direction == "forward" else "C3",
-                        label=direction)
+                g = tab[
+                    (tab["model"] == model)
+                    & (tab["kind"] == kind)
+                    & (tab["level"] == level)
+                    & (tab["direction"] == direction)
+                ].sort_values("head_ratio")
+                ax.plot(
+                    g["head_ratio"],
+                    g[col],
+                    style,
+                    ms=4,
+                    color="C0" if direction == "forward" else "C3",
+                    label=direction,
+                )
             ax.set_title(f"{model}: {kind}, {lname} = {level:g}", fontsize=10)
             ax.set_xlabel("head radius factor h (tail = 2 - h)")
             ax.set_ylabel(ylabel)

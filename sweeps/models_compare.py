@@ -13,21 +13,28 @@ import math
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-LABELS = {("forward", 1.0, 0.0): "straight, C_A = 1", ("reverse", 1.0, 0.0): "reverse, C_A = 1",
-          ("forward", 1.0, 1.0): "turning, C_O = 1", ("forward", 0.75, 1.0): "turning, C_A = 0.75, C_O = 1",
-          ("forward", 0.1, 0.0): "small, C_A = 0.1"}
+LABELS = {
+    ("forward", 1.0, 0.0): "straight, C_A = 1",
+    ("reverse", 1.0, 0.0): "reverse, C_A = 1",
+    ("forward", 1.0, 1.0): "turning, C_O = 1",
+    ("forward", 0.75, 1.0): "turning, C_A = 0.75, C_O = 1",
+    ("forward", 0.1, 0.0): "small, C_A = 0.1",
+}
 
 
 def _cells(r) -> list[str]:
     radius = "inf" if math.isinf(r["turning_radius_m"]) else f"{r['turning_radius_m']:.2f}"
     mark = "" if r["steady"] else "*"
-    return [f"{r['velocity_along_heading_m_s']:.3f}{mark}", f"{r['angular_velocity_rad_s']:.3f}", radius,
-            f"{r['mean_power_w']:.3g}"]
+    return [
+        f"{r['velocity_along_heading_m_s']:.3f}{mark}",
+        f"{r['angular_velocity_rad_s']:.3f}",
+        radius,
+        f"{r['mean_power_w']:.3g}",
+    ]
 
 
 def table(df) -> str:
     from eelsweep.docblocks import markdown_table
-    from eelsweep.sweep.store import _git
 
     rows = []
     kv = df[df["damping"] == "kelvin_voigt"]
@@ -37,20 +44,23 @@ def table(df) -> str:
     quantities = ["velocity (m/s)", "omega (rad/s)", "R (m)", "P (W)"]
     header = ["gait", *(f"linear: {q}" for q in quantities), *(f"corotational: {q}" for q in quantities)]
     modal = df[(df["damping"] == "modal") & (df["c_a"] == 1.0) & (df["c_o"] == 0.0) & (df["direction"] == "forward")]
-    straight = kv[(kv["model"] == "corotational") & (kv["direction"] == "forward") & (kv["c_a"] == 1.0)
-                  & (kv["c_o"] == 0.0)].iloc[0]
+    straight = kv[
+        (kv["model"] == "corotational") & (kv["direction"] == "forward") & (kv["c_a"] == 1.0) & (kv["c_o"] == 0.0)
+    ].iloc[0]
     revs = sorted({df.attrs["eelsweep"]["git_revision"][:7]})
     assert (df["status"] == "ok").all(), "every case must finish ok"
-    return (markdown_table(header, rows) + "\n\n"
-            "\\* not steady after 30 s (the small gait accelerates for minutes). "
-            f"With its own default (modal) damping the linear model swims straight at "
-            f"{modal['velocity_along_heading_m_s'].iloc[0]:.3f} m/s for {modal['mean_power_w'].iloc[0]:.3g} W. "
-            f"Where the power goes (corotational, straight): of {straight['mean_power_w']:.3g} W of actuator power, "
-            f"{straight['mean_damping_power_w']:.3g} W "
-            f"({100 * straight['mean_damping_power_w'] / straight['mean_power_w']:.0f} %) into structural damping "
-            f"and {straight['mean_fluid_power_w']:.2g} W into the water; cost of transport "
-            f"{straight['cost_of_transport']:.2f}. "
-            f"Measured at revision `{', '.join(revs)}` by `python sweeps/models_compare.py --jobs 2 --doc README.md`.")
+    return (
+        markdown_table(header, rows) + "\n\n"
+        "\\* not steady after 30 s (the small gait accelerates for minutes). "
+        f"With its own default (modal) damping the linear model swims straight at "
+        f"{modal['velocity_along_heading_m_s'].iloc[0]:.3f} m/s for {modal['mean_power_w'].iloc[0]:.3g} W. "
+        f"Where the power goes (corotational, straight): of {straight['mean_power_w']:.3g} W of actuator power, "
+        f"{straight['mean_damping_power_w']:.3g} W "
+        f"({100 * straight['mean_damping_power_w'] / straight['mean_power_w']:.0f} %) into structural damping "
+        f"and {straight['mean_fluid_power_w']:.2g} W into the water; cost of transport "
+        f"{straight['cost_of_transport']:.2f}. "
+        f"Measured at revision `{', '.join(revs)}` by `python sweeps/models_compare.py --jobs 2 --doc README.md`."
+    )
 
 
 def main(argv=None) -> int:

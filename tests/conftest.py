@@ -62,9 +62,23 @@ def dask_scheduler(tmp_path):
     """The address of a ``dask scheduler`` process on 127.0.0.1 with no worker (stopped after)."""
     pytest.importorskip("distributed")
     sched_file = tmp_path / "scheduler.json"
-    proc = subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
-                             "--no-dashboard", "--scheduler-file", str(sched_file)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dask",
+            "scheduler",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            "0",
+            "--no-dashboard",
+            "--scheduler-file",
+            str(sched_file),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         # The scheduler creates the file before it writes it: wait for the whole document.
         deadline = time.monotonic() + 60

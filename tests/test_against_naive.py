@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from naive import simulate_naive
 
 from eelsweep.design import Design
 from eelsweep.gait import Gait, Schedule, Segment, actuator_torques, gait_preset
 from eelsweep.simulate import Damping, simulate
-from naive import simulate_naive
 
 #: Node positions (m) and rotations (rad). Both sides stop Newton at corrections of
 #: 1e-11 or below, so 1e-8 leaves three orders of magnitude for round-off over hundreds
@@ -62,12 +62,16 @@ CASES = [
     ("linear-kv-fluid-n10", D10, Gait(), 0.2, dict(model="linear", damping=Damping("kelvin_voigt", 0.7))),
     (
         "corot-genalpha-undamped-n10",
-        D10, Gait(), 0.3,
+        D10,
+        Gait(),
+        0.3,
         dict(model="corotational", damping=NONE, integrator="generalized_alpha", rho_inf=0.8),
     ),
     (
         "linear-genalpha-undamped-n10",
-        D10, Gait(), 0.3,
+        D10,
+        Gait(),
+        0.3,
         dict(model="linear", damping=NONE, integrator="generalized_alpha", rho_inf=0.8),
     ),
     ("corot-end-couple-n20", Design(actuator_layout="end_couple"), Gait(), 0.2, dict(model="corotational")),
@@ -75,7 +79,9 @@ CASES = [
     ("corot-authors-n40", Design(n_elements=40), Gait(), 0.1, dict(model="corotational")),
     (
         "linear-authors-published-frame-n20",
-        Design(), gait_preset("authors_turning"), 0.3,
+        Design(),
+        gait_preset("authors_turning"),
+        0.3,
         dict(model="linear", frame="authors_published"),
     ),
     ("corot-tapered-overrides", _tapered_design(), Gait(), 0.3, dict(model="corotational")),
@@ -111,7 +117,9 @@ def _first_exceeding(err: np.ndarray, tol: float) -> str:
 def _check_abs(name: str, fast: np.ndarray, naive: np.ndarray, tol: float):
     assert fast.shape == naive.shape, f"{name}: shape {fast.shape} (fast) vs {naive.shape} (naive)"
     err = np.abs(fast - naive)
-    assert err.max() <= tol, f"{name}: max |fast - naive| = {err.max():.3e} > {tol:g} at {_where(err)}; {_first_exceeding(err, tol)}"
+    assert err.max() <= tol, (
+        f"{name}: max |fast - naive| = {err.max():.3e} > {tol:g} at {_where(err)}; {_first_exceeding(err, tol)}"
+    )
 
 
 def _check_rel(name: str, fast: np.ndarray, naive: np.ndarray, rtol: float):

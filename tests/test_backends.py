@@ -29,8 +29,13 @@ def plane():
 
 
 def grid_spec():
-    return spec_from_dict({"sweep": {"name": "plane"}, "base": BASE,
-                           "axes": [{"param": "A_1", "values": [1.0, 2.0, 5.0]}, {"param": "A_2", "values": [0.0, 1.0]}]})
+    return spec_from_dict(
+        {
+            "sweep": {"name": "plane"},
+            "base": BASE,
+            "axes": [{"param": "A_1", "values": [1.0, 2.0, 5.0]}, {"param": "A_2", "values": [0.0, 1.0]}],
+        }
+    )
 
 
 def test_a_sweep_through_a_registered_evaluator_fills_the_metric_columns_and_resumes(plane, tmp_path):
@@ -65,8 +70,15 @@ def test_run_cases_hands_back_every_row_once_in_any_chunking(plane):
     cases = [(i, f"id{i}", {"A_1": float(i % 3), "A_2": 1.0}) for i in range(7)]
     for chunk_size in (None, 1, 3):
         got = []
-        stats = run_cases(iter(cases), make_backend("serial", 1, None), got.extend, n_cases=7, per_case_s=0.1,
-                          chunk_size=chunk_size, evaluator="plane")
+        stats = run_cases(
+            iter(cases),
+            make_backend("serial", 1, None),
+            got.extend,
+            n_cases=7,
+            per_case_s=0.1,
+            chunk_size=chunk_size,
+            evaluator="plane",
+        )
         assert [r["case_index"] for r in got] == list(range(7)) and stats.n_rows == 7 and stats.tasks_lost == 0
         assert [r["speed_m_s"] for r in got] == [2.0 * (i % 3) - 1.0 for i in range(7)]
 
@@ -78,8 +90,15 @@ def test_every_error_class_derives_from_the_base():
     from eelsweep.paper import ReproduceError
     from eelsweep.sweep.store import DamagedFile, SweepInputError
 
-    inputs = (eelsweep.DesignError, eelsweep.GaitError, eelsweep.SimulationError, MetricsError, eelsweep.SpecError,
-              OptionError, DocBlockError)
+    inputs = (
+        eelsweep.DesignError,
+        eelsweep.GaitError,
+        eelsweep.SimulationError,
+        MetricsError,
+        eelsweep.SpecError,
+        OptionError,
+        DocBlockError,
+    )
     for cls in inputs:
         assert issubclass(cls, InputError) and issubclass(cls, ValueError) and cls.exit_code == 2, cls
     for cls in (eelsweep.SweepError, DamagedFile, ReproduceError):
@@ -90,9 +109,11 @@ def test_every_error_class_derives_from_the_base():
 def test_one_load_reads_an_optimisation_directory_as_its_evaluations(plane, tmp_path):
     from eelsweep.optimize import load_evaluations, optimize
 
-    text = ('[optimize]\nevaluator = "plane"\nmethod = "powell"\nseed = 1\n[optimize.local]\nmax_evaluations = 12\n'
-            '[base]\nduration = 2.0\ndt = 2e-3\nn_elements = 10\n[base.metrics]\nmin_time_s = 0.5\n'
-            '[variables]\nA_1 = [0.0, 4.0]\n[objective]\nmaximize = "speed_m_s"\n')
+    text = (
+        '[optimize]\nevaluator = "plane"\nmethod = "powell"\nseed = 1\n[optimize.local]\nmax_evaluations = 12\n'
+        "[base]\nduration = 2.0\ndt = 2e-3\nn_elements = 10\n[base.metrics]\nmin_time_s = 0.5\n"
+        '[variables]\nA_1 = [0.0, 4.0]\n[objective]\nmaximize = "speed_m_s"\n'
+    )
     optimize(text, tmp_path / "opt", backend="serial")
     df = load(tmp_path / "opt")
     expected = load_evaluations(tmp_path / "opt")

@@ -42,8 +42,13 @@ def bench_modules():
 def quick_run(tmp_path_factory):
     """``run_all.py --quick`` once: its results directory and Markdown."""
     out = tmp_path_factory.mktemp("bench")
-    proc = subprocess.run([sys.executable, str(BENCH / "run_all.py"), "--quick", "--results-dir", str(out)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [sys.executable, str(BENCH / "run_all.py"), "--quick", "--results-dir", str(out)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
     data = {name: json.loads((out / f"{name}.json").read_text()) for name in ("steps", "workers", "dt", "control")}
     return out, data, (out / "BENCHMARKS.md").read_text()
@@ -155,8 +160,13 @@ def test_workers_json(quick_run):
     assert set(d["per_jobs"]) == {"1", "2"}
     for v in d["per_jobs"].values():
         assert _positive(v["throughput_cases_per_s"]["median"])
-        for key in ("overhead_pct", "marginal_overhead_pct", "cpu_overhead_pct", "in_worker_overhead_pct",
-                    "machinery_overhead_pct"):
+        for key in (
+            "overhead_pct",
+            "marginal_overhead_pct",
+            "cpu_overhead_pct",
+            "in_worker_overhead_pct",
+            "machinery_overhead_pct",
+        ):
             assert math.isfinite(v[key]["median"]), key
         assert _positive(v["pool_start_s"]) and _positive(v["fixed_sweep_s"]["median"])
     rnd = d["rounds"][0]
@@ -174,8 +184,11 @@ def test_workers_json(quick_run):
     other = max(rnd["jobs1"]["load"]["other_cores"], rnd["jobs2"]["load"]["other_cores"])
     assert d["quiet_rounds"] == (1 if cap >= d["quiet_capacity"] and other < 0.25 else 0)
     names = [t["name"] for t in data["workers"]["targets"]]
-    assert names == ["throughput jobs=2 / jobs=1, 4 cases", "per-case overhead %, jobs=1, 4 cases",
-                     "per-case overhead %, jobs=2, 4 cases"]
+    assert names == [
+        "throughput jobs=2 / jobs=1, 4 cases",
+        "per-case overhead %, jobs=1, 4 cases",
+        "per-case overhead %, jobs=2, 4 cases",
+    ]
 
 
 def test_dt_json(quick_run):
@@ -212,16 +225,26 @@ def test_control_json(quick_run):
     assert rows["every step"]["controller_samples"] == 1000
     expect = 100 * (rows["slalom"]["loop_us_per_step"]["median"] / rows["open loop"]["loop_us_per_step"]["median"] - 1)
     assert rows["slalom"]["overhead_pct"] == pytest.approx(expect)
-    assert [(t["name"], t["target"]) for t in d["targets"]] == [("closed-loop overhead %, heading hold", 10.0),
-                                                                ("closed-loop overhead %, slalom", 10.0)]
+    assert [(t["name"], t["target"]) for t in d["targets"]] == [
+        ("closed-loop overhead %, heading hold", 10.0),
+        ("closed-loop overhead %, slalom", 10.0),
+    ]
     # its section is a generated block that bench_control.py --doc rewrites alone
     assert "<!-- BEGIN generated:bench-control (python benchmarks/bench_control.py --doc BENCHMARKS.md) -->" in md
 
 
 def test_markdown_has_machine_commands_and_every_table(quick_run):
     out, data, md = quick_run
-    for heading in ("# Benchmarks", "## Machine", "## Targets (issue 6)", "## Noise", "## 1. Steps per second",
-                    "## 2. Sweep throughput", "## 3. The step size", "## 4. Closed-loop overhead"):
+    for heading in (
+        "# Benchmarks",
+        "## Machine",
+        "## Targets (issue 6)",
+        "## Noise",
+        "## 1. Steps per second",
+        "## 2. Sweep throughput",
+        "## 3. The step size",
+        "## 4. Closed-loop overhead",
+    ):
         assert heading in md, heading
     meta = data["steps"]["meta"]
     assert meta["cpu"] in md and meta["numba"] in md and data["steps"]["meta"]["git_revision"].split("+")[0] in md

@@ -21,8 +21,9 @@ SPEC = '[base]\nmodel = "linear"\nduration = 1.0\ndt = 2e-3\n[base.metrics]\nmin
 
 def eelsweep(*args, timeout=120, **kw):
     """``eelsweep ARGS`` in a fresh process: the CompletedProcess (text)."""
-    return subprocess.run([sys.executable, "-m", "eelsweep.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, **kw)
+    return subprocess.run(
+        [sys.executable, "-m", "eelsweep.cli", *map(str, args)], capture_output=True, text=True, timeout=timeout, **kw
+    )
 
 
 def assert_one_line(proc, code: int, *fragments: str) -> None:
@@ -43,8 +44,11 @@ def spec(tmp_path):
 def tmpfs(path, options: str):
     """A small file system mounted at ``path`` for the test (root only)."""
     path.mkdir()
-    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(path)],
-                                           capture_output=True).returncode != 0:
+    if (
+        os.geteuid() != 0
+        or subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(path)], capture_output=True).returncode
+        != 0
+    ):
         pytest.skip("needs root allowed to mount a tmpfs")
     try:
         yield path
@@ -76,17 +80,26 @@ def test_unusable_out_directories_are_one_line_usage_errors(spec, tmp_path):
     with read_only_dir(tmp_path / "ro") as ro:
         assert_one_line(eelsweep("run", spec, "--out", ro / "out"), 2, "cannot write a results directory there")
     for virtual in ("/proc/eelsweep-out", "/sys/eelsweep-out"):
-        assert_one_line(eelsweep("run", spec, "--out", virtual), 2, f"--out {virtual}: cannot write a results directory")
+        assert_one_line(
+            eelsweep("run", spec, "--out", virtual), 2, f"--out {virtual}: cannot write a results directory"
+        )
 
 
 def test_bad_jobs_and_scheduler_addresses_are_usage_errors(spec, tmp_path, capsys):
-    assert_one_line(eelsweep("run", spec, "--out", tmp_path / "out", "--jobs", "0"), 2,
-             "--jobs/-j: must be a positive integer (got '0')")
+    assert_one_line(
+        eelsweep("run", spec, "--out", tmp_path / "out", "--jobs", "0"),
+        2,
+        "--jobs/-j: must be a positive integer (got '0')",
+    )
     with pytest.raises(SystemExit) as exit_info:
         cli_main(["plan", str(spec), "--jobs", "-3"])
     assert exit_info.value.code == 2 and "must be a positive integer (got '-3')" in capsys.readouterr().err
-    assert_one_line(eelsweep("run", spec, "--out", tmp_path / "out", "--backend", "dask", "--scheduler", "127.0.0.1::8786"),
-             2, "--scheduler '127.0.0.1::8786' is not a Dask scheduler address", "e.g. tcp://127.0.0.1:8786")
+    assert_one_line(
+        eelsweep("run", spec, "--out", tmp_path / "out", "--backend", "dask", "--scheduler", "127.0.0.1::8786"),
+        2,
+        "--scheduler '127.0.0.1::8786' is not a Dask scheduler address",
+        "e.g. tcp://127.0.0.1:8786",
+    )
     pytest.importorskip("distributed")
     for address in ("tcp://127.0.0.1:notaport", "foo://127.0.0.1:8786", "tcp://127.0.0.1:99999", "tcp://"):
         with pytest.raises(SweepInputError, match="is not a Dask scheduler address"):
@@ -95,8 +108,19 @@ def test_bad_jobs_and_scheduler_addresses_are_usage_errors(spec, tmp_path, capsy
 
 def test_a_scheduler_without_workers_fails_fast(spec, tmp_path, dask_scheduler):
     t0 = time.monotonic()
-    proc = eelsweep("run", spec, "--out", tmp_path / "out", "--backend", "dask", "--scheduler", dask_scheduler,
-                    "--wait-workers", "1", timeout=60)
+    proc = eelsweep(
+        "run",
+        spec,
+        "--out",
+        tmp_path / "out",
+        "--backend",
+        "dask",
+        "--scheduler",
+        dask_scheduler,
+        "--wait-workers",
+        "1",
+        timeout=60,
+    )
     assert_one_line(proc, 1, f"the Dask scheduler at {dask_scheduler} has no worker after 1 s", "dask worker")
     assert time.monotonic() - t0 < 20
 
@@ -104,7 +128,9 @@ def test_a_scheduler_without_workers_fails_fast(spec, tmp_path, dask_scheduler):
 @pytest.mark.usefixtures("compiled_kernels")
 def test_cases_that_failed_to_run_make_the_run_fail_unless_allowed(tmp_path):
     spec = tmp_path / "spec.toml"
-    spec.write_text(SPEC + '[[axes]]\ncases = [{c_o = 0.0}, {n_elements = 21}]\n')  # 21 elements cannot carry 5 actuators
+    spec.write_text(
+        SPEC + "[[axes]]\ncases = [{c_o = 0.0}, {n_elements = 21}]\n"
+    )  # 21 elements cannot carry 5 actuators
     proc = eelsweep("run", spec, "--out", tmp_path / "out", "--backend", "serial", "--no-progress")
     assert_one_line(proc, 1, "1 case(s) failed to run", "--allow-failed")
     assert "2/2 cases (1 ok, 1 error)" in proc.stdout
@@ -118,8 +144,11 @@ def test_show_into_a_closed_pipe_ends_quietly(tmp_path):
     spec.write_text(SPEC + '[[axes]]\nparam = "c_o"\nvalues = [0.0, 0.5]\n')
     assert eelsweep("run", spec, "--out", tmp_path / "out", "--backend", "serial", "--no-progress").returncode == 0
     # `eelsweep show DIR | head -0`: the reader is gone before the first line is written.
-    show = subprocess.Popen([sys.executable, "-m", "eelsweep.cli", "show", str(tmp_path / "out")],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    show = subprocess.Popen(
+        [sys.executable, "-m", "eelsweep.cli", "show", str(tmp_path / "out")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     show.stdout.close()
     _, err = show.communicate(timeout=60)
     assert show.returncode == 0 and err == b""
@@ -128,14 +157,34 @@ def test_show_into_a_closed_pipe_ends_quietly(tmp_path):
 @pytest.mark.usefixtures("compiled_kernels")
 def test_ctrl_c_saves_and_exits_130(tmp_path):
     spec = tmp_path / "spec.toml"
-    spec.write_text('[base]\nmodel = "linear"\nduration = 40.0\ndt = 1e-3\n'
-                    '[[axes]]\nparam = "c_o"\nstart = 0.0\nstop = 1.5\nstep = 0.1\n')
+    spec.write_text(
+        '[base]\nmodel = "linear"\nduration = 40.0\ndt = 1e-3\n'
+        '[[axes]]\nparam = "c_o"\nstart = 0.0\nstop = 1.5\nstep = 0.1\n'
+    )
     out = tmp_path / "out"
     # As at a terminal: a shell that starts jobs in the background hands them SIGINT ignored.
-    proc = subprocess.Popen([sys.executable, "-m", "eelsweep.cli", "run", str(spec), "--out", str(out), "--jobs", "1",
-                             "--chunk-size", "1", "--flush-seconds", "0", "--no-progress"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "eelsweep.cli",
+            "run",
+            str(spec),
+            "--out",
+            str(out),
+            "--jobs",
+            "1",
+            "--chunk-size",
+            "1",
+            "--flush-seconds",
+            "0",
+            "--no-progress",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     deadline = time.monotonic() + 120
     while not list(out.glob("part-*.parquet")) and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)

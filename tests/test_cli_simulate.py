@@ -13,9 +13,9 @@ import pytest
 
 from eelsweep import cli
 from eelsweep.cli import simulate as commands_simulate
+from eelsweep.metrics import METRIC_COLUMNS
 from eelsweep.simulate import DEFAULT_DURATION_S
 from eelsweep.sweep.case import build_objects
-from eelsweep.metrics import METRIC_COLUMNS
 
 FAST = ["--dt", "2e-3", "--min-time", "1"]
 
@@ -37,7 +37,9 @@ def test_table_output(capsys):
     out, err = capsys.readouterr()
     assert err == ""  # no progress line when stderr is not a terminal
     lines = out.splitlines()
-    assert lines[0].startswith("paper on design 1.00/1.00, corotational model, kelvin_voigt damping: 3000 steps of 0.002 s")
+    assert lines[0].startswith(
+        "paper on design 1.00/1.00, corotational model, kelvin_voigt damping: 3000 steps of 0.002 s"
+    )
     assert lines[0].endswith("status ok")
     rows = {line.split()[0]: line.split()[1:] for line in lines[1:]}
     assert rows["status"] == ["ok"] and rows["is_straight"] == ["True"]
@@ -66,17 +68,37 @@ def test_gait_overrides_reach_the_simulation(capsys):
 
 
 def test_options_build_the_design_and_gait():
-    args = parser().parse_args(["simulate", "--taper", "1.25/0.75", "--functionality", "1,1,0.5,1,0",
-                                "--c-a", "0.75", "--model", "linear", "--damping", "none", "--duration", "3"])
+    args = parser().parse_args(
+        [
+            "simulate",
+            "--taper",
+            "1.25/0.75",
+            "--functionality",
+            "1,1,0.5,1,0",
+            "--c-a",
+            "0.75",
+            "--model",
+            "linear",
+            "--damping",
+            "none",
+            "--duration",
+            "3",
+        ]
+    )
     design, gait, sim, _ = build_objects(commands_simulate.case_inputs(args))
     assert (design.head_ratio, design.tail_ratio) == (1.25, 0.75)
     assert gait.functionality == (1.0, 1.0, 0.5, 1.0, 0.0) and gait.c_a == 0.75
     assert sim["model"] == "linear" and sim["damping"].kind == "none" and sim["duration"] == 3.0
-    _, sched, sim, _ = build_objects(commands_simulate.case_inputs(
-        parser().parse_args(["simulate", "--schedule", "demo2", "--preset", "authors_straight"])))
+    _, sched, sim, _ = build_objects(
+        commands_simulate.case_inputs(
+            parser().parse_args(["simulate", "--schedule", "demo2", "--preset", "authors_straight"])
+        )
+    )
     assert sim["duration"] == pytest.approx(30.0) and len(sched.segments) == 4
     assert sched.gait.phase_step_rad == pytest.approx(2 * np.pi / (1.33 * 5))
-    _, _, default, _ = build_objects(commands_simulate.case_inputs(parser().parse_args(["simulate", "--model", "linear"])))
+    _, _, default, _ = build_objects(
+        commands_simulate.case_inputs(parser().parse_args(["simulate", "--model", "linear"]))
+    )
     assert default["damping"].kind == "modal" and default["duration"] == DEFAULT_DURATION_S
 
 
@@ -86,10 +108,16 @@ def test_options_build_the_design_and_gait():
         (["--taper", "3/2"], r"unknown taper preset '3/2'; choose one of 1.50/0.50, "),
         (["--preset", "fast"], r"--preset must be one of paper, paper_turning, .* \(got 'fast'\)"),
         (["--schedule", "demo9"], r"--schedule must be one of demo1, demo2 \(got 'demo9'\)"),
-        (["--schedule", "demo1", "--c-a", "0.5"], r"--c-a cannot be combined with --schedule: the schedule's segments set it"),
+        (
+            ["--schedule", "demo1", "--c-a", "0.5"],
+            r"--c-a cannot be combined with --schedule: the schedule's segments set it",
+        ),
         (["--model", "fem"], r"--model must be one of corotational, linear \(got 'fem'\)"),
         (["--direction", "up"], r"--direction must be one of forward, reverse, brake \(got 'up'\)"),
-        (["--functionality", "1,1,x"], r"--functionality must be comma-separated numbers in \[0, 1\], e.g. 1,1,0.5,1,1"),
+        (
+            ["--functionality", "1,1,x"],
+            r"--functionality must be comma-separated numbers in \[0, 1\], e.g. 1,1,0.5,1,1",
+        ),
         (["--functionality", "1,1,2,1,1"], r"Gait.functionality values must lie in \[0.0, 1.0\]"),
         (["--functionality", "1,1,1"], r"--functionality has 3 values; the gait has 5 actuators"),
         (["--n-elements", "21"], r"Design.n_elements \(21\) must be a multiple of Design.n_actuators \(5\)"),
@@ -110,8 +138,14 @@ def test_bad_options_exit_2_with_one_line(capsys, argv, message):
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["--dt", "abc"], "eelsweep simulate: error: argument --dt: invalid float value: 'abc' (see eelsweep simulate --help)\n"),
-        (["--json", "--c-a"], "eelsweep simulate: error: argument --c-a: expected one argument (see eelsweep simulate --help)\n"),
+        (
+            ["--dt", "abc"],
+            "eelsweep simulate: error: argument --dt: invalid float value: 'abc' (see eelsweep simulate --help)\n",
+        ),
+        (
+            ["--json", "--c-a"],
+            "eelsweep simulate: error: argument --c-a: expected one argument (see eelsweep simulate --help)\n",
+        ),
     ],
 )
 def test_argparse_errors_are_one_line_too(capsys, argv, message):
@@ -193,7 +227,9 @@ def test_a_cold_kernel_cache_is_announced(monkeypatch, capsys):
 
     monkeypatch.setattr(_jit_cache, "kernels_cached", lambda: False)
     assert main(["simulate", "--duration", "1", "--dt", "2e-3", "--min-time", "0"]) == 0
-    assert capsys.readouterr().err == f"eelsweep: compiling kernels (first run, about {_jit_cache.COLD_COMPILE_S} s)...\n"
+    assert (
+        capsys.readouterr().err == f"eelsweep: compiling kernels (first run, about {_jit_cache.COLD_COMPILE_S} s)...\n"
+    )
 
 
 @pytest.mark.usefixtures("compiled_kernels")
@@ -202,6 +238,11 @@ def test_the_kernel_cache_is_found_warm_and_cold(tmp_path):
 
     assert _jit_cache.kernels_cached()  # this process has run the kernels (from the cache or compiled)
     code = "from eelsweep._jit_cache import kernels_cached; print(kernels_cached())"
-    cold = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                          env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)})  # an empty cache
+    cold = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)},
+    )  # an empty cache
     assert cold.stdout.strip() == "False"

@@ -38,9 +38,13 @@ def test_gains_of_zero_reproduce_the_open_loop_run_exactly(model):
     # is exactly 0, and the torques, phase and trajectory must be the open loop's bit for bit.
     gait = Gait(c_a=0.8, c_omega=0.9, c_o=0.3)
     design = Design.from_taper("1.25/0.75")
-    zero = Controller(heading=HeadingPID(kp=0.0, kd=0.0), speed=SpeedPI(kp=0.0, channel="both", low=0.1, high=2.0),
-                      guidance=LineOfSight([(3.0, 3.0), (5.0, 0.0)]),
-                      sensor=Sensor(average=True, position_noise_m=0.1, heading_noise_rad=0.1, seed=3), slew_per_s=1.0)
+    zero = Controller(
+        heading=HeadingPID(kp=0.0, kd=0.0),
+        speed=SpeedPI(kp=0.0, channel="both", low=0.1, high=2.0),
+        guidance=LineOfSight([(3.0, 3.0), (5.0, 0.0)]),
+        sensor=Sensor(average=True, position_noise_m=0.1, heading_noise_rad=0.1, seed=3),
+        slew_per_s=1.0,
+    )
     open_loop = simulate(design, gait, duration=2.0, dt=2e-3, model=model)
     closed = simulate(design, gait, duration=2.0, dt=2e-3, model=model, controller=zero)
     assert identical(open_loop, closed)
@@ -104,8 +108,9 @@ def test_the_phase_stays_accumulated_when_the_frequency_is_steered():
     # The speed law on C_omega: the phase rate moves within 2 pi f [low, high] and the
     # torques stay continuous (no jump larger than the undulation's own change per step).
     dt = 2e-3
-    ctl = Controller(heading=None, speed=SpeedPI(speed_m_s=0.3, kp=3.0, channel="c_omega", low=0.3, high=1.5),
-                     slew_per_s=1.0)
+    ctl = Controller(
+        heading=None, speed=SpeedPI(speed_m_s=0.3, kp=3.0, channel="c_omega", low=0.3, high=1.5), slew_per_s=1.0
+    )
     r = simulate(Design(), Gait(), duration=8.0, dt=dt, record_every=1, controller=ctl)
     rate = np.diff(r.phase) / dt / (2 * math.pi * 1.5)
     assert rate.min() >= 0.3 - 1e-9 and rate.max() <= 1.5 + 1e-9
@@ -117,8 +122,12 @@ def test_the_phase_stays_accumulated_when_the_frequency_is_steered():
 @pytest.mark.parametrize("point, average", [("com", False), ("head", False), ("com", True)])
 def test_the_sensor_measures_what_the_result_records(point, average):
     every = 25
-    ctl = Controller(heading=HeadingPID(kp=1.0), guidance=FixedHeading(0.5), every_steps=every,
-                     sensor=Sensor(point=point, average=average))
+    ctl = Controller(
+        heading=HeadingPID(kp=1.0),
+        guidance=FixedHeading(0.5),
+        every_steps=every,
+        sensor=Sensor(point=point, average=average),
+    )
     r = simulate(Design(), Gait(), duration=1.0, dt=2e-3, record_every=1, controller=ctl)
     log = r.control
     assert len(log) == 500 // every + 1  # the first step, then every 25 steps
@@ -148,8 +157,16 @@ def test_noise_with_a_fixed_seed_is_reproducible_and_different_seeds_differ():
     assert identical(a, b) and np.array_equal(a.control.heading, b.control.heading)
     assert not np.array_equal(a.nodes, c.nodes)
     assert np.max(np.abs(a.com - c.com)) > 1e-3  # noise of 0.1 rad in the heading moves the path visibly
-    clean = simulate(Design(), Gait(), duration=6.0, dt=2e-3, record_every=1, controller=Controller(
-        heading=HeadingPID(kp=2.0), guidance=LineOfSight([(4.0, 2.0)]), sensor=Sensor(average=False)))
+    clean = simulate(
+        Design(),
+        Gait(),
+        duration=6.0,
+        dt=2e-3,
+        record_every=1,
+        controller=Controller(
+            heading=HeadingPID(kp=2.0), guidance=LineOfSight([(4.0, 2.0)]), sensor=Sensor(average=False)
+        ),
+    )
     idx = np.rint(clean.control.t / 2e-3).astype(int)
     np.testing.assert_allclose(clean.control.heading, clean.heading[idx], atol=1e-12)  # no noise: the truth
 

@@ -133,10 +133,10 @@ def test_authors_layout_bending_moment_is_tau_times_section_length_on_any_mesh(n
 def test_layouts_differ_in_their_bending_moment_as_documented():
     assert _integrated_bending_moment(Design(actuator_layout="symmetric_pairs"), 0) == pytest.approx(0.3)
     assert _integrated_bending_moment(Design(actuator_layout="end_couple"), 0) == pytest.approx(0.2)
-    np.testing.assert_array_equal(Design(actuator_layout="symmetric_pairs").actuator_matrix()[16:21, 0],
-                                  [1, 1, 0, -1, -1])  # eelsweep's default before the authors' rule was read
-    np.testing.assert_array_equal(Design(actuator_layout="end_couple").actuator_matrix()[16:21, 0],
-                                  [1, 0, 0, 0, -1])
+    np.testing.assert_array_equal(
+        Design(actuator_layout="symmetric_pairs").actuator_matrix()[16:21, 0], [1, 1, 0, -1, -1]
+    )  # eelsweep's default before the authors' rule was read
+    np.testing.assert_array_equal(Design(actuator_layout="end_couple").actuator_matrix()[16:21, 0], [1, 0, 0, 0, -1])
 
 
 def test_naive_reference_builds_the_same_layouts():
@@ -154,14 +154,26 @@ def test_naive_reference_builds_the_same_layouts():
         (dict(radius_m=-0.05), r"Design.radius_m must be a positive finite number \(got -0.05\)"),
         (dict(length_m=float("nan")), r"Design.length_m must be a positive finite number"),
         (dict(youngs_modulus_pa="stiff"), r"Design.youngs_modulus_pa must be a number \(got 'stiff'\)"),
-        (dict(n_elements=22), r"Design.n_elements \(22\) must be a multiple of Design.n_actuators \(5\).*n_elements=20"),
+        (
+            dict(n_elements=22),
+            r"Design.n_elements \(22\) must be a multiple of Design.n_actuators \(5\).*n_elements=20",
+        ),
         (dict(n_elements=0), r"Design.n_elements must be a positive integer \(got 0\)"),
         (dict(n_actuators=2.5), r"Design.n_actuators must be a positive integer"),
-        (dict(element_density_kg_m3=[1200.0] * 19), r"Design.element_density_kg_m3 must hold one value per element \(20, tail to head\); got 19 values"),
+        (
+            dict(element_density_kg_m3=[1200.0] * 19),
+            r"Design.element_density_kg_m3 must hold one value per element \(20, tail to head\); got 19 values",
+        ),
         (dict(element_radius_m=0.05), r"Design.element_radius_m must hold one value per element .* got a scalar"),
-        (dict(element_youngs_modulus_pa=[1e6] * 19 + [0.0]), r"Design.element_youngs_modulus_pa must be positive \(element 19 is 0.0\)"),
+        (
+            dict(element_youngs_modulus_pa=[1e6] * 19 + [0.0]),
+            r"Design.element_youngs_modulus_pa must be positive \(element 19 is 0.0\)",
+        ),
         (dict(element_added_mass_kg=[0.0] * 19 + [-1.0]), r"Design.element_added_mass_kg must be non-negative"),
-        (dict(actuator_layout="spiral"), r"Design.actuator_layout must be one of authors, symmetric_pairs, end_couple \(got 'spiral'\)"),
+        (
+            dict(actuator_layout="spiral"),
+            r"Design.actuator_layout must be one of authors, symmetric_pairs, end_couple \(got 'spiral'\)",
+        ),
     ],
 )
 def test_design_errors_name_the_field(kwargs, message):

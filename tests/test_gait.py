@@ -168,11 +168,17 @@ def test_functionality_scales_each_actuator():
     [
         (lambda: gait_preset("fast"), r"unknown gait preset 'fast'; choose one of paper, paper_turning"),
         (lambda: schedule_preset("demo3"), r"unknown schedule preset 'demo3'; choose one of demo1, demo2"),
-        (lambda: schedule_preset("demo1", gait=3), r"schedule_preset gait must be a Gait or a gait preset name \(got int\)"),
+        (
+            lambda: schedule_preset("demo1", gait=3),
+            r"schedule_preset gait must be a Gait or a gait preset name \(got int\)",
+        ),
         (lambda: schedule_preset("demo1", gait="nope"), r"unknown gait preset 'nope'"),
         (lambda: Gait(functionality=(1, 1, 1.5, 1, 1)), r"Gait.functionality values must lie in \[0.0, 1.0\]"),
         (lambda: Gait(functionality=(1, 1)), r"Gait.functionality has 2 values; the gait has 5 actuators"),
-        (lambda: Gait(direction="sideways"), r"Gait.direction must be one of forward, reverse, brake \(got 'sideways'\)"),
+        (
+            lambda: Gait(direction="sideways"),
+            r"Gait.direction must be one of forward, reverse, brake \(got 'sideways'\)",
+        ),
         (lambda: Gait(c_omega=-1.0), r"Gait.c_omega must be >= 0: swim backwards with direction='reverse' instead"),
         (lambda: Segment(0.0), r"Segment.duration_s must be positive \(got 0.0\)"),
         (lambda: Segment(1.0, direction="back"), r"Segment.direction must be one of forward, reverse, brake"),

@@ -141,11 +141,13 @@ def naive_corotational(q, v, l, ea, ei, alpha):
         D = np.zeros((3, 3))
         D[0, 0] = ea[e] / l
         D[1:, 1:] = ei[e] / l * np.array([[4, 2], [2, 4]])
-        B = np.array([
-            [-c, -s, 0, c, s, 0],
-            [-s / ell, c / ell, 1, s / ell, -c / ell, 0],
-            [-s / ell, c / ell, 0, s / ell, -c / ell, 1],
-        ])
+        B = np.array(
+            [
+                [-c, -s, 0, c, s, 0],
+                [-s / ell, c / ell, 1, s / ell, -c / ell, 0],
+                [-s / ell, c / ell, 0, s / ell, -c / ell, 1],
+            ]
+        )
         f_int[idx] += B.T @ D @ local
         f_damp[idx] += B.T @ (alpha * D @ (B @ v[idx]))
         energy += 0.5 * local @ D @ local
@@ -222,7 +224,9 @@ def test_corotational_tangent_at_rest_is_the_linear_frame_stiffness():
     _corotational_forces(
         q, np.zeros(6), l, ea, ei, 0.0, np.zeros(6), np.zeros(6), blocks, 1.0, 0.0, True, np.zeros((1, 3))
     )
-    np.testing.assert_allclose(from_general_blocks(blocks), linear_element_stiffness(7854.0, 4.9, l), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(
+        from_general_blocks(blocks), linear_element_stiffness(7854.0, 4.9, l), rtol=1e-12, atol=1e-9
+    )
 
 
 def test_drag_forces_match_formula_and_jacobian():

@@ -130,8 +130,11 @@ def kinematic_result(*, radius=math.inf, speed=0.4, duration=12.0, h=0.005, com_
     tangent = np.column_stack([np.cos(psi), np.sin(psi)])
     normal = np.column_stack([-np.sin(psi), np.cos(psi)])
     com = path + com_wobble * np.sin(phi)[:, None] * normal
-    com_velocity = (speed * tangent - com_wobble * omega * np.sin(phi)[:, None] * tangent
-                    + com_wobble * 2.0 * math.pi * F * np.cos(phi)[:, None] * normal)
+    com_velocity = (
+        speed * tangent
+        - com_wobble * omega * np.sin(phi)[:, None] * tangent
+        + com_wobble * 2.0 * math.pi * F * np.cos(phi)[:, None] * normal
+    )
     s = design.reference_positions  # tail -L/2 ... head +L/2
     amp = TAIL_AMP + (HEAD_AMP - TAIL_AMP) * (s + 0.5) / 1.0
     k = 2.0 * math.pi / 0.8  # wavelength 0.8 m, head leading
@@ -146,13 +149,34 @@ def kinematic_result(*, radius=math.inf, speed=0.4, duration=12.0, h=0.005, com_
     heading = nodes[:, :, 2].mean(axis=1)
     wave = (1.0 - np.cos(2.0 * phi)) / (4.0 * math.pi * F)  # integral of sin(2 Phi)
     return Result(
-        t=t, nodes=nodes, nodes_rate=nodes_rate, com=com, com_velocity=com_velocity, heading=heading,
-        phase=phi, segment=np.zeros(t.size, dtype=np.int64), torque=np.zeros((t.size, 5)),
-        power=P0 + P1 * np.sin(2.0 * phi), work_actuator=P0 * t + P1 * wave, work_fluid=0.25 * P0 * t,
-        work_damping=0.75 * P0 * t, kinetic_energy=P1 * wave, strain_energy=np.zeros_like(t),
-        status=status, failed_at=math.nan if status == "ok" else t[-1], message="" if status == "ok" else "blew up",
-        design=design, gait=Gait(), model="corotational", damping=Damping.default("corotational"), fluid=Fluid(),
-        dt=h, duration=duration, n_steps=t.size - 1, newton_iterations=0, wall_time_s=0.0,
+        t=t,
+        nodes=nodes,
+        nodes_rate=nodes_rate,
+        com=com,
+        com_velocity=com_velocity,
+        heading=heading,
+        phase=phi,
+        segment=np.zeros(t.size, dtype=np.int64),
+        torque=np.zeros((t.size, 5)),
+        power=P0 + P1 * np.sin(2.0 * phi),
+        work_actuator=P0 * t + P1 * wave,
+        work_fluid=0.25 * P0 * t,
+        work_damping=0.75 * P0 * t,
+        kinetic_energy=P1 * wave,
+        strain_energy=np.zeros_like(t),
+        status=status,
+        failed_at=math.nan if status == "ok" else t[-1],
+        message="" if status == "ok" else "blew up",
+        design=design,
+        gait=Gait(),
+        model="corotational",
+        damping=Damping.default("corotational"),
+        fluid=Fluid(),
+        dt=h,
+        duration=duration,
+        n_steps=t.size - 1,
+        newton_iterations=0,
+        wall_time_s=0.0,
     )
 
 
@@ -181,7 +205,9 @@ def test_known_circle():
     assert abs(m.mean_energy_rate_w) < 1e-4 * P0 and m.power_balance_error_rel < 1e-9
     # mean of max(1 + 2 sin x, 0) = 2/3 + sqrt(3)/pi
     assert m.mean_positive_power_w == pytest.approx(2.0 / 3.0 + math.sqrt(3.0) / math.pi, rel=1e-3)
-    assert m.cost_of_transport == pytest.approx(m.mean_power_w / (r.design.total_mass * 9.80665 * m.speed_m_s), rel=1e-12)
+    assert m.cost_of_transport == pytest.approx(
+        m.mean_power_w / (r.design.total_mass * 9.80665 * m.speed_m_s), rel=1e-12
+    )
 
 
 def test_phase_zero_samples_sit_on_the_mean_path_and_the_phase_average_cancels_the_wobble():
@@ -220,8 +246,15 @@ def test_a_failed_result_gives_nan_metrics_carrying_its_status():
     d = m.as_dict()
     assert d["status"] == "diverged" and d["message"] == "blew up" and d["failed_at_s"] == pytest.approx(12.0)
     assert not d["steady"] and not d["is_straight"] and d["n_cycles_used"] == 0
-    for key in ("speed_m_s", "velocity_along_heading_m_s", "angular_velocity_rad_s", "turning_radius_m",
-                "mean_power_w", "cost_of_transport", "head_amplitude_m"):
+    for key in (
+        "speed_m_s",
+        "velocity_along_heading_m_s",
+        "angular_velocity_rad_s",
+        "turning_radius_m",
+        "mean_power_w",
+        "cost_of_transport",
+        "head_amplitude_m",
+    ):
         assert math.isnan(d[key]), key
 
 
@@ -247,9 +280,13 @@ def test_failed_metrics_and_the_column_list_agree():
 
 def test_metric_argument_errors():
     r = kinematic_result()
-    with pytest.raises(MetricsError, match=r"steady_metrics segment must be an integer in \[-1, 0\] for this schedule \(got 1\)"):
+    with pytest.raises(
+        MetricsError, match=r"steady_metrics segment must be an integer in \[-1, 0\] for this schedule \(got 1\)"
+    ):
         steady_metrics(r, segment=1)
-    with pytest.raises(MetricsError, match=r"steady_metrics min_time_s must be a non-negative finite number \(got -1.0\)"):
+    with pytest.raises(
+        MetricsError, match=r"steady_metrics min_time_s must be a non-negative finite number \(got -1.0\)"
+    ):
         steady_metrics(r, min_time_s=-1.0)
     with pytest.raises(MetricsError, match=r"steady_metrics n_phases must be a positive integer \(got 0\)"):
         steady_metrics(r, n_phases=0)
@@ -259,8 +296,12 @@ def test_metric_argument_errors():
 
 
 def test_a_segment_the_run_never_reached_is_an_error():
-    r = dataclasses.replace(kinematic_result(duration=5.0), gait=Schedule(Gait(), (Segment(4.0), Segment(3.0, label="turn"), Segment(2.0))))
-    with pytest.raises(MetricsError, match=r"segment 2 \(segment 2\) starts at 7 s but the run ends at 5 s: lengthen the duration"):
+    r = dataclasses.replace(
+        kinematic_result(duration=5.0), gait=Schedule(Gait(), (Segment(4.0), Segment(3.0, label="turn"), Segment(2.0)))
+    )
+    with pytest.raises(
+        MetricsError, match=r"segment 2 \(segment 2\) starts at 7 s but the run ends at 5 s: lengthen the duration"
+    ):
         steady_metrics(r)
 
 
@@ -279,8 +320,14 @@ def transformed(result, angle, shift):
     nodes[:, :, 2] += angle
     rate = result.nodes_rate.copy()
     rate[:, :, :2] = result.nodes_rate[:, :, :2] @ rot.T
-    return dataclasses.replace(result, nodes=nodes, nodes_rate=rate, com=result.com @ rot.T + shift,
-                               com_velocity=result.com_velocity @ rot.T, heading=result.heading + angle)
+    return dataclasses.replace(
+        result,
+        nodes=nodes,
+        nodes_rate=rate,
+        com=result.com @ rot.T + shift,
+        com_velocity=result.com_velocity @ rot.T,
+        heading=result.heading + angle,
+    )
 
 
 @pytest.mark.parametrize("gait", [dict(c_o=0.5), dict(direction="reverse")])
@@ -329,7 +376,9 @@ def test_power_balance_within_the_integrator_error():
     r = run()
     m = steady_metrics(r)
     assert m.mean_fluid_power_w > 1.0 and m.mean_damping_power_w > 1.0  # both channels carry power
-    assert m.mean_power_w == pytest.approx(m.mean_fluid_power_w + m.mean_damping_power_w + m.mean_energy_rate_w, rel=1e-4)
+    assert m.mean_power_w == pytest.approx(
+        m.mean_fluid_power_w + m.mean_damping_power_w + m.mean_energy_rate_w, rel=1e-4
+    )
     assert m.power_balance_error_rel < 1e-4
     # Over a whole run from rest (a torque step at t = 0) the residual of
     # W_act = W_fluid + W_damp + delta(E_kin + E_strain) is the integrator's error: small,
@@ -488,8 +537,13 @@ def ref_steady_metrics(result, *, segment=None, min_time_s=3.0, settle_tol=0.005
                 series.append(s)
     mean_heading = RefHeadingMean(t, np.asarray(result.heading, dtype=float))
     kin = np.array([ref_kinematics(s, mean_heading, fit) for s in series])
-    out = dict(speed_m_s=float(np.mean(kin[:, 0])), velocity_along_heading_m_s=float(np.mean(kin[:, 1])),
-               angular_velocity_rad_s=float(np.mean(kin[:, 2])), window_start_s=ta, window_end_s=tb)
+    out = dict(
+        speed_m_s=float(np.mean(kin[:, 0])),
+        velocity_along_heading_m_s=float(np.mean(kin[:, 1])),
+        angular_velocity_rad_s=float(np.mean(kin[:, 2])),
+        window_start_s=ta,
+        window_end_s=tb,
+    )
     if fit:
         out["turning_radius_m"] = float(np.nanmean(kin[:, 3]))
         out["circle_fit_rms_m"] = float(np.nanmean(kin[:, 4]))
@@ -500,11 +554,19 @@ def ref_steady_metrics(result, *, segment=None, min_time_s=3.0, settle_tol=0.005
     return out
 
 
-@pytest.mark.parametrize("case", [
-    dict(gait=dict()), dict(gait=dict(c_o=0.5)), dict(gait=dict(c_o=-0.3, c_a=0.8)), dict(gait=dict(direction="reverse")),
-    dict(gait=dict(c_o=0.5), n_phases=3), dict(gait=dict(c_o=0.2), straight_angle_deg=0.0),
-    dict(gait=dict(c_o=0.5), min_time_s=10.0), dict(gait=dict(c_omega=0.0)),
-])
+@pytest.mark.parametrize(
+    "case",
+    [
+        dict(gait=dict()),
+        dict(gait=dict(c_o=0.5)),
+        dict(gait=dict(c_o=-0.3, c_a=0.8)),
+        dict(gait=dict(direction="reverse")),
+        dict(gait=dict(c_o=0.5), n_phases=3),
+        dict(gait=dict(c_o=0.2), straight_angle_deg=0.0),
+        dict(gait=dict(c_o=0.5), min_time_s=10.0),
+        dict(gait=dict(c_omega=0.0)),
+    ],
+)
 def test_fast_metrics_match_the_one_series_at_a_time_reference(case):
     case = dict(case)
     r = run(**case.pop("gait"))
@@ -515,8 +577,11 @@ def test_fast_metrics_match_the_one_series_at_a_time_reference(case):
 
 
 def test_fast_metrics_match_the_reference_on_known_kinematics_and_schedules():
-    runs = [(kinematic_result(radius=1.5, com_wobble=0.05), {}), (kinematic_result(radius=60.0), dict(straight_angle_deg=1.0)),
-            (kinematic_result(speed=0.3, h=0.013), {})]
+    runs = [
+        (kinematic_result(radius=1.5, com_wobble=0.05), {}),
+        (kinematic_result(radius=60.0), dict(straight_angle_deg=1.0)),
+        (kinematic_result(speed=0.3, h=0.013), {}),
+    ]
     demo = simulate(Design(), schedule_preset("demo1"), duration=21.0, dt=DT)
     runs += [(demo, dict(segment=i)) for i in range(3)]
     for r, kw in runs:
@@ -537,8 +602,18 @@ def test_batched_circle_fits_match_one_at_a_time():
 
     rng = np.random.default_rng(11)
     for radius, degrees, n in ((2.0, 34.0, 17), (0.8, 300.0, 9), (1e3, 2.0, 40)):
-        pts = [arc(radius, degrees, n, centre=(rng.normal(), rng.normal()), start_deg=rng.uniform(0, 360),
-                   noise=1e-3 * radius, rng=rng) for _ in range(5)]
+        pts = [
+            arc(
+                radius,
+                degrees,
+                n,
+                centre=(rng.normal(), rng.normal()),
+                start_deg=rng.uniform(0, 360),
+                noise=1e-3 * radius,
+                rng=rng,
+            )
+            for _ in range(5)
+        ]
         t = np.linspace(0.0, 1.0, n)
         pts.append((0.3 + t, -1.0 + 2.0 * t))  # collinear
         x, y = np.array([p[0] for p in pts]), np.array([p[1] for p in pts])

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from eelsweep import Design, modal_frequencies
+from eelsweep.beam import linear_matrices
 from eelsweep.modal import (
     closed_form_axial_frequencies,
     closed_form_bending_frequencies,
@@ -11,7 +12,6 @@ from eelsweep.modal import (
     kelvin_voigt_coefficient,
     modal_damping_matrix,
 )
-from eelsweep.beam import linear_matrices
 
 # 20 consistent elements reproduce the first three bending modes to better than 0.1 %.
 BENDING_TOL = 1e-3

@@ -89,8 +89,18 @@ def dense_residual(st, sp, h, q, v, a, tau, d):
     qf, vf = q + kf * d, kf * v1 + sp.alpha_f * v
     am = (1.0 - sp.alpha_m) * a1 + sp.alpha_m * a
     f_ext = np.zeros_like(q)
-    _drag_forces(qf, vf, st.node_drag, st.head_drag, f_ext, np.zeros((st.mass.shape[0], 3, 3, 3)), 0.0, 0.0, False,
-                 np.zeros((st.mass.shape[0] + 1, 2)))
+    _drag_forces(
+        qf,
+        vf,
+        st.node_drag,
+        st.head_drag,
+        f_ext,
+        np.zeros((st.mass.shape[0], 3, 3, 3)),
+        0.0,
+        0.0,
+        False,
+        np.zeros((st.mass.shape[0] + 1, 2)),
+    )
     f_ext[2::3] += st.actuator @ tau
     return M @ am + K @ qf + C @ vf - f_ext, qf, vf, v1
 
@@ -112,8 +122,21 @@ def test_iterations_are_newton_with_the_dense_inverse_and_the_power_is_v_c_v(int
     for it in range(3):
         res, qf, vf, _ = dense_residual(st, sp, h, q, v, a, tau, d)
         want = d - np.linalg.solve(S, res)
-        step = _linear_iterate(st, it, qf, vf, d, rhs, b, drag, drag_last, np.zeros((n // 3, 3, 3, 3)),
-                               np.zeros((n // 3 + 1, 2)), blk_ax, blk_lat)
+        step = _linear_iterate(
+            st,
+            it,
+            qf,
+            vf,
+            d,
+            rhs,
+            b,
+            drag,
+            drag_last,
+            np.zeros((n // 3, 3, 3, 3)),
+            np.zeros((n // 3 + 1, 2)),
+            blk_ax,
+            blk_lat,
+        )
         np.testing.assert_allclose(d, want, rtol=0, atol=ROUND_OFF * np.abs(want).max())
         np.testing.assert_allclose(S @ d, b, rtol=0, atol=ROUND_OFF * np.abs(b).max())  # what the power relies on
         assert step > 0.0

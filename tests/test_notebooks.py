@@ -59,8 +59,9 @@ def test_notebook_runs_as_a_script(script, reduced_out, tmp_path):
     out = tmp_path / "out"
     shutil.copytree(reduced_out, out, ignore=shutil.ignore_patterns("figures"))
     env = {**os.environ, OUT_ENV: str(out), "MPLBACKEND": "Agg"}
-    proc = subprocess.run([sys.executable, str(NOTEBOOKS / script)], env=env, cwd=tmp_path, capture_output=True,
-                          text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, str(NOTEBOOKS / script)], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     written = sorted(p.name for p in (out / "figures").glob("*.png"))
     assert written == sorted(expected_figures(script))

@@ -71,8 +71,10 @@ def evaluator():
 
 def spec_text(variables=None, objective='maximize = "speed_m_s"', options="", extra="", evaluator="analytic"):
     variables = variables or "A_1 = [0.0, 5.0]\nA_2 = [0.0, 5.0]\nA_3 = [0.0, 5.0]\n"
-    return (f'[optimize]\nevaluator = "{evaluator}"\nseed = 7\n{options}\n'
-            f"[variables]\n{variables}\n[objective]\n{objective}\n{extra}")
+    return (
+        f'[optimize]\nevaluator = "{evaluator}"\nseed = 7\n{options}\n'
+        f"[variables]\n{variables}\n[objective]\n{objective}\n{extra}"
+    )
 
 
 def table(out) -> pd.DataFrame:
@@ -82,7 +84,7 @@ def table(out) -> pd.DataFrame:
 # ---------------------------------------------------------------- known optima
 def test_de_with_polish_recovers_the_known_optimum(evaluator, tmp_path):
     ev = evaluator(bowl)
-    opts = '[optimize.differential_evolution]\npopsize = 10\nmaxiter = 25\n[optimize.local]\nmax_evaluations = 80\n'
+    opts = "[optimize.differential_evolution]\npopsize = 10\nmaxiter = 25\n[optimize.local]\nmax_evaluations = 80\n"
     result = optimize(spec_text(options=opts), tmp_path / "out", backend="serial")
     best = result.best
     assert best.feasible
@@ -103,8 +105,10 @@ def test_local_methods_recover_the_known_optimum_from_x0(evaluator, tmp_path, me
     evaluator(bowl)
     # fd_step (L-BFGS-B only): a forward difference of step h puts the minimum of a
     # parabola h / 2 early, so the test takes h small.
-    opts = (f'method = "{method}"\n[optimize.local]\nmax_evaluations = 400\nxtol = 1e-5\nftol = 1e-9\n'
-            "fd_step = 1e-4\n[optimize.x0]\nA_1 = 4.0\nA_2 = 0.5\nA_3 = 1.0\n")
+    opts = (
+        f'method = "{method}"\n[optimize.local]\nmax_evaluations = 400\nxtol = 1e-5\nftol = 1e-9\n'
+        "fd_step = 1e-4\n[optimize.x0]\nA_1 = 4.0\nA_2 = 0.5\nA_3 = 1.0\n"
+    )
     result = optimize(spec_text(options=opts), tmp_path / method, backend="serial")
     np.testing.assert_allclose([result.best.x[f"A_{j}"] for j in (1, 2, 3)], TARGET, atol=2e-3)
     assert result.n_evaluations <= 400
@@ -129,8 +133,11 @@ def test_every_evaluation_stays_inside_the_bounds_and_a_bound_optimum_is_found(e
     # The bowl's centre A_3 = 4 lies outside [0, 3]: the constrained optimum is on the bound.
     evaluator(bowl)
     variables = "A_1 = [0.5, 5.0]\nA_2 = [0.0, 2.0]\nA_3 = [0.0, 3.0]\n"
-    result = optimize(spec_text(variables=variables, options="[optimize.differential_evolution]\nmaxiter = 15\n"),
-                      tmp_path / "out", backend="serial")
+    result = optimize(
+        spec_text(variables=variables, options="[optimize.differential_evolution]\nmaxiter = 15\n"),
+        tmp_path / "out",
+        backend="serial",
+    )
     df = load_evaluations(tmp_path / "out")
     for name, lo, hi in (("A_1", 0.5, 5.0), ("A_2", 0.0, 2.0), ("A_3", 0.0, 3.0)):
         assert df[name].between(lo, hi).all(), name
@@ -147,14 +154,20 @@ def test_a_torque_limit_is_never_violated_by_a_simulated_point_under_de(evaluato
     # limit caps every A_j at 3 and the optimum of sum A_j is A = (3, 3, 3).
     ev = evaluator(monotone)
     extra = "[[constraints]]\ntorque_limit_nm = 12.0\n"
-    result = optimize(spec_text(objective='maximize = "speed_m_s"', extra=extra,
-                                options="[optimize.differential_evolution]\nmaxiter = 30\n"),
-                      tmp_path / "out", backend="serial")
+    result = optimize(
+        spec_text(
+            objective='maximize = "speed_m_s"', extra=extra, options="[optimize.differential_evolution]\nmaxiter = 30\n"
+        ),
+        tmp_path / "out",
+        backend="serial",
+    )
     df = load_evaluations(tmp_path / "out")
     simulated = df[df["status"] != "infeasible"]  # the powell polish may try infeasible points
     assert (~simulated["cached"]).sum() == ev.calls
     assert (simulated["peak_torque_nm"] <= 12.0 + 1e-12).all()
-    np.testing.assert_allclose(simulated["peak_torque_nm"], 4.0 * simulated[["A_1", "A_2", "A_3", "A_4", "A_5"]].max(axis=1))
+    np.testing.assert_allclose(
+        simulated["peak_torque_nm"], 4.0 * simulated[["A_1", "A_2", "A_3", "A_4", "A_5"]].max(axis=1)
+    )
     assert result.best.feasible and result.best.metrics["nominal"]["peak_torque_nm"] <= 12.0
     np.testing.assert_allclose(sorted(result.best.x.values()), [3.0, 3.0, 3.0], atol=2e-2)
 
@@ -162,7 +175,10 @@ def test_a_torque_limit_is_never_violated_by_a_simulated_point_under_de(evaluato
 def test_a_local_method_scores_infeasible_points_by_penalty_without_simulating(evaluator, tmp_path):
     ev = evaluator(monotone)
     extra = "[[constraints]]\ntorque_limit_nm = 12.0\n"
-    opts = 'method = "nelder-mead"\n[optimize.local]\nmax_evaluations = 120\n[optimize.x0]\nA_1 = 1.0\nA_2 = 1.0\nA_3 = 1.0\n'
+    opts = (
+        'method = "nelder-mead"\n[optimize.local]\nmax_evaluations = 120\n'
+        "[optimize.x0]\nA_1 = 1.0\nA_2 = 1.0\nA_3 = 1.0\n"
+    )
     result = optimize(spec_text(extra=extra, options=opts), tmp_path / "out", backend="serial")
     df = load_evaluations(tmp_path / "out")
     bad = df[df["status"] == "infeasible"]
@@ -177,8 +193,11 @@ def test_a_metric_constraint_is_a_penalty_and_holds_at_the_optimum(evaluator, tm
     # speed = sum A, power = sum A <= 6 (bowl's power): the best feasible speed is 6.
     evaluator(lambda inp: {"speed_m_s": monotone(inp)["speed_m_s"], "mean_power_w": monotone(inp)["speed_m_s"]})
     extra = '[[constraints]]\nmetric = "mean_power_w"\nmax = 6.0\n'
-    result = optimize(spec_text(extra=extra, options="[optimize.differential_evolution]\nmaxiter = 25\n"),
-                      tmp_path / "out", backend="serial")
+    result = optimize(
+        spec_text(extra=extra, options="[optimize.differential_evolution]\nmaxiter = 25\n"),
+        tmp_path / "out",
+        backend="serial",
+    )
     df = load_evaluations(tmp_path / "out")
     over = df[df["mean_power_w"] > 6.0]
     assert len(over) > 0 and not over["feasible"].any()
@@ -198,11 +217,17 @@ def test_a_robust_objective_aggregates_over_degradation_scenarios(evaluator, tmp
     # worst: min(A - 0.1 A^2, 0.5 A - 0.1 A^2) = 0.5 A - 0.1 A^2, best at 2.5;
     # mean: 0.75 A - 0.1 A^2, best at 3.75.
     evaluator(degradable)
-    objective = ('maximize = "speed_m_s"\nscenarios = [{label = "healthy"}, {label = "e_2 = 0.5", e_2 = 0.5}]\n'
-                 f'aggregate = "{aggregate}"\n')
-    result = optimize(spec_text(variables="A_1 = [0.0, 5.0]\n", objective=objective,
-                                options="[optimize.local]\nmax_evaluations = 40\n"),
-                      tmp_path / "out", backend="serial")
+    objective = (
+        'maximize = "speed_m_s"\nscenarios = [{label = "healthy"}, {label = "e_2 = 0.5", e_2 = 0.5}]\n'
+        f'aggregate = "{aggregate}"\n'
+    )
+    result = optimize(
+        spec_text(
+            variables="A_1 = [0.0, 5.0]\n", objective=objective, options="[optimize.local]\nmax_evaluations = 40\n"
+        ),
+        tmp_path / "out",
+        backend="serial",
+    )
     assert abs(result.best.x["A_1"] - expected) < 1e-3
     df = load_evaluations(tmp_path / "out")
     assert len(df) == 2 * result.n_evaluations
@@ -213,18 +238,23 @@ def test_a_robust_objective_aggregates_over_degradation_scenarios(evaluator, tmp
 
 
 def test_head_ratio_drives_tail_ratio_as_two_minus_head(evaluator, tmp_path):
-    evaluator(lambda inp: {"speed_m_s": -(inp["head_ratio"] - 1.3) ** 2})
-    result = optimize(spec_text(variables="head_ratio = [1.0, 1.5]\n",
-                                options="[optimize.differential_evolution]\nmaxiter = 8\n"),
-                      tmp_path / "out", backend="serial")
+    evaluator(lambda inp: {"speed_m_s": -((inp["head_ratio"] - 1.3) ** 2)})
+    result = optimize(
+        spec_text(variables="head_ratio = [1.0, 1.5]\n", options="[optimize.differential_evolution]\nmaxiter = 8\n"),
+        tmp_path / "out",
+        backend="serial",
+    )
     df = load_evaluations(tmp_path / "out")
     np.testing.assert_allclose(df["head_ratio"] + df["tail_ratio"], 2.0)
     assert abs(result.best.x["head_ratio"] - 1.3) < 1e-3
 
 
 def test_peak_torque_matches_closed_form():
-    spec = parse_optimization_spec(spec_text(variables="A_4 = [0.0, 5.0]\n", evaluator="simulate").replace(
-        "[variables]", '[base]\ngait = "paper_turning"\n[variables]'))
+    spec = parse_optimization_spec(
+        spec_text(variables="A_4 = [0.0, 5.0]\n", evaluator="simulate").replace(
+            "[variables]", '[base]\ngait = "paper_turning"\n[variables]'
+        )
+    )
     # Paper Table III at C_A = C_O = 1: amplitudes 20 20 16 4 4 + offsets 3.5 5.5 6.5 6.5 3.5.
     assert peak_torque_nm(spec.resolve({"A_4": 1.0})[1]) == pytest.approx(25.5)
     # e_2 = 0.5 halves actuator 2's amplitude and offset: 23.5 from actuator 1 remains.
@@ -281,8 +311,11 @@ def test_pareto_front_matches_a_brute_force_dominance_check():
     df.loc[:4, "mean_power_w"] = df.loc[:4, "speed_m_s"] ** 2  # some ties in structure
     front = pareto_front(df, "speed_m_s:max", "mean_power_w:min")
     u, p = df["speed_m_s"].to_numpy(), df["mean_power_w"].to_numpy()
-    brute = [i for i in range(n)
-             if not any((u[j] >= u[i] and p[j] <= p[i]) and (u[j] > u[i] or p[j] < p[i]) for j in range(n))]
+    brute = [
+        i
+        for i in range(n)
+        if not any((u[j] >= u[i] and p[j] <= p[i]) and (u[j] > u[i] or p[j] < p[i]) for j in range(n))
+    ]
     assert sorted(front["speed_m_s"]) == sorted(u[brute])
     assert front["x"].is_monotonic_increasing and front["y"].is_monotonic_increasing
 
@@ -290,10 +323,14 @@ def test_pareto_front_matches_a_brute_force_dominance_check():
 def test_a_weighted_sum_scan_writes_the_front_table_and_figure(evaluator, tmp_path):
     # speed = A_1, power = A_1^2 + A_2^2: the front is A_2 = 0, power = speed^2.
     evaluator(lambda inp: {"speed_m_s": inp["A_1"], "mean_power_w": inp["A_1"] ** 2 + inp["A_2"] ** 2})
-    pareto = ('[pareto]\nx = {maximize = "speed_m_s"}\ny = {minimize = "mean_power_w", scale = 10.0}\n'
-              "weights = [0.2, 0.5, 0.8]\n")
-    text = ('[optimize]\nevaluator = "analytic"\nseed = 1\n[optimize.differential_evolution]\npopsize = 5\n'
-            'maxiter = 10\n[variables]\nA_1 = [0.0, 5.0]\nA_2 = [0.0, 5.0]\n' + pareto)
+    pareto = (
+        '[pareto]\nx = {maximize = "speed_m_s"}\ny = {minimize = "mean_power_w", scale = 10.0}\n'
+        "weights = [0.2, 0.5, 0.8]\n"
+    )
+    text = (
+        '[optimize]\nevaluator = "analytic"\nseed = 1\n[optimize.differential_evolution]\npopsize = 5\n'
+        "maxiter = 10\n[variables]\nA_1 = [0.0, 5.0]\nA_2 = [0.0, 5.0]\n" + pareto
+    )
     result = optimize(text, tmp_path / "out", backend="serial")
     assert [s.name for s in result.stages] == ["scan w=0.2", "scan w=0.5", "scan w=0.8"]
     # Weighted sum w A_1 - (1 - w) A_1^2 / 10 is best at A_1 = 5 w / (1 - w), A_2 = 0.
@@ -309,52 +346,102 @@ def test_a_weighted_sum_scan_writes_the_front_table_and_figure(evaluator, tmp_pa
 # ------------------------------------------------------------------- errors
 BAD_SPECS = [
     ("[variabels]\nA_1 = [0.0, 5.0]\n", r"^unknown top-level table 'variabels'; did you mean 'variables'\?"),
-    ("[variables]\n[objective]\nmaximize = \"speed_m_s\"\n", r"^variables: no decision variables; add at least one"),
-    ("[variables]\nA_1 = [5.0, 0.0]\n", r"^variables.A_1: bounds must be \[low, high\] with low < high \(got \[5, 0\]\)"),
+    ('[variables]\n[objective]\nmaximize = "speed_m_s"\n', r"^variables: no decision variables; add at least one"),
+    (
+        "[variables]\nA_1 = [5.0, 0.0]\n",
+        r"^variables.A_1: bounds must be \[low, high\] with low < high \(got \[5, 0\]\)",
+    ),
     ("[variables]\nA_1 = [0.0, 6.0]\n", r"^variables.A_1\[1\]: A_1 must lie in \[0, 5\] \(got 6.0\)$"),
     ("[variables]\nA_1 = 5.0\n", r"^variables.A_1: bounds must be \[low, high\], e.g. A_1 = \[0.0, 5.0\]"),
     ("[variables]\nA_6 = [0.0, 5.0]\n", r"^variables.A_6: A_6 names actuator 6 but the design has n_actuators = 5$"),
-    ("[variables]\nn_elements = [10, 40]\n",
-     r"^variables.n_elements: only float parameters can be decision variables \(n_elements is int\); set it in \[base\]"),
+    (
+        "[variables]\nn_elements = [10, 40]\n",
+        r"^variables.n_elements: only float parameters can be decision variables "
+        r"\(n_elements is int\); set it in \[base\]",
+    ),
     ("[variables]\ntaper = [1.0, 1.5]\n", r"^variables.taper: taper is a list of presets; make head_ratio a variable"),
-    ("[variables]\nhead_ratio = [1.0, 2.0]\n", r"^variables.head_ratio: the upper bound \(2\) must be < 2, because "
-                                                r"tail_ratio = 2 - head_ratio"),
-    ("[variables]\nfrequncy_hz = [1.0, 2.0]\n", r"^variables.frequncy_hz: unknown parameter 'frequncy_hz'; did you mean "
-                                                 r"'frequency_hz'\?"),
+    (
+        "[variables]\nhead_ratio = [1.0, 2.0]\n",
+        r"^variables.head_ratio: the upper bound \(2\) must be < 2, because "
+        r"tail_ratio = 2 - head_ratio",
+    ),
+    (
+        "[variables]\nfrequncy_hz = [1.0, 2.0]\n",
+        r"^variables.frequncy_hz: unknown parameter 'frequncy_hz'; did you mean "
+        r"'frequency_hz'\?",
+    ),
     ("[variables]\nA_1 = [0.0, 5.0]\n", r"^objective: missing; add \[objective\] with maximize = \"speed_m_s\""),
-    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"sped_m_s\"\n",
-     r"^objective.maximize: unknown metric 'sped_m_s'; did you mean 'speed_m_s'\?"),
-    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\nminimize = \"mean_power_w\"\n",
-     r"^objective: give one of maximize, minimize or terms \(got maximize, minimize\)$"),
-    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nterms = [{maximize = \"speed_m_s\", weight = -1.0}]\n",
-     r"^objective.terms\[0\].weight: must lie in \(0, inf\] \(got -1.0\)$"),
-    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\nscenarios = [{}, {A_1 = 1.0}]\n",
-     r"^objective.scenarios\[1\]: A_1 is a decision variable; a scenario may only set other parameters$"),
-    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\nscenarios = [{e_2 = 1.5}]\n",
-     r"^objective.scenarios\[0\].e_2: e_2 must lie in \[0, 1\] \(got 1.5\)$"),
-    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\nscenarios = [{}, {e_2 = 1.0}]\n",
-     r"^objective.scenarios\[1\]: resolves to the same case as scenarios\[0\]"),
-    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\naggregate = \"max\"\n",
-     r"^objective.aggregate: 'max' is not one of worst, mean$"),
-    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\n[[constraints]]\nmetric = \"mean_power_w\"\n",
-     r"^constraints\[0\]: give min and/or max for mean_power_w$"),
-    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\n[[constraints]]\ntorque_limit_nm = 20.0\n"
-     "max = 3.0\n", r"^constraints\[0\]: torque_limit_nm is a constraint by itself"),
-    ("[base]\ndt = -1.0\n[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\n",
-     r"^base.dt: dt must be > 0 \(got -1.0\)$"),
-    ("[optimize]\nmethod = \"genetic\"\n", r"^optimize.method: 'genetic' is not one of differential_evolution, "
-                                           r"nelder-mead, powell, l-bfgs-b$"),
-    ("[optimize]\nevaluator = \"nope\"\n", r"^optimize.evaluator: 'nope' is not registered; register it with "
-                                          r"eelsweep.optimize.register_evaluator\('nope', fn\) first"),
-    ("[optimize]\nmax_evaluations = 10\n[variables]\nA_1 = [0.0, 5.0]\nA_2 = [0.0, 5.0]\n[objective]\n"
-     "maximize = \"speed_m_s\"\n", r"^optimize.max_evaluations: 10 is less than one DE population \(16 = popsize 8 x 2 "
-                                   r"variables, at least 5\); raise it or lower popsize$"),
-    ("[optimize]\n[optimize.x0]\nA_1 = 1.0\n[variables]\nA_1 = [0.0, 5.0]\nA_2 = [0.0, 5.0]\n[objective]\n"
-     "maximize = \"speed_m_s\"\n", r"^optimize.x0: give a start value for every variable \(missing A_2\)$"),
-    ("[optimize]\n[optimize.differential_evolution]\npopsiz = 5\n",
-     r"^optimize.differential_evolution: unknown key 'popsiz'; did you mean 'popsize'\?"),
-    ("[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = \"speed_m_s\"\n[pareto]\nx = {maximize = \"speed_m_s\"}\n",
-     r"^pareto: give both objectives, x = \{maximize = \.\.\.\} and y = \{minimize = \.\.\.\} \(missing y\)$"),
+    (
+        '[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = "sped_m_s"\n',
+        r"^objective.maximize: unknown metric 'sped_m_s'; did you mean 'speed_m_s'\?",
+    ),
+    (
+        '[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = "speed_m_s"\nminimize = "mean_power_w"\n',
+        r"^objective: give one of maximize, minimize or terms \(got maximize, minimize\)$",
+    ),
+    (
+        '[variables]\nA_1 = [0.0, 5.0]\n[objective]\nterms = [{maximize = "speed_m_s", weight = -1.0}]\n',
+        r"^objective.terms\[0\].weight: must lie in \(0, inf\] \(got -1.0\)$",
+    ),
+    (
+        '[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = "speed_m_s"\nscenarios = [{}, {A_1 = 1.0}]\n',
+        r"^objective.scenarios\[1\]: A_1 is a decision variable; a scenario may only set other parameters$",
+    ),
+    (
+        '[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = "speed_m_s"\nscenarios = [{e_2 = 1.5}]\n',
+        r"^objective.scenarios\[0\].e_2: e_2 must lie in \[0, 1\] \(got 1.5\)$",
+    ),
+    (
+        '[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = "speed_m_s"\nscenarios = [{}, {e_2 = 1.0}]\n',
+        r"^objective.scenarios\[1\]: resolves to the same case as scenarios\[0\]",
+    ),
+    (
+        '[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = "speed_m_s"\naggregate = "max"\n',
+        r"^objective.aggregate: 'max' is not one of worst, mean$",
+    ),
+    (
+        '[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = "speed_m_s"\n'
+        '[[constraints]]\nmetric = "mean_power_w"\n',
+        r"^constraints\[0\]: give min and/or max for mean_power_w$",
+    ),
+    (
+        '[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = "speed_m_s"\n[[constraints]]\ntorque_limit_nm = 20.0\n'
+        "max = 3.0\n",
+        r"^constraints\[0\]: torque_limit_nm is a constraint by itself",
+    ),
+    (
+        '[base]\ndt = -1.0\n[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = "speed_m_s"\n',
+        r"^base.dt: dt must be > 0 \(got -1.0\)$",
+    ),
+    (
+        '[optimize]\nmethod = "genetic"\n',
+        r"^optimize.method: 'genetic' is not one of differential_evolution, "
+        r"nelder-mead, powell, l-bfgs-b$",
+    ),
+    (
+        '[optimize]\nevaluator = "nope"\n',
+        r"^optimize.evaluator: 'nope' is not registered; register it with "
+        r"eelsweep.optimize.register_evaluator\('nope', fn\) first",
+    ),
+    (
+        "[optimize]\nmax_evaluations = 10\n[variables]\nA_1 = [0.0, 5.0]\nA_2 = [0.0, 5.0]\n[objective]\n"
+        'maximize = "speed_m_s"\n',
+        r"^optimize.max_evaluations: 10 is less than one DE population \(16 = popsize 8 x 2 "
+        r"variables, at least 5\); raise it or lower popsize$",
+    ),
+    (
+        "[optimize]\n[optimize.x0]\nA_1 = 1.0\n[variables]\nA_1 = [0.0, 5.0]\nA_2 = [0.0, 5.0]\n[objective]\n"
+        'maximize = "speed_m_s"\n',
+        r"^optimize.x0: give a start value for every variable \(missing A_2\)$",
+    ),
+    (
+        "[optimize]\n[optimize.differential_evolution]\npopsiz = 5\n",
+        r"^optimize.differential_evolution: unknown key 'popsiz'; did you mean 'popsize'\?",
+    ),
+    (
+        '[variables]\nA_1 = [0.0, 5.0]\n[objective]\nmaximize = "speed_m_s"\n[pareto]\nx = {maximize = "speed_m_s"}\n',
+        r"^pareto: give both objectives, x = \{maximize = \.\.\.\} and y = \{minimize = \.\.\.\} \(missing y\)$",
+    ),
 ]
 
 
@@ -368,7 +455,9 @@ def test_cli_optimize_runs_and_reports_errors_in_one_line(evaluator, tmp_path, c
     evaluator(bowl)
     good = tmp_path / "good.toml"
     good.write_text(spec_text(options="[optimize.differential_evolution]\npopsize = 5\nmaxiter = 3\n"))
-    assert cli_main(["optimize", str(good), "--out", str(tmp_path / "out"), "--backend", "serial", "--no-progress"]) == 0
+    assert (
+        cli_main(["optimize", str(good), "--out", str(tmp_path / "out"), "--backend", "serial", "--no-progress"]) == 0
+    )
     out = capsys.readouterr().out
     assert "objective: maximize speed_m_s" in out and "best objective" in out
     bad = tmp_path / "bad.toml"
@@ -396,7 +485,9 @@ def test_the_example_specs_are_valid():
 
 
 def test_every_quantity_has_a_unit_entry():
-    assert {"speed_m_s", "cost_of_transport", "speed_per_power_m_j", "curvature_1_m", "peak_torque_nm"} <= set(QUANTITIES)
+    assert {"speed_m_s", "cost_of_transport", "speed_per_power_m_j", "curvature_1_m", "peak_torque_nm"} <= set(
+        QUANTITIES
+    )
     assert QUANTITIES["speed_per_power_m_j"].unit == "m/J" and QUANTITIES["peak_torque_nm"].source == "input"
 
 
@@ -439,13 +530,15 @@ def test_a_small_real_optimisation_writes_a_sweep_like_table_and_resumes(tmp_pat
     pd.testing.assert_frame_equal(df.drop(columns="wall_time_s"), table(tmp_path / "serial"))
     # The same design run as a one-case sweep has the same case id, columns and metrics.
     best = df.loc[result.best.eval_index]
-    sweep = write_spec(f'[[axes]]\ncases = [{{A_4 = {float(best["A_4"])!r}, frequency_hz = {float(best["frequency_hz"])!r}}}]\n',
-                       base=REAL[REAL.index("[base]"):REAL.index("[variables]")])
+    sweep = write_spec(
+        f"[[axes]]\ncases = [{{A_4 = {float(best['A_4'])!r}, frequency_hz = {float(best['frequency_hz'])!r}}}]\n",
+        base=REAL[REAL.index("[base]") : REAL.index("[variables]")],
+    )
     run_sweep(sweep, tmp_path / "sweep", backend="serial")
     row = load(tmp_path / "sweep").iloc[0]
     assert row["case_id"] == best["case_id"] and row["speed_m_s"] == best["speed_m_s"]
     sweep_cols = list(load(tmp_path / "sweep").columns)
-    assert list(df.columns[:len(sweep_cols)]) == sweep_cols
+    assert list(df.columns[: len(sweep_cols)]) == sweep_cols
     # Rerunning the finished spec simulates nothing and gives the same answer.
     again = optimize(REAL, tmp_path / "opt", jobs=1)
     assert again.simulations_run == 0 and again.best.x == result.best.x
@@ -455,8 +548,11 @@ def test_a_maximised_objective_is_reported_with_its_real_sign(evaluator, tmp_pat
     # speed = 1 - (A_1 - 1)^2: the best speed is +1, the optimiser minimises -speed.
     evaluator(lambda inp: {"speed_m_s": 1.0 - (inp["A_1"] - 1.0) ** 2, "mean_power_w": inp["A_1"]})
     good = tmp_path / "max.toml"
-    good.write_text(spec_text(variables="A_1 = [0.0, 3.0]\n",
-                              options="[optimize.differential_evolution]\npopsize = 5\nmaxiter = 5\n"))
+    good.write_text(
+        spec_text(
+            variables="A_1 = [0.0, 3.0]\n", options="[optimize.differential_evolution]\npopsize = 5\nmaxiter = 5\n"
+        )
+    )
     assert cli_main(["optimize", str(good), "--out", str(tmp_path / "max"), "--backend", "serial"]) == 0
     out, err = capsys.readouterr()
     best = re.search(r"best objective (\S+) \(maximised\) at evaluation", out)
@@ -466,9 +562,15 @@ def test_a_maximised_objective_is_reported_with_its_real_sign(evaluator, tmp_pat
     stage = summary["stages"][0]
     assert stage["sense"] == "max" and stage["value"] == -stage["objective"] == pytest.approx(float(best.group(1)))
     # A minimised objective keeps its sign.
-    low = optimize(spec_text(variables="A_1 = [0.5, 3.0]\n", objective='minimize = "mean_power_w"',
-                             options="[optimize.differential_evolution]\npopsize = 5\nmaxiter = 5\n"),
-                   tmp_path / "min", backend="serial")
+    low = optimize(
+        spec_text(
+            variables="A_1 = [0.5, 3.0]\n",
+            objective='minimize = "mean_power_w"',
+            options="[optimize.differential_evolution]\npopsize = 5\nmaxiter = 5\n",
+        ),
+        tmp_path / "min",
+        backend="serial",
+    )
     assert low.best.sense == "min" and low.best.value == low.best.objective == pytest.approx(0.5, abs=1e-3)
     assert "(minimised)" in low.best.describe()
 
@@ -512,7 +614,9 @@ def test_an_optimisation_on_task_metrics_scores_the_worst_scenario(tmp_path):
 def test_task_time_penalised_ranks_incomplete_runs_after_complete_ones():
     from eelsweep.optimize.quantities import derived_values
 
-    done = dict(task_completed=True, task_completion_time_s=41.0, task_n_targets=5, task_targets_passed=5, duration=80.0)
+    done = dict(
+        task_completed=True, task_completion_time_s=41.0, task_n_targets=5, task_targets_passed=5, duration=80.0
+    )
     three = dict(done, task_completed=False, task_completion_time_s=math.nan, task_targets_passed=3)
     one = dict(three, task_targets_passed=1)
     values = [derived_values(r)["task_time_penalised_s"] for r in (done, three, one)]
@@ -521,18 +625,29 @@ def test_task_time_penalised_ranks_incomplete_runs_after_complete_ones():
 
 
 def test_task_quantities_need_a_task_in_base():
-    text = TASK_OPT.replace('task = "sprint"\nwaypoints = [[2.0, 1.0]]\n', "").replace(
-        "[variables]\nheading_kp = [0.2, 4.0]", "[variables]\nA_1 = [0.0, 5.0]").replace("heading_kp = 1.5", "A_1 = 2.0")
-    with pytest.raises(SpecError, match=r"objective \(objective\): task_time_penalised_s is a task metric, but \[base\] "
-                                        "has no task: add task = one of sprint"):
+    text = (
+        TASK_OPT.replace('task = "sprint"\nwaypoints = [[2.0, 1.0]]\n', "")
+        .replace("[variables]\nheading_kp = [0.2, 4.0]", "[variables]\nA_1 = [0.0, 5.0]")
+        .replace("heading_kp = 1.5", "A_1 = 2.0")
+    )
+    with pytest.raises(
+        SpecError,
+        match=r"objective \(objective\): task_time_penalised_s is a task metric, but \[base\] "
+        "has no task: add task = one of sprint",
+    ):
         parse_optimization_spec(text)
 
 
 def test_peak_torque_of_a_task_is_its_controllers_saturation_bound():
     from eelsweep.sweep import spec_from_dict
 
-    inputs = spec_from_dict({"base": {"task": "slalom", "c_o_max": 0.8, "speed_set_m_s": 0.5, "e_2": 0.5,
-                                      "dt": 2e-3}}).case(0).inputs
+    inputs = (
+        spec_from_dict({"base": {"task": "slalom", "c_o_max": 0.8, "speed_set_m_s": 0.5, "e_2": 0.5, "dt": 2e-3}})
+        .case(0)
+        .inputs
+    )
     # SpeedPI's default high is C_A = 1.5; A = [20, 20, 16, 4, 4], O = [3.5, 5.5, 6.5, 6.5, 3.5] N m
-    expected = max(e * (1.5 * a + 0.8 * o) for e, a, o in zip((1, 0.5, 1, 1, 1), (20, 20, 16, 4, 4), (3.5, 5.5, 6.5, 6.5, 3.5)))
+    expected = max(
+        e * (1.5 * a + 0.8 * o) for e, a, o in zip((1, 0.5, 1, 1, 1), (20, 20, 16, 4, 4), (3.5, 5.5, 6.5, 6.5, 3.5))
+    )
     assert peak_torque_nm(inputs) == pytest.approx(expected)

@@ -19,7 +19,7 @@ def _shipped_from(directory: Path) -> set[Path]:
     out = set()
     for package, source in SETUPTOOLS["package-dir"].items():
         for sub in [package] + [p for p in SETUPTOOLS["packages"] if p.startswith(package + ".")]:
-            folder = REPO / source / Path(*sub.split(".")[len(package.split(".")):])
+            folder = REPO / source / Path(*sub.split(".")[len(package.split(".")) :])
             for pattern in SETUPTOOLS["package-data"].get(sub, []):
                 out |= {f for f in folder.glob("*") if f.is_file() and fnmatch.fnmatch(f.name, pattern)}
     return {f for f in out if directory in f.parents}

@@ -66,8 +66,9 @@ def test_reduced_spec_varies_what_the_full_one_varies(name):
     params = lambda doc: [sorted(load_spec_axis_params(a)) for a in doc["axes"]]  # noqa: E731
     assert params(red) == params(full)
     run_length = {"duration", "dt", "metrics"}
-    assert {k: v for k, v in red["base"].items() if k not in run_length} == \
-        {k: v for k, v in full["base"].items() if k not in run_length}
+    assert {k: v for k, v in red["base"].items() if k not in run_length} == {
+        k: v for k, v in full["base"].items() if k not in run_length
+    }
 
 
 def load_spec_axis_params(axis: dict) -> set[str]:
@@ -160,15 +161,28 @@ def test_refinement_climbs_the_lattice_to_the_best_point():
         for case in spec.cases():
             point = tuple(case.inputs[c] for c in columns)
             seen[point] = -sum((a - b) ** 2 for a, b in zip(point, target))
-            rows.append({"model": case.inputs["model"], "status": "ok", **dict(zip(columns, point)),
-                         "velocity_along_heading_m_s": seen[point]})
+            rows.append(
+                {
+                    "model": case.inputs["model"],
+                    "status": "ok",
+                    **dict(zip(columns, point)),
+                    "velocity_along_heading_m_s": seen[point],
+                }
+            )
         return pd.DataFrame(rows)
 
     coarse = study_spec("amplitude_search", reduced=True, models=("linear",))
     df = run(coarse, "coarse")
     assert max(seen, key=seen.get) != target
-    refine_search("amplitude_search", coarse, df, models=("linear",), refine=Refine((1.0,), (20,), "axes"),
-                  run=run, say=lambda text: None)
+    refine_search(
+        "amplitude_search",
+        coarse,
+        df,
+        models=("linear",),
+        refine=Refine((1.0,), (20,), "axes"),
+        run=run,
+        say=lambda text: None,
+    )
     assert max(seen, key=seen.get) == target
     assert runs[:3] == ["coarse", "linear-paper", "linear-s1-r1"] and len(runs) < 2 + 20  # stopped, not capped
     assert (5.0, 5.0, 4.0, 1.0, 1.0) in seen  # the paper's answer was scored too
@@ -277,7 +291,9 @@ def test_layout_study_table_has_every_variant_and_its_brake(reduced_run):
     assert (t["status"] == "ok").all() and t["demo2_u_after_brake_m_s"].notna().all()
     brake = t.groupby(["actuator_layout", "model", "frame"])["demo2_u_after_brake_m_s"].first()
     # The layouts are not equivalent: the symmetric pairs' 1.5 tau l_sec brakes harder.
-    assert brake["symmetric_pairs", "corotational", "consistent"] < brake["authors", "corotational", "consistent"] - 0.05
+    assert (
+        brake["symmetric_pairs", "corotational", "consistent"] < brake["authors", "corotational", "consistent"] - 0.05
+    )
     from eelsweep.paper.blocks import _layouts_block
 
     block = _layouts_block(t)
@@ -297,8 +313,10 @@ def test_layout_override_reaches_every_study_but_the_layout_study():
     layouts = study_spec("actuator_layouts", layout="symmetric_pairs")
     assert {c.inputs["actuator_layout"] for c in layouts.cases()} == {"authors", "symmetric_pairs", "end_couple"}
     limited = study_spec("actuator_layouts", models=("linear",))
-    assert {(c.inputs["model"], c.inputs["frame"]) for c in limited.cases()} == {("linear", "consistent"),
-                                                                               ("linear", "authors_published")}
+    assert {(c.inputs["model"], c.inputs["frame"]) for c in limited.cases()} == {
+        ("linear", "consistent"),
+        ("linear", "authors_published"),
+    }
     with pytest.raises(ReproduceError, match="layout must be one of authors, symmetric_pairs, end_couple"):
         reproduce("unused", layout="spiral")
 
@@ -346,9 +364,23 @@ def test_search_tables(reduced_run):
 
 def test_claims_cover_every_claim_for_both_models(reduced_run):
     claims = pd.read_csv(reduced_run / "tables" / "claims.csv")
-    ids = {"demo1", "smooth-transitions", "demo2-brake", "amplitude-ratio", "offset-ratio", "rob1-speed",
-           "rob1-turning", "symlin-CA1", "symlin-CA075", "symlin-CA05", "symlin-turn-forward",
-           "symlin-turn-reverse", "recommend-1.25", "nonsym-speed", "nonsym-turning"}
+    ids = {
+        "demo1",
+        "smooth-transitions",
+        "demo2-brake",
+        "amplitude-ratio",
+        "offset-ratio",
+        "rob1-speed",
+        "rob1-turning",
+        "symlin-CA1",
+        "symlin-CA075",
+        "symlin-CA05",
+        "symlin-turn-forward",
+        "symlin-turn-reverse",
+        "recommend-1.25",
+        "nonsym-speed",
+        "nonsym-turning",
+    }
     assert ids <= set(claims["claim"])
     assert claims.groupby("claim")["model"].apply(lambda m: sorted(m) == ["corotational", "linear"]).all()
     assert set(claims["verdict"]) <= {"agrees", "partly", "disagrees"}  # no "n/a": every check ran

@@ -27,8 +27,9 @@ SMALL = '[base]\nmodel = "linear"\nduration = 1.0\ndt = 2e-3\n[base.metrics]\nmi
 
 def cli(*args, timeout=120):
     """``eelsweep ARGS`` in a fresh process: (exit code, stdout, stderr)."""
-    proc = subprocess.run([sys.executable, "-m", "eelsweep.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout)
+    proc = subprocess.run(
+        [sys.executable, "-m", "eelsweep.cli", *map(str, args)], capture_output=True, text=True, timeout=timeout
+    )
     return proc.returncode, proc.stdout, proc.stderr
 
 
@@ -141,10 +142,16 @@ print(json.dumps({"running": running, "workers": len(workers), "survivors": len(
 def test_loky_workers_die_with_a_killed_coordinator(write_spec, tmp_path):
     # Case 0 takes ~1 s, case 1 forty times as long: when case 0 is written, the other
     # worker is early in case 1, which would keep it busy (and orphaned) for ~30 s more.
-    spec = write_spec('[[axes]]\nzip.duration = [100.0, 4000.0, 100.0, 100.0]\nzip.c_o = [0.0, 0.1, 0.2, 0.3]\n',
-                      base='[base]\nmodel = "linear"\ndt = 1e-3\nrecord_every = 1000\n')
-    probe = subprocess.run([sys.executable, "-c", ORPHAN_PROBE, str(spec), str(tmp_path / "out"), "10"],
-                           capture_output=True, text=True, timeout=240)
+    spec = write_spec(
+        "[[axes]]\nzip.duration = [100.0, 4000.0, 100.0, 100.0]\nzip.c_o = [0.0, 0.1, 0.2, 0.3]\n",
+        base='[base]\nmodel = "linear"\ndt = 1e-3\nrecord_every = 1000\n',
+    )
+    probe = subprocess.run(
+        [sys.executable, "-c", ORPHAN_PROBE, str(spec), str(tmp_path / "out"), "10"],
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
     assert probe.returncode == 0, probe.stderr
     found = json.loads(probe.stdout)
     assert found["running"] and found["workers"] == 2, found

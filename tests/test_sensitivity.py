@@ -20,11 +20,10 @@ import pandas as pd
 import pytest
 
 from eelsweep.cli import main as cli_main
-from eelsweep.sweep import SpecError
 from eelsweep.sensitivity import load_indices, run_sensitivity, sensitivity_spec_from_dict
 from eelsweep.sensitivity.analytic import ISHIGAMI_OUTPUT, ishigami, ishigami_indices
 from eelsweep.sensitivity.run import analyse, draw_samples, evaluation_spec
-from eelsweep.sweep import load, spec_from_dict
+from eelsweep.sweep import SpecError, load, spec_from_dict
 
 PI = math.pi
 #: A short linear run (1000 steps): these tests check the plumbing, not the physics.
@@ -32,9 +31,18 @@ TINY_BASE = {"model": "linear", "duration": 2.0, "dt": 2e-3, "metrics": {"min_ti
 
 
 def ishigami_doc(method="sobol", n=1024, **options) -> dict:
-    return {"sensitivity": {"method": method, "n": n, "seed": 3, "evaluator": "ishigami",
-                            "outputs": [ISHIGAMI_OUTPUT], **options},
-            "base": TINY_BASE, "variables": {f"O_{i}": [-PI, PI] for i in (1, 2, 3)}}
+    return {
+        "sensitivity": {
+            "method": method,
+            "n": n,
+            "seed": 3,
+            "evaluator": "ishigami",
+            "outputs": [ISHIGAMI_OUTPUT],
+            **options,
+        },
+        "base": TINY_BASE,
+        "variables": {f"O_{i}": [-PI, PI] for i in (1, 2, 3)},
+    }
 
 
 def fake_rows(spec, samples, value=ishigami, broken=()) -> dict:
@@ -124,27 +132,48 @@ def test_unsteady_and_infinite_values_are_failures_with_their_reason():
 
 
 # ------------------------------------------------------------------ the spec
-@pytest.mark.parametrize("change, match", [
-    ({"sensitivity": {"method": "sobl"}}, r"sensitivity.method: 'sobl' is not one of sobol, morris; did you mean 'sobol'"),
-    ({"sensitivity": {"n": 100}}, r"sensitivity.n: Sobol' sampling needs a power of 2 .* use 64 or 128"),
-    ({"sensitivity": {"method": "morris", "num_levels": 5}}, r"sensitivity.num_levels: .* even .* use 4 or 6"),
-    ({"sensitivity": {"outputs": ["sped_m_s"]}}, r"outputs\[0\]: unknown quantity 'sped_m_s'; did you mean 'speed_m_s'"),
-    ({"sensitivity": {"outputs": ["speed_m_s@turn"]}}, r"outputs\[0\]: no scenario 'turn': add \[scenarios.turn\]"),
-    ({"scenarios": {"turn": {"c_o": 1.0}}}, r"scenarios.turn: no output names it"),
-    ({"scenarios": {"turn": {"A_1": 1.0}}, "sensitivity": {"outputs": ["speed_m_s@turn"]}},
-     r"scenarios.turn: A_1 is a variable"),
-    ({"scenarios": {"same": {"c_o": 0.0}}, "sensitivity": {"outputs": ["speed_m_s@same"]}},
-     r"scenarios.same: its overrides repeat \[base\] values"),
-    ({"variables": {"A_7": [0.0, 1.0]}}, r"variables.A_7: A_7 names actuator 7 but the design has n_actuators = 5"),
-    ({"variables": {"A_1": [0.0, 6.0]}}, r"variables.A_1.high: A_1 must lie in \[0, 5\] \(got 6\.0\)"),
-    ({"variables": {"A_1": {"dist": "norm", "mean": 4.9, "sd": 1.0}}},
-     r"variables.A_1: the norm distribution gives A_1 = .* outside its range"),
-    ({"variables": {"A_1": {"dist": "gauss"}}}, r"variables.A_1.dist: 'gauss' is not one of SALib's"),
-    ({"variables": {"A_1": {"dist": "triang", "low": 0.0, "high": 1.0}}}, r"triang distribution needs low, high, peak"),
-    ({"variables": {"head_ratio": [1.0, 2.5]}}, r"variables.head_ratio: the upper bound \(2.5\) must be < 2"),
-    ({"variables": {"taper": [1.0, 2.0]}}, r"variables.taper: taper is a list of presets; make head_ratio a variable"),
-    ({"base": {"dt": 0.05}}, r"base: dt = 0.05 s gives 13.3 steps per gait cycle"),
-])
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (
+            {"sensitivity": {"method": "sobl"}},
+            r"sensitivity.method: 'sobl' is not one of sobol, morris; did you mean 'sobol'",
+        ),
+        ({"sensitivity": {"n": 100}}, r"sensitivity.n: Sobol' sampling needs a power of 2 .* use 64 or 128"),
+        ({"sensitivity": {"method": "morris", "num_levels": 5}}, r"sensitivity.num_levels: .* even .* use 4 or 6"),
+        (
+            {"sensitivity": {"outputs": ["sped_m_s"]}},
+            r"outputs\[0\]: unknown quantity 'sped_m_s'; did you mean 'speed_m_s'",
+        ),
+        ({"sensitivity": {"outputs": ["speed_m_s@turn"]}}, r"outputs\[0\]: no scenario 'turn': add \[scenarios.turn\]"),
+        ({"scenarios": {"turn": {"c_o": 1.0}}}, r"scenarios.turn: no output names it"),
+        (
+            {"scenarios": {"turn": {"A_1": 1.0}}, "sensitivity": {"outputs": ["speed_m_s@turn"]}},
+            r"scenarios.turn: A_1 is a variable",
+        ),
+        (
+            {"scenarios": {"same": {"c_o": 0.0}}, "sensitivity": {"outputs": ["speed_m_s@same"]}},
+            r"scenarios.same: its overrides repeat \[base\] values",
+        ),
+        ({"variables": {"A_7": [0.0, 1.0]}}, r"variables.A_7: A_7 names actuator 7 but the design has n_actuators = 5"),
+        ({"variables": {"A_1": [0.0, 6.0]}}, r"variables.A_1.high: A_1 must lie in \[0, 5\] \(got 6\.0\)"),
+        (
+            {"variables": {"A_1": {"dist": "norm", "mean": 4.9, "sd": 1.0}}},
+            r"variables.A_1: the norm distribution gives A_1 = .* outside its range",
+        ),
+        ({"variables": {"A_1": {"dist": "gauss"}}}, r"variables.A_1.dist: 'gauss' is not one of SALib's"),
+        (
+            {"variables": {"A_1": {"dist": "triang", "low": 0.0, "high": 1.0}}},
+            r"triang distribution needs low, high, peak",
+        ),
+        ({"variables": {"head_ratio": [1.0, 2.5]}}, r"variables.head_ratio: the upper bound \(2.5\) must be < 2"),
+        (
+            {"variables": {"taper": [1.0, 2.0]}},
+            r"variables.taper: taper is a list of presets; make head_ratio a variable",
+        ),
+        ({"base": {"dt": 0.05}}, r"base: dt = 0.05 s gives 13.3 steps per gait cycle"),
+    ],
+)
 def test_spec_errors_name_the_field_and_the_fix(change, match):
     doc = {"sensitivity": {"outputs": ["speed_m_s"]}, "base": dict(TINY_BASE), "variables": {"A_1": [1.0, 5.0]}}
     for key, value in change.items():
@@ -156,10 +185,15 @@ def test_spec_errors_name_the_field_and_the_fix(change, match):
 
 
 def test_variables_apply_as_the_optimiser_applies_them():
-    doc = {"sensitivity": {"method": "morris", "n": 2, "outputs": ["speed_m_s", "speed_m_s@turn"]},
-           "base": {**TINY_BASE, "youngs_modulus_pa": 2e6}, "scenarios": {"turn": {"c_o": 1.0}},
-           "variables": {"head_ratio": [1.0, 1.5],
-                         "youngs_modulus_pa": {"dist": "logunif", "low": 0.5, "high": 2.0, "relative": True}}}
+    doc = {
+        "sensitivity": {"method": "morris", "n": 2, "outputs": ["speed_m_s", "speed_m_s@turn"]},
+        "base": {**TINY_BASE, "youngs_modulus_pa": 2e6},
+        "scenarios": {"turn": {"c_o": 1.0}},
+        "variables": {
+            "head_ratio": [1.0, 1.5],
+            "youngs_modulus_pa": {"dist": "logunif", "low": 0.5, "high": 2.0, "relative": True},
+        },
+    }
     spec = sensitivity_spec_from_dict(doc)
     samples = draw_samples(spec)
     sweep = evaluation_spec(spec, samples)
@@ -174,8 +208,14 @@ def test_variables_apply_as_the_optimiser_applies_them():
 
 # ------------------------------------------------------------------ resume, CLI
 RESUME_DOC = {
-    "sensitivity": {"name": "resume", "method": "morris", "n": 2, "seed": 5, "require_steady": False,
-                    "outputs": ["speed_m_s"]},
+    "sensitivity": {
+        "name": "resume",
+        "method": "morris",
+        "n": 2,
+        "seed": 5,
+        "require_steady": False,
+        "outputs": ["speed_m_s"],
+    },
     # ~0.2 s a case on one core, so that a kill lands mid-run
     "base": {"model": "linear", "duration": 24.0, "dt": 1e-3, "metrics": {"min_time_s": 12.0}},
     "variables": {"A_1": [2.0, 5.0], "frequency_hz": [1.0, 2.0]},
@@ -183,8 +223,9 @@ RESUME_DOC = {
 
 
 def _tables_equal(a: pd.DataFrame, b: pd.DataFrame) -> None:
-    pd.testing.assert_frame_equal(a.drop(columns="wall_time_s").reset_index(drop=True),
-                                  b.drop(columns="wall_time_s").reset_index(drop=True))
+    pd.testing.assert_frame_equal(
+        a.drop(columns="wall_time_s").reset_index(drop=True), b.drop(columns="wall_time_s").reset_index(drop=True)
+    )
 
 
 def test_kill_minus_9_then_resume_gives_the_uninterrupted_table_and_a_rerun_runs_nothing(tmp_path, compiled_kernels):
@@ -194,8 +235,20 @@ def test_kill_minus_9_then_resume_gives_the_uninterrupted_table_and_a_rerun_runs
     n_cases = reference.sweep.n_cases
     assert reference.sweep.n_run == n_cases >= 4
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "eelsweep.cli", "sensitivity", str(toml), "--out", str(out), "--jobs", "1",
-           "--flush-seconds", "0", "--no-progress"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "eelsweep.cli",
+        "sensitivity",
+        str(toml),
+        "--out",
+        str(out),
+        "--jobs",
+        "1",
+        "--flush-seconds",
+        "0",
+        "--no-progress",
+    ]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
     while not list((out / "cases").glob("part-*.parquet")) and proc.poll() is None and time.monotonic() < deadline:
@@ -216,6 +269,7 @@ def test_kill_minus_9_then_resume_gives_the_uninterrupted_table_and_a_rerun_runs
 
 def _to_toml(doc: dict) -> str:
     """A flat TOML rendering of RESUME_DOC-like dicts (tables of scalars, lists, sub-tables)."""
+
     def value(v):
         if isinstance(v, bool):
             return "true" if v else "false"
@@ -239,8 +293,12 @@ def _to_toml(doc: dict) -> str:
 def test_cli_spec_error_is_one_line_with_exit_code_2(tmp_path):
     spec = tmp_path / "bad.toml"
     spec.write_text(_to_toml({**RESUME_DOC, "variables": {"A_1": [2.0, 5.0], "frequncy_hz": [1.0, 2.0]}}))
-    proc = subprocess.run([sys.executable, "-m", "eelsweep.cli", "sensitivity", str(spec), "--out",
-                           str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "eelsweep.cli", "sensitivity", str(spec), "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
     assert "variables.frequncy_hz: unknown parameter 'frequncy_hz'; did you mean 'frequency_hz'?" in proc.stderr
@@ -248,10 +306,18 @@ def test_cli_spec_error_is_one_line_with_exit_code_2(tmp_path):
 
 
 def test_show_prints_the_ranking_of_a_sensitivity_directory(tmp_path, capsys):
-    doc = {"sensitivity": {"method": "morris", "n": 3, "seed": 1, "require_steady": False,
-                           "outputs": ["speed_m_s", "speed_m_s@turn"]},
-           "base": TINY_BASE, "scenarios": {"turn": {"c_o": 1.0}},
-           "variables": {"A_1": [2.0, 5.0], "O_1": [0.0, 6.0]}}
+    doc = {
+        "sensitivity": {
+            "method": "morris",
+            "n": 3,
+            "seed": 1,
+            "require_steady": False,
+            "outputs": ["speed_m_s", "speed_m_s@turn"],
+        },
+        "base": TINY_BASE,
+        "scenarios": {"turn": {"c_o": 1.0}},
+        "variables": {"A_1": [2.0, 5.0], "O_1": [0.0, 6.0]},
+    }
     toml = tmp_path / "s.toml"
     toml.write_text(_to_toml(doc))
     assert cli_main(["sensitivity", str(toml), "--out", str(tmp_path / "s"), "--no-progress"]) == 0
@@ -271,9 +337,9 @@ def test_show_prints_the_ranking_of_a_sensitivity_directory(tmp_path, capsys):
 
 
 def test_the_example_specs_are_valid():
-    from eelsweep.sensitivity import load_sensitivity_spec
-
     from pathlib import Path
+
+    from eelsweep.sensitivity import load_sensitivity_spec
 
     folder = Path(__file__).resolve().parents[1] / "sweeps" / "sensitivity"
     morris = load_sensitivity_spec(folder / "morris.toml")

@@ -102,7 +102,9 @@ def test_a_step_that_fails_is_cut_back_into_sub_steps(monkeypatch):
     assert r.work_actuator[-1] == pytest.approx(fine.work_actuator[-1], rel=0.05)  # +4.5 %: the error at 40 ms
     monkeypatch.setattr(tolerances, "MAX_CUTBACKS", 0)
     stuck = simulate(**kw)
-    assert not stuck.ok and stuck.cut_back_steps == 0 and stuck.failed_at == pytest.approx(3 * kw["dt"])  # its third step
+    assert (
+        not stuck.ok and stuck.cut_back_steps == 0 and stuck.failed_at == pytest.approx(3 * kw["dt"])
+    )  # its third step
 
 
 def _rezeroed(frame: str, state):
@@ -111,8 +113,9 @@ def _rezeroed(frame: str, state):
     from eelsweep.simulate import build_stepper, build_structure
 
     design = Design()
-    st = build_structure(design, "linear", Damping("kelvin_voigt", 0.7), Fluid(), build_stepper(1e-3, "newmark", 1.0, 20),
-                         frame)
+    st = build_structure(
+        design, "linear", Damping("kelvin_voigt", 0.7), Fluid(), build_stepper(1e-3, "newmark", 1.0, 20), frame
+    )
     q, v, a, pose = (w.copy() for w in state)
     _rezero_frame(st, q, v, a, pose)
     return q, v, a, pose
@@ -173,9 +176,15 @@ def test_newton_limit_is_honoured():
         (dict(duration=1.0, damping="viscous"), r"damping must be one of default, modal, kelvin_voigt, none"),
         (dict(duration=1.0, damping="modal"), r"damping='modal' needs constant modes.*use 'kelvin_voigt'"),
         (dict(duration=1.0, fluid="water"), r"fluid must be a Fluid or None \(got str\)"),
-        (dict(duration=1.0, q0=np.zeros(10)), r"q0 must hold \(x, y, theta\) for each of the 21 nodes.*got shape \(10,\)"),
+        (
+            dict(duration=1.0, q0=np.zeros(10)),
+            r"q0 must hold \(x, y, theta\) for each of the 21 nodes.*got shape \(10,\)",
+        ),
         (dict(duration=1.0, v0=np.full((21, 3), np.nan)), r"v0 must be finite everywhere"),
-        (dict(duration=1.0, gait=Gait(amplitudes_nm=[1, 2, 3], offsets_nm=[0, 0, 0])), r"the gait drives 3 actuators but the design has 5"),
+        (
+            dict(duration=1.0, gait=Gait(amplitudes_nm=[1, 2, 3], offsets_nm=[0, 0, 0])),
+            r"the gait drives 3 actuators but the design has 5",
+        ),
         (dict(duration=1.0, design="paper"), r"design must be a Design \(got str\)"),
         (dict(duration=1.0, frame="lagrangian"), r"frame must be one of consistent, authors_published"),
         (dict(duration=1.0, frame="authors_published"), r"applies to the linear model's floating frame only"),

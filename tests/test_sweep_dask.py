@@ -44,8 +44,9 @@ def test_local_cluster_and_existing_scheduler_match_loky(write_spec, tmp_path, m
     assert list(got["status"]) == ["ok", "ok", "ok", "worker_died"]
     pd.testing.assert_frame_equal(comparable(got).iloc[:3], comparable(ref).iloc[:3])
     # An existing scheduler, by address.
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         summary = run_sweep(spec, tmp_path / "remote", backend="dask", scheduler=cluster.scheduler_address)
     assert summary.counts == {"ok": 4} and summary.jobs == 2
@@ -56,13 +57,44 @@ def test_dask_cli_scheduler_and_worker(write_spec, tmp_path, dask_scheduler):
     """``dask scheduler`` and ``dask worker`` as separate processes, then ``eelsweep run``."""
     spec = write_spec(GRID)
     run_sweep(spec, tmp_path / "loky", jobs=1)
-    worker = subprocess.Popen([sys.executable, "-m", "dask", "worker", dask_scheduler, "--host", "127.0.0.1",
-                               "--nthreads", "1", "--nworkers", "2", "--no-dashboard"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    worker = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dask",
+            "worker",
+            dask_scheduler,
+            "--host",
+            "127.0.0.1",
+            "--nthreads",
+            "1",
+            "--nworkers",
+            "2",
+            "--no-dashboard",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
-        run = subprocess.run([sys.executable, "-m", "eelsweep.cli", "run", str(spec), "--out",
-                              str(tmp_path / "cli"), "--backend", "dask", "--scheduler", dask_scheduler, "--no-progress"],
-                             capture_output=True, text=True, timeout=300)
+        run = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "eelsweep.cli",
+                "run",
+                str(spec),
+                "--out",
+                str(tmp_path / "cli"),
+                "--backend",
+                "dask",
+                "--scheduler",
+                dask_scheduler,
+                "--no-progress",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert run.returncode == 0, run.stderr
         assert "4/4 cases (4 ok)" in run.stdout
     finally:
@@ -80,11 +112,17 @@ def test_every_backend_gives_the_same_table_bit_for_bit(write_spec, tmp_path):
     import numpy as np
     import pyarrow.parquet as pq
 
-    spec = write_spec('[[axes]]\nparam = "model"\nvalues = ["linear", "corotational"]\n'
-                      '[[axes]]\nparam = "c_o"\nvalues = [0.0, 0.5]\n',
-                      base='[base]\nn_elements = 40\nduration = 2.0\ndt = 2e-3\n[base.metrics]\nmin_time_s = 0.5\n')
-    runs = {"serial": dict(backend="serial"), "loky-1": dict(jobs=1), "loky-2": dict(jobs=2, chunk_size=1),
-            "dask-2": dict(backend="dask", jobs=2, chunk_size=1)}
+    spec = write_spec(
+        '[[axes]]\nparam = "model"\nvalues = ["linear", "corotational"]\n'
+        '[[axes]]\nparam = "c_o"\nvalues = [0.0, 0.5]\n',
+        base="[base]\nn_elements = 40\nduration = 2.0\ndt = 2e-3\n[base.metrics]\nmin_time_s = 0.5\n",
+    )
+    runs = {
+        "serial": dict(backend="serial"),
+        "loky-1": dict(jobs=1),
+        "loky-2": dict(jobs=2, chunk_size=1),
+        "dask-2": dict(backend="dask", jobs=2, chunk_size=1),
+    }
     tables = {}
     for name, options in runs.items():
         assert run_sweep(spec, tmp_path / name, **options).counts == {"ok": 4}, name
@@ -93,7 +131,10 @@ def test_every_backend_gives_the_same_table_bit_for_bit(write_spec, tmp_path):
     for name, table in tables.items():
         assert table.schema.names == ref.schema.names
         for column in ref.schema.names:
-            a, b = ref.column(column).to_numpy(zero_copy_only=False), table.column(column).to_numpy(zero_copy_only=False)
+            a, b = (
+                ref.column(column).to_numpy(zero_copy_only=False),
+                table.column(column).to_numpy(zero_copy_only=False),
+            )
             if a.dtype.kind == "f":
                 assert np.array_equal(a.view(np.uint64), b.view(np.uint64)), f"{name}: {column} differs"
             else:

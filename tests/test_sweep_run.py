@@ -14,9 +14,9 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
+from eelsweep.cli import main as sweep_cli
 from eelsweep.sweep import SweepError, load, run_sweep
 from eelsweep.sweep.case import FAULT_ENV
-from eelsweep.cli import main as sweep_cli
 
 pytestmark = pytest.mark.usefixtures("compiled_kernels")
 
@@ -51,13 +51,17 @@ def test_same_table_whatever_the_jobs(write_spec, tmp_path):
 def test_failed_cases_are_rows_and_the_rest_completes(write_spec, tmp_path):
     # An absurd torque scale diverges; 21 elements cannot carry 5 actuators (the Design
     # raises inside the worker: case 0 alone is built during validation).
-    spec = write_spec('[[axes]]\ncases = [{amplitude_scale_nm = 4.0}, {amplitude_scale_nm = 1e6}, {n_elements = 21}, {c_o = 0.5}]\n')
+    spec = write_spec(
+        "[[axes]]\ncases = [{amplitude_scale_nm = 4.0}, {amplitude_scale_nm = 1e6}, {n_elements = 21}, {c_o = 0.5}]\n"
+    )
     summary = run_sweep(spec, tmp_path / "out", jobs=2, chunk_size=2)
     df = load(tmp_path / "out")
     assert list(df["status"]) == ["ok", "diverged", "error", "ok"]
     assert summary.counts == {"ok": 2, "diverged": 1, "error": 1}
     assert math.isnan(df.loc[1, "speed_m_s"]) and "ran away" in df.loc[1, "message"]
-    assert df.loc[2, "error"].startswith("eelsweep.design.DesignError: Design.n_elements (21) must be a multiple of Design.n_actuators (5)")
+    assert df.loc[2, "error"].startswith(
+        "eelsweep.design.DesignError: Design.n_elements (21) must be a multiple of Design.n_actuators (5)"
+    )
     assert df.loc[0, "error"] == "" and df.loc[3, "speed_m_s"] > 0
 
 
@@ -191,11 +195,27 @@ def test_cli_run_show_plan(write_spec, tmp_path, capsys):
 def test_kill_minus_9_then_resume_holds_every_case_once(write_spec, tmp_path):
     # Long enough cases (~0.3 s each on one core) that the kill lands mid-sweep; one part
     # file per finished case.
-    spec = write_spec('[[axes]]\nparam = "c_o"\nstart = 0.0\nstop = 1.5\nstep = 0.1\n',
-                      base='[base]\nmodel = "linear"\nduration = 40.0\ndt = 1e-3\n')
+    spec = write_spec(
+        '[[axes]]\nparam = "c_o"\nstart = 0.0\nstop = 1.5\nstep = 0.1\n',
+        base='[base]\nmodel = "linear"\nduration = 40.0\ndt = 1e-3\n',
+    )
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "eelsweep.cli", "run", str(spec), "--out", str(out),
-           "--jobs", "1", "--chunk-size", "1", "--flush-seconds", "0", "--no-progress"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "eelsweep.cli",
+        "run",
+        str(spec),
+        "--out",
+        str(out),
+        "--jobs",
+        "1",
+        "--chunk-size",
+        "1",
+        "--flush-seconds",
+        "0",
+        "--no-progress",
+    ]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
     while not list(out.glob("part-*.parquet")) and proc.poll() is None and time.monotonic() < deadline:

@@ -9,10 +9,10 @@ import tomllib
 
 import pytest
 
+from eelsweep.cli import main as sweep_cli
 from eelsweep.sweep import SpecError, load_spec, parse_spec
 from eelsweep.sweep.params import PARAMETERS
 from eelsweep.sweep.spec import spec_from_dict
-from eelsweep.cli import main as sweep_cli
 
 BASE = """
 [base]
@@ -32,39 +32,77 @@ def parse(body: str, base: str = BASE):
     [
         # unknown names, with the nearest valid one
         ("[base.x]\n", r"base\.x: unknown parameter 'x'"),
-        ('[[axes]]\nparam = "frequncy_hz"\nvalues = [1.0]\n',
-         r"axes\[0\]\.param: unknown parameter 'frequncy_hz'; did you mean 'frequency_hz'\?"),
+        (
+            '[[axes]]\nparam = "frequncy_hz"\nvalues = [1.0]\n',
+            r"axes\[0\]\.param: unknown parameter 'frequncy_hz'; did you mean 'frequency_hz'\?",
+        ),
         ('[[axes]]\nparam = "c_o"\nvalue = [0.0]\n', r"axes\[0\]: unknown axis key 'value'; did you mean 'values'\?"),
         ('[axis]\nparam = "c_o"\n', r"unknown top-level table 'axis'; did you mean 'axes'\?"),
-        ('[[axes]]\nparam = "c_o"\nstart = 0\nstop = 1\nsteps = 0.5\n', r"unknown axis key 'steps'; did you mean 'step'\?"),
-        ('[[axes]]\nparam = "gait"\nvalues = ["papr"]\n',
-         r"axes\[0\]\.values\[0\]: gait 'papr' is not one of .*; did you mean 'paper'\?"),
-        ('[[axes]]\nparam = "taper"\nvalues = ["1.25/0.7"]\n', r"taper '1.25/0.7' is not one of .*did you mean '1.25/0.75'\?"),
+        (
+            '[[axes]]\nparam = "c_o"\nstart = 0\nstop = 1\nsteps = 0.5\n',
+            r"unknown axis key 'steps'; did you mean 'step'\?",
+        ),
+        (
+            '[[axes]]\nparam = "gait"\nvalues = ["papr"]\n',
+            r"axes\[0\]\.values\[0\]: gait 'papr' is not one of .*; did you mean 'paper'\?",
+        ),
+        (
+            '[[axes]]\nparam = "taper"\nvalues = ["1.25/0.7"]\n',
+            r"taper '1.25/0.7' is not one of .*did you mean '1.25/0.75'\?",
+        ),
         # wrong types
-        ('[[axes]]\nparam = "dt"\nvalues = ["1e-3"]\n', r"axes\[0\]\.values\[0\]: dt must be a number \(got a string '1e-3'\)"),
+        (
+            '[[axes]]\nparam = "dt"\nvalues = ["1e-3"]\n',
+            r"axes\[0\]\.values\[0\]: dt must be a number \(got a string '1e-3'\)",
+        ),
         ('[[axes]]\nparam = "n_elements"\nvalues = [20.5]\n', r"n_elements must be an integer \(got 20\.5\)"),
         ('[[axes]]\nparam = "fluid"\nvalues = [1]\n', r"fluid must be true or false \(got an integer 1\)"),
         ('[[axes]]\nparam = "c_o"\nvalues = 0.5\n', r"axes\[0\]\.values: values must be a list \(got float 0\.5\)"),
         # empty axes
         ('[[axes]]\nparam = "c_o"\nvalues = []\n', r"axes\[0\]\.values \(c_o\): empty axis; give at least one value"),
-        ('[[axes]]\nparam = "c_o"\nstart = 1.0\nstop = 0.0\nstep = 0.5\n', r"axes\[0\] \(c_o\): empty axis: no value from start=1\.0"),
+        (
+            '[[axes]]\nparam = "c_o"\nstart = 1.0\nstop = 0.0\nstep = 0.5\n',
+            r"axes\[0\] \(c_o\): empty axis: no value from start=1\.0",
+        ),
         ('[[axes]]\nparam = "c_o"\nstart = 0.0\nstop = 1.0\nnum = 0\n', r"axes\[0\] \(c_o\): empty axis: num = 0"),
         ('[[axes]]\nparam = "c_o"\n', r"axes\[0\] \(c_o\): empty axis; give values"),
         # values out of range
-        ('[[axes]]\nparam = "e_2"\nvalues = [0.5, 1.5]\n', r"axes\[0\]\.values\[1\]: e_2 must lie in \[0, 1\] \(got 1\.5\)"),
+        (
+            '[[axes]]\nparam = "e_2"\nvalues = [0.5, 1.5]\n',
+            r"axes\[0\]\.values\[1\]: e_2 must lie in \[0, 1\] \(got 1\.5\)",
+        ),
         ('[[axes]]\nparam = "A_1"\nvalues = [6.0]\n', r"A_1 must lie in \[0, 5\] \(got 6\.0\)"),
-        ('[[axes]]\nparam = "functionality"\nvalues = [[1, 1, 2, 1, 1]]\n', r"values\[0\]\[2\]: functionality must lie in \[0, 1\]"),
-        ('[[axes]]\nparam = "A_6"\nvalues = [1.0]\n', r"case 0: A_6 names actuator 6 but the design has n_actuators = 5"),
+        (
+            '[[axes]]\nparam = "functionality"\nvalues = [[1, 1, 2, 1, 1]]\n',
+            r"values\[0\]\[2\]: functionality must lie in \[0, 1\]",
+        ),
+        (
+            '[[axes]]\nparam = "A_6"\nvalues = [1.0]\n',
+            r"case 0: A_6 names actuator 6 but the design has n_actuators = 5",
+        ),
         # structure
-        ('[[axes]]\nparam = "c_o"\nvalues = [0.0]\n[[axes]]\nparam = "c_o"\nvalues = [0.5]\n',
-         r"axes\[1\]: parameter 'c_o' is already varied by axes\[0\]"),
-        ('[[axes]]\nzip.c_a = [1.0, 0.8]\nzip.c_o = [0.0]\n', r"axes\[0\]\.zip: every member needs the same number of values \(c_a has 2, c_o has 1\)"),
+        (
+            '[[axes]]\nparam = "c_o"\nvalues = [0.0]\n[[axes]]\nparam = "c_o"\nvalues = [0.5]\n',
+            r"axes\[1\]: parameter 'c_o' is already varied by axes\[0\]",
+        ),
+        (
+            "[[axes]]\nzip.c_a = [1.0, 0.8]\nzip.c_o = [0.0]\n",
+            r"axes\[0\]\.zip: every member needs the same number of values \(c_a has 2, c_o has 1\)",
+        ),
         ('[[axes]]\nparam = "c_o"\nvalues = [0.5, 0.5]\n', r"cases 0 and 1 have identical inputs"),
-        ('[[axes]]\nparam = "c_o"\nvalues = [0.5]\nzip.c_a = [1.0]\n', r"axes\[0\]: an axis needs exactly one of param, zip, cases, union \(got param, zip\)"),
-        ('[[axes]]\nparam = "schedule"\nvalues = ["demo1"]\n[[axes]]\nparam = "c_o"\nvalues = [0.1]\n',
-         r"case 0: c_o has no effect with a schedule"),
+        (
+            '[[axes]]\nparam = "c_o"\nvalues = [0.5]\nzip.c_a = [1.0]\n',
+            r"axes\[0\]: an axis needs exactly one of param, zip, cases, union \(got param, zip\)",
+        ),
+        (
+            '[[axes]]\nparam = "schedule"\nvalues = ["demo1"]\n[[axes]]\nparam = "c_o"\nvalues = [0.1]\n',
+            r"case 0: c_o has no effect with a schedule",
+        ),
         # the real objects of case 0 are built, so their own checks fire before any run
-        ('[[axes]]\nparam = "n_elements"\nvalues = [21]\n', r"case 0: Design\.n_elements \(21\) must be a multiple of Design\.n_actuators"),
+        (
+            '[[axes]]\nparam = "n_elements"\nvalues = [21]\n',
+            r"case 0: Design\.n_elements \(21\) must be a multiple of Design\.n_actuators",
+        ),
     ],
 )
 def test_invalid_axes_name_the_field(body, message):
@@ -76,14 +114,27 @@ def test_invalid_axes_name_the_field(body, message):
     "base, message",
     [
         ("[base]\nduration = -1.0\n", r"base\.duration: duration must be > 0 \(got -1\.0\)"),
-        ("[base]\nfrequncy_hz = 1.0\n", r"base\.frequncy_hz: unknown parameter 'frequncy_hz'; did you mean 'frequency_hz'\?"),
+        (
+            "[base]\nfrequncy_hz = 1.0\n",
+            r"base\.frequncy_hz: unknown parameter 'frequncy_hz'; did you mean 'frequency_hz'\?",
+        ),
         ('[base]\ndt = "1e-3"\n', r"base\.dt: dt must be a number \(got a string '1e-3'\)"),
         ("[base]\ne_3 = 2.0\n", r"base\.e_3: e_3 must lie in \[0, 1\] \(got 2\.0\)"),
         ("[base]\nduration = 1.0\ndt = 2.0\n", r"case 0: dt \(2 s\) must be smaller than duration \(1 s\)"),
-        ("[base]\n[base.metrics]\nmin_time = 1.0\n", r"base\.metrics: unknown metric option 'min_time'; did you mean 'min_time_s'\?"),
+        (
+            "[base]\n[base.metrics]\nmin_time = 1.0\n",
+            r"base\.metrics: unknown metric option 'min_time'; did you mean 'min_time_s'\?",
+        ),
         ("[base]\nn_actuators = 4\n", r"case 0: gait preset 'paper' gives 5 amplitudes but n_actuators = 4"),
-        ('[base]\nframe = "authors_published"\n', r"case 0: frame = 'authors_published' applies to the linear model only"),
-        ('[base]\nframe = "published"\n', r"base\.frame: frame 'published' is not one of consistent, authors_published; did you mean 'authors_published'"),
+        (
+            '[base]\nframe = "authors_published"\n',
+            r"case 0: frame = 'authors_published' applies to the linear model only",
+        ),
+        (
+            '[base]\nframe = "published"\n',
+            r"base\.frame: frame 'published' is not one of consistent, authors_published; "
+            r"did you mean 'authors_published'",
+        ),
         ("[base\n", r"not valid TOML"),
     ],
 )
@@ -106,11 +157,19 @@ def test_cli_reports_a_bad_spec_in_one_line_with_exit_code_2(tmp_path, capsys):
 
 # ------------------------------------------------------------------ grid expansion
 def test_product_order_last_axis_fastest():
-    spec = parse('[[axes]]\nparam = "taper"\nvalues = ["1.50/0.50", "1.00/1.00"]\n'
-                 '[[axes]]\nparam = "c_o"\nvalues = [0.0, 0.25, 0.5]\n')
+    spec = parse(
+        '[[axes]]\nparam = "taper"\nvalues = ["1.50/0.50", "1.00/1.00"]\n'
+        '[[axes]]\nparam = "c_o"\nvalues = [0.0, 0.25, 0.5]\n'
+    )
     got = [(c.index, c.inputs["taper"], c.inputs["c_o"]) for c in spec.cases()]
-    assert got == [(0, "1.50/0.50", 0.0), (1, "1.50/0.50", 0.25), (2, "1.50/0.50", 0.5),
-                   (3, "1.00/1.00", 0.0), (4, "1.00/1.00", 0.25), (5, "1.00/1.00", 0.5)]
+    assert got == [
+        (0, "1.50/0.50", 0.0),
+        (1, "1.50/0.50", 0.25),
+        (2, "1.50/0.50", 0.5),
+        (3, "1.00/1.00", 0.0),
+        (4, "1.00/1.00", 0.25),
+        (5, "1.00/1.00", 0.5),
+    ]
     assert spec.n_cases == 6
     # The taper preset sets the head and tail ratios it names.
     assert [(c.inputs["head_ratio"], c.inputs["tail_ratio"]) for c in spec.cases()][::3] == [(1.5, 0.5), (1.0, 1.0)]
@@ -125,13 +184,20 @@ def test_ranges_zip_cases_union_and_presets():
     assert [c.inputs["youngs_modulus_pa"] for c in spec.cases()] == [1e5, 1e6, 1e7]
     spec = parse('[[axes]]\nparam = "record_every"\nstart = 5\nstop = 15\nstep = 5\n')
     assert [c.inputs["record_every"] for c in spec.cases()] == [5, 10, 15]
-    spec = parse('[[axes]]\nzip.c_a = [1.0, 0.8]\nzip.c_o = {start = 0.0, stop = 0.5, num = 2}\n')
+    spec = parse("[[axes]]\nzip.c_a = [1.0, 0.8]\nzip.c_o = {start = 0.0, stop = 0.5, num = 2}\n")
     assert [(c.inputs["c_a"], c.inputs["c_o"]) for c in spec.cases()] == [(1.0, 0.0), (0.8, 0.5)]
-    spec = parse('[[axes]]\ncases = [{e_1 = 0.5}, {e_2 = 0.0, c_o = 0.2}]\n')
-    assert [(c.inputs["e_1"], c.inputs["e_2"], c.inputs["c_o"]) for c in spec.cases()] == [(0.5, 1.0, 0.0), (1.0, 0.0, 0.2)]
+    spec = parse("[[axes]]\ncases = [{e_1 = 0.5}, {e_2 = 0.0, c_o = 0.2}]\n")
+    assert [(c.inputs["e_1"], c.inputs["e_2"], c.inputs["c_o"]) for c in spec.cases()] == [
+        (0.5, 1.0, 0.0),
+        (1.0, 0.0, 0.2),
+    ]
     # union: one actuator degraded at a time, the others healthy
     spec = parse('[[axes]]\nunion = [{param = "e_1", values = [0.0, 0.5]}, {param = "e_3", values = [0.0]}]\n')
-    assert [tuple(c.inputs[f"e_{j}"] for j in (1, 2, 3)) for c in spec.cases()] == [(0.0, 1, 1), (0.5, 1, 1), (1, 1, 0.0)]
+    assert [tuple(c.inputs[f"e_{j}"] for j in (1, 2, 3)) for c in spec.cases()] == [
+        (0.0, 1, 1),
+        (0.5, 1, 1),
+        (1, 1, 0.0),
+    ]
     spec = parse('[[axes]]\nparam = "taper"\nvalues = "all"\n')
     assert spec.n_cases == 11 and spec.case(0).inputs["taper"] == "1.50/0.50"
 
@@ -159,8 +225,13 @@ def test_case_ids_are_stable_and_distinct(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text(BASE + body)
     code = f"from eelsweep.sweep import load_spec; print(' '.join(c.case_id for c in load_spec({str(path)!r}).cases()))"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                         env={"PYTHONHASHSEED": "123", "PATH": ""}).stdout.split()
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={"PYTHONHASHSEED": "123", "PATH": ""},
+    ).stdout.split()
     assert out == ids
     # A case's id depends on its inputs only, not on its position in the grid ...
     reordered = parse('[[axes]]\nparam = "c_o"\nvalues = [0.5, 0.0]\n[[axes]]\nparam = "e_4"\nvalues = [0.0, 1.0]\n')
@@ -192,9 +263,13 @@ def test_schedules_preset_and_inline():
     assert case.inputs["schedule"] == "custom" and case.inputs["c_a"] is None and case.inputs["direction"] is None
     _, schedule, _, _ = build_objects(case.inputs)
     assert [(s.c_a, s.direction, s.label) for s in schedule.segments] == [(1.0, "forward", "go"), (0.5, "reverse", "")]
-    spec = parse('[[axes]]\nparam = "schedule"\nvalues = "all"\n', base=BASE.replace("duration = 4.0", "duration = 30.0"))
+    spec = parse(
+        '[[axes]]\nparam = "schedule"\nvalues = "all"\n', base=BASE.replace("duration = 4.0", "duration = 30.0")
+    )
     assert [c.inputs["schedule"] for c in spec.cases()] == list(SCHEDULE_PRESETS)
-    with pytest.raises(SpecError, match=r"base\.segments\[0\]: unknown segment key 'durations'; did you mean 'duration_s'\?"):
+    with pytest.raises(
+        SpecError, match=r"base\.segments\[0\]: unknown segment key 'durations'; did you mean 'duration_s'\?"
+    ):
         parse("", base=BASE + "segments = [{durations = 1.0}]\n")
 
 
@@ -202,22 +277,34 @@ def test_schedules_preset_and_inline():
 @pytest.mark.parametrize(
     "base, message",
     [
-        ("[base]\nduration = 4.0\n[base.metrics]\nmin_time_s = 4.0\n",
-         r"^case 0: metrics.min_time_s = 4 s leaves 0 s of the measured duration \(4 s\), less than one gait cycle "
-         r"\(0.667 s\), so no steady metric can be measured: lower metrics.min_time_s to at most 3.33 s"),
+        (
+            "[base]\nduration = 4.0\n[base.metrics]\nmin_time_s = 4.0\n",
+            r"^case 0: metrics.min_time_s = 4 s leaves 0 s of the measured duration \(4 s\), less than one gait cycle "
+            r"\(0.667 s\), so no steady metric can be measured: lower metrics.min_time_s to at most 3.33 s",
+        ),
         ("[base]\nduration = 5.0\n[base.metrics]\nmin_time_s = 4.5\n", r"leaves 0.5 s of the measured duration"),
-        ('[base]\nschedule = "demo1"\nduration = 21.0\n[base.metrics]\nmin_time_s = 3.0\n'
-         '[[axes]]\nparam = "metrics.segment"\nvalues = [0, 2, 3]\n',
-         r"^case 2: metrics.segment = 3 but the schedule has 3 segment\(s\): use an index in \[-3, 2\]$"),
-        ('[base]\nschedule = "demo1"\nduration = 10.0\n[base.metrics]\nmin_time_s = 3.0\nsegment = 2\n',
-         r"^case 0: metrics.segment 2 starts at 14 s but duration is 10 s: lengthen duration or measure an earlier"),
-        ('[base]\nschedule = "demo1"\nduration = 21.0\n[base.metrics]\nmin_time_s = 6.5\n',
-         r"metrics.min_time_s = 6.5 s leaves 0.5 s of the measured segment 2 \(7 s\)"),
-        ("[base]\ndt = 0.2\n",
-         r"^case 0: dt = 0.2 s gives 3.33 steps per gait cycle \(frequency_hz x c_omega = 1.5 Hz\); at least 20 "
-         r"are needed for results within ~2 %: use dt <= 0.0333 s$"),
-        ('[base]\ndt = 0.02\n[[axes]]\nparam = "frequency_hz"\nvalues = [1.5, 3.0]\n',
-         r"^case 1: dt = 0.02 s gives 16.7 steps per gait cycle \(frequency_hz x c_omega = 3 Hz\)"),
+        (
+            '[base]\nschedule = "demo1"\nduration = 21.0\n[base.metrics]\nmin_time_s = 3.0\n'
+            '[[axes]]\nparam = "metrics.segment"\nvalues = [0, 2, 3]\n',
+            r"^case 2: metrics.segment = 3 but the schedule has 3 segment\(s\): use an index in \[-3, 2\]$",
+        ),
+        (
+            '[base]\nschedule = "demo1"\nduration = 10.0\n[base.metrics]\nmin_time_s = 3.0\nsegment = 2\n',
+            r"^case 0: metrics.segment 2 starts at 14 s but duration is 10 s: lengthen duration or measure an earlier",
+        ),
+        (
+            '[base]\nschedule = "demo1"\nduration = 21.0\n[base.metrics]\nmin_time_s = 6.5\n',
+            r"metrics.min_time_s = 6.5 s leaves 0.5 s of the measured segment 2 \(7 s\)",
+        ),
+        (
+            "[base]\ndt = 0.2\n",
+            r"^case 0: dt = 0.2 s gives 3.33 steps per gait cycle \(frequency_hz x c_omega = 1.5 Hz\); at least 20 "
+            r"are needed for results within ~2 %: use dt <= 0.0333 s$",
+        ),
+        (
+            '[base]\ndt = 0.02\n[[axes]]\nparam = "frequency_hz"\nvalues = [1.5, 3.0]\n',
+            r"^case 1: dt = 0.02 s gives 16.7 steps per gait cycle \(frequency_hz x c_omega = 3 Hz\)",
+        ),
     ],
 )
 def test_fields_that_cannot_work_together_are_refused_up_front(base, message):
@@ -227,8 +314,10 @@ def test_fields_that_cannot_work_together_are_refused_up_front(base, message):
 
 def test_a_frozen_gait_phase_has_no_steps_per_cycle_rule():
     # Demo 2's cruise segment (C_omega = 0) and a coarse step elsewhere are fine together.
-    spec = parse_spec('[base]\nschedule = "demo2"\nduration = 30.0\ndt = 0.02\n[base.metrics]\nmin_time_s = 1.0\n'
-                      '[[axes]]\nparam = "metrics.segment"\nvalues = [0, 1, 2, 3]\n')
+    spec = parse_spec(
+        '[base]\nschedule = "demo2"\nduration = 30.0\ndt = 0.02\n[base.metrics]\nmin_time_s = 1.0\n'
+        '[[axes]]\nparam = "metrics.segment"\nvalues = [0, 1, 2, 3]\n'
+    )
     assert spec.n_cases == 4
 
 
@@ -238,10 +327,11 @@ def test_a_step_too_coarse_for_the_stiffest_mode_warns_once(caplog):
     [record] = caplog.records
     assert record.levelname == "WARNING" and record.getMessage().startswith(
         "sweep: dt is coarse for the stiffest mode of 2 of 2 design(s) (worst: case 0, dt = 0.01 s, omega_max = 6077 "
-        "rad/s, omega_max x dt = 61 > 20)")
+        "rad/s, omega_max x dt = 61 > 20)"
+    )
     assert "use dt <= 0.0033 s if the energy budget matters" in record.getMessage()
     caplog.clear()
-    parse_spec('[base]\ndt = 1e-3\n')  # the default design at the default step: nothing to say
+    parse_spec("[base]\ndt = 1e-3\n")  # the default design at the default step: nothing to say
     parse_spec('[base]\nmodel = "linear"\ndt = 0.01\n')  # the rule is the corotational model's
     assert not caplog.records
 
@@ -252,16 +342,19 @@ def test_cli_refuses_a_cross_field_error_in_one_line(tmp_path, capsys):
     assert sweep_cli(["plan", str(path)]) == 2
     assert capsys.readouterr().err.strip().splitlines() == [
         "eelsweep: error: case 0: dt = 0.2 s gives 3.33 steps per gait cycle (frequency_hz x c_omega = 1.5 Hz); "
-        "at least 20 are needed for results within ~2 %: use dt <= 0.0333 s"]
+        "at least 20 are needed for results within ~2 %: use dt <= 0.0333 s"
+    ]
 
 
 def test_big_grids_say_they_are_expanding(tmp_path, capsys):
     from eelsweep.cli import main as cli_main
 
     path = tmp_path / "big.toml"
-    path.write_text(BASE + "[base.metrics]\nmin_time_s = 1.0\n"
-                    '[[axes]]\nparam = "c_o"\nstart = 0.0\nstop = 0.199\nnum = 200\n'
-                    '[[axes]]\nparam = "c_a"\nstart = 0.5\nstop = 1.0\nnum = 100\n')
+    path.write_text(
+        BASE + "[base.metrics]\nmin_time_s = 1.0\n"
+        '[[axes]]\nparam = "c_o"\nstart = 0.0\nstop = 0.199\nnum = 200\n'
+        '[[axes]]\nparam = "c_a"\nstart = 0.5\nstop = 1.0\nnum = 100\n'
+    )
     assert cli_main(["plan", str(path), "--no-calibrate"]) == 0
     assert "eelsweep: expanding 20000 cases to check each (about 1 s)...\n" in capsys.readouterr().err
 
@@ -313,15 +406,38 @@ def test_every_parameter_default_is_the_default_of_what_it_stands_for():
         return {f.name: f.default for f in dataclasses.fields(cls)}[name]
 
     keyword = {k: p.default for k, p in inspect.signature(simulate).parameters.items()}
-    stands_for = {name: field(Design, name) for name in ("head_ratio", "tail_ratio", "n_elements", "n_actuators",
-                                                         "length_m", "radius_m", "density_kg_m3", "youngs_modulus_pa",
-                                                         "actuator_layout")}
-    stands_for.update({name: keyword[name] for name in ("model", "frame", "integrator", "rho_inf", "dt", "record_every")})
-    stands_for.update(damping_zeta=field(Damping, "zeta"), drag_coefficient=field(Fluid, "drag_coefficient"),
-                      fluid_density_kg_m3=field(Fluid, "density_kg_m3"), fluid=keyword["fluid"] is not None,
-                      duration=DEFAULT_DURATION_S, damping="default")
-    stands_for.update({f"metrics.{k}": p.default for k, p in inspect.signature(metrics.steady_metrics).parameters.items()
-                       if p.kind is inspect.Parameter.KEYWORD_ONLY})
+    stands_for = {
+        name: field(Design, name)
+        for name in (
+            "head_ratio",
+            "tail_ratio",
+            "n_elements",
+            "n_actuators",
+            "length_m",
+            "radius_m",
+            "density_kg_m3",
+            "youngs_modulus_pa",
+            "actuator_layout",
+        )
+    }
+    stands_for.update(
+        {name: keyword[name] for name in ("model", "frame", "integrator", "rho_inf", "dt", "record_every")}
+    )
+    stands_for.update(
+        damping_zeta=field(Damping, "zeta"),
+        drag_coefficient=field(Fluid, "drag_coefficient"),
+        fluid_density_kg_m3=field(Fluid, "density_kg_m3"),
+        fluid=keyword["fluid"] is not None,
+        duration=DEFAULT_DURATION_S,
+        damping="default",
+    )
+    stands_for.update(
+        {
+            f"metrics.{k}": p.default
+            for k, p in inspect.signature(metrics.steady_metrics).parameters.items()
+            if p.kind is inspect.Parameter.KEYWORD_ONLY
+        }
+    )
     assert stands_for["metrics.min_time_s"] == metrics.DEFAULT_MIN_TIME_S
     assert Damping.default("linear").zeta == Damping.default("corotational").zeta == field(Damping, "zeta")
     for name, default in stands_for.items():
@@ -337,22 +453,89 @@ def test_every_parameter_default_is_the_default_of_what_it_stands_for():
 @pytest.mark.parametrize(
     "argv, base",
     [
-        (["--taper", "1.25/0.75", "--c-o", "0.5", "--duration", "6", "--dt", "2e-3", "--zeta", "0.5", "--min-time", "2",
-          "--n-elements", "10", "--youngs-modulus", "2e6", "--no-fluid", "--functionality", "1,1,0.5,1,1",
-          "--density", "900", "--actuator-layout", "end_couple", "--n-actuators", "5", "--settle-tol", "0.01",
-          "--straight-angle", "5"],
-         {"taper": "1.25/0.75", "c_o": 0.5, "duration": 6.0, "dt": 2e-3, "damping_zeta": 0.5, "n_elements": 10,
-          "youngs_modulus_pa": 2e6, "fluid": False, "functionality": [1.0, 1.0, 0.5, 1.0, 1.0], "density_kg_m3": 900.0,
-          "actuator_layout": "end_couple", "n_actuators": 5,
-          "metrics": {"min_time_s": 2.0, "settle_tol": 0.01, "straight_angle_deg": 5.0}}),
-        (["--schedule", "demo1", "--preset", "authors_straight", "--dt", "2e-3", "--segment", "1"],
-         {"schedule": "demo1", "gait": "authors_straight", "duration": 21.0, "dt": 2e-3, "metrics": {"segment": 1}}),
-        (["--model", "linear", "--frame", "authors_published", "--frequency", "1.2", "--record-every", "5"],
-         {"model": "linear", "frame": "authors_published", "frequency_hz": 1.2, "record_every": 5}),
-        (["--c-a", "0.8", "--c-omega", "1.1", "--direction", "reverse", "--integrator", "generalized_alpha",
-          "--rho-inf", "0.8", "--damping", "kelvin_voigt", "--duration", "8"],
-         {"c_a": 0.8, "c_omega": 1.1, "direction": "reverse", "integrator": "generalized_alpha", "rho_inf": 0.8,
-          "damping": "kelvin_voigt", "duration": 8.0}),
+        (
+            [
+                "--taper",
+                "1.25/0.75",
+                "--c-o",
+                "0.5",
+                "--duration",
+                "6",
+                "--dt",
+                "2e-3",
+                "--zeta",
+                "0.5",
+                "--min-time",
+                "2",
+                "--n-elements",
+                "10",
+                "--youngs-modulus",
+                "2e6",
+                "--no-fluid",
+                "--functionality",
+                "1,1,0.5,1,1",
+                "--density",
+                "900",
+                "--actuator-layout",
+                "end_couple",
+                "--n-actuators",
+                "5",
+                "--settle-tol",
+                "0.01",
+                "--straight-angle",
+                "5",
+            ],
+            {
+                "taper": "1.25/0.75",
+                "c_o": 0.5,
+                "duration": 6.0,
+                "dt": 2e-3,
+                "damping_zeta": 0.5,
+                "n_elements": 10,
+                "youngs_modulus_pa": 2e6,
+                "fluid": False,
+                "functionality": [1.0, 1.0, 0.5, 1.0, 1.0],
+                "density_kg_m3": 900.0,
+                "actuator_layout": "end_couple",
+                "n_actuators": 5,
+                "metrics": {"min_time_s": 2.0, "settle_tol": 0.01, "straight_angle_deg": 5.0},
+            },
+        ),
+        (
+            ["--schedule", "demo1", "--preset", "authors_straight", "--dt", "2e-3", "--segment", "1"],
+            {"schedule": "demo1", "gait": "authors_straight", "duration": 21.0, "dt": 2e-3, "metrics": {"segment": 1}},
+        ),
+        (
+            ["--model", "linear", "--frame", "authors_published", "--frequency", "1.2", "--record-every", "5"],
+            {"model": "linear", "frame": "authors_published", "frequency_hz": 1.2, "record_every": 5},
+        ),
+        (
+            [
+                "--c-a",
+                "0.8",
+                "--c-omega",
+                "1.1",
+                "--direction",
+                "reverse",
+                "--integrator",
+                "generalized_alpha",
+                "--rho-inf",
+                "0.8",
+                "--damping",
+                "kelvin_voigt",
+                "--duration",
+                "8",
+            ],
+            {
+                "c_a": 0.8,
+                "c_omega": 1.1,
+                "direction": "reverse",
+                "integrator": "generalized_alpha",
+                "rho_inf": 0.8,
+                "damping": "kelvin_voigt",
+                "duration": 8.0,
+            },
+        ),
     ],
 )
 def test_simulate_options_resolve_as_the_spec_keys_they_set(argv, base):

@@ -12,8 +12,7 @@ from eelsweep.sweep.store import build_schema, schema_fingerprint
 from eelsweep.tasks import TASK_PARAMETERS
 
 #: Cases of 4000 steps: reach a waypoint 2 m ahead and 0.5 m to the left (~6 s).
-TINY_TASK = {"task": "sprint", "waypoints": [[2.0, 0.5]], "duration": 8.0, "dt": 2e-3,
-             "metrics": {"min_time_s": 1.0}}
+TINY_TASK = {"task": "sprint", "waypoints": [[2.0, 0.5]], "duration": 8.0, "dt": 2e-3, "metrics": {"min_time_s": 1.0}}
 
 
 def test_open_loop_tables_keep_their_schema():
@@ -28,8 +27,12 @@ def test_open_loop_tables_keep_their_schema():
 
 
 def test_a_task_spec_resolves_every_controller_setting_into_a_column():
-    spec = spec_from_dict({"base": {"task": "slalom", "heading_kp": 2.5, "dt": 2e-3},
-                           "axes": [{"param": "lookahead_m", "values": [0.5, 1.5]}]})
+    spec = spec_from_dict(
+        {
+            "base": {"task": "slalom", "heading_kp": 2.5, "dt": 2e-3},
+            "axes": [{"param": "lookahead_m", "values": [0.5, 1.5]}],
+        }
+    )
     inputs = [c.inputs for c in spec.cases()]
     assert [i["lookahead_m"] for i in inputs] == [0.5, 1.5]
     assert all(i["heading_kp"] == 2.5 and i["heading_kd"] == 1.0 and i["task"] == "slalom" for i in inputs)
@@ -46,15 +49,21 @@ def test_a_task_spec_resolves_every_controller_setting_into_a_column():
     assert {c.inputs["task"]: c.inputs["lookahead_m"] for c in grid.cases()}["u_turn"] is None
 
 
-@pytest.mark.parametrize("base, message", [
-    ({"heading_kp": 2.0}, "case 0: heading_kp is a task setting, but the case has no task: set task to one of"),
-    ({"task": "slalon"}, "base.task: task 'slalon' is not one of sprint, slalom, figure_eight, u_turn; did you mean 'slalom'?"),
-    ({"task": "u_turn", "lookahead_m": 1.0}, "case 0: task 'u_turn' steers to a fixed heading, so lookahead_m"),
-    ({"task": "slalom", "schedule": "demo1"}, "case 0: a task's controller steers one gait, not a schedule"),
-    ({"task": "slalom", "waypoints": [[1.0, 2.0, 3.0]]}, r"base.waypoints\[0\]: a waypoint is an \[x, y\] pair"),
-    ({"task": "slalom", "sensor_point": "tail"}, "base.sensor_point: sensor_point 'tail' is not one of com, head"),
-    ({"task": "slalom", "speed_kp": 1.0}, "case 0: task 'slalom' has no speed law: set speed_set_m_s to add one"),
-])
+@pytest.mark.parametrize(
+    "base, message",
+    [
+        ({"heading_kp": 2.0}, "case 0: heading_kp is a task setting, but the case has no task: set task to one of"),
+        (
+            {"task": "slalon"},
+            "base.task: task 'slalon' is not one of sprint, slalom, figure_eight, u_turn; did you mean 'slalom'?",
+        ),
+        ({"task": "u_turn", "lookahead_m": 1.0}, "case 0: task 'u_turn' steers to a fixed heading, so lookahead_m"),
+        ({"task": "slalom", "schedule": "demo1"}, "case 0: a task's controller steers one gait, not a schedule"),
+        ({"task": "slalom", "waypoints": [[1.0, 2.0, 3.0]]}, r"base.waypoints\[0\]: a waypoint is an \[x, y\] pair"),
+        ({"task": "slalom", "sensor_point": "tail"}, "base.sensor_point: sensor_point 'tail' is not one of com, head"),
+        ({"task": "slalom", "speed_kp": 1.0}, "case 0: task 'slalom' has no speed law: set speed_set_m_s to add one"),
+    ],
+)
 def test_bad_task_fields_are_one_line_spec_errors(base, message):
     with pytest.raises(SpecError, match=message):
         spec_from_dict({"base": {"dt": 2e-3, **base}})
@@ -62,8 +71,7 @@ def test_bad_task_fields_are_one_line_spec_errors(base, message):
 
 @pytest.mark.usefixtures("compiled_kernels")
 def test_a_task_sweep_writes_task_metrics_and_resumes(tmp_path):
-    doc = {"sweep": {"name": "tiny_task"}, "base": TINY_TASK,
-           "axes": [{"param": "e_1", "values": [1.0, 0.5]}]}
+    doc = {"sweep": {"name": "tiny_task"}, "base": TINY_TASK, "axes": [{"param": "e_1", "values": [1.0, 0.5]}]}
     out = tmp_path / "out"
     summary = run_sweep(spec_from_dict(doc), out, jobs=1)
     assert summary.n_run == 2
@@ -84,8 +92,25 @@ def test_a_task_sweep_writes_task_metrics_and_resumes(tmp_path):
 @pytest.mark.usefixtures("compiled_kernels")
 def test_simulate_task_prints_task_metrics_and_draws_the_course(tmp_path, capsys):
     png = tmp_path / "sprint.png"
-    assert cli.main(["simulate", "--task", "sprint", "--duration", "20", "--dt", "2e-3", "--task-set", "heading_kp=2",
-                     "--plot", str(png), "--json"]) == 0
+    assert (
+        cli.main(
+            [
+                "simulate",
+                "--task",
+                "sprint",
+                "--duration",
+                "20",
+                "--dt",
+                "2e-3",
+                "--task-set",
+                "heading_kp=2",
+                "--plot",
+                str(png),
+                "--json",
+            ]
+        )
+        == 0
+    )
     doc = json.loads(capsys.readouterr().out)
     tm = doc["task_metrics"]
     assert tm["task_completed"] is True and 12.0 < tm["task_completion_time_s"] < 20.0
@@ -97,14 +122,20 @@ def test_simulate_task_prints_task_metrics_and_draws_the_course(tmp_path, capsys
     assert lines[1] == "task u_turn:" and lines[2].split()[:2] == ["task_completed", "True"]
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--task", "slalon"], "--task must be one of sprint, slalom, figure_eight, u_turn (got 'slalon')"),
-    (["--task", "slalom", "--task-set", "heading_kpp=2"], "--task-set takes NAME=VALUE with NAME one of heading_kp"),
-    (["--task", "slalom", "--task-set", "heading_kp=fast"], "--task-set heading_kp must be a number (got 'fast')"),
-    (["--task-set", "heading_kp=2"], "--task-set needs --task"),
-    (["--task", "slalom", "--schedule", "demo1"], "--task cannot be combined with --schedule"),
-    (["--task", "u_turn", "--task-set", "lookahead_m=1"], "task 'u_turn' steers to a fixed heading"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--task", "slalon"], "--task must be one of sprint, slalom, figure_eight, u_turn (got 'slalon')"),
+        (
+            ["--task", "slalom", "--task-set", "heading_kpp=2"],
+            "--task-set takes NAME=VALUE with NAME one of heading_kp",
+        ),
+        (["--task", "slalom", "--task-set", "heading_kp=fast"], "--task-set heading_kp must be a number (got 'fast')"),
+        (["--task-set", "heading_kp=2"], "--task-set needs --task"),
+        (["--task", "slalom", "--schedule", "demo1"], "--task cannot be combined with --schedule"),
+        (["--task", "u_turn", "--task-set", "lookahead_m=1"], "task 'u_turn' steers to a fixed heading"),
+    ],
+)
 def test_bad_task_options_are_one_line_usage_errors(argv, message, capsys):
     assert cli.main(["simulate", *argv]) == 2
     err = capsys.readouterr().err

@@ -19,7 +19,7 @@ from eelsweep.course import (
     task_metrics,
     task_passes,
 )
-from eelsweep.tasks import TASK_PRESETS, Task, apply_task_params, task_preset
+from eelsweep.tasks import TASK_PRESETS, Task, task_preset
 
 DT = 2e-3
 
@@ -31,8 +31,16 @@ def straight_run(speed=0.5, y=0.2, duration=20.0, dt=0.01, power_w=10.0):
     x = speed * t
     com = np.column_stack([x, np.full_like(x, y)])
     nodes = np.stack([np.column_stack([x - 0.5 * k, np.full_like(x, y), np.zeros_like(x)]) for k in (2, 1, 0)], axis=1)
-    return SimpleNamespace(ok=True, t=t, com=com, heading=np.zeros_like(t), nodes=nodes, work_actuator=power_w * t,
-                           design=Design(), task=None)
+    return SimpleNamespace(
+        ok=True,
+        t=t,
+        com=com,
+        heading=np.zeros_like(t),
+        nodes=nodes,
+        work_actuator=power_w * t,
+        design=Design(),
+        task=None,
+    )
 
 
 def test_task_metrics_of_a_straight_run_against_closed_form():
@@ -83,8 +91,9 @@ def test_a_waypoint_course_is_completed_and_an_impossible_one_ends_at_the_time_l
     assert m.task_completed and m.task_completion_time_s < 15.0 and m.task_collisions == 0
     # the same course with a buoy around its first waypoint: the robot homes in on it,
     # swims through the buoy, and is reported as not completed once the time is up
-    blocked = Task("blocked", Course(ok.task.course.targets, (Obstacle(3.0, 0.0, 0.8),)), ok.task.controller,
-                   time_limit_s=15.0)
+    blocked = Task(
+        "blocked", Course(ok.task.course.targets, (Obstacle(3.0, 0.0, 0.8),)), ok.task.controller, time_limit_s=15.0
+    )
     r = simulate(Design(), blocked, dt=DT)
     mb = task_metrics(r)
     assert r.ok and r.t[-1] == pytest.approx(15.0)
@@ -145,8 +154,15 @@ def test_every_built_in_task_is_completed_by_the_paper_robot():
 
 
 def test_task_parameters_reach_the_controller_and_bad_ones_are_refused():
-    t = task_preset("slalom", heading_kp=2.5, lookahead_m=1.5, noise_seed=4, position_noise_m=0.01, speed_set_m_s=0.6,
-                    acceptance_radius_m=0.8)
+    t = task_preset(
+        "slalom",
+        heading_kp=2.5,
+        lookahead_m=1.5,
+        noise_seed=4,
+        position_noise_m=0.01,
+        speed_set_m_s=0.6,
+        acceptance_radius_m=0.8,
+    )
     c = t.controller
     assert c.heading.kp == 2.5 and c.guidance.lookahead_m == 1.5 and c.guidance.acceptance_radius_m == 0.8
     assert c.sensor.seed == 4 and c.sensor.position_noise_m == 0.01 and c.speed.speed_m_s == 0.6

@@ -15,11 +15,17 @@ def test_the_study_fills_every_block_of_its_document(tmp_path):
     spec.loader.exec_module(study)
     doc = tmp_path / "TASKS.md"
     names = ("tasks-tuning", "tasks-slalom", "tasks-answer")
-    doc.write_text("prose\n" + "".join(f"<!-- BEGIN generated:{n} (cmd) -->\nold\n<!-- END generated:{n} -->\n"
-                                       for n in names), encoding="utf-8")
+    doc.write_text(
+        "prose\n" + "".join(f"<!-- BEGIN generated:{n} (cmd) -->\nold\n<!-- END generated:{n} -->\n" for n in names),
+        encoding="utf-8",
+    )
     fig = tmp_path / "paths.png"
-    assert study.main(["--reduced", "--out", str(tmp_path / "out"), "--jobs", "1", "--figure", str(fig),
-                       "--doc", str(doc)]) == 0
+    assert (
+        study.main(
+            ["--reduced", "--out", str(tmp_path / "out"), "--jobs", "1", "--figure", str(fig), "--doc", str(doc)]
+        )
+        == 0
+    )
     text = doc.read_text(encoding="utf-8")
     assert "old" not in text and text.startswith("prose\n")
     assert "| 1.00/1.00 | 45.3 |" in text  # the symmetric robot with the preset's gains, healthy

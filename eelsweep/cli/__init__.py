@@ -26,8 +26,13 @@ import sys
 from ..errors import EelsweepError
 
 #: Modules that contribute sub-commands, in the order ``--help`` lists them.
-COMMAND_MODULES = ("eelsweep.cli.simulate", "eelsweep.cli.sweep", "eelsweep.cli.paper", "eelsweep.cli.optimize",
-                   "eelsweep.cli.sensitivity")
+COMMAND_MODULES = (
+    "eelsweep.cli.simulate",
+    "eelsweep.cli.sweep",
+    "eelsweep.cli.paper",
+    "eelsweep.cli.optimize",
+    "eelsweep.cli.sensitivity",
+)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -103,12 +108,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         return _error("interrupted", 130)
     except MemoryError:
-        return _error("out of memory: the machine could not hold what this command asked for (fewer --jobs or "
-                      "smaller cases need less)", 1)
+        return _error(
+            "out of memory: the machine could not hold what this command asked for (fewer --jobs or "
+            "smaller cases need less)",
+            1,
+        )
     except OSError as exc:
         where = f": {exc.filename}" if exc.filename else ""
         return _error(f"{exc.strerror or exc}{where}", 1)
     finally:
         notes.removeHandler(handler)
         notes.propagate = True
-

@@ -10,7 +10,6 @@ they do not change the exit code.
 
 from __future__ import annotations
 
-
 from ..optimize.pareto import parse_axis_spec
 from ..sweep.store import ResultsDir
 from .sweep import add_worker_options, error, resumable
@@ -21,10 +20,22 @@ __all__ = ["register", "optimize_command", "pareto_command"]
 def optimize_command(args) -> int:
     from ..optimize.run import optimize
 
-    result, code = resumable(lambda: optimize(
-        args.spec, args.out, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler, restart=args.restart,
-        progress=not args.no_progress, flush_seconds=args.flush_seconds, oversubscribe=args.oversubscribe,
-        worker_wait_s=args.wait_workers), args.out, "finished evaluations")
+    result, code = resumable(
+        lambda: optimize(
+            args.spec,
+            args.out,
+            jobs=args.jobs,
+            backend=args.backend,
+            scheduler=args.scheduler,
+            restart=args.restart,
+            progress=not args.no_progress,
+            flush_seconds=args.flush_seconds,
+            oversubscribe=args.oversubscribe,
+            worker_wait_s=args.wait_workers,
+        ),
+        args.out,
+        "finished evaluations",
+    )
     if code:
         return code
     print(result.describe())
@@ -49,8 +60,11 @@ def pareto_command(args) -> int:
     prefix = args.out or str(ResultsDir(args.dir).sidecar(f"pareto-{x[0]}-{y[0]}"))
     front.to_csv(f"{prefix}.csv", index=False)
     plot_pareto(points, front, x, y, f"{prefix}.png", title=f"{len(front)} non-dominated of {len(points)} designs")
-    inputs = [c for c in (df.attrs.get("variables") or df.attrs.get("inputs") or [])
-              if c in front and front[c].astype(str).nunique() > 1]
+    inputs = [
+        c
+        for c in (df.attrs.get("variables") or df.attrs.get("inputs") or [])
+        if c in front and front[c].astype(str).nunique() > 1
+    ]
     cols = [c for c in ("eval_index", "case_index") if c in front][:1] + inputs + ["x", "y"]
     print(f"{len(front)} non-dominated of {len(points)} designs; x = {x[0]} ({x[1]}), y = {y[0]} ({y[1]})")
     print(front[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
@@ -60,28 +74,45 @@ def pareto_command(args) -> int:
 
 def register(subparsers) -> None:
     """Add ``optimize`` and ``pareto`` to the ``eelsweep`` command line."""
-    o = subparsers.add_parser("optimize", help="optimise gait/shape parameters with scipy on simulated metrics",
-                              description="Run the optimisation SPEC (TOML; see sweeps/optimize/) into --out: "
-                                          "every evaluation goes to Parquet. Rerun the same command to resume.")
+    o = subparsers.add_parser(
+        "optimize",
+        help="optimise gait/shape parameters with scipy on simulated metrics",
+        description="Run the optimisation SPEC (TOML; see sweeps/optimize/) into --out: "
+        "every evaluation goes to Parquet. Rerun the same command to resume.",
+    )
     o.add_argument("spec", metavar="SPEC", help="optimisation spec (TOML), e.g. sweeps/optimize/quick.toml")
     o.add_argument("--out", "-o", required=True, metavar="DIR", help="results directory (created)")
     add_worker_options(o)
     o.add_argument("--restart", action="store_true", help="discard earlier results in DIR")
-    o.add_argument("--flush-seconds", type=float, default=10.0, metavar="S",
-                   help="write finished evaluations at least every S seconds (default 10)")
+    o.add_argument(
+        "--flush-seconds",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="write finished evaluations at least every S seconds (default 10)",
+    )
     o.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
     o.set_defaults(func=optimize_command)
 
-    p = subparsers.add_parser("pareto", help="non-dominated front of two metrics over a results directory",
-                              description="Filter the designs of an optimisation or sweep results directory to "
-                                          "the non-dominated front of two quantities; write a CSV and a PNG.")
+    p = subparsers.add_parser(
+        "pareto",
+        help="non-dominated front of two metrics over a results directory",
+        description="Filter the designs of an optimisation or sweep results directory to "
+        "the non-dominated front of two quantities; write a CSV and a PNG.",
+    )
     p.add_argument("dir", metavar="DIR", help="results directory of eelsweep optimize or eelsweep run")
     p.add_argument("--x", default="speed_m_s:max", help="QUANTITY:max|min on the x axis (default speed_m_s:max)")
     p.add_argument("--y", default="mean_power_w:min", help="QUANTITY:max|min on the y axis (default mean_power_w:min)")
-    p.add_argument("--aggregate", choices=("worst", "mean"), default="worst",
-                   help="how an optimisation's scenarios combine per design (default worst)")
-    p.add_argument("--out", metavar="PREFIX",
-                   help="write PREFIX.csv and PREFIX.png (default DIR/_eelsweep/pareto-X-Y, where pandas.read_parquet(DIR) "
-                        "does not look)")
+    p.add_argument(
+        "--aggregate",
+        choices=("worst", "mean"),
+        default="worst",
+        help="how an optimisation's scenarios combine per design (default worst)",
+    )
+    p.add_argument(
+        "--out",
+        metavar="PREFIX",
+        help="write PREFIX.csv and PREFIX.png (default DIR/_eelsweep/pareto-X-Y, where pandas.read_parquet(DIR) "
+        "does not look)",
+    )
     p.set_defaults(func=pareto_command)
-

@@ -20,10 +20,20 @@ __all__ = ["register", "reproduce_command"]
 
 def reproduce_command(args) -> int:
     try:
-        record = reproduce(args.out, jobs=args.jobs, reduced=True if args.reduced else None, models=args.models,
-                           restart=args.restart, progress=not args.no_progress and sys.stderr.isatty(),
-                           figures=not args.no_figures, only=args.only.split(",") if args.only else None,
-                           spec_dir=args.specs, notebook_dir=args.notebooks, log=sys.stderr, layout=args.layout)
+        record = reproduce(
+            args.out,
+            jobs=args.jobs,
+            reduced=True if args.reduced else None,
+            models=args.models,
+            restart=args.restart,
+            progress=not args.no_progress and sys.stderr.isatty(),
+            figures=not args.no_figures,
+            only=args.only.split(",") if args.only else None,
+            spec_dir=args.specs,
+            notebook_dir=args.notebooks,
+            log=sys.stderr,
+            layout=args.layout,
+        )
         if args.doc:
             from ..docblocks import DocBlockError, fill_file
 
@@ -33,13 +43,17 @@ def reproduce_command(args) -> int:
                 raise ReproduceError(str(exc)) from None
             print(f"eelsweep: wrote the generated blocks of {args.doc}", file=sys.stderr)
     except KeyboardInterrupt:
-        print(f"eelsweep: interrupted; finished cases are saved in {args.out}: rerun the same command to resume",
-              file=sys.stderr)
+        print(
+            f"eelsweep: interrupted; finished cases are saved in {args.out}: rerun the same command to resume",
+            file=sys.stderr,
+        )
         return 130
     stages = ", ".join(f"{k} {v:.0f} s" for k, v in record["timings_s"].items())
-    print(f"reproduced {len(record['studies'])} studies, {len(record['figures'])} figures in "
-          f"{record['total_s']:.0f} s ({'reduced' if record['reduced'] else 'full size'}, {record['jobs']} job(s)) "
-          f"-> {args.out}")
+    print(
+        f"reproduced {len(record['studies'])} studies, {len(record['figures'])} figures in "
+        f"{record['total_s']:.0f} s ({'reduced' if record['reduced'] else 'full size'}, {record['jobs']} job(s)) "
+        f"-> {args.out}"
+    )
     print(f"  {stages}")
     print(f"  claims: {Path(args.out) / 'claims.md'}; figures: {Path(args.out) / 'figures'}")
     return 0
@@ -48,26 +62,38 @@ def reproduce_command(args) -> int:
 def register(subparsers) -> None:
     """Add ``reproduce`` to the ``eelsweep`` command line."""
     p = subparsers.add_parser(
-        "reproduce", help="regenerate every study, table and figure of the paper",
+        "reproduce",
+        help="regenerate every study, table and figure of the paper",
         description="Run the paper's studies (sweeps/paper/*.toml), refine the two searches, save the demo "
-                    "trajectories, write the tables, the claim-by-claim comparison and the figures (notebooks/). "
-                    f"Rerunning resumes. --reduced (or {REDUCED_ENV}=1) runs tiny grids with short runs.")
+        "trajectories, write the tables, the claim-by-claim comparison and the figures (notebooks/). "
+        f"Rerunning resumes. --reduced (or {REDUCED_ENV}=1) runs tiny grids with short runs.",
+    )
     p.add_argument("--out", "-o", required=True, metavar="DIR", help="output directory (created)")
     p.add_argument("--jobs", "-j", type=positive_int, default=1, help="worker processes for the sweeps (default 1)")
-    p.add_argument("--reduced", action="store_true",
-                   help=f"tiny grids and 4 s runs (CI); the same as {REDUCED_ENV}=1")
-    p.add_argument("--models", default=",".join(MODELS), metavar="M[,M]",
-                   help="structural models to run (default corotational,linear)")
+    p.add_argument("--reduced", action="store_true", help=f"tiny grids and 4 s runs (CI); the same as {REDUCED_ENV}=1")
+    p.add_argument(
+        "--models",
+        default=",".join(MODELS),
+        metavar="M[,M]",
+        help="structural models to run (default corotational,linear)",
+    )
     p.add_argument("--only", metavar="STUDY[,STUDY]", help=f"run only these studies: {', '.join(STUDIES)}")
     p.add_argument("--restart", action="store_true", help="discard earlier results in DIR instead of resuming")
     p.add_argument("--no-figures", action="store_true", help="stop after the tables (do not run the notebooks)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--specs", metavar="DIR", help="directory of the paper specs (default sweeps/paper of the checkout)")
     p.add_argument("--notebooks", metavar="DIR", help="directory of the notebook scripts (default notebooks/)")
-    p.add_argument("--layout", metavar="NAME",
-                   help="actuator layout of every study but the layout study (default: authors)")
-    p.add_argument("--doc", metavar="FILE.md",
-                   help="then rewrite the generated blocks of this document (REPRODUCTION.md) from the run")
-    p.add_argument("--baseline", metavar="DIR",
-                   help="with --doc: a run with another --layout, compared claim by claim ('layout-change' block)")
+    p.add_argument(
+        "--layout", metavar="NAME", help="actuator layout of every study but the layout study (default: authors)"
+    )
+    p.add_argument(
+        "--doc",
+        metavar="FILE.md",
+        help="then rewrite the generated blocks of this document (REPRODUCTION.md) from the run",
+    )
+    p.add_argument(
+        "--baseline",
+        metavar="DIR",
+        help="with --doc: a run with another --layout, compared claim by claim ('layout-change' block)",
+    )
     p.set_defaults(func=reproduce_command)

@@ -11,7 +11,6 @@ their code. ``eelsweep show DIR`` prints the ranking again
 
 from __future__ import annotations
 
-
 from .sweep import add_worker_options, error, resumable
 
 __all__ = ["register", "sensitivity_command"]
@@ -20,32 +19,62 @@ __all__ = ["register", "sensitivity_command"]
 def sensitivity_command(args) -> int:
     from ..sensitivity.run import run_sensitivity
 
-    result, code = resumable(lambda: run_sensitivity(args.spec, args.out, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler, restart=args.restart, retry_failed=args.retry_failed, progress=not args.no_progress, flush_seconds=args.flush_seconds, oversubscribe=args.oversubscribe, worker_wait_s=args.wait_workers), args.out, "finished cases")
+    result, code = resumable(
+        lambda: run_sensitivity(
+            args.spec,
+            args.out,
+            jobs=args.jobs,
+            backend=args.backend,
+            scheduler=args.scheduler,
+            restart=args.restart,
+            retry_failed=args.retry_failed,
+            progress=not args.no_progress,
+            flush_seconds=args.flush_seconds,
+            oversubscribe=args.oversubscribe,
+            worker_wait_s=args.wait_workers,
+        ),
+        args.out,
+        "finished cases",
+    )
     if code:
         return code
     print(result.describe(top=args.top))
     refused = [a for a in result.analyses if a.status == "refused"]
     if refused:
-        return error(f"{len(refused)} output(s) not analysed ({', '.join(a.output.label for a in refused)}): "
-                      f"their failed samples are listed in {result.files['failures']}; widen duration, narrow the "
-                      "variables, or allow dropping with [sensitivity] max_failed_fraction", 1)
+        return error(
+            f"{len(refused)} output(s) not analysed ({', '.join(a.output.label for a in refused)}): "
+            f"their failed samples are listed in {result.files['failures']}; widen duration, narrow the "
+            "variables, or allow dropping with [sensitivity] max_failed_fraction",
+            1,
+        )
     return 0
 
 
 def register(subparsers) -> None:
     """Add ``sensitivity`` to the ``eelsweep`` command line."""
-    p = subparsers.add_parser("sensitivity", help="global sensitivity analysis (Sobol' or Morris, with SALib)",
-                              description="Sample the variables of SPEC with SALib, run every sample as a case "
-                                          "into --out/cases (resumable), and write indices.csv, indices.png and "
-                                          "the ranking. Rerun the same command to resume.")
+    p = subparsers.add_parser(
+        "sensitivity",
+        help="global sensitivity analysis (Sobol' or Morris, with SALib)",
+        description="Sample the variables of SPEC with SALib, run every sample as a case "
+        "into --out/cases (resumable), and write indices.csv, indices.png and "
+        "the ranking. Rerun the same command to resume.",
+    )
     p.add_argument("spec", metavar="SPEC", help="sensitivity spec (TOML), e.g. sweeps/sensitivity/morris.toml")
     p.add_argument("--out", "-o", required=True, metavar="DIR", help="results directory (created)")
     add_worker_options(p)
     p.add_argument("--restart", action="store_true", help="discard earlier results in DIR")
-    p.add_argument("--retry-failed", action="store_true",
-                   help="run again the cases with status error or worker_died (e.g. after fixing a bug)")
-    p.add_argument("--flush-seconds", type=float, default=10.0, metavar="S",
-                   help="write finished cases at least every S seconds (default 10; 0 = after every task)")
+    p.add_argument(
+        "--retry-failed",
+        action="store_true",
+        help="run again the cases with status error or worker_died (e.g. after fixing a bug)",
+    )
+    p.add_argument(
+        "--flush-seconds",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="write finished cases at least every S seconds (default 10; 0 = after every task)",
+    )
     p.add_argument("--top", type=int, default=5, help="ranked variables to print per output (default 5)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=sensitivity_command)

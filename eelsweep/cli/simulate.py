@@ -26,16 +26,15 @@ import threading
 import numpy as np
 
 from .._jit_cache import note_if_cold
+from ..course import TASK_METRIC_UNITS, task_metrics
 from ..design import taper_label
 from ..errors import EelsweepError, InputError
 from ..gait import GAIT_PRESETS, SCHEDULE_PRESETS
 from ..metrics import METRIC_UNITS, steady_metrics
 from ..simulate import DEFAULT_DURATION_S, check_time_step
 from ..sweep.case import build_objects
-from ..sweep.params import PARAMETERS
+from ..sweep.params import PARAMETERS, check_value, suggest
 from ..sweep.spec import resolve_inputs
-from ..course import TASK_METRIC_UNITS, task_metrics
-from ..sweep.params import check_value, suggest
 from ..tasks import TASK_PARAMETERS, task_preset
 
 __all__ = ["register", "run", "case_inputs", "OPTION_PARAMS", "OptionError"]
@@ -45,14 +44,34 @@ __all__ = ["register", "run", "case_inputs", "OPTION_PARAMS", "OptionError"]
 #: input row exactly as a spec's keys do (:func:`case_inputs`), so the command and a
 #: spec cannot disagree. ``--no-fluid`` sets ``fluid = false``.
 OPTION_PARAMS = {
-    "preset": "gait", "schedule": "schedule", "c_a": "c_a", "c_omega": "c_omega", "c_o": "c_o",
-    "direction": "direction", "frequency": "frequency_hz", "functionality": "functionality",
-    "taper": "taper", "n_elements": "n_elements", "n_actuators": "n_actuators",
-    "youngs_modulus": "youngs_modulus_pa", "density": "density_kg_m3", "actuator_layout": "actuator_layout",
-    "model": "model", "frame": "frame", "damping": "damping", "zeta": "damping_zeta",
-    "integrator": "integrator", "rho_inf": "rho_inf", "duration": "duration", "dt": "dt",
-    "record_every": "record_every", "segment": "metrics.segment", "min_time": "metrics.min_time_s",
-    "settle_tol": "metrics.settle_tol", "straight_angle": "metrics.straight_angle_deg", "task": "task",
+    "preset": "gait",
+    "schedule": "schedule",
+    "c_a": "c_a",
+    "c_omega": "c_omega",
+    "c_o": "c_o",
+    "direction": "direction",
+    "frequency": "frequency_hz",
+    "functionality": "functionality",
+    "taper": "taper",
+    "n_elements": "n_elements",
+    "n_actuators": "n_actuators",
+    "youngs_modulus": "youngs_modulus_pa",
+    "density": "density_kg_m3",
+    "actuator_layout": "actuator_layout",
+    "model": "model",
+    "frame": "frame",
+    "damping": "damping",
+    "zeta": "damping_zeta",
+    "integrator": "integrator",
+    "rho_inf": "rho_inf",
+    "duration": "duration",
+    "dt": "dt",
+    "record_every": "record_every",
+    "segment": "metrics.segment",
+    "min_time": "metrics.min_time_s",
+    "settle_tol": "metrics.settle_tol",
+    "straight_angle": "metrics.straight_angle_deg",
+    "task": "task",
 }
 #: Options whose parameter a schedule's segments set.
 _SCHEDULED = ("c_a", "c_omega", "c_o", "direction")
@@ -96,67 +115,114 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.error = _one_line_error(p)
     # Every default is None ("not given"): the parameter's default applies (case_inputs).
     g = p.add_argument_group("gait")
-    g.add_argument("--preset", metavar="NAME",
-                   help=f"gait preset: {_choices('preset')} (default: {_default('preset')}); the base gait of --schedule")
+    g.add_argument(
+        "--preset",
+        metavar="NAME",
+        help=f"gait preset: {_choices('preset')} (default: {_default('preset')}); the base gait of --schedule",
+    )
     g.add_argument("--schedule", metavar="NAME", help=f"schedule preset: {_choices('schedule')}")
     g.add_argument("--c-a", type=float, metavar="X", help="amplitude multiplier C_A")
     g.add_argument("--c-omega", type=float, metavar="X", help="frequency multiplier C_omega (>= 0)")
     g.add_argument("--c-o", type=float, metavar="X", help="offset multiplier C_O (sign sets the turn)")
     g.add_argument("--direction", metavar="DIR", help=f"one of {_choices('direction')}")
     g.add_argument("--frequency", type=float, metavar="HZ", help="oscillation frequency f (Hz)")
-    g.add_argument("--functionality", metavar="E1,E2,...",
-                   help="actuator functionality in [0, 1], head first, e.g. 1,1,0.5,1,1")
+    g.add_argument(
+        "--functionality", metavar="E1,E2,...", help="actuator functionality in [0, 1], head first, e.g. 1,1,0.5,1,1"
+    )
 
     k = p.add_argument_group("task (closed loop)")
-    k.add_argument("--task", metavar="NAME",
-                   help=f"swim a course under its controller: {_choices('task')}; the gait options set the trim the "
-                        "controller corrects, --duration defaults to the task's time limit")
-    k.add_argument("--task-set", metavar="NAME=VALUE", action="append", default=[],
-                   help="a controller setting of the task, e.g. heading_kp=2.0 or lookahead_m=1.5 (repeatable; the "
-                        "task parameters of eelsweep params)")
+    k.add_argument(
+        "--task",
+        metavar="NAME",
+        help=f"swim a course under its controller: {_choices('task')}; the gait options set the trim the "
+        "controller corrects, --duration defaults to the task's time limit",
+    )
+    k.add_argument(
+        "--task-set",
+        metavar="NAME=VALUE",
+        action="append",
+        default=[],
+        help="a controller setting of the task, e.g. heading_kp=2.0 or lookahead_m=1.5 (repeatable; the "
+        "task parameters of eelsweep params)",
+    )
 
     d = p.add_argument_group("design")
     d.add_argument("--taper", metavar="H/T", help="head/tail radius factors, a paper Table IV label such as 1.25/0.75")
     d.add_argument("--n-elements", type=int, metavar="N", help=f"finite elements (default {_default('n_elements')})")
     d.add_argument("--n-actuators", type=int, metavar="N", help=f"actuators (default {_default('n_actuators')})")
-    d.add_argument("--youngs-modulus", type=float, metavar="PA",
-                   help=f"Young's modulus (Pa, default {_default('youngs_modulus')})")
-    d.add_argument("--density", type=float, metavar="KG_M3", help=f"body density (kg/m^3, default {_default('density')})")
-    d.add_argument("--actuator-layout", metavar="NAME",
-                   help=f"one of {_choices('actuator_layout')} (default {_default('actuator_layout')})")
+    d.add_argument(
+        "--youngs-modulus", type=float, metavar="PA", help=f"Young's modulus (Pa, default {_default('youngs_modulus')})"
+    )
+    d.add_argument(
+        "--density", type=float, metavar="KG_M3", help=f"body density (kg/m^3, default {_default('density')})"
+    )
+    d.add_argument(
+        "--actuator-layout",
+        metavar="NAME",
+        help=f"one of {_choices('actuator_layout')} (default {_default('actuator_layout')})",
+    )
 
     s = p.add_argument_group("simulation")
     s.add_argument("--model", metavar="NAME", help=f"one of {_choices('model')} (default {_default('model')})")
-    s.add_argument("--frame", metavar="NAME",
-                   help=f"linear model's frame re-zeroing: {_choices('frame')} (default {_default('frame')}); "
-                        "authors_published leaves the rates unrotated, as the authors' code")
-    s.add_argument("--damping", metavar="KIND",
-                   help=f"one of {_choices('damping')} (default: modal for linear, kelvin_voigt for corotational)")
+    s.add_argument(
+        "--frame",
+        metavar="NAME",
+        help=f"linear model's frame re-zeroing: {_choices('frame')} (default {_default('frame')}); "
+        "authors_published leaves the rates unrotated, as the authors' code",
+    )
+    s.add_argument(
+        "--damping",
+        metavar="KIND",
+        help=f"one of {_choices('damping')} (default: modal for linear, kelvin_voigt for corotational)",
+    )
     s.add_argument("--zeta", type=float, help=f"damping ratio (default {_default('zeta')})")
-    s.add_argument("--integrator", metavar="NAME", help=f"one of {_choices('integrator')} (default {_default('integrator')})")
+    s.add_argument(
+        "--integrator", metavar="NAME", help=f"one of {_choices('integrator')} (default {_default('integrator')})"
+    )
     s.add_argument("--rho-inf", type=float, help=f"generalized-alpha spectral radius (default {_default('rho_inf')})")
     s.add_argument("--no-fluid", action="store_true", help="switch the fluid off")
-    s.add_argument("--duration", type=float, metavar="S",
-                   help=f"simulated time (s); default: the schedule's length, or {DEFAULT_DURATION_S:g} s for a gait")
+    s.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help=f"simulated time (s); default: the schedule's length, or {DEFAULT_DURATION_S:g} s for a gait",
+    )
     s.add_argument("--dt", type=float, metavar="S", help=f"time step (s, default {_default('dt')})")
-    s.add_argument("--record-every", type=int, metavar="N", help=f"record every N steps (default {_default('record_every')})")
+    s.add_argument(
+        "--record-every", type=int, metavar="N", help=f"record every N steps (default {_default('record_every')})"
+    )
 
     m = p.add_argument_group("metrics")
     m.add_argument("--segment", type=int, metavar="I", help="schedule segment to measure (default: the last, -1)")
-    m.add_argument("--min-time", type=float, metavar="S",
-                   help=f"transient always discarded after the segment starts (s, default {_default('min_time')})")
-    m.add_argument("--settle-tol", type=float,
-                   help=f"relative cycle-to-cycle change of a settled run (default {_default('settle_tol')})")
-    m.add_argument("--straight-angle", type=float, metavar="DEG",
-                   help=f"heading change below which a path is straight (deg, default {_default('straight_angle')})")
+    m.add_argument(
+        "--min-time",
+        type=float,
+        metavar="S",
+        help=f"transient always discarded after the segment starts (s, default {_default('min_time')})",
+    )
+    m.add_argument(
+        "--settle-tol",
+        type=float,
+        help=f"relative cycle-to-cycle change of a settled run (default {_default('settle_tol')})",
+    )
+    m.add_argument(
+        "--straight-angle",
+        type=float,
+        metavar="DEG",
+        help=f"heading change below which a path is straight (deg, default {_default('straight_angle')})",
+    )
 
     o = p.add_argument_group("output")
     o.add_argument("--json", action="store_true", help="print the metrics and run facts as JSON")
     o.add_argument("--plot", metavar="FILE.png", help="draw the CoM path and body outlines")
-    o.add_argument("--outline-every", type=float, default=1.0, metavar="S", help="time between drawn bodies (s, default 1)")
+    o.add_argument(
+        "--outline-every", type=float, default=1.0, metavar="S", help="time between drawn bodies (s, default 1)"
+    )
     o.add_argument("--animate", metavar="FILE.gif", help="write an animation of the run")
     prog = o.add_mutually_exclusive_group()
-    prog.add_argument("--progress", dest="progress", action="store_true", default=None, help="always show the progress line")
+    prog.add_argument(
+        "--progress", dest="progress", action="store_true", default=None, help="always show the progress line"
+    )
     prog.add_argument("--no-progress", dest="progress", action="store_false", help="never show the progress line")
     p.set_defaults(func=run)
     return p
@@ -174,7 +240,9 @@ def _functionality(text: str) -> tuple[float, ...]:
     try:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
-        raise OptionError(f"--functionality must be comma-separated numbers in [0, 1], e.g. 1,1,0.5,1,1 (got {text!r})") from None
+        raise OptionError(
+            f"--functionality must be comma-separated numbers in [0, 1], e.g. 1,1,0.5,1,1 (got {text!r})"
+        ) from None
     return values
 
 
@@ -186,12 +254,17 @@ def _task_settings(items: list[str]) -> dict:
         name = name.strip()
         if not sep or name not in TASK_PARAMETERS:
             hint = suggest(name, TASK_PARAMETERS) if sep else ""
-            raise OptionError(f"--task-set takes NAME=VALUE with NAME one of {', '.join(TASK_PARAMETERS)} "
-                              f"(got {item!r}{hint})")
+            raise OptionError(
+                f"--task-set takes NAME=VALUE with NAME one of {', '.join(TASK_PARAMETERS)} (got {item!r}{hint})"
+            )
         kind = TASK_PARAMETERS[name].kind
         try:
-            value = {"float": float, "int": int, "str": str,
-                     "bool": lambda v: {"true": True, "false": False}[v.lower()]}[kind](text.strip())
+            value = {
+                "float": float,
+                "int": int,
+                "str": str,
+                "bool": lambda v: {"true": True, "false": False}[v.lower()],
+            }[kind](text.strip())
         except (ValueError, KeyError):
             want = {"int": "an integer", "bool": "true or false"}.get(kind, "a number")
             raise OptionError(f"--task-set {name} must be {want} (got {text!r})") from None
@@ -214,7 +287,17 @@ def case_inputs(args: argparse.Namespace) -> dict:
     def value(dest):
         return given[dest] if dest in given else PARAMETERS[OPTION_PARAMS[dest]].default
 
-    for dest in ("model", "frame", "damping", "integrator", "direction", "actuator_layout", "preset", "schedule", "task"):
+    for dest in (
+        "model",
+        "frame",
+        "damping",
+        "integrator",
+        "direction",
+        "actuator_layout",
+        "preset",
+        "schedule",
+        "task",
+    ):
         if dest in given:
             _choice(dest, given[dest])
     settings = _task_settings(args.task_set)
@@ -242,8 +325,10 @@ def case_inputs(args: argparse.Namespace) -> dict:
     if "functionality" in given and len(given["functionality"]) != n_gait:
         raise OptionError(f"--functionality has {len(given['functionality'])} values; the gait has {n_gait} actuators")
     if value("n_actuators") != n_gait:
-        raise OptionError(f"the gait has {n_gait} actuators but the design has {value('n_actuators')}: "
-                          f"give --n-actuators {n_gait} or a matching --functionality")
+        raise OptionError(
+            f"the gait has {n_gait} actuators but the design has {value('n_actuators')}: "
+            f"give --n-actuators {n_gait} or a matching --functionality"
+        )
     for dest in ("duration", "dt"):
         if not (math.isfinite(value(dest)) and value(dest) > 0):
             raise OptionError(f"{_flag(dest)} must be a positive number of seconds (got {value(dest)!r})")
@@ -284,8 +369,9 @@ def _with_progress(enabled, label: str, n_steps: int, run):
             outcome["error"] = exc
 
     thread = threading.Thread(target=work, daemon=True)
-    with tqdm(total=n_steps, desc=label, unit="step", unit_scale=True, file=sys.stderr, disable=disable,
-              leave=False) as bar:
+    with tqdm(
+        total=n_steps, desc=label, unit="step", unit_scale=True, file=sys.stderr, disable=disable, leave=False
+    ) as bar:
         thread.start()
         while thread.is_alive():
             thread.join(0.25)
@@ -345,8 +431,9 @@ def run(args: argparse.Namespace) -> int:
     note_if_cold()
     try:
         n_steps = int(round(sim["duration"] / sim["dt"]))
-        result = _with_progress(args.progress, label, n_steps,
-                                lambda progress: simulate(design, gait, **sim, progress=progress))
+        result = _with_progress(
+            args.progress, label, n_steps, lambda progress: simulate(design, gait, **sim, progress=progress)
+        )
         metrics = steady_metrics(result, **metric_kwargs)
     except EelsweepError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
@@ -355,26 +442,37 @@ def run(args: argparse.Namespace) -> int:
     task = result.task
     task_values = task_metrics(result).as_dict() if task is not None else None
     facts = {
-        "model": result.model, "damping": result.damping.kind, "dt_s": result.dt, "duration_s": result.duration,
-        "n_steps": result.n_steps, "newton_iterations": result.newton_iterations,
-        "cut_back_steps": result.cut_back_steps, "wall_time_s": result.wall_time_s,
-        "head_ratio": result.design.head_ratio, "tail_ratio": result.design.tail_ratio,
+        "model": result.model,
+        "damping": result.damping.kind,
+        "dt_s": result.dt,
+        "duration_s": result.duration,
+        "n_steps": result.n_steps,
+        "newton_iterations": result.newton_iterations,
+        "cut_back_steps": result.cut_back_steps,
+        "wall_time_s": result.wall_time_s,
+        "head_ratio": result.design.head_ratio,
+        "tail_ratio": result.design.tail_ratio,
         "gait": inputs.get("schedule") or inputs["gait"],
     }
     if task is not None:
         facts["task"] = task.name
     if args.json:
-        doc = {"metrics": {k: _json_safe(v) for k, v in values.items()}, "units": METRIC_UNITS,
-               "run": {k: _json_safe(v) for k, v in facts.items()}}
+        doc = {
+            "metrics": {k: _json_safe(v) for k, v in values.items()},
+            "units": METRIC_UNITS,
+            "run": {k: _json_safe(v) for k, v in facts.items()},
+        }
         if task_values is not None:
             doc["task_metrics"] = {k: _json_safe(v) for k, v in task_values.items()}
             doc["task_units"] = TASK_METRIC_UNITS
         print(json.dumps(doc, indent=2))
     else:
         rate = result.n_steps / result.wall_time_s if result.wall_time_s > 0 else math.inf
-        print(f"{facts['gait']} on design {result.design.head_ratio:.2f}/{result.design.tail_ratio:.2f}, "
-              f"{result.model} model, {result.damping.kind} damping: {result.n_steps} steps of {result.dt:g} s "
-              f"in {result.wall_time_s:.2f} s ({rate:.0f} steps/s), status {result.status}")
+        print(
+            f"{facts['gait']} on design {result.design.head_ratio:.2f}/{result.design.tail_ratio:.2f}, "
+            f"{result.model} model, {result.damping.kind} damping: {result.n_steps} steps of {result.dt:g} s "
+            f"in {result.wall_time_s:.2f} s ({rate:.0f} steps/s), status {result.status}"
+        )
         if task_values is not None:
             print(f"task {task.name}:")
             print(_table(task_values, TASK_METRIC_UNITS))

@@ -23,8 +23,15 @@ from ..sweep.runner import BACKENDS, RETRY_STATUSES, WORKER_WAIT_S, cap_jobs, es
 from ..sweep.spec import load_spec
 from ..sweep.store import load
 
-__all__ = ["register", "plan_command", "run_command", "show_command", "params_command", "positive_int",
-           "add_worker_options"]
+__all__ = [
+    "register",
+    "plan_command",
+    "run_command",
+    "show_command",
+    "params_command",
+    "positive_int",
+    "add_worker_options",
+]
 
 log = logging.getLogger(__name__)
 
@@ -77,13 +84,17 @@ def plan_command(args) -> int:
     check_memory(spec, jobs)
     axes = " x ".join(f"{a.label} ({len(a)})" for a in spec.axes) or "no axes: the base case alone"
     print(f"{spec.name}: {spec.n_cases} case(s) = {axes}")
-    print(f"  {spec.n_steps} time steps in all; about {format_bytes(spec.peak_case_bytes)} for the largest case; "
-          f"spec hash {spec.hash}")
+    print(
+        f"  {spec.n_steps} time steps in all; about {format_bytes(spec.peak_case_bytes)} for the largest case; "
+        f"spec hash {spec.hash}"
+    )
     if not args.no_calibrate:
         print("  calibrating on case 0 (the first use compiles the kernels) ...", file=sys.stderr, flush=True)
     est = estimate(spec, jobs, calibrate=not args.no_calibrate)
-    print(f"  estimated run time on {jobs} job(s): {_fmt_duration(est.seconds)} "
-          f"({est.steps_per_s:.0f} steps/s per job, {est.source})")
+    print(
+        f"  estimated run time on {jobs} job(s): {_fmt_duration(est.seconds)} "
+        f"({est.steps_per_s:.0f} steps/s per job, {est.source})"
+    )
     warning = long_run_warning(est.seconds, jobs, est.source)
     if warning:
         log.warning("%s", warning)
@@ -91,22 +102,41 @@ def plan_command(args) -> int:
 
 
 def run_command(args) -> int:
-    summary, code = resumable(lambda: run_sweep(
-        args.spec, args.out, jobs=args.jobs, backend=args.backend, scheduler=args.scheduler,
-        chunk_size=args.chunk_size, restart=args.restart, retry_failed=args.retry_failed,
-        progress=not args.no_progress, flush_seconds=args.flush_seconds, compact=not args.no_compact,
-        oversubscribe=args.oversubscribe, worker_wait_s=args.wait_workers), args.out, "completed cases")
+    summary, code = resumable(
+        lambda: run_sweep(
+            args.spec,
+            args.out,
+            jobs=args.jobs,
+            backend=args.backend,
+            scheduler=args.scheduler,
+            chunk_size=args.chunk_size,
+            restart=args.restart,
+            retry_failed=args.retry_failed,
+            progress=not args.no_progress,
+            flush_seconds=args.flush_seconds,
+            compact=not args.no_compact,
+            oversubscribe=args.oversubscribe,
+            worker_wait_s=args.wait_workers,
+        ),
+        args.out,
+        "completed cases",
+    )
     if code:
         return code
     print(summary.describe())
     if summary.tasks_lost:
-        print(f"  {summary.tasks_lost} task(s) lost a worker; their cases were retried (status worker_died marks "
-              "any case whose worker died when run alone)")
+        print(
+            f"  {summary.tasks_lost} task(s) lost a worker; their cases were retried (status worker_died marks "
+            "any case whose worker died when run alone)"
+        )
     print(f"  load with: eelsweep.load({str(args.out)!r})  or  pandas.read_parquet({str(args.out)!r})")
     failed = sum(summary.counts.get(s, 0) for s in RETRY_STATUSES)
     if failed and not args.allow_failed:
-        return error(f"{failed} case(s) failed to run ({', '.join(RETRY_STATUSES)}; their error column says why): "
-                      "fix the cause and rerun with --retry-failed, or pass --allow-failed to exit 0 anyway", 1)
+        return error(
+            f"{failed} case(s) failed to run ({', '.join(RETRY_STATUSES)}; their error column says why): "
+            "fix the cause and rerun with --retry-failed, or pass --allow-failed to exit 0 anyway",
+            1,
+        )
     return 0
 
 
@@ -159,14 +189,24 @@ def params_command(args) -> int:
             return "gait preset" if p.name in _PRESET_FIELDS else ""
         return _cell(p.default)
 
-    rows = [(p.name, p.unit, default(p),
-             "|".join(p.choices[:4]) + ("|..." if len(p.choices) > 4 else "") if p.choices else
-             (p.describe_range() if p.low is not None or p.high is not None else ""), p.doc)
-            for p in PARAMETERS.values()]
+    rows = [
+        (
+            p.name,
+            p.unit,
+            default(p),
+            "|".join(p.choices[:4]) + ("|..." if len(p.choices) > 4 else "")
+            if p.choices
+            else (p.describe_range() if p.low is not None or p.high is not None else ""),
+            p.doc,
+        )
+        for p in PARAMETERS.values()
+    ]
     lo, hi = AMPLITUDE_RATIO_RANGE
-    rows += [("A_1..A_n", "1", "gait preset / 4", f"[{lo:g}, {hi:g}]", "amplitude ratio of actuator j (1 = head)"),
-             ("O_1..O_n", "N m", "gait preset", "", "torque offset of actuator j"),
-             ("e_1..e_n", "1", "1", "[0, 1]", "functionality of actuator j (1 healthy, 0 failed)")]
+    rows += [
+        ("A_1..A_n", "1", "gait preset / 4", f"[{lo:g}, {hi:g}]", "amplitude ratio of actuator j (1 = head)"),
+        ("O_1..O_n", "N m", "gait preset", "", "torque offset of actuator j"),
+        ("e_1..e_n", "1", "1", "[0, 1]", "functionality of actuator j (1 healthy, 0 failed)"),
+    ]
     widths = [max(len(r[i]) for r in rows) for i in range(4)]
     print("  ".join(h.ljust(w) for h, w in zip(("name", "unit", "default", "values"), widths)) + "  description")
     for r in rows:
@@ -177,57 +217,97 @@ def params_command(args) -> int:
 def add_worker_options(parser) -> None:
     """``--jobs``, ``--oversubscribe``, ``--backend``, ``--scheduler`` and ``--wait-workers``,
     shared by the commands that run cases."""
-    parser.add_argument("--jobs", "-j", type=positive_int, default=1,
-                        help="worker processes (default 1; at most one per case and per usable CPU); with "
-                             "--scheduler the cluster's workers are used instead")
+    parser.add_argument(
+        "--jobs",
+        "-j",
+        type=positive_int,
+        default=1,
+        help="worker processes (default 1; at most one per case and per usable CPU); with "
+        "--scheduler the cluster's workers are used instead",
+    )
     parser.add_argument("--oversubscribe", action="store_true", help="allow more --jobs than usable CPUs")
-    parser.add_argument("--backend", choices=BACKENDS, default="loky",
-                        help="loky (local processes, default), dask, serial")
-    parser.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://127.0.0.1:8786 "
-                                                                "(with --backend dask; default: a local cluster)")
-    parser.add_argument("--wait-workers", type=float, default=WORKER_WAIT_S, metavar="S",
-                        help=f"how long --scheduler may take to show a worker (default {WORKER_WAIT_S:g} s)")
+    parser.add_argument(
+        "--backend", choices=BACKENDS, default="loky", help="loky (local processes, default), dask, serial"
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="Dask scheduler address, e.g. tcp://127.0.0.1:8786 (with --backend dask; default: a local cluster)",
+    )
+    parser.add_argument(
+        "--wait-workers",
+        type=float,
+        default=WORKER_WAIT_S,
+        metavar="S",
+        help=f"how long --scheduler may take to show a worker (default {WORKER_WAIT_S:g} s)",
+    )
 
 
 def register(subparsers) -> None:
     """Add ``plan``, ``run``, ``show`` and ``params`` to the ``eelsweep`` command line."""
-    p = subparsers.add_parser("plan", help="validate a sweep spec; print its case count and estimated run time",
-                              description="Validate SPEC, print the number of cases and an estimated run time "
-                                          "(from a short timed run of case 0).")
+    p = subparsers.add_parser(
+        "plan",
+        help="validate a sweep spec; print its case count and estimated run time",
+        description="Validate SPEC, print the number of cases and an estimated run time "
+        "(from a short timed run of case 0).",
+    )
     p.add_argument("spec", metavar="SPEC", help="sweep spec (TOML), e.g. sweeps/quickstart.toml")
     p.add_argument("--jobs", "-j", type=positive_int, default=1, help="workers to estimate for (default 1)")
     p.add_argument("--oversubscribe", action="store_true", help="estimate for more jobs than usable CPUs")
-    p.add_argument("--no-calibrate", action="store_true", help="use the documented steps/s figure instead of timing case 0")
+    p.add_argument(
+        "--no-calibrate", action="store_true", help="use the documented steps/s figure instead of timing case 0"
+    )
     p.set_defaults(func=plan_command)
 
-    r = subparsers.add_parser("run", help="run a sweep into a results directory (resumes if interrupted)",
-                              description="Run every case of SPEC not yet in --out; rows go to Parquet part files. "
-                                          "Rerun the same command to resume an interrupted sweep.")
+    r = subparsers.add_parser(
+        "run",
+        help="run a sweep into a results directory (resumes if interrupted)",
+        description="Run every case of SPEC not yet in --out; rows go to Parquet part files. "
+        "Rerun the same command to resume an interrupted sweep.",
+    )
     r.add_argument("spec", metavar="SPEC", help="sweep spec (TOML)")
     r.add_argument("--out", "-o", required=True, metavar="DIR", help="results directory (created)")
     add_worker_options(r)
-    r.add_argument("--chunk-size", type=positive_int, metavar="K", help="cases per task (default: about 2 s of work each)")
+    r.add_argument(
+        "--chunk-size", type=positive_int, metavar="K", help="cases per task (default: about 2 s of work each)"
+    )
     r.add_argument("--restart", action="store_true", help="discard earlier results in DIR (also of another spec)")
-    r.add_argument("--retry-failed", action="store_true",
-                   help="run again the cases with status error or worker_died (e.g. after fixing a bug)")
-    r.add_argument("--flush-seconds", type=float, default=10.0, metavar="S",
-                   help="write finished rows at least every S seconds (default 10; 0 = after every task)")
+    r.add_argument(
+        "--retry-failed",
+        action="store_true",
+        help="run again the cases with status error or worker_died (e.g. after fixing a bug)",
+    )
+    r.add_argument(
+        "--flush-seconds",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="write finished rows at least every S seconds (default 10; 0 = after every task)",
+    )
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-compact", action="store_true", help="keep the part files instead of one results.parquet")
-    r.add_argument("--allow-failed", action="store_true",
-                   help="exit 0 even if cases ended error or worker_died (default: exit 1 with their count)")
+    r.add_argument(
+        "--allow-failed",
+        action="store_true",
+        help="exit 0 even if cases ended error or worker_died (default: exit 1 with their count)",
+    )
     r.set_defaults(func=run_command)
 
-    s = subparsers.add_parser("show", help="summarise a results directory: counts by status, best cases",
-                              description="Print case counts by status and the best cases by a metric; for a "
-                                          "sensitivity directory, the ranking of the variables per output.")
+    s = subparsers.add_parser(
+        "show",
+        help="summarise a results directory: counts by status, best cases",
+        description="Print case counts by status and the best cases by a metric; for a "
+        "sensitivity directory, the ranking of the variables per output.",
+    )
     s.add_argument("dir", metavar="DIR", help="results directory of eelsweep run, optimize or sensitivity")
     s.add_argument("--by", default="speed_m_s", help="metric to rank by (default speed_m_s)")
     s.add_argument("--top", type=int, default=5, help="rows to show (default 5)")
     s.add_argument("--ascending", action="store_true", help="smallest first (e.g. --by turning_radius_m)")
     s.set_defaults(func=show_command)
 
-    q = subparsers.add_parser("params", help="list every parameter a sweep spec may set or vary",
-                              description="List the parameter names of sweep specs with unit, default and range.")
+    q = subparsers.add_parser(
+        "params",
+        help="list every parameter a sweep spec may set or vary",
+        description="List the parameter names of sweep specs with unit, default and range.",
+    )
     q.set_defaults(func=params_command)
-

@@ -73,16 +73,17 @@ def _design_points(df, x, y, aggregate: str):
 
     groups = good.groupby("eval_index", sort=True)
     first = groups.head(1).set_index("eval_index")
-    pts = first.assign(x=groups[qx].apply(lambda s: agg(s.astype(float), gx)),
-                       y=groups[qy].apply(lambda s: agg(s.astype(float), gy)),
-                       case_ids=groups["case_id"].apply(lambda s: ",".join(s)))
+    pts = first.assign(
+        x=groups[qx].apply(lambda s: agg(s.astype(float), gx)),
+        y=groups[qy].apply(lambda s: agg(s.astype(float), gy)),
+        case_ids=groups["case_id"].apply(lambda s: ",".join(s)),
+    )
     # The same design evaluated twice (a polish restarting at the DE best) counts once.
     pts = pts.drop_duplicates("case_ids").drop(columns="case_ids").reset_index()
     return pd.DataFrame(pts)
 
 
-def pareto_front(df, x="speed_m_s:max", y="mean_power_w:min", *, aggregate: str = "worst",
-                 return_points: bool = False):
+def pareto_front(df, x="speed_m_s:max", y="mean_power_w:min", *, aggregate: str = "worst", return_points: bool = False):
     """The non-dominated designs of a results table for two objectives.
 
     Parameters
@@ -143,8 +144,9 @@ def plot_pareto(points, front, x, y, path=None, *, title: str = "", ax=None):
         fig = plt.figure(figsize=(6.4, 4.6))
     ax = ax or fig.add_subplot(111)
     ax.scatter(points["x"], points["y"], s=10, c="0.7", label=f"evaluated designs ({len(points)})", zorder=1)
-    ax.plot(front["x"], front["y"], "-o", color="tab:red", ms=4, lw=1.2,
-            label=f"non-dominated ({len(front)})", zorder=2)
+    ax.plot(
+        front["x"], front["y"], "-o", color="tab:red", ms=4, lw=1.2, label=f"non-dominated ({len(front)})", zorder=2
+    )
 
     def label(q):
         unit = QUANTITIES[q[0]].unit

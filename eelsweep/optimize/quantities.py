@@ -44,8 +44,8 @@ from typing import Callable
 import numpy as np
 
 from ..gait import pack_gait
-from ..tasks import Task
 from ..sweep.case import build_objects, metric_columns
+from ..tasks import Task
 
 __all__ = [
     "Quantity",
@@ -115,14 +115,19 @@ def _build() -> dict[str, Quantity]:
             source = "task_metrics" if name.startswith("task_") else "steady_metrics"
             out[name] = Quantity(name, unit, f"{source} {name}", "metric")
     out["speed_per_power_m_j"] = Quantity("speed_per_power_m_j", "m/J", "speed_m_s / mean_power_w", "derived")
-    out["abs_angular_velocity_rad_s"] = Quantity("abs_angular_velocity_rad_s", "rad/s", "|angular_velocity_rad_s|",
-                                                 "derived")
+    out["abs_angular_velocity_rad_s"] = Quantity(
+        "abs_angular_velocity_rad_s", "rad/s", "|angular_velocity_rad_s|", "derived"
+    )
     out["curvature_1_m"] = Quantity("curvature_1_m", "1/m", "1 / turning_radius_m (0 for a straight path)", "derived")
-    out["task_time_penalised_s"] = Quantity("task_time_penalised_s", "s",
-                                            "completion time, or time limit x (1 + missed / targets) if not completed",
-                                            "derived")
-    out["peak_torque_nm"] = Quantity("peak_torque_nm", "N m",
-                                     "largest torque amplitude + offset any actuator is asked for", "input")
+    out["task_time_penalised_s"] = Quantity(
+        "task_time_penalised_s",
+        "s",
+        "completion time, or time limit x (1 + missed / targets) if not completed",
+        "derived",
+    )
+    out["peak_torque_nm"] = Quantity(
+        "peak_torque_nm", "N m", "largest torque amplitude + offset any actuator is asked for", "input"
+    )
     return out
 
 

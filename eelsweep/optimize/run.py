@@ -46,11 +46,30 @@ from .spec import OptimizationSpec, Stage, load_optimization_spec, parse_optimiz
 __all__ = ["optimize", "OptimizationResult", "StageResult", "REPORT_METRICS", "REPORT_TASK_METRICS"]
 
 #: Metrics shown for the best point of each stage (CLI, summary.json).
-REPORT_METRICS = ("speed_m_s", "velocity_along_heading_m_s", "angular_velocity_rad_s", "turning_radius_m",
-                  "mean_power_w", "cost_of_transport", "speed_per_power_m_j", "peak_torque_nm", "steady", "status")
+REPORT_METRICS = (
+    "speed_m_s",
+    "velocity_along_heading_m_s",
+    "angular_velocity_rad_s",
+    "turning_radius_m",
+    "mean_power_w",
+    "cost_of_transport",
+    "speed_per_power_m_j",
+    "peak_torque_nm",
+    "steady",
+    "status",
+)
 #: The same for a spec with a closed-loop task: how each scenario did on the course.
-REPORT_TASK_METRICS = ("task_completed", "task_completion_time_s", "task_targets_passed", "task_collisions",
-                       "task_mean_cross_track_m", "task_energy_j", "task_cost_of_transport", "peak_torque_nm", "status")
+REPORT_TASK_METRICS = (
+    "task_completed",
+    "task_completion_time_s",
+    "task_targets_passed",
+    "task_collisions",
+    "task_mean_cross_track_m",
+    "task_energy_j",
+    "task_cost_of_transport",
+    "peak_torque_nm",
+    "status",
+)
 
 
 @dataclass
@@ -73,15 +92,19 @@ class StageResult:
     def describe(self) -> str:
         xs = ", ".join(f"{k} = {v:.4g}" for k, v in self.x.items())
         how = {"max": "maximised", "min": "minimised"}.get(self.sense, "minimised; maximised terms count negative")
-        lines = [f"{self.name}: {self.objective_label}",
-                 f"  best objective {self.value:.6g} ({how}) at evaluation {self.eval_index}"
-                 f"{'' if self.feasible else ' (INFEASIBLE: no feasible point found)'}",
-                 f"  x: {xs}"]
+        lines = [
+            f"{self.name}: {self.objective_label}",
+            f"  best objective {self.value:.6g} ({how}) at evaluation {self.eval_index}"
+            f"{'' if self.feasible else ' (INFEASIBLE: no feasible point found)'}",
+            f"  x: {xs}",
+        ]
         for label, m in self.metrics.items():
             vals = ", ".join(f"{k} {_fmt(v)}" for k, v in m.items() if k not in ("status",))
             lines.append(f"  [{label}] {vals}")
-        lines.append(f"  {self.n_evaluations} evaluations, {self.n_simulations} simulations; "
-                     + "; ".join(f"{k}: {v}" for k, v in self.messages.items()))
+        lines.append(
+            f"  {self.n_evaluations} evaluations, {self.n_simulations} simulations; "
+            + "; ".join(f"{k}: {v}" for k, v in self.messages.items())
+        )
         return "\n".join(lines)
 
 
@@ -107,12 +130,16 @@ class OptimizationResult:
 
     def describe(self) -> str:
         lines = [s.describe() for s in self.stages]
-        lines.append(f"{self.n_evaluations} evaluations, {self.n_simulations} distinct simulations "
-                     f"({self.simulations_run} run now, {self.evaluations_replayed} evaluations replayed from the "
-                     f"table); {self.wall_time_s:.1f} s -> {self.out_dir}")
+        lines.append(
+            f"{self.n_evaluations} evaluations, {self.n_simulations} distinct simulations "
+            f"({self.simulations_run} run now, {self.evaluations_replayed} evaluations replayed from the "
+            f"table); {self.wall_time_s:.1f} s -> {self.out_dir}"
+        )
         if self.pareto is not None:
-            lines.append(f"pareto front: {len(self.pareto)} points -> {self.files.get('pareto_csv')}, "
-                         f"{self.files.get('pareto_png')}")
+            lines.append(
+                f"pareto front: {len(self.pareto)} points -> {self.files.get('pareto_csv')}, "
+                f"{self.files.get('pareto_png')}"
+            )
         return "\n".join(lines)
 
 
@@ -181,18 +208,34 @@ def _run_de(search: Search, spec: OptimizationSpec, stage: Stage, start: int) ->
     def callback(xk, convergence=None):
         best = search.best(stage.name)
         used = search.n_evals - start
-        search.note(f"{stage.name}: generation {fun.generation - 1}: {used} evaluations, "
-                    f"best objective {stage.objective.reported(best.objective):.6g}")
+        search.note(
+            f"{stage.name}: generation {fun.generation - 1}: {used} evaluations, "
+            f"best objective {stage.objective.reported(best.objective):.6g}"
+        )
         # Stop before a generation that could overshoot the budget. A generation evaluates
         # at most one point per member (fewer when input constraints rule trials out, which
         # DE then never evaluates), so this never exceeds max_evaluations.
         return spec.max_evaluations is not None and used + pop > spec.max_evaluations
 
     res = differential_evolution(
-        fun, spec.bounds, strategy=de["strategy"], maxiter=de["maxiter"], popsize=de["popsize"], tol=de["tol"],
-        atol=de["atol"], mutation=de["mutation"], recombination=de["recombination"], init=de["init"],
-        polish=False, updating="deferred", workers=fun.map, x0=spec.x0, constraints=_input_constraint(spec),
-        callback=callback, **_seed_kwargs(spec.seed))
+        fun,
+        spec.bounds,
+        strategy=de["strategy"],
+        maxiter=de["maxiter"],
+        popsize=de["popsize"],
+        tol=de["tol"],
+        atol=de["atol"],
+        mutation=de["mutation"],
+        recombination=de["recombination"],
+        init=de["init"],
+        polish=False,
+        updating="deferred",
+        workers=fun.map,
+        x0=spec.x0,
+        constraints=_input_constraint(spec),
+        callback=callback,
+        **_seed_kwargs(spec.seed),
+    )
     return str(res.message)
 
 
@@ -218,13 +261,21 @@ def _run_local(search: Search, spec: OptimizationSpec, stage: Stage, method: str
     try:
         if method == "nelder-mead":
             simplex = np.vstack([u0] + [u0 + sign[i] * step * np.eye(n)[i] for i in range(n)])
-            res = minimize(f, u0, method="Nelder-Mead", bounds=bounds,
-                           options=dict(maxfev=budget, xatol=opts["xtol"], fatol=opts["ftol"],
-                                        initial_simplex=simplex))
+            res = minimize(
+                f,
+                u0,
+                method="Nelder-Mead",
+                bounds=bounds,
+                options=dict(maxfev=budget, xatol=opts["xtol"], fatol=opts["ftol"], initial_simplex=simplex),
+            )
         elif method == "powell":
-            res = minimize(f, u0, method="Powell", bounds=bounds,
-                           options=dict(maxfev=budget, xtol=opts["xtol"], ftol=opts["ftol"],
-                                        direc=np.diag(sign * step)))
+            res = minimize(
+                f,
+                u0,
+                method="Powell",
+                bounds=bounds,
+                options=dict(maxfev=budget, xtol=opts["xtol"], ftol=opts["ftol"], direc=np.diag(sign * step)),
+            )
         elif method == "l-bfgs-b":
             h = opts["fd_step"]
 
@@ -235,8 +286,14 @@ def _run_local(search: Search, spec: OptimizationSpec, stage: Stage, method: str
                 vals = fun.batch([to_x(p) for p in pts])
                 return vals[0], (np.array(vals[1:]) - vals[0]) / dirs
 
-            res = minimize(fg, u0, jac=True, method="L-BFGS-B", bounds=bounds,
-                           options=dict(maxfun=max(1, budget // (n + 1)), ftol=opts["ftol"], gtol=1e-12))
+            res = minimize(
+                fg,
+                u0,
+                jac=True,
+                method="L-BFGS-B",
+                bounds=bounds,
+                options=dict(maxfun=max(1, budget // (n + 1)), ftol=opts["ftol"], gtol=1e-12),
+            )
         else:  # pragma: no cover - the spec parser allows no other name
             raise ValueError(method)
         return str(res.message)
@@ -256,16 +313,32 @@ def _stage_result(search: Search, stage: Stage, start: int, messages: dict) -> S
             row["peak_torque_nm"] = peak_torque_nm({c.name: row[c.name] for c in spec.base_spec.columns})
         keys = REPORT_TASK_METRICS if spec.base_spec.has_task else REPORT_METRICS
         metrics[sc.label] = {k: row.get(k, math.nan) for k in keys}
-    return StageResult(stage.name, stage.objective.label, dict(zip(spec.names, best.x)), best.objective,
-                       best.feasible, best.eval_index, metrics, len(evals), sum(ev.simulated for ev in evals),
-                       messages, value=stage.objective.reported(best.objective), sense=stage.objective.sense)
+    return StageResult(
+        stage.name,
+        stage.objective.label,
+        dict(zip(spec.names, best.x)),
+        best.objective,
+        best.feasible,
+        best.eval_index,
+        metrics,
+        len(evals),
+        sum(ev.simulated for ev in evals),
+        messages,
+        value=stage.objective.reported(best.objective),
+        sense=stage.objective.sense,
+    )
 
 
 def _write_summary(path: Path, result: OptimizationResult, spec: OptimizationSpec) -> None:
     doc = {
-        "name": result.name, "spec_hash": result.spec_hash, "method": spec.method, "polish": spec.polish,
-        "seed": spec.seed, "variables": [asdict(v) for v in spec.variables],
-        "n_evaluations": result.n_evaluations, "n_simulations": result.n_simulations,
+        "name": result.name,
+        "spec_hash": result.spec_hash,
+        "method": spec.method,
+        "polish": spec.polish,
+        "seed": spec.seed,
+        "variables": [asdict(v) for v in spec.variables],
+        "n_evaluations": result.n_evaluations,
+        "n_simulations": result.n_simulations,
         "stages": [asdict(s) for s in result.stages],
     }
     tmp = path.with_name(f".{path.name}.tmp")
@@ -337,9 +410,18 @@ def optimize(
         spec = parse_optimization_spec(spec) if isinstance(spec, str) and "\n" in spec else load_optimization_spec(spec)
     t0 = time.perf_counter()
     stages: list[StageResult] = []
-    with Search(spec, out_dir, jobs=jobs, backend=backend, scheduler=scheduler, restart=restart,
-                progress=progress, flush_seconds=flush_seconds, oversubscribe=oversubscribe,
-                worker_wait_s=worker_wait_s) as search:
+    with Search(
+        spec,
+        out_dir,
+        jobs=jobs,
+        backend=backend,
+        scheduler=scheduler,
+        restart=restart,
+        progress=progress,
+        flush_seconds=flush_seconds,
+        oversubscribe=oversubscribe,
+        worker_wait_s=worker_wait_s,
+    ) as search:
         for stage in spec.stages:
             start = search.n_evals
             messages = {}
@@ -361,25 +443,43 @@ def optimize(
                 messages[spec.method] = _run_local(search, spec, stage, spec.method, x_start, budget)
             result = _stage_result(search, stage, start, messages)
             stages.append(result)
-            search.note(f"{stage.name}: done: best objective {result.value:.6g} at evaluation "
-                        f"{result.eval_index} ({result.n_evaluations} evaluations)")
+            search.note(
+                f"{stage.name}: done: best objective {result.value:.6g} at evaluation "
+                f"{result.eval_index} ({result.n_evaluations} evaluations)"
+            )
         search.finish()
         out = search.store.path
         n_sim = sum(ev.simulated for ev in search.evaluations)
-        result = OptimizationResult(out, spec.name, spec.hash, stages, search.n_evals, n_sim,
-                                    search.simulations_run, search.evaluations_replayed, 0.0)
+        result = OptimizationResult(
+            out,
+            spec.name,
+            spec.hash,
+            stages,
+            search.n_evals,
+            n_sim,
+            search.simulations_run,
+            search.evaluations_replayed,
+            0.0,
+        )
         if spec.pareto is not None:
             from .pareto import pareto_front, plot_pareto
 
             df = load_evaluations(out)
             p = spec.pareto
             agg = spec.stages[0].objective.aggregate
-            front, points = pareto_front(df, (p.x.quantity, p.x.goal), (p.y.quantity, p.y.goal), aggregate=agg,
-                                         return_points=True)
+            front, points = pareto_front(
+                df, (p.x.quantity, p.x.goal), (p.y.quantity, p.y.goal), aggregate=agg, return_points=True
+            )
             csv, png = search.store.sidecar("pareto.csv"), search.store.sidecar("pareto.png")
             front.to_csv(csv, index=False)
-            plot_pareto(points, front, (p.x.quantity, p.x.goal), (p.y.quantity, p.y.goal), png,
-                        title=f"{spec.name}: {len(front)} non-dominated of {len(points)} design points")
+            plot_pareto(
+                points,
+                front,
+                (p.x.quantity, p.x.goal),
+                (p.y.quantity, p.y.goal),
+                png,
+                title=f"{spec.name}: {len(front)} non-dominated of {len(points)} design points",
+            )
             result.pareto = front
             result.files.update(pareto_csv=str(csv), pareto_png=str(png))
         result.wall_time_s = time.perf_counter() - t0

@@ -52,8 +52,13 @@ SEARCH_COLUMNS = (
     ("generation", "int", "1", "DE generation (0 = initial population); for a local method its batch number"),
     ("scenario", "str", "", "scenario label"),
     ("scenario_index", "int", "1", "position of the scenario in objective.scenarios"),
-    ("objective", "float", "1", "value the optimiser minimises for this design point (maximised terms negated; "
-                                "penalty + violation if infeasible, 2 x penalty if a case failed)"),
+    (
+        "objective",
+        "float",
+        "1",
+        "value the optimiser minimises for this design point (maximised terms negated; "
+        "penalty + violation if infeasible, 2 x penalty if a case failed)",
+    ),
     ("scenario_objective", "float", "1", "this scenario's weighted terms before aggregation (NaN if it failed)"),
     ("feasible", "bool", "", "every constraint holds and every case ran ok"),
     ("violation", "float", "1", "sum of relative constraint excesses of the design point (0 if none)"),
@@ -91,8 +96,10 @@ class Evaluation:
 def build_optimization_schema(spec: OptimizationSpec) -> pa.Schema:
     """The sweep's results schema for the spec's inputs, plus :data:`SEARCH_COLUMNS`."""
     base = build_schema(spec.base_spec)
-    extra = [pa.field(name, _ARROW[kind], metadata={"unit": unit, "role": "search", "description": doc})
-             for name, kind, unit, doc in SEARCH_COLUMNS]
+    extra = [
+        pa.field(name, _ARROW[kind], metadata={"unit": unit, "role": "search", "description": doc})
+        for name, kind, unit, doc in SEARCH_COLUMNS
+    ]
     return pa.schema(list(base) + extra)
 
 
@@ -148,9 +155,20 @@ class Search:
     Use as a context manager: ``with Search(spec, out) as search: search.evaluate(...)``.
     """
 
-    def __init__(self, spec: OptimizationSpec, out_dir, *, jobs: int = 1, backend: str = "loky",
-                 scheduler: str | None = None, restart: bool = False, progress: bool = False,
-                 flush_seconds: float = 10.0, oversubscribe: bool = False, worker_wait_s: float = WORKER_WAIT_S):
+    def __init__(
+        self,
+        spec: OptimizationSpec,
+        out_dir,
+        *,
+        jobs: int = 1,
+        backend: str = "loky",
+        scheduler: str | None = None,
+        restart: bool = False,
+        progress: bool = False,
+        flush_seconds: float = 10.0,
+        oversubscribe: bool = False,
+        worker_wait_s: float = WORKER_WAIT_S,
+    ):
         check_run_options(backend, jobs, scheduler)
         n_rows = spec.n_cases
         if not scheduler:
@@ -249,7 +267,8 @@ class Search:
                     raise SweepError(
                         f"{self.store.path}: evaluation {e} asks for case {cid} but the saved run has {old[0]} there: "
                         "the search took another path (another scipy or eelsweep version?); pass --restart to "
-                        "start it again, or choose another --out")
+                        "start it again, or choose another --out"
+                    )
             plans.append((e, x, cases, in_violation))
         todo, seen = [], set()
         for _, _, cases, in_violation in plans:
@@ -307,8 +326,17 @@ class Search:
                         q = row.get(c.quantity)
                         per_constraint[k] = max(per_constraint[k], c.violation(math.nan if q is None else q))
             scen_values.append(value)
-            row.update(case_index=e * n_s + s, eval_index=e, stage=stage.name, method=method, generation=generation,
-                       scenario=obj.scenarios[s].label, scenario_index=s, scenario_objective=value, cached=cached)
+            row.update(
+                case_index=e * n_s + s,
+                eval_index=e,
+                stage=stage.name,
+                method=method,
+                generation=generation,
+                scenario=obj.scenarios[s].label,
+                scenario_index=s,
+                scenario_objective=value,
+                cached=cached,
+            )
             rows.append(row)
         metric_violation = sum(per_constraint)
         if in_violation > 0:
@@ -330,8 +358,20 @@ class Search:
                 simulated += not row["cached"] and row["status"] != "infeasible"
                 self._buffer.append(row)
         self.evaluations_replayed += replayed
-        self.evaluations.append(Evaluation(e, stage.name, method, generation, x, objective, feasible, violation,
-                                           tuple(cid for cid, _ in cases), simulated))
+        self.evaluations.append(
+            Evaluation(
+                e,
+                stage.name,
+                method,
+                generation,
+                x,
+                objective,
+                feasible,
+                violation,
+                tuple(cid for cid, _ in cases),
+                simulated,
+            )
+        )
         return objective
 
     def best(self, stage: str) -> Evaluation | None:
@@ -355,8 +395,9 @@ class Search:
 
         cases = [(0, cid, inputs) for cid, inputs in todo]
         pool = self._get_pool() if self.spec.evaluator == "simulate" else None
-        run_cases(cases, pool, take, n_cases=len(cases), per_case_s=_guess_case_s(todo[0][1]),
-                  evaluator=self.spec.evaluator)
+        run_cases(
+            cases, pool, take, n_cases=len(cases), per_case_s=_guess_case_s(todo[0][1]), evaluator=self.spec.evaluator
+        )
 
     def _get_pool(self):
         if self._pool is None:

@@ -69,7 +69,22 @@ from ..gait import GaitError
 from ..simulate import SimulationError
 from ..sweep.case import build_objects
 from ..sweep.grid import Axis
-from ..sweep.params import PARAMETERS, Param, SpecError, actuator_param, check_value, expect_choice, expect_int, expect_keys, expect_number, expect_table, kind_name, lookup, suggest, unknown_param
+from ..sweep.params import (
+    PARAMETERS,
+    Param,
+    SpecError,
+    actuator_param,
+    check_value,
+    expect_choice,
+    expect_int,
+    expect_keys,
+    expect_number,
+    expect_table,
+    kind_name,
+    lookup,
+    suggest,
+    unknown_param,
+)
 from ..sweep.spec import Spec, read_spec_text, spec_from_dict
 from ..tasks import TASK_PRESETS
 from .quantities import EVALUATORS, QUANTITIES
@@ -99,10 +114,30 @@ AGGREGATES = ("worst", "mean")
 #: Defaults of ``[optimize.differential_evolution]``: a small population and few
 #: generations, because each evaluation is a simulation (scipy's own defaults, popsize 15
 #: and maxiter 1000, are meant for cheap functions).
-DE_DEFAULTS = dict(popsize=8, maxiter=20, tol=0.01, atol=0.0, mutation=(0.5, 1.0), recombination=0.7,
-                   strategy="best1bin", init="latinhypercube")
-DE_STRATEGIES = ("best1bin", "best1exp", "rand1bin", "rand1exp", "rand2bin", "rand2exp", "randtobest1bin",
-                 "randtobest1exp", "currenttobest1bin", "currenttobest1exp", "best2exp", "best2bin")
+DE_DEFAULTS = dict(
+    popsize=8,
+    maxiter=20,
+    tol=0.01,
+    atol=0.0,
+    mutation=(0.5, 1.0),
+    recombination=0.7,
+    strategy="best1bin",
+    init="latinhypercube",
+)
+DE_STRATEGIES = (
+    "best1bin",
+    "best1exp",
+    "rand1bin",
+    "rand1exp",
+    "rand2bin",
+    "rand2exp",
+    "randtobest1bin",
+    "randtobest1exp",
+    "currenttobest1bin",
+    "currenttobest1exp",
+    "best2exp",
+    "best2bin",
+)
 DE_INITS = ("latinhypercube", "sobol", "halton", "random")
 #: Defaults of ``[optimize.local]``. Local methods work on variables scaled to [0, 1]
 #: over their bounds, so ``initial_step``, ``xtol`` and ``fd_step`` are fractions of
@@ -113,8 +148,18 @@ LOCAL_DEFAULTS = dict(max_evaluations=60, initial_step=0.1, xtol=1e-3, ftol=1e-4
 DEFAULT_PENALTY = 1e6
 
 _TOP_KEYS = ("optimize", "base", "variables", "objective", "constraints", "pareto")
-_OPT_KEYS = ("name", "description", "method", "polish", "seed", "max_evaluations", "evaluator",
-             "differential_evolution", "local", "x0")
+_OPT_KEYS = (
+    "name",
+    "description",
+    "method",
+    "polish",
+    "seed",
+    "max_evaluations",
+    "evaluator",
+    "differential_evolution",
+    "local",
+    "x0",
+)
 _OBJ_KEYS = ("maximize", "minimize", "terms", "scenarios", "aggregate", "require_steady", "penalty")
 _TERM_KEYS = ("maximize", "minimize", "weight", "scale")
 _CON_KEYS = ("torque_limit_nm", "metric", "min", "max")
@@ -320,10 +365,15 @@ class OptimizationSpec:
 # ------------------------------------------------------------------ checks
 def _quantity(value, where: str) -> str:
     if not isinstance(value, str):
-        raise SpecError(f"{where}: must be the name of a metric such as 'speed_m_s' (got {kind_name(value)} {value!r})", path=where)
+        raise SpecError(
+            f"{where}: must be the name of a metric such as 'speed_m_s' (got {kind_name(value)} {value!r})", path=where
+        )
     if value not in QUANTITIES:
-        raise SpecError(f"{where}: unknown metric {value!r}{suggest(value, QUANTITIES)} "
-                        "(eelsweep.optimize.QUANTITIES lists every metric and derived quantity)", path=where)
+        raise SpecError(
+            f"{where}: unknown metric {value!r}{suggest(value, QUANTITIES)} "
+            "(eelsweep.optimize.QUANTITIES lists every metric and derived quantity)",
+            path=where,
+        )
     return value
 
 
@@ -332,17 +382,27 @@ def _term(table, where: str, *, allow_scale=True) -> Term:
     expect_keys(table, _TERM_KEYS if allow_scale else _TERM_KEYS[:3], where)
     goals = [k for k in ("maximize", "minimize") if k in table]
     if len(goals) != 1:
-        raise SpecError(f"{where}: give exactly one of maximize or minimize (got {', '.join(goals) or 'neither'})", path=where)
+        raise SpecError(
+            f"{where}: give exactly one of maximize or minimize (got {', '.join(goals) or 'neither'})", path=where
+        )
     goal = goals[0]
     q = _quantity(table[goal], f"{where}.{goal}")
-    weight = expect_number(table.get("weight", 1.0), f"{where}.weight", low=0.0, low_open=True) if "weight" in table else 1.0
+    weight = (
+        expect_number(table.get("weight", 1.0), f"{where}.weight", low=0.0, low_open=True) if "weight" in table else 1.0
+    )
     scale = expect_number(table["scale"], f"{where}.scale", low=0.0, low_open=True) if "scale" in table else 1.0
     return Term(q, "max" if goal == "maximize" else "min", weight, scale)
 
 
 # ------------------------------------------------------------------ parsing
-def variable_param(name: str, where: str, base: dict, *, what: str = "decision variables", elsewhere: str =
-                   "set it in [base] or sweep it with eelsweep run") -> Param:
+def variable_param(
+    name: str,
+    where: str,
+    base: dict,
+    *,
+    what: str = "decision variables",
+    elsewhere: str = "set it in [base] or sweep it with eelsweep run",
+) -> Param:
     """The parameter a variable called ``name`` varies: a float column of the sweep
     vocabulary (``taper`` is refused in favour of ``head_ratio``; an actuator beyond
     ``n_actuators`` of ``base`` too). Shared with the sensitivity specs, whose variables
@@ -351,8 +411,11 @@ def variable_param(name: str, where: str, base: dict, *, what: str = "decision v
     if p is None:
         raise unknown_param(name, where)
     if name == "taper":
-        raise SpecError(f"{where}: taper is a list of presets; make head_ratio a variable instead "
-                        "(tail_ratio follows as 2 - head_ratio, as in Table IV)", path=where)
+        raise SpecError(
+            f"{where}: taper is a list of presets; make head_ratio a variable instead "
+            "(tail_ratio follows as 2 - head_ratio, as in Table IV)",
+            path=where,
+        )
     if p.kind != "float" or not p.column:
         raise SpecError(f"{where}: only float parameters can be {what} ({name} is {p.kind}); {elsewhere}", path=where)
     n_act = base.get("n_actuators", PARAMETERS["n_actuators"].default)
@@ -368,8 +431,11 @@ def coupled_tail(names, base: dict, head_high: float | None = None, where: str =
     ``head_high``, the largest head_ratio the variable takes, must then stay below 2."""
     coupled = "head_ratio" in names and "tail_ratio" not in names and "tail_ratio" not in base
     if coupled and head_high is not None and head_high >= 2.0:
-        raise SpecError(f"{where}: the upper bound ({head_high:g}) must be < 2, because "
-                        "tail_ratio = 2 - head_ratio must stay positive", path=where)
+        raise SpecError(
+            f"{where}: the upper bound ({head_high:g}) must be < 2, because "
+            "tail_ratio = 2 - head_ratio must stay positive",
+            path=where,
+        )
     return coupled
 
 
@@ -384,15 +450,22 @@ def _parse_variables(table, base: dict) -> list[Variable]:
         if isinstance(bounds, dict):
             expect_keys(bounds, ("low", "high"), where)
             if "low" not in bounds or "high" not in bounds:
-                raise SpecError(f"{where}: give both bounds: {name} = {{low = ..., high = ...}} or [low, high]", path=where)
+                raise SpecError(
+                    f"{where}: give both bounds: {name} = {{low = ..., high = ...}} or [low, high]", path=where
+                )
             bounds = [bounds["low"], bounds["high"]]
         if not isinstance(bounds, list) or len(bounds) != 2:
-            raise SpecError(f"{where}: bounds must be [low, high], e.g. {name} = [0.0, 5.0] (got {bounds!r})", path=where)
+            raise SpecError(
+                f"{where}: bounds must be [low, high], e.g. {name} = [0.0, 5.0] (got {bounds!r})", path=where
+            )
         low = check_value(name, bounds[0], f"{where}[0]")
         high = check_value(name, bounds[1], f"{where}[1]")
         if not low < high:
-            raise SpecError(f"{where}: bounds must be [low, high] with low < high (got [{low:g}, {high:g}]); "
-                            f"fix a value in [base] instead of a variable with equal bounds", path=where)
+            raise SpecError(
+                f"{where}: bounds must be [low, high] with low < high (got [{low:g}, {high:g}]); "
+                f"fix a value in [base] instead of a variable with equal bounds",
+                path=where,
+            )
         out.append(Variable(name, low, high, p.unit))
     return out
 
@@ -402,8 +475,10 @@ def _parse_scenarios(raw, variables: set[str]) -> tuple[Scenario, ...]:
     if raw is None:
         return (Scenario("nominal", ()),)
     if not isinstance(raw, list) or not raw:
-        raise SpecError("objective.scenarios: must be a non-empty list of tables, e.g. "
-                        "[{label = \"healthy\"}, {label = \"e_2 = 0.5\", e_2 = 0.5}]")
+        raise SpecError(
+            "objective.scenarios: must be a non-empty list of tables, e.g. "
+            '[{label = "healthy"}, {label = "e_2 = 0.5", e_2 = 0.5}]'
+        )
     out, labels, seen = [], set(), {}
     for i, sc in enumerate(raw):
         where = f"objective.scenarios[{i}]"
@@ -413,15 +488,22 @@ def _parse_scenarios(raw, variables: set[str]) -> tuple[Scenario, ...]:
             if key == "label":
                 continue
             if key in variables:
-                raise SpecError(f"{where}: {key} is a decision variable; a scenario may only set other parameters", path=where)
+                raise SpecError(
+                    f"{where}: {key} is a decision variable; a scenario may only set other parameters", path=where
+                )
             if key == "metrics":
-                raise SpecError(f"{where}: metric options belong in [base.metrics], the same for every scenario", path=where)
+                raise SpecError(
+                    f"{where}: metric options belong in [base.metrics], the same for every scenario", path=where
+                )
             overrides[key] = check_value(key, value, f"{where}.{key}")
         label = sc.get("label", ", ".join(f"{k} = {v}" for k, v in sc.items() if k != "label") or "nominal")
         if not isinstance(label, str) or not label:
             raise SpecError(f"{where}.label: must be a non-empty string", path=f"{where}.label")
         if label in labels:
-            raise SpecError(f"{where}.label: {label!r} is used by another scenario; give each a distinct label", path=f"{where}.label")
+            raise SpecError(
+                f"{where}.label: {label!r} is used by another scenario; give each a distinct label",
+                path=f"{where}.label",
+            )
         labels.add(label)
         key = json.dumps(sorted(overrides.items()), default=list)
         if key in seen:
@@ -436,22 +518,28 @@ def _parse_objective(table, variables: set[str], need_terms: bool):
     expect_keys(table, _OBJ_KEYS, "objective")
     forms = [k for k in ("maximize", "minimize", "terms") if k in table]
     if len(forms) > 1:
-        raise SpecError(f"objective: give one of maximize, minimize or terms (got {', '.join(forms)})", path="objective")
+        raise SpecError(
+            f"objective: give one of maximize, minimize or terms (got {', '.join(forms)})", path="objective"
+        )
     terms: tuple[Term, ...] = ()
     if forms == ["terms"]:
         raw = table["terms"]
         if not isinstance(raw, list) or not raw:
-            raise SpecError("objective.terms: must be a non-empty list, e.g. "
-                            "[{maximize = \"speed_m_s\"}, {minimize = \"mean_power_w\", weight = 0.001}]")
+            raise SpecError(
+                "objective.terms: must be a non-empty list, e.g. "
+                '[{maximize = "speed_m_s"}, {minimize = "mean_power_w", weight = 0.001}]'
+            )
         terms = tuple(_term(t, f"objective.terms[{i}]") for i, t in enumerate(raw))
     elif forms:
         terms = (_term({forms[0]: table[forms[0]]}, "objective"),)
     elif need_terms:
-        raise SpecError("objective: give maximize, minimize or terms, e.g. maximize = \"speed_m_s\"")
+        raise SpecError('objective: give maximize, minimize or terms, e.g. maximize = "speed_m_s"')
     aggregate = expect_choice(table.get("aggregate", "worst"), "objective.aggregate", AGGREGATES)
     steady = table.get("require_steady", False)
     if not isinstance(steady, bool):
-        raise SpecError(f"objective.require_steady: must be true or false (got {steady!r})", path="objective.require_steady")
+        raise SpecError(
+            f"objective.require_steady: must be true or false (got {steady!r})", path="objective.require_steady"
+        )
     penalty = expect_number(table.get("penalty", DEFAULT_PENALTY), "objective.penalty", low=0.0, low_open=True)
     scenarios = _parse_scenarios(table.get("scenarios"), variables)
     return terms, scenarios, aggregate, steady, penalty
@@ -470,13 +558,16 @@ def _parse_constraints(raw) -> tuple[Constraint, ...]:
         if "torque_limit_nm" in c:
             stray = [k for k in ("metric", "min", "max") if k in c]
             if stray:
-                raise SpecError(f"{where}: torque_limit_nm is a constraint by itself; put {stray[0]} in another "
-                                "[[constraints]] table", path=where)
+                raise SpecError(
+                    f"{where}: torque_limit_nm is a constraint by itself; put {stray[0]} in another "
+                    "[[constraints]] table",
+                    path=where,
+                )
             limit = expect_number(c["torque_limit_nm"], f"{where}.torque_limit_nm", low=0.0, low_open=True)
             out.append(Constraint("peak_torque_nm", None, limit, where))
             continue
         if "metric" not in c:
-            raise SpecError(f"{where}: give torque_limit_nm = ..., or metric = \"...\" with min and/or max", path=where)
+            raise SpecError(f'{where}: give torque_limit_nm = ..., or metric = "..." with min and/or max', path=where)
         q = _quantity(c["metric"], f"{where}.metric")
         low = expect_number(c["min"], f"{where}.min") if "min" in c else None
         high = expect_number(c["max"], f"{where}.max") if "max" in c else None
@@ -493,8 +584,10 @@ def _parse_pareto(table) -> Pareto:
     expect_keys(table, _PARETO_KEYS, "pareto")
     for axis in ("x", "y"):
         if axis not in table:
-            raise SpecError(f"pareto: give both objectives, x = {{maximize = ...}} and y = {{minimize = ...}} "
-                            f"(missing {axis})", path="pareto")
+            raise SpecError(
+                f"pareto: give both objectives, x = {{maximize = ...}} and y = {{minimize = ...}} (missing {axis})",
+                path="pareto",
+            )
     x, y = _term(table["x"], "pareto.x"), _term(table["y"], "pareto.y")
     if "weight" in table["x"] or "weight" in table["y"]:
         raise SpecError("pareto: x and y take no weight; list the scan's weights of x in pareto.weights")
@@ -502,7 +595,9 @@ def _parse_pareto(table) -> Pareto:
         raise SpecError(f"pareto: x and y are both {x.quantity}; a front needs two different quantities", path="pareto")
     weights = table.get("weights", [])
     if not isinstance(weights, list):
-        raise SpecError(f"pareto.weights: must be a list of weights in [0, 1] (got {kind_name(weights)})", path="pareto.weights")
+        raise SpecError(
+            f"pareto.weights: must be a list of weights in [0, 1] (got {kind_name(weights)})", path="pareto.weights"
+        )
     ws = tuple(expect_number(w, f"pareto.weights[{i}]", low=0.0, high=1.0) for i, w in enumerate(weights))
     if len(set(ws)) != len(ws):
         raise SpecError("pareto.weights: a weight is repeated; list each once")
@@ -577,8 +672,11 @@ def _base_spec(name: str, base: dict, scenarios) -> Spec:
             raise
         if exc.duplicate_of is not None:
             a, b = with_overrides[exc.duplicate_of], with_overrides[exc.case_index]
-            raise SpecError(f"objective.scenarios[{b}]: resolves to the same case as scenarios[{a}] "
-                            "(its overrides repeat [base] values); remove one", path=f"objective.scenarios[{b}]") from None
+            raise SpecError(
+                f"objective.scenarios[{b}]: resolves to the same case as scenarios[{a}] "
+                "(its overrides repeat [base] values); remove one",
+                path=f"objective.scenarios[{b}]",
+            ) from None
         detail = str(exc).removeprefix(f"case {exc.case_index}: ")
         where = f"objective.scenarios[{with_overrides[exc.case_index]}]" if with_overrides else "base"
         raise SpecError(f"{where}: {detail}", path=where) from None
@@ -599,9 +697,11 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
         raise SpecError(f"{source}: not valid TOML: {exc}", path=source) from None
     for key in doc:
         if key not in _TOP_KEYS:
-            raise SpecError(f"unknown top-level table {key!r}{suggest(key, _TOP_KEYS)} (an optimisation spec has "
-                            "[optimize], [base], [variables], [objective], [[constraints]], [pareto])")
-    opt = expect_table(doc.get("optimize", {}), "optimize", "[optimize] with method = \"differential_evolution\"")
+            raise SpecError(
+                f"unknown top-level table {key!r}{suggest(key, _TOP_KEYS)} (an optimisation spec has "
+                "[optimize], [base], [variables], [objective], [[constraints]], [pareto])"
+            )
+    opt = expect_table(doc.get("optimize", {}), "optimize", '[optimize] with method = "differential_evolution"')
     expect_keys(opt, _OPT_KEYS, "optimize")
     for key in ("name", "description"):
         if key in opt and not isinstance(opt[key], str):
@@ -610,16 +710,25 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
     method = expect_choice(opt.get("method", "differential_evolution"), "optimize.method", METHODS)
     polish = expect_choice(opt.get("polish", "powell"), "optimize.polish", POLISH_METHODS)
     if method != "differential_evolution" and "polish" in opt:
-        raise SpecError(f"optimize.polish: only differential_evolution is polished; {method} is already a local "
-                        "method (remove polish)", path="optimize.polish")
+        raise SpecError(
+            f"optimize.polish: only differential_evolution is polished; {method} is already a local "
+            "method (remove polish)",
+            path="optimize.polish",
+        )
     seed = expect_int(opt.get("seed", 0), "optimize.seed", 0)
     max_evals = expect_int(opt["max_evaluations"], "optimize.max_evaluations", 1) if "max_evaluations" in opt else None
     evaluator = opt.get("evaluator", "simulate")
     if not isinstance(evaluator, str) or (evaluator != "simulate" and evaluator not in EVALUATORS):
-        raise SpecError(f"optimize.evaluator: {evaluator!r} is not registered; register it with "
-                        f"eelsweep.optimize.register_evaluator({evaluator!r}, fn) first, or use 'simulate'", path="optimize.evaluator")
+        raise SpecError(
+            f"optimize.evaluator: {evaluator!r} is not registered; register it with "
+            f"eelsweep.optimize.register_evaluator({evaluator!r}, fn) first, or use 'simulate'",
+            path="optimize.evaluator",
+        )
     if "differential_evolution" in opt and method != "differential_evolution":
-        raise SpecError(f"optimize.differential_evolution: options for a method not used (method = {method!r})", path="optimize.differential_evolution")
+        raise SpecError(
+            f"optimize.differential_evolution: options for a method not used (method = {method!r})",
+            path="optimize.differential_evolution",
+        )
     de = _parse_de(opt.get("differential_evolution", {}))
     local = _parse_local(opt.get("local", {}))
 
@@ -634,8 +743,10 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
     pareto = _parse_pareto(doc["pareto"]) if "pareto" in doc else None
     scan = bool(pareto and pareto.weights)
     if "objective" not in doc and not scan:
-        raise SpecError("objective: missing; add [objective] with maximize = \"speed_m_s\" (or a [pareto] table "
-                        "with weights for a weighted-sum scan)")
+        raise SpecError(
+            'objective: missing; add [objective] with maximize = "speed_m_s" (or a [pareto] table '
+            "with weights for a weighted-sum scan)"
+        )
     terms, scenarios, aggregate, steady, penalty = _parse_objective(doc.get("objective", {}), names, not scan)
     if coupled and any(k == "tail_ratio" for sc in scenarios for k, _ in sc.overrides):
         raise SpecError("objective.scenarios: tail_ratio follows head_ratio (a variable); a scenario cannot set it")
@@ -644,8 +755,11 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
         stages.append(Stage("objective", Objective(terms, scenarios, aggregate, steady, penalty)))
     if scan:
         for w in pareto.weights:
-            scan_terms = tuple(t for t in (dataclasses.replace(pareto.x, weight=w),
-                                           dataclasses.replace(pareto.y, weight=1.0 - w)) if t.weight > 0)
+            scan_terms = tuple(
+                t
+                for t in (dataclasses.replace(pareto.x, weight=w), dataclasses.replace(pareto.y, weight=1.0 - w))
+                if t.weight > 0
+            )
             stages.append(Stage(f"scan w={w:g}", Objective(scan_terms, scenarios, aggregate, steady, penalty)))
     constraints = _parse_constraints(doc.get("constraints"))
 
@@ -657,27 +771,55 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
             named += [("pareto.x", pareto.x.quantity), ("pareto.y", pareto.y.quantity)]
         for where, q in named:
             if q.startswith("task_"):
-                raise SpecError(f"{where}: {q} is a task metric, but [base] has no task: add task = one of "
-                                f"{', '.join(TASK_PRESETS)} to [base]", path=where)
+                raise SpecError(
+                    f"{where}: {q} is a task metric, but [base] has no task: add task = one of "
+                    f"{', '.join(TASK_PRESETS)} to [base]",
+                    path=where,
+                )
     x0 = None
     if "x0" in opt:
         raw = expect_table(opt["x0"], "optimize.x0", "[optimize.x0] with A_1 = 5.0")
         for key in raw:
             if key not in names:
-                raise SpecError(f"optimize.x0: {key!r} is not a decision variable{suggest(key, names)}", path="optimize.x0")
+                raise SpecError(
+                    f"optimize.x0: {key!r} is not a decision variable{suggest(key, names)}", path="optimize.x0"
+                )
         missing = [v.name for v in variables if v.name not in raw]
         if missing:
-            raise SpecError(f"optimize.x0: give a start value for every variable (missing {', '.join(missing)})", path="optimize.x0")
+            raise SpecError(
+                f"optimize.x0: give a start value for every variable (missing {', '.join(missing)})", path="optimize.x0"
+            )
         x0 = tuple(expect_number(raw[v.name], f"optimize.x0.{v.name}", low=v.low, high=v.high) for v in variables)
 
-    spec = OptimizationSpec(text, source, name, opt.get("description", ""), "", method, polish, seed, max_evals,
-                            evaluator, de, local, tuple(variables), x0, coupled, constraints, tuple(stages), pareto,
-                            base_spec)
+    spec = OptimizationSpec(
+        text,
+        source,
+        name,
+        opt.get("description", ""),
+        "",
+        method,
+        polish,
+        seed,
+        max_evals,
+        evaluator,
+        de,
+        local,
+        tuple(variables),
+        x0,
+        coupled,
+        constraints,
+        tuple(stages),
+        pareto,
+        base_spec,
+    )
     if method == "differential_evolution" and max_evals is not None:
         pop = max(5, de["popsize"] * len(variables))
         if max_evals < pop:
-            raise SpecError(f"optimize.max_evaluations: {max_evals} is less than one DE population ({pop} = popsize "
-                            f"{de['popsize']} x {len(variables)} variables, at least 5); raise it or lower popsize", path="optimize.max_evaluations")
+            raise SpecError(
+                f"optimize.max_evaluations: {max_evals} is less than one DE population ({pop} = popsize "
+                f"{de['popsize']} x {len(variables)} variables, at least 5); raise it or lower popsize",
+                path="optimize.max_evaluations",
+            )
     _check_corners(spec)
     canonical = json.dumps(doc, sort_keys=True, default=str)
     spec.hash = hashlib.sha256(f"{_HASH_VERSION}:{canonical}:{base_spec.hash}".encode()).hexdigest()[:16]
@@ -694,18 +836,25 @@ def _check_corners(spec: OptimizationSpec) -> None:
             try:
                 cid, inputs = spec.resolve(spec.assignment(x), sc)
                 if cid in ids:
-                    raise SpecError(f"objective.scenarios[{i}]: resolves to the same case as scenarios[{ids[cid]}] "
-                                    "(its overrides repeat [base] values); remove one", path=f"objective.scenarios[{i}]")
+                    raise SpecError(
+                        f"objective.scenarios[{i}]: resolves to the same case as scenarios[{ids[cid]}] "
+                        "(its overrides repeat [base] values); remove one",
+                        path=f"objective.scenarios[{i}]",
+                    )
                 ids[cid] = i
                 build_objects(inputs)
             except SpecError as exc:
                 if str(exc).startswith("objective.scenarios"):
                     raise
-                raise SpecError(f"variables: at their {corner} bounds ({sc.label}): "
-                                f"{str(exc).removeprefix('case 0: ')}", path="variables") from None
+                raise SpecError(
+                    f"variables: at their {corner} bounds ({sc.label}): {str(exc).removeprefix('case 0: ')}",
+                    path="variables",
+                ) from None
             except (DesignError, GaitError, SimulationError, TaskError, ControlError) as exc:
-                raise SpecError(f"variables: at their {corner} bounds ({sc.label}) the case is invalid: {exc}; "
-                                "narrow the bounds", path="variables") from None
+                raise SpecError(
+                    f"variables: at their {corner} bounds ({sc.label}) the case is invalid: {exc}; narrow the bounds",
+                    path="variables",
+                ) from None
 
 
 def load_optimization_spec(path: str | os.PathLike) -> OptimizationSpec:

@@ -38,10 +38,14 @@ def reproduction_blocks(out, baseline=None) -> dict[str, str]:
     if record.get("reduced"):
         raise ReproduceError(f"{out} holds a reduced run; REPRODUCTION.md is written from a full run only")
     claims = pd.read_csv(out / "tables" / "claims.csv", keep_default_na=False)
-    blocks = {"run": _run_block(record, out), "studies": _studies_block(out, record["studies"]),
-              "claims": _claims_block(claims), "criteria": _criteria_block(claims),
-              "brake": _brake_block(pd.read_csv(out / "tables" / "demo2_brake.csv")),
-              "layouts": _layouts_block(pd.read_csv(out / "tables" / "actuator_layouts.csv"))}
+    blocks = {
+        "run": _run_block(record, out),
+        "studies": _studies_block(out, record["studies"]),
+        "claims": _claims_block(claims),
+        "criteria": _criteria_block(claims),
+        "brake": _brake_block(pd.read_csv(out / "tables" / "demo2_brake.csv")),
+        "layouts": _layouts_block(pd.read_csv(out / "tables" / "actuator_layouts.csv")),
+    }
     if baseline is not None:
         base = Path(baseline)
         base_record = json.loads((base / RECORD_FILE).read_text(encoding="utf-8"))
@@ -84,7 +88,8 @@ def _studies_block(out: Path, studies) -> str:
         steady = sum(int(f["steady"].fillna(False).astype(bool).sum()) for f in frames)
         rows.append([name, n, f"{ok} ({100 * ok / n:.0f} %)", f"{steady} ({100 * steady / n:.0f} %)"])
     return markdown_table(["study", "cases (refinements included)", "ok", "steady"], rows) + (
-        "\n\nDemo cases are never steady: their segments are shorter than the start-up.")
+        "\n\nDemo cases are never steady: their segments are shorter than the start-up."
+    )
 
 
 def _computing_run(record: dict) -> dict:
@@ -100,14 +105,16 @@ def _run_block(record: dict, out: Path) -> str:
     record = _computing_run(record)
     load = record.get("load_average_start")
     stages = ", ".join(f"{k} {v:.0f} s" for k, v in record["timings_s"].items())
-    return (f"Sweeps computed at revision {_sweep_revisions(out)}; tables, claims and figures written at "
-            f"{tables_at}. The computing run started {record['started_utc']}: "
-            f"**{record['total_s'] / 60:.0f} min ({record['total_s']:.0f} s) wall** with `--jobs {record['jobs']}` "
-            f"({record['backend']}) on {record.get('cpus', '?')} cores"
-            f"{', from an empty output directory' if record.get('fresh_start') else ', resuming earlier results'}, "
-            f"actuator layout `{record.get('actuator_layout', 'authors')}`"
-            + (f", load average {load[0]:.2f} at the start (a machine shared with other work)" if load else "")
-            + f". Stages: {stages}.")
+    return (
+        f"Sweeps computed at revision {_sweep_revisions(out)}; tables, claims and figures written at "
+        f"{tables_at}. The computing run started {record['started_utc']}: "
+        f"**{record['total_s'] / 60:.0f} min ({record['total_s']:.0f} s) wall** with `--jobs {record['jobs']}` "
+        f"({record['backend']}) on {record.get('cpus', '?')} cores"
+        f"{', from an empty output directory' if record.get('fresh_start') else ', resuming earlier results'}, "
+        f"actuator layout `{record.get('actuator_layout', 'authors')}`"
+        + (f", load average {load[0]:.2f} at the start (a machine shared with other work)" if load else "")
+        + f". Stages: {stages}."
+    )
 
 
 def _claim_order(claims) -> list[str]:
@@ -122,10 +129,20 @@ def _claims_block(claims) -> str:
         c = claims[claims["claim"] == cid].set_index("model")
         get = lambda m, col: c.loc[m, col] if m in c.index else "not run"  # noqa: E731
         first = c.iloc[0]
-        rows.append([k, cid, first["paper"], get("corotational", "finding"), get("linear", "finding"),
-                     f"{get('corotational', 'verdict')} / {get('linear', 'verdict')}", first["figure"]])
-    return markdown_table(["#", "claim", "the paper says", "corotational", "linear", "verdict (corot. / linear)",
-                           "figure"], rows)
+        rows.append(
+            [
+                k,
+                cid,
+                first["paper"],
+                get("corotational", "finding"),
+                get("linear", "finding"),
+                f"{get('corotational', 'verdict')} / {get('linear', 'verdict')}",
+                first["figure"],
+            ]
+        )
+    return markdown_table(
+        ["#", "claim", "the paper says", "corotational", "linear", "verdict (corot. / linear)", "figure"], rows
+    )
 
 
 def _criteria_block(claims) -> str:
@@ -144,11 +161,15 @@ def _change_block(claims, base, record: dict, base_record: dict) -> str:
     for k, cid in enumerate(_claim_order(claims), 1):
         now, before = verdicts(claims, cid), verdicts(base, cid)
         rows.append([k, cid, now, before, "" if now == before else "**changed**"])
-    header = [f"layout `{record.get('actuator_layout', 'authors')}` ({_revision(record)})",
-              f"layout `{base_record.get('actuator_layout', '?')}` ({_revision(base_record)})"]
+    header = [
+        f"layout `{record.get('actuator_layout', 'authors')}` ({_revision(record)})",
+        f"layout `{base_record.get('actuator_layout', '?')}` ({_revision(base_record)})",
+    ]
     n_changed = sum(1 for r in rows if r[4])
-    return (markdown_table(["#", "claim", *header, ""], rows)
-            + f"\n\n{n_changed} of {len(rows)} claims change verdict in at least one model (verdicts corot. / linear).")
+    return (
+        markdown_table(["#", "claim", *header, ""], rows)
+        + f"\n\n{n_changed} of {len(rows)} claims change verdict in at least one model (verdicts corot. / linear)."
+    )
 
 
 def _brake_block(b) -> str:
@@ -160,17 +181,27 @@ def _brake_block(b) -> str:
         table_vi = g[np.isclose(g["brake_s"], SCHEDULE_BRAKE_S)].iloc[0]
         closest = g.iloc[int(np.argmin(np.abs(g["u_after_brake_m_s"].to_numpy())))]
         zero = zero_crossing(g)
-        rows.append([model, fmt(zero, 3) if zero == zero else "no zero crossing in the range",
-                     f"{fmt(closest['brake_s'], 3)} s: {fmt(closest['u_after_brake_m_s'])} m/s, "
-                     f"drift {fmt(closest['drift_m'], 2)} m",
-                     f"{fmt(table_vi['u_after_brake_m_s'])} m/s, drift {fmt(table_vi['drift_m'], 2)} m, "
-                     f"{fmt(table_vi['u_final_m_s'])} m/s at 30 s"])
-    header = ["model", "brake ending at rest (s, interpolated zero crossing)", "closest run of the study",
-              f"Table VI's {SCHEDULE_BRAKE_S} s brake: end speed, drift, final"]
+        rows.append(
+            [
+                model,
+                fmt(zero, 3) if zero == zero else "no zero crossing in the range",
+                f"{fmt(closest['brake_s'], 3)} s: {fmt(closest['u_after_brake_m_s'])} m/s, "
+                f"drift {fmt(closest['drift_m'], 2)} m",
+                f"{fmt(table_vi['u_after_brake_m_s'])} m/s, drift {fmt(table_vi['drift_m'], 2)} m, "
+                f"{fmt(table_vi['u_final_m_s'])} m/s at 30 s",
+            ]
+        )
+    header = [
+        "model",
+        "brake ending at rest (s, interpolated zero crossing)",
+        "closest run of the study",
+        f"Table VI's {SCHEDULE_BRAKE_S} s brake: end speed, drift, final",
+    ]
     return markdown_table(header, rows) + (
         f"\n\nBrake durations tried: {fmt(b['brake_s'].min(), 3)} to {fmt(b['brake_s'].max(), 3)} s "
         f"({b['brake_s'].nunique()} values, Table VI's {SCHEDULE_BRAKE_S} s among them); speeds are cycle-averaged, "
-        "along the heading.")
+        "along the heading."
+    )
 
 
 def _layouts_block(t) -> str:
@@ -190,8 +221,14 @@ def _layouts_block(t) -> str:
     for (layout, model, frame), g in t.groupby(["actuator_layout", "model", "frame"], sort=False):
         by_gait = g.set_index("gait")
         label = model + (" (authors' published frame)" if frame == "authors_published" else "")
-        rows.append([layout, label, *(cell(by_gait.loc[name], "turning" in name) for name in gaits),
-                     fmt(g["demo2_u_after_brake_m_s"].iloc[0])])
+        rows.append(
+            [
+                layout,
+                label,
+                *(cell(by_gait.loc[name], "turning" in name) for name in gaits),
+                fmt(g["demo2_u_after_brake_m_s"].iloc[0]),
+            ]
+        )
     header = [f"{name}: {'omega (rad/s) / radius' if 'turning' in name else 'velocity (m/s)'}" for name in gaits]
     header = ["layout", "model", *header, f"Demo 2: velocity as the {SCHEDULE_BRAKE_S} s brake ends (m/s)"]
     return markdown_table(header, rows) + "\n\n\\* not steady by the end of the run."

@@ -18,8 +18,15 @@ from ..gait import SCHEDULE_PRESETS
 from .studies import MODELS
 from .trajectories import demo_cases, trajectory_frame, with_velocity
 
-__all__ = ["BRAKE_SEGMENT", "STOPPED_SEGMENT", "SCHEDULE_BRAKE_S", "BRAKE_DURATIONS_S", "brake_table", "brake_run",
-           "zero_crossing"]
+__all__ = [
+    "BRAKE_SEGMENT",
+    "STOPPED_SEGMENT",
+    "SCHEDULE_BRAKE_S",
+    "BRAKE_DURATIONS_S",
+    "brake_table",
+    "brake_run",
+    "zero_crossing",
+]
 
 _DEMO2 = SCHEDULE_PRESETS["demo2"]
 #: Demo 2's brake segment and the stopped segment after it (indices, found by label).
@@ -28,8 +35,10 @@ STOPPED_SEGMENT = [s.label for s in _DEMO2].index("stopped")
 #: Table VI's brake duration (s).
 SCHEDULE_BRAKE_S = _DEMO2[BRAKE_SEGMENT].duration_s
 #: Brake durations (s) tried in place of Table VI's: 1 to 6 s by 0.25 s and Table VI's own.
-BRAKE_DURATIONS_S = {"full": tuple(sorted({*np.round(np.arange(1.0, 6.01, 0.25), 2).tolist(), SCHEDULE_BRAKE_S})),
-                     "reduced": (2.0, SCHEDULE_BRAKE_S)}
+BRAKE_DURATIONS_S = {
+    "full": tuple(sorted({*np.round(np.arange(1.0, 6.01, 0.25), 2).tolist(), SCHEDULE_BRAKE_S})),
+    "reduced": (2.0, SCHEDULE_BRAKE_S),
+}
 
 #: Records before the brake whose heading is averaged for the drift direction: 0.7 s,
 #: about one gait cycle (1.5 Hz), at the full study's record interval of 10 ms. A count
@@ -83,14 +92,17 @@ def brake_run(inputs: dict, brake_s: float) -> dict:
     t = g["t"].to_numpy()
     i0 = int(np.searchsorted(t, t_brake))
     i1 = int(np.searchsorted(t, t_brake + brake_s))
-    psi = float(g["heading"].iloc[max(i0 - PRE_BRAKE_RECORDS, 0): i0].mean())
+    psi = float(g["heading"].iloc[max(i0 - PRE_BRAKE_RECORDS, 0) : i0].mean())
     dx = g["com_x"].iloc[-1] - g["com_x"].iloc[i1]
     dy = g["com_y"].iloc[-1] - g["com_y"].iloc[i1]
-    return {"brake_s": brake_s, "status": result.status,
-            "u_before_m_s": float(g["u_m_s"].iloc[i0]),
-            "u_after_brake_m_s": float(g["u_m_s"].iloc[min(i1, len(t) - 1)]),
-            "drift_m": float(dx * math.cos(psi) + dy * math.sin(psi)),
-            "u_final_m_s": float(g["u_m_s"].iloc[-1])}
+    return {
+        "brake_s": brake_s,
+        "status": result.status,
+        "u_before_m_s": float(g["u_m_s"].iloc[i0]),
+        "u_after_brake_m_s": float(g["u_m_s"].iloc[min(i1, len(t) - 1)]),
+        "drift_m": float(dx * math.cos(psi) + dy * math.sin(psi)),
+        "u_final_m_s": float(g["u_m_s"].iloc[-1]),
+    }
 
 
 def zero_crossing(b) -> float:

@@ -75,8 +75,11 @@ def run_notebooks(out, notebook_dir=None, names=None, log=None, models=MODELS) -
             finally:
                 plt.close("all")
             if log is not None:
-                print(f"  {script}: {'failed' if script in failures else 'ok'} ({time.perf_counter() - t0:.1f} s)",
-                      file=log, flush=True)
+                print(
+                    f"  {script}: {'failed' if script in failures else 'ok'} ({time.perf_counter() - t0:.1f} s)",
+                    file=log,
+                    flush=True,
+                )
     finally:
         if previous is None:
             os.environ.pop(OUT_ENV, None)

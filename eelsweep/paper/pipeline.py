@@ -23,8 +23,16 @@ from .brake import brake_table
 from .claims import claims_markdown, evaluate_claims
 from .notebooks import run_notebooks
 from .refine import SEARCH_REFINE, SEARCHES, refine_dir, refine_search
-from .studies import (DEFAULT_NOTEBOOK_DIR, MODELS, RECORD_FILE, STUDIES, ReproduceError, parse_models,
-                      reduced_from_env, study_spec)
+from .studies import (
+    DEFAULT_NOTEBOOK_DIR,
+    MODELS,
+    RECORD_FILE,
+    STUDIES,
+    ReproduceError,
+    parse_models,
+    reduced_from_env,
+    study_spec,
+)
 from .tables import degradation_table, demo_table, designs_table, layouts_table, search_best, search_table
 from .trajectories import save_trajectories
 
@@ -66,8 +74,7 @@ def _run_spec(spec, dest: Path, opt: _Options):
     stem = dest.relative_to(opt.out / "sweeps").as_posix().replace("/", "__")
     (opt.out / "specs" / f"{stem}{text_suffix(spec.text)}").write_text(spec.text, encoding="utf-8")
     try:
-        summary = run_sweep(spec, dest, jobs=opt.jobs, backend=opt.backend, restart=opt.restart,
-                            progress=opt.progress)
+        summary = run_sweep(spec, dest, jobs=opt.jobs, backend=opt.backend, restart=opt.restart, progress=opt.progress)
     except SweepError as exc:
         raise ReproduceError(f"{exc} (rerun with --restart to discard the earlier results in {opt.out})") from None
     if summary.n_run:
@@ -75,9 +82,22 @@ def _run_spec(spec, dest: Path, opt: _Options):
     return load(dest)
 
 
-def reproduce(out, *, jobs: int = 1, reduced: bool | None = None, models=MODELS, restart: bool = False,
-              progress: bool = False, figures: bool = True, only=None, spec_dir=None, notebook_dir=None,
-              backend: str | None = None, log=None, layout: str | None = None) -> dict:
+def reproduce(
+    out,
+    *,
+    jobs: int = 1,
+    reduced: bool | None = None,
+    models=MODELS,
+    restart: bool = False,
+    progress: bool = False,
+    figures: bool = True,
+    only=None,
+    spec_dir=None,
+    notebook_dir=None,
+    backend: str | None = None,
+    log=None,
+    layout: str | None = None,
+) -> dict:
     """Regenerate every study, table and figure of the paper into ``out``.
 
     Parameters
@@ -132,10 +152,19 @@ def reproduce(out, *, jobs: int = 1, reduced: bool | None = None, models=MODELS,
 
     if layout is not None and layout not in ACTUATOR_LAYOUTS:
         raise ReproduceError(f"layout must be one of {', '.join(ACTUATOR_LAYOUTS)} (got {layout!r})")
-    opt = _Options(out=Path(out), jobs=jobs, reduced=reduced, models=parse_models(models), restart=restart,
-                   progress=progress, spec_dir=Path(spec_dir) if spec_dir else None,
-                   notebook_dir=Path(notebook_dir) if notebook_dir else DEFAULT_NOTEBOOK_DIR,
-                   backend=backend or ("serial" if jobs == 1 else "loky"), log=log, layout=layout)
+    opt = _Options(
+        out=Path(out),
+        jobs=jobs,
+        reduced=reduced,
+        models=parse_models(models),
+        restart=restart,
+        progress=progress,
+        spec_dir=Path(spec_dir) if spec_dir else None,
+        notebook_dir=Path(notebook_dir) if notebook_dir else DEFAULT_NOTEBOOK_DIR,
+        backend=backend or ("serial" if jobs == 1 else "loky"),
+        log=log,
+        layout=layout,
+    )
     fresh = restart or not any((opt.out / "sweeps").glob("*/*.parquet"))
     for sub in _OUTPUT_FOLDERS:
         if restart and (opt.out / sub).is_dir():
@@ -145,10 +174,18 @@ def reproduce(out, *, jobs: int = 1, reduced: bool | None = None, models=MODELS,
         (opt.out / sub).mkdir(parents=True, exist_ok=True)
     t_all = time.perf_counter()
     history = _history(opt.out) if not restart else []
-    record = {"reduced": reduced, "jobs": jobs, "backend": opt.backend, "models": list(opt.models),
-              "studies": list(only), "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-              "actuator_layout": layout or "authors", "fresh_start": fresh,
-              "load_average_start": [round(x, 2) for x in os.getloadavg()], "cpus": len(os.sched_getaffinity(0))}
+    record = {
+        "reduced": reduced,
+        "jobs": jobs,
+        "backend": opt.backend,
+        "models": list(opt.models),
+        "studies": list(only),
+        "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "actuator_layout": layout or "authors",
+        "fresh_start": fresh,
+        "load_average_start": [round(x, 2) for x in os.getloadavg()],
+        "cpus": len(os.sched_getaffinity(0)),
+    }
     _write_record(opt, record)  # the notebooks read it (reduced flag) even mid-run
 
     _run_studies(only, opt)
@@ -159,7 +196,8 @@ def reproduce(out, *, jobs: int = 1, reduced: bool | None = None, models=MODELS,
             save_trajectories(opt.out, demo)
     if "demo2" in only:
         brake_table(opt.out, reduced=reduced, models=opt.models, spec_dir=opt.spec_dir, compute=True).to_csv(
-            opt.out / "tables" / "demo2_brake.csv", index=False)
+            opt.out / "tables" / "demo2_brake.csv", index=False
+        )
     opt.timings["demo trajectories and brake study"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -176,10 +214,15 @@ def reproduce(out, *, jobs: int = 1, reduced: bool | None = None, models=MODELS,
         t0 = time.perf_counter()
         failures = run_notebooks(opt.out, opt.notebook_dir, log=opt.log, models=opt.models)
         opt.timings["notebooks"] = time.perf_counter() - t0
-    record.update(timings_s={k: round(v, 2) for k, v in opt.timings.items()},
-                  total_s=round(time.perf_counter() - t_all, 2),
-                  figures=sorted(p.name for p in (opt.out / "figures").glob("*.png")),
-                  notebook_failures=failures, versions=_versions(), git=_git_revision(), history=history)
+    record.update(
+        timings_s={k: round(v, 2) for k, v in opt.timings.items()},
+        total_s=round(time.perf_counter() - t_all, 2),
+        figures=sorted(p.name for p in (opt.out / "figures").glob("*.png")),
+        notebook_failures=failures,
+        versions=_versions(),
+        git=_git_revision(),
+        history=history,
+    )
     _write_record(opt, record)
     opt.say(f"done in {record['total_s']:.0f} s -> {opt.out}")
     if failures:
@@ -197,8 +240,15 @@ def _run_studies(only, opt: _Options) -> None:
         df = _run_spec(spec, opt.out / "sweeps" / name, opt)
         if name in SEARCHES:
             rounds = refine_dir(opt.out, name)
-            refine_search(name, spec, df, models=opt.models, refine=refine,
-                          run=lambda s, tag, rounds=rounds: _run_spec(s, rounds / tag, opt), say=opt.say)
+            refine_search(
+                name,
+                spec,
+                df,
+                models=opt.models,
+                refine=refine,
+                run=lambda s, tag, rounds=rounds: _run_spec(s, rounds / tag, opt),
+                say=opt.say,
+            )
         opt.timings[f"sweep {name}"] = time.perf_counter() - t0
 
 

@@ -25,19 +25,33 @@ from pathlib import Path
 
 from .studies import ReproduceError
 
-
-__all__ = ["SEARCHES", "Refine", "SEARCH_REFINE", "point_columns", "search_objective", "in_bounds",
-           "scaled_into_box", "refine_dir", "refine_search"]
+__all__ = [
+    "SEARCHES",
+    "Refine",
+    "SEARCH_REFINE",
+    "point_columns",
+    "search_objective",
+    "in_bounds",
+    "scaled_into_box",
+    "refine_dir",
+    "refine_search",
+]
 
 #: The two searches: per-actuator parameter letter, the metric maximised and whether
 #: its absolute value is (angular velocity: offsets >= 0 turn clockwise, omega < 0),
 #: and the paper's answer in the spec's units (A as ratios of 4 N m, O in N m); the
 #: answer's length is the number of actuators searched.
 SEARCHES: dict[str, dict] = {
-    "amplitude_search": dict(letter="A", metric="velocity_along_heading_m_s", absolute=False,
-                             paper=(5.0, 5.0, 4.0, 1.0, 1.0), bounds=(0.0, 5.0)),
-    "offset_search": dict(letter="O", metric="angular_velocity_rad_s", absolute=True,
-                          paper=(3.5, 5.5, 6.5, 6.5, 3.5), bounds=(0.0, 5.0)),
+    "amplitude_search": dict(
+        letter="A",
+        metric="velocity_along_heading_m_s",
+        absolute=False,
+        paper=(5.0, 5.0, 4.0, 1.0, 1.0),
+        bounds=(0.0, 5.0),
+    ),
+    "offset_search": dict(
+        letter="O", metric="angular_velocity_rad_s", absolute=True, paper=(3.5, 5.5, 6.5, 6.5, 3.5), bounds=(0.0, 5.0)
+    ),
 }
 
 #: Lattice points are rounded to this many decimals, so that a point reached twice (by
@@ -156,8 +170,10 @@ def refine_search(name: str, coarse_spec, coarse_df, *, models, refine: Refine, 
         points = list(dict.fromkeys([scaled_into_box(paper, bounds), paper]))
         todo = [p for p in points if p not in seen]
         if todo:
-            record(seen, run(_refine_spec(doc, name, model, f"{model}-paper", todo, "the paper's answer"),
-                             f"{model}-paper"))
+            record(
+                seen,
+                run(_refine_spec(doc, name, model, f"{model}-paper", todo, "the paper's answer"), f"{model}-paper"),
+            )
         for step, max_rounds in zip(refine.steps, refine.max_rounds):
             for rnd in range(1, max_rounds + 1):
                 scored = {p: v for p, v in seen.items() if v == v and in_bounds(p, bounds)}
@@ -169,12 +185,14 @@ def refine_search(name: str, coarse_spec, coarse_df, *, models, refine: Refine, 
                 if not todo:
                     break
                 tag = f"{model}-s{step:g}-r{rnd}"
-                spec = _refine_spec(doc, name, model, tag, todo,
-                                    f"refinement round {rnd} at step {step:g} around {list(best)}")
+                spec = _refine_spec(
+                    doc, name, model, tag, todo, f"refinement round {rnd} at step {step:g} around {list(best)}"
+                )
                 record(seen, run(spec, tag))
-                new_best = max((p for p, v in seen.items() if v == v and in_bounds(p, bounds)),
-                               key=lambda p: seen[p])
-                say(f"  {name} {model} step {step:g} round {rnd}: {len(todo)} points, best {list(new_best)} "
-                    f"= {seen[new_best]:.4g}")
+                new_best = max((p for p, v in seen.items() if v == v and in_bounds(p, bounds)), key=lambda p: seen[p])
+                say(
+                    f"  {name} {model} step {step:g} round {rnd}: {len(todo)} points, best {list(new_best)} "
+                    f"= {seen[new_best]:.4g}"
+                )
                 if new_best == best:
                     break

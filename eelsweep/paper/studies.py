@@ -14,8 +14,20 @@ from pathlib import Path
 
 from ..errors import EelsweepError
 
-__all__ = ["ReproduceError", "STUDIES", "LAYOUT_STUDY", "MODELS", "REDUCED_ENV", "RECORD_FILE", "DEFAULT_SPEC_DIR",
-           "DEFAULT_NOTEBOOK_DIR", "reduced_from_env", "study_spec", "parse_models"]
+__all__ = [
+    "ReproduceError",
+    "STUDIES",
+    "LAYOUT_STUDY",
+    "MODELS",
+    "REDUCED_ENV",
+    "RECORD_FILE",
+    "DEFAULT_SPEC_DIR",
+    "DEFAULT_NOTEBOOK_DIR",
+    "reduced_from_env",
+    "study_spec",
+    "parse_models",
+]
+
 
 class ReproduceError(EelsweepError, RuntimeError):
     """The paper's reproduction cannot run as asked; the message says what to change."""
@@ -49,7 +61,7 @@ STUDIES: dict[str, str] = {
     "designs": "Table IV and Fig. symLin: 11 head/tail designs, straight and turning",
     "degradation_designs": "Fig. nonsym: designs 1.5/0.5, 1.25/0.75, 1/1, one actuator degraded at a time",
     "actuator_layouts": "beyond the paper: the three actuator layouts (and the authors' published frame), "
-                        "paper and authors' gaits, straight, turning and the Demo 2 brake",
+    "paper and authors' gaits, straight, turning and the Demo 2 brake",
 }
 
 #: The study that sweeps the actuator layouts itself (``--layout`` leaves it alone).
@@ -103,8 +115,7 @@ def _spec_path(name: str, reduced: bool, spec_dir) -> Path:
     root = Path(spec_dir) if spec_dir is not None else DEFAULT_SPEC_DIR
     path = (root / "reduced" if reduced else root) / f"{name}.toml"
     if not path.is_file():
-        raise ReproduceError(f"{path}: no such spec; pass --specs DIR, the sweeps/paper folder of an eelsweep "
-                             "checkout")
+        raise ReproduceError(f"{path}: no such spec; pass --specs DIR, the sweeps/paper folder of an eelsweep checkout")
     return path
 
 

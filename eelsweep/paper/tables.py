@@ -51,8 +51,19 @@ def demo_table(out, demo: str):
     segments = SCHEDULE_PRESETS[demo]
     bounds = np.concatenate([[0.0], np.cumsum([s.duration_s for s in segments])])
     rows = []
-    keep = ["speed_m_s", "velocity_along_heading_m_s", "angular_velocity_rad_s", "turning_radius_m",
-            "is_straight", "steady", "transient_s", "n_cycles_used", "mean_power_w", "note", "status"]
+    keep = [
+        "speed_m_s",
+        "velocity_along_heading_m_s",
+        "angular_velocity_rad_s",
+        "turning_radius_m",
+        "is_straight",
+        "steady",
+        "transient_s",
+        "n_cycles_used",
+        "mean_power_w",
+        "note",
+        "status",
+    ]
     for model, g in traj.groupby("model", sort=False):
         t = g["t"].to_numpy()
         v = g[["vcom_x", "vcom_y"]].to_numpy()
@@ -61,12 +72,23 @@ def demo_table(out, demo: str):
         for k, seg in enumerate(segments):
             a, b = bounds[k], min(bounds[k + 1], t[-1])
             ia, ib = int(np.searchsorted(t, a)), int(np.searchsorted(t, b, side="right") - 1)
-            row = {"model": model, "segment": k, "label": seg.label, "start_s": a, "end_s": bounds[k + 1],
-                   "c_a": seg.c_a, "c_omega": seg.c_omega, "c_o": seg.c_o, "direction": seg.direction,
-                   "displacement_m": float(np.hypot(g["com_x"].iloc[ib] - g["com_x"].iloc[ia],
-                                                    g["com_y"].iloc[ib] - g["com_y"].iloc[ia])),
-                   "u_start_m_s": float(g["u_m_s"].iloc[ia]), "u_end_m_s": float(g["u_m_s"].iloc[ib]),
-                   "heading_change_deg": float(np.degrees(g["heading"].iloc[ib] - g["heading"].iloc[ia]))}
+            row = {
+                "model": model,
+                "segment": k,
+                "label": seg.label,
+                "start_s": a,
+                "end_s": bounds[k + 1],
+                "c_a": seg.c_a,
+                "c_omega": seg.c_omega,
+                "c_o": seg.c_o,
+                "direction": seg.direction,
+                "displacement_m": float(
+                    np.hypot(g["com_x"].iloc[ib] - g["com_x"].iloc[ia], g["com_y"].iloc[ib] - g["com_y"].iloc[ia])
+                ),
+                "u_start_m_s": float(g["u_m_s"].iloc[ia]),
+                "u_end_m_s": float(g["u_m_s"].iloc[ib]),
+                "heading_change_deg": float(np.degrees(g["heading"].iloc[ib] - g["heading"].iloc[ia])),
+            }
             window = (t[1:] > a) & (t[1:] <= a + SWITCH_WINDOW_S)
             row["entry_jump"] = float(dv[window].max() / scale) if k > 0 and window.any() else math.nan
             m = sweep[(sweep["model"] == model) & (sweep["metrics.segment"] == k)]
@@ -101,9 +123,22 @@ def search_table(out, name: str):
             frames.append(df)
     df = pd.concat(frames, ignore_index=True)
     df["objective"] = search_objective(df, name)
-    cols = ["model", "stage", *point_columns(name), "objective", "steady", "status",
-            "speed_m_s", "velocity_along_heading_m_s", "angular_velocity_rad_s", "turning_radius_m",
-            "transient_s", "wall_time_s", "duration", "dt"]
+    cols = [
+        "model",
+        "stage",
+        *point_columns(name),
+        "objective",
+        "steady",
+        "status",
+        "speed_m_s",
+        "velocity_along_heading_m_s",
+        "angular_velocity_rad_s",
+        "turning_radius_m",
+        "transient_s",
+        "wall_time_s",
+        "duration",
+        "dt",
+    ]
     return df[cols].reset_index(drop=True)
 
 
@@ -124,8 +159,13 @@ def search_best(table, name: str):
             continue
         best = inside.loc[inside["objective"].idxmax()]
         vec = np.array([best[c] for c in columns], float)
-        row = {"model": model, "objective": float(best["objective"]), "steady": bool(best["steady"]),
-               "stage": best["stage"], "n_points": int(len(g))}
+        row = {
+            "model": model,
+            "objective": float(best["objective"]),
+            "steady": bool(best["steady"]),
+            "stage": best["stage"],
+            "n_points": int(len(g)),
+        }
         row.update({c: float(x) for c, x in zip(columns, vec)})
         row["normalised"] = " ".join(f"{x:.2f}" for x in vec / max(vec.max(), 1e-12))
         row["paper"] = " ".join(f"{x:g}" for x in paper)
@@ -161,25 +201,40 @@ def degradation_table(df):
     for _, r in df.iterrows():
         e = np.array([r[c] for c in e_cols], float)
         degraded = np.flatnonzero(e < 1.0)
-        base = {"model": r["model"], "taper": r["taper"], "head_ratio": r["head_ratio"],
-                "setting": _setting(r["direction"], r["c_o"]), "direction": r["direction"],
-                "turning": bool(r["c_o"] != 0), "c_a": r["c_a"], "c_o": r["c_o"], "status": r["status"],
-                "steady": bool(r["steady"]), "speed_m_s": r["speed_m_s"],
-                "linear_speed_m_s": abs(r["velocity_along_heading_m_s"]),
-                "velocity_along_heading_m_s": r["velocity_along_heading_m_s"],
-                "angular_velocity_rad_s": r["angular_velocity_rad_s"], "turning_radius_m": r["turning_radius_m"],
-                "transient_s": r["transient_s"]}
+        base = {
+            "model": r["model"],
+            "taper": r["taper"],
+            "head_ratio": r["head_ratio"],
+            "setting": _setting(r["direction"], r["c_o"]),
+            "direction": r["direction"],
+            "turning": bool(r["c_o"] != 0),
+            "c_a": r["c_a"],
+            "c_o": r["c_o"],
+            "status": r["status"],
+            "steady": bool(r["steady"]),
+            "speed_m_s": r["speed_m_s"],
+            "linear_speed_m_s": abs(r["velocity_along_heading_m_s"]),
+            "velocity_along_heading_m_s": r["velocity_along_heading_m_s"],
+            "angular_velocity_rad_s": r["angular_velocity_rad_s"],
+            "turning_radius_m": r["turning_radius_m"],
+            "transient_s": r["transient_s"],
+        }
         if degraded.size == 0:
             for j in range(1, len(e_cols) + 1):
                 rows.append({**base, "actuator": j, "functionality": 1.0})
         elif degraded.size == 1:
             rows.append({**base, "actuator": int(degraded[0]) + 1, "functionality": float(e[degraded[0]])})
         else:
-            raise ReproduceError(f"case {r['case_index']} degrades more than one actuator ({e.tolist()}); "
-                                 "degradation_table expects one at a time")
+            raise ReproduceError(
+                f"case {r['case_index']} degrades more than one actuator ({e.tolist()}); "
+                "degradation_table expects one at a time"
+            )
     out = pd.DataFrame(rows)
-    return out.sort_values(["model", "taper", "setting", "actuator", "functionality"], kind="stable",
-                           ascending=[True, False, True, True, True]).reset_index(drop=True)
+    return out.sort_values(
+        ["model", "taper", "setting", "actuator", "functionality"],
+        kind="stable",
+        ascending=[True, False, True, True, True],
+    ).reset_index(drop=True)
 
 
 def designs_table(df):
@@ -193,20 +248,37 @@ def designs_table(df):
     rows = []
     for _, r in df.iterrows():
         turning = r["c_o"] != 0
-        rows.append({"model": r["model"], "taper": r["taper"], "head_ratio": r["head_ratio"],
-                     "tail_ratio": r["tail_ratio"], "direction": r["direction"],
-                     "kind": "turning" if turning else "straight", "level": r["c_o"] if turning else r["c_a"],
-                     "c_a": r["c_a"], "c_o": r["c_o"], "status": r["status"], "steady": bool(r["steady"]),
-                     "speed_m_s": r["speed_m_s"], "linear_speed_m_s": abs(r["velocity_along_heading_m_s"]),
-                     "velocity_along_heading_m_s": r["velocity_along_heading_m_s"],
-                     "angular_velocity_rad_s": r["angular_velocity_rad_s"],
-                     "turning_radius_m": r["turning_radius_m"], "transient_s": r["transient_s"]})
+        rows.append(
+            {
+                "model": r["model"],
+                "taper": r["taper"],
+                "head_ratio": r["head_ratio"],
+                "tail_ratio": r["tail_ratio"],
+                "direction": r["direction"],
+                "kind": "turning" if turning else "straight",
+                "level": r["c_o"] if turning else r["c_a"],
+                "c_a": r["c_a"],
+                "c_o": r["c_o"],
+                "status": r["status"],
+                "steady": bool(r["steady"]),
+                "speed_m_s": r["speed_m_s"],
+                "linear_speed_m_s": abs(r["velocity_along_heading_m_s"]),
+                "velocity_along_heading_m_s": r["velocity_along_heading_m_s"],
+                "angular_velocity_rad_s": r["angular_velocity_rad_s"],
+                "turning_radius_m": r["turning_radius_m"],
+                "transient_s": r["transient_s"],
+            }
+        )
     return pd.DataFrame(rows)
 
 
 #: The layout study's gaits, as its table names them: (gait preset, C_O) -> label.
-_LAYOUT_GAITS = {("paper", 0.0): "paper straight", ("paper", 1.0): "paper turning C_O = 1",
-                 ("authors_straight", 0.0): "authors straight", ("authors_turning", 0.5): "authors turning"}
+_LAYOUT_GAITS = {
+    ("paper", 0.0): "paper straight",
+    ("paper", 1.0): "paper turning C_O = 1",
+    ("authors_straight", 0.0): "authors straight",
+    ("authors_turning", 0.5): "authors turning",
+}
 
 
 def layouts_table(df, out):
@@ -224,11 +296,20 @@ def layouts_table(df, out):
             inputs = {**demo[r["model"]], "actuator_layout": r["actuator_layout"], "frame": r["frame"]}
             brakes[variant] = brake_run(inputs, SCHEDULE_BRAKE_S)
         brake = brakes.get(variant, {})
-        rows.append({"actuator_layout": r["actuator_layout"], "model": r["model"], "frame": r["frame"],
-                     "gait": _LAYOUT_GAITS.get((r["gait"], r["c_o"]), f"{r['gait']} C_O = {r['c_o']:g}"),
-                     "status": r["status"], "steady": r["steady"],
-                     "velocity_m_s": r["velocity_along_heading_m_s"], "omega_rad_s": r["angular_velocity_rad_s"],
-                     "radius_m": r["turning_radius_m"], "power_w": r["mean_power_w"],
-                     "demo2_u_after_brake_m_s": brake.get("u_after_brake_m_s", math.nan),
-                     "demo2_drift_m": brake.get("drift_m", math.nan)})
+        rows.append(
+            {
+                "actuator_layout": r["actuator_layout"],
+                "model": r["model"],
+                "frame": r["frame"],
+                "gait": _LAYOUT_GAITS.get((r["gait"], r["c_o"]), f"{r['gait']} C_O = {r['c_o']:g}"),
+                "status": r["status"],
+                "steady": r["steady"],
+                "velocity_m_s": r["velocity_along_heading_m_s"],
+                "omega_rad_s": r["angular_velocity_rad_s"],
+                "radius_m": r["turning_radius_m"],
+                "power_w": r["mean_power_w"],
+                "demo2_u_after_brake_m_s": brake.get("u_after_brake_m_s", math.nan),
+                "demo2_drift_m": brake.get("drift_m", math.nan),
+            }
+        )
     return pd.DataFrame(rows)

@@ -45,11 +45,20 @@ def trajectory_frame(result, model: str):
     import pandas as pd
 
     nodes = np.asarray(result.nodes)
-    cols = {"model": model, "t": result.t, "segment": result.segment, "status": result.status,
-            "com_x": result.com[:, 0], "com_y": result.com[:, 1],
-            "vcom_x": result.com_velocity[:, 0], "vcom_y": result.com_velocity[:, 1],
-            "heading": result.heading, "phase": result.phase, "power_w": result.power,
-            "frequency_hz": result.frequency_hz}
+    cols = {
+        "model": model,
+        "t": result.t,
+        "segment": result.segment,
+        "status": result.status,
+        "com_x": result.com[:, 0],
+        "com_y": result.com[:, 1],
+        "vcom_x": result.com_velocity[:, 0],
+        "vcom_y": result.com_velocity[:, 1],
+        "heading": result.heading,
+        "phase": result.phase,
+        "power_w": result.power,
+        "frequency_hz": result.frequency_hz,
+    }
     for i in range(nodes.shape[1]):
         cols[f"x_{i}"] = nodes[:, i, 0]
         cols[f"y_{i}"] = nodes[:, i, 1]

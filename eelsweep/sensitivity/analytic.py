@@ -40,9 +40,9 @@ def ishigami_indices(a: float = ISHIGAMI_A, b: float = ISHIGAMI_B) -> dict[str, 
     With ``V1 = (1 + b pi^4 / 5)^2 / 2``, ``V2 = a^2 / 8``, ``V13 = b^2 pi^8 (1/18 - 1/50)``
     and ``V = V1 + V2 + V13``: ``S1 = (V1, V2, 0) / V``, ``ST = (V1 + V13, V2, V13) / V``.
     """
-    v1 = 0.5 * (1.0 + b * math.pi ** 4 / 5.0) ** 2
+    v1 = 0.5 * (1.0 + b * math.pi**4 / 5.0) ** 2
     v2 = a * a / 8.0
-    v13 = b * b * math.pi ** 8 * (1.0 / 18.0 - 1.0 / 50.0)
+    v13 = b * b * math.pi**8 * (1.0 / 18.0 - 1.0 / 50.0)
     v = v1 + v2 + v13
     return {"S1": (v1 / v, v2 / v, 0.0), "ST": ((v1 + v13) / v, v2 / v, v13 / v)}
 

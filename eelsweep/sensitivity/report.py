@@ -34,8 +34,16 @@ import pandas as pd
 from ..sweep.store import SweepError
 from .run import CASES_DIR, SensitivityResult
 
-__all__ = ["write_report", "ranking_text", "resolved_ranks", "load_indices", "is_sensitivity_dir", "show",
-           "plot_indices", "SUMMARY_FILE"]
+__all__ = [
+    "write_report",
+    "ranking_text",
+    "resolved_ranks",
+    "load_indices",
+    "is_sensitivity_dir",
+    "show",
+    "plot_indices",
+    "SUMMARY_FILE",
+]
 
 SUMMARY_FILE = "sensitivity.json"
 _SOBOL = ("S1", "S1_conf", "ST", "ST_conf")
@@ -69,15 +77,22 @@ def indices_frame(result: SensitivityResult) -> pd.DataFrame:
         if a.status == "ok" and spec.method == "sobol" and spec.second_order:
             for i, vi in enumerate(spec.variables):
                 for j in range(i + 1, len(spec.variables)):
-                    row = {"output": a.output.label, "status": a.status, "variable": vi.name,
-                           "variable_2": spec.variables[j].name, **{c: math.nan for c in cols}}
+                    row = {
+                        "output": a.output.label,
+                        "status": a.status,
+                        "variable": vi.name,
+                        "variable_2": spec.variables[j].name,
+                        **{c: math.nan for c in cols},
+                    }
                     row["S2"], row["S2_conf"] = a.indices["S2"][i][j], a.indices["S2_conf"][i][j]
                     block.append(row)
         for row in block:
             row.update(groups_used=a.n_groups_used, groups=a.n_groups)
         rows += block
-    df = pd.DataFrame(rows, columns=["output", "status", "variable", "variable_2", *cols, "rank", "separated",
-                                     "groups_used", "groups"])
+    df = pd.DataFrame(
+        rows,
+        columns=["output", "status", "variable", "variable_2", *cols, "rank", "separated", "groups_used", "groups"],
+    )
     df["rank"] = df["rank"].astype("Int64")
     df["separated"] = df["separated"].astype("boolean")
     return df
@@ -113,8 +128,15 @@ def failures_frame(result: SensitivityResult) -> pd.DataFrame:
     rows = []
     for a in result.analyses:
         for r, why in a.failed:
-            rows.append({"output": a.output.label, "sample": r, "group": int(samples.groups[r]), "reason": why,
-                         **{v.name: float(samples.X[r, j]) for j, v in enumerate(spec.variables)}})
+            rows.append(
+                {
+                    "output": a.output.label,
+                    "sample": r,
+                    "group": int(samples.groups[r]),
+                    "reason": why,
+                    **{v.name: float(samples.X[r, j]) for j, v in enumerate(spec.variables)},
+                }
+            )
     return pd.DataFrame(rows, columns=["output", "sample", "group", "reason", *spec.names])
 
 
@@ -125,8 +147,9 @@ def samples_frame(result: SensitivityResult, case_ids: dict[int, str]) -> pd.Dat
     df.insert(0, "group", samples.groups)
     df.insert(0, "sample", np.arange(len(df)))
     for k, s in enumerate(spec.used_scenarios):
-        df["case_id" + (f"@{s}" if s else "")] = [case_ids.get(k * samples.n_unique + int(u), "")
-                                                   for u in samples.unique_of]
+        df["case_id" + (f"@{s}" if s else "")] = [
+            case_ids.get(k * samples.n_unique + int(u), "") for u in samples.unique_of
+        ]
     return df
 
 
@@ -155,7 +178,9 @@ def ranking_text(indices: pd.DataFrame, top: int = 5, summary: dict | None = Non
         status = block["status"].iloc[0]
         groups = f"{block['groups_used'].iloc[0]}/{block['groups'].iloc[0]} groups"
         if status != "ok":
-            lines.append(f"{output}: {status}" + (f": {reasons[output]}" if reasons.get(output) else "") + f" ({groups})")
+            lines.append(
+                f"{output}: {status}" + (f": {reasons[output]}" if reasons.get(output) else "") + f" ({groups})"
+            )
             continue
         k = resolved_ranks(indices, output)
         lines.append(f"{output} (ranked by {key}; {groups}; the intervals resolve the first {k} rank(s)):")
@@ -166,8 +191,11 @@ def ranking_text(indices: pd.DataFrame, top: int = 5, summary: dict | None = Non
             for c in cols:
                 half = d.get(f"{c}_conf")
                 cells.append(f"{d[c]:.3g} ± {half:.2g}" if half is not None and math.isfinite(half) else f"{d[c]:.3g}")
-            lines.append(f"  {d['rank']:>4}  {d['variable']:<18}" + "".join(f"{c:>18}" for c in cells)
-                         + f"  {'yes' if d['separated'] else 'no'}")
+            lines.append(
+                f"  {d['rank']:>4}  {d['variable']:<18}"
+                + "".join(f"{c:>18}" for c in cells)
+                + f"  {'yes' if d['separated'] else 'no'}"
+            )
         if reasons.get(output):
             lines.append(f"  note: {reasons[output]}")
     return "\n".join(lines) + "\n"
@@ -182,14 +210,22 @@ def plot_indices(indices: pd.DataFrame, path, title: str = "") -> None:
     import matplotlib.pyplot as plt
 
     method = "sobol" if "ST" in indices.columns else "morris"
-    pairs = (("S1", "S1_conf", "S1 (first order)"), ("ST", "ST_conf", "ST (total)")) if method == "sobol" else (
-        ("mu_star", "mu_star_conf", "mu* (mean |effect|)"), ("sigma", None, "sigma (interaction / non-linearity)"))
-    blocks = [(o, b[b["variable_2"].fillna("") == ""].sort_values("rank"))
-              for o, b in indices.groupby("output", sort=False)]
+    pairs = (
+        (("S1", "S1_conf", "S1 (first order)"), ("ST", "ST_conf", "ST (total)"))
+        if method == "sobol"
+        else (
+            ("mu_star", "mu_star_conf", "mu* (mean |effect|)"),
+            ("sigma", None, "sigma (interaction / non-linearity)"),
+        )
+    )
+    blocks = [
+        (o, b[b["variable_2"].fillna("") == ""].sort_values("rank")) for o, b in indices.groupby("output", sort=False)
+    ]
     blocks = [(o, b) for o, b in blocks if (b["status"] == "ok").all()]
     n = max(1, len(blocks))
-    fig, axes = plt.subplots(n, 1, figsize=(max(6.0, 0.55 * len(indices["variable"].unique()) + 2), 2.8 * n),
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        n, 1, figsize=(max(6.0, 0.55 * len(indices["variable"].unique()) + 2), 2.8 * n), squeeze=False
+    )
     for ax, (output, b) in zip(axes[:, 0], blocks):
         x = np.arange(len(b))
         for i, (col, conf, label) in enumerate(pairs):
@@ -239,24 +275,52 @@ def write_report(result: SensitivityResult) -> None:
     _write_text(files["indices.csv"], result.indices.to_csv(index=False, float_format="%.6g"))
     _write_text(files["failures.csv"], result.failures.to_csv(index=False))
     _write_text(files["samples.csv"], samples_frame(result, case_ids).to_csv(index=False, float_format="%.17g"))
-    plot_indices(result.indices, files["indices.png"],
-                 title=f"{spec.name}: {spec.method}, {len(result.samples.X)} samples, n = {spec.n}")
+    plot_indices(
+        result.indices,
+        files["indices.png"],
+        title=f"{spec.name}: {spec.method}, {len(result.samples.X)} samples, n = {spec.n}",
+    )
     summary = {
-        "kind": "sensitivity", "name": spec.name, "source": spec.source, "spec_hash": spec.hash,
-        "spec_text": spec.text, "method": spec.method, "n": spec.n, "seed": spec.seed,
-        "n_samples": int(len(result.samples.X)), "n_distinct": result.samples.n_unique,
-        "n_cases": result.sweep.n_cases, "scenarios": {s: spec.scenarios[s] for s in spec.used_scenarios if s},
-        "variables": [{"name": v.name, "dist": v.dist, "params": list(v.params), "relative": v.relative,
-                       "unit": v.unit} for v in spec.variables],
-        "outputs": [{"output": a.output.label, "status": a.status, "reason": a.reason, "groups": a.n_groups,
-                     "groups_used": a.n_groups_used, "failed_samples": len(a.failed)} for a in result.analyses],
-        "case_status": result.sweep.counts, "git_revision": result.git_revision,
+        "kind": "sensitivity",
+        "name": spec.name,
+        "source": spec.source,
+        "spec_hash": spec.hash,
+        "spec_text": spec.text,
+        "method": spec.method,
+        "n": spec.n,
+        "seed": spec.seed,
+        "n_samples": int(len(result.samples.X)),
+        "n_distinct": result.samples.n_unique,
+        "n_cases": result.sweep.n_cases,
+        "scenarios": {s: spec.scenarios[s] for s in spec.used_scenarios if s},
+        "variables": [
+            {"name": v.name, "dist": v.dist, "params": list(v.params), "relative": v.relative, "unit": v.unit}
+            for v in spec.variables
+        ],
+        "outputs": [
+            {
+                "output": a.output.label,
+                "status": a.status,
+                "reason": a.reason,
+                "groups": a.n_groups,
+                "groups_used": a.n_groups_used,
+                "failed_samples": len(a.failed),
+            }
+            for a in result.analyses
+        ],
+        "case_status": result.sweep.counts,
+        "git_revision": result.git_revision,
         "versions": {**cases.attrs.get("eelsweep", {}).get("versions", {}), "SALib": _salib_version()},
     }
     _write_text(files[SUMMARY_FILE], json.dumps(summary, indent=1, default=str))
-    result.files = {"indices": str(files["indices.csv"]), "plot": str(files["indices.png"]),
-                    "samples": str(files["samples.csv"]), "failures": str(files["failures.csv"]),
-                    "summary": str(files[SUMMARY_FILE]), "cases": str(out / CASES_DIR)}
+    result.files = {
+        "indices": str(files["indices.csv"]),
+        "plot": str(files["indices.png"]),
+        "samples": str(files["samples.csv"]),
+        "failures": str(files["failures.csv"]),
+        "summary": str(files[SUMMARY_FILE]),
+        "cases": str(out / CASES_DIR),
+    }
 
 
 # ------------------------------------------------------------------ reading back
@@ -272,11 +336,15 @@ def load_indices(out_dir) -> pd.DataFrame:
         summary = json.loads((out / SUMMARY_FILE).read_text(encoding="utf-8"))
         df = pd.read_csv(out / "indices.csv", keep_default_na=True, dtype={"variable_2": str})
     except FileNotFoundError as exc:
-        raise SweepError(f"{out}: not a sensitivity directory ({Path(exc.filename).name} is missing): run eelsweep "
-                         "sensitivity into it first") from None
+        raise SweepError(
+            f"{out}: not a sensitivity directory ({Path(exc.filename).name} is missing): run eelsweep "
+            "sensitivity into it first"
+        ) from None
     except (OSError, ValueError) as exc:
-        raise SweepError(f"{out}: cannot read the sensitivity results ({exc}); rerun the same eelsweep sensitivity "
-                         "command to write them again") from None
+        raise SweepError(
+            f"{out}: cannot read the sensitivity results ({exc}); rerun the same eelsweep sensitivity "
+            "command to write them again"
+        ) from None
     df["variable_2"] = df["variable_2"].fillna("")
     df.attrs["sensitivity"] = summary
     return df
@@ -288,6 +356,8 @@ def show(out_dir, top: int = 5) -> str:
     s = df.attrs["sensitivity"]
     rev = (s.get("git_revision") or "unknown")[:7]
     statuses = ", ".join(f"{n} {k}" for k, n in s.get("case_status", {}).items())
-    head = (f"{s['name']}: {s['method']} sensitivity, n = {s['n']}, {s['n_samples']} samples ({s['n_distinct']} "
-            f"distinct), {s['n_cases']} cases ({statuses}) at revision {rev} in {out_dir}")
+    head = (
+        f"{s['name']}: {s['method']} sensitivity, n = {s['n']}, {s['n_samples']} samples ({s['n_distinct']} "
+        f"distinct), {s['n_cases']} cases ({statuses}) at revision {rev} in {out_dir}"
+    )
     return head + "\n" + ranking_text(df, top=top, summary=s)

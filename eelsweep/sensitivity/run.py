@@ -37,8 +37,16 @@ from ..sweep.spec import Spec, spec_from_dict
 from ..sweep.store import SweepError, load
 from .spec import Output, SensitivitySpec, load_sensitivity_spec, parse_sensitivity_spec
 
-__all__ = ["SampleSet", "OutputAnalysis", "SensitivityResult", "draw_samples", "evaluation_spec", "analyse",
-           "run_sensitivity", "CASES_DIR"]
+__all__ = [
+    "SampleSet",
+    "OutputAnalysis",
+    "SensitivityResult",
+    "draw_samples",
+    "evaluation_spec",
+    "analyse",
+    "run_sensitivity",
+    "CASES_DIR",
+]
 
 #: Where the evaluation sweep's results directory lives inside a sensitivity directory.
 CASES_DIR = "cases"
@@ -93,7 +101,9 @@ def draw_samples(spec: SensitivitySpec) -> SampleSet:
             X = morris.sample(problem, spec.n, num_levels=spec.num_levels, seed=spec.seed)
     X = np.ascontiguousarray(X, dtype=np.float64)
     if X.shape != (spec.n_samples, len(spec.variables)):  # pragma: no cover - SALib's documented shapes
-        raise AssertionError(f"SALib returned samples of shape {X.shape}, expected ({spec.n_samples}, {len(spec.variables)})")
+        raise AssertionError(
+            f"SALib returned samples of shape {X.shape}, expected ({spec.n_samples}, {len(spec.variables)})"
+        )
     groups = np.arange(len(X)) // spec.group_size
     seen: dict[tuple, int] = {}
     assignments: list[dict] = []
@@ -106,9 +116,12 @@ def draw_samples(spec: SensitivitySpec) -> SampleSet:
                 try:
                     check_value(v.name, assignment[v.name], f"variables.{v.name}")
                 except SpecError as exc:
-                    raise SpecError(f"variables.{v.name}: the {v.dist} distribution gives {v.name} = "
-                                    f"{assignment[v.name]:.6g} at sample {r}, outside its range ({exc}); bound it "
-                                    "(truncnorm, or narrower limits)", path=f"variables.{v.name}") from None
+                    raise SpecError(
+                        f"variables.{v.name}: the {v.dist} distribution gives {v.name} = "
+                        f"{assignment[v.name]:.6g} at sample {r}, outside its range ({exc}); bound it "
+                        "(truncnorm, or narrower limits)",
+                        path=f"variables.{v.name}",
+                    ) from None
             seen[key] = len(assignments)
             assignments.append(assignment)
         unique_of[r] = seen[key]
@@ -124,9 +137,14 @@ def evaluation_spec(spec: SensitivitySpec, samples: SampleSet) -> Spec:
     """
     scenarios = spec.used_scenarios
     cases = [{**a, **(spec.scenarios[s] if s else {})} for s in scenarios for a in samples.assignments]
-    doc = {"sweep": {"name": f"{spec.name}-cases",
-                     "description": f"the {spec.method} samples of the sensitivity analysis {spec.name}"},
-           "base": spec.base, "axes": [{"label": "samples", "cases": cases}]}
+    doc = {
+        "sweep": {
+            "name": f"{spec.name}-cases",
+            "description": f"the {spec.method} samples of the sensitivity analysis {spec.name}",
+        },
+        "base": spec.base,
+        "axes": [{"label": "samples", "cases": cases}],
+    }
     try:
         return spec_from_dict(doc, f"{spec.source} (samples)")
     except SpecError as exc:
@@ -137,8 +155,11 @@ def evaluation_spec(spec: SensitivitySpec, samples: SampleSet) -> Spec:
         values = ", ".join(f"{v.name} = {samples.assignments[u][v.name]:.4g}" for v in spec.variables)
         where = f" under scenarios.{scenarios[k]}" if scenarios[k] else ""
         detail = str(exc).removeprefix(f"case {exc.case_index}: ")
-        raise SpecError(f"variables: sample {row} ({values}){where} is not a valid case: {detail}; narrow the "
-                        "variables' ranges", path="variables", case_index=row) from None
+        raise SpecError(
+            f"variables: sample {row} ({values}){where} is not a valid case: {detail}; narrow the variables' ranges",
+            path="variables",
+            case_index=row,
+        ) from None
 
 
 # ---------------------------------------------------------------------- analysis
@@ -163,8 +184,11 @@ def _quantity_value(row: dict, quantity: str, require_steady: bool) -> tuple[flo
     value = derived_values(row)[quantity] if source == "derived" else row[quantity]
     value = math.nan if value is None else float(value)
     if not math.isfinite(value):
-        hint = ": a straight path; analyse curvature_1_m (0 when straight) instead" if (
-            quantity == "turning_radius_m" and value == math.inf) else ""
+        hint = (
+            ": a straight path; analyse curvature_1_m (0 when straight) instead"
+            if (quantity == "turning_radius_m" and value == math.inf)
+            else ""
+        )
         return value, f"{quantity} = {value}{hint}"
     return value, ""
 
@@ -180,8 +204,9 @@ def output_values(spec: SensitivitySpec, samples: SampleSet, rows: dict, output:
         index = k * samples.n_unique + int(u)
         if index not in per_case:
             if index not in rows:
-                raise SweepError(f"case {index} (sample {r}) has no row in the results: rerun the same command to "
-                                 "run it")
+                raise SweepError(
+                    f"case {index} (sample {r}) has no row in the results: rerun the same command to run it"
+                )
             per_case[index] = _case_value(rows[index], output, spec.require_steady)
         y[r], reason = per_case[index]
         reasons.append(reason)
@@ -208,29 +233,52 @@ def analyse(spec: SensitivitySpec, samples: SampleSet, rows: dict) -> list[Outpu
         used = n_groups - len(bad_groups)
         kind = "trajectories" if spec.method == "morris" else "Saltelli blocks (base samples)"
         if len(bad_groups) > allowed or used < 2:
-            why = (f"{len(failed)} failed sample(s) in {len(bad_groups)} of {n_groups} {kind} (first: sample "
-                   f"{failed[0][0]}, {failed[0][1]}); max_failed_fraction = {spec.max_failed_fraction:g} allows "
-                   f"dropping {allowed}")
+            why = (
+                f"{len(failed)} failed sample(s) in {len(bad_groups)} of {n_groups} {kind} (first: sample "
+                f"{failed[0][0]}, {failed[0][1]}); max_failed_fraction = {spec.max_failed_fraction:g} allows "
+                f"dropping {allowed}"
+            )
             out.append(OutputAnalysis(output, "refused", why, n_groups, 0, failed=failed))
             continue
         keep = ~np.isin(samples.groups, bad_groups)
         yk = y[keep]
         reason = f"dropped {len(bad_groups)} of {n_groups} {kind} holding failed samples" if bad_groups else ""
         if spec.method == "sobol" and np.ptp(yk) == 0.0:
-            out.append(OutputAnalysis(output, "constant", f"{output.label} = {yk[0]:.6g} at every sample: no variance "
-                                      "to apportion", n_groups, used, failed=failed))
+            out.append(
+                OutputAnalysis(
+                    output,
+                    "constant",
+                    f"{output.label} = {yk[0]:.6g} at every sample: no variance to apportion",
+                    n_groups,
+                    used,
+                    failed=failed,
+                )
+            )
             continue
         with warnings.catch_warnings(), np.errstate(divide="ignore", invalid="ignore"):
             warnings.simplefilter("ignore", RuntimeWarning)
             if spec.method == "sobol":
                 # keep_resamples: the bootstrap estimates, one resample for every variable
                 # alike, from which the report tests each ranking by its paired difference.
-                res = sobol.analyze(problem, yk, calc_second_order=spec.second_order,
-                                    num_resamples=spec.num_resamples, conf_level=spec.conf_level, seed=seed,
-                                    keep_resamples=True)
+                res = sobol.analyze(
+                    problem,
+                    yk,
+                    calc_second_order=spec.second_order,
+                    num_resamples=spec.num_resamples,
+                    conf_level=spec.conf_level,
+                    seed=seed,
+                    keep_resamples=True,
+                )
             else:
-                res = morris.analyze(problem, samples.X[keep], yk, num_resamples=spec.num_resamples,
-                                     conf_level=spec.conf_level, num_levels=spec.num_levels, seed=seed)
+                res = morris.analyze(
+                    problem,
+                    samples.X[keep],
+                    yk,
+                    num_resamples=spec.num_resamples,
+                    conf_level=spec.conf_level,
+                    num_levels=spec.num_levels,
+                    seed=seed,
+                )
         indices = {k: np.asarray(v, dtype=float).tolist() for k, v in res.items() if k != "names"}
         out.append(OutputAnalysis(output, "ok", reason, n_groups, used, indices, failed))
     return out
@@ -261,11 +309,16 @@ class SensitivityResult:
         from .report import ranking_text
 
         s = self.spec
-        lines = [f"{s.name}: {s.method}, {len(self.samples.X)} samples ({self.samples.n_unique} distinct) x "
-                 f"{len(s.used_scenarios)} scenario(s) = {self.sweep.n_cases} cases; {self.sweep.describe()}",
-                 ranking_text(self.indices, top=top, summary={"outputs": [
-                     {"output": a.output.label, "reason": a.reason} for a in self.analyses]}).rstrip(),
-                 f"-> {self.files.get('indices')}, {self.files.get('plot')}"]
+        lines = [
+            f"{s.name}: {s.method}, {len(self.samples.X)} samples ({self.samples.n_unique} distinct) x "
+            f"{len(s.used_scenarios)} scenario(s) = {self.sweep.n_cases} cases; {self.sweep.describe()}",
+            ranking_text(
+                self.indices,
+                top=top,
+                summary={"outputs": [{"output": a.output.label, "reason": a.reason} for a in self.analyses]},
+            ).rstrip(),
+            f"-> {self.files.get('indices')}, {self.files.get('plot')}",
+        ]
         return "\n".join(lines)
 
 
@@ -317,17 +370,27 @@ def run_sensitivity(
     from .report import write_report
 
     if not isinstance(spec, SensitivitySpec):
-        spec = (parse_sensitivity_spec(spec) if isinstance(spec, str) and "\n" in spec
-                else load_sensitivity_spec(spec))
+        spec = parse_sensitivity_spec(spec) if isinstance(spec, str) and "\n" in spec else load_sensitivity_spec(spec)
     t0 = time.perf_counter()
     out = Path(out_dir)
     _check_out(out)
     samples = draw_samples(spec)
     sweep_spec = evaluation_spec(spec, samples)
     extra = {} if spec.evaluator == "simulate" else {"evaluator": spec.evaluator}
-    summary = run_sweep(sweep_spec, out / CASES_DIR, jobs=jobs, backend=backend, scheduler=scheduler,
-                        restart=restart, retry_failed=retry_failed, progress=progress, flush_seconds=flush_seconds,
-                        oversubscribe=oversubscribe, worker_wait_s=worker_wait_s, **extra)
+    summary = run_sweep(
+        sweep_spec,
+        out / CASES_DIR,
+        jobs=jobs,
+        backend=backend,
+        scheduler=scheduler,
+        restart=restart,
+        retry_failed=retry_failed,
+        progress=progress,
+        flush_seconds=flush_seconds,
+        oversubscribe=oversubscribe,
+        worker_wait_s=worker_wait_s,
+        **extra,
+    )
     df = load(out / CASES_DIR)
     rows = {int(r["case_index"]): r for r in df.to_dict("records")}
     analyses = analyse(spec, samples, rows)
@@ -346,5 +409,6 @@ def _check_out(out: Path) -> None:
     if out.is_file():
         raise SweepInputError(f"--out {out} is a file, not a directory: choose a directory (created if missing)")
     if out.is_dir() and any(out.iterdir()) and not (out / SUMMARY_FILE).exists() and not (out / CASES_DIR).is_dir():
-        raise SweepInputError(f"--out {out} already holds files that are not a sensitivity analysis's: choose an "
-                              "empty or new directory")
+        raise SweepInputError(
+            f"--out {out} already holds files that are not a sensitivity analysis's: choose an empty or new directory"
+        )

@@ -82,13 +82,31 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..optimize.quantities import QUANTITIES
-from ..sweep.backends import EVALUATORS
 from ..optimize.spec import coupled_tail, variable_param
-from ..sweep.params import SpecError, check_value, expect_bool, expect_int, expect_keys, expect_number, expect_table, kind_name, suggest
+from ..sweep.backends import EVALUATORS
+from ..sweep.params import (
+    SpecError,
+    check_value,
+    expect_bool,
+    expect_int,
+    expect_keys,
+    expect_number,
+    expect_table,
+    kind_name,
+    suggest,
+)
 from ..sweep.spec import read_spec_text, spec_from_dict
 
-__all__ = ["SensitivitySpec", "Variable", "Output", "METHODS", "DISTRIBUTIONS", "load_sensitivity_spec",
-           "parse_sensitivity_spec", "sensitivity_spec_from_dict"]
+__all__ = [
+    "SensitivitySpec",
+    "Variable",
+    "Output",
+    "METHODS",
+    "DISTRIBUTIONS",
+    "load_sensitivity_spec",
+    "parse_sensitivity_spec",
+    "sensitivity_spec_from_dict",
+]
 
 METHODS = ("sobol", "morris")
 #: SALib's distributions, each with its parameters in the order of SALib's ``bounds``.
@@ -102,8 +120,18 @@ DISTRIBUTIONS = {
 }
 #: Defaults of ``[sensitivity]``. 1000 resamples: the bootstrap costs milliseconds next
 #: to the runs, and SALib's default of 100 leaves the intervals themselves noisy.
-DEFAULTS = dict(method="sobol", n=64, seed=0, second_order=False, num_levels=4, num_resamples=1000,
-                conf_level=0.95, require_steady=True, max_failed_fraction=0.0, evaluator="simulate")
+DEFAULTS = dict(
+    method="sobol",
+    n=64,
+    seed=0,
+    second_order=False,
+    num_levels=4,
+    num_resamples=1000,
+    conf_level=0.95,
+    require_steady=True,
+    max_failed_fraction=0.0,
+    evaluator="simulate",
+)
 
 _TOP_KEYS = ("sensitivity", "base", "variables", "scenarios", "outputs")
 _SENS_KEYS = ("name", "description", *DEFAULTS, "outputs")
@@ -188,8 +216,12 @@ class SensitivitySpec:
 
     def problem(self) -> dict:
         """The SALib problem definition."""
-        return {"num_vars": len(self.variables), "names": list(self.names),
-                "bounds": [v.salib_bounds for v in self.variables], "dists": [v.dist for v in self.variables]}
+        return {
+            "num_vars": len(self.variables),
+            "names": list(self.names),
+            "bounds": [v.salib_bounds for v in self.variables],
+            "dists": [v.dist for v in self.variables],
+        }
 
     def assignment(self, x) -> dict:
         """The explicit parameter values of one sample ``x`` (a value per variable)."""
@@ -231,24 +263,34 @@ def _parse_options(table: dict) -> dict:
     n = out["n"]
     if method == "sobol" and n & (n - 1):
         lo = 1 << (n.bit_length() - 1)
-        raise SpecError(f"{w}.n: Sobol' sampling needs a power of 2 base samples (its convergence holds only "
-                        f"then; got {n}): use {lo} or {2 * lo}", path=f"{w}.n")
+        raise SpecError(
+            f"{w}.n: Sobol' sampling needs a power of 2 base samples (its convergence holds only "
+            f"then; got {n}): use {lo} or {2 * lo}",
+            path=f"{w}.n",
+        )
     if method == "morris" and n < 2:
         raise SpecError(f"{w}.n: Morris needs at least 2 trajectories (got {n})", path=f"{w}.n")
     out["seed"] = expect_int(table.get("seed", 0), f"{w}.seed", 0)
     if "second_order" in table:
         if method != "sobol":
-            raise SpecError(f"{w}.second_order: second-order indices come from Sobol' sampling; remove it or set "
-                            "method = \"sobol\"", path=f"{w}.second_order")
+            raise SpecError(
+                f'{w}.second_order: second-order indices come from Sobol\' sampling; remove it or set method = "sobol"',
+                path=f"{w}.second_order",
+            )
         out["second_order"] = expect_bool(table["second_order"], f"{w}.second_order")
     if "num_levels" in table:
         if method != "morris":
-            raise SpecError(f"{w}.num_levels: the grid levels are Morris's; remove it or set method = \"morris\"",
-                            path=f"{w}.num_levels")
+            raise SpecError(
+                f'{w}.num_levels: the grid levels are Morris\'s; remove it or set method = "morris"',
+                path=f"{w}.num_levels",
+            )
         levels = expect_int(table["num_levels"], f"{w}.num_levels", 2)
         if levels % 2:
-            raise SpecError(f"{w}.num_levels: Morris needs an even number of levels (got {levels}): use "
-                            f"{levels - 1} or {levels + 1}", path=f"{w}.num_levels")
+            raise SpecError(
+                f"{w}.num_levels: Morris needs an even number of levels (got {levels}): use "
+                f"{levels - 1} or {levels + 1}",
+                path=f"{w}.num_levels",
+            )
         out["num_levels"] = levels
     if "num_resamples" in table:
         out["num_resamples"] = expect_int(table["num_resamples"], f"{w}.num_resamples", 10)
@@ -266,49 +308,65 @@ def _parse_options(table: dict) -> dict:
         out["max_failed_fraction"] = f
     evaluator = table.get("evaluator", "simulate")
     if not isinstance(evaluator, str) or (evaluator != "simulate" and evaluator not in EVALUATORS):
-        raise SpecError(f"{w}.evaluator: {evaluator!r} is not registered; register it with "
-                        f"eelsweep.sweep.backends.register_evaluator({evaluator!r}, fn) first, or use 'simulate'",
-                        path=f"{w}.evaluator")
+        raise SpecError(
+            f"{w}.evaluator: {evaluator!r} is not registered; register it with "
+            f"eelsweep.sweep.backends.register_evaluator({evaluator!r}, fn) first, or use 'simulate'",
+            path=f"{w}.evaluator",
+        )
     out["evaluator"] = evaluator
     return out
 
 
 def _parse_variable(name: str, raw, base: dict) -> Variable:
     where = f"variables.{name}"
-    p = variable_param(name, where, base, what="sensitivity variables",
-                       elsewhere="set it in [base] (or in a scenario) instead")
+    p = variable_param(
+        name, where, base, what="sensitivity variables", elsewhere="set it in [base] (or in a scenario) instead"
+    )
     relative = False
     if isinstance(raw, list):
         if len(raw) != 2:
-            raise SpecError(f"{where}: give [low, high] (uniform) or a distribution table such as "
-                            f"{{dist = \"norm\", mean = ..., sd = ...}} (got {raw!r})", path=where)
+            raise SpecError(
+                f"{where}: give [low, high] (uniform) or a distribution table such as "
+                f'{{dist = "norm", mean = ..., sd = ...}} (got {raw!r})',
+                path=where,
+            )
         dist, params = "unif", [expect_number(v, f"{where}[{i}]") for i, v in enumerate(raw)]
     elif isinstance(raw, dict):
         dist = raw.get("dist", "unif")
         if dist not in DISTRIBUTIONS:
             hint = suggest(dist, DISTRIBUTIONS) if isinstance(dist, str) else ""
-            raise SpecError(f"{where}.dist: {dist!r} is not one of SALib's {', '.join(DISTRIBUTIONS)}{hint}",
-                            path=f"{where}.dist")
+            raise SpecError(
+                f"{where}.dist: {dist!r} is not one of SALib's {', '.join(DISTRIBUTIONS)}{hint}", path=f"{where}.dist"
+            )
         keys = DISTRIBUTIONS[dist]
         expect_keys(raw, ("dist", "relative", *keys), where)
         missing = [k for k in keys if k not in raw]
         if missing:
-            raise SpecError(f"{where}: the {dist} distribution needs {', '.join(keys)} (missing {', '.join(missing)})",
-                            path=where)
+            raise SpecError(
+                f"{where}: the {dist} distribution needs {', '.join(keys)} (missing {', '.join(missing)})", path=where
+            )
         params = [expect_number(raw[k], f"{where}.{k}") for k in keys]
         relative = expect_bool(raw.get("relative", False), f"{where}.relative")
     else:
-        raise SpecError(f"{where}: give [low, high] (uniform) or a distribution table, e.g. "
-                        f"{name} = {{dist = \"logunif\", low = 0.5, high = 2.0}} (got {kind_name(raw)})", path=where)
+        raise SpecError(
+            f"{where}: give [low, high] (uniform) or a distribution table, e.g. "
+            f'{name} = {{dist = "logunif", low = 0.5, high = 2.0}} (got {kind_name(raw)})',
+            path=where,
+        )
     named = dict(zip(DISTRIBUTIONS[dist], params))
     if "low" in named and not named["low"] < named["high"]:
-        raise SpecError(f"{where}: needs low < high (got low = {named['low']:g}, high = {named['high']:g}); fix a "
-                        "value in [base] instead of a variable with equal bounds", path=where)
+        raise SpecError(
+            f"{where}: needs low < high (got low = {named['low']:g}, high = {named['high']:g}); fix a "
+            "value in [base] instead of a variable with equal bounds",
+            path=where,
+        )
     if dist == "logunif" and named["low"] <= 0:
         raise SpecError(f"{where}: logunif needs low > 0 (got {named['low']:g})", path=where)
     if dist == "triang" and not named["low"] <= named["peak"] <= named["high"]:
-        raise SpecError(f"{where}.peak: must lie in [low, high] = [{named['low']:g}, {named['high']:g}] "
-                        f"(got {named['peak']:g})", path=f"{where}.peak")
+        raise SpecError(
+            f"{where}.peak: must lie in [low, high] = [{named['low']:g}, {named['high']:g}] (got {named['peak']:g})",
+            path=f"{where}.peak",
+        )
     if "sd" in named and named["sd"] <= 0:
         raise SpecError(f"{where}.sd: must be > 0 (got {named['sd']:g})", path=f"{where}.sd")
     if "low" in named and not relative:  # a bounded support inside the parameter's range
@@ -320,23 +378,33 @@ def _parse_variable(name: str, raw, base: dict) -> Variable:
 def _parse_outputs(raw, scenarios: dict) -> tuple[Output, ...]:
     where = "sensitivity.outputs"
     if not isinstance(raw, list) or not raw:
-        raise SpecError(f"{where}: give the quantities to analyse, e.g. outputs = [\"speed_m_s\", "
-                        "\"turning_radius_m@turn\"]", path=where)
+        raise SpecError(
+            f'{where}: give the quantities to analyse, e.g. outputs = ["speed_m_s", "turning_radius_m@turn"]',
+            path=where,
+        )
     out, seen = [], set()
     for i, item in enumerate(raw):
         w = f"{where}[{i}]"
         if not isinstance(item, str):
-            raise SpecError(f"{w}: must be a quantity name such as 'speed_m_s' (got {kind_name(item)} {item!r})", path=w)
+            raise SpecError(
+                f"{w}: must be a quantity name such as 'speed_m_s' (got {kind_name(item)} {item!r})", path=w
+            )
         quantity, _, scenario = item.partition("@")
         log = quantity.startswith("log(") and quantity.endswith(")")
         quantity = quantity[4:-1] if log else quantity
         if quantity not in QUANTITIES:
-            raise SpecError(f"{w}: unknown quantity {quantity!r}{suggest(quantity, QUANTITIES)} "
-                            "(eelsweep.optimize.QUANTITIES lists every metric and derived quantity)", path=w)
+            raise SpecError(
+                f"{w}: unknown quantity {quantity!r}{suggest(quantity, QUANTITIES)} "
+                "(eelsweep.optimize.QUANTITIES lists every metric and derived quantity)",
+                path=w,
+            )
         if "@" in item and scenario not in scenarios:
             known = f"; the spec has {', '.join(scenarios)}" if scenarios else ""
-            raise SpecError(f"{w}: no scenario {scenario!r}{suggest(scenario, scenarios)}: add [scenarios.{scenario}] "
-                            f"with its overrides{known}", path=w)
+            raise SpecError(
+                f"{w}: no scenario {scenario!r}{suggest(scenario, scenarios)}: add [scenarios.{scenario}] "
+                f"with its overrides{known}",
+                path=w,
+            )
         o = Output(quantity, scenario, log)
         if o.label in seen:
             raise SpecError(f"{w}: {o.label} is listed twice; list each output once", path=w)
@@ -358,11 +426,13 @@ def _parse_scenarios(raw, names: set[str], coupled: bool) -> dict:
             if key in names:
                 raise SpecError(f"{where}: {key} is a variable; a scenario may only set other parameters", path=where)
             if key == "metrics":
-                raise SpecError(f"{where}: metric options belong in [base.metrics], the same for every scenario",
-                                path=where)
+                raise SpecError(
+                    f"{where}: metric options belong in [base.metrics], the same for every scenario", path=where
+                )
             if key == "tail_ratio" and coupled:
-                raise SpecError(f"{where}: tail_ratio follows head_ratio (a variable); a scenario cannot set it",
-                                path=where)
+                raise SpecError(
+                    f"{where}: tail_ratio follows head_ratio (a variable); a scenario cannot set it", path=where
+                )
             clean[key] = check_value(key, value, f"{where}.{key}")
         out[label] = clean
     return out
@@ -405,16 +475,20 @@ def _check_base(name: str, base: dict, scenarios: dict) -> dict:
                 raise
             label = labels[exc.case_index]
             if exc.duplicate_of is not None:
-                raise SpecError(f"scenarios.{label}: resolves to the same case as scenarios."
-                                f"{labels[exc.duplicate_of]}; remove one", path=f"scenarios.{label}") from None
+                raise SpecError(
+                    f"scenarios.{label}: resolves to the same case as scenarios.{labels[exc.duplicate_of]}; remove one",
+                    path=f"scenarios.{label}",
+                ) from None
             detail = str(exc).removeprefix(f"case {exc.case_index}: ")
             raise SpecError(f"scenarios.{label}: {detail}", path=f"scenarios.{label}") from None
         for case in spec.cases():
             if case.inputs == inputs:
                 label = labels[case.index]
-                raise SpecError(f"scenarios.{label}: its overrides repeat [base] values, so it measures the base gait "
-                                f"again; change an override or write the output without @{label}",
-                                path=f"scenarios.{label}")
+                raise SpecError(
+                    f"scenarios.{label}: its overrides repeat [base] values, so it measures the base gait "
+                    f"again; change an override or write the output without @{label}",
+                    path=f"scenarios.{label}",
+                )
     return inputs
 
 
@@ -429,22 +503,28 @@ def sensitivity_spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: st
         For any invalid field; the message is one line naming it and the fix.
     """
     if not isinstance(doc, Mapping):
-        raise SpecError(f"{source}: a spec must be a table of [sensitivity], [base], [variables], ... "
-                        f"(got {type(doc).__name__})", path=source)
+        raise SpecError(
+            f"{source}: a spec must be a table of [sensitivity], [base], [variables], ... (got {type(doc).__name__})",
+            path=source,
+        )
     doc = copy.deepcopy(dict(doc))
     for key in doc:
         if key not in _TOP_KEYS:
-            raise SpecError(f"unknown top-level table {key!r}{suggest(key, _TOP_KEYS)} (a sensitivity spec has "
-                            "[sensitivity], [base], [variables], [scenarios.NAME])", path=str(key))
-    table = expect_table(doc.get("sensitivity", {}), "sensitivity", "[sensitivity] with method = \"sobol\"")
+            raise SpecError(
+                f"unknown top-level table {key!r}{suggest(key, _TOP_KEYS)} (a sensitivity spec has "
+                "[sensitivity], [base], [variables], [scenarios.NAME])",
+                path=str(key),
+            )
+    table = expect_table(doc.get("sensitivity", {}), "sensitivity", '[sensitivity] with method = "sobol"')
     opts = _parse_options(table)
     if "outputs" in doc and "outputs" in table:
         raise SpecError("outputs: given both at the top and in [sensitivity]; keep one", path="outputs")
     base = expect_table(doc.get("base", {}), "base", "[base] with duration = 30.0")
     raw_vars = expect_table(doc.get("variables", {}), "variables", "[variables] with A_1 = [0.0, 5.0]")
     if not raw_vars:
-        raise SpecError("variables: no variables; add at least one, e.g. A_1 = [0.0, 5.0] under [variables]",
-                        path="variables")
+        raise SpecError(
+            "variables: no variables; add at least one, e.g. A_1 = [0.0, 5.0] under [variables]", path="variables"
+        )
     variables = tuple(_parse_variable(name, raw, base) for name, raw in raw_vars.items())
     names = {v.name for v in variables}
     head = next((v for v in variables if v.name == "head_ratio"), None)
@@ -457,21 +537,46 @@ def sensitivity_spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: st
     outputs = _parse_outputs(doc.get("outputs", table.get("outputs")), scenarios)
     unused = [s for s in scenarios if s not in {o.scenario for o in outputs}]
     if unused:
-        raise SpecError(f"scenarios.{unused[0]}: no output names it (write e.g. \"speed_m_s@{unused[0]}\" in "
-                        "outputs), so its runs would be wasted; remove it", path=f"scenarios.{unused[0]}")
+        raise SpecError(
+            f'scenarios.{unused[0]}: no output names it (write e.g. "speed_m_s@{unused[0]}" in '
+            "outputs), so its runs would be wasted; remove it",
+            path=f"scenarios.{unused[0]}",
+        )
     name = table.get("name") or (Path(source).stem if not source.startswith("<") else "sensitivity")
     inputs = _base_inputs(name, base, scenarios)
     base_values = {v.name: inputs[v.name] for v in variables}
     for v in variables:
         if v.relative and not (isinstance(base_values[v.name], float) and base_values[v.name] != 0.0):
-            raise SpecError(f"variables.{v.name}: relative = true needs a non-zero [base] value of {v.name} (it is "
-                            f"{base_values[v.name]!r}); give the values themselves instead", path=f"variables.{v.name}")
+            raise SpecError(
+                f"variables.{v.name}: relative = true needs a non-zero [base] value of {v.name} (it is "
+                f"{base_values[v.name]!r}); give the values themselves instead",
+                path=f"variables.{v.name}",
+            )
     if text is None:
         text = json.dumps(doc, indent=1)
-    spec = SensitivitySpec(text, source, name, table.get("description", ""), opts["method"], opts["n"], opts["seed"],
-                           opts["second_order"], opts["num_levels"], opts["num_resamples"], opts["conf_level"],
-                           opts["require_steady"], opts["max_failed_fraction"], opts["evaluator"], variables, outputs,
-                           scenarios, base, base_values, coupled, doc=doc)
+    spec = SensitivitySpec(
+        text,
+        source,
+        name,
+        table.get("description", ""),
+        opts["method"],
+        opts["n"],
+        opts["seed"],
+        opts["second_order"],
+        opts["num_levels"],
+        opts["num_resamples"],
+        opts["conf_level"],
+        opts["require_steady"],
+        opts["max_failed_fraction"],
+        opts["evaluator"],
+        variables,
+        outputs,
+        scenarios,
+        base,
+        base_values,
+        coupled,
+        doc=doc,
+    )
     canonical = json.dumps(doc, sort_keys=True, default=str)
     spec.hash = hashlib.sha256(f"{_HASH_VERSION}:{canonical}".encode()).hexdigest()[:16]
     return spec

@@ -44,8 +44,20 @@ from .case import EVALUATORS, Chunk, failed_row, register_evaluator, run_chunk, 
 from .resources import capped_jobs
 from .store import SweepError, SweepInputError
 
-__all__ = ["run_cases", "CaseRun", "make_backend", "check_run_options", "cap_jobs", "auto_chunk_size", "BACKENDS",
-           "WorkerDied", "WORKER_WAIT_S", "EVALUATORS", "register_evaluator", "unregister_evaluator"]
+__all__ = [
+    "run_cases",
+    "CaseRun",
+    "make_backend",
+    "check_run_options",
+    "cap_jobs",
+    "auto_chunk_size",
+    "BACKENDS",
+    "WorkerDied",
+    "WORKER_WAIT_S",
+    "EVALUATORS",
+    "register_evaluator",
+    "unregister_evaluator",
+]
 
 BACKENDS = ("loky", "dask", "serial")
 #: Aim for tasks of about this much work (s): long enough that shipping a task costs
@@ -174,8 +186,9 @@ class _Loky:
         self.recover()
 
     def recover(self):
-        self.executor = self._get(max_workers=self.workers, timeout=120, env=_THREAD_ENV,
-                                  initializer=_init_worker, initargs=(os.getpid(),))
+        self.executor = self._get(
+            max_workers=self.workers, timeout=120, env=_THREAD_ENV, initializer=_init_worker, initargs=(os.getpid(),)
+        )
 
     def submit(self, chunk):
         try:
@@ -218,15 +231,23 @@ class _Dask:
                 self.client.wait_for_workers(1, timeout=worker_wait_s)
             except (TimeoutError, OSError):
                 self.client.close()
-                raise SweepError(f"the Dask scheduler at {scheduler} has no worker after {worker_wait_s:g} s: start "
-                                 f"some (dask worker {scheduler}) or wait longer (--wait-workers)") from None
+                raise SweepError(
+                    f"the Dask scheduler at {scheduler} has no worker after {worker_wait_s:g} s: start "
+                    f"some (dask worker {scheduler}) or wait longer (--wait-workers)"
+                ) from None
         else:
             # allowed-failures = 0: our own retry ladder isolates crashing cases, so the
             # scheduler need not rerun a task on fresh workers before reporting it.
             with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
-                self.cluster = distributed.LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                                                        host="127.0.0.1", dashboard_address=None,
-                                                        silence_logs=logging.ERROR, env=dict(_THREAD_ENV))
+                self.cluster = distributed.LocalCluster(
+                    n_workers=jobs,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=None,
+                    silence_logs=logging.ERROR,
+                    env=dict(_THREAD_ENV),
+                )
             self.client = distributed.Client(self.cluster)
         info = self.client.scheduler_info()["workers"]
         self.workers = max(1, sum(w.get("nthreads", 1) for w in info.values()))
@@ -281,8 +302,10 @@ def _check_dask_address(address: str) -> None:
             if not 0 < int(port) < 65536:
                 raise ValueError(f"port {port} is not in 1..65535")
     except (ValueError, TypeError) as exc:
-        raise SweepInputError(f"--scheduler {address!r} is not a Dask scheduler address ({exc}): write "
-                              "tcp://HOST:PORT, e.g. tcp://127.0.0.1:8786") from None
+        raise SweepInputError(
+            f"--scheduler {address!r} is not a Dask scheduler address ({exc}): write "
+            "tcp://HOST:PORT, e.g. tcp://127.0.0.1:8786"
+        ) from None
 
 
 def make_backend(name: str, jobs: int, scheduler: str | None, worker_wait_s: float = WORKER_WAIT_S):
@@ -307,8 +330,9 @@ def check_run_options(backend: str, jobs, scheduler: str | None) -> None:
         _check_dask_address(scheduler)
 
 
-def cap_jobs(jobs: int, n_cases: int, backend: str, scheduler: str | None, oversubscribe: bool, *,
-             quiet: bool = False) -> int:
+def cap_jobs(
+    jobs: int, n_cases: int, backend: str, scheduler: str | None, oversubscribe: bool, *, quiet: bool = False
+) -> int:
     """The workers to start for ``n_cases`` cases (:func:`resources.capped_jobs`), with a
     one-line note when that is fewer than ``jobs`` (unless ``quiet``). The serial backend
     is this process; a given Dask scheduler brings its own workers."""
@@ -330,8 +354,6 @@ def auto_chunk_size(per_case_s: float, n_left: int, workers: int) -> int:
     return int(min(by_time, by_balance))
 
 
-
-
 # ---------------------------------------------------------------------- the loop
 @dataclass
 class CaseRun:
@@ -344,9 +366,18 @@ class CaseRun:
     per_case_s: float = math.nan
 
 
-def run_cases(cases: Iterable[tuple[int, str, dict]], pool, on_rows: Callable[[list[dict]], None], *,
-              n_cases: int, per_case_s: float, chunk_size: int | None = None, fault_exit: frozenset = frozenset(),
-              evaluator: str = "simulate", on_idle: Callable[[], None] | None = None) -> CaseRun:
+def run_cases(
+    cases: Iterable[tuple[int, str, dict]],
+    pool,
+    on_rows: Callable[[list[dict]], None],
+    *,
+    n_cases: int,
+    per_case_s: float,
+    chunk_size: int | None = None,
+    fault_exit: frozenset = frozenset(),
+    evaluator: str = "simulate",
+    on_idle: Callable[[], None] | None = None,
+) -> CaseRun:
     """Run ``cases`` (``(case_index, case_id, inputs)``) on ``pool`` and hand every row
     to ``on_rows`` as tasks finish (see the module docstring for the retry policy).
 
@@ -380,8 +411,10 @@ def run_cases(cases: Iterable[tuple[int, str, dict]], pool, on_rows: Callable[[l
     """
     if evaluator != "simulate":
         if evaluator not in EVALUATORS:
-            raise SweepError(f"evaluator {evaluator!r} is not registered; register it with "
-                             f"eelsweep.sweep.backends.register_evaluator({evaluator!r}, fn) first")
+            raise SweepError(
+                f"evaluator {evaluator!r} is not registered; register it with "
+                f"eelsweep.sweep.backends.register_evaluator({evaluator!r}, fn) first"
+            )
         # Registered functions exist in this process only; one case a task, so an
         # interrupt loses nothing that finished.
         pool, chunk_size = _Serial(clear_caches=False), 1
@@ -390,7 +423,7 @@ def run_cases(cases: Iterable[tuple[int, str, dict]], pool, on_rows: Callable[[l
     timing = [per_case_s, 1]  # case wall time so far (s), seeded with the guess
     stats = CaseRun()
     exhausted = False
-    retry = collections.deque()    # level 1: single cases from a task whose worker died
+    retry = collections.deque()  # level 1: single cases from a task whose worker died
     isolate = collections.deque()  # level 2: single cases to run with nothing else in flight
     in_flight: dict = {}
 
@@ -427,8 +460,15 @@ def run_cases(cases: Iterable[tuple[int, str, dict]], pool, on_rows: Callable[[l
                 pool.recover()
                 if level == 2:
                     index, cid, inputs = chunk_cases[0]
-                    rows = [failed_row(index, cid, inputs, "worker_died",
-                                       f"the worker process died running this case alone ({exc})")]
+                    rows = [
+                        failed_row(
+                            index,
+                            cid,
+                            inputs,
+                            "worker_died",
+                            f"the worker process died running this case alone ({exc})",
+                        )
+                    ]
                 else:
                     (retry if level == 0 else isolate).extend(chunk_cases)
                     log.warning("a worker died; %d case(s) will be retried one by one", len(chunk_cases))

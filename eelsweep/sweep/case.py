@@ -23,21 +23,44 @@ import traceback
 from dataclasses import dataclass
 from typing import Callable
 
+from ..course import TASK_METRIC_UNITS, failed_task_metrics, task_metrics
 from ..design import Design
 from ..gait import SCHEDULE_PRESETS, Gait, Schedule, Segment
-from ..course import TASK_METRIC_UNITS, failed_task_metrics, task_metrics
 from ..metrics import METRIC_UNITS, failed_metrics, steady_metrics
 from ..simulate import Damping, Fluid, simulate
 
-__all__ = ["Chunk", "build_objects", "run_chunk", "run_case", "failed_row", "evaluated_row", "metric_columns", "FAULT_ENV",
-           "EVALUATORS", "register_evaluator", "unregister_evaluator"]
+__all__ = [
+    "Chunk",
+    "build_objects",
+    "run_chunk",
+    "run_case",
+    "failed_row",
+    "evaluated_row",
+    "metric_columns",
+    "FAULT_ENV",
+    "EVALUATORS",
+    "register_evaluator",
+    "unregister_evaluator",
+]
 
 #: Environment variable naming case indices whose worker must die (fault injection).
 FAULT_ENV = "EELSWEEP_FAULT_EXIT_CASES"
 
-_DESIGN_FIELDS = ("n_elements", "n_actuators", "length_m", "radius_m", "density_kg_m3", "youngs_modulus_pa",
-                  "head_ratio", "tail_ratio", "actuator_layout", "element_radius_m", "element_density_kg_m3",
-                  "element_youngs_modulus_pa", "element_added_mass_kg")
+_DESIGN_FIELDS = (
+    "n_elements",
+    "n_actuators",
+    "length_m",
+    "radius_m",
+    "density_kg_m3",
+    "youngs_modulus_pa",
+    "head_ratio",
+    "tail_ratio",
+    "actuator_layout",
+    "element_radius_m",
+    "element_density_kg_m3",
+    "element_youngs_modulus_pa",
+    "element_added_mass_kg",
+)
 
 
 @dataclass(frozen=True)
@@ -89,8 +112,13 @@ def build_objects(inputs: dict):
     Raises the objects' own errors (``DesignError``, ``GaitError``, ``SimulationError``,
     ``TaskError``, ``ControlError``).
     """
-    design = Design(**{k: (tuple(inputs[k]) if isinstance(inputs.get(k), list) else inputs[k])
-                       for k in _DESIGN_FIELDS if inputs.get(k) is not None})
+    design = Design(
+        **{
+            k: (tuple(inputs[k]) if isinstance(inputs.get(k), list) else inputs[k])
+            for k in _DESIGN_FIELDS
+            if inputs.get(k) is not None
+        }
+    )
     n = inputs["n_actuators"]
     scale = inputs["amplitude_scale_nm"]
     gait_kwargs = dict(
@@ -104,12 +132,20 @@ def build_objects(inputs: dict):
     if segments_json:
         gait = Gait(**gait_kwargs)
         schedule = inputs.get("schedule", "")
-        segments = SCHEDULE_PRESETS[schedule] if schedule in SCHEDULE_PRESETS else tuple(
-            Segment(**seg) for seg in json.loads(segments_json))
+        segments = (
+            SCHEDULE_PRESETS[schedule]
+            if schedule in SCHEDULE_PRESETS
+            else tuple(Segment(**seg) for seg in json.loads(segments_json))
+        )
         gait = Schedule(gait, tuple(segments))
     else:
-        gait = Gait(**gait_kwargs, c_a=inputs["c_a"], c_omega=inputs["c_omega"], c_o=inputs["c_o"],
-                    direction=inputs["direction"])
+        gait = Gait(
+            **gait_kwargs,
+            c_a=inputs["c_a"],
+            c_omega=inputs["c_omega"],
+            c_o=inputs["c_o"],
+            direction=inputs["direction"],
+        )
     if inputs.get("task"):  # closed loop: the task steers this gait for the case's duration
         from ..tasks import TASK_PARAMETERS, task_preset
 
@@ -117,9 +153,17 @@ def build_objects(inputs: dict):
         waypoints = json.loads(inputs["waypoints"]) if inputs.get("waypoints") else None
         gait = task_preset(inputs["task"], gait=gait, time_limit_s=inputs["duration"], waypoints=waypoints, **settings)
     fluid = Fluid(inputs["drag_coefficient"], inputs["fluid_density_kg_m3"]) if inputs["fluid"] else None
-    sim = dict(duration=inputs["duration"], dt=inputs["dt"], model=inputs["model"], frame=inputs["frame"],
-               damping=Damping(inputs["damping"], inputs["damping_zeta"]), fluid=fluid,
-               integrator=inputs["integrator"], rho_inf=inputs["rho_inf"], record_every=inputs["record_every"])
+    sim = dict(
+        duration=inputs["duration"],
+        dt=inputs["dt"],
+        model=inputs["model"],
+        frame=inputs["frame"],
+        damping=Damping(inputs["damping"], inputs["damping_zeta"]),
+        fluid=fluid,
+        integrator=inputs["integrator"],
+        rho_inf=inputs["rho_inf"],
+        record_every=inputs["record_every"],
+    )
     metric_kwargs = {k.split(".", 1)[1]: v for k, v in inputs.items() if k.startswith("metrics.") and v is not None}
     return design, gait, sim, metric_kwargs
 
@@ -212,8 +256,10 @@ def evaluated_row(index: int, cid: str, inputs: dict, evaluator: str) -> dict:
     metrics = _empty_metrics("task" in inputs)
     unknown = [k for k in out if k not in metrics]
     if unknown:
-        raise SweepError(f"evaluator {evaluator!r} returned {unknown[0]!r}, which is not a metric column "
-                         f"(metric columns: {', '.join(metrics)})")
+        raise SweepError(
+            f"evaluator {evaluator!r} returned {unknown[0]!r}, which is not a metric column "
+            f"(metric columns: {', '.join(metrics)})"
+        )
     metrics.update(out)
     metrics["steady"] = bool(out.get("steady", True))
     return _row(index, cid, inputs, metrics, "", wall)

@@ -51,16 +51,22 @@ def check_case(row: dict, segments: list[tuple[float, float]], where: str) -> No
     seg = row.get("metrics.segment")
     seg = n_seg - 1 if seg is None else seg
     if not -n_seg <= seg < n_seg:
-        raise SpecError(f"{where}: metrics.segment = {seg} but the schedule has {n_seg} segment(s): "
-                        f"use an index in [{-n_seg}, {n_seg - 1}]", path=where)
+        raise SpecError(
+            f"{where}: metrics.segment = {seg} but the schedule has {n_seg} segment(s): "
+            f"use an index in [{-n_seg}, {n_seg - 1}]",
+            path=where,
+        )
     seg %= n_seg
     starts = [0.0]
     for d, _ in segments:
         starts.append(starts[-1] + d)
     start, end = starts[seg], min(starts[seg + 1], duration)
     if start >= duration:
-        raise SpecError(f"{where}: metrics.segment {seg} starts at {start:g} s but duration is {duration:g} s: "
-                        "lengthen duration or measure an earlier segment", path=where)
+        raise SpecError(
+            f"{where}: metrics.segment {seg} starts at {start:g} s but duration is {duration:g} s: "
+            "lengthen duration or measure an earlier segment",
+            path=where,
+        )
     min_time = row.get("metrics.min_time_s")
     min_time = PARAMETERS["metrics.min_time_s"].default if min_time is None else min_time
     rate = f * segments[seg][1]
@@ -70,21 +76,39 @@ def check_case(row: dict, segments: list[tuple[float, float]], where: str) -> No
     if span < cycle or span <= 0:
         measured = f"segment {seg} ({end - start:g} s)" if n_seg > 1 else f"duration ({end - start:g} s)"
         short = f"less than one gait cycle ({cycle:.3g} s)" if cycle else "nothing"
-        raise SpecError(f"{where}: metrics.min_time_s = {min_time:g} s leaves {max(span, 0.0):.3g} s of the measured "
-                        f"{measured}, {short}, so no steady metric can be measured: lower metrics.min_time_s to at "
-                        f"most {max(end - start - cycle, 0.0):.3g} s or lengthen duration", path=where)
+        raise SpecError(
+            f"{where}: metrics.min_time_s = {min_time:g} s leaves {max(span, 0.0):.3g} s of the measured "
+            f"{measured}, {short}, so no steady metric can be measured: lower metrics.min_time_s to at "
+            f"most {max(end - start - cycle, 0.0):.3g} s or lengthen duration",
+            path=where,
+        )
     for (_, c_omega), s0 in zip(segments, starts):
         rate = f * c_omega
         if s0 < duration and rate > 0 and 1.0 / (rate * dt) < tolerances.MIN_STEPS_PER_CYCLE:
             limit = 1.0 / (rate * tolerances.MIN_STEPS_PER_CYCLE)
-            raise SpecError(f"{where}: dt = {dt:g} s gives {1.0 / (rate * dt):.3g} steps per gait cycle "
-                            f"(frequency_hz x c_omega = {rate:g} Hz); at least {tolerances.MIN_STEPS_PER_CYCLE} "
-                            f"are needed for results within ~2 %: use dt <= {limit:.3g} s", path=where)
+            raise SpecError(
+                f"{where}: dt = {dt:g} s gives {1.0 / (rate * dt):.3g} steps per gait cycle "
+                f"(frequency_hz x c_omega = {rate:g} Hz); at least {tolerances.MIN_STEPS_PER_CYCLE} "
+                f"are needed for results within ~2 %: use dt <= {limit:.3g} s",
+                path=where,
+            )
 
 
-_DESIGN_KEY = ("model", "n_elements", "n_actuators", "length_m", "radius_m", "density_kg_m3", "youngs_modulus_pa",
-               "head_ratio", "tail_ratio", "element_radius_m", "element_density_kg_m3", "element_youngs_modulus_pa",
-               "element_added_mass_kg")
+_DESIGN_KEY = (
+    "model",
+    "n_elements",
+    "n_actuators",
+    "length_m",
+    "radius_m",
+    "density_kg_m3",
+    "youngs_modulus_pa",
+    "head_ratio",
+    "tail_ratio",
+    "element_radius_m",
+    "element_density_kg_m3",
+    "element_youngs_modulus_pa",
+    "element_added_mass_kg",
+)
 
 
 def design_key(inputs: dict) -> tuple:
@@ -124,7 +148,9 @@ def stiff_mode_warning(designs: dict) -> str | None:
     if not coarse:
         return None
     worst, omega_max, dt, case = max(coarse, key=lambda c: c[0])
-    return (f"dt is coarse for the stiffest mode of {len(coarse)} of {len(checked)} design(s) (worst: case "
-            f"{case.index}, dt = {dt:g} s, omega_max = {omega_max:.0f} rad/s, omega_max x dt = {worst:.0f} > {limit:g}): "
-            "speed and turning are unaffected, but the damping power and power_balance_error_rel are not resolved; "
-            f"use dt <= {limit / omega_max:.2g} s if the energy budget matters")
+    return (
+        f"dt is coarse for the stiffest mode of {len(coarse)} of {len(checked)} design(s) (worst: case "
+        f"{case.index}, dt = {dt:g} s, omega_max = {omega_max:.0f} rad/s, omega_max x dt = {worst:.0f} > {limit:g}): "
+        "speed and turning are unaffected, but the damping power and power_balance_error_rel are not resolved; "
+        f"use dt <= {limit / omega_max:.2g} s if the energy budget matters"
+    )

@@ -112,7 +112,10 @@ def _range(name: str, table: dict, where: str) -> list:
         raise SpecError(f"{where}: {name} takes integers; start, stop and step must be integers", path=where)
     n = math.floor((stop - start) / step + 1e-9) + 1
     if n <= 0:
-        raise SpecError(f"{where} ({name}): empty axis: no value from start={start!r} towards stop={stop!r} with step={step!r}", path=where)
+        raise SpecError(
+            f"{where} ({name}): empty axis: no value from start={start!r} towards stop={stop!r} with step={step!r}",
+            path=where,
+        )
     if n > MAX_CASES:
         raise SpecError(f"{where} ({name}): the range has {n} values; more than {MAX_CASES}: check step", path=where)
     if integer:
@@ -129,7 +132,9 @@ def _values(name: str, spec, where: str) -> list:
         raw = _range(name, spec, where)
     elif spec == "all":
         if not p.preset:
-            raise SpecError(f"{where}: values = \"all\" works for preset parameters (taper, gait, schedule), not {name}", path=where)
+            raise SpecError(
+                f'{where}: values = "all" works for preset parameters (taper, gait, schedule), not {name}', path=where
+            )
         raw = list(p.choices)
     elif isinstance(spec, list):
         raw = spec
@@ -158,7 +163,10 @@ def parse_axis(table, where: str) -> Axis:
     if form != "param":
         stray = [k for k in ("values", *_RANGE_KEYS) if k in table]
         if stray:
-            raise SpecError(f"{where}: {stray[0]!r} belongs with param; inside {form} give each parameter its own values", path=where)
+            raise SpecError(
+                f"{where}: {stray[0]!r} belongs with param; inside {form} give each parameter its own values",
+                path=where,
+            )
     if form == "param":
         name = table["param"]
         if not isinstance(name, str):
@@ -178,12 +186,17 @@ def parse_axis(table, where: str) -> Axis:
     if form == "zip":
         members = table["zip"]
         if not isinstance(members, dict) or not members:
-            raise SpecError(f"{where}.zip: must be a table of parameter = values, e.g. zip = {{c_a = [1, 0.8], c_o = [0, 0.5]}}", path=f"{where}.zip")
+            raise SpecError(
+                f"{where}.zip: must be a table of parameter = values, e.g. zip = {{c_a = [1, 0.8], c_o = [0, 0.5]}}",
+                path=f"{where}.zip",
+            )
         columns = {name: _values(name, spec, f"{where}.zip.{name}") for name, spec in members.items()}
         lengths = {name: len(v) for name, v in columns.items()}
         if len(set(lengths.values())) != 1:
             detail = ", ".join(f"{n} has {k}" for n, k in lengths.items())
-            raise SpecError(f"{where}.zip: every member needs the same number of values ({detail})", path=f"{where}.zip")
+            raise SpecError(
+                f"{where}.zip: every member needs the same number of values ({detail})", path=f"{where}.zip"
+            )
         rows = tuple(dict(zip(columns, vals)) for vals in zip(*columns.values()))
         return Axis(label or "zip(" + ", ".join(columns) + ")", tuple(columns), rows)
     if form == "cases":

@@ -20,11 +20,11 @@ import re
 from dataclasses import dataclass, fields
 
 from ..design import ACTUATOR_LAYOUTS, TAPER_PRESETS, Design, DesignError, taper_label
+from ..errors import InputError
 from ..gait import DIRECTIONS, GAIT_PRESETS, SCHEDULE_PRESETS
 from ..metrics import steady_metrics
 from ..simulate import DAMPING_KINDS, DEFAULT_DURATION_S, FRAMES, INTEGRATORS, MODELS, Damping, Fluid, simulate
 from ..tasks import TASK_PARAMETERS, TASK_PRESETS
-from ..errors import InputError
 
 __all__ = [
     "Param",
@@ -60,8 +60,9 @@ class SpecError(InputError):
         For two cases with identical inputs, the earlier one (``case_index`` is the later).
     """
 
-    def __init__(self, message: str, *, path: str | None = None, case_index: int | None = None,
-                 duplicate_of: int | None = None):
+    def __init__(
+        self, message: str, *, path: str | None = None, case_index: int | None = None, duplicate_of: int | None = None
+    ):
         super().__init__(message)
         self.path = path
         self.case_index = case_index
@@ -125,77 +126,267 @@ PARAMETERS: dict[str, Param] = {
     p.name: p
     for p in (
         # ------------------------------------------------------------------ design
-        _P("taper", "str", "", "head/tail radius factors as a Table IV label, e.g. '1.25/0.75' (sets head_ratio, tail_ratio)",
-           "design", choices=tuple(TAPER_PRESETS), preset=True),
-        _P("head_ratio", "float", "1", "radius factor at the head", "design", _design_default("head_ratio"), low=0.0, low_open=True),
-        _P("tail_ratio", "float", "1", "radius factor at the tail", "design", _design_default("tail_ratio"), low=0.0, low_open=True),
+        _P(
+            "taper",
+            "str",
+            "",
+            "head/tail radius factors as a Table IV label, e.g. '1.25/0.75' (sets head_ratio, tail_ratio)",
+            "design",
+            choices=tuple(TAPER_PRESETS),
+            preset=True,
+        ),
+        _P(
+            "head_ratio",
+            "float",
+            "1",
+            "radius factor at the head",
+            "design",
+            _design_default("head_ratio"),
+            low=0.0,
+            low_open=True,
+        ),
+        _P(
+            "tail_ratio",
+            "float",
+            "1",
+            "radius factor at the tail",
+            "design",
+            _design_default("tail_ratio"),
+            low=0.0,
+            low_open=True,
+        ),
         _P("n_elements", "int", "1", "finite elements", "design", _design_default("n_elements"), low=1),
         _P("n_actuators", "int", "1", "torque actuators", "design", _design_default("n_actuators"), low=1),
         _P("length_m", "float", "m", "rod length", "design", _design_default("length_m"), low=0.0, low_open=True),
-        _P("radius_m", "float", "m", "mean cross-section radius", "design", _design_default("radius_m"), low=0.0, low_open=True),
-        _P("density_kg_m3", "float", "kg/m^3", "material density", "design", _design_default("density_kg_m3"), low=0.0, low_open=True),
-        _P("youngs_modulus_pa", "float", "Pa", "Young's modulus", "design", _design_default("youngs_modulus_pa"), low=0.0, low_open=True),
-        _P("actuator_layout", "str", "", "how an actuator applies its couple", "design", _design_default("actuator_layout"),
-           choices=ACTUATOR_LAYOUTS),
-        _P("element_radius_m", "floats", "m", "per-element radii, tail to head (replace the taper)", "design", low=0.0, low_open=True),
-        _P("element_density_kg_m3", "floats", "kg/m^3", "per-element densities, tail to head", "design", low=0.0, low_open=True),
-        _P("element_youngs_modulus_pa", "floats", "Pa", "per-element Young's moduli, tail to head", "design", low=0.0, low_open=True),
+        _P(
+            "radius_m",
+            "float",
+            "m",
+            "mean cross-section radius",
+            "design",
+            _design_default("radius_m"),
+            low=0.0,
+            low_open=True,
+        ),
+        _P(
+            "density_kg_m3",
+            "float",
+            "kg/m^3",
+            "material density",
+            "design",
+            _design_default("density_kg_m3"),
+            low=0.0,
+            low_open=True,
+        ),
+        _P(
+            "youngs_modulus_pa",
+            "float",
+            "Pa",
+            "Young's modulus",
+            "design",
+            _design_default("youngs_modulus_pa"),
+            low=0.0,
+            low_open=True,
+        ),
+        _P(
+            "actuator_layout",
+            "str",
+            "",
+            "how an actuator applies its couple",
+            "design",
+            _design_default("actuator_layout"),
+            choices=ACTUATOR_LAYOUTS,
+        ),
+        _P(
+            "element_radius_m",
+            "floats",
+            "m",
+            "per-element radii, tail to head (replace the taper)",
+            "design",
+            low=0.0,
+            low_open=True,
+        ),
+        _P(
+            "element_density_kg_m3",
+            "floats",
+            "kg/m^3",
+            "per-element densities, tail to head",
+            "design",
+            low=0.0,
+            low_open=True,
+        ),
+        _P(
+            "element_youngs_modulus_pa",
+            "floats",
+            "Pa",
+            "per-element Young's moduli, tail to head",
+            "design",
+            low=0.0,
+            low_open=True,
+        ),
         _P("element_added_mass_kg", "floats", "kg", "extra mass per element, tail to head", "design", low=0.0),
         # -------------------------------------------------------------------- gait
-        _P("gait", "str", "", "gait preset supplying every gait field not set explicitly", "gait", "paper",
-           choices=tuple(GAIT_PRESETS), preset=True),
-        _P("schedule", "str", "", "schedule preset: segments that set c_a, c_omega, c_o, direction over time", "gait",
-           choices=tuple(SCHEDULE_PRESETS), preset=True),
-        _P("segments", "segments", "", "inline schedule: list of {duration_s, c_a, c_omega, c_o, direction, label}", "gait"),
+        _P(
+            "gait",
+            "str",
+            "",
+            "gait preset supplying every gait field not set explicitly",
+            "gait",
+            "paper",
+            choices=tuple(GAIT_PRESETS),
+            preset=True,
+        ),
+        _P(
+            "schedule",
+            "str",
+            "",
+            "schedule preset: segments that set c_a, c_omega, c_o, direction over time",
+            "gait",
+            choices=tuple(SCHEDULE_PRESETS),
+            preset=True,
+        ),
+        _P(
+            "segments",
+            "segments",
+            "",
+            "inline schedule: list of {duration_s, c_a, c_omega, c_o, direction, label}",
+            "gait",
+        ),
         _P("frequency_hz", "float", "Hz", "oscillation frequency f", "gait", low=0.0),
         _P("phase_step_rad", "float", "rad", "phase lag between neighbouring actuators", "gait"),
         _P("c_a", "float", "1", "amplitude multiplier C_A", "gait"),
         _P("c_omega", "float", "1", "frequency multiplier C_omega", "gait", low=0.0),
         _P("c_o", "float", "1", "offset multiplier C_O", "gait"),
         _P("direction", "str", "", "swimming direction", "gait", choices=DIRECTIONS),
-        _P("amplitude_scale_nm", "float", "N m", "torque amplitude of a unit ratio: amplitude_j = A_j * scale", "gait",
-           DEFAULT_AMPLITUDE_SCALE_NM, low=0.0, low_open=True),
-        _P("amplitudes_nm", "floats", "N m", "torque amplitudes, head first (sets A_j = amplitude / amplitude_scale_nm)",
-           "gait", column=False),
+        _P(
+            "amplitude_scale_nm",
+            "float",
+            "N m",
+            "torque amplitude of a unit ratio: amplitude_j = A_j * scale",
+            "gait",
+            DEFAULT_AMPLITUDE_SCALE_NM,
+            low=0.0,
+            low_open=True,
+        ),
+        _P(
+            "amplitudes_nm",
+            "floats",
+            "N m",
+            "torque amplitudes, head first (sets A_j = amplitude / amplitude_scale_nm)",
+            "gait",
+            column=False,
+        ),
         _P("offsets_nm", "floats", "N m", "torque offsets, head first (sets O_j)", "gait", column=False),
-        _P("functionality", "floats", "1", "actuator functionality in [0, 1], head first (sets e_j)", "gait",
-           low=0.0, high=1.0, column=False),
+        _P(
+            "functionality",
+            "floats",
+            "1",
+            "actuator functionality in [0, 1], head first (sets e_j)",
+            "gait",
+            low=0.0,
+            high=1.0,
+            column=False,
+        ),
         # --------------------------------------------------------------- simulation
-        _P("model", "str", "", "structural model", "simulation", _simulate_default("model"),
-           choices=MODELS),
-        _P("frame", "str", "", "linear model's frame re-zeroing: 'authors_published' leaves the rates unrotated, "
-           "as the authors' code", "simulation", _simulate_default("frame"), choices=FRAMES),
-        _P("damping", "str", "", "structural damping kind; 'default' = modal for linear, kelvin_voigt for corotational",
-           "simulation", "default", choices=(*DAMPING_KINDS, "default")),
+        _P("model", "str", "", "structural model", "simulation", _simulate_default("model"), choices=MODELS),
+        _P(
+            "frame",
+            "str",
+            "",
+            "linear model's frame re-zeroing: 'authors_published' leaves the rates unrotated, as the authors' code",
+            "simulation",
+            _simulate_default("frame"),
+            choices=FRAMES,
+        ),
+        _P(
+            "damping",
+            "str",
+            "",
+            "structural damping kind; 'default' = modal for linear, kelvin_voigt for corotational",
+            "simulation",
+            "default",
+            choices=(*DAMPING_KINDS, "default"),
+        ),
         _P("damping_zeta", "float", "1", "damping ratio zeta", "simulation", _field_default(Damping, "zeta"), low=0.0),
-        _P("integrator", "str", "", "time integrator", "simulation", _simulate_default("integrator"),
-           choices=INTEGRATORS),
-        _P("rho_inf", "float", "1", "generalized-alpha spectral radius (1 = Newmark)", "simulation", _simulate_default("rho_inf"),
-           low=0.0, high=1.0),
-        _P("fluid", "bool", "", "false switches the fluid off", "simulation",
-           _simulate_default("fluid") is not None),
-        _P("drag_coefficient", "float", "1", "drag coefficient C_D", "simulation", _field_default(Fluid, "drag_coefficient"),
-           low=0.0),
-        _P("fluid_density_kg_m3", "float", "kg/m^3", "fluid density", "simulation",
-           _field_default(Fluid, "density_kg_m3"), low=0.0),
+        _P(
+            "integrator",
+            "str",
+            "",
+            "time integrator",
+            "simulation",
+            _simulate_default("integrator"),
+            choices=INTEGRATORS,
+        ),
+        _P(
+            "rho_inf",
+            "float",
+            "1",
+            "generalized-alpha spectral radius (1 = Newmark)",
+            "simulation",
+            _simulate_default("rho_inf"),
+            low=0.0,
+            high=1.0,
+        ),
+        _P("fluid", "bool", "", "false switches the fluid off", "simulation", _simulate_default("fluid") is not None),
+        _P(
+            "drag_coefficient",
+            "float",
+            "1",
+            "drag coefficient C_D",
+            "simulation",
+            _field_default(Fluid, "drag_coefficient"),
+            low=0.0,
+        ),
+        _P(
+            "fluid_density_kg_m3",
+            "float",
+            "kg/m^3",
+            "fluid density",
+            "simulation",
+            _field_default(Fluid, "density_kg_m3"),
+            low=0.0,
+        ),
         _P("duration", "float", "s", "simulated time", "simulation", DEFAULT_DURATION_S, low=0.0, low_open=True),
         _P("dt", "float", "s", "time step", "simulation", _simulate_default("dt"), low=0.0, low_open=True),
-        _P("record_every", "int", "1", "record every this many steps", "simulation", _simulate_default("record_every"),
-           low=1),
+        _P(
+            "record_every",
+            "int",
+            "1",
+            "record every this many steps",
+            "simulation",
+            _simulate_default("record_every"),
+            low=1,
+        ),
         # -------------------------------------------------------------------- task
-        _P("task", "str", "", "closed-loop task (eelsweep.tasks): a course and the controller that swims it; "
-           "duration defaults to its time limit", "task", choices=tuple(TASK_PRESETS), preset=True),
+        _P(
+            "task",
+            "str",
+            "",
+            "closed-loop task (eelsweep.tasks): a course and the controller that swims it; "
+            "duration defaults to its time limit",
+            "task",
+            choices=tuple(TASK_PRESETS),
+            preset=True,
+        ),
         _P("waypoints", "points", "m", "the task's course replaced by these [x, y] waypoints, in order", "task"),
     )
 }
 #: The task's controller settings (eelsweep.tasks.TASK_PARAMETERS), one column each.
-PARAMETERS.update({name: Param(name, tp.kind, tp.unit, tp.doc, "task", low=tp.low, low_open=tp.low_open,
-                                 choices=tp.choices) for name, tp in TASK_PARAMETERS.items()})
+PARAMETERS.update(
+    {
+        name: Param(name, tp.kind, tp.unit, tp.doc, "task", low=tp.low, low_open=tp.low_open, choices=tp.choices)
+        for name, tp in TASK_PARAMETERS.items()
+    }
+)
 
 # Per-actuator parameters (j = 1 is the head actuator).
 _ACTUATOR_RE = re.compile(r"^(A|O|e)_([1-9][0-9]*)$")
 _ACTUATOR_KIND = {
-    "A": ("1", "amplitude ratio of actuator {j} (torque amplitude = A_{j} * amplitude_scale_nm)", *AMPLITUDE_RATIO_RANGE),
+    "A": (
+        "1",
+        "amplitude ratio of actuator {j} (torque amplitude = A_{j} * amplitude_scale_nm)",
+        *AMPLITUDE_RATIO_RANGE,
+    ),
     "O": ("N m", "torque offset of actuator {j}", None, None),
     "e": ("1", "functionality of actuator {j} (1 healthy, 0 failed)", 0.0, 1.0),
 }
@@ -217,12 +408,18 @@ def _metric_params() -> dict[str, Param]:
         if p.kind is not inspect.Parameter.KEYWORD_ONLY:
             continue
         default = None if p.default is inspect.Parameter.empty else p.default
-        kind = "int" if default is None or (isinstance(default, int) and not isinstance(default, bool)) else (
-            "bool" if isinstance(default, bool) else "float" if isinstance(default, float) else "str")
-        unit = next((u for suffix, u in _METRIC_SUFFIX_UNITS if name.endswith(suffix)), "1" if kind in ("int", "float") else "")
+        kind = (
+            "int"
+            if default is None or (isinstance(default, int) and not isinstance(default, bool))
+            else ("bool" if isinstance(default, bool) else "float" if isinstance(default, float) else "str")
+        )
+        unit = next(
+            (u for suffix, u in _METRIC_SUFFIX_UNITS if name.endswith(suffix)), "1" if kind in ("int", "float") else ""
+        )
         low = 0.0 if kind == "float" else None
-        out[f"metrics.{name}"] = Param(f"metrics.{name}", kind, unit, f"steady_metrics option {name}", "metrics",
-                                       default, low=low)
+        out[f"metrics.{name}"] = Param(
+            f"metrics.{name}", kind, unit, f"steady_metrics option {name}", "metrics", default, low=low
+        )
     return out
 
 
@@ -256,8 +453,14 @@ def unknown_param(name: str, where: str) -> SpecError:
 
 
 def _type_name(value) -> str:
-    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "a list",
-            dict: "a table"}.get(type(value), type(value).__name__)
+    return {
+        bool: "a boolean",
+        int: "an integer",
+        float: "a number",
+        str: "a string",
+        list: "a list",
+        dict: "a table",
+    }.get(type(value), type(value).__name__)
 
 
 def _number(p: Param, value, where: str, *, integer: bool) -> float | int:
@@ -304,11 +507,16 @@ def check_value(name: str, value, where: str):
         if name == "taper":
             return _taper_label(value, where)
         if p.choices is not None and value not in p.choices:
-            raise SpecError(f"{where}: {p.name} {value!r} is not one of {', '.join(p.choices)}{suggest(value, p.choices)}", path=where)
+            raise SpecError(
+                f"{where}: {p.name} {value!r} is not one of {', '.join(p.choices)}{suggest(value, p.choices)}",
+                path=where,
+            )
         return value
     if p.kind == "floats":
         if not isinstance(value, list) or not value:
-            raise SpecError(f"{where}: {p.name} must be a non-empty list of numbers (got {_type_name(value)} {value!r})", path=where)
+            raise SpecError(
+                f"{where}: {p.name} must be a non-empty list of numbers (got {_type_name(value)} {value!r})", path=where
+            )
         return tuple(_number(p, v, f"{where}[{i}]", integer=False) for i, v in enumerate(value))
     if p.kind == "segments":
         return _segments(value, where)
@@ -323,8 +531,11 @@ def _taper_label(value: str, where: str) -> str:
     except DesignError:
         pass
     key = value.strip()
-    raise SpecError(f"{where}: taper {value!r} is not one of {', '.join(TAPER_PRESETS)}{suggest(key, TAPER_PRESETS)}"
-                    " (set head_ratio and tail_ratio for any other taper)", path=where)
+    raise SpecError(
+        f"{where}: taper {value!r} is not one of {', '.join(TAPER_PRESETS)}{suggest(key, TAPER_PRESETS)}"
+        " (set head_ratio and tail_ratio for any other taper)",
+        path=where,
+    )
 
 
 def _segments(value, where: str) -> tuple[tuple[tuple[str, object], ...], ...]:
@@ -355,8 +566,9 @@ def _segments(value, where: str) -> tuple[tuple[tuple[str, object], ...], ...]:
 
 def _points(value, where: str) -> tuple[tuple[float, float], ...]:
     if not isinstance(value, list) or not value:
-        raise SpecError(f"{where}: waypoints must be a non-empty list of [x, y] pairs in m (got {_type_name(value)})",
-                        path=where)
+        raise SpecError(
+            f"{where}: waypoints must be a non-empty list of [x, y] pairs in m (got {_type_name(value)})", path=where
+        )
     xy = Param("waypoints", "float", "m", "waypoint coordinate", "task")
     out = []
     for i, pair in enumerate(value):
@@ -371,8 +583,14 @@ def _points(value, where: str) -> tuple[tuple[float, float], ...]:
 # so a field is refused in the same words whichever spec it is in.
 def kind_name(value) -> str:
     """What a TOML value is, in words: ``a table``, ``an integer``, ..."""
-    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "a list",
-            dict: "a table"}.get(type(value), type(value).__name__)
+    return {
+        bool: "a boolean",
+        int: "an integer",
+        float: "a number",
+        str: "a string",
+        list: "a list",
+        dict: "a table",
+    }.get(type(value), type(value).__name__)
 
 
 def expect_table(value, where: str, example: str) -> dict:
@@ -384,8 +602,9 @@ def expect_table(value, where: str, example: str) -> dict:
 def expect_keys(table: dict, allowed, where: str) -> None:
     for key in table:
         if key not in allowed:
-            raise SpecError(f"{where}: unknown key {key!r}{suggest(key, allowed)} (allowed: {', '.join(allowed)})",
-                            path=where)
+            raise SpecError(
+                f"{where}: unknown key {key!r}{suggest(key, allowed)} (allowed: {', '.join(allowed)})", path=where
+            )
 
 
 def expect_int(value, where: str, low: int) -> int:

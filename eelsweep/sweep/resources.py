@@ -20,9 +20,19 @@ import logging
 import os
 from pathlib import Path
 
-__all__ = ["usable_cpus", "capped_jobs", "case_memory_bytes", "case_memory_reason", "available_memory_bytes",
-           "check_memory", "format_bytes", "long_run_warning", "LONG_RUN_S", "WORKER_BASE_BYTES",
-           "COORDINATOR_BASE_BYTES"]
+__all__ = [
+    "usable_cpus",
+    "capped_jobs",
+    "case_memory_bytes",
+    "case_memory_reason",
+    "available_memory_bytes",
+    "check_memory",
+    "format_bytes",
+    "long_run_warning",
+    "LONG_RUN_S",
+    "WORKER_BASE_BYTES",
+    "COORDINATOR_BASE_BYTES",
+]
 
 log = logging.getLogger(__name__)
 
@@ -88,7 +98,7 @@ def case_memory_reason(inputs: dict) -> str:
     if dense >= case_memory_bytes(inputs):
         return f"n_elements = {n}: dense {3 * n + 3} x {3 * n + 3} matrices; use fewer elements"
     n_records = round(inputs["duration"] / inputs["dt"]) // int(inputs["record_every"]) + 1
-    return (f"{n_records} recorded samples of {n + 1} nodes; use a larger record_every or a shorter duration")
+    return f"{n_records} recorded samples of {n + 1} nodes; use a larger record_every or a shorter duration"
 
 
 def _cgroup_free_bytes() -> int | None:
@@ -145,8 +155,10 @@ def check_memory(spec, jobs: int, *, available: int | None = None) -> None:
     case = f"case {spec.peak_case_index} needs about {format_bytes(spec.peak_case_bytes)}"
     fits = (available - COORDINATOR_BASE_BYTES) // per_worker
     if fits >= 1:
-        raise SweepInputError(f"{case}, so {jobs} job(s) need about {format_bytes(need)} but "
-                              f"{format_bytes(available)} is available: use --jobs {fits} or less")
+        raise SweepInputError(
+            f"{case}, so {jobs} job(s) need about {format_bytes(need)} but "
+            f"{format_bytes(available)} is available: use --jobs {fits} or less"
+        )
     raise SweepInputError(f"{case}, more than the {format_bytes(available)} available ({spec.peak_case_reason})")
 
 
@@ -154,5 +166,7 @@ def long_run_warning(seconds: float, jobs: int, how: str) -> str | None:
     """The warning for a sweep estimated at ``seconds`` on ``jobs`` workers, or None."""
     if seconds <= LONG_RUN_S:
         return None
-    return (f"this sweep is estimated at {seconds / 3600:.1f} h on {jobs} job(s) ({how}); check the grid, "
-            "or let it run: an interrupted sweep resumes where it stopped")
+    return (
+        f"this sweep is estimated at {seconds / 3600:.1f} h on {jobs} job(s) ({how}); check the grid, "
+        "or let it run: an interrupted sweep resumes where it stopped"
+    )

@@ -36,8 +36,17 @@ from .resources import check_memory, long_run_warning
 from .spec import Spec, load_spec
 from .store import META_KEY, ResultsDir, SweepError, SweepInputError, build_schema, provenance, read_result
 
-__all__ = ["run_sweep", "RunSummary", "estimate", "Estimate", "BACKENDS", "STEPS_PER_S", "RETRY_STATUSES",
-           "WORKER_WAIT_S", "cap_jobs"]
+__all__ = [
+    "run_sweep",
+    "RunSummary",
+    "estimate",
+    "Estimate",
+    "BACKENDS",
+    "STEPS_PER_S",
+    "RETRY_STATUSES",
+    "WORKER_WAIT_S",
+    "cap_jobs",
+]
 
 #: Time steps per second of one worker, for estimates without calibration and as the
 #: first guess of the adaptive chunk size (measured on the 2-core machine, 21 nodes,
@@ -173,8 +182,10 @@ def run_sweep(
     check_run_options(backend, jobs, scheduler)
     if evaluator != "simulate":
         if evaluator not in EVALUATORS:
-            raise SweepInputError(f"evaluator {evaluator!r} is not registered; register it with "
-                                  f"eelsweep.sweep.backends.register_evaluator({evaluator!r}, fn) first")
+            raise SweepInputError(
+                f"evaluator {evaluator!r} is not registered; register it with "
+                f"eelsweep.sweep.backends.register_evaluator({evaluator!r}, fn) first"
+            )
         backend, jobs, scheduler = "serial", 1, None  # it exists in this process only
     if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1):
         raise SweepInputError(f"--chunk-size must be a positive integer (got {chunk_size!r})")
@@ -201,8 +212,11 @@ def run_sweep(
         last_rows: list[dict] = []
         if n_todo > 0:
             jobs = cap_jobs(jobs, n_todo, backend, scheduler, oversubscribe)
-            warning = long_run_warning(_uncalibrated_seconds(spec, n_todo, jobs), jobs,
-                                       f"from the documented {STEPS_PER_S:.0f} steps/s; eelsweep plan calibrates")
+            warning = long_run_warning(
+                _uncalibrated_seconds(spec, n_todo, jobs),
+                jobs,
+                f"from the documented {STEPS_PER_S:.0f} steps/s; eelsweep plan calibrates",
+            )
             if warning:
                 log.warning("%s", warning)
             if scheduler:  # an unreachable scheduler, or one without workers, fails before any compile
@@ -214,11 +228,29 @@ def run_sweep(
                 pool = make_backend(backend, jobs, scheduler, worker_wait_s)
             summary.jobs = pool.workers
             summary.chunk_size = chunk_size or 0  # 0: adapt to the measured case time
-            bar = tqdm(total=spec.n_cases, initial=summary.n_done_before, unit="case", desc=spec.name,
-                       disable=not progress, dynamic_ncols=True, smoothing=0.05)
+            bar = tqdm(
+                total=spec.n_cases,
+                initial=summary.n_done_before,
+                unit="case",
+                desc=spec.name,
+                disable=not progress,
+                dynamic_ncols=True,
+                smoothing=0.05,
+            )
             try:
-                last_rows = _drive(spec, store, schema, pool, done, summary, bar, fault_exit, flush_seconds,
-                                   hold_last=compacting, evaluator=evaluator)
+                last_rows = _drive(
+                    spec,
+                    store,
+                    schema,
+                    pool,
+                    done,
+                    summary,
+                    bar,
+                    fault_exit,
+                    flush_seconds,
+                    hold_last=compacting,
+                    evaluator=evaluator,
+                )
             finally:
                 bar.close()
         # Here every case has a row (_drive returns only once none is left to run).
@@ -280,8 +312,9 @@ def _count(statuses) -> dict:
     return dict(collections.Counter(statuses.to_pylist()))
 
 
-def _drive(spec, store, schema, pool, done, summary, bar, fault_exit, flush_seconds, hold_last=False,
-           evaluator="simulate"):
+def _drive(
+    spec, store, schema, pool, done, summary, bar, fault_exit, flush_seconds, hold_last=False, evaluator="simulate"
+):
     """Run the cases without a row through :func:`backends.run_cases`, writing rows as
     parts of at most ``flush_seconds`` (or :data:`FLUSH_ROWS`) each.
 
@@ -317,10 +350,17 @@ def _drive(spec, store, schema, pool, done, summary, bar, fault_exit, flush_seco
             flush()
 
     try:
-        stats = run_cases(todo, pool, take, n_cases=spec.n_cases - len(done),
-                          per_case_s=spec.n_steps / max(spec.n_cases, 1) / STEPS_PER_S,
-                          chunk_size=summary.chunk_size or None, fault_exit=fault_exit, evaluator=evaluator,
-                          on_idle=flush_when_due)
+        stats = run_cases(
+            todo,
+            pool,
+            take,
+            n_cases=spec.n_cases - len(done),
+            per_case_s=spec.n_steps / max(spec.n_cases, 1) / STEPS_PER_S,
+            chunk_size=summary.chunk_size or None,
+            fault_exit=fault_exit,
+            evaluator=evaluator,
+            on_idle=flush_when_due,
+        )
     except BaseException:
         flush()  # on Ctrl-C or error alike: every finished row is kept
         raise

@@ -50,9 +50,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
+from ..control import ControlError
+from ..course import TaskError
 from ..design import TAPER_PRESETS, DesignError
 from ..gait import GAIT_PRESETS, SCHEDULE_PRESETS, Gait, GaitError
 from ..simulate import Damping, SimulationError, check_time_step
+from ..tasks import TASK_PARAMETERS, TASK_PRESETS, task_param_values, task_preset
+from .checks import STIFF_MODE_DESIGNS, check_case, design_key, segment_rates, stiff_mode_warning
 from .grid import MAX_CASES, Axis, expand, grid_size, parse_axis
 from .params import (
     DEFAULT_AMPLITUDE_SCALE_NM,
@@ -65,14 +69,20 @@ from .params import (
     suggest,
     unknown_param,
 )
-from ..control import ControlError
-from ..course import TaskError
-from ..tasks import TASK_PARAMETERS, TASK_PRESETS, task_param_values, task_preset
-from .checks import STIFF_MODE_DESIGNS, check_case, design_key, segment_rates, stiff_mode_warning
 from .resources import case_memory_bytes, case_memory_reason
 
-__all__ = ["Spec", "Case", "Column", "SpecError", "load_spec", "parse_spec", "spec_from_dict", "spec_from_text",
-           "case_id", "resolve_inputs"]
+__all__ = [
+    "Spec",
+    "Case",
+    "Column",
+    "SpecError",
+    "load_spec",
+    "parse_spec",
+    "spec_from_dict",
+    "spec_from_text",
+    "case_id",
+    "resolve_inputs",
+]
 
 log = logging.getLogger(__name__)
 
@@ -154,8 +164,15 @@ class _Resolver:
         tail = explicit.get("tail_ratio", tt if tt is not None else get("tail_ratio"))
         row["taper"] = _taper_label(head, tail)
         row["head_ratio"], row["tail_ratio"] = float(head), float(tail)
-        for name in ("n_elements", "n_actuators", "length_m", "radius_m", "density_kg_m3", "youngs_modulus_pa",
-                     "actuator_layout"):
+        for name in (
+            "n_elements",
+            "n_actuators",
+            "length_m",
+            "radius_m",
+            "density_kg_m3",
+            "youngs_modulus_pa",
+            "actuator_layout",
+        ):
             row[name] = get(name)
         n_el, n = row["n_elements"], row["n_actuators"]
         # ------------------------------------------------------------------ gait
@@ -168,8 +185,11 @@ class _Resolver:
                 raise SpecError(f"{where}: set schedule (a preset) or segments (inline), not both", path=where)
             clash = [f for f in _SCHEDULED if f in explicit]
             if clash:
-                raise SpecError(f"{where}: {clash[0]} has no effect with a schedule (its segments set "
-                                f"{', '.join(_SCHEDULED)}); remove {clash[0]} or the schedule", path=where)
+                raise SpecError(
+                    f"{where}: {clash[0]} has no effect with a schedule (its segments set "
+                    f"{', '.join(_SCHEDULED)}); remove {clash[0]} or the schedule",
+                    path=where,
+                )
         for name in _GAIT_FIELDS:
             row[name] = None if scheduled and name in _SCHEDULED else explicit.get(name, gait[name])
         scale = get("amplitude_scale_nm")
@@ -180,19 +200,26 @@ class _Resolver:
             ratios = [a / DEFAULT_AMPLITUDE_SCALE_NM for a in gait["amplitudes_nm"]]
         offsets = list(explicit.get("offsets_nm", gait["offsets_nm"]))
         func = list(explicit.get("functionality", [1.0] * n))
-        for label, vec, source in (("amplitudes", ratios, "amplitudes_nm"), ("offsets", offsets, "offsets_nm"),
-                                   ("functionality values", func, "functionality")):
+        for label, vec, source in (
+            ("amplitudes", ratios, "amplitudes_nm"),
+            ("offsets", offsets, "offsets_nm"),
+            ("functionality values", func, "functionality"),
+        ):
             if len(vec) != n:
                 origin = source if source in explicit else f"gait preset {preset!r}"
-                raise SpecError(f"{where}: {origin} gives {len(vec)} {label} but n_actuators = {n}; "
-                                f"give {source} with {n} values", path=where)
+                raise SpecError(
+                    f"{where}: {origin} gives {len(vec)} {label} but n_actuators = {n}; give {source} with {n} values",
+                    path=where,
+                )
         vectors = {"A": ratios, "O": offsets, "e": func}
         for name, value in explicit.items():
             act = actuator_param(name)
             if act:
                 letter, j = act
                 if j > n:
-                    raise SpecError(f"{where}: {name} names actuator {j} but the design has n_actuators = {n}", path=where)
+                    raise SpecError(
+                        f"{where}: {name} names actuator {j} but the design has n_actuators = {n}", path=where
+                    )
                 vectors[letter][j - 1] = value
         for letter in "AOe":
             for j in range(1, self.n_act + 1):
@@ -205,12 +232,24 @@ class _Resolver:
         row["model"] = model
         row["frame"] = get("frame")
         if row["frame"] != "consistent" and model != "linear":
-            raise SpecError(f"{where}: frame = {row['frame']!r} applies to the linear model only (model = {model!r}); "
-                            "set model = 'linear' for those cases or leave frame at 'consistent'", path=where)
+            raise SpecError(
+                f"{where}: frame = {row['frame']!r} applies to the linear model only (model = {model!r}); "
+                "set model = 'linear' for those cases or leave frame at 'consistent'",
+                path=where,
+            )
         kind = get("damping")
         row["damping"] = Damping.default(model).kind if kind == "default" else kind
-        for name in ("damping_zeta", "integrator", "rho_inf", "fluid", "drag_coefficient", "fluid_density_kg_m3",
-                     "duration", "dt", "record_every"):
+        for name in (
+            "damping_zeta",
+            "integrator",
+            "rho_inf",
+            "fluid",
+            "drag_coefficient",
+            "fluid_density_kg_m3",
+            "duration",
+            "dt",
+            "record_every",
+        ):
             row[name] = get(name)
         if task_row.get("task") and "duration" not in explicit:  # a task runs for its time limit
             row["duration"] = task_row.pop("_time_limit_s")
@@ -228,15 +267,20 @@ class _Resolver:
                 row["schedule"] = explicit.get("schedule", "custom" if "segments" in explicit else "")
             elif col.name == "segments":
                 if "schedule" in explicit:
-                    segs = [tuple((k, getattr(s, k)) for k in ("duration_s", "c_a", "c_omega", "c_o", "direction", "label"))
-                            for s in SCHEDULE_PRESETS[explicit["schedule"]]]
+                    segs = [
+                        tuple((k, getattr(s, k)) for k in ("duration_s", "c_a", "c_omega", "c_o", "direction", "label"))
+                        for s in SCHEDULE_PRESETS[explicit["schedule"]]
+                    ]
                     row["segments"] = _segments_json(segs)
                 else:
                     row["segments"] = _segments_json(explicit["segments"]) if "segments" in explicit else ""
             elif col.name.startswith("element_"):
                 value = explicit.get(col.name)
                 if value is not None and len(value) != n_el:
-                    raise SpecError(f"{where}: {col.name} has {len(value)} values; n_elements = {n_el} needs one per element", path=where)
+                    raise SpecError(
+                        f"{where}: {col.name} has {len(value)} values; n_elements = {n_el} needs one per element",
+                        path=where,
+                    )
                 row[col.name] = list(value) if value is not None else None
             else:  # metrics.* option
                 row[col.name] = get(col.name)
@@ -256,12 +300,17 @@ def _resolve_task(explicit: dict, scheduled: bool, where: str) -> dict:
     if "task" not in explicit:
         named = next((k for k in (*settings, "waypoints") if k in explicit), None)
         if named:
-            raise SpecError(f"{where}: {named} is a task setting, but the case has no task: set task to one of "
-                            f"{', '.join(TASK_PRESETS)}", path=where)
+            raise SpecError(
+                f"{where}: {named} is a task setting, but the case has no task: set task to one of "
+                f"{', '.join(TASK_PRESETS)}",
+                path=where,
+            )
         return {}
     if scheduled:
-        raise SpecError(f"{where}: a task's controller steers one gait, not a schedule: remove schedule/segments "
-                        "or the task", path=where)
+        raise SpecError(
+            f"{where}: a task's controller steers one gait, not a schedule: remove schedule/segments or the task",
+            path=where,
+        )
     waypoints = explicit.get("waypoints")
     try:
         task = task_preset(explicit["task"], waypoints=waypoints, **settings)
@@ -290,8 +339,18 @@ def _input_columns(used: set[str], n_act: int) -> list[Column]:
         p: Param = PARAMETERS[name]
         return Column(name, p.kind, p.unit, p.doc)
 
-    names = ["taper", "head_ratio", "tail_ratio", "n_elements", "n_actuators", "length_m", "radius_m",
-             "density_kg_m3", "youngs_modulus_pa", "actuator_layout"]
+    names = [
+        "taper",
+        "head_ratio",
+        "tail_ratio",
+        "n_elements",
+        "n_actuators",
+        "length_m",
+        "radius_m",
+        "density_kg_m3",
+        "youngs_modulus_pa",
+        "actuator_layout",
+    ]
     names += [n for n in PARAMETERS if n.startswith("element_") and n in used]
     names += ["gait"] + (["schedule"] if used & {"schedule", "segments"} else []) + list(_GAIT_FIELDS)
     out = [col(n) for n in names]
@@ -304,13 +363,35 @@ def _input_columns(used: set[str], n_act: int) -> list[Column]:
         out += [col(n) for n in _TASK_COLUMNS]
         if "waypoints" in used:
             out.append(Column("waypoints", "points", "m", "the task's waypoints as JSON [[x, y], ...] (m)"))
-    out += [col(n) for n in ("model", "frame", "damping", "damping_zeta", "integrator", "rho_inf", "fluid", "drag_coefficient",
-                             "fluid_density_kg_m3", "duration", "dt", "record_every")]
+    out += [
+        col(n)
+        for n in (
+            "model",
+            "frame",
+            "damping",
+            "damping_zeta",
+            "integrator",
+            "rho_inf",
+            "fluid",
+            "drag_coefficient",
+            "fluid_density_kg_m3",
+            "duration",
+            "dt",
+            "record_every",
+        )
+    ]
     for name, p in PARAMETERS.items():
         if p.group == "metrics" and (p.default is not None or name in used):
             out.append(col(name))
     if used & {"schedule", "segments"}:
-        out.append(Column("segments", "segments", "", "schedule segments as JSON (duration_s, c_a, c_omega, c_o, direction, label)"))
+        out.append(
+            Column(
+                "segments",
+                "segments",
+                "",
+                "schedule segments as JSON (duration_s, c_a, c_omega, c_o, direction, label)",
+            )
+        )
     return out
 
 
@@ -326,7 +407,10 @@ def _parse_base(base, where="base") -> dict:
                 name = f"metrics.{mkey}"
                 if lookup(name) is None:
                     options = [n.split(".", 1)[1] for n in PARAMETERS if n.startswith("metrics.")]
-                    raise SpecError(f"{where}.metrics: unknown metric option {mkey!r}{suggest(mkey, options)}", path=f"{where}.metrics")
+                    raise SpecError(
+                        f"{where}.metrics: unknown metric option {mkey!r}{suggest(mkey, options)}",
+                        path=f"{where}.metrics",
+                    )
                 out[name] = check_value(name, mvalue, f"{where}.metrics.{mkey}")
             continue
         if lookup(key) is None:
@@ -432,12 +516,16 @@ def spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: str | None = N
         ``case_index`` locate it.
     """
     if not isinstance(doc, Mapping):
-        raise SpecError(f"{source}: a spec must be a table of [sweep], [base], [[axes]] (got {type(doc).__name__})", path=source)
+        raise SpecError(
+            f"{source}: a spec must be a table of [sweep], [base], [[axes]] (got {type(doc).__name__})", path=source
+        )
     doc = copy.deepcopy(dict(doc))
     for key in doc:
         if key not in _TOP_KEYS:
-            raise SpecError(f"unknown top-level table {key!r}{suggest(key, _TOP_KEYS)} (a spec has [sweep], [base], "
-                            "[[axes]])", path=str(key))
+            raise SpecError(
+                f"unknown top-level table {key!r}{suggest(key, _TOP_KEYS)} (a spec has [sweep], [base], [[axes]])",
+                path=str(key),
+            )
     meta = doc.get("sweep", {})
     if not isinstance(meta, dict):
         raise SpecError("sweep: must be a table ([sweep])", path="sweep")
@@ -456,8 +544,11 @@ def spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: str | None = N
     for i, axis in enumerate(axes):
         for p in axis.params:
             if p in owner:
-                raise SpecError(f"axes[{i}]: parameter {p!r} is already varied by axes[{owner[p]}]; "
-                                "vary it on one axis (use zip to move parameters together)", path=f"axes[{i}]")
+                raise SpecError(
+                    f"axes[{i}]: parameter {p!r} is already varied by axes[{owner[p]}]; "
+                    "vary it on one axis (use zip to move parameters together)",
+                    path=f"axes[{i}]",
+                )
             owner[p] = i
     n_cases = grid_size(axes)
     if n_cases > MAX_CASES:
@@ -508,9 +599,13 @@ def _validate_cases(spec: Spec) -> dict[tuple, tuple[float, Case]]:
     first = None
     for case in spec.cases():
         if case.case_id in seen:
-            raise SpecError(f"cases {seen[case.case_id]} and {case.index} have identical inputs: an axis repeats a "
-                            "value (members of a union that share a value), or an explicit field overrides what an "
-                            "axis varies; remove the duplicate", case_index=case.index, duplicate_of=seen[case.case_id])
+            raise SpecError(
+                f"cases {seen[case.case_id]} and {case.index} have identical inputs: an axis repeats a "
+                "value (members of a union that share a value), or an explicit field overrides what an "
+                "axis varies; remove the duplicate",
+                case_index=case.index,
+                duplicate_of=seen[case.case_id],
+            )
         seen[case.case_id] = case.index
         digest.update(case.case_id.encode())
         n = round(case.inputs["duration"] / case.inputs["dt"])

@@ -49,12 +49,22 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from ..errors import EelsweepError
 from .case import metric_columns
 from .spec import Spec, text_suffix
-from ..errors import EelsweepError
 
-__all__ = ["SweepError", "SweepInputError", "DamagedFile", "ResultsDir", "load", "build_schema", "provenance",
-           "read_result", "PACKAGES", "META_DIR"]
+__all__ = [
+    "SweepError",
+    "SweepInputError",
+    "DamagedFile",
+    "ResultsDir",
+    "load",
+    "build_schema",
+    "provenance",
+    "read_result",
+    "PACKAGES",
+    "META_DIR",
+]
 
 #: Packages whose versions every results file records.
 PACKAGES = ("eelsweep", "numpy", "numba", "scipy", "pandas", "pyarrow")
@@ -64,8 +74,15 @@ FORMAT_VERSION = 1
 META_DIR = "_eelsweep"
 #: Sidecars that older versions wrote beside the parts; a run moves them into META_DIR.
 _LEGACY_SIDECARS = ("summary.json", "pareto.csv", "pareto.png")
-_ARROW = {"float": pa.float64(), "int": pa.int64(), "str": pa.string(), "bool": pa.bool_(),
-          "floats": pa.list_(pa.float64()), "segments": pa.string(), "points": pa.string()}
+_ARROW = {
+    "float": pa.float64(),
+    "int": pa.int64(),
+    "str": pa.string(),
+    "bool": pa.bool_(),
+    "floats": pa.list_(pa.float64()),
+    "segments": pa.string(),
+    "points": pa.string(),
+}
 
 log = logging.getLogger(__name__)
 
@@ -87,8 +104,10 @@ class DamagedFile(SweepError):
     def __init__(self, path: Path, reason: str):
         self.path = Path(path)
         self.reason = reason
-        super().__init__(f"{self.path}: unreadable ({reason}); rerun the same eelsweep run or optimize command "
-                         f"to move it to {self.path.parent / META_DIR / 'quarantine'} and run its cases again")
+        super().__init__(
+            f"{self.path}: unreadable ({reason}); rerun the same eelsweep run or optimize command "
+            f"to move it to {self.path.parent / META_DIR / 'quarantine'} and run its cases again"
+        )
 
 
 def _field(name: str, kind: str, unit: str, role: str, doc: str = "") -> pa.Field:
@@ -107,8 +126,11 @@ def build_schema(spec: Spec) -> pa.Schema:
         _field("error", "str", "", "status", "last line of the traceback of a case that raised"),
     ]
     out += [_field(c.name, c.kind, c.unit, "input", c.doc) for c in spec.columns]
-    out += [_field(name, kind, unit, "metric") for name, unit, kind in metric_columns(tasks=spec.has_task)
-            if name != "status"]
+    out += [
+        _field(name, kind, unit, "metric")
+        for name, unit, kind in metric_columns(tasks=spec.has_task)
+        if name != "status"
+    ]
     out.append(_field("wall_time_s", "float", "s", "timing", "wall time of simulate + metrics in the worker"))
     return pa.schema(out)
 
@@ -138,8 +160,11 @@ def _git() -> dict:
     procs = []
     try:
         for args in (["rev-parse", "HEAD"], ["status", "--porcelain", "--untracked-files=no"]):
-            procs.append(subprocess.Popen(["git", "-C", here, *args], stdout=subprocess.PIPE,
-                                          stderr=subprocess.DEVNULL, text=True))
+            procs.append(
+                subprocess.Popen(
+                    ["git", "-C", here, *args], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True
+                )
+            )
         outs = []
         for p in procs:
             out, _ = p.communicate(timeout=5)
@@ -198,10 +223,14 @@ def _out_dir_error(path: Path, exc: OSError) -> SweepInputError:
     if isinstance(exc, FileExistsError) or (exc.errno == errno.ENOTDIR and path.is_file()):
         return SweepInputError(f"--out {path} is a file, not a directory: choose a directory (created if missing)")
     if exc.errno == errno.ENOTDIR:
-        return SweepInputError(f"--out {path}: a part of that path is a file, so no directory can be created "
-                               "under it: choose another --out")
-    return SweepInputError(f"--out {path}: cannot write a results directory there ({exc.strerror or exc}): "
-                           "choose a writable directory on a disk")
+        return SweepInputError(
+            f"--out {path}: a part of that path is a file, so no directory can be created "
+            "under it: choose another --out"
+        )
+    return SweepInputError(
+        f"--out {path}: cannot write a results directory there ({exc.strerror or exc}): "
+        "choose a writable directory on a disk"
+    )
 
 
 class ResultsDir:
@@ -292,8 +321,10 @@ class ResultsDir:
             foreign.append(p.name)
         if foreign:
             shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "")
-            raise SweepInputError(f"--out {self.path} already holds files that are not eelsweep results ({shown}); "
-                                  "pandas.read_parquet would read them too: choose an empty or new directory")
+            raise SweepInputError(
+                f"--out {self.path} already holds files that are not eelsweep results ({shown}); "
+                "pandas.read_parquet would read them too: choose an empty or new directory"
+            )
 
     def _tidy(self, schema: pa.Schema) -> None:
         """Remove unfinished temp files, finish an interrupted compaction, quarantine what
@@ -350,17 +381,22 @@ class ResultsDir:
             self.quarantine(self.manifest_path, exc.reason)
             manifest = self._rebuilt_manifest()
         if manifest is None and self.result_files():
-            raise SweepInputError(f"{self.path} holds result files but no {META_DIR}/manifest.json: pass --restart "
-                                  "to discard them, or choose another --out")
+            raise SweepInputError(
+                f"{self.path} holds result files but no {META_DIR}/manifest.json: pass --restart "
+                "to discard them, or choose another --out"
+            )
         if manifest is not None:
             if manifest.get("spec_hash") != spec.hash:
                 raise SweepInputError(
                     f"{self.path} holds results of a different spec ({manifest.get('spec_source')}, hash "
                     f"{manifest.get('spec_hash')}; this one is {spec.hash}): pass --restart to discard them, "
-                    f"or choose another --out (the old spec is in {self.meta_dir}/spec.*)")
+                    f"or choose another --out (the old spec is in {self.meta_dir}/spec.*)"
+                )
             if manifest.get("schema") != fingerprint:
-                raise SweepInputError(f"{self.path} was written with other columns (another eelsweep version): "
-                                      "pass --restart to discard its results, or choose another --out")
+                raise SweepInputError(
+                    f"{self.path} was written with other columns (another eelsweep version): "
+                    "pass --restart to discard its results, or choose another --out"
+                )
         else:
             manifest = self._new_manifest(spec, fingerprint)
         manifest["runs"].append({k: run_info[k] for k in ("created_utc", "versions", "git_revision", "git_dirty")})
@@ -368,8 +404,15 @@ class ResultsDir:
 
     def _new_manifest(self, spec: Spec, fingerprint: str) -> dict:
         _atomic_write_text(self.meta_dir / f"spec{text_suffix(spec.text)}", spec.text)
-        return {"format": FORMAT_VERSION, "spec_name": spec.name, "spec_source": spec.source,
-                "spec_hash": spec.hash, "n_cases": spec.n_cases, "schema": fingerprint, "runs": []}
+        return {
+            "format": FORMAT_VERSION,
+            "spec_name": spec.name,
+            "spec_source": spec.source,
+            "spec_hash": spec.hash,
+            "n_cases": spec.n_cases,
+            "schema": fingerprint,
+            "runs": [],
+        }
 
     def _rebuilt_manifest(self) -> dict | None:
         """The manifest again, from the provenance every result file carries (None if
@@ -379,11 +422,21 @@ class ResultsDir:
             return None
         schema = pq.read_schema(files[0])
         info = json.loads((schema.metadata or {}).get(META_KEY, b"{}"))
-        log.warning("rebuilt %s from the metadata of %s (the run history before this run is lost)",
-                    self.manifest_path, files[0].name)
-        return {"format": FORMAT_VERSION, "spec_name": info.get("spec_name"), "spec_source": info.get("spec_source"),
-                "spec_hash": info.get("spec_hash"), "n_cases": info.get("n_cases"),
-                "schema": schema_fingerprint(schema), "runs": [], "rebuilt_utc": _utc_stamp()}
+        log.warning(
+            "rebuilt %s from the metadata of %s (the run history before this run is lost)",
+            self.manifest_path,
+            files[0].name,
+        )
+        return {
+            "format": FORMAT_VERSION,
+            "spec_name": info.get("spec_name"),
+            "spec_source": info.get("spec_source"),
+            "spec_hash": info.get("spec_hash"),
+            "n_cases": info.get("n_cases"),
+            "schema": schema_fingerprint(schema),
+            "runs": [],
+            "rebuilt_utc": _utc_stamp(),
+        }
 
     def _lock(self) -> None:
         fd = os.open(self.meta_dir / "lock", os.O_RDWR | os.O_CREAT, 0o644)
@@ -391,8 +444,9 @@ class ResultsDir:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             os.close(fd)
-            raise SweepError(f"another eelsweep run is writing to {self.path}; wait for it to finish or use "
-                             "another --out") from None
+            raise SweepError(
+                f"another eelsweep run is writing to {self.path}; wait for it to finish or use another --out"
+            ) from None
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}\n".encode())
         self._lock_fd = fd
@@ -438,9 +492,10 @@ class ResultsDir:
                 os.close(fd)
         except OSError as exc:  # a full disk, a quota, a file system gone read-only
             tmp.unlink(missing_ok=True)
-            raise SweepError(f"{self.path}: cannot write results ({str(exc).splitlines()[0]}); free some space or "
-                             "choose another --out, then rerun the same command: the rows already written are kept")\
-                from None
+            raise SweepError(
+                f"{self.path}: cannot write results ({str(exc).splitlines()[0]}); free some space or "
+                "choose another --out, then rerun the same command: the rows already written are kept"
+            ) from None
         return tmp
 
     def drop_status(self, statuses) -> int:
@@ -535,9 +590,10 @@ def load(out_dir: str | os.PathLike):
     pandas.DataFrame
         Columns ``case_id``, ``case_index``, ``status``, ``error``, the inputs, the
         metrics and ``wall_time_s``. ``df.attrs["units"]`` maps columns to units,
-        ``df.attrs["inputs"]`` lists the input columns, ``df.attrs["eelsweep"]`` holds the provenance (spec text and hash, package
-        versions, git revision) and ``df.attrs["n_cases"]`` the size of the grid (more
-        than ``len(df)`` while the sweep is incomplete).
+        ``df.attrs["inputs"]`` lists the input columns, ``df.attrs["eelsweep"]`` holds the
+        provenance (spec text and hash, package versions, git revision) and
+        ``df.attrs["n_cases"]`` the size of the grid (more than ``len(df)`` while the sweep
+        is incomplete).
 
     Raises
     ------

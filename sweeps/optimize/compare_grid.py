@@ -41,11 +41,21 @@ def grid_bests(grid):
         sub = grid[grid[AMPS].isin(levels).all(axis=1)]
         assert len(sub) == len(levels) ** 5, (label, len(sub))
         best = sub.loc[sub[METRIC].idxmax()]
-        out[label] = dict(n_cases=len(sub), best=float(best[METRIC]), x=[float(best[a]) for a in AMPS],
-                          steady=bool(best["steady"]), mean_power_w=float(best["mean_power_w"]))
+        out[label] = dict(
+            n_cases=len(sub),
+            best=float(best[METRIC]),
+            x=[float(best[a]) for a in AMPS],
+            steady=bool(best["steady"]),
+            mean_power_w=float(best["mean_power_w"]),
+        )
     paper = grid[np.all(grid[AMPS].to_numpy() == PAPER, axis=1)].iloc[0]
-    out["paper Table III"] = dict(n_cases=1, best=float(paper[METRIC]), x=list(PAPER), steady=bool(paper["steady"]),
-                                  mean_power_w=float(paper["mean_power_w"]))
+    out["paper Table III"] = dict(
+        n_cases=1,
+        best=float(paper[METRIC]),
+        x=list(PAPER),
+        steady=bool(paper["steady"]),
+        mean_power_w=float(paper["mean_power_w"]),
+    )
     return out
 
 
@@ -63,19 +73,45 @@ def tables(grid, bests, runs, args) -> str:
     grid's best, and the revisions the grid and the runs were computed at."""
     from eelsweep.docblocks import markdown_table
 
-    rows = [[f"grid {label}" if label.startswith("{") else "the paper's ratios (Table III)", g["n_cases"],
-             f"{g['best']:.4f}", " ".join(f"{v:g}" for v in g["x"]), g["steady"]] for label, g in bests.items()]
-    rows += [[f"DE + Powell, seed {seed}", r["n_simulations"], f"**{r['best']:.4f}**",
-              " ".join(f"{v:.3f}" for v in r["x"]), r["steady"]] for seed, r in runs.items()]
+    rows = [
+        [
+            f"grid {label}" if label.startswith("{") else "the paper's ratios (Table III)",
+            g["n_cases"],
+            f"{g['best']:.4f}",
+            " ".join(f"{v:g}" for v in g["x"]),
+            g["steady"],
+        ]
+        for label, g in bests.items()
+    ]
+    rows += [
+        [
+            f"DE + Powell, seed {seed}",
+            r["n_simulations"],
+            f"**{r['best']:.4f}**",
+            " ".join(f"{v:.3f}" for v in r["x"]),
+            r["steady"],
+        ]
+        for seed, r in runs.items()
+    ]
     main_table = markdown_table(["search", "simulations", "best forward speed (m/s)", "A_1 .. A_5", "steady"], rows)
-    reach_rows = [[f"seed {seed}", *(v if v is not None else "not reached" for v in r["reach"].values()),
-                   f"{r['de_best']:.4f} ({r['de_simulations']} simulations)"] for seed, r in runs.items()]
+    reach_rows = [
+        [
+            f"seed {seed}",
+            *(v if v is not None else "not reached" for v in r["reach"].values()),
+            f"{r['de_best']:.4f} ({r['de_simulations']} simulations)",
+        ]
+        for seed, r in runs.items()
+    ]
     reach_table = markdown_table(["", *(f"reached the {k} best" for k in bests), "DE alone"], reach_rows)
     revisions = sorted({grid.attrs["eelsweep"]["git_revision"][:7], *(r["revision"] for r in runs.values())})
-    command = (f"python sweeps/optimize/compare_grid.py --grid {args.grid} --spec {args.spec} --tag {args.tag} "
-               f"--seeds {' '.join(map(str, runs))} --jobs {args.jobs}")
-    return (f"{main_table}\n\nSimulations needed to reach each grid's best:\n\n{reach_table}\n\n"
-            f"Measured at revision {', '.join(f'`{r}`' for r in revisions)} by `{command}`.")
+    command = (
+        f"python sweeps/optimize/compare_grid.py --grid {args.grid} --spec {args.spec} --tag {args.tag} "
+        f"--seeds {' '.join(map(str, runs))} --jobs {args.jobs}"
+    )
+    return (
+        f"{main_table}\n\nSimulations needed to reach each grid's best:\n\n{reach_table}\n\n"
+        f"Measured at revision {', '.join(f'`{r}`' for r in revisions)} by `{command}`."
+    )
 
 
 def main(argv=None) -> int:
@@ -88,7 +124,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[1])
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", default="out")
-    ap.add_argument("--tag", default="amplitude_ratios", help="runs go to OUT/TAG-seed<k>, figure to OUT/TAG-compare.png")
+    ap.add_argument(
+        "--tag", default="amplitude_ratios", help="runs go to OUT/TAG-seed<k>, figure to OUT/TAG-compare.png"
+    )
     ap.add_argument("--doc", help="a Markdown file whose generated block TAG is rewritten with the tables")
     ap.add_argument("--figure", help="also save the figure here (e.g. sweeps/optimize/figures/amplitude_compare.png)")
     args = ap.parse_args(argv)
@@ -104,16 +142,24 @@ def main(argv=None) -> int:
         res = optimize(spec, out, jobs=args.jobs)
         df = load_evaluations(out)
         sims, best_so_far = trace(df)
-        reach = {label: (int(sims[np.argmax(best_so_far >= g["best"])]) if (best_so_far >= g["best"]).any() else None)
-                 for label, g in bests.items()}
+        reach = {
+            label: (int(sims[np.argmax(best_so_far >= g["best"])]) if (best_so_far >= g["best"]).any() else None)
+            for label, g in bests.items()
+        }
         de = df[df["method"] == "differential_evolution"]
-        runs[seed] = dict(best=-res.best.objective, x=[res.best.x[a] for a in AMPS], n_evaluations=res.n_evaluations,
-                          n_simulations=res.n_simulations, de_best=float(de[METRIC].max()),
-                          de_simulations=int(((~de["cached"]) & (de["status"] != "infeasible")).sum()), reach=reach,
-                          steady=bool(res.best.metrics["nominal"]["steady"]),
-                          mean_power_w=float(res.best.metrics["nominal"]["mean_power_w"]),
-                          revision=df.attrs.get("eelsweep", {}).get("git_revision", "")[:7] or "unknown",
-                          trace=[sims.tolist(), best_so_far.tolist()])
+        runs[seed] = dict(
+            best=-res.best.objective,
+            x=[res.best.x[a] for a in AMPS],
+            n_evaluations=res.n_evaluations,
+            n_simulations=res.n_simulations,
+            de_best=float(de[METRIC].max()),
+            de_simulations=int(((~de["cached"]) & (de["status"] != "infeasible")).sum()),
+            reach=reach,
+            steady=bool(res.best.metrics["nominal"]["steady"]),
+            mean_power_w=float(res.best.metrics["nominal"]["mean_power_w"]),
+            revision=df.attrs.get("eelsweep", {}).get("git_revision", "")[:7] or "unknown",
+            trace=[sims.tolist(), best_so_far.tolist()],
+        )
 
     text = tables(grid, bests, runs, args)
     print(text)

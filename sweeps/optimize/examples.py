@@ -29,17 +29,20 @@ def _revision(out: Path) -> str:
     return load_evaluations(out).attrs.get("eelsweep", {}).get("git_revision", "")[:7] or "unknown"
 
 
-def best_table(res, metrics=("velocity_along_heading_m_s", "angular_velocity_rad_s", "turning_radius_m",
-                             "mean_power_w", "steady")) -> str:
+def best_table(
+    res, metrics=("velocity_along_heading_m_s", "angular_velocity_rad_s", "turning_radius_m", "mean_power_w", "steady")
+) -> str:
     """The best point of a run: its variables, then its metrics per scenario."""
     from eelsweep.docblocks import markdown_table
 
     best = res.best
     rows = [[label, *(_fmt(m.get(k)) for k in metrics)] for label, m in best.metrics.items()]
-    return (f"Best point for {best.objective_label}: "
-            + ", ".join(f"{k} = {v:.4g}" for k, v in best.x.items())
-            + f" ({res.n_evaluations} evaluations, {res.n_simulations} simulations).\n\n"
-            + markdown_table(["scenario", *metrics], rows))
+    return (
+        f"Best point for {best.objective_label}: "
+        + ", ".join(f"{k} = {v:.4g}" for k, v in best.x.items())
+        + f" ({res.n_evaluations} evaluations, {res.n_simulations} simulations).\n\n"
+        + markdown_table(["scenario", *metrics], rows)
+    )
 
 
 def main(argv=None) -> int:
@@ -49,8 +52,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out")
     ap.add_argument("--jobs", type=int, default=1)
-    ap.add_argument("--doc", help="a Markdown file whose blocks robust_speed, speed_power_pareto, turning_offsets "
-                                  "are rewritten")
+    ap.add_argument(
+        "--doc", help="a Markdown file whose blocks robust_speed, speed_power_pareto, turning_offsets are rewritten"
+    )
     args = ap.parse_args(argv)
     out = Path(args.out)
     blocks = {}
@@ -59,30 +63,36 @@ def main(argv=None) -> int:
     robust = optimize(robust_text, out / "robust_speed", jobs=args.jobs)
     # The nominal optimum: the same spec without the damaged scenario.
     nominal_text = re.sub(r"(?m)^scenarios = .*$", 'scenarios = [{label = "healthy"}]', robust_text).replace(
-        'name = "robust_speed"', 'name = "robust_speed_nominal"')
+        'name = "robust_speed"', 'name = "robust_speed_nominal"'
+    )
     nominal = optimize(nominal_text, out / "robust_speed_nominal", jobs=args.jobs)
-    blocks["robust_speed"] = (f"**Robust** (`robust_speed.toml`): {best_table(robust)}\n\n"
-                              f"**Nominal** (the same spec without the e_2 = 0.5 scenario): {best_table(nominal)}\n\n"
-                              f"Measured at revision `{_revision(out / 'robust_speed')}` by "
-                              f"`python sweeps/optimize/examples.py --jobs {args.jobs}`.")
+    blocks["robust_speed"] = (
+        f"**Robust** (`robust_speed.toml`): {best_table(robust)}\n\n"
+        f"**Nominal** (the same spec without the e_2 = 0.5 scenario): {best_table(nominal)}\n\n"
+        f"Measured at revision `{_revision(out / 'robust_speed')}` by "
+        f"`python sweeps/optimize/examples.py --jobs {args.jobs}`."
+    )
 
     pareto = optimize(HERE / "speed_power_pareto.toml", out / "speed_power_pareto", jobs=args.jobs)
     front = pareto.pareto
     speed = front["velocity_along_heading_m_s"] if "velocity_along_heading_m_s" in front else front.iloc[:, 0]
-    cols = {c: (front[c].min(), front[c].max()) for c in ("head_ratio", "frequency_hz", "A_4", "A_5",
-                                                          "mean_power_w", "cost_of_transport") if c in front}
+    cols = {
+        c: (front[c].min(), front[c].max())
+        for c in ("head_ratio", "frequency_hz", "A_4", "A_5", "mean_power_w", "cost_of_transport")
+        if c in front
+    }
     blocks["speed_power_pareto"] = (
         f"{len(front)} non-dominated designs of {pareto.n_simulations} simulated ({pareto.n_evaluations} "
         f"evaluations); forward speed {speed.min():.3g} to {speed.max():.3g} m/s; "
         + "; ".join(f"{c} {lo:.3g} to {hi:.3g}" for c, (lo, hi) in cols.items())
-        + f". Measured at revision `{_revision(out / 'speed_power_pareto')}`.")
+        + f". Measured at revision `{_revision(out / 'speed_power_pareto')}`."
+    )
     figure = pareto.files.get("pareto_png")
     if figure:
         shutil.copyfile(figure, HERE / "figures" / "speed_power_pareto.png")
 
     turning = optimize(HERE / "turning_offsets.toml", out / "turning_offsets", jobs=args.jobs)
-    blocks["turning_offsets"] = (f"{best_table(turning)}\n\nMeasured at revision "
-                                 f"`{_revision(out / 'turning_offsets')}`.")
+    blocks["turning_offsets"] = f"{best_table(turning)}\n\nMeasured at revision `{_revision(out / 'turning_offsets')}`."
     for name, text in blocks.items():
         print(f"## {name}\n\n{text}\n")
     if args.doc:

@@ -59,13 +59,18 @@ def survivors(indices, outputs, keep: float, minimum: int) -> list[str]:
             share[name] = max(share.get(name, 0.0), mu / top if top > 0 else 0.0)
     ranked = sorted(share, key=lambda n: -share[n])
     chosen = [n for n in ranked if share[n] >= keep]
-    return ranked[:max(len(chosen), minimum)]
+    return ranked[: max(len(chosen), minimum)]
 
 
 def sobol_doc(morris: dict, names: list[str], outputs, n: int, name: str) -> dict:
     doc = copy.deepcopy(morris)
-    doc["sensitivity"].update(name=name, method="sobol", n=n, outputs=list(outputs),
-                              description=f"Sobol' indices of the Morris survivors for {', '.join(outputs)}")
+    doc["sensitivity"].update(
+        name=name,
+        method="sobol",
+        n=n,
+        outputs=list(outputs),
+        description=f"Sobol' indices of the Morris survivors for {', '.join(outputs)}",
+    )
     doc["sensitivity"].pop("num_levels", None)
     doc["variables"] = {k: v for k, v in morris["variables"].items() if k in names}
     if not any("@" in o for o in outputs):
@@ -77,7 +82,7 @@ def convergence(result, sizes) -> dict:
     """``{output: {n: resolved ranks}}`` from prefixes of the Sobol' design of ``result``."""
     from eelsweep.sensitivity import sensitivity_spec_from_dict
     from eelsweep.sensitivity.report import indices_frame, resolved_ranks
-    from eelsweep.sensitivity.run import OutputAnalysis, SensitivityResult, analyse, draw_samples, evaluation_spec
+    from eelsweep.sensitivity.run import SensitivityResult, analyse, draw_samples, evaluation_spec
     from eelsweep.sweep import load
 
     table = load(result.out_dir / "cases")
@@ -89,7 +94,9 @@ def convergence(result, sizes) -> dict:
         spec = sensitivity_spec_from_dict(doc)
         samples = draw_samples(spec)
         rows = {c.index: by_id[c.case_id] for c in evaluation_spec(spec, samples).cases()}
-        sub = SensitivityResult(result.out_dir, spec, samples, result.sweep, analyse(spec, samples, rows), None, None, "")
+        sub = SensitivityResult(
+            result.out_dir, spec, samples, result.sweep, analyse(spec, samples, rows), None, None, ""
+        )
         frame = indices_frame(sub)
         for a in sub.analyses:
             out[a.output.label][n] = resolved_ranks(frame, a.output.label) if a.status == "ok" else None
@@ -129,10 +136,13 @@ def morris_block(result, keep, straight, turn) -> str:
     df = result.indices
     cases = load(result.out_dir / "cases")
     steady = cases.groupby(cases["c_o"] == 1.0)["steady"].mean()
-    lines = [f"{len(result.samples.X)} samples ({result.spec.n} trajectories of {len(result.spec.variables) + 1}) per "
-             f"gait, {result.sweep.n_cases} simulations; {100 * steady.get(False, math.nan):.0f} % of the straight "
-             f"and {100 * steady.get(True, math.nan):.0f} % of the turning runs reached the strict steady state "
-             "within the run (every output is the mean over the second half, steady or not).", ""]
+    lines = [
+        f"{len(result.samples.X)} samples ({result.spec.n} trajectories of {len(result.spec.variables) + 1}) per "
+        f"gait, {result.sweep.n_cases} simulations; {100 * steady.get(False, math.nan):.0f} % of the straight "
+        f"and {100 * steady.get(True, math.nan):.0f} % of the turning runs reached the strict steady state "
+        "within the run (every output is the mean over the second half, steady or not).",
+        "",
+    ]
     outputs = [a.output.label for a in result.analyses]
     names = list(result.spec.names)
     header = ["variable", *[f"{o} mu* (rank)" for o in outputs]]
@@ -141,15 +151,24 @@ def morris_block(result, keep, straight, turn) -> str:
         cells = [f"`{name}`"]
         for o in outputs:
             b = df[(df["output"] == o) & (df["variable"] == name)].iloc[0]
-            cells.append(f"{_fmt(b['mu_star'])} ± {_fmt(b['mu_star_conf'], 2)} ({b['rank']})" if b["status"] == "ok"
-                         else b["status"])
+            cells.append(
+                f"{_fmt(b['mu_star'])} ± {_fmt(b['mu_star_conf'], 2)} ({b['rank']})"
+                if b["status"] == "ok"
+                else b["status"]
+            )
         rows.append(cells)
     lines.append(markdown_table(header, rows))
     notes = [f"{a.output.label}: {a.reason}" for a in result.analyses if a.reason]
     if notes:
         lines += ["", "Failed samples: " + "; ".join(notes) + " (each listed in `failures.csv`)."]
-    lines += ["", f"Survivors (mu* at least {keep:.0%} of an output's largest): straight gait "
-              + ", ".join(f"`{n}`" for n in straight) + "; turning gait " + ", ".join(f"`{n}`" for n in turn) + "."]
+    lines += [
+        "",
+        f"Survivors (mu* at least {keep:.0%} of an output's largest): straight gait "
+        + ", ".join(f"`{n}`" for n in straight)
+        + "; turning gait "
+        + ", ".join(f"`{n}`" for n in turn)
+        + ".",
+    ]
     return "\n".join(lines)
 
 
@@ -159,10 +178,13 @@ def sobol_block(result, conv) -> str:
 
     df = result.indices
     spec = result.spec
-    lines = [f"`{spec.name}`: {len(spec.variables)} variables, N = {spec.n} base samples, "
-             f"{len(result.samples.X)} samples per gait ({spec.n} x ({len(spec.variables)} + 2)), "
-             f"{result.sweep.n_cases} simulations; {spec.conf_level:.0%} bootstrap intervals ({spec.num_resamples} "
-             "resamples).", ""]
+    lines = [
+        f"`{spec.name}`: {len(spec.variables)} variables, N = {spec.n} base samples, "
+        f"{len(result.samples.X)} samples per gait ({spec.n} x ({len(spec.variables)} + 2)), "
+        f"{result.sweep.n_cases} simulations; {spec.conf_level:.0%} bootstrap intervals ({spec.num_resamples} "
+        "resamples).",
+        "",
+    ]
     for a in result.analyses:
         o = a.output.label
         if a.status != "ok":
@@ -172,45 +194,74 @@ def sobol_block(result, conv) -> str:
         k = resolved_ranks(df, o)
         sizes = ", ".join(f"N = {n}: {conv[o][n]}" for n in sorted(conv[o]))
         need, pairs = needed_n(result, o)
-        need_text = (f"resolving the first five needs N = {need}" + (
-            f" (about {2 ** math.ceil(math.log2(need))} as a power of 2, {2 ** math.ceil(math.log2(need)) * (len(spec.variables) + 2)} "
-            "runs)" if need > spec.n else ", reached") if need else "a gap among the first five is 0")
+        need_text = (
+            f"resolving the first five needs N = {need}"
+            + (
+                f" (about {2 ** math.ceil(math.log2(need))} as a power of 2, "
+                f"{2 ** math.ceil(math.log2(need)) * (len(spec.variables) + 2)} runs)"
+                if need > spec.n
+                else ", reached"
+            )
+            if need
+            else "a gap among the first five is 0"
+        )
         gaps = "; ".join(f"{r}-{r + 1}: gap {g:.3f}, ± {h:.3f}" for r, g, h in pairs)
-        lines.append(f"**{o}** ({a.n_groups_used} of {a.n_groups} blocks{'; ' + a.reason if a.reason else ''}): the "
-                     f"intervals resolve the first {k} rank(s) (by prefix of the design: {sizes}); {need_text}, "
-                     f"from the ST differences of neighbouring ranks and their paired intervals ({gaps}), which "
-                     "shrink as 1/sqrt(N).")
+        lines.append(
+            f"**{o}** ({a.n_groups_used} of {a.n_groups} blocks{'; ' + a.reason if a.reason else ''}): the "
+            f"intervals resolve the first {k} rank(s) (by prefix of the design: {sizes}); {need_text}, "
+            f"from the ST differences of neighbouring ranks and their paired intervals ({gaps}), which "
+            "shrink as 1/sqrt(N)."
+        )
         lines.append("")
-        rows = [[r["rank"], f"`{r['variable']}`", f"{_fmt(r['S1'])} ± {_fmt(r['S1_conf'], 2)}",
-                 f"{_fmt(r['ST'])} ± {_fmt(r['ST_conf'], 2)}", "yes" if r["separated"] else "no"]
-                for r in b.to_dict("records")]
+        rows = [
+            [
+                r["rank"],
+                f"`{r['variable']}`",
+                f"{_fmt(r['S1'])} ± {_fmt(r['S1_conf'], 2)}",
+                f"{_fmt(r['ST'])} ± {_fmt(r['ST_conf'], 2)}",
+                "yes" if r["separated"] else "no",
+            ]
+            for r in b.to_dict("records")
+        ]
         lines += [markdown_table(["rank", "variable", "S1", "ST", "separated from next"], rows), ""]
     return "\n".join(lines).rstrip()
 
 
 def degradation_block(straight, turn) -> str:
     """The paper's conclusion (front actuators for speed, back ones for turning) against ST."""
+
     def total(result, output, names):
         df = result.indices
         b = df[(df["output"] == output) & (df["variable"].isin(names))]
         return float(b["ST"].sum()), [n for n in names if n in set(b["variable"])]
 
     lines = []
-    for result, output in ((straight, "speed_m_s"), (straight, "log(cost_of_transport)"),
-                           (turn, "turning_radius_m@turn"), (turn, "log(turning_radius_m)@turn")):
+    for result, output in (
+        (straight, "speed_m_s"),
+        (straight, "log(cost_of_transport)"),
+        (turn, "turning_radius_m@turn"),
+        (turn, "log(turning_radius_m)@turn"),
+    ):
         if result is None:
             continue
         front, fn = total(result, output, FRONT)
         back, bn = total(result, output, BACK)
         more = "front" if front > back else "back"
-        lines.append(f"- `{output}`: ST of the front amplitudes ({', '.join(fn) or 'none survived'}) {front:.3f}, of "
-                     f"the back ones ({', '.join(bn) or 'none survived'}) {back:.3f}: the {more} actuators matter more.")
+        lines.append(
+            f"- `{output}`: ST of the front amplitudes ({', '.join(fn) or 'none survived'}) {front:.3f}, of "
+            f"the back ones ({', '.join(bn) or 'none survived'}) {back:.3f}: the {more} actuators matter more."
+        )
     if turn is not None:
         df = turn.indices
         off = df[(df["output"] == "log(turning_radius_m)@turn") & df["variable"].str.startswith("O_")]
         if not off.empty:
-            lines.append("- offsets for `log(turning_radius_m)@turn`: " + ", ".join(
-                f"`{r['variable']}` ST {r['ST']:.3f}" for r in off.sort_values("variable").to_dict("records")) + ".")
+            lines.append(
+                "- offsets for `log(turning_radius_m)@turn`: "
+                + ", ".join(
+                    f"`{r['variable']}` ST {r['ST']:.3f}" for r in off.sort_values("variable").to_dict("records")
+                )
+                + "."
+            )
     return "\n".join(lines)
 
 
@@ -218,7 +269,6 @@ def durations_block(out: Path, durations, jobs: int) -> str:
     """Morris at each duration (min_time = half of it): the top five of every output."""
     from eelsweep.docblocks import markdown_table
     from eelsweep.sensitivity import run_sensitivity, sensitivity_spec_from_dict
-
     from eelsweep.sweep import load
 
     tops, cost, ran, revs = {}, {}, {}, set()
@@ -248,11 +298,13 @@ def durations_block(out: Path, durations, jobs: int) -> str:
             same = len(set(top) & set(longest or []))
             cells.append(f"{', '.join(top)} ({same}/5 of the {max(durations):g} s top five)")
         rows.append(cells)
-    return (markdown_table(["output", *[f"{d:g} s: Morris top five by mu*" for d in durations]], rows)
-            + "\n\nMean time per case (simulation and metrics, in a worker): "
-            + ", ".join(f"{d:g} s runs {cost[d]:.3f} s" for d in durations)
-            + f"; {sum(n for n, _ in ran.values())} of {sum(c for _, c in ran.values())} simulations run by this call; "
-            f"simulated at revision {', '.join(f'`{r}`' for r in sorted(revs))}, ranked at `{_head()}`.")
+    return (
+        markdown_table(["output", *[f"{d:g} s: Morris top five by mu*" for d in durations]], rows)
+        + "\n\nMean time per case (simulation and metrics, in a worker): "
+        + ", ".join(f"{d:g} s runs {cost[d]:.3f} s" for d in durations)
+        + f"; {sum(n for n, _ in ran.values())} of {sum(c for _, c in ran.values())} simulations run by this call; "
+        f"simulated at revision {', '.join(f'`{r}`' for r in sorted(revs))}, ranked at `{_head()}`."
+    )
 
 
 def _head() -> str:
@@ -293,11 +345,14 @@ def main(argv=None) -> int:
         turn_names = survivors(morris.indices, TURN, args.keep, args.min_survivors)
         blocks["morris"] = morris_block(morris, args.keep, straight_names, turn_names)
         results = {}
-        for gait, names, outputs, n in (("straight", straight_names, STRAIGHT, args.n_straight),
-                                        ("turning", turn_names, TURN, args.n_turning)):
+        for gait, names, outputs, n in (
+            ("straight", straight_names, STRAIGHT, args.n_straight),
+            ("turning", turn_names, TURN, args.n_turning),
+        ):
             doc = sobol_doc(morris_doc(), names, outputs, n, f"paper_robot_sobol_{gait}")
-            res = run_sensitivity(sensitivity_spec_from_dict(doc, f"study.py ({gait})"), out / f"sobol_{gait}",
-                                  jobs=args.jobs)
+            res = run_sensitivity(
+                sensitivity_spec_from_dict(doc, f"study.py ({gait})"), out / f"sobol_{gait}", jobs=args.jobs
+            )
             conv = convergence(res, [n // 8, n // 4, n // 2, n])
             blocks[f"sobol_{gait}"] = sobol_block(res, conv)
             results[gait] = res
@@ -305,10 +360,12 @@ def main(argv=None) -> int:
         n_sims = morris.sweep.n_cases + sum(r.sweep.n_cases for r in results.values())
         ran = morris.sweep.n_run + sum(r.sweep.n_run for r in results.values())
         simulated = sorted({(r.git_revision or "unknown")[:7] for r in (morris, *results.values())})
-        blocks["run"] = (f"{n_sims} simulations ({ran} run by this call, {time.perf_counter() - t0:.0f} s wall with "
-                         f"`python sweeps/sensitivity/study.py --jobs {args.jobs}`, load average {load:.1f} at the start, "
-                         f"2 cores), simulated at revision {', '.join(f'`{r}`' for r in simulated)}, indices computed at "
-                         f"`{_head()}`.")
+        blocks["run"] = (
+            f"{n_sims} simulations ({ran} run by this call, {time.perf_counter() - t0:.0f} s wall with "
+            f"`python sweeps/sensitivity/study.py --jobs {args.jobs}`, load average {load:.1f} at the start, "
+            f"2 cores), simulated at revision {', '.join(f'`{r}`' for r in simulated)}, indices computed at "
+            f"`{_head()}`."
+        )
         for name, res in (("morris", morris), *results.items()):
             dest = HERE / "figures" / f"{name}.png"
             dest.parent.mkdir(exist_ok=True)

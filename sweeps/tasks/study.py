@@ -25,7 +25,6 @@ import argparse
 import math
 from pathlib import Path
 
-
 HERE = Path(__file__).resolve().parent
 TUNE_SPEC = HERE / "slalom_tune.toml"
 FIGURE = HERE / "figures" / "slalom_tapers.png"
@@ -56,17 +55,27 @@ def tune(out: Path, jobs: int):
 
 def slalom_doc(gains: dict, tapers, scenarios) -> dict:
     union = [{"cases": [{"e_1": 1.0}]} if s == "healthy" else {"param": s, "values": [0.5]} for s in scenarios]
-    return {"sweep": {"name": "tasks_slalom", "description": "11 tapers on the slalom, gains tuned once, healthy "
-                      "and each actuator at 50 %"},
-            "base": {"task": "slalom", "dt": DT, **gains},
-            "axes": [{"param": "taper", "values": list(tapers)}, {"union": union}]}
+    return {
+        "sweep": {
+            "name": "tasks_slalom",
+            "description": "11 tapers on the slalom, gains tuned once, healthy and each actuator at 50 %",
+        },
+        "base": {"task": "slalom", "dt": DT, **gains},
+        "axes": [{"param": "taper", "values": list(tapers)}, {"union": union}],
+    }
 
 
 def steady_doc(tapers) -> dict:
-    return {"sweep": {"name": "tasks_steady", "description": "steady straight speed and forward turning radius per taper"},
-            "base": {"gait": "paper", "duration": STEADY_DURATION_S, "dt": DT,
-                     "metrics": {"min_time_s": STEADY_MIN_TIME_S}},
-            "axes": [{"param": "taper", "values": list(tapers)}, {"param": "c_o", "values": [0.0, 1.0]}]}
+    return {
+        "sweep": {"name": "tasks_steady", "description": "steady straight speed and forward turning radius per taper"},
+        "base": {
+            "gait": "paper",
+            "duration": STEADY_DURATION_S,
+            "dt": DT,
+            "metrics": {"min_time_s": STEADY_MIN_TIME_S},
+        },
+        "axes": [{"param": "taper", "values": list(tapers)}, {"param": "c_o", "values": [0.0, 1.0]}],
+    }
 
 
 def run(out: Path, jobs: int, reduced: bool):
@@ -109,20 +118,27 @@ def tuning_block(gains: dict, tuning) -> str:
     from eelsweep.docblocks import markdown_table
 
     if tuning is None:
-        return ("Gains not tuned (`--reduced`): the slalom preset's own, "
-                + ", ".join(f"{k} = {v:.3g}" for k, v in gains.items()) + ".")
+        return (
+            "Gains not tuned (`--reduced`): the slalom preset's own, "
+            + ", ".join(f"{k} = {v:.3g}" for k, v in gains.items())
+            + "."
+        )
     result, evals = tuning
     best = evals[evals["eval_index"] == result.best.eval_index]
-    rows = [[g, f"{gains[g]:.3g}", {"heading_kp": "C_O per rad", "heading_kd": "C_O per rad/s",
-                                      "lookahead_m": "m"}[g]] for g in GAINS]
+    rows = [
+        [g, f"{gains[g]:.3g}", {"heading_kp": "C_O per rad", "heading_kd": "C_O per rad/s", "lookahead_m": "m"}[g]]
+        for g in GAINS
+    ]
     done = int(best["task_completed"].sum())
     hits = int(best["task_collisions"].sum())
-    return (markdown_table(["gain", "tuned value", "unit"], rows) + "\n\n"
-            f"Mean of task_time_penalised_s over the {len(best)} tuning designs at these gains: "
-            f"{result.best.objective:.1f} s ({done} of {len(best)} completed the slalom, {hits} buoy(s) touched); "
-            f"{result.n_evaluations} gain sets tried, {result.n_simulations} simulations "
-            f"({', '.join(dict.fromkeys(evals['method']))}, seed {result_seed()}). "
-            f"Measured at revision `{_revision(evals)}` by `{COMMAND}`.")
+    return (
+        markdown_table(["gain", "tuned value", "unit"], rows) + "\n\n"
+        f"Mean of task_time_penalised_s over the {len(best)} tuning designs at these gains: "
+        f"{result.best.objective:.1f} s ({done} of {len(best)} completed the slalom, {hits} buoy(s) touched); "
+        f"{result.n_evaluations} gain sets tried, {result.n_simulations} simulations "
+        f"({', '.join(dict.fromkeys(evals['method']))}, seed {result_seed()}). "
+        f"Measured at revision `{_revision(evals)}` by `{COMMAND}`."
+    )
 
 
 def result_seed() -> int:
@@ -141,15 +157,22 @@ def slalom_block(slalom) -> str:
     for taper, g in slalom.groupby("taper", sort=True):
         by = g.set_index("scenario")
         worst[taper] = _worst(g)
-        rows.append([taper, *(_time_cell(by.loc[s]) for s in scenarios),
-                     f"{worst[taper]:.1f}" if math.isfinite(worst[taper]) else "-"])
+        rows.append(
+            [
+                taper,
+                *(_time_cell(by.loc[s]) for s in scenarios),
+                f"{worst[taper]:.1f}" if math.isfinite(worst[taper]) else "-",
+            ]
+        )
     rows.sort(key=lambda r: r[0], reverse=True)  # 1.50/0.50 first, as Table IV
     n_done = int(slalom["task_completed"].sum())
-    return (markdown_table(["taper (head/tail)", *(names[s] for s in scenarios), "worst case"], rows) + "\n\n"
-            f"Completion time of the slalom (s); 'gate k not passed': the run reached its time limit "
-            f"({slalom['duration'].iloc[0]:g} s) without passing gate k (missed, or too slow to reach it); "
-            f"'hit': buoys touched. {n_done} of {len(slalom)} runs completed. "
-            f"Measured at revision `{_revision(slalom)}` by `{COMMAND}`.")
+    return (
+        markdown_table(["taper (head/tail)", *(names[s] for s in scenarios), "worst case"], rows) + "\n\n"
+        f"Completion time of the slalom (s); 'gate k not passed': the run reached its time limit "
+        f"({slalom['duration'].iloc[0]:g} s) without passing gate k (missed, or too slow to reach it); "
+        f"'hit': buoys touched. {n_done} of {len(slalom)} runs completed. "
+        f"Measured at revision `{_revision(slalom)}` by `{COMMAND}`."
+    )
 
 
 def _ranks(values: dict) -> dict:
@@ -179,15 +202,41 @@ def answer_block(slalom, steady) -> str:
     for k in sorted(t_h, reverse=True):
         h = healthy.loc[k]
         done_k = math.isfinite(t_h[k])
-        rows.append([k, f"{t_h[k]:.1f}" if done_k else "-", r_time[k],
-                     f"{worst[k]:.1f}" if math.isfinite(worst[k]) else "-", r_worst[k],
-                     f"{h['task_path_length_m']:.1f}" if done_k else "-",
-                     f"{h['task_path_length_m'] / t_h[k]:.3f}" if done_k else "-",
-                     f"{h['task_mean_cross_track_m']:.2f}", f"{h['task_energy_j'] / 1e3:.2f}",
-                     f"{speed[k]:.3f}" + ("*" if k in unsteady else ""), r_speed[k], f"{radius[k]:.2f}", r_radius[k]])
-    table = markdown_table(["taper", "slalom (s)", "rank", "worst case (s)", "rank", "path (m)",
-                            "mean speed on it (m/s)", "mean cross-track (m)", "energy (kJ)", "straight speed (m/s)",
-                            "rank", "turning radius at C_O = 1 (m)", "rank"], rows)
+        rows.append(
+            [
+                k,
+                f"{t_h[k]:.1f}" if done_k else "-",
+                r_time[k],
+                f"{worst[k]:.1f}" if math.isfinite(worst[k]) else "-",
+                r_worst[k],
+                f"{h['task_path_length_m']:.1f}" if done_k else "-",
+                f"{h['task_path_length_m'] / t_h[k]:.3f}" if done_k else "-",
+                f"{h['task_mean_cross_track_m']:.2f}",
+                f"{h['task_energy_j'] / 1e3:.2f}",
+                f"{speed[k]:.3f}" + ("*" if k in unsteady else ""),
+                r_speed[k],
+                f"{radius[k]:.2f}",
+                r_radius[k],
+            ]
+        )
+    table = markdown_table(
+        [
+            "taper",
+            "slalom (s)",
+            "rank",
+            "worst case (s)",
+            "rank",
+            "path (m)",
+            "mean speed on it (m/s)",
+            "mean cross-track (m)",
+            "energy (kJ)",
+            "straight speed (m/s)",
+            "rank",
+            "turning radius at C_O = 1 (m)",
+            "rank",
+        ],
+        rows,
+    )
     fastest, robust = min(t_h, key=t_h.get), min(worst, key=worst.get)
     tightest, quickest = min(radius, key=radius.get), max(speed, key=speed.get)
     done = [k for k in t_h if math.isfinite(t_h[k])]
@@ -200,18 +249,25 @@ def answer_block(slalom, steady) -> str:
     ]
     if rec in t_h:
         gap = (t_h[rec] / t_h[fastest] - 1) * 100 if math.isfinite(t_h[rec]) else math.inf
-        lines.append(f"- {rec}: slalom rank {r_time[rec]} of {len(t_h)} healthy ({t_h[rec]:.1f} s, "
-                     f"{gap:+.1f} % against the fastest), rank {r_worst[rec]} in the worst case; steady turning "
-                     f"radius rank {r_radius[rec]} ({radius[rec] / radius['1.00/1.00']:.2f}x the symmetric design's).")
+        lines.append(
+            f"- {rec}: slalom rank {r_time[rec]} of {len(t_h)} healthy ({t_h[rec]:.1f} s, "
+            f"{gap:+.1f} % against the fastest), rank {r_worst[rec]} in the worst case; steady turning "
+            f"radius rank {r_radius[rec]} ({radius[rec] / radius['1.00/1.00']:.2f}x the symmetric design's)."
+        )
     if len(done) >= 3:
         rho_r = _spearman([t_h[k] for k in done], [radius[k] for k in done])
         rho_s = _spearman([t_h[k] for k in done], [-speed[k] for k in done])
-        lines.append(f"- Over the {len(done)} designs that completed it healthy, the slalom time's rank correlation "
-                     f"(Spearman) with the steady turning radius is {rho_r:+.2f}, with the straight speed "
-                     f"(faster first) {rho_s:+.2f}.")
-    lines.append(f"\nSteady figures: open loop, paper gait, {STEADY_DURATION_S:g} s at dt = {DT * 1e3:g} ms, the first "
-                 f"{STEADY_MIN_TIME_S:g} s discarded (\\* not settled by then: {len(unsteady)} design(s)). Measured at revision `{_revision(slalom)}` (slalom) and "
-                 f"`{_revision(steady)}` (steady) by `{COMMAND}`.")
+        lines.append(
+            f"- Over the {len(done)} designs that completed it healthy, the slalom time's rank correlation "
+            f"(Spearman) with the steady turning radius is {rho_r:+.2f}, with the straight speed "
+            f"(faster first) {rho_s:+.2f}."
+        )
+    lines.append(
+        f"\nSteady figures: open loop, paper gait, {STEADY_DURATION_S:g} s at dt = {DT * 1e3:g} ms, the first "
+        f"{STEADY_MIN_TIME_S:g} s discarded (\\* not settled by then: {len(unsteady)} design(s)). "
+        f"Measured at revision `{_revision(slalom)}` (slalom) and "
+        f"`{_revision(steady)}` (steady) by `{COMMAND}`."
+    )
     return table + "\n\n" + "\n".join(lines)
 
 
@@ -253,8 +309,11 @@ def main(argv=None) -> int:
     ap.add_argument("--figure", default=str(FIGURE), help="where the paths figure goes ('' for none)")
     args = ap.parse_args(argv)
     gains, tuning, slalom, steady = run(Path(args.out), args.jobs, args.reduced)
-    blocks = {"tasks-tuning": tuning_block(gains, tuning), "tasks-slalom": slalom_block(slalom),
-              "tasks-answer": answer_block(slalom, steady)}
+    blocks = {
+        "tasks-tuning": tuning_block(gains, tuning),
+        "tasks-slalom": slalom_block(slalom),
+        "tasks-answer": answer_block(slalom, steady),
+    }
     for name, text in blocks.items():
         print(f"--- {name}\n{text}\n")
     if args.figure:
