@@ -33,12 +33,14 @@ def drag_coefficients(design: Design, drag_coefficient: float, density_kg_m3: fl
 
 # ----------------------------------------------------------------------------- kernels
 @njit(cache=True)
-def _drag_forces(q, v, node_c, head_c, f, blocks, jac_scale, angle_scale, with_tangent, normals):
+def _drag_forces(q, v, node_c, head_c, f, blocks, k_scale, c_scale, with_tangent, normals):
     """Add the drag forces into ``f`` (n_dof,); return the dissipated power (W, >= 0).
 
-    With ``with_tangent`` also adds ``jac_scale * (-dF/dV) + angle_scale * (-dF/dtheta)``
-    into the block-tridiagonal ``blocks``: a 2 x 2 block on each node's (x, y) and a
-    column on its theta, inside its diagonal block.
+    With ``with_tangent`` also adds ``k_scale * (-dF/dq) + c_scale * (-dF/dV)`` into the
+    block-tridiagonal ``blocks``: a 2 x 2 block on each node's (x, y) from the velocities
+    and a column on its theta, inside its diagonal block (only the angles move the
+    normals). ``k_scale, c_scale`` are in the order every force kernel takes them (the
+    positions' Jacobian, then the velocities', as in :func:`eelsweep.beam._corotational_forces`).
     ``normals`` (n_nodes + 1, 2) receives every node's normal and, last, the head's
     axis, for :func:`_drag_power`.
     """
@@ -57,14 +59,14 @@ def _drag_forces(q, v, node_c, head_c, f, blocks, jac_scale, angle_scale, with_t
         f[o + 1] -= g * vn * ny
         dissipated += g * vn * vn
         if with_tangent:
-            k = 2.0 * jac_scale * g
+            k = 2.0 * c_scale * g
             blk = blocks[i, 0]
             blk[0, 0] += k * nx * nx
             blk[0, 1] += k * nx * ny
             blk[1, 0] += k * nx * ny
             blk[1, 1] += k * ny * ny
             ve = v[o] * ny - v[o + 1] * nx  # V . e, e = (ny, -nx)
-            ka = angle_scale * g
+            ka = k_scale * g
             blk[0, 2] -= ka * (2.0 * ve * nx + vn * ny)
             blk[1, 2] -= ka * (2.0 * ve * ny - vn * nx)
     o = 3 * (n_nodes - 1)
@@ -79,14 +81,14 @@ def _drag_forces(q, v, node_c, head_c, f, blocks, jac_scale, angle_scale, with_t
     f[o + 1] -= g * vr * ey
     dissipated += g * vr * vr
     if with_tangent:
-        k = 2.0 * jac_scale * g
+        k = 2.0 * c_scale * g
         blk = blocks[n_nodes - 1, 0]
         blk[0, 0] += k * ex * ex
         blk[0, 1] += k * ex * ey
         blk[1, 0] += k * ex * ey
         blk[1, 1] += k * ey * ey
         vt = -v[o] * ey + v[o + 1] * ex  # V . n_h, n_h = de_r/dth = (-ey, ex)
-        ka = angle_scale * g
+        ka = k_scale * g
         blk[0, 2] += ka * (2.0 * vt * ex - vr * ey)
         blk[1, 2] += ka * (2.0 * vt * ey + vr * ex)
     return dissipated

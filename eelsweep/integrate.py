@@ -180,7 +180,7 @@ def _forces(st, q, v, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, with
             _symmetric_matvec_add(st.damping_dense, v, 1.0, f_damp)
         else:
             _block_matvec_add(st.damping, v, 1.0, f_damp)
-    _drag_forces(q, v, st.node_drag, st.head_drag, f_ext, tangent, c_scale, k_scale, with_tangent, normals)
+    _drag_forces(q, v, st.node_drag, st.head_drag, f_ext, tangent, k_scale, c_scale, with_tangent, normals)
     n_nodes = st.actuator.shape[0]
     for i in range(n_nodes):
         m = 0.0

@@ -235,7 +235,7 @@ def test_drag_forces_match_formula_and_jacobian():
 
     def fast(v, jac_scale=0.0, tangent=False, angle_scale=0.0, q=q):
         f, band, normals = np.zeros(n), np.zeros((n // 3, 3, 3, 3)), np.zeros((n // 3 + 1, 2))
-        p = _drag_forces(q, v, node_c, head_c, f, band, jac_scale, angle_scale, tangent, normals)
+        p = _drag_forces(q, v, node_c, head_c, f, band, angle_scale, jac_scale, tangent, normals)
         assert _drag_power(v, normals, node_c, head_c) == pytest.approx(p, rel=1e-13)
         return f, p, from_general_blocks(band)
 
