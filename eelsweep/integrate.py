@@ -390,6 +390,39 @@ def _set_constant_tangent(st, sp, h, out):
         _general_blocks_add(out, st.damping, (1.0 - sp.alpha_f) * sp.gamma / (sp.beta * h))
 
 
+@njit(cache=True, inline="always")
+def _accept(sp, q, v, a, d, h):
+    """Take the (sub-)step of size ``h`` with the increment ``d``: the Newmark update of
+    ``(q, v, a)``. Returns whether the new state is finite and within
+    ``sp.divergence_limit``."""
+    c0 = 1.0 / (sp.beta * h * h)
+    ca = 0.5 / sp.beta - 1.0
+    finite = True
+    for k in range(q.shape[0]):
+        ak = c0 * (d[k] - h * v[k]) - ca * a[k]
+        v[k] += h * ((1.0 - sp.gamma) * a[k] + sp.gamma * ak)
+        a[k] = ak
+        q[k] += d[k]
+        if not (math.isfinite(q[k]) and math.isfinite(v[k]) and abs(q[k]) < sp.divergence_limit):
+            finite = False
+    return finite
+
+
+@njit(cache=True, inline="always")
+def _restart_step(q, v, a, works, powers, saved, saved_works, level):
+    """Put back the state, works and powers of the step's start, to take the step again
+    as sub-steps after a failure at ``level`` (works and powers are saved at the first
+    failure: the failed step added no work)."""
+    if level == 0:
+        saved_works[:3] = works
+        saved_works[3:] = powers
+    works[:] = saved_works[:3]
+    powers[:] = saved_works[3:]
+    q[:] = saved[0]
+    v[:] = saved[1]
+    a[:] = saved[2]
+
+
 @njit(cache=True, nogil=True)
 def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     """Advance ``n_steps`` from state ``(q, v)`` (model coordinates; ``pose`` for linear).
@@ -404,8 +437,18 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     diverged if its state became non-finite or ran away, newton_failed otherwise.
 
     Returns ``(status code, steps completed, samples written, Newton iterations, steps
-    cut back)``. Nothing is allocated per step: every work array is made once, here, and
-    the loop is one function (a call per step would incref every array it is passed).
+    cut back)``. Nothing is allocated per step: every work array is made once, here.
+
+    The acceptance and the cut-back's restart are helpers that Numba inlines
+    (``inline="always"``, at the IR level); Newton stays in this body, measured
+    (benchmarks/NOTES.md, row 23): as an inlined helper it cost 15 % a step, over a
+    NamedTuple bundle of the work arrays or over the arrays passed one by one. The
+    inliner assigns every argument to a variable of the helper, which increfs each array
+    in it on entry and decrefs it on exit (42 pairs a step for Newton's 29 arguments,
+    ``NUMBA_DEBUG_NRT``), and Numba's pruning drops such a pair only when no other decref
+    can run between them; a call inside the helper has some on its error path, a loop
+    of arithmetic (``_accept``) none. A plain call per step increfs every array it is
+    passed too (row 21).
     """
     n = q.shape[0]
     dt = sp.dt
@@ -586,15 +629,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
                         previous_fresh = refresh
                     if converged or not extrapolate:
                         break
-                # accept the (sub-)step from the final increment
-                finite = True
-                for k in range(n):
-                    ak = c0 * (d[k] - h * v[k]) - ca * a[k]
-                    v[k] += h * ((1.0 - sp.gamma) * a[k] + sp.gamma * ak)
-                    a[k] = ak
-                    q[k] += d[k]
-                    if not (math.isfinite(q[k]) and math.isfinite(v[k]) and abs(q[k]) < sp.divergence_limit):
-                        finite = False
+                finite = _accept(sp, q, v, a, d, h)
                 if not (converged and finite):
                     if level == 0:
                         first_code = CODE_NEWTON_FAILED if finite else CODE_DIVERGED
@@ -618,14 +653,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
             # cut back: start the step again as twice as many sub-steps
             if modal or level == sp.max_cutbacks:
                 return first_code, step, n_rec, iterations, cut_back
-            if level == 0:  # no work was added by the failed step
-                saved_works[:3] = works
-                saved_works[3:] = powers
-            works[:] = saved_works[:3]
-            powers[:] = saved_works[3:]
-            q[:] = saved[0]
-            v[:] = saved[1]
-            a[:] = saved[2]
+            _restart_step(q, v, a, works, powers, saved, saved_works, level)
             level += 1
             _set_constant_tangent(st, sp, dt / (1 << level), constant_tangent)
         if level == 0:
