@@ -440,13 +440,13 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress):
     cut back)``. Nothing is allocated per step: every work array is made once, here.
 
     The acceptance and the cut-back's restart are helpers that Numba inlines
-    (``inline="always"``, at the IR level); Newton stays in this body, measured
-    (benchmarks/NOTES.md, row 23): as an inlined helper it cost 15 % a step, over a
+    (``inline="always"``, at the IR level). Newton stays in this body, as measured
+    (benchmarks/NOTES.md, row 23): as an inlined helper it cost 10-18 % a step, over a
     NamedTuple bundle of the work arrays or over the arrays passed one by one. The
     inliner assigns every argument to a variable of the helper, which increfs each array
-    in it on entry and decrefs it on exit (42 pairs a step for Newton's 29 arguments,
+    in it on entry and decrefs it on exit (42 pairs a step for Newton's 29 arrays,
     ``NUMBA_DEBUG_NRT``), and Numba's pruning drops such a pair only when no other decref
-    can run between them; a call inside the helper has some on its error path, a loop
+    can run between them: a call inside the helper has some on its error path, a loop
     of arithmetic (``_accept``) none. A plain call per step increfs every array it is
     passed too (row 21).
     """
