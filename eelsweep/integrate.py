@@ -181,7 +181,7 @@ def _forces(st, q, v, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, with
             _symmetric_matvec_add(st.damping_dense, v, 1.0, f_damp)
         else:
             _block_matvec_add(st.damping, v, 1.0, f_damp)
-    _drag_forces(q, v, st.node_drag, st.head_drag, f_ext, tangent, c_scale, k_scale, with_tangent, normals)
+    _drag_forces(q, v, st.node_drag, st.head_drag, f_ext, tangent, k_scale, c_scale, with_tangent, normals)
     n_nodes = st.actuator.shape[0]
     for i in range(n_nodes):
         m = 0.0
@@ -391,6 +391,39 @@ def _set_constant_tangent(st, sp, h, out):
         _general_blocks_add(out, st.damping, (1.0 - sp.alpha_f) * sp.gamma / (sp.beta * h))
 
 
+@njit(cache=True, inline="always")
+def _accept(sp, q, v, a, d, h):
+    """Take the (sub-)step of size ``h`` with the increment ``d``: the Newmark update of
+    ``(q, v, a)``. Returns whether the new state is finite and within
+    ``sp.divergence_limit``."""
+    c0 = 1.0 / (sp.beta * h * h)
+    ca = 0.5 / sp.beta - 1.0
+    finite = True
+    for k in range(q.shape[0]):
+        ak = c0 * (d[k] - h * v[k]) - ca * a[k]
+        v[k] += h * ((1.0 - sp.gamma) * a[k] + sp.gamma * ak)
+        a[k] = ak
+        q[k] += d[k]
+        if not (math.isfinite(q[k]) and math.isfinite(v[k]) and abs(q[k]) < sp.divergence_limit):
+            finite = False
+    return finite
+
+
+@njit(cache=True, inline="always")
+def _restart_step(q, v, a, works, powers, saved, saved_works, level):
+    """Put back the state, works and powers of the step's start, to take the step again
+    as sub-steps after a failure at ``level`` (works and powers are saved at the first
+    failure: the failed step added no work)."""
+    if level == 0:
+        saved_works[:3] = works
+        saved_works[3:] = powers
+    works[:] = saved_works[:3]
+    powers[:] = saved_works[3:]
+    q[:] = saved[0]
+    v[:] = saved[1]
+    a[:] = saved[2]
+
+
 @njit(cache=True, nogil=True)
 def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl):
     """Advance ``n_steps`` from state ``(q, v)`` (model coordinates; ``pose`` for linear).
@@ -407,8 +440,18 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl):
     diverged if its state became non-finite or ran away, newton_failed otherwise.
 
     Returns ``(status code, steps completed, samples written, Newton iterations, steps
-    cut back)``. Nothing is allocated per step: every work array is made once, here, and
-    the loop is one function (a call per step would incref every array it is passed).
+    cut back)``. Nothing is allocated per step: every work array is made once, here.
+
+    The acceptance and the cut-back's restart are helpers that Numba inlines
+    (``inline="always"``, at the IR level). Newton stays in this body, as measured
+    (benchmarks/NOTES.md, row 23): as an inlined helper it cost 10-18 % a step, over a
+    NamedTuple bundle of the work arrays or over the arrays passed one by one. The
+    inliner assigns every argument to a variable of the helper, which increfs each array
+    in it on entry and decrefs it on exit (42 pairs a step for Newton's 29 arrays,
+    ``NUMBA_DEBUG_NRT``), and Numba's pruning drops such a pair only when no other decref
+    can run between them: a call inside the helper has some on its error path, a loop
+    of arithmetic (``_accept``) none. A plain call per step increfs every array it is
+    passed too (row 21).
     """
     n = q.shape[0]
     dt = sp.dt
@@ -589,15 +632,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl):
                         previous_fresh = refresh
                     if converged or not extrapolate:
                         break
-                # accept the (sub-)step from the final increment
-                finite = True
-                for k in range(n):
-                    ak = c0 * (d[k] - h * v[k]) - ca * a[k]
-                    v[k] += h * ((1.0 - sp.gamma) * a[k] + sp.gamma * ak)
-                    a[k] = ak
-                    q[k] += d[k]
-                    if not (math.isfinite(q[k]) and math.isfinite(v[k]) and abs(q[k]) < sp.divergence_limit):
-                        finite = False
+                finite = _accept(sp, q, v, a, d, h)
                 if not (converged and finite):
                     if level == 0:
                         first_code = CODE_NEWTON_FAILED if finite else CODE_DIVERGED
@@ -621,14 +656,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl):
             # cut back: start the step again as twice as many sub-steps
             if modal or level == sp.max_cutbacks:
                 return first_code, step, n_rec, iterations, cut_back
-            if level == 0:  # no work was added by the failed step
-                saved_works[:3] = works
-                saved_works[3:] = powers
-            works[:] = saved_works[:3]
-            powers[:] = saved_works[3:]
-            q[:] = saved[0]
-            v[:] = saved[1]
-            a[:] = saved[2]
+            _restart_step(q, v, a, works, powers, saved, saved_works, level)
             level += 1
             _set_constant_tangent(st, sp, dt / (1 << level), constant_tangent)
         if level == 0:
