@@ -172,8 +172,19 @@ def _forces(st, q, v, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, with
         f_ext[k] = 0.0
     if st.model == MODEL_COROTATIONAL:
         _corotational_forces(
-            q, v, st.element_length, st.axial_stiffness, st.bending_stiffness, st.kv_alpha,
-            f_int, f_damp, tangent, k_scale, c_scale, with_tangent, geometry,
+            q,
+            v,
+            st.element_length,
+            st.axial_stiffness,
+            st.bending_stiffness,
+            st.kv_alpha,
+            f_int,
+            f_damp,
+            tangent,
+            k_scale,
+            c_scale,
+            with_tangent,
+            geometry,
         )
     else:
         _block_matvec_add(st.stiffness, q, 1.0, f_int)
@@ -204,7 +215,9 @@ def _powers(st, v, tau, geometry, normals, scratch):
     p_act = _actuator_power(st, tau, v)
     p_fluid = _drag_power(v, normals, st.node_drag, st.head_drag)
     if st.model == MODEL_COROTATIONAL:
-        p_damp = _kelvin_voigt_power(v, geometry, st.element_length, st.axial_stiffness, st.bending_stiffness, st.kv_alpha)
+        p_damp = _kelvin_voigt_power(
+            v, geometry, st.element_length, st.axial_stiffness, st.bending_stiffness, st.kv_alpha
+        )
     elif st.inverse_axial.shape[0]:
         p_damp = 0.0  # modal damping: the caller's (_linear_damping_power)
     else:
@@ -377,7 +390,9 @@ def _record(st, rec, r, t, q, v, pose, gait, tau, works, mv):
         _block_matvec_add(st.stiffness, q, 0.5, mv)
         rec.strain_energy[r] = _dot(q, mv)
     else:
-        rec.strain_energy[r] = _corotational_strain_energy(q, st.element_length, st.axial_stiffness, st.bending_stiffness)
+        rec.strain_energy[r] = _corotational_strain_energy(
+            q, st.element_length, st.axial_stiffness, st.bending_stiffness
+        )
 
 
 @njit(cache=True)
@@ -576,7 +591,9 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl):
                             a_m[k] = (1.0 - sp.alpha_m) * ak + sp.alpha_m * a[k]
                         if modal:  # the linear model with modal damping needs no residual
                             refresh = False
-                            step_max = _linear_iterate(st, it, qf, vf, d, rhs, b, drag, drag_last, tangent, normals, blk_ax, blk_lat)
+                            step_max = _linear_iterate(
+                                st, it, qf, vf, d, rhs, b, drag, drag_last, tangent, normals, blk_ax, blk_lat
+                            )
                             if not math.isfinite(step_max):
                                 break
                         else:
@@ -586,7 +603,21 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl):
                             refresh = it == 0 or previous_step > sp.refresh_step
                             if refresh:
                                 tangent[:] = constant_tangent
-                            _forces(st, qf, vf, tau, f_int, f_damp, f_ext, tangent, k_scale, c_scale, refresh, geometry, normals)
+                            _forces(
+                                st,
+                                qf,
+                                vf,
+                                tau,
+                                f_int,
+                                f_damp,
+                                f_ext,
+                                tangent,
+                                k_scale,
+                                c_scale,
+                                refresh,
+                                geometry,
+                                normals,
+                            )
                             for k in range(n):
                                 res[k] = f_int[k] + f_damp[k] - f_ext[k]
                             _block_matvec_add(st.mass, a_m, 1.0, res)
