@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from ..optimize.pareto import parse_axis_spec
 from ..sweep.store import ResultsDir
-from .sweep import add_worker_options, error, resumable
+from .sweep import add_worker_options, error, resumable, worker_kwargs
 
 __all__ = ["register", "optimize_command", "pareto_command"]
 
@@ -21,18 +21,7 @@ def optimize_command(args) -> int:
     from ..optimize.run import optimize
 
     result, code = resumable(
-        lambda: optimize(
-            args.spec,
-            args.out,
-            jobs=args.jobs,
-            backend=args.backend,
-            scheduler=args.scheduler,
-            restart=args.restart,
-            progress=not args.no_progress,
-            flush_seconds=args.flush_seconds,
-            oversubscribe=args.oversubscribe,
-            worker_wait_s=args.wait_workers,
-        ),
+        lambda: optimize(args.spec, args.out, **worker_kwargs(args)),
         args.out,
         "finished evaluations",
     )

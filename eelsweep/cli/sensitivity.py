@@ -11,7 +11,7 @@ their code. ``eelsweep show DIR`` prints the ranking again
 
 from __future__ import annotations
 
-from .sweep import add_worker_options, error, resumable
+from .sweep import add_worker_options, error, resumable, worker_kwargs
 
 __all__ = ["register", "sensitivity_command"]
 
@@ -20,19 +20,7 @@ def sensitivity_command(args) -> int:
     from ..sensitivity.run import run_sensitivity
 
     result, code = resumable(
-        lambda: run_sensitivity(
-            args.spec,
-            args.out,
-            jobs=args.jobs,
-            backend=args.backend,
-            scheduler=args.scheduler,
-            restart=args.restart,
-            retry_failed=args.retry_failed,
-            progress=not args.no_progress,
-            flush_seconds=args.flush_seconds,
-            oversubscribe=args.oversubscribe,
-            worker_wait_s=args.wait_workers,
-        ),
+        lambda: run_sensitivity(args.spec, args.out, retry_failed=args.retry_failed, **worker_kwargs(args)),
         args.out,
         "finished cases",
     )

@@ -106,17 +106,10 @@ def run_command(args) -> int:
         lambda: run_sweep(
             args.spec,
             args.out,
-            jobs=args.jobs,
-            backend=args.backend,
-            scheduler=args.scheduler,
             chunk_size=args.chunk_size,
-            restart=args.restart,
             retry_failed=args.retry_failed,
-            progress=not args.no_progress,
-            flush_seconds=args.flush_seconds,
             compact=not args.no_compact,
-            oversubscribe=args.oversubscribe,
-            worker_wait_s=args.wait_workers,
+            **worker_kwargs(args),
         ),
         args.out,
         "completed cases",
@@ -212,6 +205,22 @@ def params_command(args) -> int:
     for r in rows:
         print("  ".join(v.ljust(w) for v, w in zip(r, widths)) + "  " + r[4])
     return 0
+
+
+def worker_kwargs(args) -> dict:
+    """The keyword arguments of a run function (``run_sweep``, ``optimize``,
+    ``run_sensitivity``) that :func:`add_worker_options` and the shared run options
+    (``--restart``, ``--no-progress``, ``--flush-seconds``) set."""
+    return dict(
+        jobs=args.jobs,
+        backend=args.backend,
+        scheduler=args.scheduler,
+        restart=args.restart,
+        progress=not args.no_progress,
+        flush_seconds=args.flush_seconds,
+        oversubscribe=args.oversubscribe,
+        worker_wait_s=args.wait_workers,
+    )
 
 
 def add_worker_options(parser) -> None:
