@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from ..optimize.pareto import parse_axis_spec
 from ..sweep.store import ResultsDir
-from .sweep import add_worker_options, error, resumable, worker_kwargs
+from .sweep import add_run_options, add_worker_options, error, resumable, worker_kwargs
 
 __all__ = ["register", "optimize_command", "pareto_command"]
 
@@ -72,15 +72,7 @@ def register(subparsers) -> None:
     o.add_argument("spec", metavar="SPEC", help="optimisation spec (TOML), e.g. sweeps/optimize/quick.toml")
     o.add_argument("--out", "-o", required=True, metavar="DIR", help="results directory (created)")
     add_worker_options(o)
-    o.add_argument("--restart", action="store_true", help="discard earlier results in DIR")
-    o.add_argument(
-        "--flush-seconds",
-        type=float,
-        default=10.0,
-        metavar="S",
-        help="write finished evaluations at least every S seconds (default 10)",
-    )
-    o.add_argument("--no-progress", action="store_true", help="no progress lines on stderr")
+    add_run_options(o, "evaluations")
     o.set_defaults(func=optimize_command)
 
     p = subparsers.add_parser(

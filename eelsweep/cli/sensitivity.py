@@ -11,7 +11,7 @@ their code. ``eelsweep show DIR`` prints the ranking again
 
 from __future__ import annotations
 
-from .sweep import add_worker_options, error, resumable, worker_kwargs
+from .sweep import add_run_options, add_worker_options, error, resumable, worker_kwargs
 
 __all__ = ["register", "sensitivity_command"]
 
@@ -50,19 +50,11 @@ def register(subparsers) -> None:
     p.add_argument("spec", metavar="SPEC", help="sensitivity spec (TOML), e.g. sweeps/sensitivity/morris.toml")
     p.add_argument("--out", "-o", required=True, metavar="DIR", help="results directory (created)")
     add_worker_options(p)
-    p.add_argument("--restart", action="store_true", help="discard earlier results in DIR")
+    add_run_options(p, "cases")
     p.add_argument(
         "--retry-failed",
         action="store_true",
         help="run again the cases with status error or worker_died (e.g. after fixing a bug)",
     )
-    p.add_argument(
-        "--flush-seconds",
-        type=float,
-        default=10.0,
-        metavar="S",
-        help="write finished cases at least every S seconds (default 10; 0 = after every task)",
-    )
     p.add_argument("--top", type=int, default=5, help="ranked variables to print per output (default 5)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=sensitivity_command)

@@ -207,10 +207,23 @@ def params_command(args) -> int:
     return 0
 
 
+def add_run_options(parser, saved: str) -> None:
+    """``--restart``, ``--flush-seconds`` and ``--no-progress``, shared by the commands that
+    write a results directory; ``saved`` names what they write (rows, evaluations, ...)."""
+    parser.add_argument("--restart", action="store_true", help="discard earlier results in DIR (also of another spec)")
+    parser.add_argument(
+        "--flush-seconds",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help=f"write finished {saved} at least every S seconds (default 10; 0 = after every task)",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
 def worker_kwargs(args) -> dict:
     """The keyword arguments of a run function (``run_sweep``, ``optimize``,
-    ``run_sensitivity``) that :func:`add_worker_options` and the shared run options
-    (``--restart``, ``--no-progress``, ``--flush-seconds``) set."""
+    ``run_sensitivity``) that :func:`add_worker_options` and :func:`add_run_options` set."""
     return dict(
         jobs=args.jobs,
         backend=args.backend,
@@ -280,20 +293,12 @@ def register(subparsers) -> None:
     r.add_argument(
         "--chunk-size", type=positive_int, metavar="K", help="cases per task (default: about 2 s of work each)"
     )
-    r.add_argument("--restart", action="store_true", help="discard earlier results in DIR (also of another spec)")
+    add_run_options(r, "rows")
     r.add_argument(
         "--retry-failed",
         action="store_true",
         help="run again the cases with status error or worker_died (e.g. after fixing a bug)",
     )
-    r.add_argument(
-        "--flush-seconds",
-        type=float,
-        default=10.0,
-        metavar="S",
-        help="write finished rows at least every S seconds (default 10; 0 = after every task)",
-    )
-    r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.add_argument("--no-compact", action="store_true", help="keep the part files instead of one results.parquet")
     r.add_argument(
         "--allow-failed",

@@ -29,6 +29,21 @@ JUMP_PERCENTILE = 99
 _SAME_POINT = 1e-9
 
 
+def _motion(r) -> dict:
+    """The status and swimming columns the degradation and design tables share, of row ``r``;
+    ``linear_speed_m_s`` is |velocity along the heading|."""
+    return {
+        "status": r["status"],
+        "steady": bool(r["steady"]),
+        "speed_m_s": r["speed_m_s"],
+        "linear_speed_m_s": abs(r["velocity_along_heading_m_s"]),
+        "velocity_along_heading_m_s": r["velocity_along_heading_m_s"],
+        "angular_velocity_rad_s": r["angular_velocity_rad_s"],
+        "turning_radius_m": r["turning_radius_m"],
+        "transient_s": r["transient_s"],
+    }
+
+
 def demo_table(out, demo: str):
     """One row per (model, schedule segment) of a demo: its settings and what the robot did.
 
@@ -210,14 +225,7 @@ def degradation_table(df):
             "turning": bool(r["c_o"] != 0),
             "c_a": r["c_a"],
             "c_o": r["c_o"],
-            "status": r["status"],
-            "steady": bool(r["steady"]),
-            "speed_m_s": r["speed_m_s"],
-            "linear_speed_m_s": abs(r["velocity_along_heading_m_s"]),
-            "velocity_along_heading_m_s": r["velocity_along_heading_m_s"],
-            "angular_velocity_rad_s": r["angular_velocity_rad_s"],
-            "turning_radius_m": r["turning_radius_m"],
-            "transient_s": r["transient_s"],
+            **_motion(r),
         }
         if degraded.size == 0:
             for j in range(1, len(e_cols) + 1):
@@ -259,14 +267,7 @@ def designs_table(df):
                 "level": r["c_o"] if turning else r["c_a"],
                 "c_a": r["c_a"],
                 "c_o": r["c_o"],
-                "status": r["status"],
-                "steady": bool(r["steady"]),
-                "speed_m_s": r["speed_m_s"],
-                "linear_speed_m_s": abs(r["velocity_along_heading_m_s"]),
-                "velocity_along_heading_m_s": r["velocity_along_heading_m_s"],
-                "angular_velocity_rad_s": r["angular_velocity_rad_s"],
-                "turning_radius_m": r["turning_radius_m"],
-                "transient_s": r["transient_s"],
+                **_motion(r),
             }
         )
     return pd.DataFrame(rows)

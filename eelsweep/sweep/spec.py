@@ -89,7 +89,19 @@ log = logging.getLogger(__name__)
 _TOP_KEYS = ("sweep", "base", "axes")
 _SWEEP_KEYS = ("name", "description")
 _GAIT_FIELDS = ("frequency_hz", "phase_step_rad", "c_a", "c_omega", "c_o", "direction")
-_SCHEDULED = ("c_a", "c_omega", "c_o", "direction")  # fields a schedule's segments set
+_SCHEDULED = ("c_a", "c_omega", "c_o", "direction")
+# Simulation fields taken as given (after model, frame and damping, which are resolved)
+_SIM_FIELDS = (
+    "damping_zeta",
+    "integrator",
+    "rho_inf",
+    "fluid",
+    "drag_coefficient",
+    "fluid_density_kg_m3",
+    "duration",
+    "dt",
+    "record_every",
+)  # fields a schedule's segments set
 _CASE_ID_VERSION = "eelsweep-case-1"
 #: Grids of at least this many cases get an "expanding ..." line before validation,
 #: which resolves every case at about EXPAND_CASES_PER_S (measured: 21,500 a second).
@@ -239,17 +251,7 @@ class _Resolver:
             )
         kind = get("damping")
         row["damping"] = Damping.default(model).kind if kind == "default" else kind
-        for name in (
-            "damping_zeta",
-            "integrator",
-            "rho_inf",
-            "fluid",
-            "drag_coefficient",
-            "fluid_density_kg_m3",
-            "duration",
-            "dt",
-            "record_every",
-        ):
+        for name in _SIM_FIELDS:
             row[name] = get(name)
         if task_row.get("task") and "duration" not in explicit:  # a task runs for its time limit
             row["duration"] = task_row.pop("_time_limit_s")
@@ -363,23 +365,7 @@ def _input_columns(used: set[str], n_act: int) -> list[Column]:
         out += [col(n) for n in _TASK_COLUMNS]
         if "waypoints" in used:
             out.append(Column("waypoints", "points", "m", "the task's waypoints as JSON [[x, y], ...] (m)"))
-    out += [
-        col(n)
-        for n in (
-            "model",
-            "frame",
-            "damping",
-            "damping_zeta",
-            "integrator",
-            "rho_inf",
-            "fluid",
-            "drag_coefficient",
-            "fluid_density_kg_m3",
-            "duration",
-            "dt",
-            "record_every",
-        )
-    ]
+    out += [col(n) for n in ("model", "frame", "damping", *_SIM_FIELDS)]
     for name, p in PARAMETERS.items():
         if p.group == "metrics" and (p.default is not None or name in used):
             out.append(col(name))
