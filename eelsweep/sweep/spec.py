@@ -2,7 +2,7 @@
 
 A spec has three parts (``sweeps/quickstart.toml`` is a commented example)::
 
-    [sweep]                      # optional: name and description
+    [sweep]                      # optional: name, description, warm_start
     name = "quickstart"
 
     [base]                       # the configuration every case starts from
@@ -22,6 +22,10 @@ taper preset (``taper``) fill the fields they define; fields set explicitly (in
 ``[base]`` or by an axis) override presets; per-actuator names (``A_2``, ``O_3``,
 ``e_4``) override single entries of the lists. A parameter may be set by ``[base]`` and
 at most one axis (the axis wins).
+
+``[sweep] warm_start = "nearest"`` (default ``"none"``) starts a case from the state of
+an earlier case of its chain along the last axis instead of from rest
+(:mod:`eelsweep.sweep.warm`); it changes the rows, so it enters the spec's hash.
 
 Everything is checked before anything runs: unknown names (with the nearest valid one),
 types, ranges, empty axes, duplicate cases, and per case the fields that only make sense
@@ -65,11 +69,13 @@ from .params import (
     SpecError,
     actuator_param,
     check_value,
+    expect_choice,
     lookup,
     suggest,
     unknown_param,
 )
 from .resources import case_memory_bytes, case_memory_reason
+from .warm import WARM_START_CHOICES
 
 __all__ = [
     "Spec",
@@ -87,7 +93,7 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 _TOP_KEYS = ("sweep", "base", "axes")
-_SWEEP_KEYS = ("name", "description")
+_SWEEP_KEYS = ("name", "description", "warm_start")
 _GAIT_FIELDS = ("frequency_hz", "phase_step_rad", "c_a", "c_omega", "c_o", "direction")
 _SCHEDULED = ("c_a", "c_omega", "c_o", "direction")
 # Simulation fields taken as given (after model, frame and damping, which are resolved)
@@ -430,6 +436,8 @@ class Spec:
     peak_case_index: int = 0
     peak_case_reason: str = ""
     doc: dict = field(default_factory=dict)  # the validated spec as a dict (spec_from_dict's input, copied)
+    #: ``[sweep] warm_start``: "none" (every case from rest) or "nearest" (eelsweep.sweep.warm)
+    warm_start: str = "none"
 
     @property
     def has_task(self) -> bool:
@@ -518,6 +526,8 @@ def spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: str | None = N
     for key, value in meta.items():
         if key not in _SWEEP_KEYS:
             raise SpecError(f"sweep: unknown key {key!r}{suggest(key, _SWEEP_KEYS)}", path="sweep")
+        if key == "warm_start":
+            expect_choice(value, "sweep.warm_start", WARM_START_CHOICES)
         if not isinstance(value, str):
             raise SpecError(f"sweep.{key}: must be a string (got {value!r})", path=f"sweep.{key}")
     name = meta.get("name") or (Path(source).stem if not source.startswith("<") else "sweep")
@@ -546,6 +556,7 @@ def spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: str | None = N
     if text is None:
         text = json.dumps(doc, indent=1)
     spec = Spec(text, source, name, meta.get("description", ""), base, axes, columns, n_cases, "", 0, doc=doc)
+    spec.warm_start = meta.get("warm_start", "none")
     if n_cases >= EXPAND_NOTE_CASES:
         log.info("expanding %d cases to check each (about %.0f s)...", n_cases, n_cases / EXPAND_CASES_PER_S)
     warning = stiff_mode_warning(_validate_cases(spec))
@@ -579,6 +590,8 @@ def _validate_cases(spec: Spec) -> dict[tuple, tuple[float, Case]]:
     the largest dt it runs at and a case that does.
     """
     digest = hashlib.sha256(json.dumps([(c.name, c.kind, c.unit) for c in spec.columns]).encode())
+    if spec.warm_start != "none":  # it changes the rows (a spec without it keeps its old hash)
+        digest.update(f"warm_start={spec.warm_start};".encode())
     seen: dict[str, int] = {}
     designs: dict[tuple, tuple[float, Case]] = {}
     steps = element_steps = 0

@@ -50,7 +50,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import EelsweepError
-from .case import metric_columns
+from .case import WARM_START_COLUMN, metric_columns
 from .spec import Spec, text_suffix
 
 __all__ = [
@@ -131,6 +131,16 @@ def build_schema(spec: Spec) -> pa.Schema:
         for name, unit, kind in metric_columns(tasks=spec.has_task)
         if name != "status"
     ]
+    if spec.warm_start != "none":  # a column of warm-start tables only: other schemas stay valid
+        out.append(
+            _field(
+                WARM_START_COLUMN,
+                "str",
+                "",
+                "warm_start",
+                "case_id of the case whose state this case started from ('' = from rest)",
+            )
+        )
     out.append(_field("wall_time_s", "float", "s", "timing", "wall time of simulate + metrics in the worker"))
     return pa.schema(out)
 
