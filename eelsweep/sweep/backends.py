@@ -12,6 +12,11 @@ one retry policy:
 3. a case whose single-case task dies again is run once more with nothing else in
    flight, and if its worker dies then too its row gets status ``worker_died``.
 
+A unit of work is a case or, for a warm-start spec, a chain
+(:class:`~eelsweep.sweep.warm.ChainPlan`: cases that run in order in one task, each
+child from its parent's state). A chunk never splits a chain, and the ladder above
+retries and isolates a chain as one unit (its cases all get ``worker_died`` at the end).
+
 Innocent cases that shared a broken pool are thus re-run, and the guilty one is
 identified without guessing. An exception of the backend itself (not of a case: those
 are rows already) turns the task's cases into rows with status ``error``.
@@ -40,7 +45,7 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Iterable
 
-from .case import EVALUATORS, Chunk, failed_row, register_evaluator, run_chunk, unregister_evaluator
+from .case import EVALUATORS, Chunk, register_evaluator, run_chunk, unit_cases, unit_failed_rows, unregister_evaluator
 from .resources import capped_jobs
 from .store import SweepError, SweepInputError
 
@@ -367,7 +372,7 @@ class CaseRun:
 
 
 def run_cases(
-    cases: Iterable[tuple[int, str, dict]],
+    cases: Iterable,
     pool,
     on_rows: Callable[[list[dict]], None],
     *,
@@ -378,24 +383,26 @@ def run_cases(
     evaluator: str = "simulate",
     on_idle: Callable[[], None] | None = None,
 ) -> CaseRun:
-    """Run ``cases`` (``(case_index, case_id, inputs)``) on ``pool`` and hand every row
-    to ``on_rows`` as tasks finish (see the module docstring for the retry policy).
+    """Run ``cases`` (units of work: ``(case_index, case_id, inputs)`` or a
+    :class:`~eelsweep.sweep.warm.ChainPlan`) on ``pool`` and hand every row to
+    ``on_rows`` as tasks finish (see the module docstring for the retry policy).
 
     Parameters
     ----------
-    cases : iterable of (int, str, dict)
-        Consumed lazily, a chunk at a time (a grid of millions is never listed).
+    cases : iterable of (int, str, dict) or ChainPlan
+        Consumed lazily, a chunk at a time (a grid of millions is never listed). A chunk
+        takes whole units until it holds ``chunk_size`` cases or more.
     pool
         A backend from :func:`make_backend`.
     on_rows : callable
         Receives each finished task's rows (in case order within the task); it may
         write them, count them, cache them.
     n_cases : int
-        How many ``cases`` there are (for the chunk size).
+        How many cases the units hold (for the chunk size).
     per_case_s : float
         First guess of a case's wall time (s), until cases have been timed.
     chunk_size : int, optional
-        Cases per task; default adaptive (:func:`auto_chunk_size`).
+        Cases per task (a chain counts its cases); default adaptive (:func:`auto_chunk_size`).
     fault_exit : frozenset
         Case indices whose worker must die (fault-injection tests only).
     evaluator : str
@@ -427,8 +434,19 @@ def run_cases(
     isolate = collections.deque()  # level 2: single cases to run with nothing else in flight
     in_flight: dict = {}
 
-    def submit(chunk_cases, level):
-        in_flight[pool.submit(Chunk(tuple(chunk_cases), fault_exit, evaluator))] = (chunk_cases, level)
+    def submit(units, level):
+        in_flight[pool.submit(Chunk(tuple(units), fault_exit, evaluator))] = (units, level)
+
+    def take_chunk(size):
+        """Whole units until they hold ``size`` cases (or the units run out)."""
+        units, n = [], 0
+        while n < size:
+            unit = next(todo, None)
+            if unit is None:
+                break
+            units.append(unit)
+            n += len(unit_cases(unit))
+        return units, n
 
     while True:
         exclusive = any(level == 2 for _, level in in_flight.values())
@@ -437,9 +455,9 @@ def run_cases(
                 submit([retry.popleft()], 1)
             elif not exhausted:
                 size = chunk_size or auto_chunk_size(timing[0] / timing[1], n_left, pool.workers)
-                chunk = [c for _, c in zip(range(size), todo)]
-                n_left -= len(chunk)
-                stats.largest_chunk = max(stats.largest_chunk, len(chunk))
+                chunk, n_in_chunk = take_chunk(size)
+                n_left -= n_in_chunk
+                stats.largest_chunk = max(stats.largest_chunk, n_in_chunk)
                 if chunk:
                     submit(chunk, 0)
                 else:
@@ -452,32 +470,27 @@ def run_cases(
         if not in_flight:
             break
         for fut in pool.wait(list(in_flight), timeout=POLL_S):
-            chunk_cases, level = in_flight.pop(fut)
+            units, level = in_flight.pop(fut)
             try:
                 rows = pool.result(fut)
             except WorkerDied as exc:
                 stats.tasks_lost += 1
                 pool.recover()
                 if level == 2:
-                    index, cid, inputs = chunk_cases[0]
-                    rows = [
-                        failed_row(
-                            index,
-                            cid,
-                            inputs,
-                            "worker_died",
-                            f"the worker process died running this case alone ({exc})",
-                        )
-                    ]
+                    alone = "this case alone" if len(unit_cases(units[0])) == 1 else "this case's chain alone"
+                    rows = unit_failed_rows(units[0], "worker_died", f"the worker process died running {alone} ({exc})")
                 else:
-                    (retry if level == 0 else isolate).extend(chunk_cases)
-                    log.warning("a worker died; %d case(s) will be retried one by one", len(chunk_cases))
+                    (retry if level == 0 else isolate).extend(units)
+                    what = (
+                        "case(s)" if all(len(unit_cases(u)) == 1 for u in units) else "unit(s) of work (chains whole)"
+                    )
+                    log.warning("a worker died; %d %s will be retried one by one", len(units), what)
                     rows = []
             except SweepError:
                 raise  # a fault of the evaluator's own (e.g. a column that does not exist)
             except Exception as exc:  # infrastructure failure: keep the cases as error rows
                 msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
-                rows = [failed_row(index, cid, inputs, "error", msg) for index, cid, inputs in chunk_cases]
+                rows = [r for unit in units for r in unit_failed_rows(unit, "error", msg)]
             for r in rows:
                 if math.isfinite(r["wall_time_s"]):
                     timing[0] += r["wall_time_s"]

@@ -7,6 +7,11 @@ Nothing a case does can stop the chunk: a simulation that fails is a row with it
 (``diverged``, ``newton_failed``), an exception is a row with status ``error`` and the
 last line of the traceback in ``error``.
 
+A warm-start spec (``warm_start = "nearest"``) sends chains instead of single cases
+(:class:`~eelsweep.sweep.warm.ChainPlan`): :func:`run_chain` runs a chain's cases in
+order and starts each child from its parent's :func:`~eelsweep.warmstart.start_state`,
+keeping a state only while a later case of the chain needs it.
+
 Fault injection (tests only): :func:`eelsweep.sweep.run_sweep` reads the environment
 variable ``EELSWEEP_FAULT_EXIT_CASES`` (comma-separated case indices) when it starts and
 passes it to the workers; a worker that reaches one of those cases calls ``os._exit(1)``,
@@ -28,6 +33,8 @@ from ..design import Design
 from ..gait import SCHEDULE_PRESETS, Gait, Schedule, Segment
 from ..metrics import METRIC_UNITS, failed_metrics, steady_metrics
 from ..simulate import Damping, Fluid, simulate
+from ..warmstart import start_state
+from .warm import ChainPlan
 
 __all__ = [
     "Chunk",
@@ -37,6 +44,10 @@ __all__ = [
     "failed_row",
     "evaluated_row",
     "metric_columns",
+    "run_chain",
+    "unit_cases",
+    "unit_failed_rows",
+    "WARM_START_COLUMN",
     "FAULT_ENV",
     "EVALUATORS",
     "register_evaluator",
@@ -63,12 +74,18 @@ _DESIGN_FIELDS = (
 )
 
 
+#: The column of a warm-start spec's table naming the case a row started from.
+WARM_START_COLUMN = "warm_start_from"
+
+
 @dataclass(frozen=True)
 class Chunk:
-    """A task for one worker: cases as ``(case_index, case_id, inputs)`` tuples, and
-    what evaluates them: ``"simulate"`` or a registered analytic evaluator's name."""
+    """A task for one worker: units of work, each a case ``(case_index, case_id,
+    inputs)`` or a :class:`~eelsweep.sweep.warm.ChainPlan` (cases run in order, each
+    child starting from its parent's state), and what evaluates them: ``"simulate"``
+    or a registered analytic evaluator's name."""
 
-    cases: tuple[tuple[int, str, dict], ...]
+    cases: tuple
     fault_exit: frozenset = frozenset()
     evaluator: str = "simulate"
 
@@ -192,18 +209,46 @@ def _last_line(exc: BaseException) -> str:
     return traceback.format_exception_only(type(exc), exc)[-1].strip()
 
 
-def failed_row(index: int, cid: str, inputs: dict, status: str, error: str, wall_time_s: float = math.nan) -> dict:
-    """The row of a case that produced no metrics (status ``error``, ``worker_died``, ...)."""
+def failed_row(
+    index: int,
+    cid: str,
+    inputs: dict,
+    status: str,
+    error: str,
+    wall_time_s: float = math.nan,
+    warm_start_from: str | None = None,
+) -> dict:
+    """The row of a case that produced no metrics (status ``error``, ``worker_died``, ...).
+
+    ``warm_start_from``: the parent's case_id ("" from rest) in a warm-start spec's
+    table; None (other tables) leaves the column out."""
     metrics = _empty_metrics("task" in inputs, status, error)
-    return _row(index, cid, inputs, metrics, error, wall_time_s)
+    return _row(index, cid, inputs, metrics, error, wall_time_s, warm_start_from)
 
 
-def _row(index, cid, inputs, metrics: dict, error: str, wall_time_s: float) -> dict:
+def _row(index, cid, inputs, metrics: dict, error: str, wall_time_s: float, warm_start_from=None) -> dict:
     row = {"case_id": cid, "case_index": index, "status": metrics["status"], "error": error}
     row.update(inputs)
     row.update((k, v) for k, v in metrics.items() if k != "status")
+    if warm_start_from is not None:
+        row[WARM_START_COLUMN] = warm_start_from
     row["wall_time_s"] = wall_time_s
     return row
+
+
+def unit_cases(unit) -> list[tuple[int, str, dict]]:
+    """The cases a unit of work (a case or a ChainPlan) runs, rows written or not."""
+    return list(unit.cases) if isinstance(unit, ChainPlan) else [unit]
+
+
+def unit_failed_rows(unit, status: str, error: str) -> list[dict]:
+    """The rows of a unit of work that produced none (its worker died, the backend failed)."""
+    if isinstance(unit, ChainPlan):
+        return [
+            failed_row(i, cid, inputs, status, error, warm_start_from=pid) for (i, cid, inputs), pid in unit.written()
+        ]
+    index, cid, inputs = unit
+    return [failed_row(index, cid, inputs, status, error)]
 
 
 _WARM: set = set()
@@ -223,12 +268,21 @@ def _warm_up(design, gait, sim: dict) -> None:
 
 
 def run_case(index: int, cid: str, inputs: dict, fault_exit=frozenset()) -> dict:
-    """Simulate one case and return its row; never raises for a problem of the case."""
+    """Simulate one case from rest and return its row; never raises for a problem of the case."""
+    return _simulate_case(index, cid, inputs, fault_exit)[0]
+
+
+def _simulate_case(index: int, cid: str, inputs: dict, fault_exit=frozenset(), start=None, warm_from=None):
+    """``(row, result)`` of one case started from ``start`` (``(q0, v0)``; None: from
+    rest); ``result`` is None for a case that raised. ``warm_from`` is the row's
+    warm_start_from (None: a table without the column)."""
     if index in fault_exit:
         os._exit(1)  # fault injection: die like a crashed worker (see the module docstring)
     try:
         design, gait, sim, metric_kwargs = build_objects(inputs)
         _warm_up(design, gait, sim)
+        if start is not None:
+            sim = {**sim, "q0": start[0], "v0": start[1]}
         t0 = time.perf_counter()
         result = simulate(design, gait, **sim)
         metrics = steady_metrics(result, **metric_kwargs).as_dict()
@@ -236,8 +290,40 @@ def run_case(index: int, cid: str, inputs: dict, fault_exit=frozenset()) -> dict
             metrics.update((task_metrics(result) if result.task is not None else failed_task_metrics()).as_dict())
         wall = time.perf_counter() - t0
     except Exception as exc:  # a bad case must not stop the sweep
-        return failed_row(index, cid, inputs, "error", _last_line(exc))
-    return _row(index, cid, inputs, metrics, "", wall)
+        return failed_row(index, cid, inputs, "error", _last_line(exc), warm_start_from=warm_from), None
+    return _row(index, cid, inputs, metrics, "", wall, warm_from), result
+
+
+def run_chain(chain: ChainPlan, fault_exit=frozenset()) -> list[dict]:
+    """Simulate the cases of ``chain`` in order, each child from its parent's
+    :func:`~eelsweep.warmstart.start_state`; the rows of the cases to write.
+
+    Only the states that later cases of the chain still need are kept. A child whose
+    parent failed starts from rest: its ``warm_start_from`` is "" and its message says why.
+    """
+    last_use = {p: i for i, p in enumerate(chain.parents) if p is not None}
+    states: dict[int, tuple] = {}
+    failed: dict[int, str] = {}
+    rows = []
+    for i, (index, cid, inputs) in enumerate(chain.cases):
+        parent = chain.parents[i]
+        start = states.get(parent) if parent is not None else None
+        warm_from = chain.parent_ids[i] if start is not None else ""
+        row, result = _simulate_case(index, cid, inputs, fault_exit, start, warm_from)
+        if parent is not None and start is None:
+            note = f"started from rest: its warm-start parent {chain.parent_ids[i]} {failed.get(parent, 'failed')}"
+            row["message"] = f"{row['message']}; {note}" if row.get("message") else note
+        if i in last_use:
+            state = start_state(result) if result is not None else None
+            if state is None:
+                failed[i] = f"ended with status {row['status']}"
+            else:
+                states[i] = state
+        for p in [p for p, last in last_use.items() if last == i]:
+            states.pop(p, None)
+        if chain.write[i]:
+            rows.append(row)
+    return rows
 
 
 def evaluated_row(index: int, cid: str, inputs: dict, evaluator: str) -> dict:
@@ -266,7 +352,18 @@ def evaluated_row(index: int, cid: str, inputs: dict, evaluator: str) -> dict:
 
 
 def run_chunk(chunk: Chunk) -> list[dict]:
-    """Run every case of ``chunk`` in order; the worker-side entry point."""
-    if chunk.evaluator != "simulate":
-        return [evaluated_row(i, cid, inputs, chunk.evaluator) for i, cid, inputs in chunk.cases]
-    return [run_case(i, cid, inputs, chunk.fault_exit) for i, cid, inputs in chunk.cases]
+    """Run every unit of ``chunk`` in order; the worker-side entry point."""
+    rows = []
+    for unit in chunk.cases:
+        if chunk.evaluator != "simulate":  # an analytic evaluator has no state to hand on
+            written = unit.written() if isinstance(unit, ChainPlan) else [(unit, None)]
+            for (i, cid, inputs), pid in written:
+                row = evaluated_row(i, cid, inputs, chunk.evaluator)
+                if pid is not None:
+                    row[WARM_START_COLUMN] = ""
+                rows.append(row)
+        elif isinstance(unit, ChainPlan):
+            rows.extend(run_chain(unit, chunk.fault_exit))
+        else:
+            rows.append(run_case(*unit, chunk.fault_exit))
+    return rows

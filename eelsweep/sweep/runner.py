@@ -11,7 +11,9 @@ sweep completes, the last buffer goes straight into the compacted ``results.parq
 Cases run through :func:`eelsweep.sweep.backends.run_cases`, the one worker loop of
 the package (serial, loky, Dask; its retry ladder means a dying worker never loses the
 sweep, and the guilty case gets status ``worker_died``). The table is identical, bit for
-bit, whatever the backend and ``jobs``.
+bit, whatever the backend and ``jobs``. A warm-start spec sends chains instead of cases
+(:mod:`eelsweep.sweep.warm`); a resume reruns the stored ancestors of a missing case,
+without writing their rows again, so it starts from the same state.
 
 Resources (:mod:`eelsweep.sweep.resources`): ``jobs`` is capped at the cases left and at
 the usable CPUs (unless ``oversubscribe``), a sweep that would not fit in memory is
@@ -35,6 +37,7 @@ from .case import FAULT_ENV, _warm_up, build_objects
 from .resources import check_memory, long_run_warning
 from .spec import Spec, load_spec
 from .store import META_KEY, ResultsDir, SweepError, SweepInputError, build_schema, provenance, read_result
+from .warm import chains, plan_chain
 
 __all__ = [
     "run_sweep",
@@ -312,6 +315,16 @@ def _count(statuses) -> dict:
     return dict(collections.Counter(statuses.to_pylist()))
 
 
+def _units(spec, done):
+    """The units of work of the cases without a row: each such case, or, for a
+    warm-start spec, each chain that has one (with the ancestors its missing cases start
+    from: :func:`eelsweep.sweep.warm.plan_chain`)."""
+    if spec.warm_start == "none":
+        return ((c.index, c.case_id, c.inputs) for c in spec.cases() if c.case_id not in done)
+    plans = (plan_chain(chain, done) for chain in chains(spec))
+    return (p for p in plans if p is not None)
+
+
 def _drive(
     spec, store, schema, pool, done, summary, bar, fault_exit, flush_seconds, hold_last=False, evaluator="simulate"
 ):
@@ -322,7 +335,7 @@ def _drive(
     last part was written are returned instead of written (the caller compacts them into
     results.parquet); on an exception they are always written first.
     """
-    todo = ((c.index, c.case_id, c.inputs) for c in spec.cases() if c.case_id not in done)
+    todo = _units(spec, done)
     buffer: list[dict] = []
     counts = collections.Counter()
     seq = 0
