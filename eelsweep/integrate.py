@@ -61,6 +61,7 @@ from .control import _control_due, _control_sample
 from .fluid import _drag_forces, _drag_power
 from .gait import _phase_at, _torques
 from .modal_step import _linear_damping_power, _linear_iterate, _linear_step_rhs
+from .settling import _watch_record
 
 __all__ = ["Structure", "Stepper", "Records", "CODE_OK", "CODE_DIVERGED", "CODE_NEWTON_FAILED"]
 
@@ -440,11 +441,13 @@ def _restart_step(q, v, a, works, powers, saved, saved_works, level):
 
 
 @njit(cache=True, nogil=True)
-def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl):
+def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, watch):
     """Advance ``n_steps`` from state ``(q, v)`` (model coordinates; ``pose`` for linear).
 
     ``ctl`` is a controller (:mod:`eelsweep.control`), asked after every accepted step
     whether to sample and steer ``gait.drive``, or ``control.INACTIVE`` for the open loop.
+    ``watch`` (:class:`eelsweep.settling.Watch`) ends the run, ok, at the first record at
+    which the run is steady; ``settling.INACTIVE_WATCH`` never does.
     ``progress[0]`` is set to the number of steps done after every step: the kernel
     releases the GIL, so another thread can read it to show progress while it runs.
 
@@ -708,6 +711,8 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl):
         if (step + 1) % record_every == 0:
             _record(st, rec, n_rec, (step + 1) * dt, q, v, pose, gait, tau, works, mv)
             n_rec += 1
+            if watch.active and _watch_record(watch, rec, n_rec - 1):
+                return CODE_OK, step + 1, n_rec, iterations, cut_back
         if level == 0:  # keep the start of the next step, for a cut-back
             saved[0, :] = q
             saved[1, :] = v

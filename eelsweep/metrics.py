@@ -11,13 +11,16 @@ The rule, in order:
    its bias. If the phase does not advance (C_omega = 0) the samples are taken every
    ``1 / f`` instead and the metrics say so in ``note``.
 3. **Transient.** Samples before ``segment start + min_time_s`` are discarded. Of the
-   rest, the steady window starts at the first cycle from which every following
-   cycle-to-cycle change of the cycle speed stays within ``settle_tol`` times the median
-   cycle speed U (floored at ``SPEED_FLOOR_M_S``), and every change of the cycle heading
-   rate within ``settle_tol`` times max(median |heading rate|, U / L). ``steady`` is true
-   when that window holds at least ``MIN_STEADY_CYCLES`` cycles; otherwise every cycle
-   after ``min_time_s`` is used and ``steady`` is false. ``transient_s`` is the time from
-   the segment start to the window start.
+   rest, the steady window and whether it is steady follow the rule of
+   :mod:`eelsweep.settling`: the window starts at the first cycle from which every cycle
+   speed stays within ``settle_tol`` times the median cycle speed U of the last cycle's
+   (and every cycle heading rate within ``settle_tol`` times max(median |heading rate|,
+   U / L) of the last one's), and it is steady when it holds at least
+   ``MIN_STEADY_CYCLES`` cycles and the drift still to come, extrapolated from three
+   blocks of cycles, is within the same tolerance. Not steady: every cycle after
+   ``min_time_s`` is used and ``steady`` is false. ``transient_s`` is the time from the
+   segment start to the window start. ``simulate(..., stop=SteadyStop(...))`` ends a run
+   the first time the rule holds.
 4. **Phase average.** On a turning path the CoM sampled at phase 0 and at phase pi lie on
    circles whose radii differ by the CoM's radial wobble (about 2 % at the paper's
    gait), and which phase is "0" is an accident of the start. The kinematic values below
@@ -63,6 +66,7 @@ import numpy as np
 from .circlefit import CircleFit, _taubin_many, fit_circle_kasa, fit_circle_taubin  # noqa: F401 (re-exported)
 from .errors import InputError
 from .gait import as_schedule
+from .settling import DEFAULT_MIN_TIME_S, DEFAULT_SETTLE_TOL, MIN_STEADY_CYCLES, SPEED_FLOOR_M_S, settled_window
 
 __all__ = [
     "CircleFit",
@@ -85,17 +89,8 @@ __all__ = [
 
 #: Standard gravity (m/s^2) for the cost of transport.
 G_M_S2 = 9.80665
-#: Start-up time (s) after a segment starts that is always discarded.
-DEFAULT_MIN_TIME_S = 3.0
-#: Largest cycle-to-cycle change, relative to the median cycle value, of a settled run.
-DEFAULT_SETTLE_TOL = 0.005
 #: A window over which the heading turns less than this (deg) counts as straight.
 DEFAULT_STRAIGHT_ANGLE_DEG = 10.0
-#: A steady window needs at least this many whole gait cycles.
-MIN_STEADY_CYCLES = 3
-#: Speed scale floor (m/s): below it the settle test is absolute, and the cost of
-#: transport is undefined (NaN).
-SPEED_FLOOR_M_S = 1e-3
 #: Stroboscopic series (evenly spaced gait phases) averaged by the kinematic metrics.
 DEFAULT_N_PHASES = 8
 
@@ -348,14 +343,6 @@ def stroboscopic_samples(result, t_start: float, t_end: float, *, phase_offset_r
 
 
 # ------------------------------------------------------------------------- the metrics
-def _settled_from(values: np.ndarray, scale: float, tol: float) -> int:
-    """First index from which every successive change of ``values`` is within ``tol * scale``."""
-    if values.size < 2:
-        return 0
-    bad = np.flatnonzero(np.abs(np.diff(values)) > tol * scale)
-    return 0 if bad.size == 0 else int(bad[-1]) + 1
-
-
 class _Kinematics(NamedTuple):
     speed: float
     along: float
@@ -472,8 +459,9 @@ def steady_metrics(
     min_time_s : float
         Time (s) after the segment starts that is always discarded as transient.
     settle_tol : float
-        Largest cycle-to-cycle change of the cycle speed and heading rate in the steady
-        window, relative to their scales (module docstring).
+        Largest deviation of a steady window's cycle speed and heading rate from the last
+        cycle's, and largest drift still to come, relative to their scales
+        (:mod:`eelsweep.settling`).
     straight_angle_deg : float
         A window over which the heading turns less than this (deg) is straight: the
         turning radius is +inf and ``is_straight`` is true.
@@ -548,12 +536,7 @@ def steady_metrics(
     step = np.diff(strobe.com, axis=0)
     cyc_speed = np.hypot(step[:, 0], step[:, 1]) / dt_cyc
     cyc_turn = np.diff(strobe.heading) / dt_cyc
-    speed_scale = max(float(np.median(cyc_speed)), SPEED_FLOOR_M_S)
-    # A heading rate is judged against U / L as well as its own size, so the noise of a
-    # straight swimmer's near-zero turn rate does not hold its window back forever.
-    turn_scale = max(float(np.median(np.abs(cyc_turn))), speed_scale / result.design.length_m)
-    k0 = max(_settled_from(cyc_speed, speed_scale, settle_tol), _settled_from(cyc_turn, turn_scale, settle_tol))
-    steady = cyc_speed.size - k0 >= MIN_STEADY_CYCLES
+    k0, steady = settled_window(cyc_speed, cyc_turn, result.design.length_m, settle_tol)
     if not steady:
         k0 = 0
         notes.append(

@@ -13,6 +13,7 @@ from . import tolerances
 from .design import Design
 from .errors import InputError
 from .gait import Gait, Schedule, pack_gait
+from .settling import INACTIVE_WATCH, SteadyStop, pack_watch
 
 __all__ = [
     "Fluid",
@@ -143,11 +144,20 @@ class Result:
     control: object = None
     #: The task of a run of ``simulate(design, task)`` (:class:`eelsweep.tasks.Task`).
     task: object = None
+    #: The :class:`eelsweep.settling.SteadyStop` the run was given (None: it ran to
+    #: ``duration`` unless it failed), and whether it ended early, steady.
+    stop: object = None
+    stopped_steady: bool = False
     extra: dict = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
         return self.status == "ok"
+
+    @property
+    def simulated_s(self) -> float:
+        """Time actually simulated (s): ``duration`` unless the run stopped or failed early."""
+        return self.n_steps * self.dt
 
     @property
     def total_mass(self) -> float:
@@ -337,6 +347,17 @@ def _allocate_records(n_rec: int, n_nodes: int, n_act: int):
     )
 
 
+def _watch(stop: SteadyStop | None, gait, table, duration: float, length_m: float):
+    """The time loop's :class:`eelsweep.settling.Watch` of ``stop``: from the last
+    segment's start plus ``stop.min_time_s``, with room for every cycle of the run."""
+    if stop is None:
+        return INACTIVE_WATCH
+    schedule = gait if isinstance(gait, Schedule) else gait.schedule()
+    t_from = float(schedule.boundaries_s[-2]) + stop.min_time_s
+    max_cycles = int(float(np.max(np.abs(table.omega))) * duration / (2.0 * math.pi)) + 1
+    return pack_watch(stop, t_from, max_cycles, length_m)
+
+
 def check_time_step(duration: float, dt: float) -> None:
     """Refuse a step no smaller than the run: a single step has no motion to measure.
 
@@ -364,6 +385,7 @@ def simulate(
     max_newton_iterations: int = tolerances.MAX_NEWTON_ITERATIONS,
     progress: np.ndarray | None = None,
     controller=None,
+    stop: SteadyStop | None = None,
 ) -> Result:
     """Simulate the robot swimming from ``q0`` (default: straight, at rest, on the x axis).
 
@@ -407,6 +429,11 @@ def simulate(
         Close the loop: the controller samples the robot in the time loop and corrects
         the gait's ``c_a``, ``c_omega``, ``c_o`` (a plain ``Gait``, not a schedule);
         ``Result.control`` logs its samples. None (default) runs the gait open loop.
+    stop : eelsweep.settling.SteadyStop, optional
+        End the run as soon as the last schedule segment is steady by the rule of
+        :mod:`eelsweep.settling` (checked once per gait cycle, at the recorded samples),
+        ``duration`` being the longest it may last; ``Result.stopped_steady`` says whether
+        it stopped early and ``Result.simulated_s`` how long it ran. Open loop only.
 
     Returns
     -------
@@ -471,6 +498,10 @@ def simulate(
     q_init = _check_state("q0", q0, n_nodes)
     v_init = _check_state("v0", v0, n_nodes)
 
+    if stop is not None and not isinstance(stop, SteadyStop):
+        raise SimulationError(f"stop must be an eelsweep.settling.SteadyStop or None (got {type(stop).__name__})")
+    if stop is not None and controller is not None:
+        raise SimulationError("stop applies to open-loop runs: a closed-loop run ends at its task's time limit")
     if controller is not None:
         if not isinstance(controller, Controller):
             raise SimulationError(
@@ -487,6 +518,7 @@ def simulate(
     ctl = INACTIVE if controller is None else pack_controller(controller, gait, duration, dt, structure)
     n_steps = int(round(duration / dt))
     n_rec = n_steps // int(record_every) + 1
+    watch = _watch(stop, gait, table, duration, design.length_m)
     records = _allocate_records(n_rec, n_nodes, design.n_actuators)
 
     if q_init is None:
@@ -504,10 +536,11 @@ def simulate(
 
     start = time.perf_counter()
     code, steps_done, n_written, iterations, cut_back = _run(
-        structure, stepper, table, q_state, v_state, pose, n_steps, int(record_every), records, progress, ctl
+        structure, stepper, table, q_state, v_state, pose, n_steps, int(record_every), records, progress, ctl, watch
     )
     wall = time.perf_counter() - start
     status = STATUSES[int(code)]
+    stopped = status == "ok" and steps_done < n_steps
     if status == "ok":
         failed_at, message = math.nan, ""
         if cut_back:
@@ -543,4 +576,6 @@ def simulate(
         controller=controller,
         control=None if controller is None else ControlLog.of(ctl),
         task=task,
+        stop=stop,
+        stopped_steady=bool(stopped),
     )

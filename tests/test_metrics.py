@@ -343,7 +343,8 @@ def test_metrics_are_invariant_to_a_rigid_motion_of_the_path(gait):
 
 
 def test_forward_symmetric_design_swims_straight():
-    m = steady_metrics(run(duration=24.0))  # the authors' layout settles after about 20 s
+    # the authors' layout is level within 0.5 % after about 30 s, with its drift that small by 40 s
+    m = steady_metrics(run(duration=45.0))
     assert m.ok and m.steady and m.is_straight and m.turning_radius_m == math.inf
     assert m.velocity_along_heading_m_s > 0.5
     assert m.velocity_along_heading_m_s == pytest.approx(m.speed_m_s, rel=1e-4)
@@ -359,7 +360,8 @@ def test_reverse_swims_tail_first():
 
 
 def test_mirrored_offset_mirrors_the_turn():
-    left, right = steady_metrics(run(c_o=-0.5)), steady_metrics(run(c_o=0.5))
+    left, right = steady_metrics(run(24.0, c_o=-0.5)), steady_metrics(run(24.0, c_o=0.5))
+    assert left.steady and right.steady  # level from 17 s on
     assert not left.is_straight and not right.is_straight
     # Paper Table V: a negative offset turns left (counter-clockwise), a positive one right.
     assert left.angular_velocity_rad_s > 0.25 and right.angular_velocity_rad_s < -0.25
@@ -459,11 +461,28 @@ def ref_strobe(result, t_start, t_end, phase_offset_rad=0.0):
     return Strobe(ts, com, heading, locked)
 
 
-def ref_settled_from(values, scale, tol):
-    if values.size < 2:
-        return 0
-    bad = np.flatnonzero(np.abs(np.diff(values)) > tol * scale)
-    return 0 if bad.size == 0 else int(bad[-1]) + 1
+def ref_settled(cyc_speed, cyc_turn, length_m, tol):
+    """eelsweep.settling's rule, the obvious way: (k0, steady)."""
+    speed_scale = max(float(np.median(cyc_speed)), 1e-3)
+    turn_scale = max(float(np.median(np.abs(cyc_turn))), speed_scale / length_m)
+
+    def level_from(x, scale):  # first cycle from which all are within tol * scale of the last
+        k0 = 0
+        for k in range(x.size):
+            if abs(x[k] - x[-1]) > tol * scale:
+                k0 = k + 1
+        return k0
+
+    def drift(x):  # three blocks of three cycles; geometric extrapolation of their means
+        b = [np.mean(x[x.size - 9 + 3 * i : x.size - 6 + 3 * i]) for i in range(3)]
+        d1, d2 = abs(b[1] - b[0]), abs(b[2] - b[1])
+        r = min(max(d2 / d1 if d1 > 0 else 0.0, 0.1), 0.99)
+        return d2 * r / (1 - r)
+
+    k0 = max(level_from(cyc_speed, speed_scale), level_from(cyc_turn, turn_scale))
+    if cyc_speed.size - k0 < 9:
+        return k0, False
+    return k0, drift(cyc_speed) <= tol * speed_scale and drift(cyc_turn) <= tol * turn_scale
 
 
 class RefHeadingMean:
@@ -520,10 +539,8 @@ def ref_steady_metrics(result, *, segment=None, min_time_s=3.0, settle_tol=0.005
     step = np.diff(strobe.com, axis=0)
     cyc_speed = np.hypot(step[:, 0], step[:, 1]) / dt_cyc
     cyc_turn = np.diff(strobe.heading) / dt_cyc
-    speed_scale = max(float(np.median(cyc_speed)), 1e-3)
-    turn_scale = max(float(np.median(np.abs(cyc_turn))), speed_scale / result.design.length_m)
-    k0 = max(ref_settled_from(cyc_speed, speed_scale, settle_tol), ref_settled_from(cyc_turn, turn_scale, settle_tol))
-    if cyc_speed.size - k0 < 3:
+    k0, steady = ref_settled(cyc_speed, cyc_turn, result.design.length_m, settle_tol)
+    if not steady:
         k0 = 0
     i0, i1 = k0, strobe.t.size - 1
     ta, tb = float(strobe.t[i0]), float(strobe.t[i1])

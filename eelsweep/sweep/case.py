@@ -27,6 +27,7 @@ from ..course import TASK_METRIC_UNITS, failed_task_metrics, task_metrics
 from ..design import Design
 from ..gait import SCHEDULE_PRESETS, Gait, Schedule, Segment
 from ..metrics import METRIC_UNITS, failed_metrics, steady_metrics
+from ..settling import SteadyStop
 from ..simulate import Damping, Fluid, simulate
 
 __all__ = [
@@ -165,27 +166,39 @@ def build_objects(inputs: dict):
         record_every=inputs["record_every"],
     )
     metric_kwargs = {k.split(".", 1)[1]: v for k, v in inputs.items() if k.startswith("metrics.") and v is not None}
+    if metric_kwargs.pop("stop_when_steady", False):  # the metrics' own settling options
+        options = {k: metric_kwargs[k] for k in ("min_time_s", "settle_tol") if k in metric_kwargs}
+        sim["stop"] = SteadyStop(**options)
     return design, gait, sim, metric_kwargs
 
 
-def metric_columns(tasks: bool = False) -> list[tuple[str, str, str]]:
+def metric_columns(tasks: bool = False, stop: bool = False) -> list[tuple[str, str, str]]:
     """``(name, unit, kind)`` of every metric column; kind is float, int, bool or str.
 
     ``tasks``: the table of a spec with closed-loop tasks also has the task metrics
-    (:data:`eelsweep.course.TASK_METRIC_UNITS`), after the steady ones; other tables are
-    unchanged, so their schema (and the results directories written before) stay valid.
+    (:data:`eelsweep.course.TASK_METRIC_UNITS`), after the steady ones; ``stop``: that of
+    a spec with ``metrics.stop_when_steady`` has ``simulated_s``, the time each run
+    lasted. Other tables are unchanged, so their schema (and the results directories
+    written before) stay valid.
     """
-    sample = _empty_metrics(tasks)
-    units = {**METRIC_UNITS, **TASK_METRIC_UNITS}
+    sample = _empty_metrics(tasks, stop)
+    units = {**METRIC_UNITS, **TASK_METRIC_UNITS, "simulated_s": "s"}
     kinds = {bool: "bool", int: "int", float: "float", str: "str"}
     return [(name, units.get(name, ""), kinds[type(sample[name])]) for name in sample]
 
 
-def _empty_metrics(tasks: bool, status: str = "ok", message: str = "") -> dict:
+def _empty_metrics(tasks: bool, stop: bool = False, status: str = "ok", message: str = "") -> dict:
     out = failed_metrics(status, message=message).as_dict()
     if tasks:
         out.update(failed_task_metrics().as_dict())
+    if stop:
+        out["simulated_s"] = math.nan
     return out
+
+
+def _table_kind(inputs: dict) -> dict:
+    """Which optional metric columns the table of a case has (see :func:`metric_columns`)."""
+    return {"tasks": "task" in inputs, "stop": "metrics.stop_when_steady" in inputs}
 
 
 def _last_line(exc: BaseException) -> str:
@@ -194,7 +207,7 @@ def _last_line(exc: BaseException) -> str:
 
 def failed_row(index: int, cid: str, inputs: dict, status: str, error: str, wall_time_s: float = math.nan) -> dict:
     """The row of a case that produced no metrics (status ``error``, ``worker_died``, ...)."""
-    metrics = _empty_metrics("task" in inputs, status, error)
+    metrics = _empty_metrics(**_table_kind(inputs), status=status, message=error)
     return _row(index, cid, inputs, metrics, error, wall_time_s)
 
 
@@ -234,6 +247,8 @@ def run_case(index: int, cid: str, inputs: dict, fault_exit=frozenset()) -> dict
         metrics = steady_metrics(result, **metric_kwargs).as_dict()
         if "task" in inputs:  # a spec with tasks: task metrics in every row (empty for a case without one)
             metrics.update((task_metrics(result) if result.task is not None else failed_task_metrics()).as_dict())
+        if "metrics.stop_when_steady" in inputs:
+            metrics["simulated_s"] = result.simulated_s
         wall = time.perf_counter() - t0
     except Exception as exc:  # a bad case must not stop the sweep
         return failed_row(index, cid, inputs, "error", _last_line(exc))
@@ -253,7 +268,7 @@ def evaluated_row(index: int, cid: str, inputs: dict, evaluator: str) -> dict:
     t0 = time.perf_counter()
     out = dict(fn(dict(inputs)))
     wall = time.perf_counter() - t0
-    metrics = _empty_metrics("task" in inputs)
+    metrics = _empty_metrics(**_table_kind(inputs))
     unknown = [k for k in out if k not in metrics]
     if unknown:
         raise SweepError(

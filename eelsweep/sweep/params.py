@@ -424,6 +424,16 @@ def _metric_params() -> dict[str, Param]:
 
 
 PARAMETERS.update(_metric_params())
+# Not a steady_metrics keyword: it ends the simulation when the rule those metrics use
+# holds (eelsweep.settling); no default, so tables of specs that do not set it keep
+# their columns and case ids.
+PARAMETERS["metrics.stop_when_steady"] = Param(
+    "metrics.stop_when_steady",
+    "bool",
+    "",
+    "end each run once steady by the metrics' settling rule (duration is then the longest it may run)",
+    "metrics",
+)
 
 
 def lookup(name: str) -> Param | None:

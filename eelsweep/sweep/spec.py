@@ -261,6 +261,8 @@ class _Resolver:
         except SimulationError as exc:
             raise SpecError(f"{where}: {exc}", path=where) from None
         segments = segment_rates(explicit, row)
+        if explicit.get("metrics.stop_when_steady"):
+            _check_stop(explicit, task_row, where)
         # ----------------------------------------------------- optional columns
         for col in self.columns:
             if col.name in row:
@@ -292,6 +294,27 @@ class _Resolver:
 
 
 _TASK_COLUMNS = ("task", *TASK_PARAMETERS)
+
+
+def _check_stop(explicit: dict, task_row: dict, where: str) -> None:
+    """``metrics.stop_when_steady`` stops on the last segment of an open-loop run."""
+    if task_row.get("task"):
+        raise SpecError(
+            f"{where}: metrics.stop_when_steady applies to open-loop runs; a task runs to its time limit "
+            "(remove stop_when_steady or the task)",
+            path=where,
+        )
+    segment = explicit.get("metrics.segment")
+    if segment is not None and segment != -1:
+        n_seg = len(json.loads(_segments_json(explicit["segments"]))) if "segments" in explicit else None
+        if n_seg is None and "schedule" in explicit:
+            n_seg = len(SCHEDULE_PRESETS[explicit["schedule"]])
+        if segment != (n_seg or 1) - 1:
+            raise SpecError(
+                f"{where}: metrics.stop_when_steady watches the last segment, but metrics.segment = {segment} "
+                "measures an earlier one; remove stop_when_steady or measure the last segment (-1)",
+                path=where,
+            )
 
 
 def _resolve_task(explicit: dict, scheduled: bool, where: str) -> dict:
@@ -430,6 +453,11 @@ class Spec:
     peak_case_index: int = 0
     peak_case_reason: str = ""
     doc: dict = field(default_factory=dict)  # the validated spec as a dict (spec_from_dict's input, copied)
+
+    @property
+    def stops_when_steady(self) -> bool:
+        """Whether cases may end when steady (the table then has ``simulated_s``)."""
+        return any(c.name == "metrics.stop_when_steady" for c in self.columns)
 
     @property
     def has_task(self) -> bool:

@@ -128,7 +128,7 @@ def build_schema(spec: Spec) -> pa.Schema:
     out += [_field(c.name, c.kind, c.unit, "input", c.doc) for c in spec.columns]
     out += [
         _field(name, kind, unit, "metric")
-        for name, unit, kind in metric_columns(tasks=spec.has_task)
+        for name, unit, kind in metric_columns(tasks=spec.has_task, stop=spec.stops_when_steady)
         if name != "status"
     ]
     out.append(_field("wall_time_s", "float", "s", "timing", "wall time of simulate + metrics in the worker"))

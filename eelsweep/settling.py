@@ -1,0 +1,239 @@
+"""When a run has settled: the one rule, for the metrics and for stopping a run early.
+
+A run is sampled once per gait cycle (stroboscopically, :mod:`eelsweep.metrics`), which
+gives a cycle speed ``u_k`` (CoM path per cycle / cycle time) and a cycle heading rate
+``w_k`` for every cycle ``k`` after the start-up. The rule (:func:`_settled_window`):
+
+1. **Level.** The steady window starts at the first cycle from which every cycle's
+   speed stays within ``tol * U`` of the last cycle's, and every heading rate within
+   ``tol * W`` of the last one's; ``U`` is the median cycle speed (floored at
+   ``SPEED_FLOOR_M_S``), ``W`` the larger of the median ``|w|`` and ``U / L`` (so the
+   noise of a straight swimmer's near-zero turn rate does not hold it back forever).
+   Until 2026-12 the test was on the change from one cycle to the next, which let a run
+   creeping by less than ``tol`` a cycle count as settled however far it had still to
+   go: with a window that started early in the creep, the 120 s runs of the paper's
+   weak straight gaits averaged 1-3 % below their own end speeds.
+2. **Drift.** The last ``3 * BLOCK_CYCLES`` cycles, in three blocks, give block means
+   ``b1, b2, b3``; with ``d1 = b2 - b1``, ``d2 = b3 - b2`` and the contraction
+   ``r = |d2| / |d1|`` (floored at 0.1, capped at 0.99), the distance still to go is
+   about ``|d2| r / (1 - r)`` (a geometric approach; the Newton stopping test of
+   :mod:`eelsweep.integrate` reasons the same way). It must be within ``tol`` of
+   ``U`` (of ``W`` for the heading rate). A window can be level while the run still
+   creeps slowly towards another level; this is what catches it.
+3. **Steady** when the window holds at least ``MIN_STEADY_CYCLES`` cycles and the
+   drift test passes.
+
+``simulate(..., stop=SteadyStop(...))`` applies the rule inside the time loop after every
+cycle and ends the run the first time it holds (:class:`Watch`), so the metrics of the
+stopped run, which see exactly the cycles the time loop saw, find it steady too.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from .errors import InputError
+
+__all__ = [
+    "SteadyStop",
+    "SettlingError",
+    "DEFAULT_MIN_TIME_S",
+    "DEFAULT_SETTLE_TOL",
+    "BLOCK_CYCLES",
+    "MIN_STEADY_CYCLES",
+    "SPEED_FLOOR_M_S",
+    "settled_window",
+]
+
+#: Start-up time (s) after a segment starts that is always discarded.
+DEFAULT_MIN_TIME_S = 3.0
+#: Largest deviation of a settled cycle from the last one, and largest drift still to
+#: go, relative to the median cycle value.
+DEFAULT_SETTLE_TOL = 0.005
+#: Cycles in each of the three blocks of the drift test.
+BLOCK_CYCLES = 3
+#: A steady window holds at least this many whole gait cycles (the drift test's blocks).
+MIN_STEADY_CYCLES = 3 * BLOCK_CYCLES
+#: Speed scale floor (m/s): below it the settle test is absolute.
+SPEED_FLOOR_M_S = 1e-3
+
+
+class SettlingError(InputError):
+    """Invalid settling options; the message names the option."""
+
+
+@njit(cache=True)
+def _level_from(x, m, scale):
+    """First index from which every ``x[k]``, ``k < m``, is within ``scale`` of ``x[m - 1]``."""
+    last = x[m - 1]
+    for k in range(m - 2, -1, -1):
+        if abs(x[k] - last) > scale:
+            return k + 1
+    return 0
+
+
+@njit(cache=True)
+def _drift(x, m):
+    """Estimated change still to come of ``x`` (first ``m`` entries, m >= 3 BLOCK_CYCLES)."""
+    b = np.zeros(3)
+    for i in range(3):
+        for k in range(m - (3 - i) * BLOCK_CYCLES, m - (2 - i) * BLOCK_CYCLES):
+            b[i] += x[k]
+    d1 = abs(b[1] - b[0]) / BLOCK_CYCLES
+    d2 = abs(b[2] - b[1]) / BLOCK_CYCLES
+    r = d2 / d1 if d1 > 0.0 else 0.0
+    r = min(max(r, 0.1), 0.99)
+    return d2 * r / (1.0 - r)
+
+
+@njit(cache=True)
+def _settled_window(u, w, m, length_m, tol, scratch):
+    """The rule of the module docstring on the first ``m`` cycle speeds ``u`` and heading
+    rates ``w``: ``(k0, steady)``, the window's first cycle and whether it is steady.
+    ``scratch`` (>= m floats) is overwritten (the medians sort it)."""
+    if m < 1:
+        return 0, False
+    scratch[:m] = u[:m]
+    speed_scale = max(np.median(scratch[:m]), SPEED_FLOOR_M_S)
+    for k in range(m):
+        scratch[k] = abs(w[k])
+    turn_scale = max(np.median(scratch[:m]), speed_scale / length_m)
+    k0 = max(_level_from(u, m, tol * speed_scale), _level_from(w, m, tol * turn_scale))
+    if m - k0 < MIN_STEADY_CYCLES:
+        return k0, False
+    steady = _drift(u, m) <= tol * speed_scale and _drift(w, m) <= tol * turn_scale
+    return k0, steady
+
+
+def settled_window(cycle_speed, cycle_turn, length_m: float, tol: float = DEFAULT_SETTLE_TOL) -> tuple[int, bool]:
+    """``(k0, steady)`` of the rule for the cycle speeds (m/s) and heading rates (rad/s)
+    of successive cycles, of a body ``length_m`` long (see the module docstring)."""
+    u = np.ascontiguousarray(cycle_speed, dtype=float)
+    w = np.ascontiguousarray(cycle_turn, dtype=float)
+    k0, steady = _settled_window(u, w, u.size, float(length_m), float(tol), np.empty(max(u.size, 1)))
+    return int(k0), bool(steady)
+
+
+@dataclass(frozen=True)
+class SteadyStop:
+    """End a run as soon as it is steady by the rule of this module.
+
+    ``min_time_s`` and ``settle_tol`` are :func:`eelsweep.metrics.steady_metrics`'s
+    options of the same names, so give the same values to both (a sweep does).
+    ``duration`` stays the longest the run may last.
+    """
+
+    min_time_s: float = DEFAULT_MIN_TIME_S
+    settle_tol: float = DEFAULT_SETTLE_TOL
+
+    def __post_init__(self):
+        for name in ("min_time_s", "settle_tol"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise SettlingError(f"SteadyStop {name} must be a non-negative finite number (got {value!r})")
+
+
+# --------------------------------------------------------------- the time loop's watch
+class Watch(NamedTuple):
+    """What the time loop needs to stop a run when it is steady (``active`` False: never).
+
+    The strobe is taken from the records as :func:`eelsweep.metrics.stroboscopic_samples`
+    takes it (phase crossings of 2 pi k, cubic Hermite interpolation of the recorded CoM,
+    heading and their rates), from ``t_from`` (the measured segment's start plus
+    ``min_time_s``) on. ``samples`` rows are ``(t, x, y, heading)`` of each strobe sample,
+    ``cycles`` rows the cycle speed and heading rate; ``state`` holds the samples so
+    far and the phase of the next one.
+    """
+
+    active: bool
+    t_from: float
+    tol: float
+    length_m: float
+    samples: np.ndarray
+    cycles: np.ndarray
+    scratch: np.ndarray
+    state: np.ndarray
+
+
+_NONE = np.zeros(0)
+INACTIVE_WATCH = Watch(False, math.inf, 0.0, 1.0, np.zeros((0, 4)), np.zeros((2, 0)), _NONE, np.zeros(2))
+
+
+def pack_watch(stop: SteadyStop | None, t_from: float, max_cycles: int, length_m: float) -> Watch:
+    """The kernel's :class:`Watch` for ``stop`` (None: :data:`INACTIVE_WATCH`)."""
+    if stop is None:
+        return INACTIVE_WATCH
+    n = int(max_cycles) + 2
+    state = np.array([0.0, math.nan])  # samples so far; phase of the next (NaN: not yet known)
+    return Watch(
+        True,
+        float(t_from),
+        float(stop.settle_tol),
+        float(length_m),
+        np.zeros((n, 4)),
+        np.zeros((2, n)),
+        np.zeros(n),
+        state,
+    )
+
+
+@njit(cache=True)
+def _hermite(t0, t1, f0, df0, f1, df1, tq):
+    h = t1 - t0
+    s = (tq - t0) / h
+    s2 = s * s
+    s3 = s2 * s
+    return (2 * s3 - 3 * s2 + 1) * f0 + (s3 - 2 * s2 + s) * h * df0 + (-2 * s3 + 3 * s2) * f1 + (s3 - s2) * h * df1
+
+
+@njit(cache=True)
+def _heading_rate(rec, r):
+    n_nodes = rec.nodes_rate.shape[1]
+    total = 0.0
+    for i in range(n_nodes):
+        total += rec.nodes_rate[r, i, 2]
+    return total / n_nodes
+
+
+@njit(cache=True)
+def _watch_record(watch, rec, r):
+    """Take record ``r`` (r >= 1) into the watch; True when the run has become steady."""
+    t1 = rec.t[r]
+    if t1 < watch.t_from:
+        return False
+    t0 = rec.t[r - 1]
+    p0 = rec.phase[r - 1]
+    p1 = rec.phase[r]
+    two_pi = 2.0 * math.pi
+    state = watch.state
+    if math.isnan(state[1]):  # the first record past t_from: the first whole phase after it
+        lo = max(watch.t_from, t0)
+        p_lo = p0 + (lo - t0) * (p1 - p0) / (t1 - t0) if t1 > t0 else p1
+        state[1] = two_pi * math.ceil(p_lo / two_pi - 1e-9)
+    steady = False
+    while p1 >= state[1] - 1e-12 and int(state[0]) < watch.samples.shape[0]:
+        target = state[1]
+        frac = (target - p0) / (p1 - p0) if p1 > p0 else 1.0
+        ts = t0 + min(max(frac, 0.0), 1.0) * (t1 - t0)
+        ts = min(max(ts, watch.t_from), t1)
+        k = int(state[0])
+        s = watch.samples
+        s[k, 0] = ts
+        for c in range(2):
+            f0, df0 = rec.com[r - 1, c], rec.com_velocity[r - 1, c]
+            s[k, 1 + c] = _hermite(t0, t1, f0, df0, rec.com[r, c], rec.com_velocity[r, c], ts)
+        h0, dh0 = rec.heading[r - 1], _heading_rate(rec, r - 1)
+        s[k, 3] = _hermite(t0, t1, h0, dh0, rec.heading[r], _heading_rate(rec, r), ts)
+        state[0] = k + 1
+        state[1] = target + two_pi
+        if k >= 1:
+            dtc = s[k, 0] - s[k - 1, 0]
+            watch.cycles[0, k - 1] = math.hypot(s[k, 1] - s[k - 1, 1], s[k, 2] - s[k - 1, 2]) / dtc
+            watch.cycles[1, k - 1] = (s[k, 3] - s[k - 1, 3]) / dtc
+            k0, steady = _settled_window(watch.cycles[0], watch.cycles[1], k, watch.length_m, watch.tol, watch.scratch)
+    return steady
