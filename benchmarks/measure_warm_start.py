@@ -6,7 +6,10 @@ and compares per warm-started case: ``transient_s`` and ``window_start_s`` of
 steady_metrics, and the relative differences of speed, |omega| and turning radius.
 Not part of run_all (a measurement for the issue, not a tracked benchmark)::
 
-    python benchmarks/measure_warm_start.py --out /tmp/warm_measure [--duration-scale 1.0] [--jobs 1]
+    python benchmarks/measure_warm_start.py --out /tmp/warm_measure [--duration-scale 1.0] [--jobs 1] [--stop]
+
+``--stop`` turns ``metrics.stop_when_steady`` on in both runs and adds the time simulated
+(``simulated_s``) warm against cold.
 """
 
 from __future__ import annotations
@@ -43,11 +46,13 @@ STUDIES = {"designs": _designs, "amplitude_search": _amplitudes}
 METRICS = ("speed_m_s", "angular_velocity_rad_s", "turning_radius_m")
 
 
-def _spec(name: str, warm: str, scale: float):
+def _spec(name: str, warm: str, scale: float, stop: bool = False):
     doc = STUDIES[name](tomllib.loads((PAPER / f"{name}.toml").read_text()))
     doc = copy.deepcopy(doc)
     doc["sweep"]["warm_start"] = warm
     doc["base"]["duration"] = round(doc["base"]["duration"] * scale, 6)
+    if stop:
+        doc["base"].setdefault("metrics", {})["stop_when_steady"] = True
     return spec_from_dict(doc, f"{name}-{warm}")
 
 
@@ -57,11 +62,11 @@ def _rel(a, b):
         return np.where(np.isfinite(a) & np.isfinite(b), np.abs(a - b) / np.maximum(np.abs(b), 1e-12), np.nan)
 
 
-def measure(name: str, out: Path, scale: float, jobs: int) -> dict:
+def measure(name: str, out: Path, scale: float, jobs: int, stop: bool = False) -> dict:
     tables, walls = {}, {}
     for warm in ("none", "nearest"):
         t0 = time.perf_counter()
-        run_sweep(_spec(name, warm, scale), out / f"{name}-{warm}", jobs=jobs, restart=True)
+        run_sweep(_spec(name, warm, scale, stop), out / f"{name}-{warm}", jobs=jobs, restart=True)
         walls[warm] = time.perf_counter() - t0
         tables[warm] = load(out / f"{name}-{warm}")
     cold, warm = tables["none"], tables["nearest"]
@@ -70,7 +75,7 @@ def measure(name: str, out: Path, scale: float, jobs: int) -> dict:
     for model in ("corotational", "linear"):
         sel = started & (warm["model"] == model).to_numpy()
         row = {"n": int(sel.sum())}
-        for col in ("transient_s", "window_start_s"):
+        for col in ("transient_s", "window_start_s", *(("simulated_s",) if stop else ())):
             c, w = cold.loc[sel, col].to_numpy(), warm.loc[sel, col].to_numpy()
             row[col] = {"cold_median": float(np.nanmedian(c)), "warm_median": float(np.nanmedian(w))}
             row[col]["earlier_median_s"] = float(np.nanmedian(c - w))
@@ -82,6 +87,7 @@ def measure(name: str, out: Path, scale: float, jobs: int) -> dict:
         row["steady_warm"] = int(warm.loc[sel, "steady"].sum())
         report[model] = row
     cols = ["case_index", "model", "transient_s", "window_start_s", *METRICS, "steady"]
+    cols += ["simulated_s"] if stop else []
     both = cold[cols].merge(warm[[*cols, "warm_start_from"]], on=["case_index", "model"], suffixes=("_cold", "_warm"))
     both.to_csv(out / f"{name}-cases.csv", index=False)
     return report
@@ -93,8 +99,9 @@ def main():
     ap.add_argument("--duration-scale", type=float, default=1.0, help="multiply the studies' durations")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--study", choices=tuple(STUDIES), action="append")
+    ap.add_argument("--stop", action="store_true", help="metrics.stop_when_steady on in both runs")
     args = ap.parse_args()
-    reports = [measure(s, args.out, args.duration_scale, args.jobs) for s in args.study or STUDIES]
+    reports = [measure(s, args.out, args.duration_scale, args.jobs, args.stop) for s in args.study or STUDIES]
     print(json.dumps(reports, indent=1))
     (args.out / "report.json").write_text(json.dumps(reports, indent=1))
 

@@ -267,3 +267,23 @@ def test_rows_lost_mid_chain_are_rebuilt_bit_for_bit_and_written_once(reference,
     got = load(out)
     assert got["case_id"].is_unique and len(got) == 8
     pd.testing.assert_frame_equal(comparable(got), comparable(ref), check_exact=True)
+
+
+def test_warm_start_with_stop_when_steady_is_deterministic_and_resumes_exactly(tmp_path):
+    """Both options of issue 14 at once: the table is the same serially and on loky,
+    and rows lost mid-chain are rebuilt bit for bit."""
+    path = tmp_path / "both.toml"
+    path.write_text(WARM.replace("min_time_s = 1.0", "min_time_s = 1.0\nstop_when_steady = true"), encoding="utf-8")
+    run_sweep(path, tmp_path / "serial", backend="serial")
+    ref = load(tmp_path / "serial")
+    assert {"simulated_s", "warm_start_from"} <= set(ref.columns) and (ref["status"] == "ok").all()
+    run_sweep(path, tmp_path / "loky", jobs=2, chunk_size=1)
+    pd.testing.assert_frame_equal(comparable(load(tmp_path / "loky")), comparable(ref), check_exact=True)
+    out = tmp_path / "serial"
+    table = pq.read_table(out / "results.parquet")
+    keep = [i for i, idx in enumerate(table.column("case_index").to_pylist()) if idx not in (3, 6)]
+    pq.write_table(table.take(keep), out / "results.parquet")
+    assert run_sweep(path, out, backend="serial").n_run == 2
+    got = load(out)
+    assert got["case_id"].is_unique
+    pd.testing.assert_frame_equal(comparable(got), comparable(ref), check_exact=True)
