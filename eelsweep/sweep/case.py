@@ -255,7 +255,8 @@ def unit_cases(unit) -> list[tuple[int, str, dict]]:
 
 
 def unit_failed_rows(unit, status: str, error: str) -> list[dict]:
-    """The rows of a unit of work that produced none (its worker died, the backend failed)."""
+    """The rows of a unit of work that produced none (its worker died, the backend failed);
+    a chain's rows keep the parent each case was planned to start from in warm_start_from."""
     if isinstance(unit, ChainPlan):
         return [
             failed_row(i, cid, inputs, status, error, warm_start_from=pid) for (i, cid, inputs), pid in unit.written()
