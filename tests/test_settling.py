@@ -194,3 +194,15 @@ def test_the_option_is_refused_where_it_cannot_apply():
         parse_spec(demo)
     with pytest.raises(SpecError, match="open-loop"):
         parse_spec(STOP_SPEC.replace("[base]\n", '[base]\ntask = "sprint"\n'))
+
+
+def test_eelsweep_simulate_stops_when_steady_and_says_so(capsys):
+    import json
+
+    from eelsweep.cli import main
+
+    argv = ["simulate", "--c-o", "1", "--duration", "40", "--n-elements", "10", "--min-time", "6", "--json"]
+    assert main([*argv, "--stop-when-steady", "--no-progress"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["run"]["stopped_steady"] is True and doc["run"]["simulated_s"] < 30.0
+    assert doc["metrics"]["steady"] is True

@@ -71,6 +71,7 @@ OPTION_PARAMS = {
     "min_time": "metrics.min_time_s",
     "settle_tol": "metrics.settle_tol",
     "straight_angle": "metrics.straight_angle_deg",
+    "stop_when_steady": "metrics.stop_when_steady",
     "task": "task",
 }
 #: Options whose parameter a schedule's segments set.
@@ -203,13 +204,19 @@ def register(subparsers) -> argparse.ArgumentParser:
     m.add_argument(
         "--settle-tol",
         type=float,
-        help=f"relative cycle-to-cycle change of a settled run (default {_default('settle_tol')})",
+        help=f"relative deviation and drift of a settled run (default {_default('settle_tol')})",
     )
     m.add_argument(
         "--straight-angle",
         type=float,
         metavar="DEG",
         help=f"heading change below which a path is straight (deg, default {_default('straight_angle')})",
+    )
+    m.add_argument(
+        "--stop-when-steady",
+        action="store_const",
+        const=True,
+        help="end the run once it is steady by the metrics' rule (--duration is then the longest it may run)",
     )
 
     o = p.add_argument_group("output")
@@ -447,6 +454,8 @@ def run(args: argparse.Namespace) -> int:
         "dt_s": result.dt,
         "duration_s": result.duration,
         "n_steps": result.n_steps,
+        "simulated_s": result.simulated_s,
+        "stopped_steady": result.stopped_steady,
         "newton_iterations": result.newton_iterations,
         "cut_back_steps": result.cut_back_steps,
         "wall_time_s": result.wall_time_s,
@@ -472,6 +481,7 @@ def run(args: argparse.Namespace) -> int:
             f"{facts['gait']} on design {result.design.head_ratio:.2f}/{result.design.tail_ratio:.2f}, "
             f"{result.model} model, {result.damping.kind} damping: {result.n_steps} steps of {result.dt:g} s "
             f"in {result.wall_time_s:.2f} s ({rate:.0f} steps/s), status {result.status}"
+            + (f", stopped steady at {result.simulated_s:g} s of {result.duration:g}" if result.stopped_steady else "")
         )
         if task_values is not None:
             print(f"task {task.name}:")
