@@ -119,3 +119,25 @@ def test_one_load_reads_an_optimisation_directory_as_its_evaluations(plane, tmp_
     expected = load_evaluations(tmp_path / "opt")
     assert "eval_index" in df and len(df) == len(expected) > 1
     assert df.drop(columns="wall_time_s").equals(expected.drop(columns="wall_time_s"))
+
+
+def test_a_sweep_capped_at_one_worker_keeps_the_second_for_the_next_sweep(tmp_path):
+    # loky resizes a reusable pool to the size asked: without the floor, the one-case sweep
+    # would stop a worker and the next two-job sweep would start (import, load) a new one.
+    def workers():  # the pids of the process's loky pool (make_backend reuses it)
+        return set(make_backend("loky", 2, None).executor._processes)
+
+    def spec(n):
+        axes = [{"param": "c_o", "values": [0.1 * k for k in range(n)]}]
+        return spec_from_dict({"sweep": {"name": f"s{n}"}, "base": BASE, "axes": axes})
+
+    run_sweep(spec(4), tmp_path / "a", jobs=2, chunk_size=1)
+    before = workers()
+    one = run_sweep(spec(1), tmp_path / "b", jobs=2)
+    assert one.jobs == 1 and len(before) == 2
+    assert workers() == before
+    run_sweep(spec(3), tmp_path / "c", jobs=2, chunk_size=1)
+    assert workers() == before
+    # a pool larger than --jobs runs only jobs tasks at a time
+    pool = make_backend("loky", 1, None)
+    assert pool.workers == 1 and pool.max_in_flight == 1

@@ -166,6 +166,14 @@ def _init_worker(coordinator: int):
     threading.Thread(target=exit_when_orphaned, name="eelsweep-orphan-watch", daemon=True).start()
 
 
+#: Workers of the largest loky pool this process has started. The pool is reused across
+#: sweeps and never shrunk: loky resizes a reusable executor to the size asked, so a sweep
+#: capped at one worker (a refinement round of one case) would stop the second worker,
+#: and the next two-worker sweep would pay a fresh process, its imports and its kernels'
+#: cache loads again. A smaller sweep instead keeps fewer tasks in flight.
+_POOL_SIZE = 0
+
+
 class _Loky:
     """A loky process pool (joblib's), reused across sweeps; rebuilt after a crash."""
 
@@ -178,17 +186,21 @@ class _Loky:
         self._get = get_reusable_executor
         self._broken = (BrokenProcessPool, cf.process.BrokenProcessPool)
         self.workers = jobs
+        self.recover()
+
+    def recover(self):
+        global _POOL_SIZE
+        _POOL_SIZE = max(_POOL_SIZE, self.workers)
+        self.executor = self._get(
+            max_workers=_POOL_SIZE, timeout=120, env=_THREAD_ENV, initializer=_init_worker, initargs=(os.getpid(),)
+        )
         # One task per worker, plus one waiting in loky's queue: a worker that finishes a
         # task starts the next at once instead of idling until the coordinator has heard
         # of it and submitted another. A crash then takes down at most jobs + 1 tasks,
         # one of them not yet started; their cases are retried one by one like the rest.
-        self.max_in_flight = jobs + 1
-        self.recover()
-
-    def recover(self):
-        self.executor = self._get(
-            max_workers=self.workers, timeout=120, env=_THREAD_ENV, initializer=_init_worker, initargs=(os.getpid(),)
-        )
+        # In a pool larger than jobs a queued task would start on an idle worker, so then
+        # only jobs tasks are in flight.
+        self.max_in_flight = self.workers + 1 if _POOL_SIZE == self.workers else self.workers
 
     def submit(self, chunk):
         try:
