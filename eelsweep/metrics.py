@@ -16,9 +16,12 @@ The rule, in order:
    speed stays within ``settle_tol`` times the median cycle speed U of the last cycle's
    (and every cycle heading rate within ``settle_tol`` times max(median |heading rate|,
    U / L) of the last one's), and it is steady when it holds at least
-   ``MIN_STEADY_CYCLES`` cycles and the drift still to come, extrapolated from three
-   blocks of cycles, is within the same tolerance. Not steady: every cycle after
-   ``min_time_s`` is used and ``steady`` is false. ``transient_s`` is the time from the
+   ``MIN_STEADY_CYCLES`` cycles and the estimated error of its mean (its distance from
+   the last cycle plus the drift still to come, extrapolated from three blocks of
+   cycles) is within the same tolerance. Not steady: ``steady`` is false and the window
+   is the level one or the last ``MIN_STEADY_CYCLES`` cycles, whichever is longer (all
+   cycles after ``min_time_s`` when there are fewer): what the run does as it ends, not
+   an average over its transient. ``transient_s`` is the time from the
    segment start to the window start. ``simulate(..., stop=SteadyStop(...))`` ends a run
    the first time the rule holds.
 4. **Phase average.** On a turning path the CoM sampled at phase 0 and at phase pi lie on
@@ -460,7 +463,7 @@ def steady_metrics(
         Time (s) after the segment starts that is always discarded as transient.
     settle_tol : float
         Largest deviation of a steady window's cycle speed and heading rate from the last
-        cycle's, and largest drift still to come, relative to their scales
+        cycle's, and largest estimated error of the window's mean, relative to their scales
         (:mod:`eelsweep.settling`).
     straight_angle_deg : float
         A window over which the heading turns less than this (deg) is straight: the
@@ -538,10 +541,11 @@ def steady_metrics(
     cyc_turn = np.diff(strobe.heading) / dt_cyc
     k0, steady = settled_window(cyc_speed, cyc_turn, result.design.length_m, settle_tol)
     if not steady:
-        k0 = 0
-        notes.append(
-            f"not settled to {settle_tol:g} over {MIN_STEADY_CYCLES} cycles: every cycle after min_time_s used"
-        )
+        # Until 2026-12 every cycle after min_time_s: on the paper's weakest straight
+        # gaits, still accelerating at 120 s, that averaged 17-26 % below the speed they
+        # tend to, against 3-5 % for their last cycles (benchmarks/measure_settling.py).
+        k0 = max(0, min(k0, cyc_speed.size - MIN_STEADY_CYCLES))
+        notes.append(f"not settled to {settle_tol:g}: the last {cyc_speed.size - k0} cycles used")
     i0, i1 = k0, strobe.t.size - 1
     ta, tb = float(strobe.t[i0]), float(strobe.t[i1])
     span = tb - ta

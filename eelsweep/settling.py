@@ -13,15 +13,24 @@ gives a cycle speed ``u_k`` (CoM path per cycle / cycle time) and a cycle headin
    creeping by less than ``tol`` a cycle count as settled however far it had still to
    go: with a window that started early in the creep, the 120 s runs of the paper's
    weak straight gaits averaged 1-3 % below their own end speeds.
-2. **Drift.** The last ``3 * BLOCK_CYCLES`` cycles, in three blocks, give block means
-   ``b1, b2, b3``; with ``d1 = b2 - b1``, ``d2 = b3 - b2`` and the contraction
-   ``r = |d2| / |d1|`` (floored at 0.1, capped at 0.99), the distance still to go is
-   about ``|d2| r / (1 - r)`` (a geometric approach; the Newton stopping test of
-   :mod:`eelsweep.integrate` reasons the same way). It must be within ``tol`` of
-   ``U`` (of ``W`` for the heading rate). A window can be level while the run still
-   creeps slowly towards another level; this is what catches it.
-3. **Steady** when the window holds at least ``MIN_STEADY_CYCLES`` cycles and the
-   drift test passes.
+2. **Error.** The window's mean is what the metrics report, so what counts is how far
+   it may still be from the value the run tends to: its distance from the last cycle's
+   value plus the drift still to come. The drift is extrapolated from the last
+   ``3 * BLOCK_CYCLES`` cycles in three blocks with means ``b1, b2, b3``: with
+   ``d1 = b2 - b1``, ``d2 = b3 - b2`` and the contraction ``r = |d2| / |d1|`` (floored
+   at 0.1, capped at 0.99), about ``|d2| r / (1 - r)`` is still to come (a geometric
+   approach; the Newton stopping test of :mod:`eelsweep.integrate` reasons the same
+   way). The sum must be within ``tol`` of ``U`` (of ``W`` for the heading rate). A
+   window can be level while the run still creeps towards another level; this is what
+   catches it.
+3. **Steady** when the window holds at least ``MIN_STEADY_CYCLES`` cycles and the error
+   test passes.
+
+Measured on the paper's straight gaits (the slowest to settle, designs 1.5/0.5 and 1/1,
+C_A = 1, 0.75, 0.5, both directions, both models), against the speed of a 300 s run:
+runs stopped by this rule are within 0.51 % of it (from rest 0.36-0.46 % slow,
+warm-started 0.46-0.51 % off, mostly fast); with the drift test alone, without the window
+term, up to 0.65 % slow and 0.72 % fast (``benchmarks/measure_settling.py``).
 
 ``simulate(..., stop=SteadyStop(...))`` applies the rule inside the time loop after every
 cycle and ends the run the first time it holds (:class:`Watch`), so the metrics of the
@@ -52,8 +61,8 @@ __all__ = [
 
 #: Start-up time (s) after a segment starts that is always discarded.
 DEFAULT_MIN_TIME_S = 3.0
-#: Largest deviation of a settled cycle from the last one, and largest drift still to
-#: go, relative to the median cycle value.
+#: Largest deviation of a settled cycle from the last one, and largest estimated error of
+#: the window's mean against the value the run tends to, relative to the median cycle value.
 DEFAULT_SETTLE_TOL = 0.005
 #: Cycles in each of the three blocks of the drift test.
 BLOCK_CYCLES = 3
@@ -75,6 +84,16 @@ def _level_from(x, m, scale):
         if abs(x[k] - last) > scale:
             return k + 1
     return 0
+
+
+@njit(cache=True)
+def _window_error(x, k0, m):
+    """Estimated distance of the mean of ``x[k0:m]`` from the value ``x`` tends to:
+    its distance from ``x[m - 1]`` plus the drift still to come (module docstring)."""
+    mean = 0.0
+    for k in range(k0, m):
+        mean += x[k]
+    return abs(mean / (m - k0) - x[m - 1]) + _drift(x, m)
 
 
 @njit(cache=True)
@@ -106,7 +125,7 @@ def _settled_window(u, w, m, length_m, tol, scratch):
     k0 = max(_level_from(u, m, tol * speed_scale), _level_from(w, m, tol * turn_scale))
     if m - k0 < MIN_STEADY_CYCLES:
         return k0, False
-    steady = _drift(u, m) <= tol * speed_scale and _drift(w, m) <= tol * turn_scale
+    steady = _window_error(u, k0, m) <= tol * speed_scale and _window_error(w, k0, m) <= tol * turn_scale
     return k0, steady
 
 

@@ -479,10 +479,13 @@ def ref_settled(cyc_speed, cyc_turn, length_m, tol):
         r = min(max(d2 / d1 if d1 > 0 else 0.0, 0.1), 0.99)
         return d2 * r / (1 - r)
 
+    def error(x):  # of the window's mean against the limit
+        return abs(np.mean(x[k0:]) - x[-1]) + drift(x)
+
     k0 = max(level_from(cyc_speed, speed_scale), level_from(cyc_turn, turn_scale))
     if cyc_speed.size - k0 < 9:
         return k0, False
-    return k0, drift(cyc_speed) <= tol * speed_scale and drift(cyc_turn) <= tol * turn_scale
+    return k0, error(cyc_speed) <= tol * speed_scale and error(cyc_turn) <= tol * turn_scale
 
 
 class RefHeadingMean:
@@ -540,8 +543,8 @@ def ref_steady_metrics(result, *, segment=None, min_time_s=3.0, settle_tol=0.005
     cyc_speed = np.hypot(step[:, 0], step[:, 1]) / dt_cyc
     cyc_turn = np.diff(strobe.heading) / dt_cyc
     k0, steady = ref_settled(cyc_speed, cyc_turn, result.design.length_m, settle_tol)
-    if not steady:
-        k0 = 0
+    if not steady:  # the level window or the last 9 cycles, the longer
+        k0 = max(0, min(k0, cyc_speed.size - 9))
     i0, i1 = k0, strobe.t.size - 1
     ta, tb = float(strobe.t[i0]), float(strobe.t[i1])
     window = Strobe(strobe.t[i0 : i1 + 1], strobe.com[i0 : i1 + 1], strobe.heading[i0 : i1 + 1], strobe.phase_locked)
