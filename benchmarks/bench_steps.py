@@ -44,8 +44,9 @@ VARIANTS = {
 }
 #: The paper's figure for its own implementation (steps per second, 20 elements).
 PAPER_STEPS_PER_S = 3300.0
-#: Issue 6 targets at 20 elements, one core, dt = 1 ms (time-loop steps per second).
-TARGETS = {"corotational": 200_000.0, "linear": 500_000.0}
+#: Issue 14 targets at 20 elements, one core, dt = 1 ms (time-loop steps per second); the
+#: linear model with its default modal damping (issue 6 asked 200k and 500k).
+TARGETS = {"corotational": 250_000.0, "linear": 300_000.0}
 
 
 def _damping_label(variant: str) -> str:

@@ -39,6 +39,19 @@ BENCHMARKS = (
 #: Sections whose script can also rewrite them alone (``--doc BENCHMARKS.md``): written
 #: between generated-block markers named ``bench-<name>``.
 DOC_BLOCKS = ("control",)
+#: Whole-study figures (issue 14): two reproductions of the paper take most of an hour,
+#: so this driver does not run them; it keeps the block ``bench_studies.py --doc`` wrote.
+STUDIES_COMMAND = "python benchmarks/bench_studies.py --fixed DIR --fast DIR --doc BENCHMARKS.md"
+
+
+def kept_block(path: Path, name: str) -> str:
+    """The body of the generated block ``name`` in the existing ``path`` ('' if none)."""
+    text = path.read_text(encoding="utf-8") if path.is_file() else ""
+    begin = text.find(f"<!-- BEGIN generated:{name} ")
+    end = text.find(f"<!-- END generated:{name} -->")
+    if begin < 0 or end < begin:
+        return ""
+    return text[text.index("\n", begin) + 1 : end].rstrip("\n")
 
 
 def wait_quiet(max_wait_s: float, quiet_cores: float) -> dict:
@@ -289,6 +302,15 @@ def write_markdown(
                 f"<!-- END generated:bench-{name} -->",
             ]
         out += [f"## {i}. {title}", "", *body, ""]
+    studies = kept_block(path, "bench-studies") or "Not measured yet: see `benchmarks/bench_studies.py`."
+    out += [
+        f"## {len(BENCHMARKS) + 1}. Whole studies: stop when steady and warm start (issue 14)",
+        "",
+        f"<!-- BEGIN generated:bench-studies ({STUDIES_COMMAND}) -->",
+        studies,
+        "<!-- END generated:bench-studies -->",
+        "",
+    ]
     path.write_text("\n".join(out) + "\n")
 
 

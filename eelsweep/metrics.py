@@ -543,7 +543,7 @@ def steady_metrics(
     if not steady:
         # Until 2026-12 every cycle after min_time_s: on the paper's weakest straight
         # gaits, still accelerating at 120 s, that averaged 17-26 % below the speed they
-        # tend to, against 3-5 % for their last cycles (benchmarks/measure_settling.py).
+        # tend to, against 0.9-3.3 % for their last cycles (benchmarks/measure_settling.py).
         k0 = max(0, min(k0, cyc_speed.size - MIN_STEADY_CYCLES))
         notes.append(f"not settled to {settle_tol:g}: the last {cyc_speed.size - k0} cycles used")
     i0, i1 = k0, strobe.t.size - 1
