@@ -121,6 +121,21 @@ def _simulate_default(name):
     return inspect.signature(simulate).parameters[name].default
 
 
+#: The input columns that make a Design, in table order (per-element ``element_*`` lists
+#: are added when a spec uses them).
+DESIGN_COLUMNS = (
+    "taper",
+    "head_ratio",
+    "tail_ratio",
+    "n_elements",
+    "n_actuators",
+    "length_m",
+    "radius_m",
+    "density_kg_m3",
+    "youngs_modulus_pa",
+    "actuator_layout",
+)
+
 _P = Param
 PARAMETERS: dict[str, Param] = {
     p.name: p

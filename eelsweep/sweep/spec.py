@@ -64,6 +64,7 @@ from .checks import STIFF_MODE_DESIGNS, check_case, design_key, segment_rates, s
 from .grid import MAX_CASES, Axis, expand, grid_size, parse_axis
 from .params import (
     DEFAULT_AMPLITUDE_SCALE_NM,
+    DESIGN_COLUMNS,
     PARAMETERS,
     Param,
     SpecError,
@@ -370,18 +371,7 @@ def _input_columns(used: set[str], n_act: int) -> list[Column]:
         p: Param = PARAMETERS[name]
         return Column(name, p.kind, p.unit, p.doc)
 
-    names = [
-        "taper",
-        "head_ratio",
-        "tail_ratio",
-        "n_elements",
-        "n_actuators",
-        "length_m",
-        "radius_m",
-        "density_kg_m3",
-        "youngs_modulus_pa",
-        "actuator_layout",
-    ]
+    names = list(DESIGN_COLUMNS)
     names += [n for n in PARAMETERS if n.startswith("element_") and n in used]
     names += ["gait"] + (["schedule"] if used & {"schedule", "segments"} else []) + list(_GAIT_FIELDS)
     out = [col(n) for n in names]

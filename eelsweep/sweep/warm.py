@@ -28,6 +28,8 @@ import math
 from dataclasses import dataclass
 from typing import Iterator
 
+from .params import DESIGN_COLUMNS
+
 __all__ = ["WARM_START_CHOICES", "ChainPlan", "chain_parents", "warm_start_parents", "chains", "plan_chain"]
 
 #: The values of ``[sweep] warm_start``: ``none`` (every case from rest, the default) or
@@ -46,18 +48,6 @@ _SAME = (
     "rho_inf",
     "direction",
 )
-_DESIGN = (
-    "taper",
-    "head_ratio",
-    "tail_ratio",
-    "n_elements",
-    "n_actuators",
-    "length_m",
-    "radius_m",
-    "density_kg_m3",
-    "youngs_modulus_pa",
-    "actuator_layout",
-)
 _DESIGN_PREFIXES = ("element_",)
 #: Numeric columns that never count in the distance: they do not shape the motion.
 _NOT_DISTANCE = ("duration", "record_every", "case_index")
@@ -68,7 +58,7 @@ def _key(inputs: dict) -> tuple | None:
     or a task)."""
     if inputs.get("schedule") or inputs.get("segments") or inputs.get("task"):
         return None
-    design = [(k, _hashable(v)) for k, v in inputs.items() if k in _DESIGN or k.startswith(_DESIGN_PREFIXES)]
+    design = [(k, _hashable(v)) for k, v in inputs.items() if k in DESIGN_COLUMNS or k.startswith(_DESIGN_PREFIXES)]
     return tuple(design) + tuple((k, inputs.get(k)) for k in _SAME)
 
 
@@ -101,7 +91,7 @@ def chain_parents(rows: list[dict]) -> list[int | None]:
     if not rows:
         return []
     keys = [_key(r) for r in rows]
-    keyed = set(_SAME) | {k for r in rows for k in r if k in _DESIGN or k.startswith(_DESIGN_PREFIXES)}
+    keyed = set(_SAME) | {k for r in rows for k in r if k in DESIGN_COLUMNS or k.startswith(_DESIGN_PREFIXES)}
     columns = _distance_columns(rows, keyed)
     parents: list[int | None] = []
     for i, row in enumerate(rows):
