@@ -206,3 +206,20 @@ def test_eelsweep_simulate_stops_when_steady_and_says_so(capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["run"]["stopped_steady"] is True and doc["run"]["simulated_s"] < 30.0
     assert doc["metrics"]["steady"] is True
+
+
+def test_a_stopping_sweep_resumes_exactly_after_a_dead_worker(tmp_path, monkeypatch):
+    from eelsweep.sweep.case import FAULT_ENV
+
+    spec = tmp_path / "stop.toml"
+    spec.write_text(STOP_SPEC, encoding="utf-8")
+    run_sweep(spec, tmp_path / "ref", backend="serial")
+    monkeypatch.setenv(FAULT_ENV, "2")  # the worker that reaches case 2 dies (os._exit)
+    first = run_sweep(spec, tmp_path / "out", jobs=2, chunk_size=1)
+    assert first.counts == {"ok": 3, "worker_died": 1}
+    monkeypatch.delenv(FAULT_ENV)
+    again = run_sweep(spec, tmp_path / "out", jobs=2, retry_failed=True)
+    assert again.n_run == 1
+    ref, out = load(tmp_path / "ref"), load(tmp_path / "out")
+    assert out["case_id"].is_unique and len(out) == 4
+    pd.testing.assert_frame_equal(ref.drop(columns="wall_time_s"), out.drop(columns="wall_time_s"))
