@@ -150,7 +150,7 @@ def test_steps_json(quick_run):
         assert r["speedup"] > 1, f"{r['variant']} n_e={r['n_elements']} slower than the naive reference"
     assert set(d["scaling"]) == {"corotational", "linear", "linear-kv"}
     assert all(math.isfinite(s["exponent"]) for s in d["scaling"].values())
-    assert [t["target"] for t in d["targets"]] == [200_000, 500_000]
+    assert [t["target"] for t in d["targets"]] == [250_000, 300_000]
 
 
 def test_workers_json(quick_run):

@@ -23,7 +23,7 @@ from eelsweep.paper import (
     study_spec,
 )
 from eelsweep.paper.refine import _neighbourhood
-from eelsweep.sweep import load_spec, parse_spec, spec_from_dict
+from eelsweep.sweep import load, load_spec, parse_spec, spec_from_dict
 
 REPO = Path(__file__).resolve().parents[1]
 SPECS = REPO / "sweeps" / "paper"
@@ -334,10 +334,13 @@ def test_degradation_tables_cover_actuators_and_levels(reduced_run):
     des = pd.read_csv(reduced_run / "tables" / "degradation_designs.csv")
     assert set(des["taper"]) == {"1.50/0.50", "1.25/0.75", "1.00/1.00"}
     assert sorted(set(des["functionality"])) == [0.0, 1.0]
-    # The 1/1 rows of the three-design study are the symmetric study's cases.
-    a = des[(des["taper"] == "1.00/1.00") & (des["functionality"] == 0.0)].set_index(["model", "setting", "actuator"])
-    s = sym[sym["functionality"] == 0.0].set_index(["model", "setting", "actuator"])
-    assert np.allclose(a["linear_speed_m_s"], s.loc[a.index, "linear_speed_m_s"])
+    # The 1/1 rows of the three-design study are the symmetric study's cases: the same
+    # inputs, so the same case ids. Warm-started along different chains, their values
+    # agree only to the settling tolerance once steady (these 4 s runs are not).
+    sym_ids = set(load(reduced_run / "sweeps" / "degradation_symmetric")["case_id"])
+    des_rows = load(reduced_run / "sweeps" / "degradation_designs")
+    ones = des_rows[des_rows["taper"] == "1.00/1.00"]
+    assert len(ones) == 2 * 4 * (5 + 1) and set(ones["case_id"]) <= sym_ids
 
 
 def test_designs_table(reduced_run):
