@@ -38,7 +38,7 @@ from _common import ROOT, fmt, provenance, publish  # noqa: E402
 #: The options this benchmark compares, as they appear in the paper's specs.
 OPTIONS = (("base", "metrics", "stop_when_steady"), ("sweep", "warm_start"))
 METRICS = ("speed_m_s", "angular_velocity_rad_s", "turning_radius_m")
-LABELS = {"speed_m_s": "speed", "angular_velocity_rad_s": "|omega|", "turning_radius_m": "radius"}
+LABELS = {"speed_m_s": "speed", "angular_velocity_rad_s": "omega (abs)", "turning_radius_m": "radius"}
 
 
 def write_fixed_specs(dest: Path) -> list[Path]:
