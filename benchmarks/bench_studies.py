@@ -18,7 +18,9 @@ case ids). For each study and model: how many cases, the simulated time of each 
 (the work, which does not depend on the machine's load) and the sweep's wall time from
 each run's ``reproduce.json`` (which does), and for speed, |angular velocity| and turning
 radius the median, 99th percentile and largest relative difference, with the count above
-1 %. The angular velocity of a case that swims straight (``is_straight`` in the fixed
+1 %, over the cases both runs find steady; the cases that the fixed-duration run leaves
+unsettled are counted apart with their largest speed difference (such a run reports
+where it is, not where it is going). The angular velocity of a case that swims straight (``is_straight`` in the fixed
 run) is compared against ``U / L`` rather than its own near-zero size.
 """
 
@@ -99,6 +101,10 @@ def compare(fixed, fast) -> dict:
         b = fast[fast["model"] == model].reset_index(drop=True)
         ok = ((a["status"] == "ok") & (b["status"] == "ok")).values
         a, b = a[ok], b[ok]
+        # A fixed-duration run that is not steady reports where it is, not where it is going:
+        # its cases are counted apart, with the largest speed difference.
+        both = (a["steady"].astype(bool) & b["steady"].astype(bool)).values
+        unsettled = ~a["steady"].astype(bool).values
         rel = {}
         u = np.abs(a["speed_m_s"].values)
         rel["speed_m_s"] = np.abs(b["speed_m_s"].values / a["speed_m_s"].values - 1.0)
@@ -108,9 +114,8 @@ def compare(fixed, fast) -> dict:
         scale = np.where(straight, u / length, w_a)
         rel["angular_velocity_rad_s"] = np.abs(w_b - w_a) / scale
         finite = np.isfinite(a["turning_radius_m"].values) & np.isfinite(b["turning_radius_m"].values)
-        rel["turning_radius_m"] = np.abs(
-            b["turning_radius_m"].values[finite] / a["turning_radius_m"].values[finite] - 1
-        )
+        radius_a = np.where(finite, a["turning_radius_m"].values, 1.0)
+        rel["turning_radius_m"] = np.where(finite, np.abs(b["turning_radius_m"].values / radius_a - 1), np.nan)
         simulated_fast = b["simulated_s"].values if "simulated_s" in b else b["duration"].values
         out[model] = {
             "cases": int(len(ok)),
@@ -119,7 +124,10 @@ def compare(fixed, fast) -> dict:
             "steady_fast": int(b["steady"].astype(bool).sum()),
             "simulated_fixed_s": float(a["duration"].sum()),
             "simulated_fast_s": float(np.sum(simulated_fast)),
-            "differences": {k: _quantiles(v) for k, v in rel.items()},
+            "differences": {k: _quantiles(v[both & np.isfinite(v)]) for k, v in rel.items()},
+            "both_steady": int(both.sum()),
+            "unsettled_fixed": int(unsettled.sum()),
+            "unsettled_max_speed_diff": float(np.max(rel["speed_m_s"][unsettled])) if unsettled.any() else None,
         }
     return out
 
@@ -165,11 +173,14 @@ def markdown(result: dict, title: str) -> str:
                     if d["n"] == 0
                     else f"{_pct(d['median'])} / {_pct(d['p99'])} / {_pct(d['max'])} ({d['over_1pct']})"
                 )
+            loose = r["unsettled_fixed"]
+            cells.append(f"{loose} ({_pct(r['unsettled_max_speed_diff'])} %)" if loose else "0")
             rows.append(cells)
         if wall_a is not None and wall_b is not None:
             rows[-1][0] = f"{study} ({fmt(wall_a)} -> {fmt(wall_b)} s)"
     header = ["study (sweep wall time)", "model", "cases", "steady", "simulated", "work saved"]
-    header += [f"{LABELS[k]} % median / p99 / max (> 1 %)" for k in METRICS]
+    header += [f"{LABELS[k]} % median / p99 / max (> 1 %), both steady" for k in METRICS]
+    header += ["not steady at fixed duration (largest speed difference)"]
     git = result["git"]
     out = [
         f"{title}: runs at `{(git['fixed'] or {}).get('git_revision', '?')[:7]}` (first) and "
