@@ -282,7 +282,7 @@ def report(out: dict, args) -> str:
         text.append(table(sc_cols, sc_rows))
     if out["targets"]:
         text.append("")
-        text.append("Targets (issue 6; time loop at 20 elements, judged on the median):")
+        text.append("Targets (issue 14; time loop at 20 elements, judged on the median):")
         t_rows = [
             [t["name"], fmt(t["target"]), fmt(t["median"]), fmt(t["best"]), t["verdict"], fmt(t["per_cpu_s"])]
             for t in out["targets"]

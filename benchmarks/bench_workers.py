@@ -492,7 +492,7 @@ def report_targets(targets: list[dict]) -> str:
     ]
     return "\n".join(
         [
-            "Targets (issue 6, judged on the median):",
+            "Targets (issues 6 and 14, judged on the median):",
             table([("figure", 40), ("target", 7), ("median", 7), ("best", 7), ("verdict", 7)], t_rows),
         ]
     )

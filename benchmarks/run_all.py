@@ -244,7 +244,7 @@ def write_markdown(
         f"| load average at start | {', '.join(f'{x:.2f}' for x in meta['load_average'])} |",
         f"| scheduler autogroup | {meta.get('sched_autogroup')} (1: CPU shared per session, not per process) |",
         "",
-        "## Targets (issue 6)",
+        "## Targets (issues 6 and 14)",
         "",
         "| figure | target | median | best | verdict | per CPU-s | section |",
         "| --- | --- | --- | --- | --- | --- | --- |",
