@@ -238,14 +238,17 @@ def test_markdown_has_machine_commands_and_every_table(quick_run):
     for heading in (
         "# Benchmarks",
         "## Machine",
-        "## Targets (issue 6)",
+        "## Targets (issues 6 and 14)",
         "## Noise",
         "## 1. Steps per second",
         "## 2. Sweep throughput",
         "## 3. The step size",
         "## 4. Closed-loop overhead",
+        "## 5. Whole studies",
     ):
         assert heading in md, heading
+    # the whole-study block is bench_studies.py's to write: kept, or a pointer to it
+    assert "<!-- BEGIN generated:bench-studies (" in md and "<!-- END generated:bench-studies -->" in md
     meta = data["steps"]["meta"]
     assert meta["cpu"] in md and meta["numba"] in md and data["steps"]["meta"]["git_revision"].split("+")[0] in md
     assert "python benchmarks/run_all.py --quick" in md
