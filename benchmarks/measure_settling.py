@@ -29,13 +29,13 @@ import numpy as np  # noqa: E402
 
 from eelsweep import Design, simulate  # noqa: E402
 from eelsweep.gait import gait_preset  # noqa: E402
+from eelsweep.integrate import Records  # noqa: E402
 from eelsweep.metrics import _Record, _strobes, steady_metrics  # noqa: E402
 from eelsweep.settling import BLOCK_CYCLES, DEFAULT_SETTLE_TOL, MIN_STEADY_CYCLES  # noqa: E402
 from eelsweep.warmstart import start_state  # noqa: E402
 
 MIN_TIME_S = 6.0
-RECORD_FIELDS = ("t", "nodes", "nodes_rate", "com", "com_velocity", "heading", "phase", "segment", "torque")
-RECORD_FIELDS += ("power", "work_actuator", "work_fluid", "work_damping", "kinetic_energy", "strain_energy")
+RECORD_FIELDS = Records._fields  # the recorded arrays of a Result
 
 
 def cut(result, t_end):

@@ -12,7 +12,7 @@ import numpy as np
 from . import tolerances
 from .design import Design
 from .errors import InputError
-from .gait import Gait, Schedule, pack_gait
+from .gait import Gait, Schedule, as_schedule, pack_gait
 from .settling import INACTIVE_WATCH, SteadyStop, pack_watch
 
 __all__ = [
@@ -352,8 +352,7 @@ def _watch(stop: SteadyStop | None, gait, table, duration: float, length_m: floa
     segment's start plus ``stop.min_time_s``, with room for every cycle of the run."""
     if stop is None:
         return INACTIVE_WATCH
-    schedule = gait if isinstance(gait, Schedule) else gait.schedule()
-    t_from = float(schedule.boundaries_s[-2]) + stop.min_time_s
+    t_from = float(as_schedule(gait).boundaries_s[-2]) + stop.min_time_s
     max_cycles = int(float(np.max(np.abs(table.omega))) * duration / (2.0 * math.pi)) + 1
     return pack_watch(stop, t_from, max_cycles, length_m)
 

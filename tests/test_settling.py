@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 
 from eelsweep import Design, Gait, simulate
+from eelsweep.integrate import Records
 from eelsweep.metrics import steady_metrics
 from eelsweep.settling import MIN_STEADY_CYCLES, SettlingError, SteadyStop, settled_window
 from eelsweep.simulate import SimulationError
@@ -17,23 +18,7 @@ from eelsweep.sweep import SpecError, load, parse_spec, run_sweep
 pytestmark = pytest.mark.usefixtures("compiled_kernels")
 
 TOL = 0.005
-RECORD_FIELDS = (
-    "t",
-    "nodes",
-    "nodes_rate",
-    "com",
-    "com_velocity",
-    "heading",
-    "phase",
-    "segment",
-    "torque",
-    "power",
-    "work_actuator",
-    "work_fluid",
-    "work_damping",
-    "kinetic_energy",
-    "strain_energy",
-)
+RECORD_FIELDS = Records._fields  # the recorded arrays of a Result
 
 
 def approach(n, ratio, start=0.5):

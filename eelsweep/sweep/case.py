@@ -35,6 +35,7 @@ from ..metrics import METRIC_UNITS, failed_metrics, steady_metrics
 from ..settling import SteadyStop
 from ..simulate import Damping, Fluid, simulate
 from ..warmstart import start_state
+from .params import DESIGN_COLUMNS
 from .warm import ChainPlan
 
 __all__ = [
@@ -58,16 +59,9 @@ __all__ = [
 #: Environment variable naming case indices whose worker must die (fault injection).
 FAULT_ENV = "EELSWEEP_FAULT_EXIT_CASES"
 
-_DESIGN_FIELDS = (
-    "n_elements",
-    "n_actuators",
-    "length_m",
-    "radius_m",
-    "density_kg_m3",
-    "youngs_modulus_pa",
-    "head_ratio",
-    "tail_ratio",
-    "actuator_layout",
+#: The Design keywords among a case's inputs: its design columns but the taper label
+#: (head_ratio and tail_ratio carry it), and the per-element lists.
+_DESIGN_FIELDS = tuple(c for c in DESIGN_COLUMNS if c != "taper") + (
     "element_radius_m",
     "element_density_kg_m3",
     "element_youngs_modulus_pa",

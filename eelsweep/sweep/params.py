@@ -477,21 +477,10 @@ def unknown_param(name: str, where: str) -> SpecError:
     return SpecError(f"{where}: unknown parameter {name!r}{suggest(name, _param_names_for_suggestion())}", path=where)
 
 
-def _type_name(value) -> str:
-    return {
-        bool: "a boolean",
-        int: "an integer",
-        float: "a number",
-        str: "a string",
-        list: "a list",
-        dict: "a table",
-    }.get(type(value), type(value).__name__)
-
-
 def _number(p: Param, value, where: str, *, integer: bool) -> float | int:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         want = "an integer" if integer else "a number"
-        raise SpecError(f"{where}: {p.name} must be {want} (got {_type_name(value)} {value!r})", path=where)
+        raise SpecError(f"{where}: {p.name} must be {want} (got {kind_name(value)} {value!r})", path=where)
     if integer and not isinstance(value, int):
         raise SpecError(f"{where}: {p.name} must be an integer (got {value!r})", path=where)
     if not math.isfinite(value):
@@ -524,11 +513,11 @@ def check_value(name: str, value, where: str):
         return _number(p, value, where, integer=True)
     if p.kind == "bool":
         if not isinstance(value, bool):
-            raise SpecError(f"{where}: {p.name} must be true or false (got {_type_name(value)} {value!r})", path=where)
+            raise SpecError(f"{where}: {p.name} must be true or false (got {kind_name(value)} {value!r})", path=where)
         return value
     if p.kind == "str":
         if not isinstance(value, str):
-            raise SpecError(f"{where}: {p.name} must be a string (got {_type_name(value)} {value!r})", path=where)
+            raise SpecError(f"{where}: {p.name} must be a string (got {kind_name(value)} {value!r})", path=where)
         if name == "taper":
             return _taper_label(value, where)
         if p.choices is not None and value not in p.choices:
@@ -540,7 +529,7 @@ def check_value(name: str, value, where: str):
     if p.kind == "floats":
         if not isinstance(value, list) or not value:
             raise SpecError(
-                f"{where}: {p.name} must be a non-empty list of numbers (got {_type_name(value)} {value!r})", path=where
+                f"{where}: {p.name} must be a non-empty list of numbers (got {kind_name(value)} {value!r})", path=where
             )
         return tuple(_number(p, v, f"{where}[{i}]", integer=False) for i, v in enumerate(value))
     if p.kind == "segments":
@@ -565,7 +554,7 @@ def _taper_label(value: str, where: str) -> str:
 
 def _segments(value, where: str) -> tuple[tuple[tuple[str, object], ...], ...]:
     if not isinstance(value, list) or not value:
-        raise SpecError(f"{where}: segments must be a non-empty list of tables (got {_type_name(value)})", path=where)
+        raise SpecError(f"{where}: segments must be a non-empty list of tables (got {kind_name(value)})", path=where)
     out = []
     for i, seg in enumerate(value):
         w = f"{where}[{i}]"
@@ -592,7 +581,7 @@ def _segments(value, where: str) -> tuple[tuple[tuple[str, object], ...], ...]:
 def _points(value, where: str) -> tuple[tuple[float, float], ...]:
     if not isinstance(value, list) or not value:
         raise SpecError(
-            f"{where}: waypoints must be a non-empty list of [x, y] pairs in m (got {_type_name(value)})", path=where
+            f"{where}: waypoints must be a non-empty list of [x, y] pairs in m (got {kind_name(value)})", path=where
         )
     xy = Param("waypoints", "float", "m", "waypoint coordinate", "task")
     out = []
