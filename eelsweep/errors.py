@@ -22,6 +22,7 @@ class                                      raised for                           
 ``cli.simulate.OptionError``               a command-line option                 2
 ``docblocks.DocBlockError``                a document's generated blocks         2
 ``sweep.store.SweepInputError``            an unusable ``--out``/``--jobs``/...  2
+``sweep.store.ForeignFile``                a result file of another spec         2
 ``sweep.store.SweepError``                 a run that cannot go on               1
 ``sweep.store.DamagedFile``                an unreadable results file            1
 ``paper.ReproduceError``                   the paper pipeline as asked           1

@@ -16,7 +16,7 @@ import pytest
 from eelsweep.cli import main as cli_main
 from eelsweep.optimize import optimize, register_evaluator, unregister_evaluator
 from eelsweep.sweep import SweepError, load, run_sweep
-from eelsweep.sweep.store import DamagedFile, SweepInputError
+from eelsweep.sweep.store import DamagedFile, ForeignFile, SweepInputError
 
 pytestmark = pytest.mark.usefixtures("compiled_kernels")
 
@@ -229,3 +229,113 @@ def test_a_damaged_manifest_is_rebuilt_from_the_results(write_spec, tmp_path, da
     other = write_spec(GRID.replace("0.3]", "0.4]"), name="other.toml")
     with pytest.raises(SweepError, match="holds results of a different spec"):
         run_sweep(other, out, backend="serial")
+
+
+# ------------------------------------------------------- whose the files are
+#: GRID warm-started and stopped when steady: two more columns than GRID's table.
+WARM_STOP = (
+    """
+[sweep]
+warm_start = "nearest"
+[base]
+model = "linear"
+duration = 2.0
+dt = 2e-3
+[base.metrics]
+min_time_s = 0.5
+stop_when_steady = true
+"""
+    + GRID
+)
+
+
+def snapshot(out: pathlib.Path) -> dict:
+    """Every file under ``out`` (but the lock a run holds) with its bytes."""
+    return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file() and p.name != "lock"}
+
+
+def test_a_readable_table_of_another_spec_is_refused_and_left_where_it_is(analytic, write_spec, tmp_path, capsys):
+    original = write_spec(WARM_STOP, base="", name="warm_stop.toml")
+    out = tmp_path / "out"
+    run_sweep(original, out, evaluator="folder_analytic")
+    before = snapshot(out)
+    cold = write_spec(WARM_STOP.replace('warm_start = "nearest"', ""), base="", name="cold.toml")
+    running = write_spec(WARM_STOP.replace("stop_when_steady = true", ""), base="", name="running.toml")
+    for other in (cold, running):
+        with pytest.raises(SweepInputError, match=r"holds results of a different spec \(.*warm_stop.toml"):
+            run_sweep(other, out, evaluator="folder_analytic")
+        assert cli_main(["run", str(other), "--out", str(out), "--backend", "serial", "--no-progress"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "holds results of a different spec" in err and "unreadable" not in err
+        assert snapshot(out) == before  # nothing quarantined, nothing written
+    again = run_sweep(original, out, evaluator="folder_analytic")
+    assert (again.n_run, again.n_done_before, again.counts) == (0, 4, {"ok": 4})
+
+
+def test_a_part_of_another_spec_is_never_counted_or_read_as_this_tables(analytic, write_spec, tmp_path, capsys):
+    spec = write_spec(GRID)
+    out = tmp_path / "out"
+    run_sweep(spec, out, evaluator="folder_analytic")
+    # Another spec, same columns, whose grid holds the 4 cases of this one and a fifth.
+    other = write_spec(GRID.replace("0.3]", "0.3, 0.4]"), name="other.toml")
+    run_sweep(other, tmp_path / "other", evaluator="folder_analytic")
+    shutil.copy(tmp_path / "other" / "results.parquet", out / "part-foreign.parquet")
+    (out / "results.parquet").unlink()  # this spec's cases are all missing, the foreign part holds them
+    before = snapshot(out)
+    with pytest.raises(ForeignFile, match=rf"{out / 'part-foreign.parquet'} holds rows of another spec \(.*other"):
+        run_sweep(spec, out, evaluator="folder_analytic")
+    with pytest.raises(ForeignFile, match=r"part-foreign.parquet holds rows of another spec"):
+        load(out)
+    for argv in (["run", str(spec), "--out", str(out), "--no-progress"], ["show", str(out)]):
+        assert cli_main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "part-foreign.parquet holds rows of another spec" in err
+    assert snapshot(out) == before
+    (out / "part-foreign.parquet").unlink()  # moved away, as the message says: the run resumes
+    assert run_sweep(spec, out, evaluator="folder_analytic").n_run == 4
+
+
+def _runs_emptied(meta: pathlib.Path) -> None:
+    (meta / "manifest.json").write_text('{"runs": []}')
+
+
+def _hash_a_number(meta: pathlib.Path) -> None:
+    doc = json.loads((meta / "manifest.json").read_text())
+    (meta / "manifest.json").write_text(json.dumps({**doc, "spec_hash": 12345}))
+
+
+LOST = {"runs emptied": _runs_emptied, "hash a number": _hash_a_number, "_eelsweep deleted": shutil.rmtree}
+
+
+@pytest.mark.parametrize("loss", LOST)
+def test_lost_bookkeeping_is_rebuilt_from_the_tables_and_the_run_resumes(analytic, write_spec, tmp_path, loss, caplog):
+    spec = write_spec(GRID)
+    out = tmp_path / "out"
+    run_sweep(spec, out, evaluator="folder_analytic", compact=False, flush_seconds=0)  # one part per case
+    sorted(out.glob("part-*.parquet"))[2].unlink()  # an interrupted run: one case to go
+    LOST[loss](out / "_eelsweep")
+    resumed = run_sweep(spec, out, evaluator="folder_analytic")
+    assert (resumed.n_done_before, resumed.n_run, resumed.counts) == (3, 1, {"ok": 4})
+    assert "rebuilt" in caplog.text and "which all carry this spec's hash" in caplog.text
+    doc = json.loads((out / "_eelsweep" / "manifest.json").read_text())
+    assert doc["spec_hash"] == load(out).attrs["eelsweep"]["spec_hash"] and "rebuilt_utc" in doc
+    assert sorted(load(out)["case_index"]) == [0, 1, 2, 3] and len(plain(out)) == 4
+    other = write_spec(GRID.replace("0.3]", "0.4]"), name="other.toml")
+    with pytest.raises(SweepInputError, match="holds results of a different spec"):
+        run_sweep(other, out, evaluator="folder_analytic")
+
+
+def test_a_file_in_place_of_the_reserved_folder_is_named(analytic, write_spec, tmp_path, capsys):
+    spec = write_spec(GRID)
+    out = tmp_path / "out"
+    run_sweep(spec, out, evaluator="folder_analytic")
+    shutil.rmtree(out / "_eelsweep")
+    (out / "_eelsweep").write_text("my notes")
+    before = snapshot(out)
+    assert cli_main(["run", str(spec), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is a file" in err and "--out" not in err
+    assert f"{out / '_eelsweep'} is a file, not eelsweep's folder" in err and "move that file away" in err
+    assert snapshot(out) == before
+    (out / "_eelsweep").unlink()
+    assert run_sweep(spec, out, evaluator="folder_analytic").n_run == 0  # rebuilt from the table

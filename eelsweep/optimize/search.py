@@ -38,7 +38,7 @@ from ..sweep.backends import WORKER_WAIT_S, cap_jobs, check_run_options, make_ba
 from ..sweep.case import failed_row
 from ..sweep.resources import check_memory
 from ..sweep.runner import STEPS_PER_S, STEPS_PER_S_ELEMENTS
-from ..sweep.store import META_KEY, ResultsDir, SweepError, build_schema, provenance, read_result
+from ..sweep.store import META_KEY, ResultsDir, SweepError, build_schema, file_provenance, provenance
 from .quantities import derived_values, peak_torque_nm
 from .spec import Objective, OptimizationSpec, Stage
 
@@ -106,8 +106,7 @@ def build_optimization_schema(spec: OptimizationSpec) -> pa.Schema:
 def _read_rows(store: ResultsDir) -> list[dict]:
     """Every saved row, each key once (``results.parquet`` first, then parts by name)."""
     rows, seen = [], set()
-    for f in store.result_files():
-        table = read_result(f)
+    for f, table in store.read_tables():  # a damaged file or one of another spec is named
         if "eval_index" not in table.column_names:
             raise SweepError(f"{f} is a sweep result, not an optimisation's: choose another --out")
         for row in table.to_pylist():
@@ -142,8 +141,7 @@ def load_evaluations(out_dir: str | os.PathLike):
     df = pd.DataFrame(rows, columns=schema.names)
     df.attrs["units"] = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in schema}
     df.attrs["inputs"] = [f.name for f in schema if (f.metadata or {}).get(b"role") == b"input"]
-    meta = schema.metadata or {}
-    info = json.loads(meta[META_KEY]) if META_KEY in meta else {}
+    info = file_provenance(schema)
     df.attrs["eelsweep"] = info
     df.attrs["variables"] = info.get("variables", [])
     return df

@@ -22,13 +22,17 @@ those. Compaction writes ``results.parquet`` first in ``tmp/``, moves the parts 
 rows, never a row twice. A run that finds ``compacting/`` (an interrupted compaction)
 moves back what ``results.parquet`` lacks and drops the rest; :func:`load` reads it too.
 
-A resume reads every result file first: one that is unreadable (truncated, empty,
-overwritten) is named, moved to ``quarantine/`` and its cases, now missing, run again;
-an unreadable manifest is moved there too and rebuilt from the result files' metadata.
+A run surveys the directory before it changes anything. Every result file carries the
+hash of the spec that wrote it (its Parquet metadata): a readable file of another spec is
+no damage, so the run refuses (naming it) and leaves everything as it was. Once every
+readable file is this spec's, a file that is unreadable (truncated, empty, overwritten) is
+named, moved to ``quarantine/`` and its cases, now missing, run again; a manifest that is
+missing or unreadable is rebuilt from the files (they all carry this spec's hash).
 
-The module is longer than most (~570 lines) because each of those guarantees (atomic
-parts, crash-safe compaction, quarantine, the lock, the rebuilt manifest) is a small
-piece of the one lifecycle of a directory, and reads best beside the others.
+The module is longer than most (~740 lines) because each of those guarantees (atomic
+parts, crash-safe compaction, whose each file is, quarantine, the lock, the rebuilt
+manifest) is a small piece of the one lifecycle of a directory, and reads best beside
+the others.
 """
 
 from __future__ import annotations
@@ -44,6 +48,7 @@ import os
 import shutil
 import subprocess
 import uuid
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pyarrow as pa
@@ -57,6 +62,7 @@ __all__ = [
     "SweepError",
     "SweepInputError",
     "DamagedFile",
+    "ForeignFile",
     "ResultsDir",
     "load",
     "build_schema",
@@ -74,6 +80,8 @@ FORMAT_VERSION = 1
 META_DIR = "_eelsweep"
 #: Sidecars that older versions wrote beside the parts; a run moves them into META_DIR.
 _LEGACY_SIDECARS = ("summary.json", "pareto.csv", "pareto.png")
+#: What a manifest must hold to be one (else it is damaged, and rebuilt from the tables).
+_MANIFEST_FIELDS = {"spec_hash": str, "schema": str, "n_cases": int, "runs": list}
 _ARROW = {
     "float": pa.float64(),
     "int": pa.int64(),
@@ -107,6 +115,23 @@ class DamagedFile(SweepError):
         super().__init__(
             f"{self.path}: unreadable ({reason}); rerun the same eelsweep run or optimize command "
             f"to move it to {self.path.parent / META_DIR / 'quarantine'} and run its cases again"
+        )
+
+
+class ForeignFile(SweepInputError):
+    """A readable result file of another spec than its directory's (or not written by
+    eelsweep): not this table's rows, so never counted or read as them; ``path`` names it."""
+
+    def __init__(self, path: Path, info: dict, expected: str | None, out: Path):
+        self.path = Path(path)
+        whose = (
+            f"another spec ({info.get('spec_source')}, hash {info['spec_hash']})"
+            if info.get("spec_hash")
+            else "no eelsweep spec (its metadata has no spec hash)"
+        )
+        super().__init__(
+            f"{self.path} holds rows of {whose}, not of the spec of {out} (hash {expected}): move it out of "
+            f"{out}, or rerun with --restart to discard every result there"
         )
 
 
@@ -205,6 +230,15 @@ def provenance(spec: Spec) -> dict:
     }
 
 
+def file_provenance(schema: pa.Schema) -> dict:
+    """The :func:`provenance` a result file's schema carries ({} if none can be read)."""
+    try:
+        info = json.loads((schema.metadata or {}).get(META_KEY, b"{}"))
+    except ValueError:
+        return {}
+    return info if isinstance(info, dict) else {}
+
+
 def _utc_stamp() -> str:
     return _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
 
@@ -241,6 +275,18 @@ def _out_dir_error(path: Path, exc: OSError) -> SweepInputError:
         f"--out {path}: cannot write a results directory there ({exc.strerror or exc}): "
         "choose a writable directory on a disk"
     )
+
+
+@dataclass
+class _Survey:
+    """The result files of a directory, sorted by whose they are, before a run changes anything."""
+
+    ids: dict = field(default_factory=dict)  # this spec's files -> their case ids
+    damaged: dict = field(default_factory=dict)  # files that cannot be read -> why
+    foreign: dict = field(default_factory=dict)  # readable files of another spec -> their provenance
+    other_columns: list = field(default_factory=list)  # this spec's files with another version's columns
+    manifest: dict | None = None  # None: missing or damaged
+    manifest_damage: str | None = None  # why the manifest cannot be read
 
 
 class ResultsDir:
@@ -292,14 +338,38 @@ class ResultsDir:
             return None
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise DamagedFile(self.manifest_path, f"{type(exc).__name__}: {exc}") from None
-        if not isinstance(doc, dict) or not isinstance(doc.get("runs"), list):
+        if not isinstance(doc, dict):
             raise DamagedFile(self.manifest_path, "not an eelsweep manifest")
+        for key, kind in _MANIFEST_FIELDS.items():
+            value = doc.get(key)
+            if not isinstance(value, kind) or isinstance(value, bool):
+                raise DamagedFile(self.manifest_path, f"not an eelsweep manifest: {key} is {value!r}")
         return doc
+
+    def read_tables(self) -> list[tuple[Path, pa.Table]]:
+        """Every result file with its rows (results.parquet first): :class:`DamagedFile`
+        for one that cannot be read, :class:`ForeignFile` for one of another spec than
+        the directory's (its manifest's; without one, its first file's)."""
+        tables = [(f, read_result(f)) for f in self.result_files()]
+        expected = (self.manifest() or {}).get("spec_hash")
+        if expected is None and tables:
+            expected = file_provenance(tables[0][1].schema).get("spec_hash")
+        for f, table in tables:
+            info = file_provenance(table.schema)
+            if info.get("spec_hash") != expected:
+                raise ForeignFile(f, info, expected, self.path)
+        return tables
 
     # ------------------------------------------------------------------ writing
     def open(self, spec: Spec, schema: pa.Schema, run_info: dict, *, restart: bool) -> None:
-        """Lock the directory, check it belongs to ``spec`` (or clear it), set aside what
-        is damaged, record the run."""
+        """Lock the directory, check that it and every result file in it belong to ``spec``
+        (or clear it), then set aside what is damaged and record the run. A directory
+        that is refused is left exactly as it was."""
+        if os.path.lexists(self.meta_dir) and not self.meta_dir.is_dir():
+            raise SweepInputError(
+                f"{self.meta_dir} is a file, not eelsweep's folder of {self.path} (its manifest, lock and "
+                "temporary files): move that file away, then rerun"
+            )
         try:
             self.path.mkdir(parents=True, exist_ok=True)
             self.meta_dir.mkdir(exist_ok=True)
@@ -310,25 +380,29 @@ class ResultsDir:
             if restart:
                 self.clear()
             self._refuse_foreign()
-            self._tidy(schema)
-            self._check_manifest(spec, schema, run_info)
+            survey = self._survey(spec, schema)
+            manifest = self._claim(spec, schema, survey)
+            self._tidy(survey)  # from here on the directory is known to be this spec's
+            self._record_run(manifest, spec, schema, survey, run_info)
         except BaseException:
             self.close()
             raise
 
     def _refuse_foreign(self) -> None:
-        """Refuse a directory holding anything pandas.read_parquet(DIR) would trip on;
-        move the sidecars an older eelsweep wrote beside the parts into ``_eelsweep/``."""
+        """Refuse a directory holding anything pandas.read_parquet(DIR) would trip on
+        (the sidecars an older eelsweep wrote beside the parts are its own: :meth:`_tidy`
+        moves them into ``_eelsweep/``)."""
         ours = self.manifest_path.exists()
-        foreign = []
-        for p in sorted(self.path.iterdir()):
-            if p.name == META_DIR or _is_result_file(p) or _is_own_debris(p):
-                continue
-            if ours and p.is_file() and _is_legacy_sidecar(p):
-                os.replace(p, self.meta_dir / p.name)
-                log.info("moved %s into %s (pandas.read_parquet reads the results directory)", p.name, self.meta_dir)
-                continue
-            foreign.append(p.name)
+        foreign = [
+            p.name
+            for p in sorted(self.path.iterdir())
+            if not (
+                p.name == META_DIR
+                or _is_result_file(p)
+                or _is_own_debris(p)
+                or (ours and p.is_file() and _is_legacy_sidecar(p))
+            )
+        ]
         if foreign:
             shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "")
             raise SweepInputError(
@@ -336,22 +410,89 @@ class ResultsDir:
                 "pandas.read_parquet would read them too: choose an empty or new directory"
             )
 
-    def _tidy(self, schema: pa.Schema) -> None:
-        """Remove unfinished temp files, finish an interrupted compaction, quarantine what
-        cannot be read (this run alone holds the lock, so nothing here is in use)."""
+    def _survey(self, spec: Spec, schema: pa.Schema) -> _Survey:
+        """Read every result file whole (so damage inside one is found now, not when the
+        sweep compacts) and sort them by whose they are; nothing is changed."""
+        survey = _Survey()
+        try:
+            survey.manifest = self._read_manifest()
+        except DamagedFile as exc:
+            survey.manifest_damage = exc.reason
+        for f in self.result_files():
+            try:
+                table = read_result(f)
+            except DamagedFile as exc:
+                survey.damaged[f] = exc.reason
+                continue
+            info = file_provenance(table.schema)
+            if info.get("spec_hash") != spec.hash:
+                survey.foreign[f] = info
+            elif table.schema.names != schema.names:
+                survey.other_columns.append(f)
+            else:
+                survey.ids[f] = set(table.column("case_id").to_pylist())
+        return survey
+
+    def _claim(self, spec: Spec, schema: pa.Schema, survey: _Survey) -> dict | None:
+        """Refuse a directory, or a readable file in it, of another spec (a readable table
+        is no damage: it is left where it is); else the manifest to keep (None: none is
+        readable, a new one is written)."""
+        manifest = survey.manifest
+        if manifest is not None:
+            if manifest["spec_hash"] != spec.hash:
+                raise self._different_spec(manifest, spec)
+            if manifest["schema"] != schema_fingerprint(schema):
+                raise self._other_columns(self.path)
+        if survey.foreign:
+            f, info = next(iter(survey.foreign.items()))
+            if manifest is None and not survey.ids and info.get("spec_hash"):  # the whole directory is
+                raise self._different_spec(info, spec)
+            raise ForeignFile(f, info, spec.hash, self.path)
+        if survey.other_columns:
+            raise self._other_columns(survey.other_columns[0])
+        if manifest is None and not survey.ids and survey.damaged and survey.manifest_damage is None:
+            raise SweepInputError(  # nothing left says whose these files are
+                f"{self.path} holds result files but no {META_DIR}/manifest.json, and none of them can be "
+                "read: pass --restart to discard them, or choose another --out"
+            )
+        return manifest
+
+    def _different_spec(self, info: dict, spec: Spec) -> SweepInputError:
+        old = f" (the old spec is in {self.meta_dir}/spec.*)" if any(self.meta_dir.glob("spec.*")) else ""
+        return SweepInputError(
+            f"{self.path} holds results of a different spec ({info.get('spec_source')}, hash "
+            f"{info.get('spec_hash')}; this one is {spec.hash}): pass --restart to discard them, "
+            f"or choose another --out{old}"
+        )
+
+    def _other_columns(self, where: Path) -> SweepInputError:
+        return SweepInputError(
+            f"{where} was written with other columns (another eelsweep version): pass --restart to discard "
+            f"the results in {self.path}, or choose another --out"
+        )
+
+    def _tidy(self, survey: _Survey) -> None:
+        """Remove unfinished temp files, move an older version's sidecars into
+        ``_eelsweep/``, quarantine what cannot be read, finish an interrupted compaction
+        (this run alone holds the lock, so nothing here is in use)."""
         shutil.rmtree(self._tmp_dir, ignore_errors=True)
-        for p in self.path.iterdir():
+        for p in list(self.path.iterdir()):
             if _is_own_debris(p):
                 p.unlink()
+            elif p.is_file() and _is_legacy_sidecar(p):
+                os.replace(p, self.meta_dir / p.name)
+                log.info("moved %s into %s (pandas.read_parquet reads the results directory)", p.name, self.meta_dir)
+        if survey.manifest_damage:
+            self.quarantine(self.manifest_path, survey.manifest_damage, then="a new one is written")
+        for f, reason in survey.damaged.items():
+            self.quarantine(f, reason)
         visible: set[str] = set()
-        for f in [p for p in self.result_files() if p.parent == self.path]:
-            ids = self._readable_ids(f, schema)
-            if ids is not None:
+        for f, ids in survey.ids.items():
+            if f.parent == self.path:
                 visible.update(ids)
         if self._staging_dir.is_dir():
-            for f in sorted(self._staging_dir.iterdir()):
-                ids = self._readable_ids(f, schema)
-                if ids is None:
+            for f, ids in survey.ids.items():
+                if f.parent != self._staging_dir:
                     continue
                 if ids <= visible:  # already in results.parquet: the compaction had finished
                     f.unlink()
@@ -360,55 +501,26 @@ class ResultsDir:
                     visible.update(ids)
             shutil.rmtree(self._staging_dir, ignore_errors=True)
 
-    def _readable_ids(self, f: Path, schema: pa.Schema) -> set[str] | None:
-        """The case ids of result file ``f``, or None once it has been quarantined.
-
-        The whole file is read, not only its footer, so damage inside it is found now
-        rather than when the sweep compacts.
-        """
-        try:
-            table = read_result(f)
-            if table.schema.names != schema.names:
-                raise DamagedFile(f, "its columns are not this sweep's")
-        except DamagedFile as exc:
-            self.quarantine(f, exc.reason)
-            return None
-        return set(table.column("case_id").to_pylist())
-
-    def quarantine(self, f: Path, reason: str) -> Path:
+    def quarantine(self, f: Path, reason: str, then: str = "its cases run again") -> Path:
         """Move a damaged file to ``_eelsweep/quarantine/`` (its cases will run again)."""
         self.quarantine_dir.mkdir(parents=True, exist_ok=True)
         target = self.quarantine_dir / f"{_utc_stamp()}-{f.name}"
         os.replace(f, target)
-        log.warning("%s is unreadable (%s): moved it to %s; its cases run again", f, reason, target)
+        log.warning("%s is unreadable (%s): moved it to %s; %s", f, reason, target, then)
         return target
 
-    def _check_manifest(self, spec: Spec, schema: pa.Schema, run_info: dict) -> None:
-        fingerprint = schema_fingerprint(schema)
-        try:
-            manifest = self._read_manifest()
-        except DamagedFile as exc:
-            self.quarantine(self.manifest_path, exc.reason)
-            manifest = self._rebuilt_manifest()
-        if manifest is None and self.result_files():
-            raise SweepInputError(
-                f"{self.path} holds result files but no {META_DIR}/manifest.json: pass --restart "
-                "to discard them, or choose another --out"
-            )
-        if manifest is not None:
-            if manifest.get("spec_hash") != spec.hash:
-                raise SweepInputError(
-                    f"{self.path} holds results of a different spec ({manifest.get('spec_source')}, hash "
-                    f"{manifest.get('spec_hash')}; this one is {spec.hash}): pass --restart to discard them, "
-                    f"or choose another --out (the old spec is in {self.meta_dir}/spec.*)"
+    def _record_run(self, manifest: dict | None, spec: Spec, schema: pa.Schema, survey: _Survey, run_info: dict):
+        if manifest is None:
+            manifest = self._new_manifest(spec, schema_fingerprint(schema))
+            if survey.ids:  # the bookkeeping was lost or damaged; the tables say whose they are
+                manifest["rebuilt_utc"] = _utc_stamp()
+                log.warning(
+                    "rebuilt %s from the metadata of the %d result file(s), which all carry this spec's hash %s "
+                    "(the run history before this run is lost)",
+                    self.manifest_path,
+                    len(survey.ids),
+                    spec.hash,
                 )
-            if manifest.get("schema") != fingerprint:
-                raise SweepInputError(
-                    f"{self.path} was written with other columns (another eelsweep version): "
-                    "pass --restart to discard its results, or choose another --out"
-                )
-        else:
-            manifest = self._new_manifest(spec, fingerprint)
         manifest["runs"].append({k: run_info[k] for k in ("created_utc", "versions", "git_revision", "git_dirty")})
         _atomic_write_text(self.manifest_path, json.dumps(manifest, indent=1))
 
@@ -422,30 +534,6 @@ class ResultsDir:
             "n_cases": spec.n_cases,
             "schema": fingerprint,
             "runs": [],
-        }
-
-    def _rebuilt_manifest(self) -> dict | None:
-        """The manifest again, from the provenance every result file carries (None if
-        there is no result file: the run then starts a new one)."""
-        files = self.result_files()
-        if not files:
-            return None
-        schema = pq.read_schema(files[0])
-        info = json.loads((schema.metadata or {}).get(META_KEY, b"{}"))
-        log.warning(
-            "rebuilt %s from the metadata of %s (the run history before this run is lost)",
-            self.manifest_path,
-            files[0].name,
-        )
-        return {
-            "format": FORMAT_VERSION,
-            "spec_name": info.get("spec_name"),
-            "spec_source": info.get("spec_source"),
-            "spec_hash": info.get("spec_hash"),
-            "n_cases": info.get("n_cases"),
-            "schema": schema_fingerprint(schema),
-            "runs": [],
-            "rebuilt_utc": _utc_stamp(),
         }
 
     def _lock(self) -> None:
@@ -566,11 +654,6 @@ def read_result(path: Path, columns: list[str] | None = None) -> pa.Table:
         raise DamagedFile(path, str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
 
 
-def _read_rows(files: list[Path]) -> pa.Table:
-    """All rows of ``files``, each case once (first file wins), sorted by case_index."""
-    return _merge([read_result(f) for f in files])
-
-
 def _merge(tables: list[pa.Table]) -> pa.Table:
     """The rows of ``tables``, each case once (first table wins), sorted by case_index."""
     schema = tables[0].schema
@@ -609,7 +692,8 @@ def load(out_dir: str | os.PathLike):
     ------
     SweepError
         No results in ``out_dir``; :class:`DamagedFile` names a result file that cannot
-        be read (a rerun of the sweep moves it aside and runs its cases again).
+        be read (a rerun of the sweep moves it aside and runs its cases again);
+        :class:`ForeignFile` one of another spec than the directory's.
     """
     store = ResultsDir(out_dir)
     files = store.result_files()
@@ -619,12 +703,11 @@ def load(out_dir: str | os.PathLike):
         from ..optimize.search import load_evaluations
 
         return load_evaluations(out_dir)
-    table = _read_rows(files)
+    table = _merge([t for _, t in store.read_tables()])
     df = table.to_pandas()
     df.attrs["units"] = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in table.schema}
     df.attrs["inputs"] = [f.name for f in table.schema if (f.metadata or {}).get(b"role") == b"input"]
-    meta = table.schema.metadata or {}
-    df.attrs["eelsweep"] = json.loads(meta[META_KEY]) if META_KEY in meta else {}
+    df.attrs["eelsweep"] = file_provenance(table.schema)
     manifest = store.manifest() or {}
     df.attrs["n_cases"] = manifest.get("n_cases", df.attrs["eelsweep"].get("n_cases", len(df)))
     return df
@@ -634,8 +717,7 @@ def results_kind(store: ResultsDir) -> str:
     """``"sweep"`` or ``"optimization"``: what wrote the directory (its files' provenance)."""
     files = store.result_files()
     try:
-        meta = pq.read_schema(files[0]).metadata or {} if files else {}
-        info = json.loads(meta[META_KEY]) if META_KEY in meta else {}
+        info = file_provenance(pq.read_schema(files[0])) if files else {}
     except (OSError, ValueError, pa.ArrowException):
         return "sweep"  # the sweep reader names the damaged file
     return info.get("kind", "sweep")
