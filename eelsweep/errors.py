@@ -23,6 +23,8 @@ class                                      raised for                           
 ``docblocks.DocBlockError``                a document's generated blocks         2
 ``sweep.store.SweepInputError``            an unusable ``--out``/``--jobs``/...  2
 ``sweep.store.ForeignFile``                a result file of another spec         2
+``sweep.store.ResultsNotFound``            a results directory that is missing   2
+                                           (also a ``FileNotFoundError``)
 ``sweep.store.SweepError``                 a run that cannot go on               1
 ``sweep.store.DamagedFile``                an unreadable results file            1
 ``paper.ReproduceError``                   the paper pipeline as asked           1

@@ -339,3 +339,17 @@ def test_a_file_in_place_of_the_reserved_folder_is_named(analytic, write_spec, t
     assert snapshot(out) == before
     (out / "_eelsweep").unlink()
     assert run_sweep(spec, out, evaluator="folder_analytic").n_run == 0  # rebuilt from the table
+
+
+def test_a_missing_directory_is_a_usage_error_and_a_file_not_found(tmp_path, capsys):
+    missing = tmp_path / "nosuchdir"
+    for command in ("show", "pareto"):
+        assert cli_main([command, str(missing)]) == 2
+        err = capsys.readouterr().err
+        assert (
+            err == f"eelsweep: error: {missing}: no such directory: give the --out directory of eelsweep run, "
+            "optimize or sensitivity\n"
+        )
+    with pytest.raises(FileNotFoundError, match="no such directory"):
+        load(missing)
+    assert not missing.exists()

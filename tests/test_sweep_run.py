@@ -168,6 +168,7 @@ def test_load_and_pandas_read_the_directory(write_spec, tmp_path):
     assert df.attrs["units"]["speed_m_s"] == "m/s" and df.attrs["n_cases"] == 6
     assert "taper" in df.attrs["inputs"] and "speed_m_s" not in df.attrs["inputs"]
     assert df.attrs["eelsweep"]["spec_name"] == "spec"
+    (tmp_path / "nothing").mkdir()  # (a missing one: test_store.py::test_a_missing_directory_...)
     with pytest.raises(SweepError, match="no results"):
         load(tmp_path / "nothing")
 

@@ -63,6 +63,7 @@ __all__ = [
     "SweepInputError",
     "DamagedFile",
     "ForeignFile",
+    "ResultsNotFound",
     "ResultsDir",
     "load",
     "build_schema",
@@ -133,6 +134,10 @@ class ForeignFile(SweepInputError):
             f"{self.path} holds rows of {whose}, not of the spec of {out} (hash {expected}): move it out of "
             f"{out}, or rerun with --restart to discard every result there"
         )
+
+
+class ResultsNotFound(SweepInputError, FileNotFoundError):
+    """A results directory that does not exist (a usage error, exit 2)."""
 
 
 def _field(name: str, kind: str, unit: str, role: str, doc: str = "") -> pa.Field:
@@ -690,12 +695,18 @@ def load(out_dir: str | os.PathLike):
 
     Raises
     ------
+    ResultsNotFound
+        ``out_dir`` does not exist (a ``FileNotFoundError``).
     SweepError
         No results in ``out_dir``; :class:`DamagedFile` names a result file that cannot
         be read (a rerun of the sweep moves it aside and runs its cases again);
         :class:`ForeignFile` one of another spec than the directory's.
     """
     store = ResultsDir(out_dir)
+    if not store.path.is_dir():
+        raise ResultsNotFound(
+            f"{out_dir}: no such directory: give the --out directory of eelsweep run, optimize or sensitivity"
+        )
     files = store.result_files()
     if not files:
         raise SweepError(f"{out_dir}: no results (no *.parquet written by eelsweep run)")
