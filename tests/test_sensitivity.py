@@ -14,6 +14,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -261,10 +262,10 @@ def test_kill_minus_9_then_resume_gives_the_uninterrupted_table_and_a_rerun_runs
     resumed = run_sensitivity(toml, out, jobs=2)
     assert resumed.sweep.n_done_before == done and resumed.sweep.n_run == n_cases - done
     _tables_equal(load(out / "cases"), load(tmp_path / "ref" / "cases"))
-    assert (out / "indices.csv").read_text() == (tmp_path / "ref" / "indices.csv").read_text()
+    assert Path(resumed.files["indices"]).read_text() == Path(reference.files["indices"]).read_text()
     again = run_sensitivity(toml, out, jobs=2)
     assert again.sweep.n_run == 0 and again.sweep.n_done_before == n_cases
-    assert (out / "indices.csv").read_text() == (tmp_path / "ref" / "indices.csv").read_text()
+    assert Path(again.files["indices"]).read_text() == Path(reference.files["indices"]).read_text()
 
 
 def _to_toml(doc: dict) -> str:
@@ -329,7 +330,7 @@ def test_show_prints_the_ranking_of_a_sensitivity_directory(tmp_path, capsys):
     straight = df[df["output"] == "speed_m_s"].set_index("variable")
     assert straight.loc["O_1", "mu_star"] == 0.0  # offsets act only when C_O > 0
     assert df[df["output"] == "speed_m_s@turn"].set_index("variable").loc["O_1", "mu_star"] > 0.0
-    samples = pd.read_csv(tmp_path / "s" / "samples.csv")
+    samples = pd.read_csv(tmp_path / "s" / "_eelsweep" / "samples.csv")
     cases = load(tmp_path / "s" / "cases").set_index("case_id")
     assert (cases.loc[samples["case_id@turn"], "c_o"] == 1.0).all()
     assert (cases.loc[samples["case_id"], "c_o"] == 0.0).all()

@@ -119,6 +119,48 @@ def test_a_foreign_non_empty_out_is_refused_with_exit_2(write_spec, tmp_path, ca
     assert sorted(p.name for p in mine.iterdir()) == ["_eelsweep", "thesis.tex"]  # nothing else written
 
 
+SENSITIVITY = {
+    "sensitivity": {
+        "method": "sobol",
+        "n": 8,
+        "seed": 1,
+        "evaluator": "folder_analytic",
+        "outputs": ["speed_m_s", "mean_power_w"],
+    },
+    "base": {"model": "linear", "duration": 2.0, "dt": 2e-3, "metrics": {"min_time_s": 0.5}},
+    "variables": {"A_1": [0.5, 3.5], "A_2": [0.5, 3.5]},
+}
+
+
+def test_a_sensitivity_folder_reads_with_load_pareto_and_plain_pandas(analytic, tmp_path, capsys):
+    from eelsweep.sensitivity import load_indices, run_sensitivity, sensitivity_spec_from_dict
+
+    out = tmp_path / "sens"
+    spec = sensitivity_spec_from_dict(SENSITIVITY)
+    result = run_sensitivity(spec, out, backend="serial")
+    meta = out / "_eelsweep"
+    assert sorted(p.name for p in out.iterdir()) == ["_eelsweep", "cases"]
+    assert result.files["failures"] == str(meta / "failures.csv") and (meta / "indices.csv").is_file()
+    n = result.sweep.n_cases
+    assert len(load(out)) == len(plain(out)) == n == 8 * 4
+    assert sorted(load(out)["case_id"]) == sorted(plain(out)["case_id"]) == sorted(load(out / "cases")["case_id"])
+    assert cli_main(["pareto", str(out)]) == 0
+    assert f"{meta / 'pareto-speed_m_s-mean_power_w'}.csv" in capsys.readouterr().out
+    assert len(plain(out)) == n
+    # A folder an older eelsweep wrote (the report files beside cases/) still reads, and
+    # the next run moves them into the reserved folder.
+    ranking = load_indices(out)
+    for name in ("indices.csv", "indices.png", "samples.csv", "failures.csv", "sensitivity.json"):
+        os.replace(meta / name, out / name)
+    assert cli_main(["show", str(out)]) == 0 and "sobol sensitivity, n = 8" in capsys.readouterr().out
+    pd.testing.assert_frame_equal(load_indices(out), ranking)
+    assert len(load(out)) == n
+    again = run_sensitivity(spec, out, backend="serial")
+    assert again.sweep.n_run == 0
+    assert sorted(p.name for p in out.iterdir()) == ["_eelsweep", "cases"] and len(plain(out)) == n
+    pd.testing.assert_frame_equal(load_indices(out), ranking)
+
+
 # ---------------------------------------------------------------- compaction
 class Killed(BaseException):
     """The process dying at a chosen file-system step (like kill -9: nothing runs after)."""

@@ -2,7 +2,7 @@
 
 Exit codes as for ``eelsweep run``: 0 done, 1 a run that failed (directory in use,
 scheduler unreachable) or an output whose analysis was refused for failed samples (its
-samples are listed in DIR/failures.csv), 2 an invalid spec, option or ``--out`` (one line
+samples are listed in DIR/_eelsweep/failures.csv), 2 an invalid spec, option or ``--out`` (one line
 on stderr), 130 interrupted (finished cases are saved; rerun the same command to resume).
 Library errors reach :func:`eelsweep.cli.main`, which prints their one line and exits with
 their code. ``eelsweep show DIR`` prints the ranking again
@@ -44,7 +44,7 @@ def register(subparsers) -> None:
         "sensitivity",
         help="global sensitivity analysis (Sobol' or Morris, with SALib)",
         description="Sample the variables of SPEC with SALib, run every sample as a case "
-        "into --out/cases (resumable), and write indices.csv, indices.png and "
+        "into --out/cases (resumable), and write indices.csv, indices.png (in --out/_eelsweep) and "
         "the ranking. Rerun the same command to resume.",
     )
     p.add_argument("spec", metavar="SPEC", help="sensitivity spec (TOML), e.g. sweeps/sensitivity/morris.toml")

@@ -2,12 +2,17 @@
 
 Layout of ``DIR``::
 
-    DIR/cases/              the evaluation sweep: one Parquet row per case (eelsweep.load reads it)
-    DIR/indices.csv         one row per (output, variable), ranked; S2 pairs too when asked
-    DIR/indices.png         a bar chart per output, with the confidence intervals
-    DIR/samples.csv         SALib's samples: group, the variables' values, the case of each scenario
-    DIR/failures.csv        every (output, sample) with no usable value, and why (empty if none)
-    DIR/sensitivity.json    the spec, each output's status, the revision: marks the directory
+    DIR/cases/                        the evaluation sweep: one Parquet row per case
+    DIR/_eelsweep/indices.csv         one row per (output, variable), ranked; S2 pairs too when asked
+    DIR/_eelsweep/indices.png         a bar chart per output, with the confidence intervals
+    DIR/_eelsweep/samples.csv         SALib's samples: group, the variables' values, the case of each scenario
+    DIR/_eelsweep/failures.csv        every (output, sample) with no usable value, and why (empty if none)
+    DIR/_eelsweep/sensitivity.json    the spec, each output's status, the revision: marks the directory
+
+The report files are in the reserved folder, as an optimisation's are, so that
+``pandas.read_parquet(DIR)``, ``eelsweep.load(DIR)`` and ``eelsweep pareto DIR`` read the
+rows (pyarrow skips names starting with ``_``). Older versions wrote them beside
+``cases/``: they are read there too, and the next run into ``DIR`` moves them.
 
 ``indices.csv`` columns: ``output`` (``quantity@scenario``), ``status`` (``ok``, ``refused``:
 too many failed samples, ``constant``: nothing to apportion), ``variable`` and
@@ -23,6 +28,7 @@ the half-width of SALib's bootstrap interval.
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
 import uuid
@@ -31,7 +37,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..sweep.store import SweepError
+from ..sweep.store import META_DIR, SweepError
 from .run import CASES_DIR, SensitivityResult
 
 __all__ = [
@@ -43,9 +49,15 @@ __all__ = [
     "show",
     "plot_indices",
     "SUMMARY_FILE",
+    "CASES_DIR",
+    "report_file",
 ]
 
+log = logging.getLogger(__name__)
+
 SUMMARY_FILE = "sensitivity.json"
+#: The files :func:`write_report` writes into ``DIR/_eelsweep/``.
+REPORT_FILES = ("indices.csv", "indices.png", "samples.csv", "failures.csv", SUMMARY_FILE)
 _SOBOL = ("S1", "S1_conf", "ST", "ST_conf")
 _MORRIS = ("mu", "mu_star", "mu_star_conf", "sigma")
 
@@ -271,7 +283,8 @@ def write_report(result: SensitivityResult) -> None:
     result.failures = failures_frame(result)
     cases = load(out / CASES_DIR)
     case_ids = dict(zip(cases["case_index"].astype(int), cases["case_id"]))
-    files = {name: out / name for name in ("indices.csv", "indices.png", "samples.csv", "failures.csv", SUMMARY_FILE)}
+    (out / META_DIR).mkdir(exist_ok=True)
+    files = {name: out / META_DIR / name for name in REPORT_FILES}
     _write_text(files["indices.csv"], result.indices.to_csv(index=False, float_format="%.6g"))
     _write_text(files["failures.csv"], result.failures.to_csv(index=False))
     _write_text(files["samples.csv"], samples_frame(result, case_ids).to_csv(index=False, float_format="%.17g"))
@@ -313,6 +326,11 @@ def write_report(result: SensitivityResult) -> None:
         "versions": {**cases.attrs.get("eelsweep", {}).get("versions", {}), "SALib": _salib_version()},
     }
     _write_text(files[SUMMARY_FILE], json.dumps(summary, indent=1, default=str))
+    legacy = [out / name for name in REPORT_FILES if (out / name).is_file()]
+    for p in legacy:  # an older version's, beside cases/, now written again in _eelsweep/
+        p.unlink()
+    if legacy:
+        log.info("the report files are now in %s, where pandas.read_parquet(%s) does not look", out / META_DIR, out)
     result.files = {
         "indices": str(files["indices.csv"]),
         "plot": str(files["indices.png"]),
@@ -324,8 +342,16 @@ def write_report(result: SensitivityResult) -> None:
 
 
 # ------------------------------------------------------------------ reading back
+def report_file(out_dir, name: str) -> Path:
+    """Where the report file ``name`` of a sensitivity directory is: ``DIR/_eelsweep/name``,
+    or ``DIR/name`` in a directory an older version wrote."""
+    out = Path(out_dir)
+    legacy = out / name
+    return legacy if legacy.is_file() and not (out / META_DIR / name).is_file() else out / META_DIR / name
+
+
 def is_sensitivity_dir(path) -> bool:
-    return (Path(path) / SUMMARY_FILE).is_file()
+    return report_file(path, SUMMARY_FILE).is_file()
 
 
 def load_indices(out_dir) -> pd.DataFrame:
@@ -333,8 +359,8 @@ def load_indices(out_dir) -> pd.DataFrame:
     ``sensitivity.json`` (spec, statuses, revision)."""
     out = Path(out_dir)
     try:
-        summary = json.loads((out / SUMMARY_FILE).read_text(encoding="utf-8"))
-        df = pd.read_csv(out / "indices.csv", keep_default_na=True, dtype={"variable_2": str})
+        summary = json.loads(report_file(out, SUMMARY_FILE).read_text(encoding="utf-8"))
+        df = pd.read_csv(report_file(out, "indices.csv"), keep_default_na=True, dtype={"variable_2": str})
     except FileNotFoundError as exc:
         raise SweepError(
             f"{out}: not a sensitivity directory ({Path(exc.filename).name} is missing): run eelsweep "

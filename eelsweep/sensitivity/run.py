@@ -345,8 +345,9 @@ def run_sensitivity(
         containing a newline).
     out_dir : path
         Results directory (created): ``cases/`` (the evaluation sweep, a sweep results
-        directory), ``indices.csv``, ``indices.png``, ``samples.csv``, ``failures.csv``
-        and ``sensitivity.json`` (:mod:`eelsweep.sensitivity.report`). Rerunning the same
+        directory) and, in ``_eelsweep/``, ``indices.csv``, ``indices.png``, ``samples.csv``,
+        ``failures.csv`` and ``sensitivity.json`` (:mod:`eelsweep.sensitivity.report`);
+        ``pandas.read_parquet(out_dir)`` reads the rows. Rerunning the same
         spec into it runs only the cases not yet done; another spec is refused unless
         ``restart``.
     jobs, backend, scheduler, restart, retry_failed, progress, flush_seconds, oversubscribe, worker_wait_s
@@ -404,11 +405,11 @@ def run_sensitivity(
 def _check_out(out: Path) -> None:
     """Refuse an ``out_dir`` that holds something other than a sensitivity analysis."""
     from ..sweep.store import SweepInputError
-    from .report import SUMMARY_FILE
+    from .report import is_sensitivity_dir
 
     if out.is_file():
         raise SweepInputError(f"--out {out} is a file, not a directory: choose a directory (created if missing)")
-    if out.is_dir() and any(out.iterdir()) and not (out / SUMMARY_FILE).exists() and not (out / CASES_DIR).is_dir():
+    if out.is_dir() and any(out.iterdir()) and not is_sensitivity_dir(out) and not (out / CASES_DIR).is_dir():
         raise SweepInputError(
             f"--out {out} already holds files that are not a sensitivity analysis's: choose an empty or new directory"
         )

@@ -707,6 +707,10 @@ def load(out_dir: str | os.PathLike):
         raise ResultsNotFound(
             f"{out_dir}: no such directory: give the --out directory of eelsweep run, optimize or sensitivity"
         )
+    from ..sensitivity.report import CASES_DIR, is_sensitivity_dir  # its rows are a sweep in DIR/cases
+
+    if is_sensitivity_dir(out_dir):
+        return load(store.path / CASES_DIR)
     files = store.result_files()
     if not files:
         raise SweepError(f"{out_dir}: no results (no *.parquet written by eelsweep run)")
