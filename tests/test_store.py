@@ -28,6 +28,11 @@ def plain(out) -> pd.DataFrame:
     return pd.read_parquet(out)
 
 
+def snapshot(out: pathlib.Path) -> dict:
+    """Every file under ``out`` (but the lock a run holds) with its bytes."""
+    return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file() and p.name != "lock"}
+
+
 def test_pyarrow_skips_names_starting_with_underscore_or_dot(tmp_path):
     # The layout relies on this behaviour of the installed pyarrow's dataset discovery.
     pq.write_table(pa.table({"x": [1, 2]}), tmp_path / "part-a.parquet")
@@ -132,7 +137,7 @@ SENSITIVITY = {
 }
 
 
-def test_a_sensitivity_folder_reads_with_load_pareto_and_plain_pandas(analytic, tmp_path, capsys):
+def test_a_sensitivity_folder_reads_with_load_pareto_and_plain_pandas(analytic, write_spec, tmp_path, capsys):
     from eelsweep.sensitivity import load_indices, run_sensitivity, sensitivity_spec_from_dict
 
     out = tmp_path / "sens"
@@ -147,6 +152,11 @@ def test_a_sensitivity_folder_reads_with_load_pareto_and_plain_pandas(analytic, 
     assert cli_main(["pareto", str(out)]) == 0
     assert f"{meta / 'pareto-speed_m_s-mean_power_w'}.csv" in capsys.readouterr().out
     assert len(plain(out)) == n
+    # Not a sweep's folder: `run --restart` into it is refused before it clears anything.
+    before = snapshot(out)
+    assert cli_main(["run", str(write_spec(GRID)), "--out", str(out), "--restart", "--no-progress"]) == 2
+    assert "already holds files that are not eelsweep results (cases)" in capsys.readouterr().err
+    assert snapshot(out) == before
     # A folder an older eelsweep wrote (the report files beside cases/) still reads, and
     # the next run moves them into the reserved folder.
     ranking = load_indices(out)
@@ -289,11 +299,6 @@ stop_when_steady = true
 """
     + GRID
 )
-
-
-def snapshot(out: pathlib.Path) -> dict:
-    """Every file under ``out`` (but the lock a run holds) with its bytes."""
-    return {str(p.relative_to(out)): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file() and p.name != "lock"}
 
 
 def test_a_readable_table_of_another_spec_is_refused_and_left_where_it_is(analytic, write_spec, tmp_path, capsys):

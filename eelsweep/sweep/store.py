@@ -382,9 +382,9 @@ class ResultsDir:
         except OSError as exc:
             raise _out_dir_error(self.path, exc) from None
         try:
+            self._refuse_foreign()  # first: --restart discards eelsweep's results, never what else is there
             if restart:
                 self.clear()
-            self._refuse_foreign()
             survey = self._survey(spec, schema)
             manifest = self._claim(spec, schema, survey)
             self._tidy(survey)  # from here on the directory is known to be this spec's
