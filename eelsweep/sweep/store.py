@@ -675,7 +675,8 @@ def load(out_dir: str | os.PathLike):
 
     Every results directory loads with this one function: an optimisation's (``eelsweep
     optimize``) comes back as :func:`eelsweep.optimize.load_evaluations` gives it, one
-    row per (design point, scenario) in evaluation order, with the search columns.
+    row per (design point, scenario) in evaluation order, with the search columns; a
+    sensitivity analysis's (``eelsweep sensitivity``) as its cases, those of ``DIR/cases``.
 
     Parameters
     ----------
@@ -703,7 +704,7 @@ def load(out_dir: str | os.PathLike):
         :class:`ForeignFile` one of another spec than the directory's.
     """
     store = ResultsDir(out_dir)
-    if not store.path.is_dir():
+    if not os.path.lexists(store.path):
         raise ResultsNotFound(
             f"{out_dir}: no such directory: give the --out directory of eelsweep run, optimize or sensitivity"
         )
