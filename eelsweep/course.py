@@ -35,14 +35,23 @@ completion time if the course was completed, else up to the end of the run:
   ``m g`` times the path length;
 - ``task_final_distance_m``: at the end, distance from the centre of mass to the last
   target (to a waypoint's centre, to a gate's segment; NaN for a heading goal).
+
+A task run ends when its course is completed (``simulate(design, task)``; pass
+``stop_at_completion=False`` to swim on to the time limit): the time loop's
+:class:`Finish` follows the same passes at every recorded sample and ends the run at the
+sample that completes the course, the last one these metrics need. Every metric above is
+measured up to the completion time, so it is the same either way; the stopped run only
+simulates less (about 40 % less for the slalom).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields
+from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from .errors import InputError
 
@@ -58,6 +67,9 @@ __all__ = [
     "task_metrics",
     "task_passes",
     "failed_task_metrics",
+    "Finish",
+    "INACTIVE_FINISH",
+    "pack_finish",
 ]
 
 G_M_S2 = 9.80665
@@ -425,3 +437,138 @@ def task_metrics(result, course: Course | None = None) -> TaskMetrics:
         task_cost_of_transport=float(cot),
         task_final_distance_m=final,
     )
+
+
+# ------------------------------------------------------------ the time loop's finish
+class Finish(NamedTuple):
+    """What the time loop needs to end a task run when its course is completed
+    (``active`` False: never).
+
+    ``targets`` rows are ``(kind, p0, p1, p2, p3)``: a waypoint ``(0, x, y, radius)``, a
+    gate ``(1, x1, y1, x2, y2)``, a heading goal ``(2, heading, tolerance)``;
+    ``obstacles`` rows ``(x, y, radius)``. ``free`` holds, per recorded sample, 1 where
+    the body is clear of every obstacle; ``state`` is the next target, the sample and
+    time of the last pass (:func:`_first_pass`'s ``i0``, ``t0``) and the first sample
+    (for a gate: the first path step) not yet searched for the next target.
+    """
+
+    active: bool
+    targets: np.ndarray
+    obstacles: np.ndarray
+    free: np.ndarray
+    state: np.ndarray
+
+
+_WAYPOINT, _GATE, _HEADING = 0.0, 1.0, 2.0
+INACTIVE_FINISH = Finish(False, np.zeros((0, 5)), np.zeros((0, 3)), np.zeros(0), np.zeros(4))
+
+
+def pack_finish(course: Course | None, n_records: int) -> Finish:
+    """The kernel's :class:`Finish` for ``course`` (None: :data:`INACTIVE_FINISH`), for a
+    run of at most ``n_records`` recorded samples."""
+    if course is None:
+        return INACTIVE_FINISH
+    rows = []
+    for t in course.targets:
+        if isinstance(t, Waypoint):
+            rows.append((_WAYPOINT, t.x_m, t.y_m, t.radius_m, 0.0))
+        elif isinstance(t, Gate):
+            rows.append((_GATE, t.x1_m, t.y1_m, t.x2_m, t.y2_m))
+        else:
+            rows.append((_HEADING, t.heading_rad, t.tolerance_rad, 0.0, 0.0))
+    obstacles = np.array([(o.x_m, o.y_m, o.radius_m) for o in course.obstacles], dtype=float).reshape(-1, 3)
+    return Finish(True, np.array(rows, dtype=float), obstacles, np.zeros(int(n_records)), np.zeros(4))
+
+
+# The kernels below follow _inside_obstacles and _first_pass operation for operation, so
+# the time loop sees a pass exactly when task_metrics does.
+@njit(cache=True)
+def _free_at(finish, nodes, r):
+    """1.0 if no point of the centre line at record ``r`` is inside an obstacle, else 0.0."""
+    for k in range(finish.obstacles.shape[0]):
+        ox, oy, radius = finish.obstacles[k, 0], finish.obstacles[k, 1], finish.obstacles[k, 2]
+        for j in range(nodes.shape[1] - 1):
+            ax, ay = nodes[r, j, 0], nodes[r, j, 1]
+            abx, aby = nodes[r, j + 1, 0] - ax, nodes[r, j + 1, 1] - ay
+            length2 = abx * abx + aby * aby
+            apx, apy = ox - ax, oy - ay
+            s = (apx * abx + apy * aby) / length2 if length2 > 0 else 0.0
+            s = min(max(s, 0.0), 1.0)
+            gx, gy = apx - s * abx, apy - s * aby
+            if gx * gx + gy * gy < radius * radius:
+                return 0.0
+    return 1.0
+
+
+@njit(cache=True)
+def _target_gap(target, rec, i):
+    """The waypoint's or heading goal's gap at record ``i`` (<= 0: reached)."""
+    if target[0] == _WAYPOINT:
+        return math.hypot(rec.com[i, 0] - target[1], rec.com[i, 1] - target[2]) - target[3]
+    return abs(rec.heading[i] - target[1]) - target[2]
+
+
+@njit(cache=True)
+def _pass_up_to(finish, target, rec, r, i0, t0, first):
+    """``(found, time, sample)`` of the first pass of ``target`` in the records up to
+    ``r``, searching from sample (for a gate: path step) ``first``; as :func:`_first_pass`."""
+    free = finish.free
+    if target[0] == _GATE:
+        sx, sy = target[3] - target[1], target[4] - target[2]
+        for k in range(first, r):
+            px, py = rec.com[k, 0], rec.com[k, 1]
+            rx, ry = rec.com[k + 1, 0] - px, rec.com[k + 1, 1] - py
+            denom = rx * sy - ry * sx
+            if denom == 0 or free[k] == 0.0 or free[k + 1] == 0.0:
+                continue
+            apx, apy = target[1] - px, target[2] - py
+            u = (apx * sy - apy * sx) / denom
+            v = (apx * ry - apy * rx) / denom
+            if u >= 0 and u <= 1 and v >= 0 and v <= 1:
+                time = rec.t[k] + u * (rec.t[k + 1] - rec.t[k])
+                if time >= t0:
+                    return True, time, k
+        return False, 0.0, 0
+    for i in range(first, r + 1):
+        gap = _target_gap(target, rec, i)
+        if not (gap <= 0 and free[i] == 1.0):
+            continue
+        if i == 0 or i == i0:
+            return True, max(rec.t[i], t0), i
+        before = _target_gap(target, rec, i - 1)
+        if before <= 0:
+            return True, max(rec.t[i], t0), i
+        if target[0] == _WAYPOINT:  # where the straight step from sample i - 1 enters the circle
+            px, py = rec.com[i - 1, 0] - target[1], rec.com[i - 1, 1] - target[2]
+            rx, ry = rec.com[i, 0] - rec.com[i - 1, 0], rec.com[i, 1] - rec.com[i - 1, 1]
+            a = rx * rx + ry * ry
+            b = 2.0 * (px * rx + py * ry)
+            c = px * px + py * py - target[3] ** 2
+            w = (-b - math.sqrt(max(b * b - 4.0 * a * c, 0.0))) / (2.0 * a)
+        else:
+            w = before / (before - gap)
+        w = min(max(w, 0.0), 1.0)
+        return True, max(rec.t[i - 1] + w * (rec.t[i] - rec.t[i - 1]), t0), max(i - 1, i0)
+    return False, 0.0, 0
+
+
+@njit(cache=True)
+def _finish_record(finish, rec, r):
+    """Take record ``r`` (r >= 1) into the finish; True when the course is completed."""
+    if r == 1:
+        finish.free[0] = _free_at(finish, rec.nodes, 0)
+    finish.free[r] = _free_at(finish, rec.nodes, r)
+    state = finish.state
+    n_targets = finish.targets.shape[0]
+    while int(state[0]) < n_targets:
+        target = finish.targets[int(state[0])]
+        i0, t0, first = int(state[1]), state[2], int(state[3])
+        found, time, sample = _pass_up_to(finish, target, rec, r, i0, t0, first)
+        if not found:
+            state[3] = r if target[0] == _GATE else r + 1  # searched up to here
+            return False
+        state[0] += 1
+        state[1] = sample
+        state[2] = time
+        state[3] = sample
+    return True

@@ -58,6 +58,7 @@ from .banded import (
 )
 from .beam import _corotational_forces, _corotational_strain_energy, _kelvin_voigt_power
 from .control import _control_due, _control_sample
+from .course import _finish_record
 from .fluid import _drag_forces, _drag_power
 from .gait import _phase_at, _torques
 from .modal_step import _linear_damping_power, _linear_iterate, _linear_step_rhs
@@ -441,13 +442,15 @@ def _restart_step(q, v, a, works, powers, saved, saved_works, level):
 
 
 @njit(cache=True, nogil=True)
-def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, watch):
+def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, watch, finish):
     """Advance ``n_steps`` from state ``(q, v)`` (model coordinates; ``pose`` for linear).
 
     ``ctl`` is a controller (:mod:`eelsweep.control`), asked after every accepted step
     whether to sample and steer ``gait.drive``, or ``control.INACTIVE`` for the open loop.
     ``watch`` (:class:`eelsweep.settling.Watch`) ends the run, ok, at the first record at
-    which the run is steady; ``settling.INACTIVE_WATCH`` never does.
+    which the run is steady; ``settling.INACTIVE_WATCH`` never does. ``finish``
+    (:class:`eelsweep.course.Finish`) ends it the same way at the record that completes
+    a task's course; ``course.INACTIVE_FINISH`` never does.
     ``progress[0]`` is set to the number of steps done after every step: the kernel
     releases the GIL, so another thread can read it to show progress while it runs.
 
@@ -711,7 +714,9 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
         if (step + 1) % record_every == 0:
             _record(st, rec, n_rec, (step + 1) * dt, q, v, pose, gait, tau, works, mv)
             n_rec += 1
-            if watch.active and _watch_record(watch, rec, n_rec - 1):
+            if (watch.active and _watch_record(watch, rec, n_rec - 1)) or (
+                finish.active and _finish_record(finish, rec, n_rec - 1)
+            ):
                 return CODE_OK, step + 1, n_rec, iterations, cut_back
         if level == 0:  # keep the start of the next step, for a cut-back
             saved[0, :] = q

@@ -230,7 +230,7 @@ def plot_path(
         d = result.design
         title = (
             f"head/tail {d.head_ratio:.2f}/{d.tail_ratio:.2f}, {result.model} model, "
-            f"{t[-1]:.3g} s simulated ({result.status})"
+            f"{result.simulated_s:.3g} s simulated ({result.status})"
         )
         if task is not None:
             from .course import task_metrics

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import tolerances
+from .course import pack_finish
 from .design import Design
 from .errors import InputError
 from .gait import Gait, Schedule, as_schedule, pack_gait
@@ -148,6 +149,8 @@ class Result:
     #: ``duration`` unless it failed), and whether it ended early, steady.
     stop: object = None
     stopped_steady: bool = False
+    #: Whether a task run ended early, at the sample that completed its course.
+    stopped_completed: bool = False
     extra: dict = field(default_factory=dict)
 
     @property
@@ -156,7 +159,8 @@ class Result:
 
     @property
     def simulated_s(self) -> float:
-        """Time actually simulated (s): ``duration`` unless the run stopped or failed early."""
+        """Time actually simulated (s): ``duration`` unless the run stopped (steady, or its
+        task completed) or failed early."""
         return self.n_steps * self.dt
 
     @property
@@ -385,6 +389,7 @@ def simulate(
     progress: np.ndarray | None = None,
     controller=None,
     stop: SteadyStop | None = None,
+    stop_at_completion: bool = True,
 ) -> Result:
     """Simulate the robot swimming from ``q0`` (default: straight, at rest, on the x axis).
 
@@ -433,6 +438,11 @@ def simulate(
         :mod:`eelsweep.settling` (checked once per gait cycle, at the recorded samples),
         ``duration`` being the longest it may last; ``Result.stopped_steady`` says whether
         it stopped early and ``Result.simulated_s`` how long it ran. Open loop only.
+    stop_at_completion : bool
+        A task run ends at the recorded sample that completes its course (default), which
+        leaves every task metric as it would be at the time limit
+        (:mod:`eelsweep.course`); ``Result.stopped_completed`` says it did. False swims
+        on to ``duration``. No effect on a run without a task.
 
     Returns
     -------
@@ -497,10 +507,15 @@ def simulate(
     q_init = _check_state("q0", q0, n_nodes)
     v_init = _check_state("v0", v0, n_nodes)
 
+    if not isinstance(stop_at_completion, bool):
+        raise SimulationError(f"stop_at_completion must be True or False (got {stop_at_completion!r})")
     if stop is not None and not isinstance(stop, SteadyStop):
         raise SimulationError(f"stop must be an eelsweep.settling.SteadyStop or None (got {type(stop).__name__})")
     if stop is not None and controller is not None:
-        raise SimulationError("stop applies to open-loop runs: a closed-loop run ends at its task's time limit")
+        raise SimulationError(
+            "stop applies to open-loop runs: a closed-loop task run ends when its course is completed "
+            "or at its time limit"
+        )
     if controller is not None:
         if not isinstance(controller, Controller):
             raise SimulationError(
@@ -518,6 +533,7 @@ def simulate(
     n_steps = int(round(duration / dt))
     n_rec = n_steps // int(record_every) + 1
     watch = _watch(stop, gait, table, duration, design.length_m)
+    finish = pack_finish(task.course if task is not None and stop_at_completion else None, n_rec)
     records = _allocate_records(n_rec, n_nodes, design.n_actuators)
 
     if q_init is None:
@@ -535,11 +551,24 @@ def simulate(
 
     start = time.perf_counter()
     code, steps_done, n_written, iterations, cut_back = _run(
-        structure, stepper, table, q_state, v_state, pose, n_steps, int(record_every), records, progress, ctl, watch
+        structure,
+        stepper,
+        table,
+        q_state,
+        v_state,
+        pose,
+        n_steps,
+        int(record_every),
+        records,
+        progress,
+        ctl,
+        watch,
+        finish,
     )
     wall = time.perf_counter() - start
     status = STATUSES[int(code)]
     stopped = status == "ok" and steps_done < n_steps
+    completed = stopped and finish.active and int(finish.state[0]) == finish.targets.shape[0]
     if status == "ok":
         failed_at, message = math.nan, ""
         if cut_back:
@@ -576,5 +605,6 @@ def simulate(
         control=None if controller is None else ControlLog.of(ctl),
         task=task,
         stop=stop,
-        stopped_steady=bool(stopped),
+        stopped_steady=bool(stopped and not completed),
+        stopped_completed=bool(completed),
     )

@@ -1,8 +1,8 @@
 """Tasks: a course, the controller that swims it, the gait it steers and a time limit.
 
-``simulate(design, task)`` runs the task's gait under its controller for its time limit
-(an impossible course ends there, not completed) and ``task_metrics(result)`` says how
-it went (:mod:`eelsweep.course`). Built-in tasks (:data:`TASK_PRESETS`), each with the
+``simulate(design, task)`` runs the task's gait under its controller until the course is
+completed, or for its time limit (an impossible course ends there, not completed), and
+``task_metrics(result)`` says how it went (:mod:`eelsweep.course`). Built-in tasks (:data:`TASK_PRESETS`), each with the
 controller tuned once on the paper's robot (1.00/1.00, paper gait, healthy):
 
 ``sprint``
@@ -52,8 +52,8 @@ class Task:
     """A course, the controller that swims it and the gait it steers, within a time limit.
 
     ``controller=None`` runs ``gait`` (which may then be a ``Schedule``) open loop on the
-    course. ``time_limit_s`` is the run's duration: a course not completed by then is
-    reported as not completed.
+    course. ``time_limit_s`` is the longest the run lasts (it ends when the course is
+    completed): a course not completed by then is reported as not completed.
     """
 
     name: str

@@ -186,3 +186,30 @@ def test_task_parameters_reach_the_controller_and_bad_ones_are_refused():
         simulate(Design(), task_preset("sprint"), controller=Controller())
     with pytest.raises(TaskError, match="needs a course: the run has no task"):
         task_metrics(simulate(Design(), Gait(), duration=0.01))
+
+
+def test_a_task_run_ends_at_completion_with_the_task_metrics_of_the_full_run():
+    # Every kind of target (gates, waypoints, a heading goal), obstacles passed and hit,
+    # closed and open loop: stopped at completion, each task metric is exactly that of
+    # the run swum on to its time limit, and the run simulates less.
+    wps = ((3.0, 0.0), (5.0, 2.0))
+    sprint = task_preset("sprint", waypoints=wps, time_limit_s=15.0)
+    brushed = sprint.replace(course=Course(sprint.course.targets, (Obstacle(1.5, 0.0, 0.2),)))
+    open_loop = Task("open", Course((Gate(3.0, -1.0, 3.0, 1.0),)), None, Schedule(Gait(), (Segment(12.0),)), 12.0)
+    tasks = [task_preset("slalom"), task_preset("u_turn"), task_preset("sprint", time_limit_s=25.0), brushed, open_loop]
+    for task in tasks:
+        full = simulate(Design(), task, dt=DT, stop_at_completion=False)
+        stopped = simulate(Design(), task, dt=DT)
+        a, b = task_metrics(full).as_dict(), task_metrics(stopped).as_dict()
+        assert a["task_completed"], task.name
+        assert b == pytest.approx(a, rel=0, abs=0, nan_ok=True), task.name
+        assert stopped.stopped_completed and not full.stopped_completed and not stopped.stopped_steady
+        assert a["task_completion_time_s"] <= stopped.simulated_s < a["task_completion_time_s"] + 10 * DT + 1e-9
+        assert stopped.n_steps < full.n_steps and stopped.t[-1] == pytest.approx(stopped.simulated_s)
+    assert task_metrics(simulate(Design(), brushed, dt=DT)).task_collisions >= 1  # and completed, above
+    # a course not completed runs to its time limit as before
+    blocked = sprint.replace(course=Course(sprint.course.targets, (Obstacle(3.0, 0.0, 0.8),)))
+    r = simulate(Design(), blocked, dt=DT)
+    assert r.n_steps == round(15.0 / DT) and not r.stopped_completed
+    with pytest.raises(SimulationError, match="stop_at_completion must be True or False"):
+        simulate(Design(), sprint, dt=DT, stop_at_completion="yes")

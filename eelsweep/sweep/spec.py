@@ -307,8 +307,8 @@ def _check_stop(explicit: dict, task_row: dict, where: str) -> None:
     """``metrics.stop_when_steady`` stops on the last segment of an open-loop run."""
     if task_row.get("task"):
         raise SpecError(
-            f"{where}: metrics.stop_when_steady applies to open-loop runs; a task runs to its time limit "
-            "(remove stop_when_steady or the task)",
+            f"{where}: metrics.stop_when_steady applies to open-loop runs; a task run ends when its course "
+            "is completed or at its time limit (remove stop_when_steady or the task)",
             path=where,
         )
     segment = explicit.get("metrics.segment")
