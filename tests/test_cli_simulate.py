@@ -246,3 +246,17 @@ def test_the_kernel_cache_is_found_warm_and_cold(tmp_path):
         env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)},
     )  # an empty cache
     assert cold.stdout.strip() == "False"
+
+
+@pytest.mark.usefixtures("compiled_kernels")
+def test_a_run_that_did_not_settle_says_its_metrics_are_a_transient(capsys):
+    # Before, "steady False" sat in the table unexplained (the README's example ends so).
+    assert main(["simulate", "--duration", "6", *FAST]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[-1] == (
+        "steady False: the run had not settled (eelsweep.settling) by its end, so these metrics, of its last "
+        "4.67 s, are a transient: lengthen --duration, or add --stop-when-steady and a long --duration"
+    )
+    assert main(["simulate", "--duration", "40", "--stop-when-steady", *FAST]) == 0
+    out = capsys.readouterr().out
+    assert "stopped steady at" in out.splitlines()[0] and "steady False" not in out

@@ -1,7 +1,9 @@
 """Tasks in sweep specs and on the command line: columns with units, resume, errors, figures."""
 
 import json
+import re
 
+import matplotlib.pyplot as plt
 import pyarrow.parquet as pq
 import pytest
 
@@ -9,7 +11,7 @@ from eelsweep import cli, load
 from eelsweep.course import TASK_METRIC_UNITS
 from eelsweep.sweep import SpecError, load_spec, run_sweep, spec_from_dict
 from eelsweep.sweep.store import build_schema, schema_fingerprint
-from eelsweep.tasks import TASK_PARAMETERS
+from eelsweep.tasks import TASK_PARAMETERS, task_preset
 
 #: Cases of 4000 steps: reach a waypoint 2 m ahead and 0.5 m to the left (~6 s).
 TINY_TASK = {"task": "sprint", "waypoints": [[2.0, 0.5]], "duration": 8.0, "dt": 2e-3, "metrics": {"min_time_s": 1.0}}
@@ -120,6 +122,37 @@ def test_simulate_task_prints_task_metrics_and_draws_the_course(tmp_path, capsys
     assert cli.main(["simulate", "--task", "u_turn", "--dt", "2e-3", "--duration", "12", "--no-progress"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[1] == "task u_turn:" and lines[2].split()[:2] == ["task_completed", "True"]
+
+
+@pytest.mark.usefixtures("compiled_kernels")
+def test_simulate_task_stops_at_completion_and_reports_what_it_measured(tmp_path, capsys):
+    # Before, the run swam on to the time limit: "10000 steps" and the steady metrics of
+    # the straight swim after the finish, and a plot title with the drawn time.
+    argv = ["simulate", "--task", "u_turn", "--dt", "2e-3", "--duration", "20", "--no-progress"]
+    assert cli.main([*argv, "--plot", str(tmp_path / "u.png")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    steps = int(re.search(r": (\d+) steps of 0.002 s", lines[0]).group(1))
+    stopped = float(re.search(r"course completed: stopped at ([\d.]+) s of the 20 s time limit", lines[0]).group(1))
+    assert steps < 10_000 and stopped == pytest.approx(steps * 2e-3)
+    rows = {line.split()[0]: line.split()[1:] for line in lines[2:] if line.startswith("task_")}
+    done = float(rows["task_completion_time_s"][0])
+    assert rows["task_completed"] == ["True"] and done <= stopped < done + 0.02 + 1e-9
+    assert rows["task_time_penalised_s"] == [rows["task_completion_time_s"][0], "s"]
+    assert "speed_m_s" not in "\n".join(lines) and "no steady metrics are shown" in lines[-2]
+    assert cli.main([*argv, "--json"]) == 0
+    run = json.loads(capsys.readouterr().out)["run"]
+    assert run["stopped_completed"] is True and run["n_steps"] == steps and run["simulated_s"] == pytest.approx(stopped)
+
+
+def test_the_plot_title_gives_the_time_simulated():
+    from eelsweep import simulate
+    from eelsweep.plotting import plot_path
+
+    r = simulate(None, task_preset("u_turn"), dt=2e-3, stop_at_completion=False)
+    assert r.simulated_s == pytest.approx(30.0)  # the path is drawn 3 s past the completion only
+    fig = plot_path(r)
+    assert "30 s simulated (ok)" in fig.axes[0].get_title()
+    plt.close(fig)
 
 
 @pytest.mark.parametrize(

@@ -2,9 +2,13 @@
 
 With ``--task NAME`` the gait swims a course under the task's controller
 (:mod:`eelsweep.tasks`; ``--task-set NAME=VALUE`` changes a controller setting, any task
-parameter of ``eelsweep params``): the task metrics are printed before the steady ones,
-and ``--plot`` draws the course with the path. The duration defaults to the task's time
-limit.
+parameter of ``eelsweep params``) until the course is completed, or for its time limit
+(``--duration``, default the task's): the task metrics are printed (with
+``task_time_penalised_s``, the optimiser's score), not the steady ones, since a course is
+no steady swim (``--json`` has both), and ``--plot`` draws the course with the path.
+
+A run that did not settle (``steady False``) gets a line saying its metrics are a
+transient and how to let it settle.
 
 Exit codes: 0 the run finished ok, 1 it did not (diverged, Newton failed; the metrics
 are still printed, with the status), 2 bad options (one line on stderr, no traceback).
@@ -414,6 +418,26 @@ def _table(metrics: dict, units: dict = METRIC_UNITS) -> str:
     return "\n".join(lines)
 
 
+#: The task metrics' units, and that of the score the optimiser gives a task run.
+_TASK_UNITS = {**TASK_METRIC_UNITS, "task_time_penalised_s": "s"}
+
+_NOT_STEADY = (
+    "steady False: the run had not settled (eelsweep.settling) by its end, so these metrics, of its last "
+    "{window:.3g} s, are a transient: lengthen --duration, or add --stop-when-steady and a long --duration"
+)
+
+
+def _ending(result) -> str:
+    """How the run ended, when not at ``duration``: steady, or its task's course completed."""
+    if result.stopped_completed:
+        return f", course completed: stopped at {result.simulated_s:g} s of the {result.duration:g} s time limit"
+    if result.stopped_steady:
+        return f", stopped steady at {result.simulated_s:g} s of {result.duration:g}"
+    if result.task is not None and result.ok:
+        return f", time limit {result.duration:g} s reached"
+    return ""
+
+
 def _json_safe(value):
     # Strict JSON has no NaN or infinity: they become null (the flags say why).
     if isinstance(value, float) and not math.isfinite(value):
@@ -434,7 +458,9 @@ def run(args: argparse.Namespace) -> int:
     except EelsweepError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return exc.exit_code
-    label = f"simulating {sim['duration']:g} s ({math.ceil(sim['duration'] / sim['dt'])} steps)"
+    # a run that may end early (steady, or its course completed) runs for at most its duration
+    upto = "up to " if "stop" in sim or inputs.get("task") else ""
+    label = f"simulating {upto}{sim['duration']:g} s ({math.ceil(sim['duration'] / sim['dt'])} steps)"
     note_if_cold()
     try:
         n_steps = int(round(sim["duration"] / sim["dt"]))
@@ -447,7 +473,13 @@ def run(args: argparse.Namespace) -> int:
         return exc.exit_code
     values = metrics.as_dict()
     task = result.task
-    task_values = task_metrics(result).as_dict() if task is not None else None
+    task_values = None
+    if task is not None:
+        from ..optimize.quantities import derived_values
+
+        task_values = task_metrics(result).as_dict()
+        penalised = derived_values({**task_values, "duration": result.duration})["task_time_penalised_s"]
+        task_values["task_time_penalised_s"] = penalised
     facts = {
         "model": result.model,
         "damping": result.damping.kind,
@@ -456,6 +488,7 @@ def run(args: argparse.Namespace) -> int:
         "n_steps": result.n_steps,
         "simulated_s": result.simulated_s,
         "stopped_steady": result.stopped_steady,
+        "stopped_completed": result.stopped_completed,
         "newton_iterations": result.newton_iterations,
         "cut_back_steps": result.cut_back_steps,
         "wall_time_s": result.wall_time_s,
@@ -473,21 +506,26 @@ def run(args: argparse.Namespace) -> int:
         }
         if task_values is not None:
             doc["task_metrics"] = {k: _json_safe(v) for k, v in task_values.items()}
-            doc["task_units"] = TASK_METRIC_UNITS
+            doc["task_units"] = _TASK_UNITS
         print(json.dumps(doc, indent=2))
     else:
         rate = result.n_steps / result.wall_time_s if result.wall_time_s > 0 else math.inf
         print(
             f"{facts['gait']} on design {result.design.head_ratio:.2f}/{result.design.tail_ratio:.2f}, "
             f"{result.model} model, {result.damping.kind} damping: {result.n_steps} steps of {result.dt:g} s "
-            f"in {result.wall_time_s:.2f} s ({rate:.0f} steps/s), status {result.status}"
-            + (f", stopped steady at {result.simulated_s:g} s of {result.duration:g}" if result.stopped_steady else "")
+            f"in {result.wall_time_s:.2f} s ({rate:.0f} steps/s), status {result.status}{_ending(result)}"
         )
         if task_values is not None:
             print(f"task {task.name}:")
-            print(_table(task_values, TASK_METRIC_UNITS))
-            print("steady metrics of the run:")
-        print(_table(values))
+            print(_table(task_values, _TASK_UNITS))
+            print(
+                "(a task's path follows its course, so no steady metrics are shown; --json has them, "
+                "measured on the run as for any gait)"
+            )
+        else:
+            print(_table(values))
+            if result.ok and not metrics.steady:
+                print(_NOT_STEADY.format(window=metrics.window_end_s - metrics.window_start_s))
     try:
         if args.plot:
             import matplotlib.pyplot as plt
