@@ -183,13 +183,51 @@ def test_cli_run_show_plan(write_spec, tmp_path, capsys):
     assert sweep_cli(["show", str(out), "--by", "speed_m_s", "--top", "2"]) == 0
     text = capsys.readouterr().out
     assert "  ok             6" in text and "highest speed_m_s (m/s):" in text
-    best = load(out).sort_values("speed_m_s", ascending=False).iloc[0]
-    assert text.splitlines()[-2].split()[0] == str(best["case_index"])
+    df = load(out)
+    best = df.sort_values("speed_m_s", ascending=False).iloc[0]
+    lines = text.splitlines()
+    rows = lines[-3:-1] if lines[-1].endswith("with a long duration)") else lines[-2:]
+    assert rows[0].split()[0] == str(best["case_index"]) and rows[0].split()[-1] == str(best["steady"])
     assert sweep_cli(["show", str(out), "--by", "sped_m_s"]) == 2
     assert "did you mean 'speed_m_s'?" in capsys.readouterr().err
     assert sweep_cli(["params"]) == 0
     listing = capsys.readouterr().out
     assert "e_1..e_n" in listing and "metrics.min_time_s" in listing and "taper" in listing
+
+
+def test_show_marks_rows_that_are_not_steady_and_explains_failed_statuses(tmp_path, capsys):
+    # Before, show ranked transients beside settled runs without a word (the quickstart's
+    # 12 cases all ended steady = False), and listed "diverged 1" unexplained.
+    from eelsweep.sweep import spec_from_dict
+    from eelsweep.sweep.case import register_evaluator, unregister_evaluator
+
+    def settling(inputs):  # speed A_1; settled from A_1 = 3; A_1 = 5 diverged
+        a = inputs["A_1"]
+        return {"status": "diverged"} if a == 5.0 else {"speed_m_s": a, "steady": a >= 3.0}
+
+    spec = {
+        "sweep": {"name": "settling"},
+        "base": {"duration": 2.0, "dt": 2e-3, "metrics": {"min_time_s": 0.5}},
+        "axes": [{"param": "A_1", "values": [1.0, 2.0, 3.0, 4.0, 5.0]}],
+    }
+    register_evaluator("settling", settling)
+    try:
+        run_sweep(spec_from_dict(spec), tmp_path / "out", evaluator="settling")
+    finally:
+        unregister_evaluator("settling")
+    assert sweep_cli(["show", str(tmp_path / "out")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert "  diverged       1  (the simulation ran away (its message says when): try a smaller dt)" in lines
+    assert lines[-6].split() == ["case_index", "A_1", "speed_m_s", "status", "steady"]
+    assert [line.split()[-1] for line in lines[-5:-1]] == ["True", "True", "False", "False"]
+    assert lines[-1] == (
+        "2 of 4 rows are not steady: their metrics are a transient "
+        "(lengthen duration, or set metrics.stop_when_steady = true with a long duration)"
+    )
+    # ranked by a column that is not a steady metric: no marker
+    assert sweep_cli(["show", str(tmp_path / "out"), "--by", "A_1"]) == 0
+    out = capsys.readouterr().out
+    assert "not steady" not in out and out.splitlines()[-1].split()[-1] == "ok"
 
 
 def test_kill_minus_9_then_resume_holds_every_case_once(write_spec, tmp_path):

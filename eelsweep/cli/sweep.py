@@ -17,6 +17,7 @@ import math
 import signal
 import sys
 
+from ..metrics import METRIC_UNITS
 from ..sweep.params import AMPLITUDE_RATIO_RANGE, PARAMETERS, suggest
 from ..sweep.resources import check_memory, format_bytes, long_run_warning
 from ..sweep.runner import BACKENDS, RETRY_STATUSES, WORKER_WAIT_S, cap_jobs, estimate, run_sweep
@@ -139,6 +140,21 @@ def _cell(value) -> str:
     return str(value)
 
 
+#: What each non-ok status of a row means, beside its count in ``show``.
+STATUS_MEANINGS = {
+    "diverged": "the simulation ran away (its message says when): try a smaller dt",
+    "newton_failed": "Newton did not converge (its message says when): try a smaller dt",
+    "error": "the case raised (its error column says why): fix it and rerun with --retry-failed",
+    "worker_died": "its worker died running it alone, twice (a crash, out of memory): rerun with --retry-failed",
+}
+
+#: ``show``'s line under ranked rows that did not settle.
+NOT_STEADY = (
+    "{n} of {m} rows are not steady: their metrics are a transient "
+    "(lengthen duration, or set metrics.stop_when_steady = true with a long duration)"
+)
+
+
 def show_command(args) -> int:
     from ..sensitivity.report import is_sensitivity_dir, show  # a sensitivity directory holds a sweep in cases/
 
@@ -150,7 +166,8 @@ def show_command(args) -> int:
     meta = df.attrs.get("eelsweep", {})
     print(f"{meta.get('spec_name', args.dir)}: {len(df)}/{n_cases} cases in {args.dir}")
     for status, n in df["status"].value_counts().items():
-        print(f"  {status:<14} {n}")
+        meaning = STATUS_MEANINGS.get(status)
+        print(f"  {status:<14} {n}" + (f"  ({meaning})" if meaning else ""))
     if args.by not in df.columns:
         numeric = [c for c, u in df.attrs["units"].items() if u and c in df.columns and df[c].dtype.kind == "f"]
         return error(f"--by {args.by!r} is not a column{suggest(args.by, numeric)}", 2)
@@ -162,12 +179,17 @@ def show_command(args) -> int:
     unit = df.attrs["units"].get(args.by, "")
     order = "lowest" if args.ascending else "highest"
     print(f"{order} {args.by}{f' ({unit})' if unit else ''}:")
-    cols = ["case_index", *inputs, args.by, "status"]
+    # the steady metrics of a run that had not settled are a transient: mark its row
+    marked = args.by in METRIC_UNITS and "steady" in ranked.columns
+    cols = ["case_index", *inputs, args.by, "status", *(["steady"] if marked else [])]
     table = [[_cell(v) for v in row] for row in ranked[cols].itertuples(index=False)]
     widths = [max(len(c), *(len(r[i]) for r in table)) for i, c in enumerate(cols)]
     print("  " + "  ".join(c.rjust(w) for c, w in zip(cols, widths)))
     for r in table:
         print("  " + "  ".join(v.rjust(w) for v, w in zip(r, widths)))
+    unsettled = int((~ranked["steady"].astype(bool)).sum()) if marked else 0
+    if unsettled:
+        print(NOT_STEADY.format(n=unsettled, m=len(ranked)))
     return 0
 
 
