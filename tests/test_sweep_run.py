@@ -230,6 +230,19 @@ def test_show_marks_rows_that_are_not_steady_and_explains_failed_statuses(tmp_pa
     assert "not steady" not in out and out.splitlines()[-1].split()[-1] == "ok"
 
 
+def test_the_quickstart_settles(tmp_path):
+    # Before, its 12 cases ran a fixed 15 s and all ended steady = False (a transient);
+    # they stop once steady now, the slowest (1.25/0.75, 1 Hz, straight) after 62 s.
+    from eelsweep.sweep import load_spec
+
+    spec = load_spec("sweeps/quickstart.toml")
+    assert spec.n_cases == 12
+    run_sweep(spec, tmp_path / "out", jobs=2)
+    df = load(tmp_path / "out")
+    assert (df["status"] == "ok").all() and df["steady"].all()
+    assert (df["simulated_s"] < df["duration"] - 20.0).all()  # settled with room to spare
+
+
 def test_kill_minus_9_then_resume_holds_every_case_once(write_spec, tmp_path):
     # Long enough cases (~0.3 s each on one core) that the kill lands mid-sweep; one part
     # file per finished case.

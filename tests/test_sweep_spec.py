@@ -246,7 +246,9 @@ def test_case_ids_are_stable_and_distinct(tmp_path):
 def test_example_specs_validate():
     spec = load_spec("sweeps/quickstart.toml")
     assert 8 <= spec.n_cases <= 12 and spec.name == "quickstart"
-    assert all(10.0 <= c.inputs["duration"] <= 15.0 for c in spec.cases())
+    # each case stops once steady: duration is the longest it may run (the cases settle
+    # after 24-62 s; tests/test_sweep_run.py::test_the_quickstart_settles)
+    assert all(c.inputs["duration"] == 90.0 and c.inputs["metrics.stop_when_steady"] for c in spec.cases())
     degradation = load_spec("sweeps/actuator_degradation.toml")
     healthy = [c for c in degradation.cases() if all(c.inputs[f"e_{j}"] == 1.0 for j in range(1, 6))]
     assert degradation.n_cases == 102 and len(healthy) == 2  # once straight, once turning

@@ -21,7 +21,7 @@ def test_open_loop_tables_keep_their_schema():
     # No task, no task column: the fingerprint the results directories of earlier
     # versions carry (87418f734a1e699c for every shipped spec) must not move, or those
     # directories are refused on resume.
-    spec = load_spec("sweeps/quickstart.toml")
+    spec = load_spec("sweeps/actuator_degradation.toml")  # (the quickstart stops when steady: simulated_s)
     schema = build_schema(spec)
     assert not spec.has_task and not any(n.startswith("task") for n in schema.names)
     assert not set(TASK_PARAMETERS) & set(schema.names)
