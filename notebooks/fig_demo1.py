@@ -24,7 +24,8 @@
 # %%
 from eelsweep.paper import notebook_setup
 
-OUT, FIGURES, TAG = notebook_setup()  # before pyplot: off-screen when run as a script
+# before pyplot (off-screen when run as a script); what it reads, checked first
+OUT, FIGURES, TAG = notebook_setup("trajectories/demo1.parquet", "tables/demo1.csv")
 
 import matplotlib.pyplot as plt
 import numpy as np

@@ -4,6 +4,7 @@ as a script (its own Python process) on the outputs of a reduced ``eelsweep repr
 from __future__ import annotations
 
 import os
+import runpy
 import shutil
 import struct
 import subprocess
@@ -32,7 +33,7 @@ def test_notebook_is_a_percent_script_without_outputs(script):
     assert cells >= 3, "a notebook has markdown and code cells"
     assert "# %% [markdown]" in text
     assert "execution_count" not in text and "outputs" not in text  # nothing stored
-    assert "OUT, FIGURES, TAG = notebook_setup()" in text  # reads the documented switch
+    assert "OUT, FIGURES, TAG = notebook_setup(" in text  # reads the documented switch
     for name in FIGURES[script]:
         assert name.split("{")[0] in text  # writes the figure the registry promises
 
@@ -46,6 +47,47 @@ def test_notebook_setup_reads_the_output_switch(tmp_path, monkeypatch):
     assert tag == ""
     (out / "reproduce.json").write_text('{"reduced": true}')
     assert "REDUCED" in notebook_setup()[2]
+
+
+HINT = (
+    "is missing (EELSWEEP_OUT is not set, so out/paper): run `eelsweep reproduce --out out/paper` first "
+    "(--reduced for a quick one), or set EELSWEEP_OUT to its output"
+)
+
+
+def test_a_notebook_run_by_hand_without_results_says_what_to_run_first(tmp_path):
+    # Before: a FileNotFoundError traceback from pandas, after creating out/paper/figures
+    # in the working directory.
+    env = {k: v for k, v in os.environ.items() if k != OUT_ENV}
+    proc = subprocess.run(
+        [sys.executable, str(NOTEBOOKS / "fig_demo1.py")], env=env, cwd=tmp_path, capture_output=True, text=True
+    )
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.splitlines() == [
+        "eelsweep: error: this notebook draws the results of eelsweep reproduce, but "
+        f"out/paper/trajectories/demo1.parquet {HINT}"
+    ]
+    assert list(tmp_path.iterdir()) == []  # nothing created
+
+
+@pytest.mark.parametrize("script", sorted(FIGURES))
+def test_every_notebook_checks_its_inputs_first(script, tmp_path, monkeypatch, capsys):
+    monkeypatch.delenv(OUT_ENV, raising=False)
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_:
+        runpy.run_path(str(NOTEBOOKS / script), run_name="__main__")
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("eelsweep: error: this notebook draws") and err[0].endswith(HINT)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_notebook_whose_inputs_are_missing_is_one_failed_figure_of_the_pipeline(tmp_path):
+    from eelsweep.paper import run_notebooks
+
+    failures = run_notebooks(tmp_path / "empty", names=["fig_rob1.py"])
+    assert list(failures) == ["fig_rob1.py"]
+    assert failures["fig_rob1.py"].startswith("NotebookInputError: this notebook draws the results of eelsweep")
 
 
 @pytest.fixture(scope="module")

@@ -15,14 +15,19 @@ import sys
 import time
 from pathlib import Path
 
+from ..errors import InputError
 from .studies import DEFAULT_NOTEBOOK_DIR, MODELS, RECORD_FILE
 
-__all__ = ["OUT_ENV", "FIGURES", "expected_figures", "run_notebooks", "notebook_setup"]
+__all__ = ["OUT_ENV", "FIGURES", "expected_figures", "run_notebooks", "notebook_setup", "NotebookInputError"]
 
 #: Environment variable the notebooks read: the output directory of a reproduce run.
 OUT_ENV = "EELSWEEP_OUT"
 #: Where a notebook run on its own looks when ``EELSWEEP_OUT`` is not set.
 _DEFAULT_OUT = "out/paper"
+
+#: True while :func:`run_notebooks` runs the scripts in this process: a notebook whose
+#: inputs are missing must then raise (one failed figure), not exit the pipeline.
+_running_notebooks = False
 
 #: The notebook scripts and the figures each writes into ``DIR/figures``.
 FIGURES: dict[str, tuple[str, ...]] = {
@@ -55,10 +60,12 @@ def run_notebooks(out, notebook_dir=None, names=None, log=None, models=MODELS) -
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    global _running_notebooks
     root = Path(notebook_dir) if notebook_dir else DEFAULT_NOTEBOOK_DIR
     failures = {}
     previous = os.environ.get(OUT_ENV)
     os.environ[OUT_ENV] = str(Path(out).resolve())
+    _running_notebooks = True
     try:
         for script in names or FIGURES:
             path = root / script
@@ -81,6 +88,7 @@ def run_notebooks(out, notebook_dir=None, names=None, log=None, models=MODELS) -
                     flush=True,
                 )
     finally:
+        _running_notebooks = False
         if previous is None:
             os.environ.pop(OUT_ENV, None)
         else:
@@ -88,19 +96,43 @@ def run_notebooks(out, notebook_dir=None, names=None, log=None, models=MODELS) -
     return failures
 
 
-def notebook_setup() -> tuple[Path, Path, str]:
+class NotebookInputError(InputError, FileNotFoundError):
+    """A figure notebook's inputs are not there: no ``eelsweep reproduce`` output at ``OUT``."""
+
+
+def _missing_inputs_message(out: Path, missing: list[str]) -> str:
+    where = f"{OUT_ENV}={os.environ[OUT_ENV]}" if OUT_ENV in os.environ else f"{OUT_ENV} is not set, so {_DEFAULT_OUT}"
+    return (
+        f"this notebook draws the results of eelsweep reproduce, but {out / missing[0]} is missing ({where}): "
+        f"run `eelsweep reproduce --out {out}` first (--reduced for a quick one), or set {OUT_ENV} to its output"
+    )
+
+
+def notebook_setup(*needs: str) -> tuple[Path, Path, str]:
     """What every figure notebook starts with: ``(OUT, FIGURES, TAG)``.
 
     ``OUT`` is the ``eelsweep reproduce`` output directory (``EELSWEEP_OUT``, default
     ``out/paper``), ``FIGURES`` its ``figures/`` (created), ``TAG`` a title suffix that
     marks a reduced run. Run as a script (not in Jupyter), matplotlib draws off-screen;
     call this before importing ``matplotlib.pyplot``.
+
+    ``needs``: the files and directories under ``OUT`` the notebook reads. If one is
+    missing, a script run by hand prints one line on stderr saying so and what to run
+    first, and exits 2; in Jupyter or :func:`run_notebooks` it raises
+    :class:`NotebookInputError` with that line. Nothing is created then.
     """
     import matplotlib
 
     if "ipykernel" not in sys.modules:
         matplotlib.use("Agg")
     out = Path(os.environ.get(OUT_ENV, _DEFAULT_OUT))
+    missing = [name for name in needs if not (out / name).exists()]
+    if missing:
+        message = _missing_inputs_message(out, missing)
+        if "ipykernel" in sys.modules or _running_notebooks:
+            raise NotebookInputError(message)
+        print(f"eelsweep: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
     figures = out / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     record_file = out / RECORD_FILE
