@@ -257,6 +257,10 @@ def test_a_run_that_did_not_settle_says_its_metrics_are_a_transient(capsys):
         "steady False: the run had not settled (eelsweep.settling) by its end, so these metrics, of its last "
         "4.67 s, are a transient: lengthen --duration, or add --stop-when-steady and a long --duration"
     )
+    # with --stop-when-steady, --duration is the longest it may run
+    assert main(["simulate", "--duration", "6", "--stop-when-steady", *FAST]) == 0
+    last = capsys.readouterr().out.splitlines()[-1]
+    assert last.endswith("are a transient: lengthen --duration, the longest it may run")
     assert main(["simulate", "--duration", "40", "--stop-when-steady", *FAST]) == 0
     out = capsys.readouterr().out
     assert "stopped steady at" in out.splitlines()[0] and "steady False" not in out

@@ -210,9 +210,11 @@ def test_show_marks_rows_that_are_not_steady_and_explains_failed_statuses(tmp_pa
         "base": {"duration": 2.0, "dt": 2e-3, "metrics": {"min_time_s": 0.5}},
         "axes": [{"param": "A_1", "values": [1.0, 2.0, 3.0, 4.0, 5.0]}],
     }
+    stopping = {**spec, "base": {**spec["base"], "metrics": {"min_time_s": 0.5, "stop_when_steady": True}}}
     register_evaluator("settling", settling)
     try:
         run_sweep(spec_from_dict(spec), tmp_path / "out", evaluator="settling")
+        run_sweep(spec_from_dict(stopping), tmp_path / "stopping", evaluator="settling")
     finally:
         unregister_evaluator("settling")
     assert sweep_cli(["show", str(tmp_path / "out")]) == 0
@@ -223,6 +225,11 @@ def test_show_marks_rows_that_are_not_steady_and_explains_failed_statuses(tmp_pa
     assert lines[-1] == (
         "2 of 4 rows are not steady: their metrics are a transient "
         "(lengthen duration, or set metrics.stop_when_steady = true with a long duration)"
+    )
+    # cases that stop when steady: their duration is the longest they may run
+    assert sweep_cli(["show", str(tmp_path / "stopping")]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == (
+        "2 of 4 rows are not steady: their metrics are a transient (lengthen duration, the longest a case may run)"
     )
     # ranked by a column that is not a steady metric: no marker
     assert sweep_cli(["show", str(tmp_path / "out"), "--by", "A_1"]) == 0

@@ -423,8 +423,13 @@ _TASK_UNITS = {**TASK_METRIC_UNITS, "task_time_penalised_s": "s"}
 
 _NOT_STEADY = (
     "steady False: the run had not settled (eelsweep.settling) by its end, so these metrics, of its last "
-    "{window:.3g} s, are a transient: lengthen --duration, or add --stop-when-steady and a long --duration"
+    "{window:.3g} s, are a transient: {fix}"
 )
+#: How to let it settle: with --stop-when-steady, --duration is the longest it may run.
+_SETTLE_FIX = {
+    False: "lengthen --duration, or add --stop-when-steady and a long --duration",
+    True: "lengthen --duration, the longest it may run",
+}
 
 
 def _ending(result) -> str:
@@ -525,7 +530,8 @@ def run(args: argparse.Namespace) -> int:
         else:
             print(_table(values))
             if result.ok and not metrics.steady:
-                print(_NOT_STEADY.format(window=metrics.window_end_s - metrics.window_start_s))
+                window = metrics.window_end_s - metrics.window_start_s
+                print(_NOT_STEADY.format(window=window, fix=_SETTLE_FIX[result.stop is not None]))
     try:
         if args.plot:
             import matplotlib.pyplot as plt

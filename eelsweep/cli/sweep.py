@@ -149,10 +149,12 @@ STATUS_MEANINGS = {
 }
 
 #: ``show``'s line under ranked rows that did not settle.
-NOT_STEADY = (
-    "{n} of {m} rows are not steady: their metrics are a transient "
-    "(lengthen duration, or set metrics.stop_when_steady = true with a long duration)"
-)
+NOT_STEADY = "{n} of {m} rows are not steady: their metrics are a transient ({fix})"
+#: How to let them settle: with stop_when_steady (a table with simulated_s), duration is the most a case runs.
+SETTLE_FIX = {
+    False: "lengthen duration, or set metrics.stop_when_steady = true with a long duration",
+    True: "lengthen duration, the longest a case may run",
+}
 
 
 def show_command(args) -> int:
@@ -189,7 +191,7 @@ def show_command(args) -> int:
         print("  " + "  ".join(v.rjust(w) for v, w in zip(r, widths)))
     unsettled = int((~ranked["steady"].astype(bool)).sum()) if marked else 0
     if unsettled:
-        print(NOT_STEADY.format(n=unsettled, m=len(ranked)))
+        print(NOT_STEADY.format(n=unsettled, m=len(ranked), fix=SETTLE_FIX["simulated_s" in df.columns]))
     return 0
 
 
