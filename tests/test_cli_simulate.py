@@ -264,3 +264,14 @@ def test_a_run_that_did_not_settle_says_its_metrics_are_a_transient(capsys):
     assert main(["simulate", "--duration", "40", "--stop-when-steady", *FAST]) == 0
     out = capsys.readouterr().out
     assert "stopped steady at" in out.splitlines()[0] and "steady False" not in out
+
+
+@pytest.mark.usefixtures("compiled_kernels")
+def test_the_readme_example_settles(capsys):
+    # The README's example ran a fixed 20 s and ended steady = False; the one proposed
+    # stops once steady (after 24.7 s), duration being the longest it may run.
+    argv = ["simulate", "--preset", "paper", "--c-o", "0.5", "--taper", "1.25/0.75", "--duration", "60"]
+    assert main([*argv, "--stop-when-steady", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["run"]["stopped_steady"] and 20.0 < doc["run"]["simulated_s"] < 40.0
+    assert doc["metrics"]["steady"] is True and 1.6 < doc["metrics"]["turning_radius_m"] < 1.75
