@@ -651,3 +651,127 @@ def test_peak_torque_of_a_task_is_its_controllers_saturation_bound():
         e * (1.5 * a + 0.8 * o) for e, a, o in zip((1, 0.5, 1, 1, 1), (20, 20, 16, 4, 4), (3.5, 5.5, 6.5, 6.5, 3.5))
     )
     assert peak_torque_nm(inputs) == pytest.approx(expected)
+
+
+# ------------------------------------------------- infeasible specs and budgets
+def test_a_torque_limit_no_design_within_the_bounds_can_meet_is_refused_up_front(evaluator, tmp_path, capsys):
+    evaluator(monotone)
+    # The paper gait keeps A_4 = A_5 = 1 (4 N m) whatever A_1..A_3 do: 4 N m is the least peak torque.
+    spec = tmp_path / "tight.toml"
+    spec.write_text(spec_text(extra="[[constraints]]\ntorque_limit_nm = 0.0001\n"))
+    assert cli_main(["optimize", str(spec), "--out", str(tmp_path / "out"), "--backend", "serial"]) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        "eelsweep: error: constraints[0]: no design within the variables' bounds meets peak_torque_nm <= 0.0001: "
+        "the least peak torque they allow is 4 N m (each variable at its bound nearest 0, the rest as in [base]); "
+        "raise the limit to at least 4 N m or widen the bounds\n"
+    )
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(
+        SpecError, match=r"^constraints\[0\]: .* peak_torque_nm >= 30: the largest peak torque they allow is 20 N m"
+    ):
+        parse_optimization_spec(spec_text(extra='[[constraints]]\nmetric = "peak_torque_nm"\nmin = 30.0\n'))
+    with pytest.raises(SpecError, match=r"^constraints\[1\]: peak_torque_nm >= 12 and constraints\[0\]: .* leave no"):
+        parse_optimization_spec(
+            spec_text(
+                extra="[[constraints]]\ntorque_limit_nm = 10.0\n"
+                '[[constraints]]\nmetric = "peak_torque_nm"\nmin = 12.0\n'
+            )
+        )
+    # The limit at the least torque itself is feasible (A_1..A_3 <= 1): accepted.
+    assert parse_optimization_spec(spec_text(extra="[[constraints]]\ntorque_limit_nm = 4.0\n")).constraints
+
+
+def test_peak_torque_over_the_bounds_lies_between_the_points_nearest_and_farthest_from_zero(evaluator):
+    evaluator(monotone)
+    # What the up-front check relies on: the peak torque grows with the magnitude of each variable.
+    variables = (
+        "A_1 = [0.5, 5.0]\nO_2 = [-3.0, 6.0]\ne_3 = [0.2, 1.0]\nc_o = [-1.0, 0.5]\namplitude_scale_nm = [2.0, 6.0]\n"
+    )
+    spec = parse_optimization_spec(spec_text(variables=variables))
+
+    def peak(x):
+        return peak_torque_nm(spec.resolve(spec.assignment(x))[1])
+
+    least, most = peak([0.5, 0.0, 0.2, 0.0, 2.0]), peak([5.0, 6.0, 1.0, -1.0, 6.0])
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        x = [rng.uniform(v.low, v.high) for v in spec.variables]
+        assert least <= peak(x) <= most
+
+
+def test_an_optimisation_with_no_feasible_evaluation_fails_and_keeps_its_table(evaluator, tmp_path, capsys):
+    evaluator(monotone)  # speed = sum A >= 0 everywhere: speed <= -1 holds nowhere (known only after running)
+    spec = tmp_path / "never.toml"
+    spec.write_text(
+        spec_text(
+            options="[optimize.differential_evolution]\npopsize = 5\nmaxiter = 2\n"
+            "[optimize.local]\nmax_evaluations = 5\n",
+            extra='[[constraints]]\nmetric = "speed_m_s"\nmax = -1.0\n',
+        )
+    )
+    out = tmp_path / "out"
+    assert cli_main(["optimize", str(spec), "--out", str(out), "--backend", "serial", "--no-progress"]) == 1
+    stdout, err = capsys.readouterr()
+    df = load_evaluations(out)  # every evaluation is kept
+    n = len(df)
+    assert n > 10 and not df["feasible"].any()
+    assert f"NO FEASIBLE DESIGN: of {n} evaluations, {n} violated a constraint and 0 failed" in stdout
+    assert "best objective" not in stdout and "1e+06" not in stdout
+    assert err.count("\n") == 1 and err.startswith(
+        f"eelsweep: error: no feasible design found (stage objective: of {n} evaluations, {n} violated a constraint"
+    )
+    stage = json.loads((out / "_eelsweep" / "summary.json").read_text())["stages"][0]
+    assert stage["feasible"] is False and math.isnan(stage["value"])
+
+
+def test_de_that_never_meets_an_input_constraint_reports_it_instead_of_crashing(evaluator, tmp_path, capsys):
+    # Feasible only where A_1..A_5 <= 1 (4 N m at most): 0.03 % of the box, which this
+    # population never samples, so DE evaluates nothing (before: AttributeError on None).
+    ev = evaluator(monotone)
+    variables = "".join(f"A_{j} = [0.0, 5.0]\n" for j in range(1, 6))
+    spec = tmp_path / "rare.toml"
+    spec.write_text(
+        spec_text(
+            variables=variables,
+            options='polish = "none"\n[optimize.differential_evolution]\npopsize = 5\nmaxiter = 1\n',
+            extra="[[constraints]]\ntorque_limit_nm = 4.0\n",
+        )
+    )
+    assert cli_main(["optimize", str(spec), "--out", str(tmp_path / "out"), "--backend", "serial"]) == 1
+    stdout, err = capsys.readouterr()
+    assert ev.calls == 0
+    assert "NO FEASIBLE DESIGN: every point tried violated an input constraint, so none was evaluated" in stdout
+    assert "no feasible design yet" in err and err.strip().splitlines()[-1].startswith(
+        "eelsweep: error: no feasible design found (stage objective: every point tried violated an input constraint"
+    )
+
+
+def test_a_method_that_uses_its_whole_budget_finished_normally(evaluator, tmp_path, capsys):
+    evaluator(bowl)
+    spec = tmp_path / "budget.toml"
+    spec.write_text(
+        spec_text(
+            options="[optimize.differential_evolution]\npopsize = 5\nmaxiter = 2\n"
+            "[optimize.local]\nmax_evaluations = 4\n"
+        )
+    )
+    assert cli_main(["optimize", str(spec), "--out", str(tmp_path / "out"), "--backend", "serial"]) == 0
+    stdout = capsys.readouterr().out
+    assert (
+        "differential_evolution: used its budget (maxiter = 2 generations); powell: used its budget (4 evaluations)"
+        in stdout
+    )
+    assert "exceeded" not in stdout
+    stage = json.loads((tmp_path / "out" / "_eelsweep" / "summary.json").read_text())["stages"][0]
+    assert stage["stops"] == {"differential_evolution": "budget", "powell": "budget"}
+    # A local method that meets its tolerances says so.
+    opts = (
+        'method = "nelder-mead"\n[optimize.local]\nmax_evaluations = 400\n'
+        "[optimize.x0]\nA_1 = 4.0\nA_2 = 0.5\nA_3 = 1.0\n"
+    )
+    result = optimize(spec_text(options=opts), tmp_path / "nm", backend="serial")
+    assert (
+        result.best.stops == {"nelder-mead": "converged"}
+        and result.best.messages["nelder-mead"] == "converged (xtol/ftol)"
+    )

@@ -5,7 +5,9 @@ scheduler unreachable), 2 an invalid spec, option or ``--out`` (one line on stde
 traceback), 130 interrupted (finished evaluations are saved; rerun the same command to
 resume). Library errors reach :func:`eelsweep.cli.main`, which prints their one line and
 exits with their code. Failed cases are part of an optimisation (penalised points), so
-they do not change the exit code.
+they do not change the exit code, unless no evaluation of a stage was feasible: then
+there is no answer, and the run exits 1 (its evaluations are kept in the table). A method
+that used its whole budget (scipy's "Maximum number of ... exceeded") finished normally.
 """
 
 from __future__ import annotations
@@ -29,6 +31,14 @@ def optimize_command(args) -> int:
         return code
     print(result.describe())
     print(f"  load with: eelsweep.optimize.load_evaluations({str(args.out)!r})")
+    infeasible = result.infeasible_stages
+    if infeasible:
+        why = "; ".join(f"stage {s.name}: {s.why_infeasible}" for s in infeasible)
+        return error(
+            f"no feasible design found ({why}); the evaluations are kept in {args.out}: relax the "
+            "constraints or widen the variables' bounds",
+            1,
+        )
     return 0
 
 

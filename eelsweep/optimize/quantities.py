@@ -45,7 +45,8 @@ import numpy as np
 
 from ..gait import pack_gait
 from ..sweep.case import build_objects, metric_columns
-from ..tasks import Task
+from ..sweep.params import SpecError
+from ..tasks import TASK_PRESETS, Task
 
 __all__ = [
     "Quantity",
@@ -55,6 +56,7 @@ __all__ = [
     "unregister_evaluator",
     "peak_torque_nm",
     "derived_values",
+    "check_task_quantities",
 ]
 
 
@@ -166,6 +168,21 @@ def _task_peak_torque_nm(task: Task) -> float:
 def derived_values(row: dict) -> dict:
     """The derived quantities of one case row (metrics and inputs in ``row``)."""
     return {name: float(fn(row)) for name, fn in _DERIVED.items()}
+
+
+def check_task_quantities(named, has_task: bool) -> None:
+    """Refuse a task quantity (``task_*``, :data:`QUANTITIES`) named by a field of a spec
+    whose cases run no task: such a column is not in the table, so every value would be
+    missing. ``named`` lists ``(field, quantity)``; shared by optimisation and sensitivity specs."""
+    if has_task:
+        return
+    for where, q in named:
+        if q.startswith("task_"):
+            raise SpecError(
+                f"{where}: {q} is a task metric, but [base] has no task: add task = one of "
+                f"{', '.join(TASK_PRESETS)} to [base]",
+                path=where,
+            )
 
 
 # ---------------------------------------------------------------------- evaluators

@@ -78,26 +78,44 @@ class StageResult:
 
     name: str
     objective_label: str
-    x: dict  # variable -> value of the best point
-    objective: float  # the value the optimiser minimised (a maximised objective negated)
-    feasible: bool
-    eval_index: int
+    x: dict  # variable -> value of the best point (of the least infeasible one, if none is feasible)
+    objective: float  # the value the optimiser minimised (a maximised objective negated; a penalty if infeasible)
+    feasible: bool  # False: no evaluation of the stage was feasible (value is then NaN)
+    eval_index: int  # -1 if the stage evaluated nothing (every point DE tried violated an input constraint)
     metrics: dict  # scenario label -> {metric: value} at the best point
     n_evaluations: int
     n_simulations: int  # simulations these evaluations ran (in this or an earlier session)
-    messages: dict = field(default_factory=dict)  # method -> scipy's stopping message
+    messages: dict = field(default_factory=dict)  # method -> how it stopped, in words (scipy's message kept)
     value: float = math.nan  # the best objective with the sign the spec asked for (Objective.reported)
     sense: str = "min"  # "max", "min" or "mixed" (Objective.sense)
+    stops: dict = field(default_factory=dict)  # method -> "converged", "budget" or "stopped" (_Stop)
+    n_violated: int = 0  # evaluations that violated a constraint
+    n_failed: int = 0  # evaluations with a failed case or no finite objective
+
+    @property
+    def why_infeasible(self) -> str:
+        """Why no evaluation of the stage was feasible ("" if one was)."""
+        if self.feasible:
+            return ""
+        if not self.n_evaluations:
+            return "every point tried violated an input constraint, so none was evaluated"
+        return (
+            f"of {self.n_evaluations} evaluations, {self.n_violated} violated a constraint and "
+            f"{self.n_failed} failed or had no finite objective"
+        )
 
     def describe(self) -> str:
         xs = ", ".join(f"{k} = {v:.4g}" for k, v in self.x.items())
         how = {"max": "maximised", "min": "minimised"}.get(self.sense, "minimised; maximised terms count negative")
-        lines = [
-            f"{self.name}: {self.objective_label}",
-            f"  best objective {self.value:.6g} ({how}) at evaluation {self.eval_index}"
-            f"{'' if self.feasible else ' (INFEASIBLE: no feasible point found)'}",
-            f"  x: {xs}",
-        ]
+        if self.feasible:
+            best = f"  best objective {self.value:.6g} ({how}) at evaluation {self.eval_index}"
+        else:
+            best = f"  NO FEASIBLE DESIGN: {self.why_infeasible}"
+            if self.eval_index >= 0:
+                best += f"; the least infeasible is evaluation {self.eval_index}"
+        lines = [f"{self.name}: {self.objective_label}", best]
+        if xs:
+            lines.append(f"  x: {xs}")
         for label, m in self.metrics.items():
             vals = ", ".join(f"{k} {_fmt(v)}" for k, v in m.items() if k not in ("status",))
             lines.append(f"  [{label}] {vals}")
@@ -127,6 +145,11 @@ class OptimizationResult:
     @property
     def best(self) -> StageResult:
         return self.stages[0]
+
+    @property
+    def infeasible_stages(self) -> list[StageResult]:
+        """The stages in which no evaluation was feasible (the run then failed: exit 1)."""
+        return [s for s in self.stages if not s.feasible]
 
     def describe(self) -> str:
         lines = [s.describe() for s in self.stages]
@@ -177,6 +200,38 @@ class _StageObjective:
         return [func(x) for x in iterable]
 
 
+@dataclass(frozen=True)
+class _Stop:
+    """How a method ended: ``converged`` (its tolerances met), ``budget`` (it used the
+    generations or evaluations the spec gave it: a normal end, not a failure; scipy
+    words it "Maximum number of ... exceeded") or ``stopped`` (scipy's message says why)."""
+
+    status: str
+    text: str
+
+
+def _de_stop(res, de: dict, budget_stop: bool, max_evaluations) -> _Stop:
+    if res.success:
+        return _Stop("converged", "converged (population within tol)")
+    if budget_stop:
+        return _Stop(
+            "budget", f"used its budget (max_evaluations = {max_evaluations}: one more generation could exceed it)"
+        )
+    if res.nit >= de["maxiter"]:
+        return _Stop("budget", f"used its budget (maxiter = {de['maxiter']} generations)")
+    return _Stop("stopped", f"stopped: {res.message}")
+
+
+def _local_stop(res, method: str, budget: int) -> _Stop:
+    if res.success:
+        return _Stop("converged", "converged (xtol/ftol)")
+    # scipy's status 1: the evaluation (or iteration) cap; 2: the iteration cap, except
+    # for L-BFGS-B, whose 2 is an abnormal end of the line search.
+    if res.status == 1 or (res.status == 2 and method != "l-bfgs-b"):
+        return _Stop("budget", f"used its budget ({budget} evaluations)")
+    return _Stop("stopped", f"stopped: {res.message}")
+
+
 def _seed_kwargs(seed: int) -> dict:
     # scipy 1.15 renamed seed to rng (a Generator); the project allows scipy >= 1.11.
     params = inspect.signature(differential_evolution).parameters
@@ -199,23 +254,24 @@ def _input_constraint(spec: OptimizationSpec):
     return (NonlinearConstraint(fun, lb, ub),)
 
 
-def _run_de(search: Search, spec: OptimizationSpec, stage: Stage, start: int) -> str:
+def _run_de(search: Search, spec: OptimizationSpec, stage: Stage, start: int) -> tuple[_Stop, np.ndarray]:
+    """DE on ``stage``: how it stopped, and its best point (the least infeasible one if
+    no point it tried met the input constraints, which then were never evaluated)."""
     de = spec.de
     n = len(spec.variables)
     pop = max(5, de["popsize"] * n)
     fun = _StageObjective(search, stage, "differential_evolution")
+    budget_stop = False
 
     def callback(xk, convergence=None):
-        best = search.best(stage.name)
+        nonlocal budget_stop
         used = search.n_evals - start
-        search.note(
-            f"{stage.name}: generation {fun.generation - 1}: {used} evaluations, "
-            f"best objective {stage.objective.reported(best.objective):.6g}"
-        )
+        search.note(f"{stage.name}: generation {fun.generation - 1}: {used} evaluations, {_best_note(search, stage)}")
         # Stop before a generation that could overshoot the budget. A generation evaluates
         # at most one point per member (fewer when input constraints rule trials out, which
         # DE then never evaluates), so this never exceeds max_evaluations.
-        return spec.max_evaluations is not None and used + pop > spec.max_evaluations
+        budget_stop = spec.max_evaluations is not None and used + pop > spec.max_evaluations
+        return budget_stop
 
     res = differential_evolution(
         fun,
@@ -236,10 +292,18 @@ def _run_de(search: Search, spec: OptimizationSpec, stage: Stage, start: int) ->
         callback=callback,
         **_seed_kwargs(spec.seed),
     )
-    return str(res.message)
+    return _de_stop(res, de, budget_stop, spec.max_evaluations), np.asarray(res.x, dtype=float)
 
 
-def _run_local(search: Search, spec: OptimizationSpec, stage: Stage, method: str, x_start, budget: int) -> str:
+def _best_note(search: Search, stage: Stage) -> str:
+    """The progress line's account of the best point so far."""
+    best = search.best(stage.name)
+    if best is None or not best.feasible:
+        return "no feasible design yet"
+    return f"best objective {stage.objective.reported(best.objective):.6g}"
+
+
+def _run_local(search: Search, spec: OptimizationSpec, stage: Stage, method: str, x_start, budget: int) -> _Stop:
     """A local method from ``x_start`` on the variables scaled to [0, 1], at most ``budget`` evaluations."""
     lo = np.array([v.low for v in spec.variables])
     span = np.array([v.high - v.low for v in spec.variables])
@@ -296,36 +360,40 @@ def _run_local(search: Search, spec: OptimizationSpec, stage: Stage, method: str
             )
         else:  # pragma: no cover - the spec parser allows no other name
             raise ValueError(method)
-        return str(res.message)
+        return _local_stop(res, method, budget)
     except BudgetSpent:
-        return f"stopped at its budget of {budget} evaluations"
+        return _Stop("budget", f"used its budget ({budget} evaluations)")
 
 
-def _stage_result(search: Search, stage: Stage, start: int, messages: dict) -> StageResult:
+def _stage_result(search: Search, stage: Stage, start: int, stops: dict) -> StageResult:
     spec = search.spec
     evals = [ev for ev in search.evaluations if ev.stage == stage.name and ev.eval_index >= start]
-    best: Evaluation = search.best(stage.name)
+    best: Evaluation | None = search.best(stage.name)
     metrics = {}
-    for sc, cid in zip(stage.objective.scenarios, best.case_ids):
+    for sc, cid in zip(stage.objective.scenarios, best.case_ids if best else ()):
         row = dict(search.cache.get(cid, {}))  # empty for a point never simulated (infeasible)
         if row:
             row.update(derived_values(row))
             row["peak_torque_nm"] = peak_torque_nm({c.name: row[c.name] for c in spec.base_spec.columns})
         keys = REPORT_TASK_METRICS if spec.base_spec.has_task else REPORT_METRICS
         metrics[sc.label] = {k: row.get(k, math.nan) for k in keys}
+    feasible = bool(best and best.feasible)
     return StageResult(
         stage.name,
         stage.objective.label,
-        dict(zip(spec.names, best.x)),
-        best.objective,
-        best.feasible,
-        best.eval_index,
+        dict(zip(spec.names, best.x)) if best else {},
+        best.objective if best else math.nan,
+        feasible,
+        best.eval_index if best else -1,
         metrics,
         len(evals),
         sum(ev.simulated for ev in evals),
-        messages,
-        value=stage.objective.reported(best.objective),
+        {method: stop.text for method, stop in stops.items()},
+        value=stage.objective.reported(best.objective) if feasible else math.nan,
         sense=stage.objective.sense,
+        stops={method: stop.status for method, stop in stops.items()},
+        n_violated=sum(ev.violation > 0 for ev in evals),
+        n_failed=sum(not ev.feasible and ev.violation == 0 for ev in evals),
     )
 
 
@@ -424,9 +492,9 @@ def optimize(
     ) as search:
         for stage in spec.stages:
             start = search.n_evals
-            messages = {}
+            stops: dict[str, _Stop] = {}
             if spec.method == "differential_evolution":
-                messages["differential_evolution"] = _run_de(search, spec, stage, start)
+                stops["differential_evolution"], x_de = _run_de(search, spec, stage, start)
                 if spec.polish != "none":
                     used = search.n_evals - start
                     budget = spec.local["max_evaluations"]
@@ -434,18 +502,20 @@ def optimize(
                         budget = min(budget, spec.max_evaluations - used)
                     if budget > 0:
                         best = search.best(stage.name)
-                        messages[spec.polish] = _run_local(search, spec, stage, spec.polish, best.x, budget)
+                        x_start = best.x if best is not None else x_de
+                        stops[spec.polish] = _run_local(search, spec, stage, spec.polish, x_start, budget)
             else:
                 budget = spec.local["max_evaluations"]
                 if spec.max_evaluations is not None:
                     budget = min(budget, spec.max_evaluations)
                 x_start = spec.x0 if spec.x0 is not None else spec.base_point()
-                messages[spec.method] = _run_local(search, spec, stage, spec.method, x_start, budget)
-            result = _stage_result(search, stage, start, messages)
+                stops[spec.method] = _run_local(search, spec, stage, spec.method, x_start, budget)
+            result = _stage_result(search, stage, start, stops)
             stages.append(result)
             search.note(
-                f"{stage.name}: done: best objective {result.value:.6g} at evaluation "
-                f"{result.eval_index} ({result.n_evaluations} evaluations)"
+                f"{stage.name}: done: {_best_note(search, stage)}"
+                + (f" at evaluation {result.eval_index}" if result.feasible else "")
+                + f" ({result.n_evaluations} evaluations)"
             )
         search.finish()
         out = search.store.path

@@ -86,8 +86,7 @@ from ..sweep.params import (
     unknown_param,
 )
 from ..sweep.spec import Spec, read_spec_text, spec_from_dict
-from ..tasks import TASK_PRESETS
-from .quantities import EVALUATORS, QUANTITIES
+from .quantities import EVALUATORS, QUANTITIES, check_task_quantities, peak_torque_nm
 
 __all__ = [
     "OptimizationSpec",
@@ -764,18 +763,11 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
     constraints = _parse_constraints(doc.get("constraints"))
 
     base_spec = _base_spec(name, base, scenarios)
-    if not base_spec.has_task:  # task quantities are NaN in every row without a task: refuse now
-        named = [(f"objective ({st.name})", t.quantity) for st in stages for t in st.objective.terms]
-        named += [(c.where, c.quantity) for c in constraints]
-        if pareto:
-            named += [("pareto.x", pareto.x.quantity), ("pareto.y", pareto.y.quantity)]
-        for where, q in named:
-            if q.startswith("task_"):
-                raise SpecError(
-                    f"{where}: {q} is a task metric, but [base] has no task: add task = one of "
-                    f"{', '.join(TASK_PRESETS)} to [base]",
-                    path=where,
-                )
+    named = [(f"objective ({st.name})", t.quantity) for st in stages for t in st.objective.terms]
+    named += [(c.where, c.quantity) for c in constraints]
+    if pareto:
+        named += [("pareto.x", pareto.x.quantity), ("pareto.y", pareto.y.quantity)]
+    check_task_quantities(named, base_spec.has_task)
     x0 = None
     if "x0" in opt:
         raw = expect_table(opt["x0"], "optimize.x0", "[optimize.x0] with A_1 = 5.0")
@@ -821,6 +813,7 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
                 path="optimize.max_evaluations",
             )
     _check_corners(spec)
+    _check_input_constraints(spec)
     canonical = json.dumps(doc, sort_keys=True, default=str)
     spec.hash = hashlib.sha256(f"{_HASH_VERSION}:{canonical}:{base_spec.hash}".encode()).hexdigest()[:16]
     return spec
@@ -855,6 +848,51 @@ def _check_corners(spec: OptimizationSpec) -> None:
                     f"variables: at their {corner} bounds ({sc.label}) the case is invalid: {exc}; narrow the bounds",
                     path="variables",
                 ) from None
+
+
+def _check_input_constraints(spec: OptimizationSpec) -> None:
+    """Refuse constraints on the inputs (peak_torque_nm) that no design within the bounds meets.
+
+    The peak torque is ``max_j e_j (|C_A A_j| + |C_O O_j|)`` times the amplitude scale:
+    non-decreasing in the magnitude of every parameter it depends on. Over the box of the
+    variables it is least with each variable at its value nearest 0 and largest with each
+    farthest from 0, and (continuous on a connected box) takes every value in between. So
+    the range is exact, and a limit outside it is infeasible from the spec alone: refused
+    here rather than found after a search that evaluates only infeasible points.
+    """
+    cons = [c for c in spec.constraints if c.input_only]
+    if not cons:
+        return
+    nearest = [min(max(0.0, v.low), v.high) for v in spec.variables]
+    farthest = [v.low if abs(v.low) > abs(v.high) else v.high for v in spec.variables]
+    try:
+        least, most = (peak_torque_nm(spec.resolve(spec.assignment(x))[1]) for x in (nearest, farthest))
+    except (DesignError, GaitError, SimulationError, TaskError, ControlError):
+        return  # a point inside the corners that does not build: its evaluations say why
+    for c in cons:
+        if c.high is not None and c.high < least:
+            raise SpecError(
+                f"{c.where}: no design within the variables' bounds meets {c.label}: the least peak torque "
+                f"they allow is {least:.4g} N m (each variable at its bound nearest 0, the rest as in [base]); "
+                f"raise the limit to at least {least:.4g} N m or widen the bounds",
+                path=c.where,
+            )
+        if c.low is not None and c.low > most:
+            raise SpecError(
+                f"{c.where}: no design within the variables' bounds meets {c.label}: the largest peak torque "
+                f"they allow is {most:.4g} N m; lower min to at most {most:.4g} N m or widen the bounds",
+                path=c.where,
+            )
+    lows = [c for c in cons if c.low is not None]
+    highs = [c for c in cons if c.high is not None]
+    if lows and highs:
+        lo, hi = max(lows, key=lambda c: c.low), min(highs, key=lambda c: c.high)
+        if lo.low > hi.high:
+            raise SpecError(
+                f"{lo.where}: {lo.label} and {hi.where}: {hi.label} leave no peak torque between them; "
+                "remove or relax one",
+                path=lo.where,
+            )
 
 
 def load_optimization_spec(path: str | os.PathLike) -> OptimizationSpec:
