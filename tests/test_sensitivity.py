@@ -172,6 +172,44 @@ def test_unsteady_and_infinite_values_are_failures_with_their_reason():
             r"variables.taper: taper is a list of presets; make head_ratio a variable",
         ),
         ({"base": {"dt": 0.05}}, r"base: dt = 0.05 s gives 13.3 steps per gait cycle"),
+        # Refused up front where SALib or the analysis used to fail after the cases ran:
+        (
+            {"sensitivity": {"n": 1}},
+            r"^sensitivity.n: sobol needs at least 2 base samples \(Saltelli blocks\) \(got 1\): the indices' "
+            r"intervals resample them, and one resamples only to itself; use n = 2 or more$",
+        ),
+        (
+            {"sensitivity": {"outputs": ["task_energy_j"]}},
+            r"^sensitivity.outputs\[0\]: task_energy_j is a task metric, but \[base\] has no task: add task = one of",
+        ),
+        (
+            {"variables": {"A_4": {"dist": "triang", "low": 0, "high": 5, "peak": 5}}},
+            r"^variables.A_4.peak: SALib's triang takes a peak in \[low, high\) = \[0, 5\) \(got 5; it is a "
+            r"fraction of the width, below 1\): move it below 5$",
+        ),
+        (
+            {"variables": {"O_1": {"dist": "triang", "low": -3.0, "high": -1.0, "peak": -2.0}}},
+            r"^variables.O_1.high: SALib's triang needs high >= 0 \(got -1\)",
+        ),
+        # Sizes bounded from the spec alone, before SALib allocates anything:
+        (
+            {"sensitivity": {"n": 2**30}},
+            r"^sensitivity.n: 1073741824 x \(1 \+ 2 samples a base sample\) x 1 scenario\(s\) = up to "
+            r"3221225472 cases, more than eelsweep's limit of 1000000; use n <= 262144$",
+        ),
+        (
+            {"sensitivity": {"n": 262144}, "variables": {"A_2": [1.0, 5.0]}},
+            r"^sensitivity.n: 262144 x \(2 \+ 2 samples a base sample\) x 1 scenario\(s\) = up to 1048576 "
+            r"cases, more than eelsweep's limit of 1000000; use n <= 131072$",
+        ),
+        (
+            {"sensitivity": {"method": "morris", "n": 10**6}},
+            r"^sensitivity.n: 1000000 x \(1 \+ 1 samples a trajectory\) x 1 scenario\(s\) .* use n <= 500000$",
+        ),
+        (
+            {"sensitivity": {"num_resamples": 10**9}},
+            r"^sensitivity.num_resamples: 1000000000 is more than 100000: beyond that the intervals do not change",
+        ),
     ],
 )
 def test_spec_errors_name_the_field_and_the_fix(change, match):
@@ -364,3 +402,47 @@ def test_a_log_output_analyses_the_logarithm_and_refuses_what_has_none():
     log_r, r = analyse(spec, samples, rows)
     assert log_r.status == "refused" and "turning_radius_m = -1: no logarithm" in log_r.failed[0][1]
     assert r.status == "ok"
+
+
+def test_a_bootstrap_too_big_for_the_memory_is_refused_before_anything_is_sampled(tmp_path, capsys):
+    from eelsweep.sensitivity.run import check_bootstrap_memory
+    from eelsweep.sweep import SweepError
+
+    spec = sensitivity_spec_from_dict(ishigami_doc(n=1024, num_resamples=100_000))
+    assert spec.bootstrap_bytes == int(8.1 * 8 * 1024 * 100_000)  # 6.6 GB: SALib holds every resample at once
+    with pytest.raises(
+        SweepError,
+        match=r"^sensitivity.num_resamples: the bootstrap of n = 1024 x 100000 resamples "
+        r"needs about 6.18 GiB, more than the 4 GiB available; use num_resamples <= 59196$",
+    ):
+        check_bootstrap_memory(spec, available=4 * 2**30)
+    check_bootstrap_memory(spec, available=8 * 2**30)  # fits: no error
+    # The command refuses it in one line, exit 2, before creating anything (2**17 x 1e5: 850 GB).
+    toml = tmp_path / "big.toml"
+    toml.write_text(_to_toml(ishigami_doc(n=2**17, num_resamples=100_000)))
+    assert cli_main(["sensitivity", str(toml), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("eelsweep: error: sensitivity.num_resamples: the bootstrap of")
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_shipped_morris_spec_is_not_warned_about_a_dt_that_only_the_energy_budget_needs(caplog):
+    # Measured (sweep.checks.STIFF_MODE_QUANTITIES): at its dt = 0.01 s speed, radius and cost of
+    # transport are within 0.25 % of dt = 0.0025 s; only the energy budget is not resolved.
+    from pathlib import Path
+
+    from eelsweep.sensitivity import load_sensitivity_spec
+
+    spec = load_sensitivity_spec(Path(__file__).resolve().parents[1] / "sweeps" / "sensitivity" / "morris.toml")
+    with caplog.at_level("WARNING", logger="eelsweep"):
+        evaluation_spec(spec, draw_samples(spec))
+    assert not [r for r in caplog.records if "stiffest mode" in r.getMessage()]
+    # An output of the energy budget is warned about, once, for the evaluation sweep.
+    doc = dict(spec.doc)
+    doc["sensitivity"] = {**doc["sensitivity"], "n": 2, "outputs": ["power_balance_error_rel"]}
+    doc.pop("scenarios")
+    energy = sensitivity_spec_from_dict(doc)
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="eelsweep"):
+        evaluation_spec(energy, draw_samples(energy))
+    assert len([r for r in caplog.records if "dt is coarse for the stiffest mode" in r.getMessage()]) == 1

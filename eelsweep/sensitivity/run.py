@@ -22,6 +22,7 @@ writes the files.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import time
@@ -35,7 +36,7 @@ from ..sweep.params import SpecError, check_value
 from ..sweep.runner import WORKER_WAIT_S, RunSummary, run_sweep
 from ..sweep.spec import Spec, spec_from_dict
 from ..sweep.store import SweepError, load
-from .spec import Output, SensitivitySpec, load_sensitivity_spec, parse_sensitivity_spec
+from .spec import Output, SensitivitySpec, load_sensitivity_spec, no_spec_warnings, parse_sensitivity_spec
 
 __all__ = [
     "SampleSet",
@@ -146,7 +147,10 @@ def evaluation_spec(spec: SensitivitySpec, samples: SampleSet) -> Spec:
         "axes": [{"label": "samples", "cases": cases}],
     }
     try:
-        return spec_from_dict(doc, f"{spec.source} (samples)")
+        # The sweep warns of a dt coarse for the stiffest mode, which leaves the energy
+        # budget unresolved and nothing else: said only if an output is part of it.
+        with contextlib.nullcontext() if spec.warns_of_stiff_modes else no_spec_warnings():
+            return spec_from_dict(doc, f"{spec.source} (samples)")
     except SpecError as exc:
         if exc.case_index is None:
             raise
@@ -374,6 +378,7 @@ def run_sensitivity(
     t0 = time.perf_counter()
     out = Path(out_dir)
     _check_out(out)
+    check_bootstrap_memory(spec)
     samples = draw_samples(spec)
     sweep_spec = evaluation_spec(spec, samples)
     extra = {} if spec.evaluator == "simulate" else {"evaluator": spec.evaluator}
@@ -399,6 +404,27 @@ def run_sensitivity(
     write_report(result)
     result.wall_time_s = time.perf_counter() - t0
     return result
+
+
+def check_bootstrap_memory(spec: SensitivitySpec, available: int | None = None) -> None:
+    """Refuse (exit 2, before anything is sampled or run) an analysis whose bootstrap
+    (:attr:`SensitivitySpec.bootstrap_bytes`, SALib's resamples of one output, held at
+    once) would not fit in the memory available now; the error names the largest
+    ``num_resamples`` that fits."""
+    from ..sweep.resources import COORDINATOR_BASE_BYTES, available_memory_bytes, format_bytes
+    from ..sweep.store import SweepInputError
+
+    available = available_memory_bytes() if available is None else available
+    need = spec.bootstrap_bytes
+    if available is None or COORDINATOR_BASE_BYTES + need <= available:
+        return
+    per_resample = need / spec.num_resamples
+    fits = int(max(0, available - COORDINATOR_BASE_BYTES) // per_resample)
+    raise SweepInputError(
+        f"sensitivity.num_resamples: the bootstrap of n = {spec.n} x {spec.num_resamples} resamples needs "
+        f"about {format_bytes(need)}, more than the {format_bytes(available)} available; "
+        + (f"use num_resamples <= {fits}" if fits >= 10 else "use a smaller n (num_resamples is at least 10)")
+    )
 
 
 def _check_out(out: Path) -> None:

@@ -81,9 +81,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..optimize.quantities import QUANTITIES
+from ..optimize.quantities import QUANTITIES, check_task_quantities
 from ..optimize.spec import coupled_tail, variable_param
 from ..sweep.backends import EVALUATORS
+from ..sweep.checks import STIFF_MODE_QUANTITIES
+from ..sweep.grid import MAX_CASES
 from ..sweep.params import (
     SpecError,
     check_value,
@@ -132,6 +134,15 @@ DEFAULTS = dict(
     max_failed_fraction=0.0,
     evaluator="simulate",
 )
+
+#: Most bootstrap resamples: the half-width of an interval is a standard deviation over
+#: the resamples, whose own relative error is about 1 / sqrt(2 R): 0.2 % at this R, so more
+#: change nothing but the memory (SALib holds every resample of every sample at once).
+MAX_RESAMPLES = 100_000
+#: Peak memory of SALib's bootstrap for one output, in units of one (n, num_resamples)
+#: float64 array: measured (tracemalloc, SALib 1.5, D = 2 and 5) 8.02-8.03 for Sobol',
+#: 12.03-12.05 with second-order indices, 3.00-3.01 for Morris.
+_BOOTSTRAP_ARRAYS = {"sobol": 8.1, "sobol2": 12.1, "morris": 3.1}
 
 _TOP_KEYS = ("sensitivity", "base", "variables", "scenarios", "outputs")
 _SENS_KEYS = ("name", "description", *DEFAULTS, "outputs")
@@ -205,6 +216,25 @@ class SensitivitySpec:
     doc: dict = field(default_factory=dict)
 
     @property
+    def n_cases(self) -> int:
+        """Most cases the evaluation sweep can have: every sample in every scenario used
+        (Morris trajectories that share grid points need fewer)."""
+        return self.n_samples * len(self.used_scenarios)
+
+    @property
+    def bootstrap_bytes(self) -> int:
+        """Peak memory (bytes) of SALib's bootstrap of one output (see _BOOTSTRAP_ARRAYS)."""
+        kind = "sobol2" if self.method == "sobol" and self.second_order else self.method
+        return int(_BOOTSTRAP_ARRAYS[kind] * 8 * self.n * self.num_resamples)
+
+    @property
+    def warns_of_stiff_modes(self) -> bool:
+        """Whether an output is one a dt too coarse for the stiffest mode leaves unresolved
+        (:data:`~eelsweep.sweep.checks.STIFF_MODE_QUANTITIES`): only then is the sweep's
+        warning about it this analysis's concern."""
+        return any(o.quantity in STIFF_MODE_QUANTITIES for o in self.outputs)
+
+    @property
     def names(self) -> tuple[str, ...]:
         return tuple(v.name for v in self.variables)
 
@@ -259,8 +289,15 @@ def _parse_options(table: dict) -> dict:
         raise SpecError(f"{w}.method: {method!r} is not one of {', '.join(METHODS)}{hint}", path=f"{w}.method")
     out["method"] = method
     if "n" in table:
-        out["n"] = expect_int(table["n"], f"{w}.n", 2 if method == "morris" else 1)
+        out["n"] = expect_int(table["n"], f"{w}.n", 1)
     n = out["n"]
+    if n < 2:
+        groups = "trajectories" if method == "morris" else "base samples (Saltelli blocks)"
+        raise SpecError(
+            f"{w}.n: {method} needs at least 2 {groups} (got {n}): the indices' intervals resample them, "
+            "and one resamples only to itself; use n = 2 or more",
+            path=f"{w}.n",
+        )
     if method == "sobol" and n & (n - 1):
         lo = 1 << (n.bit_length() - 1)
         raise SpecError(
@@ -268,8 +305,6 @@ def _parse_options(table: dict) -> dict:
             f"then; got {n}): use {lo} or {2 * lo}",
             path=f"{w}.n",
         )
-    if method == "morris" and n < 2:
-        raise SpecError(f"{w}.n: Morris needs at least 2 trajectories (got {n})", path=f"{w}.n")
     out["seed"] = expect_int(table.get("seed", 0), f"{w}.seed", 0)
     if "second_order" in table:
         if method != "sobol":
@@ -294,6 +329,14 @@ def _parse_options(table: dict) -> dict:
         out["num_levels"] = levels
     if "num_resamples" in table:
         out["num_resamples"] = expect_int(table["num_resamples"], f"{w}.num_resamples", 10)
+        if out["num_resamples"] > MAX_RESAMPLES:
+            raise SpecError(
+                f"{w}.num_resamples: {out['num_resamples']} is more than {MAX_RESAMPLES}: beyond that the "
+                "intervals do not change (their own relative error is about 1 / sqrt(2 num_resamples), 0.2 % "
+                f"at {MAX_RESAMPLES}) but the memory grows with it; use {DEFAULTS['num_resamples']} (the default) "
+                f"to {MAX_RESAMPLES}",
+                path=f"{w}.num_resamples",
+            )
     if "conf_level" in table:
         c = expect_number(table["conf_level"], f"{w}.conf_level")
         if not 0.0 < c < 1.0:
@@ -362,11 +405,22 @@ def _parse_variable(name: str, raw, base: dict) -> Variable:
         )
     if dist == "logunif" and named["low"] <= 0:
         raise SpecError(f"{where}: logunif needs low > 0 (got {named['low']:g})", path=where)
-    if dist == "triang" and not named["low"] <= named["peak"] <= named["high"]:
-        raise SpecError(
-            f"{where}.peak: must lie in [low, high] = [{named['low']:g}, {named['high']:g}] (got {named['peak']:g})",
-            path=f"{where}.peak",
-        )
+    if dist == "triang":
+        # SALib takes [low, high, (peak - low) / (high - low)] and refuses a peak fraction
+        # outside [0, 1) and an upper end below 0 (SALib.util's triang bound checks).
+        if not named["low"] <= named["peak"] < named["high"]:
+            raise SpecError(
+                f"{where}.peak: SALib's triang takes a peak in [low, high) = [{named['low']:g}, "
+                f"{named['high']:g}) (got {named['peak']:g}; it is a fraction of the width, below 1): move it "
+                f"below {named['high']:g}",
+                path=f"{where}.peak",
+            )
+        if named["high"] < 0:
+            raise SpecError(
+                f"{where}.high: SALib's triang needs high >= 0 (got {named['high']:g}); use a support that "
+                "reaches 0 or above, or another distribution",
+                path=f"{where}.high",
+            )
     if "sd" in named and named["sd"] <= 0:
         raise SpecError(f"{where}.sd: must be > 0 (got {named['sd']:g})", path=f"{where}.sd")
     if "low" in named and not relative:  # a bounded support inside the parameter's range
@@ -438,29 +492,36 @@ def _parse_scenarios(raw, names: set[str], coupled: bool) -> dict:
     return out
 
 
+def _drop_warnings(record: logging.LogRecord) -> bool:
+    return record.levelno < logging.WARNING
+
+
 @contextlib.contextmanager
-def _no_spec_warnings():
-    """Silence the sweep spec's warnings (a dt coarse for the stiffest mode) while
-    ``[base]`` alone is checked: the evaluation sweep warns once, for every design."""
+def no_spec_warnings():
+    """Silence the sweep spec's warnings (a dt coarse for the stiffest mode; its notes
+    still show): while ``[base]`` alone is checked (the evaluation sweep warns once, for
+    every design), and for the evaluation sweep itself when no output is a quantity that
+    warning is about (:attr:`SensitivitySpec.warns_of_stiff_modes`)."""
     logger = logging.getLogger("eelsweep.sweep.spec")
-    before = logger.disabled
-    logger.disabled = True
+    logger.addFilter(_drop_warnings)
     try:
         yield
     finally:
-        logger.disabled = before
+        logger.removeFilter(_drop_warnings)
 
 
-def _base_inputs(name: str, base: dict, scenarios: dict) -> dict:
+def _base_inputs(name: str, base: dict, scenarios: dict) -> tuple[dict, bool]:
     """The resolved inputs of ``[base]``, checked by the sweep machinery as a one-case
-    sweep; each scenario is checked the same way, as a case of its own."""
-    with _no_spec_warnings():
+    sweep (each scenario is checked the same way, as a case of its own), and whether any
+    of them runs a task."""
+    with no_spec_warnings():
         return _check_base(name, base, scenarios)
 
 
-def _check_base(name: str, base: dict, scenarios: dict) -> dict:
+def _check_base(name: str, base: dict, scenarios: dict) -> tuple[dict, bool]:
     try:
-        inputs = spec_from_dict({"sweep": {"name": name}, "base": base}, "[base]").case(0).inputs
+        one = spec_from_dict({"sweep": {"name": name}, "base": base}, "[base]")
+        inputs, has_task = one.case(0).inputs, one.has_task
     except SpecError as exc:
         if exc.case_index is None:
             raise
@@ -470,6 +531,7 @@ def _check_base(name: str, base: dict, scenarios: dict) -> dict:
         doc = {"sweep": {"name": name}, "base": base, "axes": [{"cases": [dict(scenarios[s]) for s in labels]}]}
         try:
             spec = spec_from_dict(doc, "[scenarios]")
+            has_task = has_task or spec.has_task
         except SpecError as exc:
             if exc.case_index is None:
                 raise
@@ -489,7 +551,29 @@ def _check_base(name: str, base: dict, scenarios: dict) -> dict:
                     f"again; change an override or write the output without @{label}",
                     path=f"scenarios.{label}",
                 )
-    return inputs
+    return inputs, has_task
+
+
+def _check_size(spec: SensitivitySpec) -> None:
+    """Refuse an ``n`` whose cases exceed the sweep's case limit (:data:`MAX_CASES`) from
+    the spec alone, before SALib allocates its samples; the error names the largest n."""
+    if spec.n_cases <= MAX_CASES:
+        return
+    per_group = spec.group_size * len(spec.used_scenarios)
+    largest = MAX_CASES // per_group
+    if spec.method == "sobol":
+        largest = 1 << (largest.bit_length() - 1) if largest else 0
+    d = len(spec.variables)
+    group = (
+        f"{d} + 1 samples a trajectory"
+        if spec.method == "morris"
+        else (f"2 x {d} + 2" if spec.second_order else f"{d} + 2") + " samples a base sample"
+    )
+    raise SpecError(
+        f"sensitivity.n: {spec.n} x ({group}) x {len(spec.used_scenarios)} scenario(s) = up to {spec.n_cases} "
+        f"cases, more than eelsweep's limit of {MAX_CASES}; use n <= {largest}",
+        path="sensitivity.n",
+    )
 
 
 # ---------------------------------------------------------------------- entry
@@ -543,7 +627,8 @@ def sensitivity_spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: st
             path=f"scenarios.{unused[0]}",
         )
     name = table.get("name") or (Path(source).stem if not source.startswith("<") else "sensitivity")
-    inputs = _base_inputs(name, base, scenarios)
+    inputs, has_task = _base_inputs(name, base, scenarios)
+    check_task_quantities([(f"sensitivity.outputs[{i}]", o.quantity) for i, o in enumerate(outputs)], has_task)
     base_values = {v.name: inputs[v.name] for v in variables}
     for v in variables:
         if v.relative and not (isinstance(base_values[v.name], float) and base_values[v.name] != 0.0):
@@ -577,6 +662,7 @@ def sensitivity_spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: st
         coupled,
         doc=doc,
     )
+    _check_size(spec)
     canonical = json.dumps(doc, sort_keys=True, default=str)
     spec.hash = hashlib.sha256(f"{_HASH_VERSION}:{canonical}".encode()).hexdigest()[:16]
     return spec

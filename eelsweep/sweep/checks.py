@@ -18,7 +18,14 @@ from ..gait import SCHEDULE_PRESETS, GaitError
 from ..simulate import SimulationError
 from .params import PARAMETERS, SpecError
 
-__all__ = ["check_case", "segment_rates", "design_key", "stiff_mode_warning", "STIFF_MODE_DESIGNS"]
+__all__ = [
+    "check_case",
+    "segment_rates",
+    "design_key",
+    "stiff_mode_warning",
+    "STIFF_MODE_DESIGNS",
+    "STIFF_MODE_QUANTITIES",
+]
 
 #: Distinct designs whose stiffest mode is checked against dt (an eigen solve each, a
 #: few ms at 20 elements); a grid over more designs is checked on the first ones only.
@@ -118,6 +125,16 @@ def design_key(inputs: dict) -> tuple:
 #: Largest dense problem (degrees of freedom) whose stiffest mode is computed for the
 #: warning below: an eigenvalue solve of 1500 x 1500 takes about a second.
 _STIFF_MODE_MAX_DOF = 1500
+
+
+#: The metrics a dt too coarse for the stiffest mode leaves unresolved: the energy budget
+#: the warning below speaks of. Measured on the Morris study's extreme designs (E = 0.5
+#: and 2 MPa, taper 1.0 and 1.5, f = 2 Hz, C_O = 0 and 1, 20 s; omega_max x dt = 86 at
+#: dt = 0.01 s against 22 at 0.0025 s): power_balance_error_rel 0.1-6.6 % against 1e-6,
+#: mean_damping_power_w off by up to 7.3 %, mean_energy_rate_w (near 0) by far more; speed,
+#: turning radius, mean_power_w and cost_of_transport agree within 0.25 %
+#: (mean_positive_power_w within 1.1 %, mean_fluid_power_w 0.35 %).
+STIFF_MODE_QUANTITIES = ("mean_damping_power_w", "mean_energy_rate_w", "power_balance_error_rel")
 
 
 def stiff_mode_warning(designs: dict) -> str | None:
