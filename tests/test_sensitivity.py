@@ -446,3 +446,23 @@ def test_the_shipped_morris_spec_is_not_warned_about_a_dt_that_only_the_energy_b
     with caplog.at_level("WARNING", logger="eelsweep"):
         evaluation_spec(energy, draw_samples(energy))
     assert len([r for r in caplog.records if "dt is coarse for the stiffest mode" in r.getMessage()]) == 1
+
+
+def test_ishigami_writes_f_into_its_own_column_and_says_why_it_runs_in_process(tmp_path, capsys):
+    toml = tmp_path / "ish.toml"
+    toml.write_text(_to_toml(ishigami_doc(n=8)))
+    assert cli_main(["sensitivity", str(toml), "--out", str(tmp_path / "ish"), "--jobs", "2", "--no-progress"]) == 0
+    err = capsys.readouterr().err
+    assert (
+        "eelsweep: the evaluator 'ishigami' runs in this process, one case after another, not on --jobs 2 (loky): "
+        "it is registered here only, and a case of it takes less time than sending it to a worker\n"
+    ) in err
+    cases = load(tmp_path / "ish" / "cases")
+    assert ISHIGAMI_OUTPUT == "ishigami_f" and cases.attrs["units"]["ishigami_f"] == "1"
+    expected = [ishigami(r)[ISHIGAMI_OUTPUT] for r in cases[["O_1", "O_2", "O_3"]].to_dict("records")]
+    np.testing.assert_array_equal(cases["ishigami_f"], expected)
+    assert cases["velocity_along_heading_m_s"].isna().all()  # no physical metric is borrowed for f
+    with pytest.raises(SpecError, match=r"unknown quantity 'ishigami_g'; did you mean 'ishigami_f'"):
+        sensitivity_spec_from_dict(
+            {**ishigami_doc(), "sensitivity": {**ishigami_doc()["sensitivity"], "outputs": ["ishigami_g"]}}
+        )

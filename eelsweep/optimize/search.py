@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..sweep.backends import WORKER_WAIT_S, cap_jobs, check_run_options, make_backend, run_cases
+from ..sweep.backends import WORKER_WAIT_S, cap_jobs, check_run_options, make_backend, note_in_process, run_cases
 from ..sweep.case import failed_row
 from ..sweep.resources import check_memory
 from ..sweep.runner import STEPS_PER_S, STEPS_PER_S_ELEMENTS
@@ -95,7 +95,7 @@ class Evaluation:
 
 def build_optimization_schema(spec: OptimizationSpec) -> pa.Schema:
     """The sweep's results schema for the spec's inputs, plus :data:`SEARCH_COLUMNS`."""
-    base = build_schema(spec.base_spec)
+    base = build_schema(spec.base_spec, spec.evaluator)
     extra = [
         pa.field(name, _ARROW[kind], metadata={"unit": unit, "role": "search", "description": doc})
         for name, kind, unit, doc in SEARCH_COLUMNS
@@ -170,6 +170,7 @@ class Search:
         worker_wait_s: float = WORKER_WAIT_S,
     ):
         check_run_options(backend, jobs, scheduler)
+        note_in_process(spec.evaluator, jobs, backend, scheduler)
         n_rows = spec.n_cases
         if not scheduler:
             check_memory(spec.base_spec, cap_jobs(jobs, n_rows, backend, scheduler, oversubscribe, quiet=True))

@@ -6,8 +6,8 @@ Analysis: The Primer*, 2008), so the whole pipeline (SALib sampling, cases, the 
 table, failure handling, SALib's estimators, the report) can be checked against them
 without simulating anything. The evaluator ``"ishigami"`` reads ``x1, x2, x3`` from the
 offsets ``O_1, O_2, O_3`` (sweep parameters with no range limit, so [-pi, pi] is allowed)
-and writes ``f`` into the signed metric column ``velocity_along_heading_m_s``: evaluators
-return metric columns, and the spec names it as its output
+and writes ``f`` into a column of its own, ``ishigami_f`` (declared with
+``register_evaluator(..., outputs=...)``), which the spec names as its output
 (``sweeps/sensitivity/ishigami.toml``).
 """
 
@@ -20,9 +20,9 @@ from ..sweep.backends import register_evaluator
 __all__ = ["ISHIGAMI_A", "ISHIGAMI_B", "ISHIGAMI_INPUTS", "ISHIGAMI_OUTPUT", "ishigami", "ishigami_indices"]
 
 ISHIGAMI_A, ISHIGAMI_B = 7.0, 0.1
-#: The sweep parameters that carry x1, x2, x3, and the metric column that carries f.
+#: The sweep parameters that carry x1, x2, x3, and the column (the evaluator's own) that carries f.
 ISHIGAMI_INPUTS = ("O_1", "O_2", "O_3")
-ISHIGAMI_OUTPUT = "velocity_along_heading_m_s"
+ISHIGAMI_OUTPUT = "ishigami_f"
 
 
 def ishigami(inputs: dict) -> dict:
@@ -47,4 +47,8 @@ def ishigami_indices(a: float = ISHIGAMI_A, b: float = ISHIGAMI_B) -> dict[str, 
     return {"S1": (v1 / v, v2 / v, 0.0), "ST": ((v1 + v13) / v, v2 / v, v13 / v)}
 
 
-register_evaluator("ishigami", ishigami)
+register_evaluator(
+    "ishigami",
+    ishigami,
+    outputs=[(ISHIGAMI_OUTPUT, "1", "Ishigami-Homma f = sin x1 + a sin^2 x2 + b x3^4 sin x1 of (O_1, O_2, O_3)")],
+)

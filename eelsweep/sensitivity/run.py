@@ -178,7 +178,7 @@ def _case_value(row: dict, output: Output, require_steady: bool) -> tuple[float,
 
 
 def _quantity_value(row: dict, quantity: str, require_steady: bool) -> tuple[float, str]:
-    source = QUANTITIES[quantity].source
+    source = QUANTITIES[quantity].source if quantity in QUANTITIES else "metric"  # else: an evaluator's own column
     if row["status"] != "ok":
         return math.nan, f"status {row['status']}" + (f" ({row['error']})" if row.get("error") else "")
     if source == "input":

@@ -84,6 +84,7 @@ from pathlib import Path
 from ..optimize.quantities import QUANTITIES, check_task_quantities
 from ..optimize.spec import coupled_tail, variable_param
 from ..sweep.backends import EVALUATORS
+from ..sweep.case import EVALUATOR_OUTPUTS
 from ..sweep.checks import STIFF_MODE_QUANTITIES
 from ..sweep.grid import MAX_CASES
 from ..sweep.params import (
@@ -429,8 +430,9 @@ def _parse_variable(name: str, raw, base: dict) -> Variable:
     return Variable(name, dist, tuple(params), relative, "x base" if relative else p.unit)
 
 
-def _parse_outputs(raw, scenarios: dict) -> tuple[Output, ...]:
+def _parse_outputs(raw, scenarios: dict, evaluator: str) -> tuple[Output, ...]:
     where = "sensitivity.outputs"
+    own = {c for c, _, _ in EVALUATOR_OUTPUTS.get(evaluator, ())}  # columns the evaluator declared
     if not isinstance(raw, list) or not raw:
         raise SpecError(
             f'{where}: give the quantities to analyse, e.g. outputs = ["speed_m_s", "turning_radius_m@turn"]',
@@ -446,10 +448,11 @@ def _parse_outputs(raw, scenarios: dict) -> tuple[Output, ...]:
         quantity, _, scenario = item.partition("@")
         log = quantity.startswith("log(") and quantity.endswith(")")
         quantity = quantity[4:-1] if log else quantity
-        if quantity not in QUANTITIES:
+        if quantity not in QUANTITIES and quantity not in own:
+            known = f"; the evaluator {evaluator!r} also writes {', '.join(sorted(own))}" if own else ""
             raise SpecError(
-                f"{w}: unknown quantity {quantity!r}{suggest(quantity, QUANTITIES)} "
-                "(eelsweep.optimize.QUANTITIES lists every metric and derived quantity)",
+                f"{w}: unknown quantity {quantity!r}{suggest(quantity, [*QUANTITIES, *own])} "
+                f"(eelsweep.optimize.QUANTITIES lists every metric and derived quantity{known})",
                 path=w,
             )
         if "@" in item and scenario not in scenarios:
@@ -618,7 +621,7 @@ def sensitivity_spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: st
         head_high = named.get("high", math.inf) * (float(base.get("head_ratio", 1.0)) if head.relative else 1.0)
     coupled = coupled_tail(names, base, head_high)
     scenarios = _parse_scenarios(doc.get("scenarios", {}), names, coupled)
-    outputs = _parse_outputs(doc.get("outputs", table.get("outputs")), scenarios)
+    outputs = _parse_outputs(doc.get("outputs", table.get("outputs")), scenarios, opts["evaluator"])
     unused = [s for s in scenarios if s not in {o.scenario for o in outputs}]
     if unused:
         raise SpecError(

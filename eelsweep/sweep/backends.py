@@ -54,6 +54,7 @@ __all__ = [
     "CaseRun",
     "make_backend",
     "check_run_options",
+    "note_in_process",
     "cap_jobs",
     "auto_chunk_size",
     "BACKENDS",
@@ -333,6 +334,20 @@ def make_backend(name: str, jobs: int, scheduler: str | None, worker_wait_s: flo
     if name == "serial":
         return _Serial()
     raise SweepInputError(f"unknown backend {name!r}; choose one of {', '.join(BACKENDS)}")
+
+
+def note_in_process(evaluator: str, jobs: int, backend: str, scheduler: str | None) -> None:
+    """One note when an analytic evaluator is given workers it will not use: it is
+    registered in this process only (worker processes do not have it), and a case of one
+    takes about a microsecond, far less than sending it to a worker."""
+    if evaluator != "simulate" and (jobs > 1 or backend == "dask" or scheduler):
+        asked = f"--scheduler {scheduler}" if scheduler else f"--jobs {jobs} ({backend})"
+        log.info(
+            "the evaluator %r runs in this process, one case after another, not on %s: it is registered "
+            "here only, and a case of it takes less time than sending it to a worker",
+            evaluator,
+            asked,
+        )
 
 
 def check_run_options(backend: str, jobs, scheduler: str | None) -> None:

@@ -87,9 +87,11 @@ class Chunk:
 
 #: Registered analytic evaluators: name -> function(inputs: dict) -> dict of metrics.
 EVALUATORS: dict[str, Callable[[dict], dict]] = {}
+#: The columns of their own each evaluator declared: name -> ((column, unit, description), ...).
+EVALUATOR_OUTPUTS: dict[str, tuple[tuple[str, str, str], ...]] = {}
 
 
-def register_evaluator(name: str, fn: Callable[[dict], dict] | None = None):
+def register_evaluator(name: str, fn: Callable[[dict], dict] | None = None, *, outputs=()):
     """Register ``fn`` as the evaluator ``name`` (usable as a decorator).
 
     ``fn(inputs)`` receives a case's resolved inputs (``A_1``, ``frequency_hz``, ...: the
@@ -99,14 +101,23 @@ def register_evaluator(name: str, fn: Callable[[dict], dict] | None = None):
     runs in the process that runs the sweep or optimisation, never in workers, and
     replaces the simulation entirely: it exists so tests can check the machinery (the
     optimiser, sensitivity analysis) against answers known in closed form.
+
+    ``outputs`` declares float columns of its own, ``(name, unit, description)`` each,
+    for a value that is no metric of the robot (the Ishigami function's ``f``): the
+    tables of its sweeps gain them, and sensitivity specs may analyse them.
     """
     if not isinstance(name, str) or not name or name == "simulate":
         raise ValueError(f"register_evaluator: name must be a non-empty string other than 'simulate' (got {name!r})")
+    outputs = tuple((str(c), str(u), str(d)) for c, u, d in outputs)
+    taken = [c for c, _, _ in outputs if c in {n for n, _, _ in metric_columns(tasks=True, stop=True)}]
+    if taken:
+        raise ValueError(f"register_evaluator({name!r}): output {taken[0]!r} is a metric column already; name it apart")
 
     def add(f):
         if not callable(f):
             raise TypeError(f"register_evaluator({name!r}): {f!r} is not callable")
         EVALUATORS[name] = f
+        EVALUATOR_OUTPUTS[name] = outputs
         return f
 
     return add if fn is None else add(fn)
@@ -115,6 +126,7 @@ def register_evaluator(name: str, fn: Callable[[dict], dict] | None = None):
 def unregister_evaluator(name: str) -> None:
     """Remove the evaluator ``name`` (no error if it is not registered)."""
     EVALUATORS.pop(name, None)
+    EVALUATOR_OUTPUTS.pop(name, None)
 
 
 def build_objects(inputs: dict):
@@ -350,11 +362,12 @@ def evaluated_row(index: int, cid: str, inputs: dict, evaluator: str) -> dict:
     out = dict(fn(dict(inputs)))
     wall = time.perf_counter() - t0
     metrics = _empty_metrics(**_table_kind(inputs))
+    metrics.update({c: math.nan for c, _, _ in EVALUATOR_OUTPUTS.get(evaluator, ())})
     unknown = [k for k in out if k not in metrics]
     if unknown:
         raise SweepError(
-            f"evaluator {evaluator!r} returned {unknown[0]!r}, which is not a metric column "
-            f"(metric columns: {', '.join(metrics)})"
+            f"evaluator {evaluator!r} returned {unknown[0]!r}, which is not a metric column nor one of its "
+            f"declared outputs (register_evaluator(..., outputs=...); columns: {', '.join(metrics)})"
         )
     metrics.update(out)
     metrics["steady"] = bool(out.get("steady", True))

@@ -32,7 +32,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import _jit_cache
-from .backends import BACKENDS, EVALUATORS, WORKER_WAIT_S, cap_jobs, check_run_options, make_backend, run_cases
+from .backends import (
+    BACKENDS,
+    EVALUATORS,
+    WORKER_WAIT_S,
+    cap_jobs,
+    check_run_options,
+    make_backend,
+    note_in_process,
+    run_cases,
+)
 from .case import FAULT_ENV, _warm_up, build_objects
 from .resources import check_memory, long_run_warning
 from .spec import Spec, load_spec
@@ -189,6 +198,7 @@ def run_sweep(
                 f"evaluator {evaluator!r} is not registered; register it with "
                 f"eelsweep.sweep.backends.register_evaluator({evaluator!r}, fn) first"
             )
+        note_in_process(evaluator, jobs, backend, scheduler)
         backend, jobs, scheduler = "serial", 1, None  # it exists in this process only
     if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1):
         raise SweepInputError(f"--chunk-size must be a positive integer (got {chunk_size!r})")
@@ -197,7 +207,7 @@ def run_sweep(
     t_start = time.perf_counter()
     fault_exit = _fault_cases()
     store = ResultsDir(out_dir)
-    schema = build_schema(spec)
+    schema = build_schema(spec, evaluator)
     info = provenance(spec)
     schema = schema.with_metadata({META_KEY: json.dumps(info).encode()})
     store.open(spec, schema, info, restart=restart)

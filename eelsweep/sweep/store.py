@@ -117,8 +117,11 @@ def _field(name: str, kind: str, unit: str, role: str, doc: str = "") -> pa.Fiel
     return pa.field(name, _ARROW[kind], metadata=meta)
 
 
-def build_schema(spec: Spec) -> pa.Schema:
-    """Arrow schema of the results table; every field's metadata holds its ``unit``."""
+def build_schema(spec: Spec, evaluator: str = "simulate") -> pa.Schema:
+    """Arrow schema of the results table; every field's metadata holds its ``unit``. An
+    analytic ``evaluator`` adds the float columns it declared (``register_evaluator``)."""
+    from .case import EVALUATOR_OUTPUTS
+
     out = [
         _field("case_id", "str", "", "id", "SHA-256 (16 hex digits) of the case's resolved inputs"),
         _field("case_index", "int", "1", "id", "position in the grid (last axis fastest)"),
@@ -131,6 +134,7 @@ def build_schema(spec: Spec) -> pa.Schema:
         for name, unit, kind in metric_columns(tasks=spec.has_task, stop=spec.stops_when_steady)
         if name != "status"
     ]
+    out += [_field(name, "float", unit, "metric", doc) for name, unit, doc in EVALUATOR_OUTPUTS.get(evaluator, ())]
     if spec.warm_start != "none":  # a column of warm-start tables only: other schemas stay valid
         out.append(
             _field(
