@@ -775,3 +775,22 @@ def test_a_method_that_uses_its_whole_budget_finished_normally(evaluator, tmp_pa
         result.best.stops == {"nelder-mead": "converged"}
         and result.best.messages["nelder-mead"] == "converged (xtol/ftol)"
     )
+
+
+def test_pareto_lists_each_point_once_with_every_evaluation_at_it(evaluator, tmp_path, capsys):
+    # speed = A_1 (max), power = A_1^2 (min): every design is on the front, and DE's last
+    # generations crowd A_1 = 5 with designs equal to the fourth digit.
+    evaluator(lambda inp: {"speed_m_s": inp["A_1"], "mean_power_w": inp["A_1"] ** 2})
+    opts = 'polish = "none"\n[optimize.differential_evolution]\npopsize = 5\nmaxiter = 12\ntol = 0\n'
+    optimize(spec_text(variables="A_1 = [0.0, 5.0]\n", options=opts), tmp_path / "out", backend="serial")
+    assert cli_main(["pareto", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    front = pd.read_csv(tmp_path / "out" / "_eelsweep" / "pareto-speed_m_s-mean_power_w.csv")
+    head, *rows = out.splitlines()[1:-1]
+    assert head.split() == ["eval_index", "A_1", "x", "y"]
+    points = [tuple(r.split()[-3:]) for r in rows]  # A_1, x, y as printed
+    assert len(set(points)) == len(points) < len(front)  # each point once; the CSV keeps every design
+    assert any("," in r for r in rows)
+    assert f"({len(rows)} distinct to 4 digits: rows list every id at a point)" in out.splitlines()[0]
+    ids = [int(i) for r in rows for i in " ".join(r.split()[:-3]).split(", ")]
+    assert sorted(ids) == sorted(front["eval_index"])  # every evaluation on the front is listed, once

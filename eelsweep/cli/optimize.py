@@ -12,7 +12,7 @@ that used its whole budget (scipy's "Maximum number of ... exceeded") finished n
 
 from __future__ import annotations
 
-from ..optimize.pareto import parse_axis_spec
+from ..optimize.pareto import parse_axis_spec, shown_once
 from ..sweep.store import ResultsDir
 from .sweep import add_run_options, add_worker_options, error, resumable, worker_kwargs
 
@@ -64,9 +64,14 @@ def pareto_command(args) -> int:
         for c in (df.attrs.get("variables") or df.attrs.get("inputs") or [])
         if c in front and front[c].astype(str).nunique() > 1
     ]
-    cols = [c for c in ("eval_index", "case_index") if c in front][:1] + inputs + ["x", "y"]
-    print(f"{len(front)} non-dominated of {len(points)} designs; x = {x[0]} ({x[1]}), y = {y[0]} ({y[1]})")
-    print(front[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    ident = [c for c in ("eval_index", "case_index") if c in front][:1]
+    cols = ident + inputs + ["x", "y"]
+    listed = shown_once(front, ident[0], inputs + ["x", "y"]) if ident else front
+    distinct = (
+        "" if len(listed) == len(front) else f" ({len(listed)} distinct to 4 digits: rows list every id at a point)"
+    )
+    print(f"{len(front)} non-dominated of {len(points)} designs{distinct}; x = {x[0]} ({x[1]}), y = {y[0]} ({y[1]})")
+    print(listed[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     print(f"  -> {prefix}.csv, {prefix}.png")
     return 0
 

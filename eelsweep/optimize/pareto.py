@@ -17,7 +17,7 @@ import numpy as np
 
 from .quantities import QUANTITIES, derived_values
 
-__all__ = ["pareto_front", "plot_pareto", "parse_axis_spec"]
+__all__ = ["pareto_front", "plot_pareto", "parse_axis_spec", "shown_once"]
 
 
 def parse_axis_spec(text) -> tuple[str, str]:
@@ -122,6 +122,23 @@ def pareto_front(df, x="speed_m_s:max", y="mean_power_w:min", *, aggregate: str 
     front = pts.iloc[keep].sort_values("x", kind="stable").reset_index(drop=True)
     front.attrs.update(x=x, y=y, aggregate=aggregate)
     return (front, pts.reset_index(drop=True)) if return_points else front
+
+
+def shown_once(front, id_column: str, columns: list[str], fmt=lambda v: f"{v:.4g}"):
+    """The rows of ``front`` as a listing shows them: rows whose ``columns`` read the same
+    under ``fmt`` (floats; other values as text) appear once, and ``id_column`` becomes the
+    comma-separated ids of every row at that point. A polish's last steps are distinct
+    designs (they differ past the fourth digit), but listed apart they read as one row
+    repeated; the front itself (``pareto.csv``) keeps every one at full precision."""
+
+    def cell(v):
+        return fmt(v) if isinstance(v, float) else str(v)
+
+    key = front[columns].apply(lambda col: col.map(cell)).agg("|".join, axis=1)
+    ids = front[id_column].groupby(key, sort=False).agg(lambda v: ", ".join(str(i) for i in sorted(v)))
+    out = front.loc[~key.duplicated()].copy()
+    out[id_column] = key[out.index].map(ids).to_numpy()
+    return out.reset_index(drop=True)
 
 
 def plot_pareto(points, front, x, y, path=None, *, title: str = "", ax=None):
