@@ -28,6 +28,7 @@ from eelsweep.optimize import (
     register_evaluator,
     unregister_evaluator,
 )
+from eelsweep.optimize.pareto import shown_once
 from eelsweep.optimize.quantities import peak_torque_nm
 from eelsweep.sweep import SpecError, SweepError, load, run_sweep
 
@@ -794,3 +795,4 @@ def test_pareto_lists_each_point_once_with_every_evaluation_at_it(evaluator, tmp
     assert f"({len(rows)} distinct to 4 digits: rows list every id at a point)" in out.splitlines()[0]
     ids = [int(i) for r in rows for i in " ".join(r.split()[:-3]).split(", ")]
     assert sorted(ids) == sorted(front["eval_index"])  # every evaluation on the front is listed, once
+    assert shown_once(front.iloc[:0], "eval_index", ["A_1", "x", "y"]).empty  # no front: nothing to list

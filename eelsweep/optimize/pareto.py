@@ -131,6 +131,9 @@ def shown_once(front, id_column: str, columns: list[str], fmt=lambda v: f"{v:.4g
     designs (they differ past the fourth digit), but listed apart they read as one row
     repeated; the front itself (``pareto.csv``) keeps every one at full precision."""
 
+    if front.empty:  # (a table of failed or infeasible designs only)
+        return front.reset_index(drop=True)
+
     def cell(v):
         return fmt(v) if isinstance(v, float) else str(v)
 
