@@ -5,12 +5,14 @@ scheduler unreachable), 2 an invalid spec, option or ``--out`` (one line on stde
 traceback), 130 interrupted (finished evaluations are saved; rerun the same command to
 resume). Library errors reach :func:`eelsweep.cli.main`, which prints their one line and
 exits with their code. Failed cases are part of an optimisation (penalised points), so
-they do not change the exit code.
+they do not change the exit code, unless no evaluation of a stage was feasible: then
+there is no answer, and the run exits 1 (its evaluations are kept in the table). A method
+that used its whole budget (scipy's "Maximum number of ... exceeded") finished normally.
 """
 
 from __future__ import annotations
 
-from ..optimize.pareto import parse_axis_spec
+from ..optimize.pareto import parse_axis_spec, shown_once
 from ..sweep.store import ResultsDir
 from .sweep import add_run_options, add_worker_options, error, resumable, worker_kwargs
 
@@ -29,6 +31,14 @@ def optimize_command(args) -> int:
         return code
     print(result.describe())
     print(f"  load with: eelsweep.optimize.load_evaluations({str(args.out)!r})")
+    infeasible = result.infeasible_stages
+    if infeasible:
+        why = "; ".join(f"stage {s.name}: {s.why_infeasible}" for s in infeasible)
+        return error(
+            f"no feasible design found ({why}); the evaluations are kept in {args.out}: relax the "
+            "constraints or widen the variables' bounds",
+            1,
+        )
     return 0
 
 
@@ -54,9 +64,14 @@ def pareto_command(args) -> int:
         for c in (df.attrs.get("variables") or df.attrs.get("inputs") or [])
         if c in front and front[c].astype(str).nunique() > 1
     ]
-    cols = [c for c in ("eval_index", "case_index") if c in front][:1] + inputs + ["x", "y"]
-    print(f"{len(front)} non-dominated of {len(points)} designs; x = {x[0]} ({x[1]}), y = {y[0]} ({y[1]})")
-    print(front[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    ident = [c for c in ("eval_index", "case_index") if c in front][:1]
+    cols = ident + inputs + ["x", "y"]
+    listed = shown_once(front, ident[0], inputs + ["x", "y"]) if ident else front
+    distinct = (
+        "" if len(listed) == len(front) else f" ({len(listed)} distinct to 4 digits: rows list every id at a point)"
+    )
+    print(f"{len(front)} non-dominated of {len(points)} designs{distinct}; x = {x[0]} ({x[1]}), y = {y[0]} ({y[1]})")
+    print(listed[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     print(f"  -> {prefix}.csv, {prefix}.png")
     return 0
 
