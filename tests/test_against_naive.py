@@ -16,6 +16,9 @@ from eelsweep.design import Design
 from eelsweep.gait import Gait, Schedule, Segment, actuator_torques, gait_preset
 from eelsweep.simulate import Damping, simulate
 
+#: Every test here runs (or reuses) the dense reference: minutes in all, so the slow tier.
+pytestmark = pytest.mark.slow
+
 #: Node positions (m) and rotations (rad). Both sides stop Newton at corrections of
 #: 1e-11 or below, so 1e-8 leaves three orders of magnitude for round-off over hundreds
 #: of steps; the observed agreement is 1e-11 or better.

@@ -121,6 +121,7 @@ def test_one_load_reads_an_optimisation_directory_as_its_evaluations(plane, tmp_
     assert df.drop(columns="wall_time_s").equals(expected.drop(columns="wall_time_s"))
 
 
+@pytest.mark.slow
 def test_a_sweep_capped_at_one_worker_keeps_the_second_for_the_next_sweep(tmp_path):
     # loky resizes a reusable pool to the size asked: without the floor, the one-case sweep
     # would stop a worker and the next two-job sweep would start (import, load) a new one.

@@ -122,6 +122,7 @@ def _positive(x) -> bool:
     return isinstance(x, (int, float)) and math.isfinite(x) and x > 0
 
 
+@pytest.mark.slow
 def test_every_json_carries_provenance(quick_run):
     _, data, _ = quick_run
     for name, d in data.items():
@@ -133,6 +134,7 @@ def test_every_json_carries_provenance(quick_run):
         assert d["table"].strip()
 
 
+@pytest.mark.slow
 def test_steps_json(quick_run):
     _, data, _ = quick_run
     d = data["steps"]
@@ -153,6 +155,7 @@ def test_steps_json(quick_run):
     assert [t["target"] for t in d["targets"]] == [250_000, 300_000]
 
 
+@pytest.mark.slow
 def test_workers_json(quick_run):
     _, data, _ = quick_run
     (d,) = data["workers"]["grids"]
@@ -191,6 +194,7 @@ def test_workers_json(quick_run):
     ]
 
 
+@pytest.mark.slow
 def test_dt_json(quick_run):
     _, data, _ = quick_run
     d = data["dt"]
@@ -210,6 +214,7 @@ def test_dt_json(quick_run):
     assert [t["target"] for t in d["targets"]] == [2000, 2000]  # both corotational variants
 
 
+@pytest.mark.slow
 def test_control_json(quick_run):
     _, data, md = quick_run
     d = data["control"]
@@ -233,6 +238,7 @@ def test_control_json(quick_run):
     assert "<!-- BEGIN generated:bench-control (python benchmarks/bench_control.py --doc BENCHMARKS.md) -->" in md
 
 
+@pytest.mark.slow
 def test_markdown_has_machine_commands_and_every_table(quick_run):
     out, data, md = quick_run
     for heading in (

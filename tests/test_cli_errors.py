@@ -72,6 +72,7 @@ def read_only_dir(path):
         path.chmod(0o755)
 
 
+@pytest.mark.slow
 def test_unusable_out_directories_are_one_line_usage_errors(spec, tmp_path):
     a_file = tmp_path / "a_file"
     a_file.write_text("x")
@@ -85,6 +86,7 @@ def test_unusable_out_directories_are_one_line_usage_errors(spec, tmp_path):
         )
 
 
+@pytest.mark.slow
 def test_bad_jobs_and_scheduler_addresses_are_usage_errors(spec, tmp_path, capsys):
     assert_one_line(
         eelsweep("run", spec, "--out", tmp_path / "out", "--jobs", "0"),
@@ -106,6 +108,7 @@ def test_bad_jobs_and_scheduler_addresses_are_usage_errors(spec, tmp_path, capsy
             run_sweep(spec, tmp_path / "out", backend="dask", scheduler=address)
 
 
+@pytest.mark.slow
 def test_a_scheduler_without_workers_fails_fast(spec, tmp_path, dask_scheduler):
     t0 = time.monotonic()
     proc = eelsweep(
@@ -126,6 +129,7 @@ def test_a_scheduler_without_workers_fails_fast(spec, tmp_path, dask_scheduler):
 
 
 @pytest.mark.usefixtures("compiled_kernels")
+@pytest.mark.slow
 def test_cases_that_failed_to_run_make_the_run_fail_unless_allowed(tmp_path):
     spec = tmp_path / "spec.toml"
     spec.write_text(
@@ -139,6 +143,7 @@ def test_cases_that_failed_to_run_make_the_run_fail_unless_allowed(tmp_path):
 
 
 @pytest.mark.usefixtures("compiled_kernels")
+@pytest.mark.slow
 def test_show_into_a_closed_pipe_ends_quietly(tmp_path):
     spec = tmp_path / "spec.toml"
     spec.write_text(SPEC + '[[axes]]\nparam = "c_o"\nvalues = [0.0, 0.5]\n')
@@ -155,6 +160,7 @@ def test_show_into_a_closed_pipe_ends_quietly(tmp_path):
 
 
 @pytest.mark.usefixtures("compiled_kernels")
+@pytest.mark.slow
 def test_ctrl_c_saves_and_exits_130(tmp_path):
     spec = tmp_path / "spec.toml"
     spec.write_text(
@@ -196,6 +202,7 @@ def test_ctrl_c_saves_and_exits_130(tmp_path):
 
 
 @pytest.mark.usefixtures("compiled_kernels")
+@pytest.mark.slow
 def test_a_full_disk_is_a_one_line_failure(spec, tmp_path):
     with tmpfs(tmp_path / "small", "size=16k") as small:  # room for the manifest, not for a part
         proc = eelsweep("run", spec, "--out", small / "out", "--backend", "serial", "--no-progress")

@@ -173,6 +173,7 @@ def test_progress_line_on_request(capsys):
     assert "500/500" in err  # the bar follows the kernel's step count to the end
 
 
+@pytest.mark.slow
 def test_plot_writes_the_paper_style_figure(tmp_path, capsys):
     png = tmp_path / "demo1.png"
     assert main(["simulate", "--schedule", "demo1", *FAST, "--plot", str(png)]) == 0
@@ -189,6 +190,7 @@ def test_plot_writes_the_paper_style_figure(tmp_path, capsys):
         assert np.any(np.all(np.abs(img - rgb) < 0.02, axis=2)), hex_colour
 
 
+@pytest.mark.slow
 def test_animate_writes_a_gif(tmp_path, capsys):
     gif = tmp_path / "run.gif"
     assert main(["simulate", "--duration", "2", "--dt", "2e-3", "--min-time", "0", "--animate", str(gif)]) == 0
@@ -233,6 +235,7 @@ def test_a_cold_kernel_cache_is_announced(monkeypatch, capsys):
 
 
 @pytest.mark.usefixtures("compiled_kernels")
+@pytest.mark.slow
 def test_the_kernel_cache_is_found_warm_and_cold(tmp_path):
     from eelsweep import _jit_cache
 

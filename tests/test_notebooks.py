@@ -54,6 +54,7 @@ def reduced_out(tmp_path_factory):
 
 
 @pytest.mark.parametrize("script", sorted(FIGURES))
+@pytest.mark.slow
 def test_notebook_runs_as_a_script(script, reduced_out, tmp_path):
     # A copy of the reduced outputs without figures, so each PNG found was drawn here.
     out = tmp_path / "out"

@@ -149,6 +149,7 @@ def monotone(inputs):
     return {"speed_m_s": sum(inputs[f"A_{j}"] for j in (1, 2, 3))}
 
 
+@pytest.mark.slow
 def test_a_torque_limit_is_never_violated_by_a_simulated_point_under_de(evaluator, tmp_path):
     # Paper gait, straight (C_A = 1, C_O = 0): peak torque = 4 N m x max_j A_j, so a 12 N m
     # limit caps every A_j at 3 and the optimum of sum A_j is A = (3, 3, 3).
@@ -320,6 +321,7 @@ def test_pareto_front_matches_a_brute_force_dominance_check():
     assert front["x"].is_monotonic_increasing and front["y"].is_monotonic_increasing
 
 
+@pytest.mark.slow
 def test_a_weighted_sum_scan_writes_the_front_table_and_figure(evaluator, tmp_path):
     # speed = A_1, power = A_1^2 + A_2^2: the front is A_2 = 0, power = speed^2.
     evaluator(lambda inp: {"speed_m_s": inp["A_1"], "mean_power_w": inp["A_1"] ** 2 + inp["A_2"] ** 2})
@@ -470,6 +472,7 @@ def test_cli_optimize_runs_and_reports_errors_in_one_line(evaluator, tmp_path, c
     assert cli_main(["pareto", str(tmp_path / "out"), "--x", "speed:max"]) == 2
 
 
+@pytest.mark.slow
 def test_the_example_specs_are_valid():
     from pathlib import Path
 
@@ -517,6 +520,7 @@ y = {minimize = "mean_power_w"}
 
 
 @pytest.mark.usefixtures("compiled_kernels")
+@pytest.mark.slow
 def test_a_small_real_optimisation_writes_a_sweep_like_table_and_resumes(tmp_path, write_spec):
     result = optimize(REAL, tmp_path / "opt", jobs=2)
     assert result.n_evaluations == 14 and result.simulations_run == result.n_simulations <= 14

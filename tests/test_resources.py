@@ -62,6 +62,7 @@ def test_case_memory_follows_the_dense_matrices_and_the_records():
     assert records == pytest.approx(1.1 * 8 * 1_000_001 * (13 + 5 + 6 * 21), rel=1e-6)
 
 
+@pytest.mark.slow
 def test_a_sweep_too_big_for_the_memory_is_refused_before_it_starts(tmp_path):
     spec_path = tmp_path / "huge.toml"
     spec_path.write_text(SMALL.replace("[base]\n", "[base]\nn_elements = 100000\n"))
@@ -79,6 +80,7 @@ def test_a_sweep_too_big_for_the_memory_is_refused_before_it_starts(tmp_path):
     check_memory(spec, 2, available=int(2.5 * per_job) + 400 * 2**20)
 
 
+@pytest.mark.slow
 def test_plan_warns_about_a_multi_hour_sweep(tmp_path):
     spec_path = tmp_path / "long.toml"
     spec_path.write_text(SMALL.replace("duration = 1.0", "duration = 400000.0\nrecord_every = 100000"))
@@ -139,6 +141,7 @@ print(json.dumps({"running": running, "workers": len(workers), "survivors": len(
 
 @pytest.mark.skipif(not pathlib.Path("/proc/self/task").is_dir(), reason="needs Linux /proc and prctl")
 @pytest.mark.usefixtures("compiled_kernels")
+@pytest.mark.slow
 def test_loky_workers_die_with_a_killed_coordinator(write_spec, tmp_path):
     # Case 0 takes ~1 s, case 1 forty times as long: when case 0 is written, the other
     # worker is early in case 1, which would keep it busy (and orphaned) for ~30 s more.

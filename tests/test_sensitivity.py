@@ -58,6 +58,7 @@ def fake_rows(spec, samples, value=ishigami, broken=()) -> dict:
 
 
 # ------------------------------------------------------------------ known answers
+@pytest.mark.slow
 def test_salib_estimators_on_our_samples_recover_the_ishigami_indices():
     # In process, without the runner: samples -> distinct cases -> values -> SALib.
     spec = sensitivity_spec_from_dict(ishigami_doc())
@@ -75,6 +76,7 @@ def test_salib_estimators_on_our_samples_recover_the_ishigami_indices():
     assert min(m.indices["mu_star"]) > 1.0 and m.indices["sigma"][2] > m.indices["mu_star"][2]
 
 
+@pytest.mark.slow
 def test_ishigami_through_the_pipeline_recovers_the_analytic_indices(tmp_path):
     result = run_sensitivity(sensitivity_spec_from_dict(ishigami_doc()), tmp_path / "ish")
     assert result.complete and result.sweep.n_cases == 1024 * 5
@@ -228,6 +230,7 @@ def _tables_equal(a: pd.DataFrame, b: pd.DataFrame) -> None:
     )
 
 
+@pytest.mark.slow
 def test_kill_minus_9_then_resume_gives_the_uninterrupted_table_and_a_rerun_runs_nothing(tmp_path, compiled_kernels):
     toml = tmp_path / "resume.toml"
     toml.write_text(_to_toml(RESUME_DOC))
@@ -290,6 +293,7 @@ def _to_toml(doc: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+@pytest.mark.slow
 def test_cli_spec_error_is_one_line_with_exit_code_2(tmp_path):
     spec = tmp_path / "bad.toml"
     spec.write_text(_to_toml({**RESUME_DOC, "variables": {"A_1": [2.0, 5.0], "frequncy_hz": [1.0, 2.0]}}))
@@ -305,6 +309,7 @@ def test_cli_spec_error_is_one_line_with_exit_code_2(tmp_path):
     assert not (tmp_path / "out").exists()  # nothing ran, nothing was created
 
 
+@pytest.mark.slow
 def test_show_prints_the_ranking_of_a_sensitivity_directory(tmp_path, capsys):
     doc = {
         "sensitivity": {

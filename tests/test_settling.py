@@ -141,6 +141,7 @@ zip.c_o = [1.0, 0.5, 0.8, 0.0]
 """
 
 
+@pytest.mark.slow
 def test_a_sweep_that_stops_when_steady_records_the_time_and_is_the_same_for_any_jobs(tmp_path):
     spec = tmp_path / "stop.toml"
     spec.write_text(STOP_SPEC, encoding="utf-8")
@@ -193,6 +194,7 @@ def test_eelsweep_simulate_stops_when_steady_and_says_so(capsys):
     assert doc["metrics"]["steady"] is True
 
 
+@pytest.mark.slow
 def test_a_stopping_sweep_resumes_exactly_after_a_dead_worker(tmp_path, monkeypatch):
     from eelsweep.sweep.case import FAULT_ENV
 

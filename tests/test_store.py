@@ -124,6 +124,7 @@ class Killed(BaseException):
     """The process dying at a chosen file-system step (like kill -9: nothing runs after)."""
 
 
+@pytest.mark.slow
 def test_an_interrupted_compaction_never_shows_a_row_twice(write_spec, tmp_path, monkeypatch):
     spec = write_spec(GRID)
     template = tmp_path / "template"

@@ -14,7 +14,7 @@ from eelsweep.sweep.case import FAULT_ENV
 
 distributed = pytest.importorskip("distributed")
 
-pytestmark = pytest.mark.usefixtures("compiled_kernels")
+pytestmark = [pytest.mark.usefixtures("compiled_kernels"), pytest.mark.slow]
 
 GRID = """
 [[axes]]

@@ -65,6 +65,7 @@ def test_failed_cases_are_rows_and_the_rest_completes(write_spec, tmp_path):
     assert df.loc[0, "error"] == "" and df.loc[3, "speed_m_s"] > 0
 
 
+@pytest.mark.slow
 def test_a_dying_worker_does_not_lose_the_sweep(write_spec, tmp_path, monkeypatch):
     # Fault injection: the worker that reaches case 2 calls os._exit(1), like a segfault.
     monkeypatch.setenv(FAULT_ENV, "2")
@@ -192,6 +193,7 @@ def test_cli_run_show_plan(write_spec, tmp_path, capsys):
     assert "e_1..e_n" in listing and "metrics.min_time_s" in listing and "taper" in listing
 
 
+@pytest.mark.slow
 def test_kill_minus_9_then_resume_holds_every_case_once(write_spec, tmp_path):
     # Long enough cases (~0.3 s each on one core) that the kill lands mid-sweep; one part
     # file per finished case.

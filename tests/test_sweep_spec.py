@@ -216,6 +216,7 @@ def test_per_actuator_names_and_amplitude_scale():
 
 
 # ------------------------------------------------------------------------ case ids
+@pytest.mark.slow
 def test_case_ids_are_stable_and_distinct(tmp_path):
     body = '[[axes]]\nparam = "c_o"\nvalues = [0.0, 0.5]\n[[axes]]\nparam = "e_4"\nvalues = [0.0, 1.0]\n'
     ids = [c.case_id for c in parse(body).cases()]
@@ -346,6 +347,7 @@ def test_cli_refuses_a_cross_field_error_in_one_line(tmp_path, capsys):
     ]
 
 
+@pytest.mark.slow
 def test_big_grids_say_they_are_expanding(tmp_path, capsys):
     from eelsweep.cli import main as cli_main
 

@@ -140,6 +140,7 @@ def test_a_closed_loop_run_with_a_failed_actuator_completes_what_the_open_loop_s
     assert closed.task_completed and closed.task_collisions == 0
 
 
+@pytest.mark.slow
 def test_every_built_in_task_is_completed_by_the_paper_robot():
     expected = {"sprint": (12.0, 22.0), "slalom": (30.0, 60.0), "figure_eight": (40.0, 80.0), "u_turn": (4.0, 12.0)}
     assert set(expected) == set(TASK_PRESETS)

@@ -9,6 +9,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.mark.usefixtures("compiled_kernels")
+@pytest.mark.slow
 def test_the_study_fills_every_block_of_its_document(tmp_path):
     spec = importlib.util.spec_from_file_location("tasks_study", ROOT / "sweeps" / "tasks" / "study.py")
     study = importlib.util.module_from_spec(spec)

@@ -219,6 +219,7 @@ def test_warm_started_rows_name_their_parent_and_differ_from_cold(reference, tmp
     assert not np.allclose(table.loc[~first, "speed_m_s"], cold.loc[~first, "speed_m_s"], rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_loky_any_chunk_size_and_dask_give_the_serial_table(reference, tmp_path):
     distributed = pytest.importorskip("distributed")
     path, ref = reference
@@ -239,6 +240,7 @@ def test_loky_any_chunk_size_and_dask_give_the_serial_table(reference, tmp_path)
     pd.testing.assert_frame_equal(comparable(load(tmp_path / "dask")), comparable(ref), check_exact=True)
 
 
+@pytest.mark.slow
 def test_a_dead_worker_reruns_the_whole_chain_and_resume_is_exact(reference, tmp_path, monkeypatch):
     path, ref = reference
     monkeypatch.setenv(FAULT_ENV, "6")
@@ -269,6 +271,7 @@ def test_rows_lost_mid_chain_are_rebuilt_bit_for_bit_and_written_once(reference,
     pd.testing.assert_frame_equal(comparable(got), comparable(ref), check_exact=True)
 
 
+@pytest.mark.slow
 def test_warm_start_with_stop_when_steady_is_deterministic_and_resumes_exactly(tmp_path):
     """Both options of issue 14 at once: the table is the same serially and on loky,
     and rows lost mid-chain are rebuilt bit for bit."""
