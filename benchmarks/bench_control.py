@@ -4,7 +4,7 @@ Run from the repository root::
 
     python benchmarks/bench_control.py                         # table on stdout (~1 min)
     python benchmarks/bench_control.py --json out.json         # and the figures as JSON
-    python benchmarks/bench_control.py --doc BENCHMARKS.md     # and rewrite its block there
+    python benchmarks/bench_control.py --doc docs/BENCHMARKS.md   # and rewrite its block there
     python benchmarks/bench_control.py --quick                 # short runs (~5 s)
 
 The same design (20 elements), gait (paper Table III), dt (1 ms) and simulated time for
@@ -219,7 +219,7 @@ def main(argv=None) -> int:
     p.add_argument(
         "--doc",
         type=__import__("pathlib").Path,
-        help="rewrite the generated block 'bench-control' of this file (BENCHMARKS.md)",
+        help="rewrite the generated block 'bench-control' of this file (docs/BENCHMARKS.md)",
     )
     p.add_argument("--duration", type=float, default=10.0, help="simulated time per timed run (s)")
     p.add_argument("--repeats", type=int, default=7, help="timed runs per case (median, best reported)")

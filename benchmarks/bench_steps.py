@@ -11,7 +11,7 @@ after a warm-up call, so compilation never lands in a timing. Timed runs go roun
 over the cases (case A, B, C, A, B, C, ...), so a burst of load from other work on the
 machine hits every case alike instead of one. The naive reference (``tests/naive.py``)
 runs in the same process on a shorter simulated time, so the speed-up is a ratio of two
-figures from one run on one machine. See README.md.
+figures from one run on one machine. See benchmarks/README.md.
 """
 
 from __future__ import annotations

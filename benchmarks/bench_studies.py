@@ -6,7 +6,7 @@ Two (or three) runs of ``eelsweep reproduce`` on the same revision, then this sc
     python benchmarks/bench_studies.py --write-fixed-specs out/studies/fixed-specs
     eelsweep reproduce --out out/studies/fixed --jobs 2 --no-figures --specs out/studies/fixed-specs
     eelsweep reproduce --out out/studies/fast --jobs 2 --no-figures
-    python benchmarks/bench_studies.py --fixed out/studies/fixed --fast out/studies/fast --doc BENCHMARKS.md
+    python benchmarks/bench_studies.py --fixed out/studies/fixed --fast out/studies/fast --doc docs/BENCHMARKS.md
 
 ``--write-fixed-specs`` copies the paper's specs (``sweeps/paper``) without
 ``stop_when_steady`` and ``warm_start``, so the first run is the fixed-duration one.

@@ -1,8 +1,8 @@
-"""Run every benchmark and write BENCHMARKS.md (machine, commands, every table, the targets).
+"""Run every benchmark and write docs/BENCHMARKS.md (machine, commands, every table, the targets).
 
 Run from the repository root::
 
-    python benchmarks/run_all.py            # full run (~3-8 min), writes BENCHMARKS.md and benchmarks/results/latest/
+    python benchmarks/run_all.py            # full run (~3-8 min), writes docs/BENCHMARKS.md and benchmarks/results/latest/
     python benchmarks/run_all.py --quick    # every script in --quick mode (~30 s), writes into a temp dir
 
 Each benchmark runs in its own process (``python benchmarks/<name>.py --json FILE``), so
@@ -36,12 +36,12 @@ BENCHMARKS = (
     ("dt", "bench_dt.py", "The step size a user needs"),
     ("control", "bench_control.py", "Closed-loop overhead: controllers in the time loop against the open loop"),
 )
-#: Sections whose script can also rewrite them alone (``--doc BENCHMARKS.md``): written
+#: Sections whose script can also rewrite them alone (``--doc docs/BENCHMARKS.md``): written
 #: between generated-block markers named ``bench-<name>``.
 DOC_BLOCKS = ("control",)
 #: Whole-study figures (issue 14): two reproductions of the paper take most of an hour,
 #: so this driver does not run them; it keeps the block ``bench_studies.py --doc`` wrote.
-STUDIES_COMMAND = "python benchmarks/bench_studies.py --fixed DIR --fast DIR --doc BENCHMARKS.md"
+STUDIES_COMMAND = "python benchmarks/bench_studies.py --fixed DIR --fast DIR --doc docs/BENCHMARKS.md"
 
 
 def kept_block(path: Path, name: str) -> str:
@@ -196,11 +196,11 @@ def _highlights(data: dict) -> list[str]:
 
 
 def speed_summary(meta: dict, data: dict) -> str:
-    """The README's speed figures: this run's targets and highlights, with its revision."""
+    """The speed summary (docs/speed.md): this run's targets and highlights, with its revision."""
     return "\n".join(
         [
             f"Measured by `python benchmarks/run_all.py` at revision `{meta['git_revision']}` on {meta['date'][:10]} "
-            f"(load average {meta['load_average'][0]:.2f} at the start; the whole report is BENCHMARKS.md):",
+            f"(load average {meta['load_average'][0]:.2f} at the start; the whole report is docs/BENCHMARKS.md):",
             "",
             "| figure | target | median | best | verdict | per CPU-s | section |",
             "| --- | --- | --- | --- | --- | --- | --- |",
@@ -244,7 +244,7 @@ def write_markdown(
         f"| load average at start | {', '.join(f'{x:.2f}' for x in meta['load_average'])} |",
         f"| scheduler autogroup | {meta.get('sched_autogroup')} (1: CPU shared per session, not per process) |",
         "",
-        "## Targets (issues 6 and 14)",
+        "## Targets",
         "",
         "| figure | target | median | best | verdict | per CPU-s | section |",
         "| --- | --- | --- | --- | --- | --- | --- |",
@@ -297,14 +297,14 @@ def write_markdown(
         ]
         if name in DOC_BLOCKS:
             body = [
-                f"<!-- BEGIN generated:bench-{name} (python benchmarks/{script} --doc BENCHMARKS.md) -->",
+                f"<!-- BEGIN generated:bench-{name} (python benchmarks/{script} --doc docs/BENCHMARKS.md) -->",
                 *body,
                 f"<!-- END generated:bench-{name} -->",
             ]
         out += [f"## {i}. {title}", "", *body, ""]
     studies = kept_block(path, "bench-studies") or "Not measured yet: see `benchmarks/bench_studies.py`."
     out += [
-        f"## {len(BENCHMARKS) + 1}. Whole studies: stop when steady and warm start (issue 14)",
+        f"## {len(BENCHMARKS) + 1}. Whole studies: stop when steady and warm start",
         "",
         f"<!-- BEGIN generated:bench-studies ({STUDIES_COMMAND}) -->",
         studies,
@@ -317,7 +317,7 @@ def write_markdown(
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="every benchmark in --quick mode (~30 s); output to a temp dir")
-    p.add_argument("--out", type=Path, help="the Markdown file (default: BENCHMARKS.md; --quick: in the results dir)")
+    p.add_argument("--out", type=Path, help="the Markdown file (default: docs/BENCHMARKS.md; --quick: in the results dir)")
     p.add_argument(
         "--results-dir",
         type=Path,
@@ -331,9 +331,9 @@ def main(argv=None) -> int:
     )
     p.add_argument("--quiet-cores", type=float, default=0.3, help="quiet = other work uses fewer CPUs than this")
     p.add_argument(
-        "--readme",
+        "--summary",
         type=Path,
-        help="also rewrite the generated block 'speed' of this file (README.md) "
+        help="also rewrite the generated block 'speed' of this file (docs/speed.md) "
         "with the targets and what the tables say",
     )
     args = p.parse_args(argv)
@@ -343,7 +343,7 @@ def main(argv=None) -> int:
             Path(tempfile.mkdtemp(prefix="eelsweep-bench-")) if args.quick else HERE / "results" / "latest"
         )
     args.results_dir.mkdir(parents=True, exist_ok=True)
-    out_md = args.out or (args.results_dir / "BENCHMARKS.md" if args.quick else ROOT / "BENCHMARKS.md")
+    out_md = args.out or (args.results_dir / "BENCHMARKS.md" if args.quick else ROOT / "docs" / "BENCHMARKS.md")
     command = "python benchmarks/run_all.py" + (" " + " ".join(argv if argv is not None else sys.argv[1:])).rstrip()
     meta = provenance(command.split())
     t_start = time.perf_counter()
@@ -359,11 +359,11 @@ def main(argv=None) -> int:
     total = time.perf_counter() - t_start
     write_markdown(out_md, meta, data, texts, cmds, times, waits, command, total, args.quick)
     print(f"wrote {out_md} ({total:.0f} s)")
-    if args.readme:
+    if args.summary:
         from eelsweep.docblocks import fill_file
 
-        fill_file(args.readme, {"speed": speed_summary(meta, data)})
-        print(f"rewrote the speed block of {args.readme}")
+        fill_file(args.summary, {"speed": speed_summary(meta, data)})
+        print(f"rewrote the speed block of {args.summary}")
     return 0
 
 

@@ -1,7 +1,7 @@
 """eelsweep: simulate and sweep an eel-inspired soft swimming robot.
 
 Physics after Jiang & Campbell, "Modeling and Control of an Eel-Inspired Soft Robot for
-Design Optimization"; the decisions the paper leaves open are in the README.
+Design Optimization"; the decisions the paper leaves open are in docs/model.md.
 """
 
 from . import _jit_cache  # noqa: F401  (first: sets where the kernels are cached)

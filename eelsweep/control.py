@@ -16,7 +16,7 @@ The corrections are added to the gait's own ``c_a``, ``c_omega``, ``c_o`` (its t
 reach the torques through :func:`eelsweep.gait._retarget`: each ramps to its new value
 at no more than ``slew_per_s`` (per second), so the torque stays continuous, and the
 gait phase keeps being accumulated whatever C_omega does. Positive offsets turn the
-robot clockwise (README), so a heading error to the left (counter-clockwise, positive)
+robot clockwise (docs/model.md), so a heading error to the left (counter-clockwise, positive)
 gets a negative C_O.
 
 Everything runs in the time-loop kernel: after every accepted step

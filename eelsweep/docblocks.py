@@ -9,8 +9,8 @@ numbers that must come from a run. Every number lives between two markers::
 
 :func:`fill` replaces the text between each pair with the block of that name and leaves
 everything else alone, so the prose is edited by hand and the figures never are. A
-document may hold the blocks of several commands (the README's come from a sweep and from
-the benchmarks): each command rewrites its own and leaves the others. A block the
+document may hold the blocks of several commands (docs/BENCHMARKS.md's come from several
+benchmark scripts): each command rewrites its own and leaves the others. A block the
 command produces with no place in the document, or a marker without its partner, is an
 error, and then nothing is written.
 """

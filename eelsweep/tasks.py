@@ -17,7 +17,7 @@ controller tuned once on the paper's robot (1.00/1.00, paper gait, healthy):
     reverse the heading (turn left by pi) in least time;
 ``station_keeping``
     not built: the fluid has no current yet, and holding a point in still water is
-    trivial (see TASKS.md).
+    trivial (see docs/TASKS.md).
 
 Every controller setting has a flat name (:data:`TASK_PARAMETERS`, the names sweep specs
 use): ``task_preset("slalom", heading_kp=2.0, lookahead_m=1.5)``; ``waypoints=[(x, y),

@@ -1,7 +1,7 @@
-"""The README's models table: run ``models_compare.toml`` and print (or fill) the table.
+"""The models table of docs/model.md: run ``models_compare.toml`` and print (or fill) the table.
 
     python sweeps/models_compare.py --jobs 2                   # prints the Markdown table
-    python sweeps/models_compare.py --jobs 2 --doc README.md   # rewrites its generated block
+    python sweeps/models_compare.py --jobs 2 --doc docs/model.md   # rewrites its generated block
 
 The sweep goes to ``out/models_compare`` (resumable; ``--out`` to move it).
 """
@@ -59,7 +59,7 @@ def table(df) -> str:
         f"({100 * straight['mean_damping_power_w'] / straight['mean_power_w']:.0f} %) into structural damping "
         f"and {straight['mean_fluid_power_w']:.2g} W into the water; cost of transport "
         f"{straight['cost_of_transport']:.2f}. "
-        f"Measured at revision `{', '.join(revs)}` by `python sweeps/models_compare.py --jobs 2 --doc README.md`."
+        f"Measured at revision `{', '.join(revs)}` by `python sweeps/models_compare.py --jobs 2 --doc docs/model.md`."
     )
 
 

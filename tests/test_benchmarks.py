@@ -235,7 +235,7 @@ def test_control_json(quick_run):
         ("closed-loop overhead %, slalom", 10.0),
     ]
     # its section is a generated block that bench_control.py --doc rewrites alone
-    assert "<!-- BEGIN generated:bench-control (python benchmarks/bench_control.py --doc BENCHMARKS.md) -->" in md
+    assert "<!-- BEGIN generated:bench-control (python benchmarks/bench_control.py --doc docs/BENCHMARKS.md) -->" in md
 
 
 @pytest.mark.slow
@@ -244,7 +244,7 @@ def test_markdown_has_machine_commands_and_every_table(quick_run):
     for heading in (
         "# Benchmarks",
         "## Machine",
-        "## Targets (issues 6 and 14)",
+        "## Targets",
         "## Noise",
         "## 1. Steps per second",
         "## 2. Sweep throughput",

@@ -89,7 +89,7 @@ def register(subparsers) -> None:
     p.add_argument(
         "--doc",
         metavar="FILE.md",
-        help="then rewrite the generated blocks of this document (REPRODUCTION.md) from the run",
+        help="then rewrite the generated blocks of this document (docs/REPRODUCTION.md) from the run",
     )
     p.add_argument(
         "--baseline",

@@ -1,6 +1,6 @@
 """The generated blocks of REPRODUCTION.md (:mod:`eelsweep.docblocks`), from a finished run.
 
-``eelsweep reproduce --doc REPRODUCTION.md`` rewrites them: ``run`` (revisions, wall
+``eelsweep reproduce --doc docs/REPRODUCTION.md`` rewrites them: ``run`` (revisions, wall
 time, machine load), ``studies`` (cases, ok and steady per study), ``claims`` (one row
 a claim, both models' findings and verdicts), ``criteria``, ``brake`` (the brake-length
 study), ``layouts`` (the layout study) and, against a run with another ``--layout``,

@@ -127,7 +127,7 @@ def stiff_mode_warning(designs: dict) -> str | None:
     instead of refusing), naming the worst case; else None.
 
     Corotational designs only: the rule was measured on that model, and the linear
-    model's energy budget does not close at large amplitude whatever the step (README).
+    model's energy budget does not close at large amplitude whatever the step (docs/model.md).
     """
     from ..modal import modal_frequencies
     from .case import build_objects

@@ -56,7 +56,7 @@ __all__ = [
 #: dt = 1e-3: ~130k steps/s corotational, ~90k linear; taken low so estimates err long).
 STEPS_PER_S = 50_000.0
 #: The elements of the design STEPS_PER_S was measured on (a step costs about as much
-#: more as a design has more elements: exponent 1.09, README).
+#: more as a design has more elements: docs/BENCHMARKS.md, section 1).
 STEPS_PER_S_ELEMENTS = 20
 #: Statuses that ``retry_failed`` runs again: failures of the run, not of the physics.
 RETRY_STATUSES = ("error", "worker_died")

@@ -1,4 +1,4 @@
-"""Optimiser against grid on the paper's amplitude-ratio question (the study in OPTIMIZATION.md).
+"""Optimiser against grid on the paper's amplitude-ratio question (the study in docs/OPTIMIZATION.md).
 
     eelsweep run sweeps/optimize/amplitude_grid.toml --out out/amplitude_grid --jobs 2
     python sweeps/optimize/compare_grid.py --grid out/amplitude_grid --seeds 1 2 3 --jobs 2
@@ -7,7 +7,7 @@ runs ``amplitude_ratios.toml`` once per seed (the spec's seed replaced; each int
 ``out/amplitude_ratios-seed<k>``, resumable), then prints the comparison table and writes
 ``out/amplitude_ratios-compare.png`` (best-so-far speed against simulations, grid bests
 marked) and ``out/amplitude_ratios-compare.json``. ``--spec`` and ``--tag`` compare
-another budget split the same way. ``--doc OPTIMIZATION.md`` also rewrites that
+another budget split the same way. ``--doc docs/OPTIMIZATION.md`` also rewrites that
 document's generated block ``TAG`` (:mod:`eelsweep.docblocks`) with the tables.
 
 The grids compared are the full {0, 1, ..., 5}^5 sweep and two of its sub-grids,
@@ -128,7 +128,7 @@ def main(argv=None) -> int:
         "--tag", default="amplitude_ratios", help="runs go to OUT/TAG-seed<k>, figure to OUT/TAG-compare.png"
     )
     ap.add_argument("--doc", help="a Markdown file whose generated block TAG is rewritten with the tables")
-    ap.add_argument("--figure", help="also save the figure here (e.g. sweeps/optimize/figures/amplitude_compare.png)")
+    ap.add_argument("--figure", help="also save the figure here (e.g. docs/img/optimize/amplitude_compare.png)")
     args = ap.parse_args(argv)
 
     grid = load(args.grid)

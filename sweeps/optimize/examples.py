@@ -1,12 +1,12 @@
-"""The "Other examples" of OPTIMIZATION.md: run three optimisation specs and tabulate them.
+"""The "Other examples" of docs/OPTIMIZATION.md: run three optimisation specs and tabulate them.
 
     python sweeps/optimize/examples.py --jobs 2                        # prints the tables
-    python sweeps/optimize/examples.py --jobs 2 --doc OPTIMIZATION.md  # rewrites their blocks
+    python sweeps/optimize/examples.py --jobs 2 --doc docs/OPTIMIZATION.md  # rewrites their blocks
 
 Runs (resumable, into ``OUT/<name>``): ``robust_speed.toml`` and the same spec without
 its damaged scenario (the nominal optimum, for comparison), ``speed_power_pareto.toml``
 and ``turning_offsets.toml``. Each table goes into the document's generated block of the
-spec's name; the Pareto figure is saved beside the specs (``figures/``).
+spec's name; the Pareto figure is saved in ``docs/img/optimize/``.
 """
 
 from __future__ import annotations
@@ -89,7 +89,7 @@ def main(argv=None) -> int:
     )
     figure = pareto.files.get("pareto_png")
     if figure:
-        shutil.copyfile(figure, HERE / "figures" / "speed_power_pareto.png")
+        shutil.copyfile(figure, HERE.parents[1] / "docs" / "img" / "optimize" / "speed_power_pareto.png")
 
     turning = optimize(HERE / "turning_offsets.toml", out / "turning_offsets", jobs=args.jobs)
     blocks["turning_offsets"] = f"{best_table(turning)}\n\nMeasured at revision `{_revision(out / 'turning_offsets')}`."

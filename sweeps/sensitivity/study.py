@@ -1,8 +1,8 @@
-"""The worked study of SENSITIVITY.md: Morris screening, then Sobol' on the survivors.
+"""The worked study of docs/SENSITIVITY.md: Morris screening, then Sobol' on the survivors.
 
     python sweeps/sensitivity/study.py --jobs 2                          # prints the blocks
-    python sweeps/sensitivity/study.py --jobs 2 --doc SENSITIVITY.md     # rewrites its blocks
-    python sweeps/sensitivity/study.py --jobs 2 --durations 20,30,60 --doc SENSITIVITY.md
+    python sweeps/sensitivity/study.py --jobs 2 --doc docs/SENSITIVITY.md   # rewrites its blocks
+    python sweeps/sensitivity/study.py --jobs 2 --durations 20,30,60 --doc docs/SENSITIVITY.md
                                             # only the duration check (Morris at each duration)
 
 Stages (each resumable, into ``OUT/<name>``):
@@ -367,7 +367,7 @@ def main(argv=None) -> int:
             f"`{_head()}`."
         )
         for name, res in (("morris", morris), *results.items()):
-            dest = HERE / "figures" / f"{name}.png"
+            dest = HERE.parents[1] / "docs" / "img" / "sensitivity" / f"{name}.png"
             dest.parent.mkdir(exist_ok=True)
             dest.write_bytes(Path(res.files["plot"]).read_bytes())
     for name, text in blocks.items():

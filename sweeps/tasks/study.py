@@ -1,7 +1,7 @@
-"""TASKS.md's study: the 11 Table IV tapers on the slalom, gains tuned once, healthy and each actuator at 50 %.
+"""The study of docs/TASKS.md: the 11 Table IV tapers on the slalom, gains tuned once, healthy and each actuator at 50 %.
 
     python sweeps/tasks/study.py --jobs 2                  # runs (resumable) and prints the blocks
-    python sweeps/tasks/study.py --jobs 2 --doc TASKS.md   # and rewrites TASKS.md's generated blocks
+    python sweeps/tasks/study.py --jobs 2 --doc docs/TASKS.md   # and rewrites its generated blocks
     python sweeps/tasks/study.py --reduced --out DIR       # a small version (tests): 2 tapers, 2 cases each,
                                                            # the preset's gains instead of tuned ones
 
@@ -13,10 +13,10 @@ Each stage is a resumable results directory under ``--out`` (default ``out/tasks
 2. ``slalom/``: the 11 tapers x (healthy, e_1 .. e_5 = 0.5) on the slalom with those gains;
 3. ``steady/``: what the paper measures instead, per taper: the steady straight speed and
    the forward turning radius at C_O = 1 (paper gait, open loop);
-4. the figure ``sweeps/tasks/figures/slalom_tapers.png`` (the paths of 1.00/1.00, 1.25/0.75
+4. the figure ``docs/img/tasks/slalom_tapers.png`` (the paths of 1.00/1.00, 1.25/0.75
    and 1.50/0.50, healthy).
 
-Every number of TASKS.md is in a block written here, with the revision it was measured at.
+Every number of docs/TASKS.md is in a block written here, with the revision it was measured at.
 """
 
 from __future__ import annotations
@@ -27,8 +27,8 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 TUNE_SPEC = HERE / "slalom_tune.toml"
-FIGURE = HERE / "figures" / "slalom_tapers.png"
-COMMAND = "python sweeps/tasks/study.py --jobs 2 --doc TASKS.md"
+FIGURE = HERE.parents[1] / "docs" / "img" / "tasks" / "slalom_tapers.png"
+COMMAND = "python sweeps/tasks/study.py --jobs 2 --doc docs/TASKS.md"
 GAINS = ("heading_kp", "heading_kd", "lookahead_m")
 DT = 2e-3
 #: The degradation cases: healthy, then each actuator at half strength.
