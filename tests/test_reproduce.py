@@ -234,6 +234,7 @@ def reduced_run(tmp_path_factory):
     return shared_reduced_run(tmp_path_factory)
 
 
+@pytest.mark.slow
 def test_reduced_run_record(reduced_run):
     import json
 
@@ -245,6 +246,7 @@ def test_reduced_run_record(reduced_run):
     assert set(record["timings_s"]) >= {f"sweep {s}" for s in STUDIES} | {"notebooks"}
 
 
+@pytest.mark.slow
 def test_reduced_run_writes_every_figure(reduced_run):
     wanted = [f for script in FIGURES for f in expected_figures(script)]
     assert "nonsym_linear.png" in wanted and len(wanted) == 8
@@ -256,6 +258,7 @@ def test_reduced_run_writes_every_figure(reduced_run):
         assert width > 600 and height > 300, (name, width, height)
 
 
+@pytest.mark.slow
 def test_demo_tables_have_one_row_per_segment(reduced_run):
     d1 = pd.read_csv(reduced_run / "tables" / "demo1.csv")
     assert len(d1) == 2 * 3
@@ -274,6 +277,7 @@ def test_demo_tables_have_one_row_per_segment(reduced_run):
     assert (d2[d2["label"] == "cruise"]["mean_power_w"] == 0.0).all()  # actuators off
 
 
+@pytest.mark.slow
 def test_brake_table_longer_brake_reverses_further(reduced_run):
     b = pd.read_csv(reduced_run / "tables" / "demo2_brake.csv")
     assert set(b["brake_s"]) == {2.0, 3.55}
@@ -283,6 +287,7 @@ def test_brake_table_longer_brake_reverses_further(reduced_run):
         assert g.loc[3.55, "u_after_brake_m_s"] < g.loc[2.0, "u_after_brake_m_s"]
 
 
+@pytest.mark.slow
 def test_layout_study_table_has_every_variant_and_its_brake(reduced_run):
     t = pd.read_csv(reduced_run / "tables" / "actuator_layouts.csv")
     variants = set(zip(t["actuator_layout"], t["model"], t["frame"]))
@@ -300,6 +305,7 @@ def test_layout_study_table_has_every_variant_and_its_brake(reduced_run):
     assert block.count("\n| symmetric_pairs |") == 3 and "authors' published frame" in block
 
 
+@pytest.mark.slow
 def test_reproduction_blocks_need_a_full_run(reduced_run):
     from eelsweep.paper import reproduction_blocks
 
@@ -321,6 +327,7 @@ def test_layout_override_reaches_every_study_but_the_layout_study():
         reproduce("unused", layout="spiral")
 
 
+@pytest.mark.slow
 def test_degradation_tables_cover_actuators_and_levels(reduced_run):
     sym = pd.read_csv(reduced_run / "tables" / "degradation_symmetric.csv")
     assert set(sym["taper"]) == {"1.00/1.00"} and set(sym["setting"]) == SETTINGS
@@ -343,6 +350,7 @@ def test_degradation_tables_cover_actuators_and_levels(reduced_run):
     assert len(ones) == 2 * 4 * (5 + 1) and set(ones["case_id"]) <= sym_ids
 
 
+@pytest.mark.slow
 def test_designs_table(reduced_run):
     d = pd.read_csv(reduced_run / "tables" / "designs.csv")
     assert len(d) == 2 * 3 * 12
@@ -350,6 +358,7 @@ def test_designs_table(reduced_run):
     assert (d[d["kind"] == "straight"]["turning_radius_m"] == math.inf).all()
 
 
+@pytest.mark.slow
 def test_search_tables(reduced_run):
     for name, letter in (("amplitude_search", "A"), ("offset_search", "O")):
         t = pd.read_csv(reduced_run / "tables" / f"{name}.csv")
@@ -365,6 +374,7 @@ def test_search_tables(reduced_run):
     assert (off[[f"O_{j}" for j in range(1, 6)]] <= 5.0).all().all()
 
 
+@pytest.mark.slow
 def test_claims_cover_every_claim_for_both_models(reduced_run):
     claims = pd.read_csv(reduced_run / "tables" / "claims.csv")
     ids = {
@@ -391,6 +401,7 @@ def test_claims_cover_every_claim_for_both_models(reduced_run):
     assert text.startswith("# Claims of the paper against eelsweep") and "**Reduced run**" in text
 
 
+@pytest.mark.slow
 def test_rerun_resumes_without_simulating(reduced_run, tmp_path):
     import shutil
 
@@ -403,6 +414,7 @@ def test_rerun_resumes_without_simulating(reduced_run, tmp_path):
     assert record["timings_s"]["sweep demo1"] < 5.0
 
 
+@pytest.mark.slow
 def test_restart_discards_earlier_results(reduced_run, tmp_path):
     import shutil
 
@@ -415,6 +427,7 @@ def test_restart_discards_earlier_results(reduced_run, tmp_path):
     assert len(pd.read_csv(copy / "tables" / "demo1.csv")) == 6
 
 
+@pytest.mark.slow
 def test_every_study_folder_reads_with_plain_pandas(reduced_run):
     from eelsweep.sweep import load
 

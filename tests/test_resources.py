@@ -45,6 +45,7 @@ def test_jobs_are_capped_at_cases_and_usable_cpus():
 
 
 @pytest.mark.usefixtures("compiled_kernels")
+@pytest.mark.slow
 def test_run_with_500_jobs_on_2_cases_starts_2_workers_and_says_so(write_spec, tmp_path, capsys):
     spec = write_spec('[[axes]]\nparam = "c_o"\nvalues = [0.0, 0.5]\n')
     assert cli_main(["run", str(spec), "--out", str(tmp_path / "out"), "--jobs", "500", "--no-progress"]) == 0
