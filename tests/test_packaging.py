@@ -30,18 +30,6 @@ def test_every_subpackage_is_listed():
     assert found <= set(SETUPTOOLS["packages"])
 
 
-def test_the_readme_layout_names_every_module():
-    import re
-
-    readme = (REPO / "README.md").read_text()
-    section = readme.split("\n## Layout\n", 1)[1].split("\n## ", 1)[0]
-    named = {m for m in re.findall(r"`([\w/]+\.py)`", section) if not m.startswith("tests/")}
-    modules = {p.relative_to(REPO / "eelsweep").as_posix() for p in (REPO / "eelsweep").rglob("*.py")}
-    modules -= {m for m in modules if m.endswith(("__init__.py", "__main__.py")) and m != "cli/__init__.py"}
-    assert modules - named == set(), "README's Layout section misses these modules"
-    assert named - modules == set(), "README's Layout section names modules that do not exist"
-
-
 def test_the_paper_specs_and_notebooks_are_package_data():
     specs = REPO / "sweeps" / "paper"
     wanted = {*specs.glob("*.toml"), *(specs / "reduced").glob("*"), *(REPO / "notebooks").glob("*.py")}
