@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    python benchmarks/run_all.py            # full run (~3-8 min), writes docs/BENCHMARKS.md and benchmarks/results/latest/
+    python benchmarks/run_all.py            # full run (~3-8 min): docs/BENCHMARKS.md, benchmarks/results/latest/
     python benchmarks/run_all.py --quick    # every script in --quick mode (~30 s), writes into a temp dir
 
 Each benchmark runs in its own process (``python benchmarks/<name>.py --json FILE``), so
@@ -317,7 +317,7 @@ def write_markdown(
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true", help="every benchmark in --quick mode (~30 s); output to a temp dir")
-    p.add_argument("--out", type=Path, help="the Markdown file (default: docs/BENCHMARKS.md; --quick: in the results dir)")
+    p.add_argument("--out", type=Path, help="the Markdown file (default docs/BENCHMARKS.md; --quick: the results dir)")
     p.add_argument(
         "--results-dir",
         type=Path,

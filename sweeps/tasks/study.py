@@ -1,4 +1,4 @@
-"""The study of docs/TASKS.md: the 11 Table IV tapers on the slalom, gains tuned once, healthy and each actuator at 50 %.
+"""docs/TASKS.md's study: the 11 Table IV tapers on the slalom, gains tuned once, healthy and each actuator at 50 %.
 
     python sweeps/tasks/study.py --jobs 2                  # runs (resumable) and prints the blocks
     python sweeps/tasks/study.py --jobs 2 --doc docs/TASKS.md   # and rewrites its generated blocks
