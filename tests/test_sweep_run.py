@@ -65,6 +65,7 @@ def test_failed_cases_are_rows_and_the_rest_completes(write_spec, tmp_path):
     assert df.loc[0, "error"] == "" and df.loc[3, "speed_m_s"] > 0
 
 
+@pytest.mark.slow
 def test_a_dying_worker_does_not_lose_the_sweep(write_spec, tmp_path, monkeypatch):
     # Fault injection: the worker that reaches case 2 calls os._exit(1), like a segfault.
     monkeypatch.setenv(FAULT_ENV, "2")
@@ -238,6 +239,7 @@ def test_show_marks_rows_that_are_not_steady_and_explains_failed_statuses(tmp_pa
     assert "not steady" not in out and out.splitlines()[-1].split()[-1] == "ok"
 
 
+@pytest.mark.slow
 def test_the_quickstart_settles(tmp_path):
     # Before, its 12 cases ran a fixed 15 s and all ended steady = False (a transient);
     # they stop once steady now, the slowest (1.25/0.75, 1 Hz, straight) after 62 s.
@@ -251,6 +253,7 @@ def test_the_quickstart_settles(tmp_path):
     assert (df["simulated_s"] < df["duration"] - 20.0).all()  # settled with room to spare
 
 
+@pytest.mark.slow
 def test_kill_minus_9_then_resume_holds_every_case_once(write_spec, tmp_path):
     # Long enough cases (~0.3 s each on one core) that the kill lands mid-sweep; one part
     # file per finished case.
