@@ -16,7 +16,16 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["Design", "DesignError", "TAPER_PRESETS", "ACTUATOR_LAYOUTS", "taper_label"]
+__all__ = [
+    "Design",
+    "DesignError",
+    "TAPER_PRESETS",
+    "ACTUATOR_LAYOUTS",
+    "DESIGN_RANGES",
+    "DESIGN_RANGE_WHY",
+    "MAX_ELEMENTS",
+    "taper_label",
+]
 
 
 class DesignError(InputError):
@@ -78,13 +87,43 @@ _PER_ELEMENT = (
 )
 
 
-def _positive(name: str, value) -> float:
+#: The sizes and materials a design may have: within a factor of 1000 either way of the
+#: paper's robot (Table I: 1 m, 0.05 m, 1200 kg/m^3, 1e6 Pa; radius factors about 1).
+#: The solver's tolerances are absolute (Newton stops at 1e-11 m and 1e-9 N, a coordinate
+#: beyond 1e6 m is divergence: eelsweep.tolerances), so they suit a robot of about that
+#: scale; far outside it the element matrices overflow or vanish in float64
+#: (``length_m = 1e300`` overflowed EI / l^3) or the run cannot converge.
+#: The per-element lists take the range of their uniform field.
+DESIGN_RANGES: dict[str, tuple[float, float]] = {
+    "length_m": (1e-3, 1e3),
+    "radius_m": (5e-5, 50.0),
+    "density_kg_m3": (1.2, 1.2e6),
+    "youngs_modulus_pa": (1e3, 1e9),
+    "head_ratio": (1e-3, 1e3),
+    "tail_ratio": (1e-3, 1e3),
+    "element_radius_m": (5e-5, 50.0),
+    "element_density_kg_m3": (1.2, 1.2e6),
+    "element_youngs_modulus_pa": (1e3, 1e9),
+    "element_added_mass_kg": (0.0, 1e4),  # 1000 times the paper robot's 9.4 kg
+}
+#: The most finite elements a design may have: its dense (3 n + 3)^2 matrices would take
+#: about 7 TB at this size (eelsweep.sweep.resources), and a larger number is a typo.
+MAX_ELEMENTS = 100_000
+
+#: Why a value outside DESIGN_RANGES is refused, as the refusal says it.
+DESIGN_RANGE_WHY = (
+    "the solver's tolerances suit a robot within a factor of 1000 of the paper's (eelsweep.design.DESIGN_RANGES)"
+)
+
+
+def _in_range(name: str, value) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError):
         raise DesignError(f"Design.{name} must be a number (got {value!r})") from None
-    if not math.isfinite(v) or v <= 0.0:
-        raise DesignError(f"Design.{name} must be a positive finite number (got {value!r})")
+    low, high = DESIGN_RANGES[name]
+    if not math.isfinite(v) or not low <= v <= high:
+        raise DesignError(f"Design.{name} must lie in [{low:g}, {high:g}] (got {value!r}): {DESIGN_RANGE_WHY}")
     return v
 
 
@@ -133,8 +172,8 @@ class Design:
     def __post_init__(self):
         for name in ("n_elements", "n_actuators"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise DesignError(f"Design.{name} must be a positive integer (got {value!r})")
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= value <= MAX_ELEMENTS:
+                raise DesignError(f"Design.{name} must be an integer in [1, {MAX_ELEMENTS}] (got {value!r})")
             object.__setattr__(self, name, int(value))
         if self.n_elements % self.n_actuators:
             nearest = self.n_actuators * max(1, round(self.n_elements / self.n_actuators))
@@ -144,7 +183,7 @@ class Design:
                 f"number of elements; try n_elements={nearest}"
             )
         for name in ("length_m", "radius_m", "density_kg_m3", "youngs_modulus_pa", "head_ratio", "tail_ratio"):
-            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+            object.__setattr__(self, name, _in_range(name, getattr(self, name)))
         for name in _PER_ELEMENT:
             value = getattr(self, name)
             if value is None:
@@ -155,13 +194,14 @@ class Design:
                 raise DesignError(
                     f"Design.{name} must hold one value per element ({self.n_elements}, tail to head); got {got}"
                 )
-            if not np.all(np.isfinite(arr)):
-                raise DesignError(f"Design.{name} must be finite everywhere")
-            lowest_allowed_is_zero = name == "element_added_mass_kg"
-            if np.any(arr < 0.0) if lowest_allowed_is_zero else np.any(arr <= 0.0):
-                bound = "non-negative" if lowest_allowed_is_zero else "positive"
-                bad = int(np.flatnonzero(arr < 0.0 if lowest_allowed_is_zero else arr <= 0.0)[0])
-                raise DesignError(f"Design.{name} must be {bound} (element {bad} is {float(arr[bad])!r})")
+            low, high = DESIGN_RANGES[name]
+            outside = ~(np.isfinite(arr) & (arr >= low) & (arr <= high))
+            if np.any(outside):
+                bad = int(np.flatnonzero(outside)[0])
+                raise DesignError(
+                    f"Design.{name} must lie in [{low:g}, {high:g}] everywhere (element {bad} is {float(arr[bad])!r}): "
+                    f"{DESIGN_RANGE_WHY}"
+                )
             object.__setattr__(self, name, tuple(float(x) for x in arr))
         if self.actuator_layout not in ACTUATOR_LAYOUTS:
             raise DesignError(

@@ -118,7 +118,7 @@ def test_options_build_the_design_and_gait():
             ["--functionality", "1,1,x"],
             r"--functionality must be comma-separated numbers in \[0, 1\], e.g. 1,1,0.5,1,1",
         ),
-        (["--functionality", "1,1,2,1,1"], r"Gait.functionality values must lie in \[0.0, 1.0\]"),
+        (["--functionality", "1,1,2,1,1"], r"--functionality\[2\]: functionality must lie in \[0, 1\] \(got 2.0\)"),
         (["--functionality", "1,1,1"], r"--functionality has 3 values; the gait has 5 actuators"),
         (["--n-elements", "21"], r"Design.n_elements \(21\) must be a multiple of Design.n_actuators \(5\)"),
         (["--schedule", "demo1", "--segment", "3"], r"--segment must lie in \[-3, 2\] for this schedule \(got 3\)"),
@@ -157,12 +157,12 @@ def test_argparse_errors_are_one_line_too(capsys, argv, message):
 
 def test_a_failed_simulation_exits_1_and_reports_its_status(capsys):
     # a million times the paper's torques: the first step fails, even cut back
-    assert main(["simulate", "--duration", "1", "--dt", "0.05", "--c-a", "1e6"]) == 1
+    assert main(["simulate", "--duration", "1", "--dt", "0.03", "--c-a", "1e6"]) == 1
     out = capsys.readouterr().out
     rows = {line.split()[0]: line.split()[1:] for line in out.splitlines()[1:]}
     status = rows["status"][0]
     assert status in ("diverged", "newton_failed") and out.splitlines()[0].endswith(f"status {status}")
-    assert rows["speed_m_s"][0] == "nan" and rows["failed_at_s"][:2] == ["0.05", "s"]
+    assert rows["speed_m_s"][0] == "nan" and rows["failed_at_s"][:2] == ["0.03", "s"]
     assert " ".join(rows["message"]).endswith("try a smaller dt")
 
 

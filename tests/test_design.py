@@ -151,15 +151,20 @@ def test_naive_reference_builds_the_same_layouts():
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        (dict(radius_m=-0.05), r"Design.radius_m must be a positive finite number \(got -0.05\)"),
-        (dict(length_m=float("nan")), r"Design.length_m must be a positive finite number"),
+        (dict(radius_m=-0.05), r"Design.radius_m must lie in \[5e-05, 50\] \(got -0.05\): the solver's tolerances"),
+        (dict(length_m=float("nan")), r"Design.length_m must lie in \[0.001, 1000\] \(got nan\)"),
+        # far outside the paper's scale the element matrices overflow (EI / l^3 did, a traceback)
+        (dict(length_m=1e300), r"Design.length_m must lie in \[0.001, 1000\] \(got 1e\+300\)"),
+        (dict(youngs_modulus_pa=1e300), r"Design.youngs_modulus_pa must lie in \[1000, 1e\+09\]"),
+        (dict(head_ratio=1e-300), r"Design.head_ratio must lie in \[0.001, 1000\]"),
+        (dict(n_elements=10**12), r"Design.n_elements must be an integer in \[1, 100000\]"),
         (dict(youngs_modulus_pa="stiff"), r"Design.youngs_modulus_pa must be a number \(got 'stiff'\)"),
         (
             dict(n_elements=22),
             r"Design.n_elements \(22\) must be a multiple of Design.n_actuators \(5\).*n_elements=20",
         ),
-        (dict(n_elements=0), r"Design.n_elements must be a positive integer \(got 0\)"),
-        (dict(n_actuators=2.5), r"Design.n_actuators must be a positive integer"),
+        (dict(n_elements=0), r"Design.n_elements must be an integer in \[1, 100000\] \(got 0\)"),
+        (dict(n_actuators=2.5), r"Design.n_actuators must be an integer in \[1, 100000\]"),
         (
             dict(element_density_kg_m3=[1200.0] * 19),
             r"Design.element_density_kg_m3 must hold one value per element \(20, tail to head\); got 19 values",
@@ -167,9 +172,12 @@ def test_naive_reference_builds_the_same_layouts():
         (dict(element_radius_m=0.05), r"Design.element_radius_m must hold one value per element .* got a scalar"),
         (
             dict(element_youngs_modulus_pa=[1e6] * 19 + [0.0]),
-            r"Design.element_youngs_modulus_pa must be positive \(element 19 is 0.0\)",
+            r"Design.element_youngs_modulus_pa must lie in \[1000, 1e\+09\] everywhere \(element 19 is 0.0\)",
         ),
-        (dict(element_added_mass_kg=[0.0] * 19 + [-1.0]), r"Design.element_added_mass_kg must be non-negative"),
+        (
+            dict(element_added_mass_kg=[0.0] * 19 + [-1.0]),
+            r"Design.element_added_mass_kg must lie in \[0, 10000\] everywhere \(element 19 is -1.0\)",
+        ),
         (
             dict(actuator_layout="spiral"),
             r"Design.actuator_layout must be one of authors, symmetric_pairs, end_couple \(got 'spiral'\)",

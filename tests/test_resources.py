@@ -81,7 +81,7 @@ def test_a_sweep_too_big_for_the_memory_is_refused_before_it_starts(tmp_path):
 
 def test_plan_warns_about_a_multi_hour_sweep(tmp_path):
     spec_path = tmp_path / "long.toml"
-    spec_path.write_text(SMALL.replace("duration = 1.0", "duration = 400000.0\nrecord_every = 100000"))
+    spec_path.write_text(SMALL.replace("duration = 1.0", "duration = 400000.0\nrecord_every = 150"))
     code, out, err = cli("plan", spec_path, "--no-calibrate")
     assert code == 0 and "estimated run time on 1 job(s): 66.7 min" in out
     assert "eelsweep: warning: this sweep is estimated at 1.1 h on 1 job(s)" in err
@@ -144,7 +144,7 @@ def test_loky_workers_die_with_a_killed_coordinator(write_spec, tmp_path):
     # worker is early in case 1, which would keep it busy (and orphaned) for ~30 s more.
     spec = write_spec(
         "[[axes]]\nzip.duration = [100.0, 4000.0, 100.0, 100.0]\nzip.c_o = [0.0, 0.1, 0.2, 0.3]\n",
-        base='[base]\nmodel = "linear"\ndt = 1e-3\nrecord_every = 1000\n',
+        base='[base]\nmodel = "linear"\ndt = 1e-3\nrecord_every = 300\n',  # 2.2 records per gait cycle
     )
     probe = subprocess.run(
         [sys.executable, "-c", ORPHAN_PROBE, str(spec), str(tmp_path / "out"), "10"],

@@ -34,6 +34,7 @@ from ..metrics import METRIC_UNITS, steady_metrics
 from ..simulate import DEFAULT_DURATION_S, check_time_step
 from ..sweep.case import build_objects
 from ..sweep.params import PARAMETERS, check_value, suggest
+from ..sweep.resources import check_run_memory
 from ..sweep.spec import resolve_inputs
 from ..tasks import TASK_PARAMETERS, task_preset
 
@@ -349,11 +350,17 @@ def case_inputs(args: argparse.Namespace) -> dict:
     for dest in ("min_time", "settle_tol", "straight_angle"):
         if not (math.isfinite(value(dest)) and value(dest) >= 0):
             raise OptionError(f"{_flag(dest)} must be a non-negative number (got {value(dest)!r})")
-    explicit = {OPTION_PARAMS[dest]: v for dest, v in given.items()}
+    # Each option is checked as the spec key it sets (ranges, and why): one rule for both.
+    explicit = {
+        OPTION_PARAMS[dest]: check_value(OPTION_PARAMS[dest], list(v) if isinstance(v, tuple) else v, _flag(dest))
+        for dest, v in given.items()
+    }
     explicit.update(settings)
     if args.no_fluid:
         explicit["fluid"] = False
-    return resolve_inputs(explicit, "options", check=False)
+    inputs = resolve_inputs(explicit, "options", check=False)
+    check_run_memory(inputs)  # as run checks a sweep's largest case (--duration 1e300 allocated)
+    return inputs
 
 
 # ---------------------------------------------------------------------------- running

@@ -3,8 +3,10 @@
 :func:`check_case` refuses (:class:`SpecError`, one line naming the field and the fix)
 a case that could give no metric or only a poor one: a measured segment the schedule
 does not have or the run never reaches, a ``metrics.min_time_s`` that leaves less than
-a gait cycle to measure, a ``dt`` coarser than
-:data:`~eelsweep.tolerances.MIN_STEPS_PER_CYCLE` steps per gait cycle.
+a gait cycle to measure; and (:func:`check_sampling`, also for ``eelsweep simulate``) a
+``dt`` coarser than :data:`~eelsweep.tolerances.MIN_STEPS_PER_CYCLE` steps per gait
+cycle, fewer than :data:`MIN_RECORDS_PER_CYCLE` records per gait cycle, or more
+``metrics.n_phases`` than time steps per gait cycle.
 :func:`stiff_mode_warning` words a warning for a ``dt`` too coarse for the stiffest
 mode of a design, which spoils the power figures only
 (:data:`~eelsweep.tolerances.MAX_STIFF_MODE_OMEGA_DT` says why it is not refused).
@@ -12,13 +14,28 @@ mode of a design, which spoils the power figures only
 
 from __future__ import annotations
 
+import math
+
 from .. import tolerances
 from ..design import DesignError
 from ..gait import SCHEDULE_PRESETS, GaitError
 from ..simulate import SimulationError
 from .params import PARAMETERS, SpecError
 
-__all__ = ["check_case", "segment_rates", "design_key", "stiff_mode_warning", "STIFF_MODE_DESIGNS"]
+__all__ = [
+    "check_case",
+    "check_sampling",
+    "segment_rates",
+    "design_key",
+    "stiff_mode_warning",
+    "STIFF_MODE_DESIGNS",
+    "MIN_RECORDS_PER_CYCLE",
+]
+
+#: Fewest records per gait cycle of the measured segment: the Nyquist rate, below which
+#: the recorded samples cannot show the undulation at all and the metrics' stroboscopic
+#: samples are interpolated across whole cycles.
+MIN_RECORDS_PER_CYCLE = 2
 
 #: Distinct designs whose stiffest mode is checked against dt (an eigen solve each, a
 #: few ms at 20 elements); a grid over more designs is checked on the first ones only.
@@ -43,10 +60,9 @@ def check_case(row: dict, segments: list[tuple[float, float]], where: str) -> No
     * the measured span (the segment, up to ``duration``) minus ``metrics.min_time_s``
       holds at least one gait cycle: less, and no steady metric can be measured (every
       one would be NaN with status ok);
-    * ``dt`` gives at least :data:`~eelsweep.tolerances.MIN_STEPS_PER_CYCLE` steps per
-      gait cycle (``1 / (frequency_hz * c_omega)``) in every segment the run reaches.
+    * the time step and the records resolve the gait (:func:`check_sampling`).
     """
-    duration, dt, f = row["duration"], row["dt"], row["frequency_hz"]
+    duration, f = row["duration"], row["frequency_hz"]
     n_seg = len(segments)
     seg = row.get("metrics.segment")
     seg = n_seg - 1 if seg is None else seg
@@ -82,9 +98,25 @@ def check_case(row: dict, segments: list[tuple[float, float]], where: str) -> No
             f"most {max(end - start - cycle, 0.0):.3g} s or lengthen duration",
             path=where,
         )
-    for (_, c_omega), s0 in zip(segments, starts):
+    check_sampling(row, segments, where)
+
+
+def check_sampling(row: dict, segments: list[tuple[float, float]], where: str) -> None:
+    """Refuse a time step or a recording too coarse for the gait, whatever the run's length
+    (``eelsweep simulate`` applies this too, where :func:`check_case` does not apply).
+
+    * ``dt`` gives at least :data:`~eelsweep.tolerances.MIN_STEPS_PER_CYCLE` steps per
+      gait cycle (``1 / (frequency_hz * c_omega)``) in every segment the run reaches;
+    * the measured segment is recorded at least :data:`MIN_RECORDS_PER_CYCLE` times per
+      gait cycle (``record_every = 1e9`` recorded t = 0 alone, and every case failed);
+    * ``metrics.n_phases`` is at most the time steps per gait cycle (``1e9`` phases ran
+      out of memory in every case).
+    """
+    duration, dt, f = row["duration"], row["dt"], row["frequency_hz"]
+    start = 0.0
+    for seg_duration, c_omega in segments:
         rate = f * c_omega
-        if s0 < duration and rate > 0 and 1.0 / (rate * dt) < tolerances.MIN_STEPS_PER_CYCLE:
+        if start < duration and rate > 0 and 1.0 / (rate * dt) < tolerances.MIN_STEPS_PER_CYCLE:
             limit = 1.0 / (rate * tolerances.MIN_STEPS_PER_CYCLE)
             raise SpecError(
                 f"{where}: dt = {dt:g} s gives {1.0 / (rate * dt):.3g} steps per gait cycle "
@@ -92,6 +124,32 @@ def check_case(row: dict, segments: list[tuple[float, float]], where: str) -> No
                 f"are needed for results within ~2 %: use dt <= {limit:.3g} s",
                 path=where,
             )
+        start += seg_duration
+    n_seg, seg = len(segments), row.get("metrics.segment")
+    seg = n_seg - 1 if seg is None else seg
+    if not -n_seg <= seg < n_seg:
+        return  # check_case (or the option's own check) says so
+    rate = f * segments[seg][1]
+    rate = rate if rate > 0 else f  # a frozen phase is sampled every 1 / f
+    if rate <= 0:
+        return
+    steps = 1.0 / (rate * dt)  # per gait cycle of the measured segment
+    every = row["record_every"]
+    if steps / every < MIN_RECORDS_PER_CYCLE:
+        raise SpecError(
+            f"{where}: record_every = {every} records {steps / every:.3g} samples per gait cycle ({rate:g} Hz at "
+            f"dt = {dt:g} s), fewer than the {MIN_RECORDS_PER_CYCLE} an undulation needs to show at all: the "
+            f"metrics would interpolate across cycles; use record_every <= {math.floor(steps / MIN_RECORDS_PER_CYCLE)}",
+            path=where,
+        )
+    n_phases = row.get("metrics.n_phases") or PARAMETERS["metrics.n_phases"].default
+    if n_phases > steps:
+        raise SpecError(
+            f"{where}: metrics.n_phases = {n_phases} asks for more points per gait cycle than its {steps:.3g} time "
+            f"steps ({rate:g} Hz at dt = {dt:g} s): finer phases interpolate within one step and add nothing; "
+            f"use metrics.n_phases <= {math.floor(steps)}",
+            path=where,
+        )
 
 
 _DESIGN_KEY = (

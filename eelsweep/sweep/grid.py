@@ -34,10 +34,20 @@ from dataclasses import dataclass
 
 from .params import SpecError, check_value, lookup, suggest, unknown_param
 
-__all__ = ["Axis", "parse_axis", "expand", "grid_size", "MAX_CASES"]
+__all__ = ["Axis", "parse_axis", "expand", "grid_size", "check_case_count", "MAX_CASES"]
 
-#: A grid larger than this is refused: it is almost certainly a typo (step 1e-4 for 1e-1).
+#: The most cases a study may have (a sweep's grid, an axis's range, a sensitivity
+#: sample): a larger one is almost certainly a typo (step 1e-4 for 1e-1), and is refused
+#: from the spec's numbers, before anything the size of it is built.
 MAX_CASES = 1_000_000
+
+
+def check_case_count(n: int, where: str, fix: str) -> None:
+    """Refuse ``n`` cases (or values, samples) above :data:`MAX_CASES`; ``where`` names the
+    field and ``fix`` says what to change. The one case-count limit of every spec reader."""
+    if n > MAX_CASES:
+        raise SpecError(f"{where}: {n} cases, more than the {MAX_CASES} a study may have: {fix}", path=where)
+
 
 _FORMS = ("param", "zip", "cases", "union")
 _RANGE_KEYS = ("start", "stop", "step", "num", "log")
@@ -88,6 +98,7 @@ def _range(name: str, table: dict, where: str) -> list:
             raise SpecError(f"{where}.num: must be a non-negative integer (got {num!r})", path=f"{where}.num")
         if num == 0:
             raise SpecError(f"{where} ({name}): empty axis: num = 0; give num >= 1", path=where)
+        check_case_count(num, f"{where}.num", "lower num")
         if log and (start <= 0 or stop <= 0):
             raise SpecError(f"{where}: log = true needs start > 0 and stop > 0 (got {start!r}, {stop!r})", path=where)
         if num == 1:
@@ -116,8 +127,7 @@ def _range(name: str, table: dict, where: str) -> list:
             f"{where} ({name}): empty axis: no value from start={start!r} towards stop={stop!r} with step={step!r}",
             path=where,
         )
-    if n > MAX_CASES:
-        raise SpecError(f"{where} ({name}): the range has {n} values; more than {MAX_CASES}: check step", path=where)
+    check_case_count(n, f"{where} ({name})", "check step")
     if integer:
         return [start + k * step for k in range(n)]
     return [_tidy(start + k * step) for k in range(n)]

@@ -19,7 +19,16 @@ import math
 import re
 from dataclasses import dataclass, fields
 
-from ..design import ACTUATOR_LAYOUTS, TAPER_PRESETS, Design, DesignError, taper_label
+from ..design import (
+    ACTUATOR_LAYOUTS,
+    DESIGN_RANGE_WHY,
+    DESIGN_RANGES,
+    MAX_ELEMENTS,
+    TAPER_PRESETS,
+    Design,
+    DesignError,
+    taper_label,
+)
 from ..errors import InputError
 from ..gait import DIRECTIONS, GAIT_PRESETS, SCHEDULE_PRESETS
 from ..metrics import steady_metrics
@@ -31,6 +40,7 @@ __all__ = [
     "PARAMETERS",
     "AMPLITUDE_RATIO_RANGE",
     "DEFAULT_AMPLITUDE_SCALE_NM",
+    "MAX_SETTLE_TOL",
     "SpecError",
     "lookup",
     "suggest",
@@ -69,8 +79,11 @@ class SpecError(InputError):
         self.duplicate_of = duplicate_of
 
 
-#: Amplitude ratios ``A_j`` live in this interval (the paper swept A_j in [0, 5]).
+#: Amplitude ratios ``A_j`` live in this interval: the paper swept A_j in [0, 5], up to
+#: its largest torque (20 N m at the default scale). ``amplitudes_nm`` is held to it too,
+#: after dividing by ``amplitude_scale_nm``: one rule for both spellings.
 AMPLITUDE_RATIO_RANGE = (0.0, 5.0)
+_AMPLITUDE_WHY = "the paper's range (A_j x amplitude_scale_nm up to 20 N m at the default 4 N m)"
 #: Default ``amplitude_scale_nm``: torque amplitude = A_j * scale. With 4 N m the paper's
 #: amplitudes [20, 20, 16, 4, 4] N m are the ratios [5, 5, 4, 1, 1].
 DEFAULT_AMPLITUDE_SCALE_NM = 4.0
@@ -97,6 +110,7 @@ class Param:
     high: float | None = None
     low_open: bool = False
     choices: tuple[str, ...] | None = None
+    why: str = ""
     column: bool = True
     preset: bool = False  # ``values = "all"`` on an axis expands to every choice
 
@@ -119,6 +133,13 @@ def _design_default(name):
 
 def _simulate_default(name):
     return inspect.signature(simulate).parameters[name].default
+
+
+def _design_range(name: str) -> dict:
+    """``low``, ``high`` and ``why`` of a design field: Design's own range, so a spec and
+    the library refuse the same values."""
+    low, high = DESIGN_RANGES[name]
+    return dict(low=low, high=high, why=DESIGN_RANGE_WHY)
 
 
 #: The input columns that make a Design, in table order (per-element ``element_*`` lists
@@ -157,8 +178,7 @@ PARAMETERS: dict[str, Param] = {
             "radius factor at the head",
             "design",
             _design_default("head_ratio"),
-            low=0.0,
-            low_open=True,
+            **_design_range("head_ratio"),
         ),
         _P(
             "tail_ratio",
@@ -167,12 +187,29 @@ PARAMETERS: dict[str, Param] = {
             "radius factor at the tail",
             "design",
             _design_default("tail_ratio"),
-            low=0.0,
-            low_open=True,
+            **_design_range("tail_ratio"),
         ),
-        _P("n_elements", "int", "1", "finite elements", "design", _design_default("n_elements"), low=1),
-        _P("n_actuators", "int", "1", "torque actuators", "design", _design_default("n_actuators"), low=1),
-        _P("length_m", "float", "m", "rod length", "design", _design_default("length_m"), low=0.0, low_open=True),
+        _P(
+            "n_elements",
+            "int",
+            "1",
+            "finite elements",
+            "design",
+            _design_default("n_elements"),
+            low=1,
+            high=MAX_ELEMENTS,
+        ),
+        _P(
+            "n_actuators",
+            "int",
+            "1",
+            "torque actuators",
+            "design",
+            _design_default("n_actuators"),
+            low=1,
+            high=MAX_ELEMENTS,
+        ),
+        _P("length_m", "float", "m", "rod length", "design", _design_default("length_m"), **_design_range("length_m")),
         _P(
             "radius_m",
             "float",
@@ -180,8 +217,7 @@ PARAMETERS: dict[str, Param] = {
             "mean cross-section radius",
             "design",
             _design_default("radius_m"),
-            low=0.0,
-            low_open=True,
+            **_design_range("radius_m"),
         ),
         _P(
             "density_kg_m3",
@@ -190,8 +226,7 @@ PARAMETERS: dict[str, Param] = {
             "material density",
             "design",
             _design_default("density_kg_m3"),
-            low=0.0,
-            low_open=True,
+            **_design_range("density_kg_m3"),
         ),
         _P(
             "youngs_modulus_pa",
@@ -200,8 +235,7 @@ PARAMETERS: dict[str, Param] = {
             "Young's modulus",
             "design",
             _design_default("youngs_modulus_pa"),
-            low=0.0,
-            low_open=True,
+            **_design_range("youngs_modulus_pa"),
         ),
         _P(
             "actuator_layout",
@@ -218,8 +252,7 @@ PARAMETERS: dict[str, Param] = {
             "m",
             "per-element radii, tail to head (replace the taper)",
             "design",
-            low=0.0,
-            low_open=True,
+            **_design_range("element_radius_m"),
         ),
         _P(
             "element_density_kg_m3",
@@ -227,8 +260,7 @@ PARAMETERS: dict[str, Param] = {
             "kg/m^3",
             "per-element densities, tail to head",
             "design",
-            low=0.0,
-            low_open=True,
+            **_design_range("element_density_kg_m3"),
         ),
         _P(
             "element_youngs_modulus_pa",
@@ -236,10 +268,16 @@ PARAMETERS: dict[str, Param] = {
             "Pa",
             "per-element Young's moduli, tail to head",
             "design",
-            low=0.0,
-            low_open=True,
+            **_design_range("element_youngs_modulus_pa"),
         ),
-        _P("element_added_mass_kg", "floats", "kg", "extra mass per element, tail to head", "design", low=0.0),
+        _P(
+            "element_added_mass_kg",
+            "floats",
+            "kg",
+            "extra mass per element, tail to head",
+            "design",
+            **_design_range("element_added_mass_kg"),
+        ),
         # -------------------------------------------------------------------- gait
         _P(
             "gait",
@@ -415,6 +453,23 @@ def actuator_param(name: str) -> tuple[str, int] | None:
 
 # Metric options: every keyword of steady_metrics, so the spec follows the metrics module.
 _METRIC_SUFFIX_UNITS = (("_deg", "deg"), ("_s", "s"), ("_m", "m"), ("_hz", "Hz"))
+#: Largest ``metrics.settle_tol`` a spec or option accepts. The tolerance is the relative
+#: error of the steady mean that the settling rule accepts (eelsweep.settling); the
+#: library takes any, but at a tolerance of 1 a run still at rest counts as settled, and
+#: ``settle_tol = 5`` called a run steady at 0.39 m/s that reaches 0.73 m/s in 300 s.
+MAX_SETTLE_TOL = 0.1
+#: Ranges of the metric options beyond "a number >= 0" (Param keywords).
+_METRIC_RANGES = {
+    "settle_tol": dict(
+        low=0.0,
+        low_open=True,
+        high=MAX_SETTLE_TOL,
+        why="it is the relative error the settling rule lets a steady mean have (eelsweep.settling); "
+        f"above {MAX_SETTLE_TOL:g} 'steady' no longer tells a settled run from one still speeding up "
+        "(the default is 0.005)",
+    ),
+    "n_phases": dict(low=1),  # the phase-0 series at least; the time step bounds it above (checks.py)
+}
 
 
 def _metric_params() -> dict[str, Param]:
@@ -431,9 +486,9 @@ def _metric_params() -> dict[str, Param]:
         unit = next(
             (u for suffix, u in _METRIC_SUFFIX_UNITS if name.endswith(suffix)), "1" if kind in ("int", "float") else ""
         )
-        low = 0.0 if kind == "float" else None
+        bounds = _METRIC_RANGES.get(name, dict(low=0.0 if kind == "float" else None))
         out[f"metrics.{name}"] = Param(
-            f"metrics.{name}", kind, unit, f"steady_metrics option {name}", "metrics", default, low=low
+            f"metrics.{name}", kind, unit, f"steady_metrics option {name}", "metrics", default, **bounds
         )
     return out
 
@@ -460,7 +515,8 @@ def lookup(name: str) -> Param | None:
         return None
     letter, j = act
     unit, doc, lo, hi = _ACTUATOR_KIND[letter]
-    return Param(name, "float", unit, doc.format(j=j), "gait", low=lo, high=hi)
+    why = _AMPLITUDE_WHY if letter == "A" else ""
+    return Param(name, "float", unit, doc.format(j=j), "gait", low=lo, high=hi, why=why)
 
 
 def suggest(name: str, candidates) -> str:
@@ -488,10 +544,11 @@ def _number(p: Param, value, where: str, *, integer: bool) -> float | int:
     below = p.low is not None and (value <= p.low if p.low_open else value < p.low)
     above = p.high is not None and value > p.high
     if below or above:
+        why = f": {p.why}" if p.why else ""
         if p.low is not None and p.high is None:
             rule = f"> {p.low:g}" if p.low_open else f">= {p.low:g}"
-            raise SpecError(f"{where}: {p.name} must be {rule} (got {value!r})", path=where)
-        raise SpecError(f"{where}: {p.name} must lie in {p.describe_range()} (got {value!r})", path=where)
+            raise SpecError(f"{where}: {p.name} must be {rule} (got {value!r}){why}", path=where)
+        raise SpecError(f"{where}: {p.name} must lie in {p.describe_range()} (got {value!r}){why}", path=where)
     return int(value) if integer else float(value)
 
 

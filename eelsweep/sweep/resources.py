@@ -27,6 +27,7 @@ __all__ = [
     "case_memory_reason",
     "available_memory_bytes",
     "check_memory",
+    "check_run_memory",
     "format_bytes",
     "long_run_warning",
     "LONG_RUN_S",
@@ -98,7 +99,7 @@ def case_memory_reason(inputs: dict) -> str:
     if dense >= case_memory_bytes(inputs):
         return f"n_elements = {n}: dense {3 * n + 3} x {3 * n + 3} matrices; use fewer elements"
     n_records = round(inputs["duration"] / inputs["dt"]) // int(inputs["record_every"]) + 1
-    return f"{n_records} recorded samples of {n + 1} nodes; use a larger record_every or a shorter duration"
+    return f"{n_records:.3g} recorded samples of {n + 1} nodes; use a larger record_every or a shorter duration"
 
 
 def _cgroup_free_bytes() -> int | None:
@@ -160,6 +161,22 @@ def check_memory(spec, jobs: int, *, available: int | None = None) -> None:
             f"{format_bytes(available)} is available: use --jobs {fits} or less"
         )
     raise SweepInputError(f"{case}, more than the {format_bytes(available)} available ({spec.peak_case_reason})")
+
+
+def check_run_memory(inputs: dict, *, available: int | None = None) -> None:
+    """Refuse (:class:`~eelsweep.sweep.store.SweepInputError`) one run in this process
+    (``eelsweep simulate``) that would need more memory than is available now: the rule
+    :func:`check_memory` applies to a sweep's largest case, without the workers."""
+    from .store import SweepInputError
+
+    available = available_memory_bytes() if available is None else available
+    need = case_memory_bytes(inputs)
+    if available is None or COORDINATOR_BASE_BYTES + need <= available:
+        return
+    raise SweepInputError(
+        f"the run needs about {format_bytes(need)}, more than the {format_bytes(available)} available "
+        f"({case_memory_reason(inputs)})"
+    )
 
 
 def long_run_warning(seconds: float, jobs: int, how: str) -> str | None:

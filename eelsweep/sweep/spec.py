@@ -60,8 +60,8 @@ from ..design import TAPER_PRESETS, DesignError
 from ..gait import GAIT_PRESETS, SCHEDULE_PRESETS, Gait, GaitError
 from ..simulate import Damping, SimulationError, check_time_step
 from ..tasks import TASK_PARAMETERS, TASK_PRESETS, task_param_values, task_preset
-from .checks import STIFF_MODE_DESIGNS, check_case, design_key, segment_rates, stiff_mode_warning
-from .grid import MAX_CASES, Axis, expand, grid_size, parse_axis
+from .checks import STIFF_MODE_DESIGNS, check_case, check_sampling, design_key, segment_rates, stiff_mode_warning
+from .grid import Axis, check_case_count, expand, grid_size, parse_axis
 from .params import (
     DEFAULT_AMPLITUDE_SCALE_NM,
     DESIGN_COLUMNS,
@@ -214,7 +214,14 @@ class _Resolver:
         scale = get("amplitude_scale_nm")
         row["amplitude_scale_nm"] = scale
         if "amplitudes_nm" in explicit:
-            ratios = [a / scale for a in explicit["amplitudes_nm"]]
+            ratios = [
+                check_value(
+                    f"A_{j}",
+                    a / scale,
+                    f"{where}: amplitudes_nm[{j - 1}] = {a:g} N m at amplitude_scale_nm = {scale:g} N m",
+                )
+                for j, a in enumerate(explicit["amplitudes_nm"], 1)
+            ]
         else:
             ratios = [a / DEFAULT_AMPLITUDE_SCALE_NM for a in gait["amplitudes_nm"]]
         offsets = list(explicit.get("offsets_nm", gait["offsets_nm"]))
@@ -297,6 +304,8 @@ class _Resolver:
                 row[col.name] = get(col.name)
         if self.check:
             check_case(row, segments, where)
+        else:
+            check_sampling(row, segments, where)
         return {c.name: row[c.name] for c in self.columns}
 
 
@@ -360,7 +369,9 @@ def resolve_inputs(explicit: dict, where: str = "inputs", *, check: bool = True)
     ``explicit`` maps parameter names to values as :func:`~eelsweep.sweep.params.check_value`
     returns them. ``check=False`` skips :func:`~eelsweep.sweep.checks.check_case`: the
     rules that refuse a case with nothing to measure, which ``eelsweep simulate`` (a
-    look at any single run) does not apply. Errors are :class:`SpecError` naming ``where``.
+    look at any single run) does not apply; the time step and the records must resolve
+    the gait all the same (:func:`~eelsweep.sweep.checks.check_sampling`). Errors are
+    :class:`SpecError` naming ``where``.
     """
     n_act = explicit.get("n_actuators", PARAMETERS["n_actuators"].default)
     return _Resolver(_input_columns(set(explicit), n_act), n_act, check)(explicit, where)
@@ -565,8 +576,7 @@ def spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: str | None = N
                 )
             owner[p] = i
     n_cases = grid_size(axes)
-    if n_cases > MAX_CASES:
-        raise SpecError(f"axes: the grid has {n_cases} cases, more than {MAX_CASES}; check the ranges", path="axes")
+    check_case_count(n_cases, "axes", "check the ranges")
     used = set(base) | set(owner)
     n_act_values = [base.get("n_actuators", PARAMETERS["n_actuators"].default)]
     n_act_values += [a["n_actuators"] for ax in axes for a in ax.assignments if "n_actuators" in a]
@@ -649,11 +659,26 @@ def _validate_cases(spec: Spec) -> dict[tuple, tuple[float, Case]]:
     return designs
 
 
+#: The largest spec file read (bytes): far above any hand-written spec (the shipped ones
+#: are under 3 kB), and read no further, so ``eelsweep run /dev/zero`` is refused at once
+#: instead of growing memory until it runs out.
+MAX_SPEC_BYTES = 1 << 20
+
+
 def read_spec_text(path: str | os.PathLike) -> str:
-    """The text of a spec file; a missing or unreadable file is a :class:`SpecError`."""
+    """The text of a spec file (sweep, optimisation, sensitivity); a missing, unreadable
+    or larger than :data:`MAX_SPEC_BYTES` file is a :class:`SpecError`."""
     path = Path(path)
     try:
-        return path.read_text(encoding="utf-8")
+        with path.open("rb") as f:
+            data = f.read(MAX_SPEC_BYTES + 1)
+        if len(data) > MAX_SPEC_BYTES:
+            raise SpecError(
+                f"{path}: the spec is larger than {MAX_SPEC_BYTES} bytes (the most a spec file may hold): "
+                "is it the right file?",
+                path=path,
+            )
+        return data.decode("utf-8")
     except FileNotFoundError:
         raise SpecError(f"{path}: no such spec file", path=path) from None
     except (OSError, UnicodeDecodeError) as exc:
