@@ -124,6 +124,20 @@ def test_options_build_the_design_and_gait():
         (["--schedule", "demo1", "--segment", "3"], r"--segment must lie in \[-3, 2\] for this schedule \(got 3\)"),
         (["--duration", "-1"], r"--duration must be a positive number of seconds \(got -1.0\)"),
         (["--damping", "modal", "--duration", "0.01"], r"damping='modal' needs constant modes"),
+        # the spec's rules, applied to the options (issue 25: each of these ran)
+        (
+            ["--dt", "0.1"],
+            r"options: dt = 0.1 s gives 6.67 steps per gait cycle \(frequency_hz x c_omega = 1.5 Hz\); at least 20 "
+            r"are needed for results within ~2 %: use dt <= 0.0333 s$",
+        ),
+        (
+            ["--duration", "1e300"],
+            r"the run needs about .* TiB, more than the .* available \(1e\+302 recorded samples of 21 nodes; use a "
+            r"larger record_every or a shorter duration\)$",
+        ),
+        (["--settle-tol", "5"], r"--settle-tol: metrics.settle_tol must lie in \(0, 0.1\] \(got 5.0\): it is the"),
+        (["--record-every", "1000000000"], r"options: record_every = 1000000000 records .* use record_every <= 333$"),
+        (["--youngs-modulus", "1e300"], r"--youngs-modulus: youngs_modulus_pa must lie in \[1000, 1e\+09\]"),
     ],
 )
 def test_bad_options_exit_2_with_one_line(capsys, argv, message):

@@ -155,6 +155,84 @@ def test_cli_reports_a_bad_spec_in_one_line_with_exit_code_2(tmp_path, capsys):
     assert "no such spec file" in capsys.readouterr().err
 
 
+#: Values the fields' types allow but that cannot give a result (issue 25): each was run
+#: (an OverflowError traceback, or an error row for every case after the work) or
+#: accepted with a wrong meaning; each is now refused from the spec, with its reason.
+METRICS = "[base.metrics]\nmin_time_s = 1.0\n"
+
+
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        (
+            "length_m = 1e300\n",
+            r"^base\.length_m: length_m must lie in \[0\.001, 1000\] \(got 1e\+300\): the solver's tolerances suit "
+            r"a robot within a factor of 1000 of the paper's",
+        ),
+        (
+            '[[axes]]\nparam = "youngs_modulus_pa"\nvalues = [1e6, 1e300]\n',
+            r"^axes\[0\]\.values\[1\]: youngs_modulus_pa",
+        ),
+        ("n_actuators = 1000000000000\n", r"^base\.n_actuators: n_actuators must lie in \[1, 100000\]"),
+        (METRICS + "n_phases = 0\n", r"^base\.metrics\.n_phases: metrics\.n_phases must be >= 1 \(got 0\)$"),
+        (METRICS + "n_phases = -3\n", r"^base\.metrics\.n_phases: metrics\.n_phases must be >= 1 \(got -3\)$"),
+        (
+            METRICS + "n_phases = 1000000000\n",
+            r"^case 0: metrics\.n_phases = 1000000000 asks for more points per gait cycle than its 333 time steps "
+            r"\(1\.5 Hz at dt = 0\.002 s\): finer phases interpolate within one step and add nothing; use "
+            r"metrics\.n_phases <= 333$",
+        ),
+        (
+            "record_every = 1000000000\n" + METRICS,
+            r"^case 0: record_every = 1000000000 records 3\.33e-07 samples per gait cycle \(1\.5 Hz at dt = 0\.002 s\), "
+            r"fewer than the 2 an undulation needs to show at all: the metrics would interpolate across cycles; use "
+            r"record_every <= 166$",
+        ),
+        (
+            "amplitudes_nm = [100.0, 20.0, 16.0, 4.0, 4.0]\n" + METRICS,
+            r"^case 0: amplitudes_nm\[0\] = 100 N m at amplitude_scale_nm = 4 N m: A_1 must lie in \[0, 5\] "
+            r"\(got 25\.0\): the paper's range",
+        ),
+        ("A_1 = 25.0\n", r"^base\.A_1: A_1 must lie in \[0, 5\] \(got 25\.0\): the paper's range"),
+        (
+            METRICS + "settle_tol = 5.0\n",
+            r"^base\.metrics\.settle_tol: metrics\.settle_tol must lie in \(0, 0\.1\] \(got 5\.0\): it is the relative "
+            r"error the settling rule lets a steady mean have",
+        ),
+        (
+            METRICS + '[[axes]]\nparam = "c_o"\nstart = 0.0\nstop = 1.0\nnum = 1000000000000\n',
+            r"^axes\[0\]\.num: 1000000000000 cases, more than the 1000000 a study may have: lower num$",
+        ),
+    ],
+)
+def test_values_that_cannot_give_a_result_are_refused_with_the_reason(body, message):
+    with pytest.raises(SpecError, match=message):
+        parse(body)
+
+
+def test_amplitudes_in_newtons_obey_the_ratio_range_at_any_scale():
+    # amplitudes_nm is held to A_j's range after the scale, so a larger scale admits it
+    spec = parse(
+        "amplitudes_nm = [100.0, 20.0, 16.0, 4.0, 4.0]\namplitude_scale_nm = 20.0\n[base.metrics]\nmin_time_s = 1.0\n",
+        base=BASE,
+    )
+    assert spec.case(0).inputs["A_1"] == 5.0
+
+
+def test_a_spec_file_is_read_no_further_than_its_limit(tmp_path, capsys):
+    from eelsweep.sweep.spec import MAX_SPEC_BYTES
+
+    big = tmp_path / "big.toml"
+    big.write_text(BASE + "#" * MAX_SPEC_BYTES + "\n")
+    for path in (big, "/dev/zero"):  # /dev/zero grew memory for over a minute
+        assert sweep_cli(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+        assert capsys.readouterr().err.splitlines() == [
+            f"eelsweep: error: {path}: the spec is larger than 1048576 bytes (the most a spec file may hold): "
+            "is it the right file?"
+        ]
+    assert not (tmp_path / "out").exists()
+
+
 # ------------------------------------------------------------------ grid expansion
 def test_product_order_last_axis_fastest():
     spec = parse(
