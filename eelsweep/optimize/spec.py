@@ -85,7 +85,7 @@ from ..sweep.params import (
     suggest,
     unknown_param,
 )
-from ..sweep.spec import Spec, read_spec_text, spec_from_dict
+from ..sweep.spec import Spec, parse_base, read_spec_text, spec_from_dict
 from ..tasks import TASK_PRESETS
 from .quantities import EVALUATORS, QUANTITIES
 
@@ -733,8 +733,7 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
     local = _parse_local(opt.get("local", {}))
 
     base = doc.get("base", {})
-    if not isinstance(base, dict):
-        raise SpecError("base: must be a table ([base])")
+    parse_base(base)  # its values are read below (n_actuators, head_ratio): checked first
     variables = _parse_variables(doc.get("variables", {}), base)
     names = {v.name for v in variables}
     head = next((v for v in variables if v.name == "head_ratio"), None)

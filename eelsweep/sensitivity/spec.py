@@ -95,7 +95,7 @@ from ..sweep.params import (
     kind_name,
     suggest,
 )
-from ..sweep.spec import read_spec_text, spec_from_dict
+from ..sweep.spec import parse_base, read_spec_text, spec_from_dict
 
 __all__ = [
     "SensitivitySpec",
@@ -520,6 +520,7 @@ def sensitivity_spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: st
     if "outputs" in doc and "outputs" in table:
         raise SpecError("outputs: given both at the top and in [sensitivity]; keep one", path="outputs")
     base = expect_table(doc.get("base", {}), "base", "[base] with duration = 30.0")
+    parse_base(base)  # its values are read below (n_actuators, head_ratio): checked first
     raw_vars = expect_table(doc.get("variables", {}), "variables", "[variables] with A_1 = [0.0, 5.0]")
     if not raw_vars:
         raise SpecError(

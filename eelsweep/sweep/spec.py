@@ -89,6 +89,7 @@ __all__ = [
     "spec_from_text",
     "case_id",
     "resolve_inputs",
+    "parse_base",
 ]
 
 log = logging.getLogger(__name__)
@@ -411,7 +412,10 @@ def _input_columns(used: set[str], n_act: int) -> list[Column]:
     return out
 
 
-def _parse_base(base, where="base") -> dict:
+def parse_base(base, where="base") -> dict:
+    """The checked parameters of a ``[base]`` table (name -> value as :func:`check_value`
+    returns it); the optimisation and sensitivity readers check their ``[base]`` with it
+    before reading a value from it."""
     if not isinstance(base, dict):
         raise SpecError(f"{where}: must be a table ([base])", path=where)
     out = {}
@@ -560,7 +564,7 @@ def spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: str | None = N
         if not isinstance(value, str):
             raise SpecError(f"sweep.{key}: must be a string (got {value!r})", path=f"sweep.{key}")
     name = meta.get("name") or (Path(source).stem if not source.startswith("<") else "sweep")
-    base = _parse_base(doc.get("base", {}))
+    base = parse_base(doc.get("base", {}))
     raw_axes = doc.get("axes", [])
     if not isinstance(raw_axes, list):
         raise SpecError("axes: write each axis as an [[axes]] table", path="axes")
