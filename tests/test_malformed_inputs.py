@@ -300,3 +300,28 @@ def test_a_malformed_spec_is_refused_in_one_line_before_any_work(kind, data):
 def test_a_bad_option_is_refused_in_one_line_before_any_work(kind, data):
     doc = data.draw(st.sampled_from(SPECS[kind]))
     assert_refused(kind, to_toml(doc), data.draw(BAD_OPTIONS))
+
+
+@pytest.mark.parametrize(
+    "kind, text, message",
+    [
+        # found by the generator: the readers took n_actuators and head_ratio from [base]
+        # before [base] was checked (a TypeError, a ValueError traceback)
+        (
+            "optimize",
+            '[optimize]\nmethod = "differential_evolution"\n[base]\nn_actuators = "1.0"\n[variables]\n'
+            'A_1 = [0.0, 5.0]\n[objective]\nmaximize = "speed_m_s"\n',
+            "eelsweep: error: base.n_actuators: n_actuators must be an integer (got a string '1.0')\n",
+        ),
+        (
+            "sensitivity",
+            '[sensitivity]\nmethod = "morris"\nn = 2\n[base]\nhead_ratio = "x"\n[variables]\nA_1 = [0.0, 5.0]\n',
+            "eelsweep: error: base.head_ratio: head_ratio must be a number (got a string 'x')\n",
+        ),
+    ],
+)
+def test_the_study_readers_check_base_before_reading_it(kind, text, message, tmp_path):
+    (tmp_path / "spec.toml").write_text(text)
+    code, err = run_cli([kind, str(tmp_path / "spec.toml"), "--out", str(tmp_path / "out")])
+    assert (code, err) == (2, message)
+    assert not (tmp_path / "out").exists()

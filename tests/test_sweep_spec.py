@@ -184,9 +184,9 @@ METRICS = "[base.metrics]\nmin_time_s = 1.0\n"
         ),
         (
             "record_every = 1000000000\n" + METRICS,
-            r"^case 0: record_every = 1000000000 records 3\.33e-07 samples per gait cycle \(1\.5 Hz at dt = 0\.002 s\), "
-            r"fewer than the 2 an undulation needs to show at all: the metrics would interpolate across cycles; use "
-            r"record_every <= 166$",
+            r"^case 0: record_every = 1000000000 records 3\.33e-07 samples per gait cycle "
+            r"\(1\.5 Hz at dt = 0\.002 s\), fewer than the 2 an undulation needs to show at all: the metrics would "
+            r"interpolate across cycles; use record_every <= 166$",
         ),
         (
             "amplitudes_nm = [100.0, 20.0, 16.0, 4.0, 4.0]\n" + METRICS,
