@@ -27,10 +27,13 @@ at most one axis (the axis wins).
 an earlier case of its chain along the last axis instead of from rest
 (:mod:`eelsweep.sweep.warm`); it changes the rows, so it enters the spec's hash.
 
-Everything is checked before anything runs: unknown names (with the nearest valid one),
-types, ranges, empty axes, duplicate cases, and per case the fields that only make sense
-together (:mod:`eelsweep.sweep.checks`: the measured segment exists and outlasts
-``metrics.min_time_s`` by a gait cycle, ``dt`` resolves the gait); the real ``Design`` and
+Everything is checked before anything runs: the file's size (:data:`MAX_SPEC_BYTES`) and
+the number of cases (from the spec's numbers, before a grid is built), unknown names
+(with the nearest valid one), types, ranges, empty axes, duplicate cases, and per case the
+fields that only make sense together (:mod:`eelsweep.sweep.checks`: the measured segment
+exists and outlasts ``metrics.min_time_s`` by a gait cycle, ``dt`` and ``record_every``
+resolve the gait, ``amplitudes_nm`` over ``amplitude_scale_nm`` within the range of
+``A_j``); the real ``Design`` and
 ``Gait`` of case 0 are built so their own checks fire too. Errors are :class:`SpecError`
 with a one-line message naming the field. A ``dt`` too coarse for the stiffest mode of a
 design only warns, and each case's memory is estimated for the run to check against the
