@@ -209,9 +209,12 @@ def malformed_spec(draw, kind: str) -> dict:
         prefix = "metrics." if path == ("base", "metrics") else ""
         names = [n[len(prefix) :] for n in PARAMETERS if (n.startswith("metrics.") == bool(prefix))]
         names = [n for n in names if n != "stop_when_steady"] or names
-        # every parameter the schema knows, or an actuator name, set or replaced
-        name = draw(st.sampled_from([*names, "A_1", "O_2", "e_3"] if not prefix else names))
-        _table(doc, path)[name] = draw(invalid_for(prefix + name))
+        # a parameter the spec sets (an edit of it) or any the schema knows (an addition)
+        table = _table(doc, path)
+        present = [k for k, v in table.items() if not isinstance(v, dict) and lookup(prefix + k)]
+        known = st.sampled_from([*names, "A_1", "O_2", "e_3"] if not prefix else names)
+        name = draw(st.sampled_from(present) | known if present else known)
+        table[name] = draw(invalid_for(prefix + name))
     elif move == "missing_table":
         del doc[draw(st.sampled_from(REQUIRED[kind]))]
     elif move == "bad_axis":
