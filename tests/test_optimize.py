@@ -351,7 +351,10 @@ BAD_SPECS = [
         "[variables]\nA_1 = [5.0, 0.0]\n",
         r"^variables.A_1: bounds must be \[low, high\] with low < high \(got \[5, 0\]\)",
     ),
-    ("[variables]\nA_1 = [0.0, 6.0]\n", r"^variables.A_1\[1\]: A_1 must lie in \[0, 5\] \(got 6.0\)$"),
+    (
+        "[variables]\nA_1 = [0.0, 6.0]\n",
+        r"^variables.A_1\[1\]: A_1 must lie in \[0, 5\] \(got 6.0\): the paper's range",
+    ),
     ("[variables]\nA_1 = 5.0\n", r"^variables.A_1: bounds must be \[low, high\], e.g. A_1 = \[0.0, 5.0\]"),
     ("[variables]\nA_6 = [0.0, 5.0]\n", r"^variables.A_6: A_6 names actuator 6 but the design has n_actuators = 5$"),
     (
