@@ -224,8 +224,9 @@ def test_a_spec_file_is_read_no_further_than_its_limit(tmp_path, capsys):
 
     big = tmp_path / "big.toml"
     big.write_text(BASE + "#" * MAX_SPEC_BYTES + "\n")
-    for path in (big, "/dev/zero"):  # /dev/zero grew memory for over a minute
-        assert sweep_cli(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    # /dev/zero grew memory for over a minute; the study readers share the reader
+    for command, path in (("run", big), ("run", "/dev/zero"), ("optimize", big), ("sensitivity", "/dev/zero")):
+        assert sweep_cli([command, str(path), "--out", str(tmp_path / "out")]) == 2
         assert capsys.readouterr().err.splitlines() == [
             f"eelsweep: error: {path}: the spec is larger than 1048576 bytes (the most a spec file may hold): "
             "is it the right file?"
