@@ -118,12 +118,26 @@ def test_options_build_the_design_and_gait():
             ["--functionality", "1,1,x"],
             r"--functionality must be comma-separated numbers in \[0, 1\], e.g. 1,1,0.5,1,1",
         ),
-        (["--functionality", "1,1,2,1,1"], r"Gait.functionality values must lie in \[0.0, 1.0\]"),
+        (["--functionality", "1,1,2,1,1"], r"--functionality\[2\]: functionality must lie in \[0, 1\] \(got 2.0\)"),
         (["--functionality", "1,1,1"], r"--functionality has 3 values; the gait has 5 actuators"),
         (["--n-elements", "21"], r"Design.n_elements \(21\) must be a multiple of Design.n_actuators \(5\)"),
         (["--schedule", "demo1", "--segment", "3"], r"--segment must lie in \[-3, 2\] for this schedule \(got 3\)"),
         (["--duration", "-1"], r"--duration must be a positive number of seconds \(got -1.0\)"),
         (["--damping", "modal", "--duration", "0.01"], r"damping='modal' needs constant modes"),
+        # the spec's rules, applied to the options (issue 25: each of these ran)
+        (
+            ["--dt", "0.1"],
+            r"options: dt = 0.1 s gives 6.67 steps per gait cycle \(frequency_hz x c_omega = 1.5 Hz\); at least 20 "
+            r"are needed for results within ~2 %: use dt <= 0.0333 s$",
+        ),
+        (
+            ["--duration", "1e300"],
+            r"the run needs about .* TiB, more than the .* available \(1e\+302 recorded samples of 21 nodes; use a "
+            r"larger record_every or a shorter duration\)$",
+        ),
+        (["--settle-tol", "5"], r"--settle-tol: metrics.settle_tol must lie in \(0, 0.1\] \(got 5.0\): it is the"),
+        (["--record-every", "1000000000"], r"options: record_every = 1000000000 records .* use record_every <= 333$"),
+        (["--youngs-modulus", "1e300"], r"--youngs-modulus: youngs_modulus_pa must lie in \[1000, 1e\+09\]"),
     ],
 )
 def test_bad_options_exit_2_with_one_line(capsys, argv, message):
@@ -157,12 +171,12 @@ def test_argparse_errors_are_one_line_too(capsys, argv, message):
 
 def test_a_failed_simulation_exits_1_and_reports_its_status(capsys):
     # a million times the paper's torques: the first step fails, even cut back
-    assert main(["simulate", "--duration", "1", "--dt", "0.05", "--c-a", "1e6"]) == 1
+    assert main(["simulate", "--duration", "1", "--dt", "0.03", "--c-a", "1e6"]) == 1
     out = capsys.readouterr().out
     rows = {line.split()[0]: line.split()[1:] for line in out.splitlines()[1:]}
     status = rows["status"][0]
     assert status in ("diverged", "newton_failed") and out.splitlines()[0].endswith(f"status {status}")
-    assert rows["speed_m_s"][0] == "nan" and rows["failed_at_s"][:2] == ["0.05", "s"]
+    assert rows["speed_m_s"][0] == "nan" and rows["failed_at_s"][:2] == ["0.03", "s"]
     assert " ".join(rows["message"]).endswith("try a smaller dt")
 
 
