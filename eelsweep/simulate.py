@@ -144,6 +144,9 @@ class Result:
     control: object = None
     #: The task of a run of ``simulate(design, task)`` (:class:`eelsweep.tasks.Task`).
     task: object = None
+    #: How ``dt = "auto"`` chose ``dt`` (:class:`eelsweep.stepsize.StepChoice`); None
+    #: for a fixed step.
+    step_choice: object = None
     #: The :class:`eelsweep.settling.SteadyStop` the run was given (None: it ran to
     #: ``duration`` unless it failed), and whether it ended early, steady.
     stop: object = None
@@ -366,12 +369,33 @@ def check_time_step(duration: float, dt: float) -> None:
         raise SimulationError(f"dt ({dt:g} s) must be smaller than duration ({duration:g} s)")
 
 
+def _simulate_auto(kwargs: dict) -> Result:
+    """:func:`simulate` with ``dt = "auto"`` (``kwargs``: its arguments): the step from
+    :func:`eelsweep.stepsize.simulate_auto`, every run at a fixed step by ``simulate``."""
+    from . import stepsize
+
+    kwargs = dict(kwargs)
+    dt, accuracy = kwargs.pop("dt"), kwargs.pop("accuracy")
+    if dt != stepsize.AUTO:
+        if isinstance(dt, str):
+            raise SimulationError(f"dt must be a number of seconds or 'auto' (got {dt!r})")
+        raise SimulationError(f"accuracy applies to dt='auto' only: drop accuracy or set dt='auto' (got dt={dt!r})")
+    accuracy = stepsize.check_accuracy(stepsize.DEFAULT_ACCURACY if accuracy is None else accuracy)
+    if kwargs["progress"] is not None:
+        raise SimulationError("progress needs a fixed dt (its step count is round(duration / dt)); dt='auto' has none")
+    design, gait = kwargs.pop("design"), kwargs.pop("gait")
+    design = Design() if design is None else design
+    gait = Gait() if gait is None else gait
+    return stepsize.simulate_auto(simulate, design, gait, accuracy=accuracy, **kwargs)
+
+
 def simulate(
     design: Design | None = None,
     gait=None,
     *,
     duration: float | None = None,
-    dt: float = 1e-3,
+    dt: float | str = 1e-3,
+    accuracy: float | None = None,
     model: str = "corotational",
     frame: str = "consistent",
     damping: Damping | str | None = None,
@@ -399,8 +423,14 @@ def simulate(
     duration : float
         Simulated time (s); the run takes ``round(duration / dt)`` steps. Required for a
         gait; a task's default is its time limit.
-    dt : float
-        Fixed time step (s).
+    dt : float or "auto"
+        Fixed time step (s), or ``"auto"``: the largest step whose estimated error in the
+        steady speed, heading rate and power is within ``accuracy``, chosen for this run
+        by a short step-doubling probe (:mod:`eelsweep.stepsize`); ``Result.dt`` is the
+        step chosen and ``Result.step_choice`` says how.
+    accuracy : float, optional
+        With ``dt="auto"``: the relative error wanted (default
+        :data:`eelsweep.stepsize.DEFAULT_ACCURACY`, 0.2 %). Not allowed with a fixed dt.
     model : {"corotational", "linear"}
         Structural model (FORMULATION section 2).
     frame : {"consistent", "authors_published"}
@@ -441,6 +471,8 @@ def simulate(
         runaway state) or ``"newton_failed"``, and a failed run keeps its samples up to
         the failure, with ``failed_at`` the time of the failed step.
     """
+    if isinstance(dt, str) or accuracy is not None:
+        return _simulate_auto(locals())  # its arguments: nothing else is bound yet
     from .control import INACTIVE, Controller, ControlLog, pack_controller
     from .integrate import _run
     from .tasks import Task

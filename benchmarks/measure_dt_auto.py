@@ -1,0 +1,146 @@
+"""``dt = "auto"`` against fine-step references: the step chosen, its estimated and actual error.
+
+Run from the repository root::
+
+    python benchmarks/measure_dt_auto.py                      # every case, 16 s runs (~1 min)
+    python benchmarks/measure_dt_auto.py --accuracy 0.005 --cases paper-turn-corot
+
+For each case (design, gait, model) ``eelsweep.stepsize.choose_step`` chooses the step
+for the accuracy (from rest, as a sweep case starts); then the case is run for
+``--duration`` seconds at that step and at the reference step ``T / 2560`` (T the gait
+cycle; 0.26 ms at 1.5 Hz), and the speed, heading rate and actuator power averaged over
+the last ``--window`` cycles (``eelsweep.stepsize.probe_means``: the same whole cycles
+in both, so what differs is the step's error alone) are compared, each relative to its
+scale as the probe takes it (the heading rate to at least speed / body length). "largest
+good" is the largest candidate step whose actual error is within the accuracy, found by
+running every candidate; "probe" the probe's share of the case (its wall time over the
+probe plus the run at the chosen step).
+"""
+
+from __future__ import annotations
+
+import _common  # noqa: F401  (first: pins the thread pools before numpy/numba load)
+
+# isort: split
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+from _common import LoadMonitor, fmt, table  # noqa: E402
+
+from eelsweep import Design, Gait, simulate  # noqa: E402
+from eelsweep.stepsize import candidate_steps, choose_step, gait_period, metric_scales, probe_means  # noqa: E402
+
+_TAPER = dict(head_ratio=1.5, tail_ratio=0.5)
+#: name -> (design, gait, model)
+CASES = {
+    "paper-straight-corot": (Design(), Gait(), "corotational"),
+    "paper-turn-corot": (Design(), Gait(c_o=1.0), "corotational"),
+    "1.5/0.5-turn-corot": (Design(**_TAPER), Gait(c_o=1.0), "corotational"),
+    "1.5/0.5-straight-corot": (Design(**_TAPER), Gait(), "corotational"),
+    "weak-straight-corot": (Design(), Gait(c_a=0.5), "corotational"),
+    "paper-reverse-corot": (Design(), Gait(direction="reverse"), "corotational"),
+    "paper-straight-linear": (Design(), Gait(), "linear"),
+    "paper-turn-linear": (Design(), Gait(c_o=1.0), "linear"),
+    "1.5/0.5-turn-linear": (Design(**_TAPER), Gait(c_o=1.0), "linear"),
+}
+REFERENCE_STEPS_PER_CYCLE = 2560
+
+
+def cycle_means(design, gait, model, n, cycles, window):
+    period = gait_period(gait)
+    r = simulate(design, gait, duration=cycles * period, dt=period / n, model=model, record_every=n // 10)
+    return (probe_means(r, 10, window) if r.ok else None), r
+
+
+def measure(name, accuracy, duration, window, ladder):
+    design, gait, model = CASES[name]
+    period = gait_period(gait)
+    cycles = int(round(duration / period))
+    choice = choose_step(design, gait, accuracy=accuracy, duration=cycles * period, model=model)
+    ref, _ = cycle_means(design, gait, model, REFERENCE_STEPS_PER_CYCLE, cycles, window)
+    scale = metric_scales(ref, design.length_m)
+    got, run = cycle_means(design, gait, model, choice.steps_per_cycle, cycles, window)
+    err = np.abs(got - ref) / scale if got is not None else np.full(3, np.nan)
+    row = dict(
+        case=name,
+        dt_ms=choice.dt * 1e3,
+        n=choice.steps_per_cycle,
+        halvings=choice.halvings,
+        estimated=choice.error,
+        error=err,
+        probe_share=choice.probe_wall_s / (choice.probe_wall_s + run.wall_time_s),
+        probe_steps=choice.probe_steps,
+        run_steps=run.n_steps,
+        status=run.status,
+    )
+    if ladder:
+        good = None
+        for n, k in candidate_steps(gait):
+            m, _ = cycle_means(design, gait, model, n, cycles, window)
+            if m is not None and np.max(np.abs(m - ref) / scale) <= accuracy:
+                good = k
+                break
+        row["largest_good_ms"] = None if good is None else good * 1e3
+    return row
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--accuracy", type=float, default=0.002)
+    p.add_argument("--duration", type=float, default=16.0, help="simulated time of each run (s)")
+    p.add_argument("--window", type=int, default=6, help="last whole cycles compared")
+    p.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
+    p.add_argument("--no-ladder", dest="ladder", action="store_false", help="skip the largest-good search")
+    args = p.parse_args(argv)
+    simulate(duration=0.01, dt=1e-3)  # load the kernels outside any timing
+    simulate(duration=0.01, dt=1e-3, model="linear")
+    rows = []
+    t0 = time.perf_counter()
+    with LoadMonitor() as load:
+        for name in args.cases:
+            rows.append(measure(name, args.accuracy, args.duration, args.window, args.ladder))
+            print(f"  {name} done", file=sys.stderr, flush=True)
+    cols = [
+        ("case", 24),
+        ("dt ms", 6),
+        ("n/cycle", 7),
+        ("halved", 6),
+        ("est. error", 10),
+        ("speed err", 9),
+        ("turn err", 9),
+        ("power err", 9),
+        ("largest good ms", 15),
+        ("probe share", 11),
+    ]
+    cells = [
+        [
+            r["case"],
+            fmt(r["dt_ms"], ".3g"),
+            str(r["n"]),
+            str(r["halvings"]),
+            fmt(100 * r["estimated"], ".3f") + "%",
+            *(fmt(100 * e, ".3f") + "%" for e in r["error"]),
+            fmt(r.get("largest_good_ms"), ".3g"),
+            fmt(100 * r["probe_share"], ".0f") + "%",
+        ]
+        for r in rows
+    ]
+    print(
+        f"dt = auto at accuracy {100 * args.accuracy:g} %: {args.duration:g} s runs from rest, errors of the "
+        f"last {args.window} cycles against T/{REFERENCE_STEPS_PER_CYCLE}"
+    )
+    print(table(cols, cells))
+    worst = max(float(np.nanmax(r["error"])) for r in rows)
+    print(f"worst actual error {100 * worst:.3f} % (accuracy {100 * args.accuracy:g} %)")
+    print(
+        f"wall {time.perf_counter() - t0:.0f} s; machine load: {load.as_dict()['busy_cores']:.2f} CPUs busy, "
+        f"other work {load.as_dict()['other_cores']:.2f}"
+    )
+    return 0 if worst <= args.accuracy else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,269 @@
+"""The time step from the accuracy wanted: ``simulate(..., dt="auto", accuracy=...)``.
+
+The largest step whose error in the steady metrics (speed, heading rate, mean actuator
+power) is estimated within ``accuracy`` (relative), chosen per run (model, design, gait,
+start state) by a **step-doubling probe**:
+
+1. **Candidates.** Steps that divide the shortest gait cycle ``T = 1 / (f max C_omega)``
+   into ``n`` steps, ``n`` from :data:`STEPS_PER_CYCLE` (40, 60, 80, 120, ...): every one
+   a multiple of 10, so a cycle is a whole number of steps and of the default
+   ``record_every``, and at least twice :data:`~eelsweep.tolerances.MIN_STEPS_PER_CYCLE`
+   (the limit sweep specs enforce; at 20 the error is not yet of the model's order). For
+   the corotational model also no coarser than the stiff-mode limit,
+   ``omega_max dt <= MAX_STIFF_MODE_OMEGA_DT`` (:data:`~eelsweep.tolerances.MAX_STIFF_MODE_OMEGA_DT`:
+   above it the damping power and the energy balance are not resolved; the rule was
+   measured on that model, and the linear model's energy budget does not close at large
+   amplitude whatever the step, so sweep specs warn on corotational designs only).
+2. **Probe.** A few gait cycles (:data:`PROBE_CYCLES`) from the run's own start state
+   at the coarsest candidate ``h`` and at ``h / 2``; their means over the last cycles
+   (:func:`probe_means`: centre-of-mass speed between cycle starts, heading rate,
+   actuator power) give Richardson's error estimate at ``h / 2``,
+   ``|m(h) - m(h / 2)| / (2**p - 1)`` with the model's order ``p`` (:data:`ORDER`), and
+   the error model ``err(k) = C k**p`` for any step ``k``.
+3. **Choice.** The coarsest candidate whose estimated error is within
+   ``SAFETY * accuracy`` for all three metrics, each relative to its scale (speed; the
+   heading rate, at least speed per body length; power).
+4. **Failures.** A probe run in which Newton failed, or needed a cut-back (a step taken
+   as sub-steps), rejects its step: the probe is repeated from ``h / 2``. A run that
+   then fails at the chosen step is run again at half of it (:func:`simulate_auto`).
+   Up to :data:`MAX_HALVINGS` halvings; the result's message says how many.
+
+The probe costs ``3 * (40 + 80) = 360`` steps for the corotational model and
+``12 * 120 = 1440`` for the linear one (more after halvings), a few per cent of a 30 s
+run at the chosen step. Measured against fine-step references (``T / 2560``, 0.26 ms at
+1.5 Hz) by ``benchmarks/measure_dt_auto.py``; figures in benchmarks/NOTES.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import tolerances
+from .gait import as_schedule
+
+__all__ = [
+    "AUTO",
+    "DEFAULT_ACCURACY",
+    "ORDER",
+    "STEPS_PER_CYCLE",
+    "PROBE_CYCLES",
+    "SAFETY",
+    "MAX_HALVINGS",
+    "StepChoice",
+    "gait_period",
+    "candidate_steps",
+    "stiff_mode_step",
+    "metric_scales",
+    "probe_means",
+    "choose_step",
+    "simulate_auto",
+    "check_accuracy",
+]
+
+#: The value of ``dt`` that asks for the step to be chosen from ``accuracy``.
+AUTO = "auto"
+#: Relative error in the steady speed, heading rate and power a chosen step aims at.
+DEFAULT_ACCURACY = 0.002
+#: Order of accuracy in dt of each model (measured in benchmarks/bench_dt.py).
+ORDER = {"corotational": 2, "linear": 1}
+#: Candidate steps per gait cycle, coarsest first: multiples of 10, from twice the spec
+#: limit (MIN_STEPS_PER_CYCLE = 20), since at 20 the error is not yet of the model's order
+#: (corotational: 6-10 times that at 40, not 4) and an extrapolation from there would be
+#: wrong by that much.
+STEPS_PER_CYCLE = (40, 60, 80, 120, 160, 240, 320, 480, 640, 960, 1280, 1920, 2560, 3840, 5120)
+#: Gait cycles the probe runs at each of its two steps, and the last ones it compares,
+#: per model. From rest, the corotational model's error over cycles 2-3 is already that
+#: of the steady state or larger (measured 1.3-30 times the steady error, never less);
+#: the linear model's is not: its modally damped stiff modes, which the trapezoidal rule
+#: does not damp at large steps, ring after the start for ~8 cycles and its error over
+#: cycles 2-3 is 10-50 times the steady one (a step 10 times too small), while from
+#: cycle ~9 on it is within ~1.4 times the steady one (benchmarks/NOTES.md).
+PROBE_CYCLES = {"corotational": (3, 2), "linear": (12, 4)}
+#: The chosen step's estimated error is at most this fraction of ``accuracy``.
+SAFETY = 0.5
+#: Times the step is halved when the probe or the run fails at it, before giving up.
+MAX_HALVINGS = 4
+#: Period (s) the candidates divide when the gait has no cycle (f = 0).
+_NO_CYCLE_PERIOD_S = 1.0
+
+
+@dataclass(frozen=True)
+class StepChoice:
+    """What :func:`choose_step` chose and why.
+
+    ``dt`` the step (s), ``steps_per_cycle`` the cycle's steps at it, ``error`` the
+    estimated relative error at ``dt`` (the largest over speed, heading rate and power),
+    ``accuracy`` what was asked, ``probe_dt`` the coarse step of the probe pair,
+    ``probe_steps`` and ``probe_wall_s`` its cost, ``halvings`` how many times a step
+    was halved because Newton failed at it (probe or run), ``note`` a sentence for the
+    result's message (empty when nothing happened worth saying).
+    """
+
+    dt: float
+    steps_per_cycle: int
+    error: float
+    accuracy: float
+    probe_dt: float
+    probe_steps: int
+    probe_wall_s: float
+    halvings: int = 0
+    note: str = ""
+
+
+def gait_period(gait) -> float:
+    """Shortest gait cycle (s) over the schedule's segments: ``1 / (f max C_omega)``;
+    ``1 / f`` if the phase is frozen throughout, 1 s without a frequency."""
+    from .tasks import Task
+
+    schedule = as_schedule(gait.gait if isinstance(gait, Task) else gait)
+    f = float(schedule.gait.frequency_hz)
+    rate = f * max(float(s.c_omega) for s in schedule.segments)
+    if rate > 0:
+        return 1.0 / rate
+    return 1.0 / f if f > 0 else _NO_CYCLE_PERIOD_S
+
+
+def stiff_mode_step(design, model: str) -> float:
+    """The largest step the stiff-mode limit allows the corotational model (s):
+    ``MAX_STIFF_MODE_OMEGA_DT / omega_max``; infinite for the linear model (module
+    docstring, item 1)."""
+    from .modal import modal_frequencies
+
+    if model != "corotational":
+        return math.inf
+    omega_max = float(modal_frequencies(design, 3 * design.n_nodes - 3, model=model)[-1])
+    return tolerances.MAX_STIFF_MODE_OMEGA_DT / omega_max
+
+
+def candidate_steps(gait, limit_s: float = math.inf) -> list[tuple[int, float]]:
+    """``(steps per cycle, dt)`` of every candidate step of ``gait`` no coarser than
+    ``limit_s``, coarsest first."""
+    period = gait_period(gait)
+    out = [(n, period / n) for n in STEPS_PER_CYCLE if period / n <= limit_s]
+    return out or [(STEPS_PER_CYCLE[-1], period / STEPS_PER_CYCLE[-1])]
+
+
+def probe_means(result, records_per_cycle: int, cycles: int) -> np.ndarray:
+    """Speed (m/s) of the centre of mass between cycle starts, heading rate (rad/s) and
+    actuator power (W), averaged over the last ``cycles`` whole cycles of a run whose
+    cycle starts are records ``k * records_per_cycle``: ``[u, w, p]``."""
+    n = records_per_cycle
+    last = (len(result.t) - 1) // n
+    a, b = (last - cycles) * n, last * n
+    span = result.t[b] - result.t[a]
+    u = float(np.hypot(*(result.com[b] - result.com[a]))) / span
+    w = float(result.heading[b] - result.heading[a]) / span
+    p = float(result.work_actuator[b] - result.work_actuator[a]) / span
+    return np.array([u, w, p])
+
+
+def metric_scales(means: np.ndarray, length_m: float) -> np.ndarray:
+    """What each of :func:`probe_means`' figures is relative to: the speed; the heading
+    rate or the speed per body length, the larger (a straight swimmer's turn rate is
+    round-off, as in :mod:`eelsweep.settling`); the power. Floored, so a robot at rest
+    has a scale too."""
+    u, w, p = np.abs(means)
+    speed = max(u, 1e-3)
+    return np.array([speed, max(w, speed / length_m), max(p, 1e-6)])
+
+
+def _failed(result) -> bool:
+    return not result.ok or result.cut_back_steps > 0
+
+
+def choose_step(
+    design, gait, *, accuracy: float = DEFAULT_ACCURACY, duration: float | None = None, run=None, **sim
+) -> StepChoice:
+    """The step for ``design`` swimming ``gait`` (a Gait, Schedule or Task) with the
+    settings ``sim`` (simulate's keywords but ``dt``; ``q0``, ``v0`` the start), by the
+    probe of the module docstring; a run shorter than the probe is probed over its whole
+    cycles. ``run`` is the simulate function (default :func:`eelsweep.simulate.simulate`).
+
+    Raises :class:`eelsweep.simulate.SimulationError` when Newton fails at every probe step.
+    """
+    from .simulate import SimulationError, simulate
+
+    run = simulate if run is None else run
+    model = sim.get("model", "corotational")
+    p = ORDER[model]
+    period = gait_period(gait)
+    candidates = candidate_steps(gait, stiff_mode_step(design, model))
+    probe_cycles, probe_measured = PROBE_CYCLES[model]
+    cycles = probe_cycles if duration is None else max(1, min(probe_cycles, int(duration / period + 1e-9)))
+    measured = min(probe_measured, cycles)
+    sim = {**sim, "record_every": 1, "stop": None}
+    t0 = time.perf_counter()
+    steps = 0
+    for halvings in range(MAX_HALVINGS + 1):
+        n = STEPS_PER_CYCLE[0] * 2**halvings  # steps per cycle of the probe's coarse step
+        means = []
+        for k in (n, 2 * n):
+            r = run(design, gait, duration=cycles * period, dt=period / k, **sim)
+            steps += r.n_steps
+            if _failed(r):
+                break
+            means.append(probe_means(r, k, measured))
+        if len(means) < 2:
+            continue
+        scale = metric_scales(means[1], design.length_m)
+        fine_error = float(np.max(np.abs(means[0] - means[1]) / scale)) / (2.0**p - 1.0)
+        coefficient = fine_error / (period / (2 * n)) ** p  # err(k) = C k**p
+        usable = [(m, k) for m, k in candidates if m >= n] or [candidates[-1]]
+        n_c, k = next(((m, k) for m, k in usable if coefficient * k**p <= SAFETY * accuracy), usable[-1])
+        note = (
+            f"dt = auto: Newton failed at the probe step {period / STEPS_PER_CYCLE[0]:g} s; "
+            f"halved {halvings} time(s), to {period / n:g} s"
+        )
+        return StepChoice(
+            dt=k,
+            steps_per_cycle=n_c,
+            error=coefficient * k**p,
+            accuracy=accuracy,
+            probe_dt=period / n,
+            probe_steps=steps,
+            probe_wall_s=time.perf_counter() - t0,
+            halvings=halvings,
+            note=note if halvings else "",
+        )
+    raise SimulationError(
+        f"dt = auto: Newton failed at every probe step down to {period / n:g} s; give a fixed dt below that"
+    )
+
+
+def simulate_auto(run, design, gait, *, duration, accuracy: float, **sim):
+    """:func:`choose_step`, then the run at the chosen step (``run`` is the simulate
+    function); a run that fails at it (Newton, divergence) is run again at half the
+    step, up to :data:`MAX_HALVINGS` times in all. The result carries the choice
+    (``Result.step_choice``) and its message says what was halved."""
+    probe = {k: v for k, v in sim.items() if k != "stop"}
+    choice = choose_step(design, gait, accuracy=accuracy, duration=duration, run=run, **probe)
+    while True:
+        result = run(design, gait, duration=duration, dt=choice.dt, **sim)
+        if result.ok or choice.halvings >= MAX_HALVINGS:
+            break
+        choice = dataclasses.replace(
+            choice,
+            dt=choice.dt / 2,
+            steps_per_cycle=2 * choice.steps_per_cycle,
+            error=choice.error / 2 ** ORDER[sim.get("model", "corotational")],
+            halvings=choice.halvings + 1,
+            note=f"dt = auto: the run failed at dt = {choice.dt:g} s ({result.status}); ran at {choice.dt / 2:g} s",
+        )
+    result.step_choice = choice
+    if choice.note:
+        result.message = f"{result.message}; {choice.note}" if result.message else choice.note
+    return result
+
+
+def check_accuracy(accuracy) -> float:
+    """``accuracy`` as a float in (0, 1), or :class:`eelsweep.simulate.SimulationError`."""
+    from .simulate import SimulationError
+
+    if isinstance(accuracy, bool) or not isinstance(accuracy, (int, float)) or not 0 < accuracy < 1:
+        raise SimulationError(f"accuracy must be a relative error in (0, 1), e.g. 0.002 for 0.2 % (got {accuracy!r})")
+    return float(accuracy)
