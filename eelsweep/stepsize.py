@@ -49,6 +49,7 @@ from .gait import as_schedule
 __all__ = [
     "AUTO",
     "DEFAULT_ACCURACY",
+    "MAX_ACCURACY",
     "ORDER",
     "STEPS_PER_CYCLE",
     "PROBE_CYCLES",
@@ -58,6 +59,8 @@ __all__ = [
     "gait_period",
     "candidate_steps",
     "stiff_mode_step",
+    "typical_step",
+    "TYPICAL_STEPS_PER_CYCLE",
     "metric_scales",
     "probe_means",
     "choose_step",
@@ -69,6 +72,8 @@ __all__ = [
 AUTO = "auto"
 #: Relative error in the steady speed, heading rate and power a chosen step aims at.
 DEFAULT_ACCURACY = 0.002
+#: The loosest accuracy accepted (beyond it the steps-per-cycle rule decides anyway).
+MAX_ACCURACY = 0.5
 #: Order of accuracy in dt of each model (measured in benchmarks/bench_dt.py).
 ORDER = {"corotational": 2, "linear": 1}
 #: Candidate steps per gait cycle, coarsest first: multiples of 10, from twice the spec
@@ -88,6 +93,10 @@ PROBE_CYCLES = {"corotational": (3, 2), "linear": (12, 4)}
 SAFETY = 0.5
 #: Times the step is halved when the probe or the run fails at it, before giving up.
 MAX_HALVINGS = 4
+#: Steps per gait cycle that dt = "auto" typically chooses at the default accuracy
+#: (benchmarks/measure_dt_auto.py: 160-320 corotational, 640-1280 linear): what plan
+#: estimates and memory checks assume before any case has run.
+TYPICAL_STEPS_PER_CYCLE = {"corotational": 160, "linear": 960}
 #: Period (s) the candidates divide when the gait has no cycle (f = 0).
 _NO_CYCLE_PERIOD_S = 1.0
 
@@ -126,6 +135,14 @@ def gait_period(gait) -> float:
     if rate > 0:
         return 1.0 / rate
     return 1.0 / f if f > 0 else _NO_CYCLE_PERIOD_S
+
+
+def typical_step(frequency_hz: float, c_omegas, model: str) -> float:
+    """The step dt = "auto" typically chooses (:data:`TYPICAL_STEPS_PER_CYCLE`) for a
+    gait of ``frequency_hz`` whose segments run at ``c_omegas``, for estimates."""
+    rate = frequency_hz * max(c_omegas, default=1.0)
+    period = 1.0 / rate if rate > 0 else 1.0 / frequency_hz if frequency_hz > 0 else _NO_CYCLE_PERIOD_S
+    return period / TYPICAL_STEPS_PER_CYCLE[model]
 
 
 def stiff_mode_step(design, model: str) -> float:
@@ -264,6 +281,8 @@ def check_accuracy(accuracy) -> float:
     """``accuracy`` as a float in (0, 1), or :class:`eelsweep.simulate.SimulationError`."""
     from .simulate import SimulationError
 
-    if isinstance(accuracy, bool) or not isinstance(accuracy, (int, float)) or not 0 < accuracy < 1:
-        raise SimulationError(f"accuracy must be a relative error in (0, 1), e.g. 0.002 for 0.2 % (got {accuracy!r})")
+    if isinstance(accuracy, bool) or not isinstance(accuracy, (int, float)) or not 0 < accuracy <= MAX_ACCURACY:
+        raise SimulationError(
+            f"accuracy must be a relative error in (0, {MAX_ACCURACY:g}], e.g. 0.002 for 0.2 % (got {accuracy!r})"
+        )
     return float(accuracy)

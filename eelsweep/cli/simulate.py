@@ -32,6 +32,7 @@ from ..errors import EelsweepError, InputError
 from ..gait import GAIT_PRESETS, SCHEDULE_PRESETS
 from ..metrics import METRIC_UNITS, steady_metrics
 from ..simulate import DEFAULT_DURATION_S, check_time_step
+from ..stepsize import AUTO, DEFAULT_ACCURACY, MAX_ACCURACY
 from ..sweep.case import build_objects
 from ..sweep.params import PARAMETERS, check_value, suggest
 from ..sweep.spec import resolve_inputs
@@ -66,6 +67,7 @@ OPTION_PARAMS = {
     "rho_inf": "rho_inf",
     "duration": "duration",
     "dt": "dt",
+    "accuracy": "accuracy",
     "record_every": "record_every",
     "segment": "metrics.segment",
     "min_time": "metrics.min_time_s",
@@ -188,7 +190,19 @@ def register(subparsers) -> argparse.ArgumentParser:
         metavar="S",
         help=f"simulated time (s); default: the schedule's length, or {DEFAULT_DURATION_S:g} s for a gait",
     )
-    s.add_argument("--dt", type=float, metavar="S", help=f"time step (s, default {_default('dt')})")
+    s.add_argument(
+        "--dt",
+        type=_step,
+        metavar="S",
+        help=f"time step (s, default {_default('dt')}), or 'auto': the largest step within --accuracy",
+    )
+    s.add_argument(
+        "--accuracy",
+        type=float,
+        metavar="REL",
+        help=f"with --dt auto: relative error wanted in the steady speed, turn rate and power "
+        f"(default {DEFAULT_ACCURACY:g})",
+    )
     s.add_argument(
         "--record-every", type=int, metavar="N", help=f"record every N steps (default {_default('record_every')})"
     )
@@ -279,6 +293,16 @@ def _task_settings(items: list[str]) -> dict:
     return out
 
 
+def _step(text: str):
+    """``--dt``: a number of seconds or ``auto``."""
+    if text.strip() == AUTO:
+        return AUTO
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number of seconds or 'auto' (got {text!r})") from None
+
+
 def case_inputs(args: argparse.Namespace) -> dict:
     """The parsed options as the input row of one sweep case (column -> value), for
     :func:`eelsweep.sweep.case.build_objects`.
@@ -336,10 +360,19 @@ def case_inputs(args: argparse.Namespace) -> dict:
             f"the gait has {n_gait} actuators but the design has {value('n_actuators')}: "
             f"give --n-actuators {n_gait} or a matching --functionality"
         )
-    for dest in ("duration", "dt"):
+    auto = value("dt") == AUTO
+    for dest in ("duration",) if auto else ("duration", "dt"):
         if not (math.isfinite(value(dest)) and value(dest) > 0):
             raise OptionError(f"{_flag(dest)} must be a positive number of seconds (got {value(dest)!r})")
-    check_time_step(value("duration"), value("dt"))
+    if "accuracy" in given and not auto:
+        raise OptionError("--accuracy applies to --dt auto only: add --dt auto or drop --accuracy")
+    if "accuracy" in given and not (math.isfinite(given["accuracy"]) and 0 < given["accuracy"] <= MAX_ACCURACY):
+        raise OptionError(
+            f"--accuracy must be a relative error in (0, {MAX_ACCURACY:g}], e.g. 0.002 for 0.2 % "
+            f"(got {given['accuracy']!r})"
+        )
+    if not auto:
+        check_time_step(value("duration"), value("dt"))
     if args.outline_every < 0:
         raise OptionError(f"--outline-every must be >= 0 seconds (got {args.outline_every!r})")
     # Checked before the run, so a typo does not cost a long simulation.
@@ -434,13 +467,16 @@ def run(args: argparse.Namespace) -> int:
     except EelsweepError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return exc.exit_code
-    label = f"simulating {sim['duration']:g} s ({math.ceil(sim['duration'] / sim['dt'])} steps)"
     note_if_cold()
     try:
-        n_steps = int(round(sim["duration"] / sim["dt"]))
-        result = _with_progress(
-            args.progress, label, n_steps, lambda progress: simulate(design, gait, **sim, progress=progress)
-        )
+        if sim["dt"] == AUTO:  # no step count before the step is chosen: no progress bar
+            result = simulate(design, gait, **sim)
+        else:
+            label = f"simulating {sim['duration']:g} s ({math.ceil(sim['duration'] / sim['dt'])} steps)"
+            n_steps = int(round(sim["duration"] / sim["dt"]))
+            result = _with_progress(
+                args.progress, label, n_steps, lambda progress: simulate(design, gait, **sim, progress=progress)
+            )
         metrics = steady_metrics(result, **metric_kwargs)
     except EelsweepError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
@@ -452,6 +488,7 @@ def run(args: argparse.Namespace) -> int:
         "model": result.model,
         "damping": result.damping.kind,
         "dt_s": result.dt,
+        **({"dt_auto_accuracy": result.step_choice.accuracy} if result.step_choice else {}),
         "duration_s": result.duration,
         "n_steps": result.n_steps,
         "simulated_s": result.simulated_s,
@@ -483,6 +520,13 @@ def run(args: argparse.Namespace) -> int:
             f"in {result.wall_time_s:.2f} s ({rate:.0f} steps/s), status {result.status}"
             + (f", stopped steady at {result.simulated_s:g} s of {result.duration:g}" if result.stopped_steady else "")
         )
+        choice = result.step_choice
+        if choice is not None:
+            print(
+                f"dt auto: {choice.steps_per_cycle} steps a gait cycle, estimated error {100 * choice.error:.3g} % "
+                f"(accuracy {100 * choice.accuracy:g} %); probe {choice.probe_steps} steps "
+                f"in {choice.probe_wall_s:.2f} s"
+            )
         if task_values is not None:
             print(f"task {task.name}:")
             print(_table(task_values, TASK_METRIC_UNITS))

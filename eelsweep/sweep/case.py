@@ -34,6 +34,7 @@ from ..gait import SCHEDULE_PRESETS, Gait, Schedule, Segment
 from ..metrics import METRIC_UNITS, failed_metrics, steady_metrics
 from ..settling import SteadyStop
 from ..simulate import Damping, Fluid, simulate
+from ..stepsize import AUTO
 from ..warmstart import start_state
 from .params import DESIGN_COLUMNS
 from .warm import ChainPlan
@@ -50,6 +51,7 @@ __all__ = [
     "unit_cases",
     "unit_failed_rows",
     "WARM_START_COLUMN",
+    "CHOSEN_DT_COLUMN",
     "FAULT_ENV",
     "EVALUATORS",
     "register_evaluator",
@@ -69,6 +71,8 @@ _DESIGN_FIELDS = tuple(c for c in DESIGN_COLUMNS if c != "taper") + (
 )
 
 
+#: The metric column of a ``dt = "auto"`` spec's table: the step the run was taken at (s).
+CHOSEN_DT_COLUMN = "chosen_dt_s"
 #: The column of a warm-start spec's table naming the case a row started from.
 WARM_START_COLUMN = "warm_start_from"
 
@@ -176,6 +180,8 @@ def build_objects(inputs: dict):
         rho_inf=inputs["rho_inf"],
         record_every=inputs["record_every"],
     )
+    if inputs["dt"] == AUTO:
+        sim["accuracy"] = inputs["accuracy"]
     metric_kwargs = {k.split(".", 1)[1]: v for k, v in inputs.items() if k.startswith("metrics.") and v is not None}
     if metric_kwargs.pop("stop_when_steady", False):  # the metrics' own settling options
         options = {k: metric_kwargs[k] for k in ("min_time_s", "settle_tol") if k in metric_kwargs}
@@ -183,33 +189,36 @@ def build_objects(inputs: dict):
     return design, gait, sim, metric_kwargs
 
 
-def metric_columns(tasks: bool = False, stop: bool = False) -> list[tuple[str, str, str]]:
+def metric_columns(tasks: bool = False, stop: bool = False, auto: bool = False) -> list[tuple[str, str, str]]:
     """``(name, unit, kind)`` of every metric column; kind is float, int, bool or str.
 
     ``tasks``: the table of a spec with closed-loop tasks also has the task metrics
     (:data:`eelsweep.course.TASK_METRIC_UNITS`), after the steady ones; ``stop``: that of
     a spec with ``metrics.stop_when_steady`` has ``simulated_s``, the time each run
-    lasted. Other tables are unchanged, so their schema (and the results directories
-    written before) stay valid.
+    lasted; ``auto``: that of a spec with ``dt = "auto"`` has ``chosen_dt_s``, the step
+    each run was taken at (:data:`CHOSEN_DT_COLUMN`). Other tables are unchanged, so
+    their schema (and the results directories written before) stay valid.
     """
-    sample = _empty_metrics(tasks, stop)
-    units = {**METRIC_UNITS, **TASK_METRIC_UNITS, "simulated_s": "s"}
+    sample = _empty_metrics(tasks, stop, auto)
+    units = {**METRIC_UNITS, **TASK_METRIC_UNITS, "simulated_s": "s", CHOSEN_DT_COLUMN: "s"}
     kinds = {bool: "bool", int: "int", float: "float", str: "str"}
     return [(name, units.get(name, ""), kinds[type(sample[name])]) for name in sample]
 
 
-def _empty_metrics(tasks: bool, stop: bool = False, status: str = "ok", message: str = "") -> dict:
+def _empty_metrics(tasks: bool, stop: bool = False, auto: bool = False, status: str = "ok", message: str = "") -> dict:
     out = failed_metrics(status, message=message).as_dict()
     if tasks:
         out.update(failed_task_metrics().as_dict())
     if stop:
         out["simulated_s"] = math.nan
+    if auto:
+        out[CHOSEN_DT_COLUMN] = math.nan
     return out
 
 
 def _table_kind(inputs: dict) -> dict:
     """Which optional metric columns the table of a case has (see :func:`metric_columns`)."""
-    return {"tasks": "task" in inputs, "stop": "metrics.stop_when_steady" in inputs}
+    return {"tasks": "task" in inputs, "stop": "metrics.stop_when_steady" in inputs, "auto": inputs["dt"] == AUTO}
 
 
 def _last_line(exc: BaseException) -> str:
@@ -269,8 +278,10 @@ def _warm_up(design, gait, sim: dict) -> None:
     if key in _WARM:
         return
     _WARM.add(key)
+    dt = 1e-3 if sim["dt"] == AUTO else sim["dt"]  # any fixed step compiles the same kernels
+    fixed = {k: v for k, v in sim.items() if k != "accuracy"}
     try:
-        simulate(design, gait, **{**sim, "duration": 3 * sim["dt"], "record_every": 1})
+        simulate(design, gait, **{**fixed, "dt": dt, "duration": 3 * dt, "record_every": 1})
     except Exception:  # the case itself will report whatever is wrong
         pass
 
@@ -298,6 +309,8 @@ def _simulate_case(index: int, cid: str, inputs: dict, fault_exit=frozenset(), s
             metrics.update((task_metrics(result) if result.task is not None else failed_task_metrics()).as_dict())
         if "metrics.stop_when_steady" in inputs:
             metrics["simulated_s"] = result.simulated_s
+        if inputs["dt"] == AUTO:
+            metrics[CHOSEN_DT_COLUMN] = result.dt
         wall = time.perf_counter() - t0
     except Exception as exc:  # a bad case must not stop the sweep
         return failed_row(index, cid, inputs, "error", _last_line(exc), warm_start_from=warm_from), None

@@ -16,6 +16,7 @@ from .. import tolerances
 from ..design import DesignError
 from ..gait import SCHEDULE_PRESETS, GaitError
 from ..simulate import SimulationError
+from ..stepsize import AUTO
 from .params import PARAMETERS, SpecError
 
 __all__ = ["check_case", "segment_rates", "design_key", "stiff_mode_warning", "STIFF_MODE_DESIGNS"]
@@ -82,6 +83,8 @@ def check_case(row: dict, segments: list[tuple[float, float]], where: str) -> No
             f"most {max(end - start - cycle, 0.0):.3g} s or lengthen duration",
             path=where,
         )
+    if dt == AUTO:
+        return  # the step is chosen within these limits (eelsweep.stepsize)
     for (_, c_omega), s0 in zip(segments, starts):
         rate = f * c_omega
         if s0 < duration and rate > 0 and 1.0 / (rate * dt) < tolerances.MIN_STEPS_PER_CYCLE:

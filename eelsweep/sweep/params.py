@@ -24,6 +24,7 @@ from ..errors import InputError
 from ..gait import DIRECTIONS, GAIT_PRESETS, SCHEDULE_PRESETS
 from ..metrics import steady_metrics
 from ..simulate import DAMPING_KINDS, DEFAULT_DURATION_S, FRAMES, INTEGRATORS, MODELS, Damping, Fluid, simulate
+from ..stepsize import AUTO, MAX_ACCURACY
 from ..tasks import TASK_PARAMETERS, TASK_PRESETS
 
 __all__ = [
@@ -99,6 +100,7 @@ class Param:
     choices: tuple[str, ...] | None = None
     column: bool = True
     preset: bool = False  # ``values = "all"`` on an axis expands to every choice
+    auto: bool = False  # the string "auto" is a value too (dt: eelsweep.stepsize)
 
     def describe_range(self) -> str:
         lo = "-inf" if self.low is None else f"{self.low:g}"
@@ -362,7 +364,28 @@ PARAMETERS: dict[str, Param] = {
             low=0.0,
         ),
         _P("duration", "float", "s", "simulated time", "simulation", DEFAULT_DURATION_S, low=0.0, low_open=True),
-        _P("dt", "float", "s", "time step", "simulation", _simulate_default("dt"), low=0.0, low_open=True),
+        _P(
+            "dt",
+            "float",
+            "s",
+            "time step, or 'auto': the largest step within accuracy (eelsweep.stepsize; [base] only)",
+            "simulation",
+            _simulate_default("dt"),
+            low=0.0,
+            low_open=True,
+            auto=True,
+        ),
+        # no default: a column only in tables of specs with dt = "auto" (stepsize.DEFAULT_ACCURACY there)
+        _P(
+            "accuracy",
+            "float",
+            "1",
+            "with dt = 'auto': the relative error wanted in the steady speed, turn rate and power",
+            "simulation",
+            low=0.0,
+            low_open=True,
+            high=MAX_ACCURACY,
+        ),
         _P(
             "record_every",
             "int",
@@ -507,6 +530,10 @@ def check_value(name: str, value, where: str):
     p = lookup(name)
     if p is None:
         raise unknown_param(name, where)
+    if p.auto and isinstance(value, str):
+        if value != AUTO:
+            raise SpecError(f"{where}: {p.name} must be a number or {AUTO!r} (got {value!r})", path=where)
+        return value
     if p.kind == "float":
         return _number(p, value, where, integer=False)
     if p.kind == "int":

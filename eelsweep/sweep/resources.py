@@ -16,6 +16,7 @@ elements and 10-2000 records, and the resident size of loky workers after a swee
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 from pathlib import Path
@@ -23,6 +24,7 @@ from pathlib import Path
 __all__ = [
     "usable_cpus",
     "capped_jobs",
+    "planned_dt",
     "case_memory_bytes",
     "case_memory_reason",
     "available_memory_bytes",
@@ -79,12 +81,27 @@ def capped_jobs(jobs: int, n_cases: int, *, oversubscribe: bool = False) -> tupl
     return capped, why
 
 
+def planned_dt(inputs: dict) -> float:
+    """The step (s) a case is planned to run at: its ``dt``, or for ``dt = "auto"`` the
+    step that typically gets chosen (:func:`eelsweep.stepsize.typical_step`); the
+    estimates of run time and memory are made with it."""
+    from ..stepsize import AUTO, typical_step
+
+    if inputs["dt"] != AUTO:
+        return inputs["dt"]
+    if inputs.get("segments"):
+        c_omegas = [segment.get("c_omega", 1.0) for segment in json.loads(inputs["segments"])]
+    else:
+        c_omegas = [inputs["c_omega"]]
+    return typical_step(inputs["frequency_hz"], c_omegas, inputs["model"])
+
+
 def case_memory_bytes(inputs: dict) -> int:
     """Estimated peak memory (bytes) of one case in a worker, from its resolved inputs."""
     n_nodes = int(inputs["n_elements"]) + 1
     n_act = int(inputs["n_actuators"])
     dense = 8.0 * (3 * n_nodes) ** 2 * _DENSE_PEAK.get(inputs.get("damping"), max(_DENSE_PEAK.values()))
-    n_steps = round(inputs["duration"] / inputs["dt"])
+    n_steps = round(inputs["duration"] / planned_dt(inputs))
     n_records = n_steps // int(inputs["record_every"]) + 1
     records = 8.0 * n_records * (_RECORD_FLOATS + n_act + 6 * n_nodes) * _METRICS_OVERHEAD
     # The structure is built (dense peak) before the records are allocated.
@@ -97,7 +114,7 @@ def case_memory_reason(inputs: dict) -> str:
     dense = 8.0 * (3 * n + 3) ** 2 * _DENSE_PEAK.get(inputs.get("damping"), max(_DENSE_PEAK.values()))
     if dense >= case_memory_bytes(inputs):
         return f"n_elements = {n}: dense {3 * n + 3} x {3 * n + 3} matrices; use fewer elements"
-    n_records = round(inputs["duration"] / inputs["dt"]) // int(inputs["record_every"]) + 1
+    n_records = round(inputs["duration"] / planned_dt(inputs)) // int(inputs["record_every"]) + 1
     return f"{n_records} recorded samples of {n + 1} nodes; use a larger record_every or a shorter duration"
 
 

@@ -34,7 +34,7 @@ from pathlib import Path
 from .. import _jit_cache
 from .backends import BACKENDS, EVALUATORS, WORKER_WAIT_S, cap_jobs, check_run_options, make_backend, run_cases
 from .case import FAULT_ENV, _warm_up, build_objects
-from .resources import check_memory, long_run_warning
+from .resources import check_memory, long_run_warning, planned_dt
 from .spec import Spec, load_spec
 from .store import META_KEY, ResultsDir, SweepError, SweepInputError, build_schema, provenance, read_result
 from .warm import chains, plan_chain
@@ -411,7 +411,10 @@ def estimate(spec: Spec | str | os.PathLike, jobs: int = 1, *, calibrate: bool =
     rate, source = STEPS_PER_S, f"documented {STEPS_PER_S:.0f} steps/s per worker"
     n_elements = STEPS_PER_S_ELEMENTS
     if calibrate:
-        design, gait, sim, _ = build_objects(spec.case(0).inputs)
+        inputs = spec.case(0).inputs
+        design, gait, sim, _ = build_objects(inputs)
+        # dt = "auto": the rate at the step it is planned at (its probe is a few per cent more)
+        sim = {**{k: v for k, v in sim.items() if k != "accuracy"}, "dt": planned_dt(inputs)}
         n = max(1, min(1000, round(sim["duration"] / sim["dt"])))
         _jit_cache.note_if_cold()
         simulate(design, gait, **{**sim, "duration": 3 * sim["dt"]})

@@ -59,6 +59,7 @@ from ..course import TaskError
 from ..design import TAPER_PRESETS, DesignError
 from ..gait import GAIT_PRESETS, SCHEDULE_PRESETS, Gait, GaitError
 from ..simulate import Damping, SimulationError, check_time_step
+from ..stepsize import AUTO, DEFAULT_ACCURACY
 from ..tasks import TASK_PARAMETERS, TASK_PRESETS, task_param_values, task_preset
 from .checks import STIFF_MODE_DESIGNS, check_case, design_key, segment_rates, stiff_mode_warning
 from .grid import MAX_CASES, Axis, expand, grid_size, parse_axis
@@ -75,7 +76,7 @@ from .params import (
     suggest,
     unknown_param,
 )
-from .resources import case_memory_bytes, case_memory_reason
+from .resources import case_memory_bytes, case_memory_reason, planned_dt
 from .warm import WARM_START_CHOICES
 
 __all__ = [
@@ -263,10 +264,19 @@ class _Resolver:
         if task_row.get("task") and "duration" not in explicit:  # a task runs for its time limit
             row["duration"] = task_row.pop("_time_limit_s")
         row.pop("_time_limit_s", None)
-        try:
-            check_time_step(row["duration"], row["dt"])
-        except SimulationError as exc:
-            raise SpecError(f"{where}: {exc}", path=where) from None
+        if row["dt"] == AUTO:
+            row["accuracy"] = explicit.get("accuracy", DEFAULT_ACCURACY)
+        elif "accuracy" in explicit:
+            raise SpecError(
+                f"{where}: accuracy applies to dt = 'auto' only (dt = {row['dt']:g} s): "
+                "remove accuracy or set dt = 'auto' in [base]",
+                path=where,
+            )
+        else:
+            try:
+                check_time_step(row["duration"], row["dt"])
+            except SimulationError as exc:
+                raise SpecError(f"{where}: {exc}", path=where) from None
         segments = segment_rates(explicit, row)
         if explicit.get("metrics.stop_when_steady"):
             _check_stop(explicit, task_row, where)
@@ -363,13 +373,18 @@ def resolve_inputs(explicit: dict, where: str = "inputs", *, check: bool = True)
     look at any single run) does not apply. Errors are :class:`SpecError` naming ``where``.
     """
     n_act = explicit.get("n_actuators", PARAMETERS["n_actuators"].default)
-    return _Resolver(_input_columns(set(explicit), n_act), n_act, check)(explicit, where)
+    columns = _input_columns(set(explicit), n_act, explicit.get("dt") == AUTO)
+    return _Resolver(columns, n_act, check)(explicit, where)
 
 
-def _input_columns(used: set[str], n_act: int) -> list[Column]:
+def _input_columns(used: set[str], n_act: int, auto: bool = False) -> list[Column]:
+    """The input columns of a table; ``auto``: its cases run at ``dt = "auto"``, so
+    ``dt`` is a string column and ``accuracy`` follows it (other tables, and their
+    hashes, are unchanged)."""
+
     def col(name):
         p: Param = PARAMETERS[name]
-        return Column(name, p.kind, p.unit, p.doc)
+        return Column(name, "str" if auto and name == "dt" else p.kind, p.unit, p.doc)
 
     names = list(DESIGN_COLUMNS)
     names += [n for n in PARAMETERS if n.startswith("element_") and n in used]
@@ -385,6 +400,8 @@ def _input_columns(used: set[str], n_act: int) -> list[Column]:
         if "waypoints" in used:
             out.append(Column("waypoints", "points", "m", "the task's waypoints as JSON [[x, y], ...] (m)"))
     out += [col(n) for n in ("model", "frame", "damping", *_SIM_FIELDS)]
+    if auto or "accuracy" in used:
+        out.append(col("accuracy"))
     for name, p in PARAMETERS.items():
         if p.group == "metrics" and (p.default is not None or name in used):
             out.append(col(name))
@@ -456,6 +473,12 @@ class Spec:
     def stops_when_steady(self) -> bool:
         """Whether cases may end when steady (the table then has ``simulated_s``)."""
         return any(c.name == "metrics.stop_when_steady" for c in self.columns)
+
+    @property
+    def auto_dt(self) -> bool:
+        """Whether the cases choose their step (``dt = "auto"``; the table then has
+        ``accuracy`` and ``chosen_dt_s``)."""
+        return any(c.name == "accuracy" for c in self.columns)
 
     @property
     def has_task(self) -> bool:
@@ -570,7 +593,14 @@ def spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: str | None = N
     used = set(base) | set(owner)
     n_act_values = [base.get("n_actuators", PARAMETERS["n_actuators"].default)]
     n_act_values += [a["n_actuators"] for ax in axes for a in ax.assignments if "n_actuators" in a]
-    columns = _input_columns(used, max(n_act_values))
+    for i, axis in enumerate(axes):
+        if any(a.get("dt") == AUTO for a in axis.assignments):
+            raise SpecError(
+                f"axes[{i}]: dt = 'auto' is a [base] setting (a table holds one kind of dt); "
+                "set dt = 'auto' in [base] and vary accuracy instead",
+                path=f"axes[{i}]",
+            )
+    columns = _input_columns(used, max(n_act_values), base.get("dt") == AUTO)
     if text is None:
         text = json.dumps(doc, indent=1)
     spec = Spec(text, source, name, meta.get("description", ""), base, axes, columns, n_cases, "", 0, doc=doc)
@@ -625,14 +655,14 @@ def _validate_cases(spec: Spec) -> dict[tuple, tuple[float, Case]]:
             )
         seen[case.case_id] = case.index
         digest.update(case.case_id.encode())
-        n = round(case.inputs["duration"] / case.inputs["dt"])
+        n = round(case.inputs["duration"] / planned_dt(case.inputs))
         steps += n
         element_steps += n * case.inputs["n_elements"]
         memory = case_memory_bytes(case.inputs)
         if memory > spec.peak_case_bytes:
             spec.peak_case_bytes, spec.peak_case_index = memory, case.index
         key = design_key(case.inputs)
-        if key in designs or len(designs) < STIFF_MODE_DESIGNS:
+        if case.inputs["dt"] != AUTO and (key in designs or len(designs) < STIFF_MODE_DESIGNS):
             if case.inputs["dt"] > designs.get(key, (0.0, None))[0]:
                 designs[key] = (case.inputs["dt"], case)
         first = first or case
