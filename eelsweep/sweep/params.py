@@ -364,23 +364,14 @@ PARAMETERS: dict[str, Param] = {
             low=0.0,
         ),
         _P("duration", "float", "s", "simulated time", "simulation", DEFAULT_DURATION_S, low=0.0, low_open=True),
-        _P(
-            "dt",
-            "float",
-            "s",
-            "time step, or 'auto': the largest step within accuracy (eelsweep.stepsize; [base] only)",
-            "simulation",
-            _simulate_default("dt"),
-            low=0.0,
-            low_open=True,
-            auto=True,
-        ),
+        _P("dt", "float", "s", "time step", "simulation", _simulate_default("dt"), low=0.0, low_open=True, auto=True),
         # no default: a column only in tables of specs with dt = "auto" (stepsize.DEFAULT_ACCURACY there)
         _P(
             "accuracy",
             "float",
             "1",
-            "with dt = 'auto': the relative error wanted in the steady speed, turn rate and power",
+            "with dt = 'auto' in [base] (the largest step within it, per case): the relative error wanted in "
+            "the steady speed, turn rate and power",
             "simulation",
             low=0.0,
             low_open=True,

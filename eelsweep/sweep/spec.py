@@ -384,7 +384,9 @@ def _input_columns(used: set[str], n_act: int, auto: bool = False) -> list[Colum
 
     def col(name):
         p: Param = PARAMETERS[name]
-        return Column(name, "str" if auto and name == "dt" else p.kind, p.unit, p.doc)
+        if auto and name == "dt":
+            return Column(name, "str", "", "'auto': each case's step is chosen within accuracy (chosen_dt_s)")
+        return Column(name, p.kind, p.unit, p.doc)
 
     names = list(DESIGN_COLUMNS)
     names += [n for n in PARAMETERS if n.startswith("element_") and n in used]

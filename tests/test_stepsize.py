@@ -1,0 +1,177 @@
+"""dt = "auto" (eelsweep/stepsize.py): the chosen step is within its accuracy, never one at
+which Newton fails, recorded in the row, deterministic and resumable; a fixed dt is untouched."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from eelsweep import Design, Gait, cli, load, simulate
+from eelsweep.simulate import SimulationError
+from eelsweep.stepsize import (
+    STEPS_PER_CYCLE,
+    candidate_steps,
+    gait_period,
+    metric_scales,
+    probe_means,
+    stiff_mode_step,
+)
+from eelsweep.sweep import SpecError, load_spec, run_sweep, spec_from_dict
+from eelsweep.sweep.store import build_schema, schema_fingerprint
+
+pytestmark = pytest.mark.usefixtures("compiled_kernels")
+
+#: 10 elements (half the default), turning: a case of a few thousand steps.
+SMALL = Design(n_elements=10)
+TURNING = Gait(c_o=1.0)
+
+
+def cycle_errors(design, gait, model, dt_run, cycles, duration):
+    """Relative errors of the speed, turn rate and power over the last ``cycles`` gait
+    cycles at ``dt_run`` against a run at T / 1280 of the same length."""
+    period = gait_period(gait)
+    means = []
+    for dt in (dt_run, period / 1280):
+        n = round(period / dt)
+        r = simulate(design, gait, duration=duration, dt=dt, model=model, record_every=n // 10)
+        assert r.ok
+        means.append(probe_means(r, 10, cycles))
+    return np.abs(means[0] - means[1]) / metric_scales(means[1], design.length_m)
+
+
+@pytest.mark.parametrize("model, accuracy", [("corotational", 0.002), ("corotational", 0.02), ("linear", 0.005)])
+def test_the_chosen_step_is_within_its_accuracy_of_a_fine_step_run(model, accuracy):
+    period = gait_period(TURNING)
+    duration = 8 * period
+    r = simulate(SMALL, TURNING, duration=duration, dt="auto", accuracy=accuracy, model=model)
+    choice = r.step_choice
+    assert r.ok and r.dt == choice.dt and choice.accuracy == accuracy
+    assert choice.dt in [k for _, k in candidate_steps(TURNING, stiff_mode_step(SMALL, model))]
+    assert choice.error <= accuracy
+    errors = cycle_errors(SMALL, TURNING, model, r.dt, 4, duration)
+    assert np.all(errors <= accuracy), errors
+    assert choice.probe_steps > 0 and r.n_steps == round(duration / r.dt)
+
+
+def test_a_looser_accuracy_never_gives_a_finer_step():
+    period = gait_period(TURNING)
+    steps = [
+        simulate(SMALL, TURNING, duration=6 * period, dt="auto", accuracy=a, model="linear").dt
+        for a in (0.001, 0.01, 0.1)
+    ]
+    assert steps == sorted(steps) and steps[0] < steps[-1]
+
+
+def test_the_corotational_step_respects_the_stiff_mode_and_steps_per_cycle_limits():
+    from eelsweep import tolerances
+    from eelsweep.modal import modal_frequencies
+
+    stiff = Design(n_elements=10, youngs_modulus_pa=1e8)  # 10x stiffer: omega_max x 10
+    r = simulate(stiff, TURNING, duration=3.0, dt="auto", accuracy=0.5)
+    omega_max = modal_frequencies(stiff, 3 * stiff.n_nodes - 3, model="corotational")[-1]
+    assert omega_max * r.dt <= tolerances.MAX_STIFF_MODE_OMEGA_DT
+    assert gait_period(TURNING) / r.dt >= 2 * tolerances.MIN_STEPS_PER_CYCLE
+
+
+def test_a_probe_step_at_which_newton_fails_is_halved_and_said():
+    # The linear model turning on the 1.5/0.5 design fails Newton from ~8 ms on: the
+    # probe's first step, T / 40 = 16.7 ms, fails, so the probe halves until it runs.
+    design, model = Design(head_ratio=1.5, tail_ratio=0.5), "linear"
+    first = gait_period(TURNING) / STEPS_PER_CYCLE[0]
+    fixed = simulate(design, TURNING, duration=1.0, dt=first, model=model)
+    assert fixed.status == "newton_failed" or fixed.cut_back_steps > 0
+    r = simulate(design, TURNING, duration=3.0, dt="auto", model=model)
+    assert r.ok and r.cut_back_steps == 0
+    assert r.step_choice.halvings >= 1 and r.dt < first / 2
+    assert f"Newton failed at the probe step {first:g} s; halved {r.step_choice.halvings} time(s)" in r.message
+
+
+def test_auto_refuses_what_it_cannot_do():
+    with pytest.raises(SimulationError, match=r"dt must be a number of seconds or 'auto' \(got 'fast'\)"):
+        simulate(duration=1.0, dt="fast")
+    with pytest.raises(SimulationError, match=r"accuracy applies to dt='auto' only"):
+        simulate(duration=1.0, dt=1e-3, accuracy=0.01)
+    with pytest.raises(SimulationError, match=r"accuracy must be a relative error in \(0, 0.5\]"):
+        simulate(duration=1.0, dt="auto", accuracy=0.0)
+    with pytest.raises(SimulationError, match="progress needs a fixed dt"):
+        simulate(duration=1.0, dt="auto", progress=np.zeros(1, dtype=np.int64))
+
+
+def test_a_fixed_dt_runs_as_before():
+    # The fixed-step path never enters stepsize: same arrays as ever, no choice recorded.
+    a = simulate(SMALL, TURNING, duration=0.5, dt=2e-3)
+    b = simulate(SMALL, TURNING, duration=0.5, dt=2e-3, accuracy=None)
+    assert a.step_choice is None and a.dt == 2e-3
+    np.testing.assert_array_equal(a.nodes, b.nodes)
+
+
+# ------------------------------------------------------------------------- sweeps
+AUTO_SPEC = """
+[base]
+n_elements = 10
+duration = 4.0
+dt = "auto"
+c_o = 1.0
+[base.metrics]
+min_time_s = 1.0
+[[axes]]
+param = "accuracy"
+values = [0.002, 0.05]
+"""
+
+
+def test_an_auto_spec_records_the_chosen_step_and_is_deterministic_and_resumable(write_spec, tmp_path):
+    spec_path = write_spec(AUTO_SPEC, base="")
+    out = tmp_path / "a"
+    first = run_sweep(spec_path, out, jobs=1)
+    assert first.counts == {"ok": 2}
+    table = load(out)
+    assert list(table["dt"]) == ["auto", "auto"] and list(table["accuracy"]) == [0.002, 0.05]
+    period = gait_period(TURNING)
+    for row in table.itertuples():
+        again = simulate(Design(n_elements=10), TURNING, duration=4.0, dt="auto", accuracy=row.accuracy)
+        assert row.chosen_dt_s == again.dt and row.speed_m_s > 0.01
+        assert round(period / row.chosen_dt_s) in STEPS_PER_CYCLE
+    resumed = run_sweep(spec_path, out, jobs=1)
+    assert (resumed.n_run, resumed.n_done_before) == (0, 2)
+    run_sweep(spec_path, tmp_path / "b", jobs=2, chunk_size=1)
+    pd.testing.assert_frame_equal(table.drop(columns="wall_time_s"), load(tmp_path / "b").drop(columns="wall_time_s"))
+
+
+def test_fixed_dt_tables_keep_their_columns_hash_and_case_ids():
+    # Pinned at 169542b, before dt = "auto": a results directory written then resumes.
+    spec = load_spec("sweeps/quickstart.toml")
+    schema = build_schema(spec)
+    assert "accuracy" not in schema.names and "chosen_dt_s" not in schema.names
+    assert schema_fingerprint(schema) == "87418f734a1e699c"
+    assert (spec.hash, spec.case(0).case_id) == ("2610515d93c23ee8", "dccdc4cbb8934f62")
+
+
+def test_spec_errors_of_auto():
+    base = {"duration": 4.0, "dt": 1e-3, "accuracy": 0.01}
+    with pytest.raises(SpecError, match=r"case 0: accuracy applies to dt = 'auto' only \(dt = 0.001 s\)"):
+        spec_from_dict({"base": base})
+    with pytest.raises(SpecError, match=r"base.dt: dt must be a number or 'auto' \(got 'fast'\)"):
+        spec_from_dict({"base": {"dt": "fast"}})
+    with pytest.raises(SpecError, match=r"axes\[0\]: dt = 'auto' is a \[base\] setting"):
+        spec_from_dict({"axes": [{"param": "dt", "values": [1e-3, "auto"]}]})
+    with pytest.raises(SpecError, match=r"base.accuracy: accuracy must lie in \(0, 0.5\]"):
+        spec_from_dict({"base": {"dt": "auto", "accuracy": 2.0}})
+
+
+def test_cli_simulate_dt_auto(capsys):
+    code = cli.main(
+        ["simulate", "--dt", "auto", "--accuracy", "0.01", "--n-elements", "10", "--duration", "3", "--json"]
+    )
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 0 and doc["run"]["dt_auto_accuracy"] == 0.01
+    assert round(gait_period(Gait()) / doc["run"]["dt_s"]) in STEPS_PER_CYCLE
+    assert cli.main(["simulate", "--dt", "1e-3", "--accuracy", "0.01"]) == 2
+    assert "--accuracy applies to --dt auto only: add --dt auto or drop --accuracy" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["simulate", "--dt", "fast"])
+    assert exc.value.code == 2
+    assert "argument --dt: must be a number of seconds or 'auto' (got 'fast')" in capsys.readouterr().err
