@@ -140,7 +140,8 @@ def test_bad_options_exit_2_with_one_line(capsys, argv, message):
     [
         (
             ["--dt", "abc"],
-            "eelsweep simulate: error: argument --dt: invalid float value: 'abc' (see eelsweep simulate --help)\n",
+            "eelsweep simulate: error: argument --dt: must be a number of seconds or 'auto' (got 'abc') "
+            "(see eelsweep simulate --help)\n",
         ),
         (
             ["--json", "--c-a"],

@@ -154,7 +154,7 @@ def test_spec_errors_of_auto():
     base = {"duration": 4.0, "dt": 1e-3, "accuracy": 0.01}
     with pytest.raises(SpecError, match=r"case 0: accuracy applies to dt = 'auto' only \(dt = 0.001 s\)"):
         spec_from_dict({"base": base})
-    with pytest.raises(SpecError, match=r"base.dt: dt must be a number or 'auto' \(got 'fast'\)"):
+    with pytest.raises(SpecError, match=r"base.dt: dt must be a number or 'auto' \(got a string 'fast'\)"):
         spec_from_dict({"base": {"dt": "fast"}})
     with pytest.raises(SpecError, match=r"axes\[0\]: dt = 'auto' is a \[base\] setting"):
         spec_from_dict({"axes": [{"param": "dt", "values": [1e-3, "auto"]}]})

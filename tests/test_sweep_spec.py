@@ -53,7 +53,7 @@ def parse(body: str, base: str = BASE):
         # wrong types
         (
             '[[axes]]\nparam = "dt"\nvalues = ["1e-3"]\n',
-            r"axes\[0\]\.values\[0\]: dt must be a number \(got a string '1e-3'\)",
+            r"axes\[0\]\.values\[0\]: dt must be a number or 'auto' \(got a string '1e-3'\)",
         ),
         ('[[axes]]\nparam = "n_elements"\nvalues = [20.5]\n', r"n_elements must be an integer \(got 20\.5\)"),
         ('[[axes]]\nparam = "fluid"\nvalues = [1]\n', r"fluid must be true or false \(got an integer 1\)"),
@@ -118,7 +118,7 @@ def test_invalid_axes_name_the_field(body, message):
             "[base]\nfrequncy_hz = 1.0\n",
             r"base\.frequncy_hz: unknown parameter 'frequncy_hz'; did you mean 'frequency_hz'\?",
         ),
-        ('[base]\ndt = "1e-3"\n', r"base\.dt: dt must be a number \(got a string '1e-3'\)"),
+        ('[base]\ndt = "1e-3"\n', r"base\.dt: dt must be a number or 'auto' \(got a string '1e-3'\)"),
         ("[base]\ne_3 = 2.0\n", r"base\.e_3: e_3 must lie in \[0, 1\] \(got 2\.0\)"),
         ("[base]\nduration = 1.0\ndt = 2.0\n", r"case 0: dt \(2 s\) must be smaller than duration \(1 s\)"),
         (

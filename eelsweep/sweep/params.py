@@ -523,7 +523,9 @@ def check_value(name: str, value, where: str):
         raise unknown_param(name, where)
     if p.auto and isinstance(value, str):
         if value != AUTO:
-            raise SpecError(f"{where}: {p.name} must be a number or {AUTO!r} (got {value!r})", path=where)
+            raise SpecError(
+                f"{where}: {p.name} must be a number or {AUTO!r} (got {kind_name(value)} {value!r})", path=where
+            )
         return value
     if p.kind == "float":
         return _number(p, value, where, integer=False)
