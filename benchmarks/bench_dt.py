@@ -11,12 +11,18 @@ generalized-alpha at rho_inf = 0.9, the linear model with Newmark) the paper's g
 (``eelsweep.Gait()``, swimming straight) and the turning gait (the same with
 ``c_o = 1``) are simulated for ``--duration`` seconds at each step size of ``--dts`` in
 turn, from the smallest up; a series stops at the first run that
-fails (Newton or divergence), since every larger step would too. The steady metrics are
-``eelsweep.metrics.steady_metrics`` (defaults): ``speed_m_s`` for the straight gait,
-``angular_velocity_rad_s`` for the turning one. Samples are recorded every 10 ms of
-simulated time whatever dt is (``record_every = round(10 ms / dt)``, at least 1), so the
-metrics' own stroboscopic interpolation is the same for every dt and the differences
-are the integrator's.
+fails (Newton or divergence), since every larger step would too. The figures are the
+speed (straight gait) and the heading rate (turning gait) over the last
+``WINDOW_CYCLES`` whole gait cycles of the run, from the stroboscopic samples of
+``eelsweep.metrics.stroboscopic_samples``: the same window at every dt, so what differs
+is the integrator's error, whether or not the run has settled. (Until 2026-12 they were
+``steady_metrics``' values and a step counted only if its run was steady; under the
+tightened settling rule no 25 s straight run from rest is, so the straight limit and the
+throughput target printed "-".) The ``steady`` column still says whether
+``steady_metrics`` found the run steady; ``--require-steady`` makes it a condition again.
+Samples are recorded every 10 ms of simulated time whatever dt is
+(``record_every = round(10 ms / dt)``, at least 1), so the stroboscopic interpolation is
+the same for every dt.
 
 * the dt -> 0 limit is the Richardson extrapolation of the two smallest steps,
   U0 = U(h) + (U(h) - U(2h)) / (2^p - 1), with p the order observed on the three
@@ -40,11 +46,12 @@ import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+import numpy as np  # noqa: E402
 from _common import LoadMonitor, background_load, fmt, provenance, publish, summary, table, verdict  # noqa: E402
 
 from eelsweep.design import Design  # noqa: E402
 from eelsweep.gait import Gait  # noqa: E402
-from eelsweep.metrics import steady_metrics  # noqa: E402
+from eelsweep.metrics import steady_metrics, stroboscopic_samples  # noqa: E402
 from eelsweep.simulate import simulate  # noqa: E402
 
 #: name -> (model, integrator keywords of simulate()). Generalized-alpha with a little
@@ -59,6 +66,9 @@ VARIANTS = {
 DTS_MS = (0.25, 0.5, 1.0, 2.0, 4.0, 5.0, 8.0, 10.0, 12.5, 16.0, 20.0, 22.5, 25.0, 28.0, 32.0, 36.0, 40.0, 50.0)
 #: Recorded sample spacing (s), the same for every dt.
 RECORD_INTERVAL_S = 0.01
+#: Whole gait cycles at the end of each run that the figures average over (the settling
+#: rule's window, eelsweep.settling.MIN_STEADY_CYCLES).
+WINDOW_CYCLES = 9
 #: Order of accuracy assumed by the extrapolation (Newmark average acceleration).
 ORDER = 2
 #: Issue 6 target: simulated seconds per wall second at the largest good dt, corotational.
@@ -85,14 +95,25 @@ def run_once(variant: str, gait: Gait, dt: float, duration: float, metrics: bool
     )
     if r.ok and metrics:
         m = steady_metrics(r).as_dict()
+        speed, omega = window_means(r, WINDOW_CYCLES)
         row.update(
-            speed_m_s=m["speed_m_s"],
-            velocity_along_heading_m_s=m["velocity_along_heading_m_s"],
-            angular_velocity_rad_s=m["angular_velocity_rad_s"],
+            speed_m_s=speed,
+            angular_velocity_rad_s=omega,
             steady=bool(m["steady"]),
-            sim_s_per_wall_s=duration / wall,
+            sim_s_per_wall_s=r.simulated_s / wall,
         )
     return row
+
+
+def window_means(result, cycles: int) -> tuple[float, float]:
+    """Speed (stroboscopic path length over time, m/s) and heading rate (rad/s) over the
+    last ``cycles`` whole gait cycles of ``result`` (all of them if it has fewer)."""
+    t_end = float(result.t[-1])
+    strobe = stroboscopic_samples(result, max(0.0, t_end - (cycles + 1) / result.frequency_hz), t_end)
+    com, heading, t = strobe.com[-cycles - 1 :], strobe.heading[-cycles - 1 :], strobe.t[-cycles - 1 :]
+    span = t[-1] - t[0]
+    path = float(np.sum(np.hypot(*np.diff(com, axis=0).T)))
+    return path / span, float(heading[-1] - heading[0]) / span
 
 
 def richardson(rows: list[dict], key: str) -> dict:
@@ -188,9 +209,10 @@ def measure(args) -> dict:
             rates, loop_rates, cpu_rates = [], [], []
             for _ in range(args.repeats):
                 r = run_once(model, straight, good, args.duration, metrics=False)
-                rates.append(args.duration / r["wall_s"])
-                loop_rates.append(args.duration / r["loop_s"])
-                cpu_rates.append(args.duration / r["cpu_s"] if r["cpu_s"] > 0 else math.nan)
+                simulated = r["n_steps"] * good  # what the run simulated (a fixed-length run: duration)
+                rates.append(simulated / r["wall_s"])
+                loop_rates.append(simulated / r["loop_s"])
+                cpu_rates.append(simulated / r["cpu_s"] if r["cpu_s"] > 0 else math.nan)
             m["at_largest_good_dt"] = dict(
                 dt=good,
                 sim_s_per_wall_s=summary(rates),
@@ -332,19 +354,18 @@ def main(argv=None) -> int:
     p.add_argument("--repeats", type=int, default=5, help="timed runs at the largest good dt")
     p.add_argument("--no-turning", dest="turning", action="store_false", help="skip the turning gait")
     p.add_argument(
-        "--allow-unsteady",
-        dest="require_steady",
-        action="store_false",
-        help="count a run without a steady window as good (short runs)",
+        "--require-steady",
+        action="store_true",
+        help="count a step as good only if steady_metrics finds its run steady too",
     )
     p.add_argument(
         "--quick",
         action="store_true",
-        help="8 s runs (too short to settle: --allow-unsteady), dt = 0.5, 1, 2, 5 ms, 2 repeats (~5 s)",
+        help="8 s runs, dt = 0.5, 1, 2, 5 ms, 2 repeats (~5 s)",
     )
     args = p.parse_args(argv)
     if args.quick:
-        args.duration, args.dts, args.repeats, args.require_steady = 8.0, [0.5, 1.0, 2.0, 5.0], 2, False
+        args.duration, args.dts, args.repeats = 8.0, [0.5, 1.0, 2.0, 5.0], 2
     if sorted(args.dts) != list(args.dts):
         p.error("--dts must be in ascending order (the series stops at the first failure)")
     meta = provenance()

@@ -93,6 +93,8 @@ def compare(fixed, fast) -> dict:
     """Per model: the differences of ``fast`` from ``fixed`` (two tables of one study)."""
     import numpy as np
 
+    from eelsweep.sweep.case import simulated_time
+
     if len(fixed) != len(fast) or not (fixed["case_index"].values == fast["case_index"].values).all():
         raise SystemExit("the two runs do not hold the same cases; run both on the same specs and revision")
     out = {}
@@ -116,14 +118,13 @@ def compare(fixed, fast) -> dict:
         finite = np.isfinite(a["turning_radius_m"].values) & np.isfinite(b["turning_radius_m"].values)
         radius_a = np.where(finite, a["turning_radius_m"].values, 1.0)
         rel["turning_radius_m"] = np.where(finite, np.abs(b["turning_radius_m"].values / radius_a - 1), np.nan)
-        simulated_fast = b["simulated_s"].values if "simulated_s" in b else b["duration"].values
         out[model] = {
             "cases": int(len(ok)),
             "both_ok": int(ok.sum()),
             "steady_fixed": int(a["steady"].astype(bool).sum()),
             "steady_fast": int(b["steady"].astype(bool).sum()),
-            "simulated_fixed_s": float(a["duration"].sum()),
-            "simulated_fast_s": float(np.sum(simulated_fast)),
+            "simulated_fixed_s": float(simulated_time(a).sum()),
+            "simulated_fast_s": float(simulated_time(b).sum()),
             "differences": {k: _quantiles(v[both & np.isfinite(v)]) for k, v in rel.items()},
             "both_steady": int(both.sum()),
             "unsettled_fixed": int(unsettled.sum()),

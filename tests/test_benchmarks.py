@@ -257,3 +257,21 @@ def test_markdown_has_machine_commands_and_every_table(quick_run):
         assert first_line in md, name
     assert md.count("```text") == 4
     assert "quick mode" in md
+
+
+def test_the_step_size_study_prints_a_number_for_runs_that_have_not_settled(bench_modules, tmp_path, capsys):
+    # 3 s straight runs from rest are far from steady: the straight-speed step limit and
+    # the throughput target come from the same window of cycles at every dt, not from
+    # steady_metrics (whose steady flag had made both "-" in BENCHMARKS.md).
+    bd = bench_modules["bench_dt"]
+    out = tmp_path / "dt.json"
+    argv = ["--variants", "corotational", "--dts", "1", "2", "4", "--duration", "3", "--repeats", "1", "--no-turning"]
+    assert bd.main([*argv, "--json", str(out)]) == 0
+    m = json.loads(out.read_text())["models"]["corotational"]
+    assert not any(r["steady"] for r in m["straight"])
+    assert m["largest_good_dt"] == 4e-3  # errors of 1e-4 at most against the 1 % tolerance
+    at = m["at_largest_good_dt"]
+    assert at["sim_s_per_wall_s"]["median"] > 0 and math.isfinite(at["steps_per_s_median"])
+    text = capsys.readouterr().out
+    assert "largest dt within tolerance (straight speed): 4 ms ->" in text
+    assert "corotational simulated s per wall s" in text and " - " not in text.split("Targets")[1].splitlines()[3]

@@ -36,7 +36,7 @@ import pyarrow.parquet as pq
 
 from ..sweep.backends import WORKER_WAIT_S, cap_jobs, check_run_options, make_backend, run_cases
 from ..sweep.case import failed_row
-from ..sweep.resources import check_memory
+from ..sweep.resources import check_memory, planned_dt
 from ..sweep.runner import STEPS_PER_S, STEPS_PER_S_ELEMENTS
 from ..sweep.store import META_KEY, ResultsDir, SweepError, build_schema, provenance, read_result
 from .quantities import derived_values, peak_torque_nm
@@ -411,5 +411,5 @@ class Search:
 
 def _guess_case_s(inputs: dict) -> float:
     """A case's wall time (s) at the documented rate, until cases have been timed."""
-    steps = inputs["duration"] / inputs["dt"] * inputs["n_elements"] / STEPS_PER_S_ELEMENTS
+    steps = inputs["duration"] / planned_dt(inputs) * inputs["n_elements"] / STEPS_PER_S_ELEMENTS
     return steps / STEPS_PER_S

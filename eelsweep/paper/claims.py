@@ -499,6 +499,7 @@ def _check_speed(t, out, model):
     import pandas as pd
 
     from ..sweep import load
+    from ..sweep.case import CHOSEN_DT_COLUMN, steps_taken
 
     rates, dts = [], []
     for name in ("degradation_designs", "designs", "degradation_symmetric"):
@@ -506,8 +507,9 @@ def _check_speed(t, out, model):
         if path.is_dir():
             df = load(path)
             df = df[(df["model"] == model) & (df["status"] == "ok")]
-            rates.append((df["duration"] / df["dt"]) / df["wall_time_s"])
-            dts.append(df["dt"])
+            # the steps each run took (it may have stopped when steady), not duration / dt
+            rates.append(steps_taken(df) / df["wall_time_s"])
+            dts.append(df[CHOSEN_DT_COLUMN] if CHOSEN_DT_COLUMN in df else df["dt"])
     rate = float(pd.concat(rates).median()) if rates else math.nan
     dt_ms = 1e3 * float(pd.concat(dts).median()) if dts else math.nan
     finding = (

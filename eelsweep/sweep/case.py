@@ -52,6 +52,8 @@ __all__ = [
     "unit_failed_rows",
     "WARM_START_COLUMN",
     "CHOSEN_DT_COLUMN",
+    "simulated_time",
+    "steps_taken",
     "FAULT_ENV",
     "EVALUATORS",
     "register_evaluator",
@@ -203,6 +205,20 @@ def metric_columns(tasks: bool = False, stop: bool = False, auto: bool = False) 
     units = {**METRIC_UNITS, **TASK_METRIC_UNITS, "simulated_s": "s", CHOSEN_DT_COLUMN: "s"}
     kinds = {bool: "bool", int: "int", float: "float", str: "str"}
     return [(name, units.get(name, ""), kinds[type(sample[name])]) for name in sample]
+
+
+def simulated_time(table):
+    """The simulated seconds of each row of a results table (a DataFrame): ``simulated_s``
+    where the table has it (a spec that stops when steady: ``duration`` is then only the
+    longest a run may last), else ``duration``."""
+    return table["simulated_s"] if "simulated_s" in table else table["duration"]
+
+
+def steps_taken(table):
+    """The time steps each row's run took: :func:`simulated_time` over its step
+    (``chosen_dt_s`` in a ``dt = "auto"`` table, else ``dt``)."""
+    step = table[CHOSEN_DT_COLUMN] if CHOSEN_DT_COLUMN in table else table["dt"]
+    return simulated_time(table) / step
 
 
 def _empty_metrics(tasks: bool, stop: bool = False, auto: bool = False, status: str = "ok", message: str = "") -> dict:
