@@ -423,3 +423,21 @@ def test_every_study_folder_reads_with_plain_pandas(reduced_run):
     for folder in folders:
         rows = pd.read_parquet(folder)  # what a user without eelsweep does
         assert sorted(rows["case_id"]) == sorted(load(folder)["case_id"]), folder
+
+
+def test_the_simulation_speed_claim_counts_the_steps_taken_not_duration_over_dt(tmp_path):
+    # A run stopped when steady simulates less than its duration: claim 20's steps per
+    # second must divide the steps it took (simulated_s / dt) by its wall time (it divided
+    # duration / dt, 2.7x too many here, and "1,091,652" in REPRODUCTION.md).
+    from eelsweep.paper.claims import _check_speed
+    from eelsweep.sweep import run_sweep
+
+    base = {"n_elements": 10, "c_o": 1.0, "duration": 40.0, "dt": 4e-3}
+    base["metrics"] = {"min_time_s": 1.0, "stop_when_steady": True}
+    run_sweep(spec_from_dict({"base": base}), tmp_path / "sweeps" / "designs", jobs=1)
+    row = load(tmp_path / "sweeps" / "designs").iloc[0]
+    assert row["simulated_s"] < 0.5 * row["duration"]
+    finding, verdict = _check_speed(None, tmp_path, "corotational")
+    steps_per_s = row["simulated_s"] / row["dt"] / row["wall_time_s"]
+    assert finding.startswith(f"median {steps_per_s:,.0f} time steps per second per worker")
+    assert "dt = 4 ms" in finding and verdict == "agrees"
