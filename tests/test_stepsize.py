@@ -175,3 +175,14 @@ def test_cli_simulate_dt_auto(capsys):
         cli.main(["simulate", "--dt", "fast"])
     assert exc.value.code == 2
     assert "argument --dt: must be a number of seconds or 'auto' (got 'fast')" in capsys.readouterr().err
+
+
+def test_plan_says_its_counts_are_bounds_and_plans(write_spec, capsys):
+    # duration is only the longest a run stopped when steady may last, and an auto step
+    # is not known before the case runs: the plan says so instead of a plain count.
+    stop = write_spec("", base=AUTO_SPEC.replace("[base.metrics]", "[base.metrics]\nstop_when_steady = true"))
+    assert cli.main(["plan", str(stop), "--no-calibrate"]) == 0
+    out = capsys.readouterr().out
+    n = round(4.0 / (gait_period(TURNING) / 160)) * 2
+    assert f"at most {n} time steps in all at the step dt = auto typically chooses" in out
+    assert "estimated run time on 1 job(s): at most" in out and "runs that settle stop sooner" in out

@@ -84,16 +84,21 @@ def plan_command(args) -> int:
     check_memory(spec, jobs)
     axes = " x ".join(f"{a.label} ({len(a)})" for a in spec.axes) or "no axes: the base case alone"
     print(f"{spec.name}: {spec.n_cases} case(s) = {axes}")
+    # With stop_when_steady, duration is the longest a run may last; with dt = "auto",
+    # the step is planned at the typical choice: the counts are bounds and estimates.
+    bound = "at most " if spec.stops_when_steady else ""
+    planned = " at the step dt = auto typically chooses" if spec.auto_dt else ""
     print(
-        f"  {spec.n_steps} time steps in all; about {format_bytes(spec.peak_case_bytes)} for the largest case; "
-        f"spec hash {spec.hash}"
+        f"  {bound}{spec.n_steps} time steps in all{planned}; about {format_bytes(spec.peak_case_bytes)} for the "
+        f"largest case; spec hash {spec.hash}"
     )
     if not args.no_calibrate:
         print("  calibrating on case 0 (the first use compiles the kernels) ...", file=sys.stderr, flush=True)
     est = estimate(spec, jobs, calibrate=not args.no_calibrate)
     print(
-        f"  estimated run time on {jobs} job(s): {_fmt_duration(est.seconds)} "
+        f"  estimated run time on {jobs} job(s): {bound}{_fmt_duration(est.seconds)} "
         f"({est.steps_per_s:.0f} steps/s per job, {est.source})"
+        + ("; runs that settle stop sooner" if spec.stops_when_steady else "")
     )
     warning = long_run_warning(est.seconds, jobs, est.source)
     if warning:
