@@ -13,8 +13,10 @@ the last ``--window`` cycles (``eelsweep.stepsize.probe_means``: the same whole 
 in both, so what differs is the step's error alone) are compared, each relative to its
 scale as the probe takes it (the heading rate to at least speed / body length). "largest
 good" is the largest candidate step whose actual error is within the accuracy, found by
-running every candidate; "probe" the probe's share of the case (its wall time over the
-probe plus the run at the chosen step).
+running every candidate (the stiff-mode cap aside); "probe share" the probe's share of
+the case (its wall time over the probe plus the run at the chosen step); "vs 1 ms" the
+wall time of the whole ``simulate(dt="auto")`` call (probe included) against a run at
+dt = 1 ms, the default, of the same length, in the same minutes.
 """
 
 from __future__ import annotations
@@ -64,7 +66,14 @@ def measure(name, accuracy, duration, window, ladder):
     scale = metric_scales(ref, design.length_m)
     got, run = cycle_means(design, gait, model, choice.steps_per_cycle, cycles, window)
     err = np.abs(got - ref) / scale if got is not None else np.full(3, np.nan)
+    t0 = time.perf_counter()
+    simulate(design, gait, duration=cycles * period, dt="auto", accuracy=accuracy, model=model)
+    auto_wall = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    simulate(design, gait, duration=cycles * period, dt=1e-3, model=model)
+    fixed_wall = time.perf_counter() - t0
     row = dict(
+        speedup=fixed_wall / auto_wall,
         case=name,
         dt_ms=choice.dt * 1e3,
         n=choice.steps_per_cycle,
@@ -114,6 +123,7 @@ def main(argv=None) -> int:
         ("power err", 9),
         ("largest good ms", 15),
         ("probe share", 11),
+        ("vs 1 ms", 7),
     ]
     cells = [
         [
@@ -125,6 +135,7 @@ def main(argv=None) -> int:
             *(fmt(100 * e, ".3f") + "%" for e in r["error"]),
             fmt(r.get("largest_good_ms"), ".3g"),
             fmt(100 * r["probe_share"], ".0f") + "%",
+            fmt(r["speedup"], ".2f") + "x",
         ]
         for r in rows
     ]
