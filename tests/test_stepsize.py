@@ -171,6 +171,12 @@ def test_cli_simulate_dt_auto(capsys):
     assert round(gait_period(Gait()) / doc["run"]["dt_s"]) in STEPS_PER_CYCLE
     assert cli.main(["simulate", "--dt", "1e-3", "--accuracy", "0.01"]) == 2
     assert "--accuracy applies to --dt auto only: add --dt auto or drop --accuracy" in capsys.readouterr().err
+    assert cli.main(["simulate", "--dt", "auto", "--accuracy", "0"]) == 2
+    err = capsys.readouterr().err
+    assert (
+        err
+        == "eelsweep simulate: error: --accuracy must be a relative error in (0, 0.5], e.g. 0.002 for 0.2 % (got 0.0)\n"
+    )
     with pytest.raises(SystemExit) as exc:
         cli.main(["simulate", "--dt", "fast"])
     assert exc.value.code == 2
