@@ -28,12 +28,14 @@ import _common  # noqa: F401  (first: pins the thread pools before numpy/numba l
 import argparse  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+from dataclasses import replace  # noqa: E402
 
 import numpy as np  # noqa: E402
 from _common import LoadMonitor, fmt, table  # noqa: E402
 
 from eelsweep import Design, Gait, simulate  # noqa: E402
 from eelsweep.stepsize import candidate_steps, choose_step, gait_period, metric_scales, probe_means  # noqa: E402
+from eelsweep.warmstart import start_state  # noqa: E402
 
 _TAPER = dict(head_ratio=1.5, tail_ratio=0.5)
 #: name -> (design, gait, model)
@@ -51,26 +53,36 @@ CASES = {
 REFERENCE_STEPS_PER_CYCLE = 2560
 
 
-def cycle_means(design, gait, model, n, cycles, window):
+def cycle_means(design, gait, model, n, cycles, window, start):
     period = gait_period(gait)
-    r = simulate(design, gait, duration=cycles * period, dt=period / n, model=model, record_every=n // 10)
+    r = simulate(design, gait, duration=cycles * period, dt=period / n, model=model, record_every=n // 10, **start)
     return (probe_means(r, 10, window) if r.ok else None), r
 
 
-def measure(name, accuracy, duration, window, ladder):
+def warm_start(design, gait, model, duration):
+    """``q0``, ``v0`` from a neighbouring case as a warm-started sweep chains them: the
+    same design with 0.9 times the amplitude, run for ``duration`` at T / 640."""
+    period = gait_period(gait)
+    parent = simulate(design, replace(gait, c_a=0.9 * gait.c_a), duration=duration, dt=period / 640, model=model)
+    q0, v0 = start_state(parent)
+    return dict(q0=q0, v0=v0)
+
+
+def measure(name, accuracy, duration, window, ladder, warm=False):
     design, gait, model = CASES[name]
     period = gait_period(gait)
     cycles = int(round(duration / period))
-    choice = choose_step(design, gait, accuracy=accuracy, duration=cycles * period, model=model)
-    ref, _ = cycle_means(design, gait, model, REFERENCE_STEPS_PER_CYCLE, cycles, window)
+    start = warm_start(design, gait, model, cycles * period) if warm else {}
+    choice = choose_step(design, gait, accuracy=accuracy, duration=cycles * period, model=model, **start)
+    ref, _ = cycle_means(design, gait, model, REFERENCE_STEPS_PER_CYCLE, cycles, window, start)
     scale = metric_scales(ref, design.length_m)
-    got, run = cycle_means(design, gait, model, choice.steps_per_cycle, cycles, window)
+    got, run = cycle_means(design, gait, model, choice.steps_per_cycle, cycles, window, start)
     err = np.abs(got - ref) / scale if got is not None else np.full(3, np.nan)
     t0 = time.perf_counter()
-    simulate(design, gait, duration=cycles * period, dt="auto", accuracy=accuracy, model=model)
+    simulate(design, gait, duration=cycles * period, dt="auto", accuracy=accuracy, model=model, **start)
     auto_wall = time.perf_counter() - t0
     t0 = time.perf_counter()
-    simulate(design, gait, duration=cycles * period, dt=1e-3, model=model)
+    simulate(design, gait, duration=cycles * period, dt=1e-3, model=model, **start)
     fixed_wall = time.perf_counter() - t0
     row = dict(
         speedup=fixed_wall / auto_wall,
@@ -88,7 +100,7 @@ def measure(name, accuracy, duration, window, ladder):
     if ladder:
         good = None
         for n, k in candidate_steps(gait):
-            m, _ = cycle_means(design, gait, model, n, cycles, window)
+            m, _ = cycle_means(design, gait, model, n, cycles, window, start)
             if m is not None and np.max(np.abs(m - ref) / scale) <= accuracy:
                 good = k
                 break
@@ -103,6 +115,9 @@ def main(argv=None) -> int:
     p.add_argument("--window", type=int, default=6, help="last whole cycles compared")
     p.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
     p.add_argument("--no-ladder", dest="ladder", action="store_false", help="skip the largest-good search")
+    p.add_argument(
+        "--warm", action="store_true", help="start each case from a neighbour's state (0.9 x C_A), as a warm start"
+    )
     args = p.parse_args(argv)
     simulate(duration=0.01, dt=1e-3)  # load the kernels outside any timing
     simulate(duration=0.01, dt=1e-3, model="linear")
@@ -110,7 +125,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     with LoadMonitor() as load:
         for name in args.cases:
-            rows.append(measure(name, args.accuracy, args.duration, args.window, args.ladder))
+            rows.append(measure(name, args.accuracy, args.duration, args.window, args.ladder, args.warm))
             print(f"  {name} done", file=sys.stderr, flush=True)
     cols = [
         ("case", 24),
@@ -140,7 +155,8 @@ def main(argv=None) -> int:
         for r in rows
     ]
     print(
-        f"dt = auto at accuracy {100 * args.accuracy:g} %: {args.duration:g} s runs from rest, errors of the "
+        f"dt = auto at accuracy {100 * args.accuracy:g} %: {args.duration:g} s runs "
+        f"{'warm-started' if args.warm else 'from rest'}, errors of the "
         f"last {args.window} cycles against T/{REFERENCE_STEPS_PER_CYCLE}"
     )
     print(table(cols, cells))
