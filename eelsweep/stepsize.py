@@ -26,7 +26,8 @@ start state) by a **step-doubling probe**:
 4. **Failures.** A probe run in which Newton failed, or needed a cut-back (a step taken
    as sub-steps), rejects its step: the probe is repeated from ``h / 2``. A run that
    then fails at the chosen step is run again at half of it (:func:`simulate_auto`).
-   Up to :data:`MAX_HALVINGS` halvings; the result's message says how many.
+   Up to :data:`MAX_HALVINGS` halvings; the result's message says how many. A run that
+   fails even so keeps its status (``newton_failed``, ``diverged``), as a fixed step's.
 
 The probe costs ``3 * (40 + 80) = 360`` steps for the corotational model and
 ``12 * 120 = 1440`` for the linear one (more after halvings), a few per cent of a 30 s
@@ -200,10 +201,10 @@ def choose_step(
     settings ``sim`` (simulate's keywords but ``dt``; ``q0``, ``v0`` the start), by the
     probe of the module docstring; a run shorter than the probe is probed over its whole
     cycles. ``run`` is the simulate function (default :func:`eelsweep.simulate.simulate`).
-
-    Raises :class:`eelsweep.simulate.SimulationError` when Newton fails at every probe step.
+    When Newton fails at every probe step, the choice is the finest step tried (its
+    ``error`` NaN), at which the run then reports its own failure.
     """
-    from .simulate import SimulationError, simulate
+    from .simulate import simulate
 
     run = simulate if run is None else run
     model = sim.get("model", "corotational")
@@ -247,8 +248,18 @@ def choose_step(
             halvings=halvings,
             note=note if halvings else "",
         )
-    raise SimulationError(
-        f"dt = auto: Newton failed at every probe step down to {period / n:g} s; give a fixed dt below that"
+    # Nothing converged: the run is taken at the finest step tried and reports how it fails.
+    return StepChoice(
+        dt=period / n,
+        steps_per_cycle=n,
+        error=math.nan,
+        accuracy=accuracy,
+        probe_dt=period / n,
+        probe_steps=steps,
+        probe_wall_s=time.perf_counter() - t0,
+        halvings=MAX_HALVINGS,
+        note=f"dt = auto: Newton failed (or cut back) at every probe step from {period / STEPS_PER_CYCLE[0]:g} "
+        f"down to {period / n:g} s; ran at {period / n:g} s",
     )
 
 

@@ -12,6 +12,7 @@ import pytest
 from eelsweep import Design, Gait, cli, load, simulate
 from eelsweep.simulate import SimulationError
 from eelsweep.stepsize import (
+    MAX_HALVINGS,
     STEPS_PER_CYCLE,
     candidate_steps,
     gait_period,
@@ -87,6 +88,18 @@ def test_a_probe_step_at_which_newton_fails_is_halved_and_said():
     assert r.ok and r.cut_back_steps == 0
     assert r.step_choice.halvings >= 1 and r.dt < first / 2
     assert f"Newton failed at the probe step {first:g} s; halved {r.step_choice.halvings} time(s)" in r.message
+
+
+def test_a_run_that_fails_at_every_probe_step_reports_its_failure():
+    # Torques of 1e6 N m: Newton needs cut-backs even at T / 640 (1 ms).
+    r = simulate(SMALL, Gait(amplitudes_nm=(1e6,) * 5), duration=1.0, dt="auto")
+    period = gait_period(Gait())
+    assert not r.ok and r.dt == period / 640  # a failed row, as at a fixed step, not an exception
+    assert r.step_choice.halvings == MAX_HALVINGS and np.isnan(r.step_choice.error)
+    assert r.message.endswith(
+        f"dt = auto: Newton failed (or cut back) at every probe step from {period / 40:g} down to "
+        f"{period / 640:g} s; ran at {period / 640:g} s"
+    )
 
 
 def test_auto_refuses_what_it_cannot_do():
