@@ -46,6 +46,7 @@ import numpy as np
 
 from . import tolerances
 from .gait import as_schedule
+from .settling import SPEED_FLOOR_M_S
 
 __all__ = [
     "AUTO",
@@ -83,12 +84,12 @@ ORDER = {"corotational": 2, "linear": 1}
 #: wrong by that much.
 STEPS_PER_CYCLE = (40, 60, 80, 120, 160, 240, 320, 480, 640, 960, 1280, 1920, 2560, 3840, 5120)
 #: Gait cycles the probe runs at each of its two steps, and the last ones it compares,
-#: per model. From rest, the corotational model's error over cycles 2-3 is already that
-#: of the steady state or larger (measured 1.3-30 times the steady error, never less);
-#: the linear model's is not: its modally damped stiff modes, which the trapezoidal rule
-#: does not damp at large steps, ring after the start for ~8 cycles and its error over
-#: cycles 2-3 is 10-50 times the steady one (a step 10 times too small), while from
-#: cycle ~9 on it is within ~1.4 times the steady one (benchmarks/NOTES.md).
+#: per model. From rest, the corotational model's error over cycles 2-3 is already about
+#: that of the steady state or larger (measured 1-18 times it); the linear model's is
+#: not: its modally damped stiff modes, which the trapezoidal rule does not damp at large
+#: steps, ring after the start for ~8 cycles, and its error over cycles 2-3 is 10-50 times
+#: the steady one (a step 10 times too small), over cycles 9-12 1-5 times
+#: (benchmarks/NOTES.md).
 PROBE_CYCLES = {"corotational": (3, 2), "linear": (12, 4)}
 #: The chosen step's estimated error is at most this fraction of ``accuracy``.
 SAFETY = 0.5
@@ -131,19 +132,20 @@ def gait_period(gait) -> float:
     from .tasks import Task
 
     schedule = as_schedule(gait.gait if isinstance(gait, Task) else gait)
-    f = float(schedule.gait.frequency_hz)
-    rate = f * max(float(s.c_omega) for s in schedule.segments)
+    return _period(float(schedule.gait.frequency_hz), [float(s.c_omega) for s in schedule.segments])
+
+
+def _period(frequency_hz: float, c_omegas) -> float:
+    rate = frequency_hz * max(c_omegas, default=1.0)
     if rate > 0:
         return 1.0 / rate
-    return 1.0 / f if f > 0 else _NO_CYCLE_PERIOD_S
+    return 1.0 / frequency_hz if frequency_hz > 0 else _NO_CYCLE_PERIOD_S
 
 
 def typical_step(frequency_hz: float, c_omegas, model: str) -> float:
     """The step dt = "auto" typically chooses (:data:`TYPICAL_STEPS_PER_CYCLE`) for a
     gait of ``frequency_hz`` whose segments run at ``c_omegas``, for estimates."""
-    rate = frequency_hz * max(c_omegas, default=1.0)
-    period = 1.0 / rate if rate > 0 else 1.0 / frequency_hz if frequency_hz > 0 else _NO_CYCLE_PERIOD_S
-    return period / TYPICAL_STEPS_PER_CYCLE[model]
+    return _period(frequency_hz, c_omegas) / TYPICAL_STEPS_PER_CYCLE[model]
 
 
 def stiff_mode_step(design, model: str) -> float:
@@ -186,7 +188,7 @@ def metric_scales(means: np.ndarray, length_m: float) -> np.ndarray:
     round-off, as in :mod:`eelsweep.settling`); the power. Floored, so a robot at rest
     has a scale too."""
     u, w, p = np.abs(means)
-    speed = max(u, 1e-3)
+    speed = max(u, SPEED_FLOOR_M_S)
     return np.array([speed, max(w, speed / length_m), max(p, 1e-6)])
 
 
