@@ -29,7 +29,7 @@ start state) by a **step-doubling probe**:
    Up to :data:`MAX_HALVINGS` halvings; the result's message says how many. A run that
    fails even so keeps its status (``newton_failed``, ``diverged``), as a fixed step's.
 
-The probe costs ``3 * (40 + 80) = 360`` steps for the corotational model and
+The probe costs ``2 * (40 + 80) = 240`` steps for the corotational model and
 ``12 * 120 = 1440`` for the linear one (more after halvings), a few per cent of a 30 s
 run at the chosen step. Measured against fine-step references (``T / 2560``, 0.26 ms at
 1.5 Hz) by ``benchmarks/measure_dt_auto.py``; figures in benchmarks/NOTES.md.
@@ -84,13 +84,13 @@ ORDER = {"corotational": 2, "linear": 1}
 #: wrong by that much.
 STEPS_PER_CYCLE = (40, 60, 80, 120, 160, 240, 320, 480, 640, 960, 1280, 1920, 2560, 3840, 5120)
 #: Gait cycles the probe runs at each of its two steps, and the last ones it compares,
-#: per model. From rest, the corotational model's error over cycles 2-3 is already about
-#: that of the steady state or larger (measured 1-18 times it); the linear model's is
-#: not: its modally damped stiff modes, which the trapezoidal rule does not damp at large
+#: per model. From rest, the corotational model's error over the second cycle is already
+#: about that of the steady state or larger (measured 1-18 times it; over cycles 2-3 the
+#: same steps were chosen at 1.5 times the cost); the linear model's is not: its modally damped stiff modes, which the trapezoidal rule does not damp at large
 #: steps, ring after the start for ~8 cycles, and its error over cycles 2-3 is 10-50 times
 #: the steady one (a step 10 times too small), over cycles 9-12 1-5 times
 #: (benchmarks/NOTES.md).
-PROBE_CYCLES = {"corotational": (3, 2), "linear": (12, 4)}
+PROBE_CYCLES = {"corotational": (2, 1), "linear": (12, 4)}
 #: The chosen step's estimated error is at most this fraction of ``accuracy``.
 SAFETY = 0.5
 #: Times the step is halved when the probe or the run fails at it, before giving up.
