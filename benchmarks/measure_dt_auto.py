@@ -108,6 +108,26 @@ def measure(name, accuracy, duration, window, ladder, warm=False):
     return row
 
 
+def convergence(name, duration, window):
+    """Errors of the speed, turn rate and power at T / n against T / 2560, n = 20 ... 1280:
+    the dt-convergence study the probe's design rests on."""
+    design, gait, model = CASES[name]
+    period = gait_period(gait)
+    cycles = int(round(duration / period))
+    ref, _ = cycle_means(design, gait, model, REFERENCE_STEPS_PER_CYCLE, cycles, window, {})
+    scale = metric_scales(ref, design.length_m)
+    lines = [f"{name} ({cycles} cycles): n, dt ms, speed / turn / power error % (or the failure)"]
+    for n in (20, 40, 80, 160, 320, 640, 1280):
+        m, r = cycle_means(design, gait, model, n, cycles, window, {})
+        cut = f" ({r.cut_back_steps} steps cut back)" if r.cut_back_steps else ""
+        if m is None:
+            lines.append(f"  {n:5d} {1e3 * period / n:6.2f}  {r.status}")
+            continue
+        err = 100 * (m - ref) / scale
+        lines.append(f"  {n:5d} {1e3 * period / n:6.2f}  {err[0]:+.4f} {err[1]:+.4f} {err[2]:+.4f}{cut}")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--accuracy", type=float, default=0.002)
@@ -118,9 +138,14 @@ def main(argv=None) -> int:
     p.add_argument(
         "--warm", action="store_true", help="start each case from a neighbour's state (0.9 x C_A), as a warm start"
     )
+    p.add_argument("--convergence", action="store_true", help="print each case's errors at T / 20 ... T / 1280 instead")
     args = p.parse_args(argv)
     simulate(duration=0.01, dt=1e-3)  # load the kernels outside any timing
     simulate(duration=0.01, dt=1e-3, model="linear")
+    if args.convergence:
+        for name in args.cases:
+            print(convergence(name, args.duration, args.window), flush=True)
+        return 0
     rows = []
     t0 = time.perf_counter()
     with LoadMonitor() as load:
