@@ -86,10 +86,10 @@ STEPS_PER_CYCLE = (40, 60, 80, 120, 160, 240, 320, 480, 640, 960, 1280, 1920, 25
 #: Gait cycles the probe runs at each of its two steps, and the last ones it compares,
 #: per model. From rest, the corotational model's error over the second cycle is already
 #: about that of the steady state or larger (measured 1-18 times it; over cycles 2-3 the
-#: same steps were chosen at 1.5 times the cost); the linear model's is not: its modally damped stiff modes, which the trapezoidal rule does not damp at large
-#: steps, ring after the start for ~8 cycles, and its error over cycles 2-3 is 10-50 times
-#: the steady one (a step 10 times too small), over cycles 9-12 1-5 times
-#: (benchmarks/NOTES.md).
+#: same steps were chosen at 1.5 times the cost); the linear model's is not: its modally
+#: damped stiff modes, which the trapezoidal rule does not damp at large steps, ring
+#: after the start for ~8 cycles, and its error over cycles 2-3 is 10-50 times the steady
+#: one (a step 10 times too small), over cycles 9-12 1-5 times (benchmarks/NOTES.md).
 PROBE_CYCLES = {"corotational": (2, 1), "linear": (12, 4)}
 #: The chosen step's estimated error is at most this fraction of ``accuracy``.
 SAFETY = 0.5

@@ -180,8 +180,10 @@ def test_cli_simulate_dt_auto(capsys):
         ["simulate", "--dt", "auto", "--accuracy", "0.01", "--n-elements", "10", "--duration", "3", "--json"]
     )
     doc = json.loads(capsys.readouterr().out)
-    assert code == 0 and doc["run"]["dt_auto_accuracy"] == 0.01
-    assert round(gait_period(Gait()) / doc["run"]["dt_s"]) in STEPS_PER_CYCLE
+    run = doc["run"]
+    assert code == 0 and run["dt_auto_accuracy"] == 0.01 and run["dt_auto_estimated_error"] <= 0.005
+    assert round(gait_period(Gait()) / run["dt_s"]) == run["dt_auto_steps_per_cycle"] in STEPS_PER_CYCLE
+    assert run["dt_auto_probe_steps"] == 240 and run["dt_auto_halvings"] == 0
     assert cli.main(["simulate", "--dt", "1e-3", "--accuracy", "0.01"]) == 2
     assert "--accuracy applies to --dt auto only: add --dt auto or drop --accuracy" in capsys.readouterr().err
     assert cli.main(["simulate", "--dt", "auto", "--accuracy", "0"]) == 2

@@ -293,6 +293,17 @@ def _task_settings(items: list[str]) -> dict:
     return out
 
 
+def _auto_facts(choice) -> dict:
+    """What ``--dt auto`` chose, for the JSON's ``run``."""
+    return {
+        "dt_auto_accuracy": choice.accuracy,
+        "dt_auto_estimated_error": choice.error,
+        "dt_auto_steps_per_cycle": choice.steps_per_cycle,
+        "dt_auto_probe_steps": choice.probe_steps,
+        "dt_auto_halvings": choice.halvings,
+    }
+
+
 def _step(text: str):
     """``--dt``: a number of seconds or ``auto``."""
     if text.strip() == AUTO:
@@ -488,7 +499,7 @@ def run(args: argparse.Namespace) -> int:
         "model": result.model,
         "damping": result.damping.kind,
         "dt_s": result.dt,
-        **({"dt_auto_accuracy": result.step_choice.accuracy} if result.step_choice else {}),
+        **(_auto_facts(result.step_choice) if result.step_choice else {}),
         "duration_s": result.duration,
         "n_steps": result.n_steps,
         "simulated_s": result.simulated_s,
