@@ -276,13 +276,14 @@ def simulate_auto(run, design, gait, *, duration, accuracy: float, **sim):
         result = run(design, gait, duration=duration, dt=choice.dt, **sim)
         if result.ok or choice.halvings >= MAX_HALVINGS:
             break
+        failed = f"dt = auto: the run failed at dt = {choice.dt:g} s ({result.status}); ran at {choice.dt / 2:g} s"
         choice = dataclasses.replace(
             choice,
             dt=choice.dt / 2,
             steps_per_cycle=2 * choice.steps_per_cycle,
             error=choice.error / 2 ** ORDER[sim.get("model", "corotational")],
             halvings=choice.halvings + 1,
-            note=f"dt = auto: the run failed at dt = {choice.dt:g} s ({result.status}); ran at {choice.dt / 2:g} s",
+            note=f"{choice.note}; {failed}" if choice.note else failed,
         )
     result.step_choice = choice
     if choice.note:
