@@ -90,6 +90,19 @@ def test_a_probe_step_at_which_newton_fails_is_halved_and_said():
     assert f"Newton failed at the probe step {first:g} s; halved {r.step_choice.halvings} time(s)" in r.message
 
 
+def test_a_run_that_fails_later_at_the_chosen_step_is_run_again_at_half_of_it():
+    # The probe sees the calm first segment; the second, at 3200 times the torque,
+    # diverges at the step chosen from it (T / 80) and runs at T / 160.
+    from eelsweep.gait import Schedule, Segment
+
+    schedule = Schedule(Gait(), (Segment(3.0), Segment(2.0, c_a=3200.0)))
+    period = gait_period(schedule)
+    assert simulate(SMALL, schedule, duration=5.0, dt=period / 80).status == "diverged"
+    r = simulate(SMALL, schedule, duration=5.0, dt="auto")
+    assert r.ok and r.dt == period / 160 and r.step_choice.halvings == 1
+    assert f"dt = auto: the run failed at dt = {period / 80:g} s (diverged); ran at {period / 160:g} s" in r.message
+
+
 def test_a_run_that_fails_at_every_probe_step_reports_its_failure():
     # Torques of 1e6 N m: Newton needs cut-backs even at T / 640 (1 ms).
     r = simulate(SMALL, Gait(amplitudes_nm=(1e6,) * 5), duration=1.0, dt="auto")
