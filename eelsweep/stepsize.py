@@ -28,6 +28,9 @@ start state) by a **step-doubling probe**:
    then fails at the chosen step is run again at half of it (:func:`simulate_auto`).
    Up to :data:`MAX_HALVINGS` halvings; the result's message says how many. A run that
    fails even so keeps its status (``newton_failed``, ``diverged``), as a fixed step's.
+   Inside the run, a single step at which Newton fails is halved by the time loop itself
+   (cut-backs, ``Result.cut_back_steps``, the message says how many), as at a fixed step:
+   rerunning the whole case for them would cost a run for a few steps taken finer.
 
 The probe costs ``2 * (40 + 80) = 240`` steps for the corotational model and
 ``12 * 120 = 1440`` for the linear one (more after halvings), a few per cent of a 30 s
