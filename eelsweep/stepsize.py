@@ -36,6 +36,12 @@ The probe costs ``2 * (40 + 80) = 240`` steps for the corotational model and
 ``12 * 120 = 1440`` for the linear one (more after halvings), a few per cent of a 30 s
 run at the chosen step. Measured against fine-step references (``T / 2560``, 0.26 ms at
 1.5 Hz) by ``benchmarks/measure_dt_auto.py``; figures in benchmarks/NOTES.md.
+
+The choice lives here alone: :func:`eelsweep.simulate.simulate` hands ``dt = "auto"`` to
+:func:`simulate_auto`, which calls ``simulate`` at fixed steps, so the time loop
+(:mod:`eelsweep.integrate`) knows nothing of it. Sweep specs take ``dt = "auto"`` in
+``[base]`` and ``accuracy`` anywhere; their tables then have ``accuracy`` and the step
+each case ran at, ``chosen_dt_s`` (:mod:`eelsweep.sweep.case`).
 """
 
 from __future__ import annotations
