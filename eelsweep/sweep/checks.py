@@ -20,6 +20,7 @@ from .. import tolerances
 from ..design import DesignError
 from ..gait import SCHEDULE_PRESETS, GaitError
 from ..simulate import SimulationError
+from ..stepsize import AUTO, STEPS_PER_CYCLE
 from .params import PARAMETERS, SpecError
 
 __all__ = [
@@ -114,8 +115,9 @@ def check_sampling(row: dict, segments: list[tuple[float, float]], where: str) -
       out of memory in every case).
     """
     duration, dt, f = row["duration"], row["dt"], row["frequency_hz"]
+    auto = dt == AUTO  # chosen within the steps-per-cycle limit (eelsweep.stepsize)
     start = 0.0
-    for seg_duration, c_omega in segments:
+    for seg_duration, c_omega in segments if not auto else ():
         rate = f * c_omega
         if start < duration and rate > 0 and 1.0 / (rate * dt) < tolerances.MIN_STEPS_PER_CYCLE:
             limit = 1.0 / (rate * tolerances.MIN_STEPS_PER_CYCLE)
@@ -134,7 +136,10 @@ def check_sampling(row: dict, segments: list[tuple[float, float]], where: str) -
     rate = rate if rate > 0 else f  # a frozen phase is sampled every 1 / f
     if rate <= 0:
         return
-    steps = 1.0 / (rate * dt)  # per gait cycle of the measured segment
+    # per gait cycle of the measured segment (dt = "auto": at the coarsest step it may choose)
+    steps = STEPS_PER_CYCLE[0] if auto else 1.0 / (rate * dt)
+    if auto:
+        dt = 1.0 / (rate * steps)
     every = row["record_every"]
     if steps / every < MIN_RECORDS_PER_CYCLE:
         raise SpecError(

@@ -161,7 +161,7 @@ def build_schema(spec: Spec, evaluator: str = "simulate") -> pa.Schema:
     out += [_field(c.name, c.kind, c.unit, "input", c.doc) for c in spec.columns]
     out += [
         _field(name, kind, unit, "metric")
-        for name, unit, kind in metric_columns(tasks=spec.has_task, stop=spec.stops_when_steady)
+        for name, unit, kind in metric_columns(tasks=spec.has_task, stop=spec.stops_when_steady, auto=spec.auto_dt)
         if name != "status"
     ]
     out += [_field(name, "float", unit, "metric", doc) for name, unit, doc in EVALUATOR_OUTPUTS.get(evaluator, ())]
