@@ -169,11 +169,12 @@ def test_an_auto_spec_records_the_chosen_step_and_is_deterministic_and_resumable
 
 def test_fixed_dt_tables_keep_their_columns_hash_and_case_ids():
     # Pinned at 169542b, before dt = "auto": a results directory written then resumes.
-    spec = load_spec("sweeps/quickstart.toml")
+    # (The quickstart has stopped when steady since, with its simulated_s column.)
+    spec = load_spec("sweeps/actuator_degradation.toml")
     schema = build_schema(spec)
     assert "accuracy" not in schema.names and "chosen_dt_s" not in schema.names
     assert schema_fingerprint(schema) == "87418f734a1e699c"
-    assert (spec.hash, spec.case(0).case_id) == ("2610515d93c23ee8", "dccdc4cbb8934f62")
+    assert (spec.hash, spec.case(0).case_id) == ("b25f0df770f196d8", "800bbc98bdf3a3b3")
 
 
 def test_spec_errors_of_auto():
