@@ -246,7 +246,7 @@ def _empty_metrics(tasks: bool, stop: bool = False, auto: bool = False, status: 
 
 def _table_kind(inputs: dict) -> dict:
     """Which optional metric columns the table of a case has (see :func:`metric_columns`)."""
-    return {"tasks": "task" in inputs, "stop": "metrics.stop_when_steady" in inputs, "auto": inputs["dt"] == AUTO}
+    return {"tasks": "task" in inputs, "stop": "metrics.stop_when_steady" in inputs, "auto": inputs.get("dt") == AUTO}
 
 
 def _last_line(exc: BaseException) -> str:
