@@ -106,6 +106,35 @@ def test_bad_jobs_and_scheduler_addresses_are_usage_errors(spec, tmp_path, capsy
             run_sweep(spec, tmp_path / "out", backend="dask", scheduler=address)
 
 
+@pytest.mark.parametrize("command", ["run", "optimize", "sensitivity"])
+@pytest.mark.parametrize("option", ["--flush-seconds", "--wait-workers"])
+def test_times_that_are_not_seconds_are_usage_errors(command, option, spec, tmp_path, capsys):
+    # --flush-seconds nan compared false with every elapsed time: a kill -9 lost every row.
+    for bad in ("nan", "-1", "inf", "soon"):
+        with pytest.raises(SystemExit) as exit_info:
+            cli_main([command, str(spec), "--out", str(tmp_path / "out"), option, bad])
+        err = capsys.readouterr().err
+        assert exit_info.value.code == 2 and err.count("\n") == 1, err
+        assert f"argument {option}: must be a number of seconds, 0 or more (got '{bad}')" in err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("keyword", ["flush_seconds", "worker_wait_s"])
+def test_the_library_refuses_times_that_are_not_seconds(keyword, spec, tmp_path):
+    from eelsweep.optimize.search import Search
+    from eelsweep.sensitivity import run_sensitivity
+
+    option = {"flush_seconds": "--flush-seconds", "worker_wait_s": "--wait-workers"}[keyword]
+    for bad in (float("nan"), -1.0, float("inf"), "10"):
+        with pytest.raises(SweepInputError, match=f"{option} must be a number of seconds, 0 or more"):
+            run_sweep(spec, tmp_path / "out", **{keyword: bad})
+        with pytest.raises(SweepInputError, match=f"{option} must be a number of seconds"):
+            Search(None, tmp_path / "out", **{keyword: bad})
+        with pytest.raises(SweepInputError, match=f"{option} must be a number of seconds"):
+            run_sensitivity(spec, tmp_path / "out", **{keyword: bad})
+    assert not (tmp_path / "out").exists()
+
+
 def test_a_scheduler_without_workers_fails_fast(spec, tmp_path, dask_scheduler):
     t0 = time.monotonic()
     proc = eelsweep(

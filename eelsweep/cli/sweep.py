@@ -30,6 +30,7 @@ __all__ = [
     "show_command",
     "params_command",
     "positive_int",
+    "seconds",
     "add_worker_options",
 ]
 
@@ -44,6 +45,18 @@ def positive_int(text: str) -> int:
         value = 0
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be a positive integer (got {text!r})")
+    return value
+
+
+def seconds(text: str) -> float:
+    """argparse type of ``--flush-seconds`` and ``--wait-workers``: a finite number, 0 or
+    more (``nan`` would compare false with every time and so never flush)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"must be a number of seconds, 0 or more (got {text!r})")
     return value
 
 
@@ -213,7 +226,7 @@ def add_run_options(parser, saved: str) -> None:
     parser.add_argument("--restart", action="store_true", help="discard earlier results in DIR (also of another spec)")
     parser.add_argument(
         "--flush-seconds",
-        type=float,
+        type=seconds,
         default=10.0,
         metavar="S",
         help=f"write finished {saved} at least every S seconds (default 10; 0 = after every task)",
@@ -258,7 +271,7 @@ def add_worker_options(parser) -> None:
     )
     parser.add_argument(
         "--wait-workers",
-        type=float,
+        type=seconds,
         default=WORKER_WAIT_S,
         metavar="S",
         help=f"how long --scheduler may take to show a worker (default {WORKER_WAIT_S:g} s)",

@@ -169,7 +169,7 @@ class Search:
         oversubscribe: bool = False,
         worker_wait_s: float = WORKER_WAIT_S,
     ):
-        check_run_options(backend, jobs, scheduler)
+        check_run_options(backend, jobs, scheduler, flush_seconds=flush_seconds, worker_wait_s=worker_wait_s)
         n_rows = spec.n_cases
         if not scheduler:
             check_memory(spec.base_spec, cap_jobs(jobs, n_rows, backend, scheduler, oversubscribe, quiet=True))

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from ..optimize.quantities import QUANTITIES, derived_values, peak_torque_nm
+from ..sweep.backends import check_run_options
 from ..sweep.params import SpecError, check_value
 from ..sweep.runner import WORKER_WAIT_S, RunSummary, run_sweep
 from ..sweep.spec import Spec, spec_from_dict
@@ -369,6 +370,7 @@ def run_sensitivity(
     """
     from .report import write_report
 
+    check_run_options(backend, jobs, scheduler, flush_seconds=flush_seconds, worker_wait_s=worker_wait_s)
     if not isinstance(spec, SensitivitySpec):
         spec = parse_sensitivity_spec(spec) if isinstance(spec, str) and "\n" in spec else load_sensitivity_spec(spec)
     t0 = time.perf_counter()

@@ -335,8 +335,14 @@ def make_backend(name: str, jobs: int, scheduler: str | None, worker_wait_s: flo
     raise SweepInputError(f"unknown backend {name!r}; choose one of {', '.join(BACKENDS)}")
 
 
-def check_run_options(backend: str, jobs, scheduler: str | None) -> None:
+def check_run_options(
+    backend: str, jobs, scheduler: str | None, *, flush_seconds=0.0, worker_wait_s=WORKER_WAIT_S
+) -> None:
     """The checks every command that runs cases makes of its options (SweepInputError)."""
+    for option, value in (("--flush-seconds", flush_seconds), ("--wait-workers", worker_wait_s)):
+        # NaN compares false with every elapsed time: a NaN flush interval never flushed.
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 <= value < math.inf):
+            raise SweepInputError(f"{option} must be a number of seconds, 0 or more (got {value!r})")
     if backend not in BACKENDS:
         raise SweepInputError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:

@@ -182,7 +182,7 @@ def run_sweep(
     from tqdm.auto import tqdm
 
     spec = spec if isinstance(spec, Spec) else load_spec(spec)
-    check_run_options(backend, jobs, scheduler)
+    check_run_options(backend, jobs, scheduler, flush_seconds=flush_seconds, worker_wait_s=worker_wait_s)
     if evaluator != "simulate":
         if evaluator not in EVALUATORS:
             raise SweepInputError(
