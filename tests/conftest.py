@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
 
 import pytest
+
+from eelsweep.sweep.backends import register_evaluator, unregister_evaluator
 
 #: A tiny, fast base configuration for sweep tests: about 1000 steps a case.
 TINY_BASE = """
@@ -45,6 +48,39 @@ def compiled_kernels():
 
     for model in ("linear", "corotational"):
         simulate(Design(), Gait(), duration=0.01, dt=2e-3, model=model)
+
+
+class ExitOnCases:
+    """A worker evaluator that simulates each case, but ends its worker process
+    (``os._exit(1)``, as a segfault or the OOM killer would) on reaching one of ``cases``.
+
+    Module-level, so a task pickles it by reference; the workers import it from here
+    (they start with this process's ``sys.path``)."""
+
+    def __init__(self, cases):
+        self.cases = frozenset(cases)
+
+    def __call__(self, index, inputs, simulate):
+        if index in self.cases:
+            os._exit(1)
+        return simulate()
+
+
+@pytest.fixture
+def dying_worker():
+    """``dying_worker(*case_indices)`` -> the name of a registered worker evaluator
+    (:class:`ExitOnCases`) for ``run_sweep(..., evaluator=name)``; unregistered after."""
+    names = []
+
+    def register(*cases: int) -> str:
+        name = "exit-on-case-" + "-".join(map(str, cases))
+        register_evaluator(name, ExitOnCases(cases), in_workers=True)
+        names.append(name)
+        return name
+
+    yield register
+    for name in names:
+        unregister_evaluator(name)
 
 
 def stop(proc: subprocess.Popen) -> None:

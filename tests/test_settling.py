@@ -193,16 +193,13 @@ def test_eelsweep_simulate_stops_when_steady_and_says_so(capsys):
     assert doc["metrics"]["steady"] is True
 
 
-def test_a_stopping_sweep_resumes_exactly_after_a_dead_worker(tmp_path, monkeypatch):
-    from eelsweep.sweep.case import FAULT_ENV
-
+def test_a_stopping_sweep_resumes_exactly_after_a_dead_worker(tmp_path, dying_worker):
     spec = tmp_path / "stop.toml"
     spec.write_text(STOP_SPEC, encoding="utf-8")
     run_sweep(spec, tmp_path / "ref", backend="serial")
-    monkeypatch.setenv(FAULT_ENV, "2")  # the worker that reaches case 2 dies (os._exit)
-    first = run_sweep(spec, tmp_path / "out", jobs=2, chunk_size=1)
+    # the worker that reaches case 2 dies (os._exit)
+    first = run_sweep(spec, tmp_path / "out", jobs=2, chunk_size=1, evaluator=dying_worker(2))
     assert first.counts == {"ok": 3, "worker_died": 1}
-    monkeypatch.delenv(FAULT_ENV)
     again = run_sweep(spec, tmp_path / "out", jobs=2, retry_failed=True)
     assert again.n_run == 1
     ref, out = load(tmp_path / "ref"), load(tmp_path / "out")

@@ -10,7 +10,6 @@ import pytest
 from conftest import stop
 
 from eelsweep.sweep import load, run_sweep
-from eelsweep.sweep.case import FAULT_ENV
 
 distributed = pytest.importorskip("distributed")
 
@@ -30,14 +29,12 @@ def comparable(df):
     return df.drop(columns=["wall_time_s"])
 
 
-def test_local_cluster_and_existing_scheduler_match_loky(write_spec, tmp_path, monkeypatch):
+def test_local_cluster_and_existing_scheduler_match_loky(write_spec, tmp_path, dying_worker):
     spec = write_spec(GRID)
     run_sweep(spec, tmp_path / "loky", jobs=2)
     # No scheduler given: run_sweep starts (and stops) a loopback LocalCluster, and a
     # worker dying there is handled as with loky.
-    monkeypatch.setenv(FAULT_ENV, "3")
-    summary = run_sweep(spec, tmp_path / "local", backend="dask", jobs=2, chunk_size=2)
-    monkeypatch.delenv(FAULT_ENV)
+    summary = run_sweep(spec, tmp_path / "local", backend="dask", jobs=2, chunk_size=2, evaluator=dying_worker(3))
     assert summary.counts == {"ok": 3, "worker_died": 1} and summary.tasks_lost >= 3
     ref = load(tmp_path / "loky")
     got = load(tmp_path / "local")

@@ -16,7 +16,6 @@ import pytest
 
 from eelsweep.cli import main as sweep_cli
 from eelsweep.sweep import SweepError, load, run_sweep
-from eelsweep.sweep.case import FAULT_ENV
 
 pytestmark = pytest.mark.usefixtures("compiled_kernels")
 
@@ -65,17 +64,15 @@ def test_failed_cases_are_rows_and_the_rest_completes(write_spec, tmp_path):
     assert df.loc[0, "error"] == "" and df.loc[3, "speed_m_s"] > 0
 
 
-def test_a_dying_worker_does_not_lose_the_sweep(write_spec, tmp_path, monkeypatch):
+def test_a_dying_worker_does_not_lose_the_sweep(write_spec, tmp_path, dying_worker):
     # Fault injection: the worker that reaches case 2 calls os._exit(1), like a segfault.
-    monkeypatch.setenv(FAULT_ENV, "2")
     spec = write_spec('[[axes]]\nparam = "c_o"\nvalues = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]\n')
-    summary = run_sweep(spec, tmp_path / "out", jobs=2, chunk_size=2)
+    summary = run_sweep(spec, tmp_path / "out", jobs=2, chunk_size=2, evaluator=dying_worker(2))
     df = load(tmp_path / "out")
     assert list(df["case_index"]) == list(range(6)) and df["case_id"].is_unique
     assert list(df["status"]) == ["ok", "ok", "worker_died", "ok", "ok", "ok"]
     assert "died running this case alone" in df.loc[2, "error"]
     assert summary.tasks_lost >= 3  # its chunk, then the case alone, then alone with nothing else running
-    monkeypatch.delenv(FAULT_ENV)
     # A finished sweep reruns nothing, unless asked to retry the failures of the run.
     assert run_sweep(spec, tmp_path / "out", jobs=2).n_run == 0
     retried = run_sweep(spec, tmp_path / "out", jobs=2, retry_failed=True)

@@ -14,7 +14,7 @@ from eelsweep.design import Design
 from eelsweep.gait import Gait
 from eelsweep.simulate import simulate
 from eelsweep.sweep import SpecError, SweepError, load, load_spec, parse_spec, run_sweep
-from eelsweep.sweep.case import FAULT_ENV, run_chain
+from eelsweep.sweep.case import run_chain
 from eelsweep.sweep.store import build_schema
 from eelsweep.sweep.warm import chain_parents, chains, plan_chain, warm_start_parents
 from eelsweep.warmstart import centre_of_mass, move_to_rest_pose, sample_index, start_state
@@ -239,11 +239,9 @@ def test_loky_any_chunk_size_and_dask_give_the_serial_table(reference, tmp_path)
     pd.testing.assert_frame_equal(comparable(load(tmp_path / "dask")), comparable(ref), check_exact=True)
 
 
-def test_a_dead_worker_reruns_the_whole_chain_and_resume_is_exact(reference, tmp_path, monkeypatch):
+def test_a_dead_worker_reruns_the_whole_chain_and_resume_is_exact(reference, tmp_path, dying_worker):
     path, ref = reference
-    monkeypatch.setenv(FAULT_ENV, "6")
-    summary = run_sweep(path, tmp_path / "out", jobs=2, chunk_size=1)
-    monkeypatch.delenv(FAULT_ENV)
+    summary = run_sweep(path, tmp_path / "out", jobs=2, chunk_size=1, evaluator=dying_worker(6))
     got = load(tmp_path / "out")
     # the chain of case 6 (cases 4-7) died three times, as one unit; the other is intact
     assert summary.tasks_lost >= 3

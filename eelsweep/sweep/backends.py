@@ -28,7 +28,8 @@ same inputs with one BLAS thread (the dense eigen solves and inverses behind the
 round differently on more threads, which a trajectory amplifies to ~1e-7), so the rows
 are identical, bit for bit, whatever the backend and ``jobs``. A case evaluated by a
 registered analytic evaluator (:func:`register_evaluator`, for tests against closed-form
-answers) runs in this process, through the same loop.
+answers) runs in this process, through the same loop; a worker evaluator runs in the
+workers around each simulation (the tests' fault injection).
 
 A loky worker whose coordinator dies (``kill -9``) exits within :data:`PARENT_POLL_S`.
 """
@@ -45,7 +46,16 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Iterable
 
-from .case import EVALUATORS, Chunk, register_evaluator, run_chunk, unit_cases, unit_failed_rows, unregister_evaluator
+from .case import (
+    EVALUATORS,
+    WORKER_EVALUATORS,
+    Chunk,
+    register_evaluator,
+    run_chunk,
+    unit_cases,
+    unit_failed_rows,
+    unregister_evaluator,
+)
 from .resources import capped_jobs
 from .store import SweepError, SweepInputError
 
@@ -397,7 +407,6 @@ def run_cases(
     n_cases: int,
     per_case_s: float,
     chunk_size: int | None = None,
-    fault_exit: frozenset = frozenset(),
     evaluator: str = "simulate",
     on_idle: Callable[[], None] | None = None,
 ) -> CaseRun:
@@ -421,11 +430,10 @@ def run_cases(
         First guess of a case's wall time (s), until cases have been timed.
     chunk_size : int, optional
         Cases per task (a chain counts its cases); default adaptive (:func:`auto_chunk_size`).
-    fault_exit : frozenset
-        Case indices whose worker must die (fault-injection tests only).
     evaluator : str
-        ``"simulate"`` or a name given to :func:`register_evaluator` (which runs in this
-        process, whatever ``pool`` is).
+        ``"simulate"`` or a name given to :func:`register_evaluator`: an analytic
+        evaluator runs in this process, whatever ``pool`` is; a worker evaluator
+        (``in_workers=True``) on ``pool``, around each case's simulation.
     on_idle : callable, optional
         Called after every wait of at most :data:`POLL_S`, rows or not (to flush buffers
         on time).
@@ -434,13 +442,14 @@ def run_cases(
     -------
     CaseRun
     """
-    if evaluator != "simulate":
+    in_worker = WORKER_EVALUATORS.get(evaluator)
+    if evaluator != "simulate" and in_worker is None:
         if evaluator not in EVALUATORS:
             raise SweepError(
                 f"evaluator {evaluator!r} is not registered; register it with "
                 f"eelsweep.sweep.backends.register_evaluator({evaluator!r}, fn) first"
             )
-        # Registered functions exist in this process only; one case a task, so an
+        # Analytic functions exist in this process only; one case a task, so an
         # interrupt loses nothing that finished.
         pool, chunk_size = _Serial(clear_caches=False), 1
     todo = iter(cases)
@@ -453,7 +462,7 @@ def run_cases(
     in_flight: dict = {}
 
     def submit(units, level):
-        in_flight[pool.submit(Chunk(tuple(units), fault_exit, evaluator))] = (units, level)
+        in_flight[pool.submit(Chunk(tuple(units), evaluator, in_worker))] = (units, level)
 
     def take_chunk(size):
         """Whole units until they hold ``size`` cases (or the units run out)."""

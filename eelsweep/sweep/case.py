@@ -12,17 +12,17 @@ A warm-start spec (``warm_start = "nearest"``) sends chains instead of single ca
 order and starts each child from its parent's :func:`~eelsweep.warmstart.start_state`,
 keeping a state only while a later case of the chain needs it.
 
-Fault injection (tests only): :func:`eelsweep.sweep.run_sweep` reads the environment
-variable ``EELSWEEP_FAULT_EXIT_CASES`` (comma-separated case indices) when it starts and
-passes it to the workers; a worker that reaches one of those cases calls ``os._exit(1)``,
-dying exactly as a segfaulting worker would. Never set it outside tests.
+What evaluates a case is named by the task: ``"simulate"``, a registered analytic
+evaluator (:func:`register_evaluator`: a function of the inputs, run in the coordinating
+process instead of simulating), or a registered worker evaluator (``in_workers=True``:
+run in the worker around each case's simulation, shipped with the task; the tests'
+fault injection is one, which ends its worker on chosen cases as a segfault would).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
 import time
 import traceback
 from dataclasses import dataclass
@@ -50,14 +50,11 @@ __all__ = [
     "unit_cases",
     "unit_failed_rows",
     "WARM_START_COLUMN",
-    "FAULT_ENV",
     "EVALUATORS",
+    "WORKER_EVALUATORS",
     "register_evaluator",
     "unregister_evaluator",
 ]
-
-#: Environment variable naming case indices whose worker must die (fault injection).
-FAULT_ENV = "EELSWEEP_FAULT_EXIT_CASES"
 
 #: The Design keywords among a case's inputs: its design columns but the taper label
 #: (head_ratio and tail_ratio carry it), and the per-element lists.
@@ -78,18 +75,21 @@ class Chunk:
     """A task for one worker: units of work, each a case ``(case_index, case_id,
     inputs)`` or a :class:`~eelsweep.sweep.warm.ChainPlan` (cases run in order, each
     child starting from its parent's state), and what evaluates them: ``"simulate"``
-    or a registered analytic evaluator's name."""
+    or a registered evaluator's name; ``in_worker`` is a worker evaluator's function,
+    which travels with the task (the workers never saw it registered)."""
 
     cases: tuple
-    fault_exit: frozenset = frozenset()
     evaluator: str = "simulate"
+    in_worker: Callable | None = None
 
 
 #: Registered analytic evaluators: name -> function(inputs: dict) -> dict of metrics.
 EVALUATORS: dict[str, Callable[[dict], dict]] = {}
+#: Registered worker evaluators: name -> function(case_index, inputs, simulate) -> simulate().
+WORKER_EVALUATORS: dict[str, Callable] = {}
 
 
-def register_evaluator(name: str, fn: Callable[[dict], dict] | None = None):
+def register_evaluator(name: str, fn: Callable | None = None, *, in_workers: bool = False):
     """Register ``fn`` as the evaluator ``name`` (usable as a decorator).
 
     ``fn(inputs)`` receives a case's resolved inputs (``A_1``, ``frequency_hz``, ...: the
@@ -99,6 +99,13 @@ def register_evaluator(name: str, fn: Callable[[dict], dict] | None = None):
     runs in the process that runs the sweep or optimisation, never in workers, and
     replaces the simulation entirely: it exists so tests can check the machinery (the
     optimiser, sensitivity analysis) against answers known in closed form.
+
+    With ``in_workers``, ``fn`` runs in the worker processes instead, around each case's
+    simulation (in a chain too): ``fn(case_index, inputs, simulate)`` returns
+    ``simulate()``, or ends the process (the tests' fault injection kills real workers
+    so). It travels with every task, so it must pickle: a module-level function, or an
+    instance of a module-level class, of a module the workers can import. Sweeps
+    (:func:`eelsweep.sweep.run_sweep`) take worker evaluators.
     """
     if not isinstance(name, str) or not name or name == "simulate":
         raise ValueError(f"register_evaluator: name must be a non-empty string other than 'simulate' (got {name!r})")
@@ -106,7 +113,8 @@ def register_evaluator(name: str, fn: Callable[[dict], dict] | None = None):
     def add(f):
         if not callable(f):
             raise TypeError(f"register_evaluator({name!r}): {f!r} is not callable")
-        EVALUATORS[name] = f
+        unregister_evaluator(name)
+        (WORKER_EVALUATORS if in_workers else EVALUATORS)[name] = f
         return f
 
     return add if fn is None else add(fn)
@@ -115,6 +123,7 @@ def register_evaluator(name: str, fn: Callable[[dict], dict] | None = None):
 def unregister_evaluator(name: str) -> None:
     """Remove the evaluator ``name`` (no error if it is not registered)."""
     EVALUATORS.pop(name, None)
+    WORKER_EVALUATORS.pop(name, None)
 
 
 def build_objects(inputs: dict):
@@ -275,17 +284,20 @@ def _warm_up(design, gait, sim: dict) -> None:
         pass
 
 
-def run_case(index: int, cid: str, inputs: dict, fault_exit=frozenset()) -> dict:
-    """Simulate one case from rest and return its row; never raises for a problem of the case."""
-    return _simulate_case(index, cid, inputs, fault_exit)[0]
+def run_case(index: int, cid: str, inputs: dict, in_worker: Callable | None = None) -> dict:
+    """Simulate one case from rest and return its row; never raises for a problem of the case.
+
+    ``in_worker``: a worker evaluator to run around the simulation (:func:`register_evaluator`)."""
+    return _simulate_case(index, cid, inputs, in_worker)[0]
 
 
-def _simulate_case(index: int, cid: str, inputs: dict, fault_exit=frozenset(), start=None, warm_from=None):
+def _simulate_case(index: int, cid: str, inputs: dict, in_worker=None, start=None, warm_from=None):
     """``(row, result)`` of one case started from ``start`` (``(q0, v0)``; None: from
-    rest); ``result`` is None for a case that raised. ``warm_from`` is the row's
-    warm_start_from (None: a table without the column)."""
-    if index in fault_exit:
-        os._exit(1)  # fault injection: die like a crashed worker (see the module docstring)
+    rest), through the worker evaluator ``in_worker`` if given; ``result`` is None for a
+    case that raised. ``warm_from`` is the row's warm_start_from (None: a table without
+    the column)."""
+    if in_worker is not None:
+        return in_worker(index, dict(inputs), lambda: _simulate_case(index, cid, inputs, None, start, warm_from))
     try:
         design, gait, sim, metric_kwargs = build_objects(inputs)
         _warm_up(design, gait, sim)
@@ -304,12 +316,13 @@ def _simulate_case(index: int, cid: str, inputs: dict, fault_exit=frozenset(), s
     return _row(index, cid, inputs, metrics, "", wall, warm_from), result
 
 
-def run_chain(chain: ChainPlan, fault_exit=frozenset()) -> list[dict]:
+def run_chain(chain: ChainPlan, in_worker: Callable | None = None) -> list[dict]:
     """Simulate the cases of ``chain`` in order, each child from its parent's
     :func:`~eelsweep.warmstart.start_state`; the rows of the cases to write.
 
     Only the states that later cases of the chain still need are kept. A child whose
     parent failed starts from rest: its ``warm_start_from`` is "" and its message says why.
+    ``in_worker``: a worker evaluator to run around each case's simulation.
     """
     last_use = {p: i for i, p in enumerate(chain.parents) if p is not None}
     states: dict[int, tuple] = {}
@@ -319,7 +332,7 @@ def run_chain(chain: ChainPlan, fault_exit=frozenset()) -> list[dict]:
         parent = chain.parents[i]
         start = states.get(parent) if parent is not None else None
         warm_from = chain.parent_ids[i] if start is not None else ""
-        row, result = _simulate_case(index, cid, inputs, fault_exit, start, warm_from)
+        row, result = _simulate_case(index, cid, inputs, in_worker, start, warm_from)
         if parent is not None and start is None:
             note = f"started from rest: its warm-start parent {chain.parent_ids[i]} {failed.get(parent, 'failed')}"
             row["message"] = f"{row['message']}; {note}" if row.get("message") else note
@@ -365,7 +378,7 @@ def run_chunk(chunk: Chunk) -> list[dict]:
     """Run every unit of ``chunk`` in order; the worker-side entry point."""
     rows = []
     for unit in chunk.cases:
-        if chunk.evaluator != "simulate":  # an analytic evaluator has no state to hand on
+        if chunk.evaluator != "simulate" and chunk.in_worker is None:  # analytic: no state to hand on
             written = unit.written() if isinstance(unit, ChainPlan) else [(unit, None)]
             for (i, cid, inputs), pid in written:
                 row = evaluated_row(i, cid, inputs, chunk.evaluator)
@@ -373,7 +386,7 @@ def run_chunk(chunk: Chunk) -> list[dict]:
                     row[WARM_START_COLUMN] = ""
                 rows.append(row)
         elif isinstance(unit, ChainPlan):
-            rows.extend(run_chain(unit, chunk.fault_exit))
+            rows.extend(run_chain(unit, chunk.in_worker))
         else:
-            rows.append(run_case(*unit, chunk.fault_exit))
+            rows.append(run_case(*unit, chunk.in_worker))
     return rows

@@ -33,10 +33,10 @@ from pathlib import Path
 
 from .. import _jit_cache
 from .backends import BACKENDS, EVALUATORS, WORKER_WAIT_S, cap_jobs, check_run_options, make_backend, run_cases
-from .case import FAULT_ENV, _warm_up, build_objects
+from .case import WORKER_EVALUATORS, _warm_up, build_objects
 from .resources import check_memory, long_run_warning
 from .spec import Spec, load_spec
-from .store import META_KEY, ResultsDir, SweepError, SweepInputError, build_schema, provenance, read_result
+from .store import META_KEY, ResultsDir, SweepInputError, build_schema, provenance, read_result
 from .warm import chains, plan_chain
 
 __all__ = [
@@ -95,16 +95,6 @@ class RunSummary:
         return f"{done}; {ran}; {self.wall_time_s:.1f} s on {self.jobs} {self.backend} job(s) -> {self.out_dir}"
 
 
-def _fault_cases() -> frozenset:
-    raw = os.environ.get(FAULT_ENV, "").strip()
-    if not raw:
-        return frozenset()
-    try:
-        return frozenset(int(x) for x in raw.split(",") if x.strip())
-    except ValueError:
-        raise SweepError(f"{FAULT_ENV} must be comma-separated case indices (got {raw!r})") from None
-
-
 # --------------------------------------------------------------------------- run
 def run_sweep(
     spec: Spec | str | os.PathLike,
@@ -160,9 +150,11 @@ def run_sweep(
     worker_wait_s : float
         How long a Dask scheduler given by address may take to show a worker.
     evaluator : str
-        ``"simulate"``, or the name of an analytic evaluator registered with
-        :func:`eelsweep.sweep.backends.register_evaluator` (it runs in this process and
-        fills the same metric columns; for tests against closed-form answers).
+        ``"simulate"``, or the name of an evaluator registered with
+        :func:`eelsweep.sweep.backends.register_evaluator`: an analytic one runs in this
+        process and fills the same metric columns (for tests against closed-form
+        answers); a worker evaluator runs in the workers around each simulation (the
+        tests' fault injection).
 
     Returns
     -------
@@ -183,7 +175,8 @@ def run_sweep(
 
     spec = spec if isinstance(spec, Spec) else load_spec(spec)
     check_run_options(backend, jobs, scheduler, flush_seconds=flush_seconds, worker_wait_s=worker_wait_s)
-    if evaluator != "simulate":
+    analytic = evaluator != "simulate" and evaluator not in WORKER_EVALUATORS
+    if analytic:
         if evaluator not in EVALUATORS:
             raise SweepInputError(
                 f"evaluator {evaluator!r} is not registered; register it with "
@@ -195,7 +188,6 @@ def run_sweep(
     if not scheduler:  # a cluster's own workers have their own memory
         check_memory(spec, cap_jobs(jobs, spec.n_cases, backend, scheduler, oversubscribe, quiet=True))
     t_start = time.perf_counter()
-    fault_exit = _fault_cases()
     store = ResultsDir(out_dir)
     schema = build_schema(spec)
     info = provenance(spec)
@@ -225,7 +217,7 @@ def run_sweep(
             if scheduler:  # an unreachable scheduler, or one without workers, fails before any compile
                 pool = make_backend(backend, jobs, scheduler, worker_wait_s)
             _jit_cache.note_if_cold()
-            if backend != "serial" and evaluator == "simulate":
+            if backend != "serial" and not analytic:
                 _compile_here_first(spec)
             if pool is None:
                 pool = make_backend(backend, jobs, scheduler, worker_wait_s)
@@ -249,7 +241,6 @@ def run_sweep(
                     done,
                     summary,
                     bar,
-                    fault_exit,
                     flush_seconds,
                     hold_last=compacting,
                     evaluator=evaluator,
@@ -325,9 +316,7 @@ def _units(spec, done):
     return (p for p in plans if p is not None)
 
 
-def _drive(
-    spec, store, schema, pool, done, summary, bar, fault_exit, flush_seconds, hold_last=False, evaluator="simulate"
-):
+def _drive(spec, store, schema, pool, done, summary, bar, flush_seconds, hold_last=False, evaluator="simulate"):
     """Run the cases without a row through :func:`backends.run_cases`, writing rows as
     parts of at most ``flush_seconds`` (or :data:`FLUSH_ROWS`) each.
 
@@ -370,7 +359,6 @@ def _drive(
             n_cases=spec.n_cases - len(done),
             per_case_s=spec.n_steps / max(spec.n_cases, 1) / STEPS_PER_S,
             chunk_size=summary.chunk_size or None,
-            fault_exit=fault_exit,
             evaluator=evaluator,
             on_idle=flush_when_due,
         )
