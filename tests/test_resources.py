@@ -87,11 +87,14 @@ def test_plan_warns_about_a_multi_hour_sweep(tmp_path):
     assert "eelsweep: warning: this sweep is estimated at 1.1 h on 1 job(s)" in err
 
 
-#: Runs in its own process: starts ``eelsweep run`` as a child, kills it (alone) with
-#: SIGKILL once its first case is written, and prints how many of its descendants are
-#: still alive some seconds later. It makes itself the "subreaper" of its descendants,
-#: so the orphans become its children instead of PID 1's: an init that kills orphans
-#: (some container and sandbox inits do) would otherwise hide the fault.
+#: Runs in its own process: starts a sweep (``eelsweep run``; in mode "respawned" a
+#: run_sweep whose worker dies on case 0, by conftest.ExitOnCases) as a child, kills it
+#: (alone) with SIGKILL once its first case is written (mode "respawned": as soon as the
+#: workers started after the death appear), and prints how many of its descendants are
+#: still alive some seconds later, and when the last went. It makes itself the
+#: "subreaper" of its descendants, so the orphans become its children instead of PID
+#: 1's: an init that kills orphans (some container and sandbox inits do) would otherwise
+#: hide the fault.
 ORPHAN_PROBE = r"""
 import ctypes, json, os, pathlib, signal, subprocess, sys, time
 
@@ -106,35 +109,84 @@ def descendants(pid):
             out += [child, *descendants(child)]
     return out
 
+def workers(pid):
+    found = []
+    for p in descendants(pid):
+        try:
+            if b"popen_loky_posix" in pathlib.Path(f"/proc/{p}/cmdline").read_bytes():
+                found.append(p)
+        except OSError:
+            pass
+    return found
+
 def alive(pid):
     try:  # a zombie has exited
         return pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
     except OSError:
         return False
 
+RESPAWNED = '''
+import sys
+sys.path.insert(0, sys.argv[3])
+from conftest import ExitOnCases
+from eelsweep.sweep import run_sweep
+from eelsweep.sweep.backends import register_evaluator
+register_evaluator("exit-on-case-0", ExitOnCases({0}), in_workers=True)
+run_sweep(sys.argv[1], sys.argv[2], jobs=2, chunk_size=1, flush_seconds=0, evaluator="exit-on-case-0")
+'''
+
 PR_SET_CHILD_SUBREAPER = 36
 assert ctypes.CDLL(None, use_errno=True).prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) == 0
-spec, out, grace = sys.argv[1], pathlib.Path(sys.argv[2]), float(sys.argv[3])
-run = subprocess.Popen([sys.executable, "-m", "eelsweep.cli", "run", spec, "--out", str(out), "--jobs", "2",
-                        "--chunk-size", "1", "--flush-seconds", "0", "--no-progress"],
-                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+spec, out, grace, mode, tests = sys.argv[1], pathlib.Path(sys.argv[2]), float(sys.argv[3]), sys.argv[4], sys.argv[5]
+if mode == "respawned":
+    command = [sys.executable, "-c", RESPAWNED, spec, str(out), tests]
+else:
+    command = [sys.executable, "-m", "eelsweep.cli", "run", spec, "--out", str(out), "--jobs", "2",
+               "--chunk-size", "1", "--flush-seconds", "0", "--no-progress"]
+run = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 deadline = time.monotonic() + 150  # a busy machine (the test runs niced)
-while not list(out.glob("part-*.parquet")) and run.poll() is None and time.monotonic() < deadline:
-    time.sleep(0.02)
+if mode == "respawned":
+    first = []
+    while len(first) < 2 and run.poll() is None and time.monotonic() < deadline:
+        first = workers(run.pid)
+        time.sleep(0.01)
+    new = []
+    while not new and run.poll() is None and time.monotonic() < deadline:
+        new = [p for p in workers(run.pid) if p not in first]
+        time.sleep(0.01)
+else:
+    while not list(out.glob("part-*.parquet")) and run.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
 family = descendants(run.pid)
-workers = [p for p in family if b"popen_loky_posix" in pathlib.Path(f"/proc/{p}/cmdline").read_bytes()]
+found = workers(run.pid)
 running = run.poll() is None
 os.kill(run.pid, signal.SIGKILL)  # the coordinator alone
 run.wait()
 t0 = time.monotonic()
+last = {}
 while any(alive(p) for p in family) and time.monotonic() - t0 < grace:
+    last.update((p, round(time.monotonic() - t0, 2)) for p in family if alive(p))
     time.sleep(0.05)
 survivors = [p for p in family if alive(p)]
 for p in survivors:
     os.kill(p, signal.SIGKILL)
-print(json.dumps({"running": running, "workers": len(workers), "survivors": len(survivors),
-                  "seconds": round(time.monotonic() - t0, 2)}))
+print(json.dumps({"running": running, "workers": len(found), "survivors": len(survivors),
+                  "seconds": max((last.get(p, 0.0) for p in found), default=0.0),
+                  "last": {str(p) + ("w" if p in found else ""): t for p, t in last.items()}}))
 """
+
+
+def orphan_probe(spec, out, mode: str, grace_s: float = 10.0) -> dict:
+    """Run :data:`ORPHAN_PROBE` in ``mode`` ("first" or "respawned"); what it found."""
+    tests = pathlib.Path(__file__).parent
+    probe = subprocess.run(
+        [sys.executable, "-c", ORPHAN_PROBE, str(spec), str(out), str(grace_s), mode, str(tests)],
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
+    assert probe.returncode == 0, probe.stderr
+    return json.loads(probe.stdout)
 
 
 @pytest.mark.skipif(not pathlib.Path("/proc/self/task").is_dir(), reason="needs Linux /proc and prctl")
@@ -146,13 +198,23 @@ def test_loky_workers_die_with_a_killed_coordinator(write_spec, tmp_path):
         "[[axes]]\nzip.duration = [100.0, 4000.0, 100.0, 100.0]\nzip.c_o = [0.0, 0.1, 0.2, 0.3]\n",
         base='[base]\nmodel = "linear"\ndt = 1e-3\nrecord_every = 1000\n',
     )
-    probe = subprocess.run(
-        [sys.executable, "-c", ORPHAN_PROBE, str(spec), str(tmp_path / "out"), "10"],
-        capture_output=True,
-        text=True,
-        timeout=240,
-    )
-    assert probe.returncode == 0, probe.stderr
-    found = json.loads(probe.stdout)
+    found = orphan_probe(spec, tmp_path / "out", "first")
     assert found["running"] and found["workers"] == 2, found
     assert found["survivors"] == 0, f"orphaned processes 10 s after the kill: {found}"
+
+
+@pytest.mark.skipif(not pathlib.Path("/proc/self/task").is_dir(), reason="needs Linux /proc and prctl")
+@pytest.mark.usefixtures("compiled_kernels")
+def test_workers_respawned_after_a_death_die_with_a_killed_coordinator(write_spec, tmp_path):
+    # The worker running case 0 dies; the coordinator is killed as soon as the pool that
+    # replaces it has started a worker, while that is still starting up. Its watch
+    # began only once it had imported eelsweep: respawned workers lived 6-11 s on.
+    spec = write_spec(
+        "[[axes]]\nzip.duration = [100.0, 4000.0, 4000.0]\nzip.c_o = [0.0, 0.1, 0.2]\n",
+        base='[base]\nmodel = "linear"\ndt = 1e-3\nrecord_every = 1000\n',
+    )
+    found = orphan_probe(spec, tmp_path / "out", "respawned")
+    assert found["running"] and found["workers"] >= 1, found
+    # PARENT_POLL_S (0.5 s) once the watch runs, which is before the worker imports
+    # anything of eelsweep; the rest is the interpreter and loky starting (1.0-1.3 s at a load of 9).
+    assert found["survivors"] == 0 and found["seconds"] < 2.5, found

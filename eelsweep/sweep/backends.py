@@ -31,7 +31,8 @@ registered analytic evaluator (:func:`register_evaluator`, for tests against clo
 answers) runs in this process, through the same loop; a worker evaluator runs in the
 workers around each simulation (the tests' fault injection).
 
-A loky worker whose coordinator dies (``kill -9``) exits within :data:`PARENT_POLL_S`.
+A loky worker whose coordinator dies (``kill -9``) exits within :data:`PARENT_POLL_S`
+(:mod:`eelsweep.sweep.worker_start`), also one started just before.
 """
 
 from __future__ import annotations
@@ -42,10 +43,11 @@ import functools
 import logging
 import math
 import os
-import time
+import runpy
 from dataclasses import dataclass
 from typing import Callable, Iterable
 
+from . import worker_start
 from .case import (
     EVALUATORS,
     WORKER_EVALUATORS,
@@ -148,39 +150,6 @@ class _Serial:
         pass
 
 
-def _init_worker(coordinator: int):
-    """Worker initializer. Ctrl-C is the coordinator's to handle (it saves the finished
-    rows, then stops the workers; a worker interrupted mid-case would report it as a
-    failure of that case). And a worker outlives no coordinator: when that dies
-    (``kill -9``, the OOM killer) a thread notices within PARENT_POLL_S (the kernels
-    release the GIL, so it runs mid-case too) and ends the process."""
-    import signal
-    import threading
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    # Started as the coordinator's child, the worker is handed to another parent when it
-    # dies; otherwise (it died before this ran, or another start method) its pid is gone.
-    child = os.getppid() == coordinator
-
-    def coordinator_alive() -> bool:
-        if child:
-            return os.getppid() == coordinator
-        try:
-            os.kill(coordinator, 0)
-        except ProcessLookupError:
-            return False
-        except PermissionError:  # alive, and someone else's: not ours to judge
-            pass
-        return True
-
-    def exit_when_orphaned():
-        while coordinator_alive():
-            time.sleep(PARENT_POLL_S)
-        os._exit(1)
-
-    threading.Thread(target=exit_when_orphaned, name="eelsweep-orphan-watch", daemon=True).start()
-
-
 #: Workers of the largest loky pool this process has started. The pool is reused across
 #: sweeps and never shrunk: loky resizes a reusable executor to the size asked, so a sweep
 #: capped at one worker (a refinement round of one case) would stop the second worker,
@@ -207,7 +176,15 @@ class _Loky:
         global _POOL_SIZE
         _POOL_SIZE = max(_POOL_SIZE, self.workers)
         self.executor = self._get(
-            max_workers=_POOL_SIZE, timeout=120, env=_THREAD_ENV, initializer=_init_worker, initargs=(os.getpid(),)
+            max_workers=_POOL_SIZE,
+            timeout=120,
+            env=_THREAD_ENV,
+            initializer=runpy.run_path,  # stdlib: the worker runs it before it imports eelsweep
+            initargs=(
+                worker_start.__file__,
+                {"coordinator": os.getpid(), "poll_s": PARENT_POLL_S},
+                worker_start.RUN_NAME,
+            ),
         )
         # One task per worker, plus one waiting in loky's queue: a worker that finishes a
         # task starts the next at once instead of idling until the coordinator has heard
