@@ -94,8 +94,39 @@ def stop(proc: subprocess.Popen) -> None:
 
 
 @pytest.fixture
-def dask_scheduler(tmp_path):
+def dask_scheduler(dask_scheduler_process):
     """The address of a ``dask scheduler`` process on 127.0.0.1 with no worker (stopped after)."""
+    return dask_scheduler_process[0]
+
+
+def start_dask_workers(address: str, n: int = 2) -> subprocess.Popen:
+    """``dask worker ADDRESS`` with ``n`` single-threaded worker processes, in a session
+    of its own: ``os.killpg(proc.pid, SIGKILL)`` kills every one of them at once."""
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dask",
+            "worker",
+            address,
+            "--host",
+            "127.0.0.1",
+            "--nthreads",
+            "1",
+            "--nworkers",
+            str(n),
+            "--no-dashboard",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+
+
+@pytest.fixture
+def dask_scheduler_process(tmp_path):
+    """``(address, process)`` of a ``dask scheduler`` on 127.0.0.1 with no worker (stopped
+    after, unless the test killed it)."""
     pytest.importorskip("distributed")
     sched_file = tmp_path / "scheduler.json"
     proc = subprocess.Popen(
@@ -126,6 +157,6 @@ def dask_scheduler(tmp_path):
                 time.sleep(0.1)
         assert address is not None, "the dask scheduler wrote no scheduler file within 60 s"
         assert address.startswith("tcp://127.0.0.1:")
-        yield address
+        yield address, proc
     finally:
         stop(proc)

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import os
+import re
+import signal
 import subprocess
 import sys
+import time
 
 import pandas as pd
 import pytest
-from conftest import stop
+from conftest import start_dask_workers, stop
 
 from eelsweep.sweep import load, run_sweep
 
@@ -54,24 +58,7 @@ def test_dask_cli_scheduler_and_worker(write_spec, tmp_path, dask_scheduler):
     """``dask scheduler`` and ``dask worker`` as separate processes, then ``eelsweep run``."""
     spec = write_spec(GRID)
     run_sweep(spec, tmp_path / "loky", jobs=1)
-    worker = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "dask",
-            "worker",
-            dask_scheduler,
-            "--host",
-            "127.0.0.1",
-            "--nthreads",
-            "1",
-            "--nworkers",
-            "2",
-            "--no-dashboard",
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    worker = start_dask_workers(dask_scheduler)
     try:
         run = subprocess.run(
             [
@@ -136,3 +123,94 @@ def test_every_backend_gives_the_same_table_bit_for_bit(write_spec, tmp_path):
                 assert np.array_equal(a.view(np.uint64), b.view(np.uint64)), f"{name}: {column} differs"
             else:
                 assert a.tolist() == b.tolist(), f"{name}: {column} differs"
+
+
+def run_and_lose(spec, out, address: str, kill, *options: str) -> tuple[subprocess.CompletedProcess, float]:
+    """``eelsweep run`` on the scheduler at ``address``; ``kill()`` once it has written two
+    rows. Returns the finished process and the seconds from the kill to its end."""
+    run = subprocess.Popen(
+        [sys.executable, "-m", "eelsweep.cli", "run", str(spec), "--out", str(out), "--backend", "dask"]
+        + ["--scheduler", address, "--chunk-size", "1", "--flush-seconds", "0", "--no-progress", *options],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while len(list(out.glob("part-*.parquet"))) < 2 and run.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert run.poll() is None, f"the sweep ended before the cluster could be lost: {run.communicate()}"
+        kill()
+        t0 = time.monotonic()
+        stdout, stderr = run.communicate(timeout=90)  # it used to wait for ever for a worker
+        return subprocess.CompletedProcess(run.args, run.returncode, stdout, stderr), time.monotonic() - t0
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.wait()
+
+
+#: Sixty cases of about 0.2 s: the sweep runs long enough to lose its cluster mid-way.
+MANY = '[[axes]]\nparam = "c_o"\nstart = 0.0\nstop = 1.0\nnum = 60\n'
+TINY = '[base]\nmodel = "linear"\nduration = 1.0\ndt = 2e-3\n[base.metrics]\nmin_time_s = 0.2\n'
+
+
+def rows_saved(err: str, out) -> int:
+    saved = int(re.search(r"; (\d+) rows saved in ", err)[1])
+    assert saved >= 2 and len(pd.read_parquet(out)) == saved, err
+    return saved
+
+
+def test_a_lost_scheduler_is_one_line_and_keeps_the_rows(write_spec, tmp_path, dask_scheduler_process):
+    address, scheduler = dask_scheduler_process
+    workers = start_dask_workers(address)
+    try:
+        proc, _ = run_and_lose(write_spec(MANY, base=TINY), tmp_path / "out", address, scheduler.kill)
+    finally:
+        os.killpg(workers.pid, signal.SIGKILL)
+        workers.wait()
+    # It was three tracebacks ending FuturesCancelledError ... scheduler-connection-lost.
+    assert proc.returncode == 1, proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stderr.startswith(f"eelsweep: error: lost the Dask scheduler at {address}; "), proc.stderr
+    assert proc.stderr.rstrip().endswith(", rerun to resume")
+    rows_saved(proc.stderr, tmp_path / "out")
+
+
+def test_a_cluster_without_workers_is_given_up_after_the_wait(write_spec, tmp_path, dask_scheduler):
+    workers = start_dask_workers(dask_scheduler)
+    out = tmp_path / "out"
+    try:
+        proc, seconds = run_and_lose(
+            write_spec(MANY, base=TINY),
+            out,
+            dask_scheduler,
+            lambda: os.killpg(workers.pid, signal.SIGKILL),  # every worker, and their nanny
+            "--wait-workers",
+            "2",
+        )
+    finally:
+        workers.wait()
+    # It printed nothing and waited for ever (over 150 s) for a worker to come back.
+    assert proc.returncode == 1, proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stderr.startswith(
+        f"eelsweep: error: the Dask scheduler at {dask_scheduler} has had no worker for 2 s (--wait-workers): "
+        f"start some (dask worker {dask_scheduler}); "
+    ), proc.stderr
+    saved = rows_saved(proc.stderr, out)
+    assert seconds < 30
+    # Workers back, the same command resumes: only the missing cases run.
+    workers = start_dask_workers(dask_scheduler)
+    try:
+        again = subprocess.run(
+            [sys.executable, "-m", "eelsweep.cli", "run", str(tmp_path / "spec.toml"), "--out", str(out)]
+            + ["--backend", "dask", "--scheduler", dask_scheduler, "--no-progress"],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+    finally:
+        stop(workers)
+    assert again.returncode == 0, again.stderr
+    assert f"60/60 cases (60 ok); ran {60 - saved}, {saved} already done" in again.stdout

@@ -44,6 +44,7 @@ import logging
 import math
 import os
 import runpy
+import time
 from dataclasses import dataclass
 from typing import Callable, Iterable
 
@@ -70,6 +71,7 @@ __all__ = [
     "auto_chunk_size",
     "BACKENDS",
     "WorkerDied",
+    "ClusterLost",
     "WORKER_WAIT_S",
     "EVALUATORS",
     "register_evaluator",
@@ -94,6 +96,16 @@ log = logging.getLogger(__name__)
 
 class WorkerDied(Exception):
     """The worker process running a task died (raised by a backend's ``result``)."""
+
+
+class ClusterLost(SweepError):
+    """The Dask cluster went away mid-run: its scheduler, or every worker for longer than
+    ``--wait-workers`` (its tasks would wait for ever). ``what`` says which; the message
+    adds what was saved and how to go on."""
+
+    def __init__(self, what: str, saved: str = "the finished work is saved"):
+        self.what = what
+        super().__init__(f"{what}; {saved}, rerun to resume")
 
 
 # ------------------------------------------------------------------------ backends
@@ -256,31 +268,101 @@ class _Dask:
         info = self.client.scheduler_info()["workers"]
         self.workers = max(1, sum(w.get("nthreads", 1) for w in info.values()))
         self.max_in_flight = 2 * self.workers
+        # The client's notes (a result it could not fetch from a dead worker, which it
+        # reschedules) are the retry policy's business, not the user's.
+        self._client_log = logging.getLogger("distributed.client")
+        self._client_log_level = self._client_log.level
+        self._client_log.setLevel(logging.ERROR)
+        _ignore_abandoned_gathers(self.client.loop.asyncio_loop, distributed.client.AllExit)
+        self.address = scheduler or self.cluster.scheduler_address
+        self.worker_wait_s = worker_wait_s
+        self._no_worker_since = None  # monotonic time the cluster was first seen without workers
 
     def submit(self, chunk):
         return self.client.submit(run_chunk_one_blas_thread, chunk, pure=False)
 
     def wait(self, futures, timeout):
         try:
-            return self._distributed.wait(list(futures), timeout=timeout, return_when="FIRST_COMPLETED").done
+            done = self._distributed.wait(list(futures), timeout=timeout, return_when="FIRST_COMPLETED").done
         except TimeoutError:
-            return []
+            done = []
+        except cf.CancelledError as exc:
+            raise self._cancelled(exc) from None
+        if not done:  # nothing finished: is anyone still working?
+            self._check_workers()
+        return done
 
     def result(self, fut):
         try:
-            return fut.result()
+            while True:
+                # A result held by a worker that dies before it is fetched is computed
+                # again elsewhere: keep asking whether any worker is left to do so.
+                try:
+                    return fut.result(timeout=POLL_S)
+                except TimeoutError:
+                    self._check_workers()
         except self._distributed.KilledWorker as exc:
             raise WorkerDied(f"KilledWorker: {exc}") from None
+        except cf.CancelledError as exc:
+            raise self._cancelled(exc) from None
         finally:
             fut.release()
+
+    def _cancelled(self, exc) -> SweepError:
+        # The client cancels every future when it loses the scheduler (and then tries to
+        # reconnect); a task cancelled by anything else is reported as such.
+        if self.client.status != "running":
+            return ClusterLost(f"lost the Dask scheduler at {self.address}")
+        return SweepError(f"the Dask scheduler at {self.address} cancelled a task: {str(exc).splitlines()[0]}")
+
+    def _check_workers(self) -> None:
+        """Raise ClusterLost once the cluster has had no worker for ``worker_wait_s``."""
+        try:
+            n_workers = len(self.client.nthreads())
+        except (OSError, TimeoutError, cf.CancelledError):
+            raise ClusterLost(f"lost the Dask scheduler at {self.address}") from None
+        if n_workers:
+            self._no_worker_since = None
+        elif self._no_worker_since is None:
+            self._no_worker_since = time.monotonic()
+        elif time.monotonic() - self._no_worker_since >= self.worker_wait_s:
+            raise ClusterLost(
+                f"the Dask scheduler at {self.address} has had no worker for {self.worker_wait_s:g} s "
+                f"(--wait-workers): start some (dask worker {self.address})"
+            )
 
     def recover(self):
         pass
 
     def close(self, interrupted=False):
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+        # A client whose scheduler is gone logs its failed reconnection as tracebacks
+        # while it closes: nothing for the user, who has been told in one line.
+        logging.disable(logging.CRITICAL)
+        try:
+            self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+        finally:
+            logging.disable(logging.NOTSET)
+            self._client_log.setLevel(self._client_log_level)
+
+
+def _ignore_abandoned_gathers(loop, all_exit) -> None:
+    """Keep the client's event loop from reporting the gathers ``_Dask.result`` gave up
+    waiting for: each ends, once its future is released, with distributed's internal
+    ``AllExit``, which asyncio would print as "Task exception was never retrieved"."""
+    previous = loop.get_exception_handler()
+
+    def handler(loop, context):
+        if isinstance(context.get("exception"), all_exit):
+            return
+        if previous is not None:
+            previous(loop, context)
+        else:
+            loop.default_exception_handler(context)
+
+    if getattr(previous, "__qualname__", "") != handler.__qualname__:  # once per loop
+        loop.set_exception_handler(handler)
 
 
 def _import_distributed():

@@ -32,7 +32,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import _jit_cache
-from .backends import BACKENDS, EVALUATORS, WORKER_WAIT_S, cap_jobs, check_run_options, make_backend, run_cases
+from .backends import (
+    BACKENDS,
+    EVALUATORS,
+    WORKER_WAIT_S,
+    ClusterLost,
+    cap_jobs,
+    check_run_options,
+    make_backend,
+    run_cases,
+)
 from .case import WORKER_EVALUATORS, _warm_up, build_objects
 from .resources import check_memory, long_run_warning
 from .spec import Spec, load_spec
@@ -362,6 +371,9 @@ def _drive(spec, store, schema, pool, done, summary, bar, flush_seconds, hold_la
             evaluator=evaluator,
             on_idle=flush_when_due,
         )
+    except ClusterLost as exc:
+        flush()
+        raise ClusterLost(exc.what, f"{summary.n_done_before + summary.n_run} rows saved in {store.path}") from None
     except BaseException:
         flush()  # on Ctrl-C or error alike: every finished row is kept
         raise
