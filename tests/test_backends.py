@@ -141,3 +141,25 @@ def test_a_sweep_capped_at_one_worker_keeps_the_second_for_the_next_sweep(tmp_pa
     # a pool larger than --jobs runs only jobs tasks at a time
     pool = make_backend("loky", 1, None)
     assert pool.workers == 1 and pool.max_in_flight == 1
+
+
+def test_an_interrupted_loky_pool_stops_without_a_traceback(monkeypatch):
+    """Ctrl-C just after a task went out (test_cli_errors' Ctrl-C test, once, under load):
+    loky's shutdown(kill_workers=True) dropped the queued task, then its manager thread took
+    the task's id off the queue again and died of ``KeyError: 2``, a traceback on stderr."""
+    import threading
+    import time
+
+    errors = []
+    monkeypatch.setattr(threading, "excepthook", lambda args: errors.append(repr(args.exc_value)))
+    for _ in range(3):
+        pool = make_backend("loky", 1, None)
+        first = pool.executor.submit(time.sleep, 0.01)
+        pool.executor.submit(time.sleep, 5)  # running when the interrupt comes
+        first.result()
+        pool.executor.submit(time.sleep, 5)  # submitted just before it
+        pool.close(interrupted=True)
+        for thread in threading.enumerate():
+            if thread.name == "ExecutorManagerThread":
+                thread.join(timeout=30)
+    assert errors == []

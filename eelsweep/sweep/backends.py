@@ -43,6 +43,7 @@ import functools
 import logging
 import math
 import os
+import queue
 import runpy
 import time
 from dataclasses import dataclass
@@ -224,6 +225,16 @@ class _Loky:
 
     def close(self, interrupted=False):
         if interrupted:
+            # loky's shutdown(kill_workers=True) drops the tasks not yet handed to a
+            # worker and then lets its manager thread take their ids off the queue again
+            # (a KeyError there, a traceback on stderr) when one was submitted just before
+            # the interrupt: take those ids off first, as the standard library's own
+            # executor does on shutdown.
+            while True:
+                try:
+                    self.executor._work_ids.get_nowait()
+                except queue.Empty:
+                    break
             self.executor.shutdown(wait=False, kill_workers=True)
 
 
