@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
 
 import pytest
+
+from eelsweep.sweep.backends import register_evaluator, unregister_evaluator
 
 #: A tiny, fast base configuration for sweep tests: about 1000 steps a case.
 TINY_BASE = """
@@ -47,6 +50,39 @@ def compiled_kernels():
         simulate(Design(), Gait(), duration=0.01, dt=2e-3, model=model)
 
 
+class ExitOnCases:
+    """A worker evaluator that simulates each case, but ends its worker process
+    (``os._exit(1)``, as a segfault or the OOM killer would) on reaching one of ``cases``.
+
+    Module-level, so a task pickles it by reference; the workers import it from here
+    (they start with this process's ``sys.path``)."""
+
+    def __init__(self, cases):
+        self.cases = frozenset(cases)
+
+    def __call__(self, index, inputs, simulate):
+        if index in self.cases:
+            os._exit(1)
+        return simulate()
+
+
+@pytest.fixture
+def dying_worker():
+    """``dying_worker(*case_indices)`` -> the name of a registered worker evaluator
+    (:class:`ExitOnCases`) for ``run_sweep(..., evaluator=name)``; unregistered after."""
+    names = []
+
+    def register(*cases: int) -> str:
+        name = "exit-on-case-" + "-".join(map(str, cases))
+        register_evaluator(name, ExitOnCases(cases), in_workers=True)
+        names.append(name)
+        return name
+
+    yield register
+    for name in names:
+        unregister_evaluator(name)
+
+
 def stop(proc: subprocess.Popen) -> None:
     """Terminate a helper process, and kill it if it does not go within 30 s."""
     proc.terminate()
@@ -58,8 +94,39 @@ def stop(proc: subprocess.Popen) -> None:
 
 
 @pytest.fixture
-def dask_scheduler(tmp_path):
+def dask_scheduler(dask_scheduler_process):
     """The address of a ``dask scheduler`` process on 127.0.0.1 with no worker (stopped after)."""
+    return dask_scheduler_process[0]
+
+
+def start_dask_workers(address: str, n: int = 2) -> subprocess.Popen:
+    """``dask worker ADDRESS`` with ``n`` single-threaded worker processes, in a session
+    of its own: ``os.killpg(proc.pid, SIGKILL)`` kills every one of them at once."""
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dask",
+            "worker",
+            address,
+            "--host",
+            "127.0.0.1",
+            "--nthreads",
+            "1",
+            "--nworkers",
+            str(n),
+            "--no-dashboard",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+
+
+@pytest.fixture
+def dask_scheduler_process(tmp_path):
+    """``(address, process)`` of a ``dask scheduler`` on 127.0.0.1 with no worker (stopped
+    after, unless the test killed it)."""
     pytest.importorskip("distributed")
     sched_file = tmp_path / "scheduler.json"
     proc = subprocess.Popen(
@@ -90,6 +157,6 @@ def dask_scheduler(tmp_path):
                 time.sleep(0.1)
         assert address is not None, "the dask scheduler wrote no scheduler file within 60 s"
         assert address.startswith("tcp://127.0.0.1:")
-        yield address
+        yield address, proc
     finally:
         stop(proc)

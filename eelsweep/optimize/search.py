@@ -167,7 +167,7 @@ class Search:
         oversubscribe: bool = False,
         worker_wait_s: float = WORKER_WAIT_S,
     ):
-        check_run_options(backend, jobs, scheduler)
+        check_run_options(backend, jobs, scheduler, flush_seconds=flush_seconds, worker_wait_s=worker_wait_s)
         note_in_process(spec.evaluator, jobs, backend, scheduler)
         n_rows = spec.n_cases
         if not scheduler:

@@ -28,9 +28,11 @@ same inputs with one BLAS thread (the dense eigen solves and inverses behind the
 round differently on more threads, which a trajectory amplifies to ~1e-7), so the rows
 are identical, bit for bit, whatever the backend and ``jobs``. A case evaluated by a
 registered analytic evaluator (:func:`register_evaluator`, for tests against closed-form
-answers) runs in this process, through the same loop.
+answers) runs in this process, through the same loop; a worker evaluator runs in the
+workers around each simulation (the tests' fault injection).
 
-A loky worker whose coordinator dies (``kill -9``) exits within :data:`PARENT_POLL_S`.
+A loky worker whose coordinator dies (``kill -9``) exits within :data:`PARENT_POLL_S`
+(:mod:`eelsweep.sweep.worker_start`), also one started just before.
 """
 
 from __future__ import annotations
@@ -41,11 +43,23 @@ import functools
 import logging
 import math
 import os
+import queue
+import runpy
 import time
 from dataclasses import dataclass
 from typing import Callable, Iterable
 
-from .case import EVALUATORS, Chunk, register_evaluator, run_chunk, unit_cases, unit_failed_rows, unregister_evaluator
+from . import worker_start
+from .case import (
+    EVALUATORS,
+    WORKER_EVALUATORS,
+    Chunk,
+    register_evaluator,
+    run_chunk,
+    unit_cases,
+    unit_failed_rows,
+    unregister_evaluator,
+)
 from .resources import capped_jobs
 from .store import SweepError, SweepInputError
 
@@ -59,6 +73,7 @@ __all__ = [
     "auto_chunk_size",
     "BACKENDS",
     "WorkerDied",
+    "ClusterLost",
     "WORKER_WAIT_S",
     "EVALUATORS",
     "register_evaluator",
@@ -83,6 +98,16 @@ log = logging.getLogger(__name__)
 
 class WorkerDied(Exception):
     """The worker process running a task died (raised by a backend's ``result``)."""
+
+
+class ClusterLost(SweepError):
+    """The Dask cluster went away mid-run: its scheduler, or every worker for longer than
+    ``--wait-workers`` (its tasks would wait for ever). ``what`` says which; the message
+    adds what was saved and how to go on."""
+
+    def __init__(self, what: str, saved: str = "the finished work is saved"):
+        self.what = what
+        super().__init__(f"{what}; {saved}, rerun to resume")
 
 
 # ------------------------------------------------------------------------ backends
@@ -139,39 +164,6 @@ class _Serial:
         pass
 
 
-def _init_worker(coordinator: int):
-    """Worker initializer. Ctrl-C is the coordinator's to handle (it saves the finished
-    rows, then stops the workers; a worker interrupted mid-case would report it as a
-    failure of that case). And a worker outlives no coordinator: when that dies
-    (``kill -9``, the OOM killer) a thread notices within PARENT_POLL_S (the kernels
-    release the GIL, so it runs mid-case too) and ends the process."""
-    import signal
-    import threading
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    # Started as the coordinator's child, the worker is handed to another parent when it
-    # dies; otherwise (it died before this ran, or another start method) its pid is gone.
-    child = os.getppid() == coordinator
-
-    def coordinator_alive() -> bool:
-        if child:
-            return os.getppid() == coordinator
-        try:
-            os.kill(coordinator, 0)
-        except ProcessLookupError:
-            return False
-        except PermissionError:  # alive, and someone else's: not ours to judge
-            pass
-        return True
-
-    def exit_when_orphaned():
-        while coordinator_alive():
-            time.sleep(PARENT_POLL_S)
-        os._exit(1)
-
-    threading.Thread(target=exit_when_orphaned, name="eelsweep-orphan-watch", daemon=True).start()
-
-
 #: Workers of the largest loky pool this process has started. The pool is reused across
 #: sweeps and never shrunk: loky resizes a reusable executor to the size asked, so a sweep
 #: capped at one worker (a refinement round of one case) would stop the second worker,
@@ -198,7 +190,15 @@ class _Loky:
         global _POOL_SIZE
         _POOL_SIZE = max(_POOL_SIZE, self.workers)
         self.executor = self._get(
-            max_workers=_POOL_SIZE, timeout=120, env=_THREAD_ENV, initializer=_init_worker, initargs=(os.getpid(),)
+            max_workers=_POOL_SIZE,
+            timeout=120,
+            env=_THREAD_ENV,
+            initializer=runpy.run_path,  # stdlib: the worker runs it before it imports eelsweep
+            initargs=(
+                worker_start.__file__,
+                {"coordinator": os.getpid(), "poll_s": PARENT_POLL_S},
+                worker_start.RUN_NAME,
+            ),
         )
         # One task per worker, plus one waiting in loky's queue: a worker that finishes a
         # task starts the next at once instead of idling until the coordinator has heard
@@ -226,6 +226,16 @@ class _Loky:
 
     def close(self, interrupted=False):
         if interrupted:
+            # loky's shutdown(kill_workers=True) drops the tasks not yet handed to a
+            # worker and then lets its manager thread take their ids off the queue again
+            # (a KeyError there, a traceback on stderr) when one was submitted just before
+            # the interrupt: take those ids off first, as the standard library's own
+            # executor does on shutdown.
+            while True:
+                try:
+                    self.executor._work_ids.get_nowait()
+                except queue.Empty:
+                    break
             self.executor.shutdown(wait=False, kill_workers=True)
 
 
@@ -270,31 +280,101 @@ class _Dask:
         info = self.client.scheduler_info()["workers"]
         self.workers = max(1, sum(w.get("nthreads", 1) for w in info.values()))
         self.max_in_flight = 2 * self.workers
+        # The client's notes (a result it could not fetch from a dead worker, which it
+        # reschedules) are the retry policy's business, not the user's.
+        self._client_log = logging.getLogger("distributed.client")
+        self._client_log_level = self._client_log.level
+        self._client_log.setLevel(logging.ERROR)
+        _ignore_abandoned_gathers(self.client.loop.asyncio_loop, distributed.client.AllExit)
+        self.address = scheduler or self.cluster.scheduler_address
+        self.worker_wait_s = worker_wait_s
+        self._no_worker_since = None  # monotonic time the cluster was first seen without workers
 
     def submit(self, chunk):
         return self.client.submit(run_chunk_one_blas_thread, chunk, pure=False)
 
     def wait(self, futures, timeout):
         try:
-            return self._distributed.wait(list(futures), timeout=timeout, return_when="FIRST_COMPLETED").done
+            done = self._distributed.wait(list(futures), timeout=timeout, return_when="FIRST_COMPLETED").done
         except TimeoutError:
-            return []
+            done = []
+        except cf.CancelledError as exc:
+            raise self._cancelled(exc) from None
+        if not done:  # nothing finished: is anyone still working?
+            self._check_workers()
+        return done
 
     def result(self, fut):
         try:
-            return fut.result()
+            while True:
+                # A result held by a worker that dies before it is fetched is computed
+                # again elsewhere: keep asking whether any worker is left to do so.
+                try:
+                    return fut.result(timeout=POLL_S)
+                except TimeoutError:
+                    self._check_workers()
         except self._distributed.KilledWorker as exc:
             raise WorkerDied(f"KilledWorker: {exc}") from None
+        except cf.CancelledError as exc:
+            raise self._cancelled(exc) from None
         finally:
             fut.release()
+
+    def _cancelled(self, exc) -> SweepError:
+        # The client cancels every future when it loses the scheduler (and then tries to
+        # reconnect); a task cancelled by anything else is reported as such.
+        if self.client.status != "running":
+            return ClusterLost(f"lost the Dask scheduler at {self.address}")
+        return SweepError(f"the Dask scheduler at {self.address} cancelled a task: {str(exc).splitlines()[0]}")
+
+    def _check_workers(self) -> None:
+        """Raise ClusterLost once the cluster has had no worker for ``worker_wait_s``."""
+        try:
+            n_workers = len(self.client.nthreads())
+        except (OSError, TimeoutError, cf.CancelledError):
+            raise ClusterLost(f"lost the Dask scheduler at {self.address}") from None
+        if n_workers:
+            self._no_worker_since = None
+        elif self._no_worker_since is None:
+            self._no_worker_since = time.monotonic()
+        elif time.monotonic() - self._no_worker_since >= self.worker_wait_s:
+            raise ClusterLost(
+                f"the Dask scheduler at {self.address} has had no worker for {self.worker_wait_s:g} s "
+                f"(--wait-workers): start some (dask worker {self.address})"
+            )
 
     def recover(self):
         pass
 
     def close(self, interrupted=False):
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+        # A client whose scheduler is gone logs its failed reconnection as tracebacks
+        # while it closes: nothing for the user, who has been told in one line.
+        logging.disable(logging.CRITICAL)
+        try:
+            self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+        finally:
+            logging.disable(logging.NOTSET)
+            self._client_log.setLevel(self._client_log_level)
+
+
+def _ignore_abandoned_gathers(loop, all_exit) -> None:
+    """Keep the client's event loop from reporting the gathers ``_Dask.result`` gave up
+    waiting for: each ends, once its future is released, with distributed's internal
+    ``AllExit``, which asyncio would print as "Task exception was never retrieved"."""
+    previous = loop.get_exception_handler()
+
+    def handler(loop, context):
+        if isinstance(context.get("exception"), all_exit):
+            return
+        if previous is not None:
+            previous(loop, context)
+        else:
+            loop.default_exception_handler(context)
+
+    if getattr(previous, "__qualname__", "") != handler.__qualname__:  # once per loop
+        loop.set_exception_handler(handler)
 
 
 def _import_distributed():
@@ -350,8 +430,14 @@ def note_in_process(evaluator: str, jobs: int, backend: str, scheduler: str | No
         )
 
 
-def check_run_options(backend: str, jobs, scheduler: str | None) -> None:
+def check_run_options(
+    backend: str, jobs, scheduler: str | None, *, flush_seconds=0.0, worker_wait_s=WORKER_WAIT_S
+) -> None:
     """The checks every command that runs cases makes of its options (SweepInputError)."""
+    for option, value in (("--flush-seconds", flush_seconds), ("--wait-workers", worker_wait_s)):
+        # NaN compares false with every elapsed time: a NaN flush interval never flushed.
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 <= value < math.inf):
+            raise SweepInputError(f"{option} must be a number of seconds, 0 or more (got {value!r})")
     if backend not in BACKENDS:
         raise SweepInputError(f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}")
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
@@ -406,7 +492,6 @@ def run_cases(
     n_cases: int,
     per_case_s: float,
     chunk_size: int | None = None,
-    fault_exit: frozenset = frozenset(),
     evaluator: str = "simulate",
     on_idle: Callable[[], None] | None = None,
 ) -> CaseRun:
@@ -430,11 +515,10 @@ def run_cases(
         First guess of a case's wall time (s), until cases have been timed.
     chunk_size : int, optional
         Cases per task (a chain counts its cases); default adaptive (:func:`auto_chunk_size`).
-    fault_exit : frozenset
-        Case indices whose worker must die (fault-injection tests only).
     evaluator : str
-        ``"simulate"`` or a name given to :func:`register_evaluator` (which runs in this
-        process, whatever ``pool`` is).
+        ``"simulate"`` or a name given to :func:`register_evaluator`: an analytic
+        evaluator runs in this process, whatever ``pool`` is; a worker evaluator
+        (``in_workers=True``) on ``pool``, around each case's simulation.
     on_idle : callable, optional
         Called after every wait of at most :data:`POLL_S`, rows or not (to flush buffers
         on time).
@@ -443,13 +527,14 @@ def run_cases(
     -------
     CaseRun
     """
-    if evaluator != "simulate":
+    in_worker = WORKER_EVALUATORS.get(evaluator)
+    if evaluator != "simulate" and in_worker is None:
         if evaluator not in EVALUATORS:
             raise SweepError(
                 f"evaluator {evaluator!r} is not registered; register it with "
                 f"eelsweep.sweep.backends.register_evaluator({evaluator!r}, fn) first"
             )
-        # Registered functions exist in this process only; one case a task, so an
+        # Analytic functions exist in this process only; one case a task, so an
         # interrupt loses nothing that finished.
         pool, chunk_size = _Serial(clear_caches=False), 1
     todo = iter(cases)
@@ -462,7 +547,7 @@ def run_cases(
     in_flight: dict = {}
 
     def submit(units, level):
-        in_flight[pool.submit(Chunk(tuple(units), fault_exit, evaluator))] = (units, level)
+        in_flight[pool.submit(Chunk(tuple(units), evaluator, in_worker))] = (units, level)
 
     def take_chunk(size):
         """Whole units until they hold ``size`` cases (or the units run out)."""
