@@ -209,13 +209,14 @@ def test_loky_workers_die_with_a_killed_coordinator(write_spec, tmp_path):
 
 @pytest.mark.skipif(not pathlib.Path("/proc/self/task").is_dir(), reason="needs Linux /proc and prctl")
 @pytest.mark.usefixtures("compiled_kernels")
+@pytest.mark.slow
 def test_workers_respawned_after_a_death_die_with_a_killed_coordinator(write_spec, tmp_path):
     # The worker running case 0 dies; the coordinator is killed as soon as the pool that
     # replaces it has started a worker, while that is still starting up. Its watch
     # began only once it had imported eelsweep: respawned workers lived 6-11 s on.
     spec = write_spec(
         "[[axes]]\nzip.duration = [100.0, 4000.0, 4000.0]\nzip.c_o = [0.0, 0.1, 0.2]\n",
-        base='[base]\nmodel = "linear"\ndt = 1e-3\nrecord_every = 1000\n',
+        base='[base]\nmodel = "linear"\ndt = 1e-3\nrecord_every = 300\n',  # 2.2 records per gait cycle
     )
     found = orphan_probe(spec, tmp_path / "out", "respawned")
     assert found["running"] and found["workers"] >= 1, found
