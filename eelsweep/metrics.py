@@ -69,7 +69,7 @@ import numpy as np
 from .circlefit import CircleFit, _taubin_many, fit_circle_kasa, fit_circle_taubin  # noqa: F401 (re-exported)
 from .errors import InputError
 from .gait import as_schedule
-from .settling import DEFAULT_MIN_TIME_S, DEFAULT_SETTLE_TOL, MIN_STEADY_CYCLES, SPEED_FLOOR_M_S, settled_window
+from .settling import DEFAULT_MIN_TIME_S, DEFAULT_SETTLE_TOL, MIN_STEADY_CYCLES, SPEED_FLOOR_M_S, settle
 
 __all__ = [
     "CircleFit",
@@ -78,6 +78,7 @@ __all__ = [
     "Strobe",
     "METRIC_UNITS",
     "METRIC_COLUMNS",
+    "EXTRAPOLATED_KEY",
     "DEFAULT_MIN_TIME_S",
     "DEFAULT_SETTLE_TOL",
     "DEFAULT_STRAIGHT_ANGLE_DEG",
@@ -133,6 +134,10 @@ METRIC_UNITS: dict[str, str] = {
 }
 #: The metric keys alone, in order.
 METRIC_COLUMNS: tuple[str, ...] = tuple(METRIC_UNITS)
+#: The key that ``steady_metrics(..., extrapolate=True)`` adds after ``steady`` (and
+#: only then, so the keys and tables of other runs stay as they were): whether the
+#: values are extrapolated to the limit (module docstring, step 6).
+EXTRAPOLATED_KEY = "extrapolated"
 
 
 class MetricsError(InputError):
@@ -179,17 +184,27 @@ class SteadyMetrics:
     segment_index: int
     segment_label: str
     note: str
+    #: Whether the values are extrapolated to the run's limit; None (left out of
+    #: :meth:`as_dict`) unless the metrics were asked to extrapolate.
+    extrapolated: bool | None = None
 
     @property
     def ok(self) -> bool:
         return self.status == "ok"
 
     def as_dict(self) -> dict:
-        """Flat ``{key: float | int | bool | str}`` in :data:`METRIC_COLUMNS` order."""
-        return asdict(self)
+        """Flat ``{key: float | int | bool | str}`` in :data:`METRIC_COLUMNS` order, with
+        :data:`EXTRAPOLATED_KEY` after ``steady`` when it is set."""
+        out = asdict(self)
+        flag = out.pop(EXTRAPOLATED_KEY)
+        if flag is None:
+            return out
+        keys = list(out)
+        at = keys.index("steady") + 1
+        return {**{k: out[k] for k in keys[:at]}, EXTRAPOLATED_KEY: flag, **{k: out[k] for k in keys[at:]}}
 
 
-assert tuple(f.name for f in fields(SteadyMetrics)) == METRIC_COLUMNS
+assert tuple(f.name for f in fields(SteadyMetrics)) == (*METRIC_COLUMNS, EXTRAPOLATED_KEY)
 
 _NUMBER_FIELDS = tuple(f.name for f in fields(SteadyMetrics) if f.type == "float")
 
@@ -202,6 +217,7 @@ def failed_metrics(
     segment_index: int = -1,
     segment_label: str = "",
     note: str = "",
+    extrapolated: bool | None = None,
 ) -> SteadyMetrics:
     """Metrics of a run that produced no usable steady state: every number NaN.
 
@@ -212,6 +228,8 @@ def failed_metrics(
         such as ``"error"``).
     message, failed_at_s : optional
         The run's message and the simulated time (s) at which it failed.
+    extrapolated : bool, optional
+        False in the metrics of a run that was to be extrapolated; None (no such key) otherwise.
     """
     values = {name: math.nan for name in _NUMBER_FIELDS}
     values["failed_at_s"] = float(failed_at_s)
@@ -224,6 +242,7 @@ def failed_metrics(
         segment_index=int(segment_index),
         segment_label=str(segment_label),
         note=str(note),
+        extrapolated=None if extrapolated is None else bool(extrapolated),
         **values,
     )
 
@@ -449,6 +468,7 @@ def steady_metrics(
     settle_tol: float = DEFAULT_SETTLE_TOL,
     straight_angle_deg: float = DEFAULT_STRAIGHT_ANGLE_DEG,
     n_phases: int = DEFAULT_N_PHASES,
+    extrapolate: bool = False,
 ) -> SteadyMetrics:
     """Steady-swimming metrics of a simulated run (FORMULATION section 7).
 
@@ -471,6 +491,10 @@ def steady_metrics(
     n_phases : int
         Stroboscopic series taken at this many evenly spaced gait phases; the kinematic
         metrics are their means (1 = sample at phase 0 only).
+    extrapolate : bool
+        Where the run has not settled, report the values extrapolated to its limit when
+        that limit is known to ``settle_tol`` (step 6 of the module docstring); the
+        result then has ``extrapolated`` (:data:`EXTRAPOLATED_KEY`).
 
     Returns
     -------
@@ -490,6 +514,9 @@ def steady_metrics(
             raise MetricsError(f"steady_metrics {name} must be a non-negative finite number (got {value!r})")
     if isinstance(n_phases, bool) or not isinstance(n_phases, (int, np.integer)) or n_phases < 1:
         raise MetricsError(f"steady_metrics n_phases must be a positive integer (got {n_phases!r})")
+    if not isinstance(extrapolate, (bool, np.bool_)):
+        raise MetricsError(f"steady_metrics extrapolate must be true or false (got {extrapolate!r})")
+    flag = False if extrapolate else None  # the extrapolated key, until it is known
     schedule = as_schedule(result.gait)
     n_seg = len(schedule.segments)
     if segment is None:
@@ -508,6 +535,7 @@ def steady_metrics(
             segment_index=segment,
             segment_label=label,
             note="the simulation did not finish ok",
+            extrapolated=flag,
         )
 
     t = np.asarray(result.t, dtype=float)
@@ -521,7 +549,12 @@ def steady_metrics(
 
     def missing(note: str) -> SteadyMetrics:
         return failed_metrics(
-            result.status, message=result.message, segment_index=segment, segment_label=label, note=note
+            result.status,
+            message=result.message,
+            segment_index=segment,
+            segment_label=label,
+            note=note,
+            extrapolated=flag,
         )
 
     if seg_start + min_time_s >= seg_end:
@@ -539,13 +572,15 @@ def steady_metrics(
     step = np.diff(strobe.com, axis=0)
     cyc_speed = np.hypot(step[:, 0], step[:, 1]) / dt_cyc
     cyc_turn = np.diff(strobe.heading) / dt_cyc
-    k0, steady = settled_window(cyc_speed, cyc_turn, result.design.length_m, settle_tol)
+    rule = settle(cyc_speed, cyc_turn, result.design.length_m, settle_tol, bool(extrapolate))
+    k0, steady = rule.k0, rule.steady
     if not steady:
         # Until 2026-12 every cycle after min_time_s: on the paper's weakest straight
         # gaits, still accelerating at 120 s, that averaged 17-26 % below the speed they
         # tend to, against 0.9-3.3 % for their last cycles (benchmarks/measure_settling.py).
         k0 = max(0, min(k0, cyc_speed.size - MIN_STEADY_CYCLES))
-        notes.append(f"not settled to {settle_tol:g}: the last {cyc_speed.size - k0} cycles used")
+        if not rule.extrapolated:
+            notes.append(f"not settled to {settle_tol:g}: the last {cyc_speed.size - k0} cycles used")
     i0, i1 = k0, strobe.t.size - 1
     ta, tb = float(strobe.t[i0]), float(strobe.t[i1])
     span = tb - ta
@@ -595,6 +630,43 @@ def steady_metrics(
         p_pos = math.nan
     cot = p_act / (result.total_mass * G_M_S2 * speed) if speed > SPEED_FLOOR_M_S else math.nan
 
+    if rule.extrapolated:
+        # Step 6: each extrapolated value moves from the window's by the change of its
+        # per-cycle series along the approach (a straight line in the cycle speed, fitted
+        # over the extrapolation's cycles), from the window's cycles to the limit.
+        steady, flag = True, True
+        k1 = rule.fit_from
+        mid = mean_heading.over(strobe.t[:-1], strobe.t[1:])
+        per_cycle_along = (step[:, 0] * np.cos(mid) + step[:, 1] * np.sin(mid)) / dt_cyc
+
+        def to_limit(x) -> float:
+            u_fit, x_fit = cyc_speed[k1:], x[k1:]
+            du = u_fit - u_fit.mean()
+            line = x_fit.mean() + float(np.dot(du, x_fit - x_fit.mean()) / np.dot(du, du)) * (rule.speed - u_fit.mean())
+            return line - float(np.average(x[i0:i1], weights=dt_cyc[i0:i1]))
+
+        def per_cycle_rate(series_):
+            return np.diff(np.interp(strobe.t, t, np.asarray(series_, dtype=float))) / dt_cyc
+
+        old_speed, old_omega = speed, omega
+        speed += to_limit(cyc_speed)
+        omega += to_limit(cyc_turn)
+        along += to_limit(per_cycle_along)
+        if math.isfinite(radius) and old_omega * omega > 0.0:
+            radius *= (speed / old_speed) * (old_omega / omega)  # R = V / |Omega| on the circle
+        p_act += to_limit(per_cycle_rate(result.work_actuator))
+        p_fluid += to_limit(per_cycle_rate(result.work_fluid))
+        p_damp += to_limit(per_cycle_rate(result.work_damping))
+        p_energy += to_limit(per_cycle_rate(np.asarray(result.kinetic_energy) + np.asarray(result.strain_energy)))
+        balance = abs(p_act - (p_fluid + p_damp + p_energy)) / max(abs(p_act), abs(p_fluid) + abs(p_damp), 1e-12)
+        cot = p_act / (result.total_mass * G_M_S2 * speed) if speed > SPEED_FLOOR_M_S else math.nan
+        notes.append(
+            f"extrapolated to the limit from cycles {k1}-{cyc_speed.size} ({strobe.t[k1] - seg_start:.1f}-"
+            f"{strobe.t[-1] - seg_start:.1f} s of the segment): estimated error {rule.speed_error:.2g} m/s in speed, "
+            f"{rule.turn_error:.2g} rad/s in heading rate; the values not extrapolated are of the last "
+            f"{n_cycles} cycles"
+        )
+
     nodes = np.asarray(result.nodes, dtype=float)
     head_amp, tail_amp = _lateral_amplitudes(t, [nodes[:, -1, :2], nodes[:, 0, :2]], rec.com, window, mean_heading)
     return SteadyMetrics(
@@ -628,4 +700,5 @@ def steady_metrics(
         segment_index=segment,
         segment_label=label,
         note="; ".join(notes),
+        extrapolated=flag,
     )

@@ -57,6 +57,8 @@ __all__ = [
     "MIN_STEADY_CYCLES",
     "SPEED_FLOOR_M_S",
     "settled_window",
+    "settle",
+    "Settling",
 ]
 
 #: Start-up time (s) after a segment starts that is always discarded.
@@ -70,6 +72,18 @@ BLOCK_CYCLES = 3
 MIN_STEADY_CYCLES = 3 * BLOCK_CYCLES
 #: Speed scale floor (m/s): below it the settle test is absolute.
 SPEED_FLOOR_M_S = 1e-3
+#: The extrapolation is tried from this many cycles after ``min_time_s`` on (16 s at 1.5 Hz).
+MIN_EXTRAPOLATION_CYCLES = 24
+#: The fewest cycle increments a fit of the extrapolation takes.
+MIN_FIT_CYCLES = 8
+#: Share of its cycles, from the first, that a fit of the extrapolation leaves out (the fast start).
+FIT_SKIP = 1.0 / 3.0
+#: Each of the extrapolation's two earlier fits sees this share of the cycles of the next.
+PREFIX_RATIO = 0.75
+#: Standard errors of a fit counted in the extrapolation's error.
+FIT_SIGMAS = 3.0
+#: The extrapolation has to know the limits on this many successive cycles.
+CONFIRM_CYCLES = 3
 
 
 class SettlingError(InputError):
@@ -129,13 +143,235 @@ def _settled_window(u, w, m, length_m, tol, scratch):
     return k0, steady
 
 
+@njit(cache=True)
+def _limit_fit(u, w, m):
+    """The fixed point of the cycle-averaged surge dynamics seen in the first ``m`` cycles
+    (module docstring, "Extrapolation"): ``(ok, U, W, U_se, W_se, k1)``.
+
+    The increments ``u[j + 1] - u[j]`` of the cycles ``j >= k1 = m * FIT_SKIP`` are
+    fitted by least squares as a quadratic in the cycle's mean speed; ``U`` is the first
+    root in the direction the run moves from ``u[m - 1]`` and ``U_se`` the standard error
+    of the fitted increment there over the fit's slope. ``W`` is the heading rate at ``U``
+    of a straight-line fit of ``w`` on ``u`` over the same cycles, ``W_se`` its standard
+    error. ``ok`` is false where there is no such root or the fit is degenerate.
+    """
+    k1 = int(m * FIT_SKIP)
+    n = m - 1 - k1
+    if n < MIN_FIT_CYCLES:
+        return False, math.nan, math.nan, math.nan, math.nan, k1
+    # centred and scaled abscissa z = (x - xm) / xs, so the normal equations are well conditioned
+    xm = 0.0
+    for j in range(k1, m - 1):
+        xm += 0.5 * (u[j] + u[j + 1])
+    xm /= n
+    xs = 0.0
+    for j in range(k1, m - 1):
+        xs = max(xs, abs(0.5 * (u[j] + u[j + 1]) - xm))
+    if xs == 0.0:
+        return False, math.nan, math.nan, math.nan, math.nan, k1
+    a = np.zeros((3, 3))
+    rhs = np.zeros(3)
+    for j in range(k1, m - 1):
+        z = (0.5 * (u[j] + u[j + 1]) - xm) / xs
+        d = u[j + 1] - u[j]
+        zp = 1.0
+        for r in range(3):
+            rhs[r] += zp * d
+            zq = zp
+            for c in range(3):
+                a[r, c] += zq
+                zq *= z
+            zp *= z
+    invertible, inv = _inverse3(a)
+    if not invertible:
+        return False, math.nan, math.nan, math.nan, math.nan, k1
+    coef = inv @ rhs
+    c0, c1, c2 = coef[0], coef[1], coef[2]
+    ss = 0.0
+    for j in range(k1, m - 1):
+        z = (0.5 * (u[j] + u[j + 1]) - xm) / xs
+        res = u[j + 1] - u[j] - (c0 + c1 * z + c2 * z * z)
+        ss += res * res
+    sigma2 = ss / max(n - 3, 1)
+    z_last = (u[m - 1] - xm) / xs
+    d_last = c0 + c1 * z_last + c2 * z_last * z_last
+    if d_last == 0.0:
+        return False, math.nan, math.nan, math.nan, math.nan, k1
+    sign = 1.0 if d_last > 0.0 else -1.0
+    root = math.nan
+    if abs(c2) <= 1e-12 * (abs(c1) + abs(c0)):
+        if c1 != 0.0:
+            root = -c0 / c1
+        candidates = (root, math.nan)
+    else:
+        disc = c1 * c1 - 4.0 * c2 * c0
+        if disc < 0.0:
+            return False, math.nan, math.nan, math.nan, math.nan, k1
+        sq = math.sqrt(disc)
+        candidates = ((-c1 - sq) / (2.0 * c2), (-c1 + sq) / (2.0 * c2))
+    root = math.nan
+    for r in candidates:  # the nearest root ahead of the last cycle
+        if (r - z_last) * sign > 0.0 and (math.isnan(root) or abs(r - z_last) < abs(root - z_last)):
+            root = r
+    slope = c1 + 2.0 * c2 * root
+    if math.isnan(root) or slope == 0.0:
+        return False, math.nan, math.nan, math.nan, math.nan, k1
+    v = np.array([1.0, root, root * root])
+    u_inf = xm + xs * root
+    u_se = xs * math.sqrt(max(sigma2 * (v @ inv @ v), 0.0)) / abs(slope)
+    # the heading rate along the approach: w on u, a straight line, evaluated at U
+    nw = m - k1
+    um = 0.0
+    wm = 0.0
+    for k in range(k1, m):
+        um += u[k]
+        wm += w[k]
+    um /= nw
+    wm /= nw
+    sxx = 0.0
+    sxy = 0.0
+    for k in range(k1, m):
+        sxx += (u[k] - um) ** 2
+        sxy += (u[k] - um) * (w[k] - wm)
+    if sxx == 0.0:
+        return False, math.nan, math.nan, math.nan, math.nan, k1
+    beta = sxy / sxx
+    ssw = 0.0
+    for k in range(k1, m):
+        res = w[k] - wm - beta * (u[k] - um)
+        ssw += res * res
+    w_inf = wm + beta * (u_inf - um)
+    w_se = math.sqrt(ssw / max(nw - 2, 1) * (1.0 / nw + (u_inf - um) ** 2 / sxx))
+    return True, u_inf, w_inf, u_se, w_se, k1
+
+
+@njit(cache=True)
+def _inverse3(a):
+    """``(invertible, inverse)`` of the 3 x 3 matrix ``a`` (by its adjugate)."""
+    inv = np.empty((3, 3))
+    inv[0, 0] = a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]
+    inv[0, 1] = a[0, 2] * a[2, 1] - a[0, 1] * a[2, 2]
+    inv[0, 2] = a[0, 1] * a[1, 2] - a[0, 2] * a[1, 1]
+    inv[1, 0] = a[1, 2] * a[2, 0] - a[1, 0] * a[2, 2]
+    inv[1, 1] = a[0, 0] * a[2, 2] - a[0, 2] * a[2, 0]
+    inv[1, 2] = a[0, 2] * a[1, 0] - a[0, 0] * a[1, 2]
+    inv[2, 0] = a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0]
+    inv[2, 1] = a[0, 1] * a[2, 0] - a[0, 0] * a[2, 1]
+    inv[2, 2] = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
+    det = a[0, 0] * inv[0, 0] + a[0, 1] * inv[1, 0] + a[0, 2] * inv[2, 0]
+    scale = abs(a[0, 0] * a[1, 1] * a[2, 2]) + 1e-300
+    if abs(det) <= 1e-12 * scale:
+        return False, inv
+    return True, inv / det
+
+
+@njit(cache=True)
+def _still_to_come(x0, x1, x2):
+    """How far the estimate ``x0`` may still be from the value the estimates tend to,
+    given the estimates ``x1``, ``x2`` of shorter prefixes: geometric, with the ratio of
+    successive changes floored at ``0.5`` (so never less than the last change) and capped at 0.99."""
+    d2 = abs(x0 - x1)
+    d1 = abs(x1 - x2)
+    r = d2 / d1 if d1 > 0.0 else (0.0 if d2 == 0.0 else 0.99)
+    r = min(max(r, 0.5), 0.99)
+    return d2 * r / (1.0 - r)
+
+
+@njit(cache=True)
+def _extrapolated(u, w, m, length_m, tol):
+    """The extrapolation of the module docstring on the first ``m`` cycle speeds ``u`` and
+    heading rates ``w``: ``(known, U, W, U_err, W_err, k1)`` of the first ``m`` cycles;
+    ``known`` when :func:`_extrapolated_at` knows both limits on each of the last
+    ``CONFIRM_CYCLES`` prefixes (one lucky fit is not enough)."""
+    out = _extrapolated_at(u, w, m, length_m, tol)
+    known = out[0]
+    for j in range(1, CONFIRM_CYCLES):
+        if not known:
+            break
+        known = _extrapolated_at(u, w, m - j, length_m, tol)[0]
+    return known, out[1], out[2], out[3], out[4], out[5]
+
+
+@njit(cache=True)
+def _extrapolated_at(u, w, m, length_m, tol):
+    """One extrapolation on the first ``m`` cycles: ``(known, U, W, U_err, W_err, k1)``;
+    ``known`` when both limits are known to ``tol`` (relative to ``|U|``, and to
+    ``max(|W|, |U| / length_m)``)."""
+    nan = math.nan
+    if m < MIN_EXTRAPOLATION_CYCLES:
+        return False, nan, nan, nan, nan, 0
+    # approaching monotonically, and more and more slowly: three blocks of the last cycles
+    b = np.zeros(3)
+    for i in range(3):
+        for k in range(m - (3 - i) * BLOCK_CYCLES, m - (2 - i) * BLOCK_CYCLES):
+            b[i] += u[k]
+    d1 = b[1] - b[0]
+    d2 = b[2] - b[1]
+    if d1 * d2 <= 0.0 or abs(d2) >= abs(d1):
+        return False, nan, nan, nan, nan, 0
+    ok0, u0, w0, u_se, w_se, k1 = _limit_fit(u, w, m)
+    m1 = int(round(m * PREFIX_RATIO))
+    ok1, u1, w1, _, _, _ = _limit_fit(u, w, m1)
+    ok2, u2, w2, _, _, _ = _limit_fit(u, w, int(round(m1 * PREFIX_RATIO)))
+    if not (ok0 and ok1 and ok2) or (u0 - u[m - 1]) * d2 <= 0.0:
+        return False, nan, nan, nan, nan, k1
+    u_err = _still_to_come(u0, u1, u2) + FIT_SIGMAS * u_se
+    w_err = _still_to_come(w0, w1, w2) + FIT_SIGMAS * w_se
+    speed_scale = max(abs(u0), SPEED_FLOOR_M_S)
+    turn_scale = max(abs(w0), speed_scale / length_m)
+    known = u_err <= tol * speed_scale and w_err <= tol * turn_scale
+    return known, u0, w0, u_err, w_err, k1
+
+
+@njit(cache=True)
+def _settle(u, w, m, length_m, tol, extrapolate, scratch):
+    """The whole rule on the first ``m`` cycles: ``(k0, steady, extrapolated, U, W, U_err,
+    W_err, k1)``; the last five are the extrapolation's (NaN and 0 when it was not tried,
+    which is when the run itself is steady or ``extrapolate`` is false)."""
+    k0, steady = _settled_window(u, w, m, length_m, tol, scratch)
+    if steady or not extrapolate:
+        return k0, steady, False, math.nan, math.nan, math.nan, math.nan, 0
+    known, u_inf, w_inf, u_err, w_err, k1 = _extrapolated(u, w, m, length_m, tol)
+    return k0, steady, known, u_inf, w_inf, u_err, w_err, k1
+
+
+class Settling(NamedTuple):
+    """What the rule says of a run's cycles (:func:`settle`)."""
+
+    #: First cycle of the steady (level) window.
+    k0: int
+    #: The run itself has settled (steps 1-3 of the module docstring).
+    steady: bool
+    #: Not settled, but the limits of its cycle speed and heading rate are known to the
+    #: tolerance by extrapolation: ``speed`` (m/s) and ``turn`` (rad/s), within
+    #: ``speed_error`` and ``turn_error`` (estimated), from a fit of cycles
+    #: ``fit_from`` onwards.
+    extrapolated: bool
+    speed: float
+    turn: float
+    speed_error: float
+    turn_error: float
+    fit_from: int
+
+
+def settle(
+    cycle_speed, cycle_turn, length_m: float, tol: float = DEFAULT_SETTLE_TOL, extrapolate: bool = False
+) -> Settling:
+    """The rule for the cycle speeds (m/s) and heading rates (rad/s) of successive cycles,
+    of a body ``length_m`` long (see the module docstring); with ``extrapolate``, the
+    extrapolation where the run itself has not settled."""
+    u = np.ascontiguousarray(cycle_speed, dtype=float)
+    w = np.ascontiguousarray(cycle_turn, dtype=float)
+    out = _settle(u, w, u.size, float(length_m), float(tol), bool(extrapolate), np.empty(max(u.size, 1)))
+    k0, steady, known, u_inf, w_inf, u_err, w_err, k1 = out
+    return Settling(int(k0), bool(steady), bool(known), u_inf, w_inf, u_err, w_err, int(k1))
+
+
 def settled_window(cycle_speed, cycle_turn, length_m: float, tol: float = DEFAULT_SETTLE_TOL) -> tuple[int, bool]:
     """``(k0, steady)`` of the rule for the cycle speeds (m/s) and heading rates (rad/s)
     of successive cycles, of a body ``length_m`` long (see the module docstring)."""
-    u = np.ascontiguousarray(cycle_speed, dtype=float)
-    w = np.ascontiguousarray(cycle_turn, dtype=float)
-    k0, steady = _settled_window(u, w, u.size, float(length_m), float(tol), np.empty(max(u.size, 1)))
-    return int(k0), bool(steady)
+    s = settle(cycle_speed, cycle_turn, length_m, tol)
+    return s.k0, s.steady
 
 
 @dataclass(frozen=True)
@@ -149,12 +385,17 @@ class SteadyStop:
 
     min_time_s: float = DEFAULT_MIN_TIME_S
     settle_tol: float = DEFAULT_SETTLE_TOL
+    #: Also end it once its limits are known to ``settle_tol`` by extrapolation (module
+    #: docstring); give ``steady_metrics`` the same ``extrapolate``.
+    extrapolate: bool = False
 
     def __post_init__(self):
         for name in ("min_time_s", "settle_tol"):
             value = getattr(self, name)
             if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise SettlingError(f"SteadyStop {name} must be a non-negative finite number (got {value!r})")
+        if not isinstance(self.extrapolate, bool):
+            raise SettlingError(f"SteadyStop extrapolate must be true or false (got {self.extrapolate!r})")
 
 
 # --------------------------------------------------------------- the time loop's watch
@@ -172,6 +413,7 @@ class Watch(NamedTuple):
     active: bool
     t_from: float
     tol: float
+    extrapolate: bool
     length_m: float
     samples: np.ndarray
     cycles: np.ndarray
@@ -180,7 +422,7 @@ class Watch(NamedTuple):
 
 
 _NONE = np.zeros(0)
-INACTIVE_WATCH = Watch(False, math.inf, 0.0, 1.0, np.zeros((0, 4)), np.zeros((2, 0)), _NONE, np.zeros(2))
+INACTIVE_WATCH = Watch(False, math.inf, 0.0, False, 1.0, np.zeros((0, 4)), np.zeros((2, 0)), _NONE, np.zeros(2))
 
 
 def pack_watch(stop: SteadyStop | None, t_from: float, max_cycles: int, length_m: float) -> Watch:
@@ -193,6 +435,7 @@ def pack_watch(stop: SteadyStop | None, t_from: float, max_cycles: int, length_m
         True,
         float(t_from),
         float(stop.settle_tol),
+        bool(stop.extrapolate),
         float(length_m),
         np.zeros((n, 4)),
         np.zeros((2, n)),
@@ -221,7 +464,8 @@ def _heading_rate(rec, r):
 
 @njit(cache=True)
 def _watch_record(watch, rec, r):
-    """Take record ``r`` (r >= 1) into the watch; True when the run has become steady."""
+    """Take record ``r`` (r >= 1) into the watch; True when the run has become steady (or,
+    with ``extrapolate``, its limits are known)."""
     t1 = rec.t[r]
     if t1 < watch.t_from:
         return False
@@ -234,7 +478,7 @@ def _watch_record(watch, rec, r):
         lo = max(watch.t_from, t0)
         p_lo = p0 + (lo - t0) * (p1 - p0) / (t1 - t0) if t1 > t0 else p1
         state[1] = two_pi * math.ceil(p_lo / two_pi - 1e-9)
-    steady = False
+    done = False
     while p1 >= state[1] - 1e-12 and int(state[0]) < watch.samples.shape[0]:
         target = state[1]
         frac = (target - p0) / (p1 - p0) if p1 > p0 else 1.0
@@ -254,5 +498,8 @@ def _watch_record(watch, rec, r):
             dtc = s[k, 0] - s[k - 1, 0]
             watch.cycles[0, k - 1] = math.hypot(s[k, 1] - s[k - 1, 1], s[k, 2] - s[k - 1, 2]) / dtc
             watch.cycles[1, k - 1] = (s[k, 3] - s[k - 1, 3]) / dtc
-            k0, steady = _settled_window(watch.cycles[0], watch.cycles[1], k, watch.length_m, watch.tol, watch.scratch)
-    return steady
+            out = _settle(
+                watch.cycles[0], watch.cycles[1], k, watch.length_m, watch.tol, watch.extrapolate, watch.scratch
+            )
+            done = out[1] or out[2]
+    return done

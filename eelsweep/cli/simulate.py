@@ -72,6 +72,7 @@ OPTION_PARAMS = {
     "settle_tol": "metrics.settle_tol",
     "straight_angle": "metrics.straight_angle_deg",
     "stop_when_steady": "metrics.stop_when_steady",
+    "extrapolate": "metrics.extrapolate",
     "task": "task",
 }
 #: Options whose parameter a schedule's segments set.
@@ -217,6 +218,13 @@ def register(subparsers) -> argparse.ArgumentParser:
         action="store_const",
         const=True,
         help="end the run once it is steady by the metrics' rule (--duration is then the longest it may run)",
+    )
+    m.add_argument(
+        "--extrapolate",
+        action="store_const",
+        const=True,
+        help="where the run has not settled, report the metrics extrapolated to their limit when known to "
+        "--settle-tol (flag extrapolated); with --stop-when-steady, end the run then",
     )
 
     o = p.add_argument_group("output")
@@ -481,7 +489,12 @@ def run(args: argparse.Namespace) -> int:
             f"{facts['gait']} on design {result.design.head_ratio:.2f}/{result.design.tail_ratio:.2f}, "
             f"{result.model} model, {result.damping.kind} damping: {result.n_steps} steps of {result.dt:g} s "
             f"in {result.wall_time_s:.2f} s ({rate:.0f} steps/s), status {result.status}"
-            + (f", stopped steady at {result.simulated_s:g} s of {result.duration:g}" if result.stopped_steady else "")
+            + (
+                f", stopped {'extrapolated' if values.get('extrapolated') else 'steady'} at "
+                f"{result.simulated_s:g} s of {result.duration:g}"
+                if result.stopped_steady
+                else ""
+            )
         )
         if task_values is not None:
             print(f"task {task.name}:")

@@ -20,6 +20,7 @@ dying exactly as a segfaulting worker would. Never set it outside tests.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -31,7 +32,7 @@ from typing import Callable
 from ..course import TASK_METRIC_UNITS, failed_task_metrics, task_metrics
 from ..design import Design
 from ..gait import SCHEDULE_PRESETS, Gait, Schedule, Segment
-from ..metrics import METRIC_UNITS, failed_metrics, steady_metrics
+from ..metrics import EXTRAPOLATED_KEY, METRIC_UNITS, failed_metrics, steady_metrics
 from ..settling import SteadyStop
 from ..simulate import Damping, Fluid, simulate
 from ..warmstart import start_state
@@ -178,28 +179,31 @@ def build_objects(inputs: dict):
     )
     metric_kwargs = {k.split(".", 1)[1]: v for k, v in inputs.items() if k.startswith("metrics.") and v is not None}
     if metric_kwargs.pop("stop_when_steady", False):  # the metrics' own settling options
-        options = {k: metric_kwargs[k] for k in ("min_time_s", "settle_tol") if k in metric_kwargs}
+        options = {k: metric_kwargs[k] for k in ("min_time_s", "settle_tol", "extrapolate") if k in metric_kwargs}
         sim["stop"] = SteadyStop(**options)
     return design, gait, sim, metric_kwargs
 
 
-def metric_columns(tasks: bool = False, stop: bool = False) -> list[tuple[str, str, str]]:
+def metric_columns(tasks: bool = False, stop: bool = False, extrapolate: bool = False) -> list[tuple[str, str, str]]:
     """``(name, unit, kind)`` of every metric column; kind is float, int, bool or str.
 
     ``tasks``: the table of a spec with closed-loop tasks also has the task metrics
     (:data:`eelsweep.course.TASK_METRIC_UNITS`), after the steady ones; ``stop``: that of
     a spec with ``metrics.stop_when_steady`` has ``simulated_s``, the time each run
-    lasted. Other tables are unchanged, so their schema (and the results directories
-    written before) stay valid.
+    lasted; ``extrapolate``: that of a spec with ``metrics.extrapolate`` has
+    ``extrapolated`` after ``steady``. Other tables are unchanged, so their schema (and
+    the results directories written before) stay valid.
     """
-    sample = _empty_metrics(tasks, stop)
-    units = {**METRIC_UNITS, **TASK_METRIC_UNITS, "simulated_s": "s"}
+    sample = _empty_metrics(tasks, stop, extrapolate)
+    units = {**METRIC_UNITS, **TASK_METRIC_UNITS, "simulated_s": "s", EXTRAPOLATED_KEY: ""}
     kinds = {bool: "bool", int: "int", float: "float", str: "str"}
     return [(name, units.get(name, ""), kinds[type(sample[name])]) for name in sample]
 
 
-def _empty_metrics(tasks: bool, stop: bool = False, status: str = "ok", message: str = "") -> dict:
-    out = failed_metrics(status, message=message).as_dict()
+def _empty_metrics(
+    tasks: bool, stop: bool = False, extrapolate: bool = False, status: str = "ok", message: str = ""
+) -> dict:
+    out = failed_metrics(status, message=message, extrapolated=False if extrapolate else None).as_dict()
     if tasks:
         out.update(failed_task_metrics().as_dict())
     if stop:
@@ -209,7 +213,11 @@ def _empty_metrics(tasks: bool, stop: bool = False, status: str = "ok", message:
 
 def _table_kind(inputs: dict) -> dict:
     """Which optional metric columns the table of a case has (see :func:`metric_columns`)."""
-    return {"tasks": "task" in inputs, "stop": "metrics.stop_when_steady" in inputs}
+    return {
+        "tasks": "task" in inputs,
+        "stop": "metrics.stop_when_steady" in inputs,
+        "extrapolate": "metrics.extrapolate" in inputs,
+    }
 
 
 def _last_line(exc: BaseException) -> str:
@@ -293,7 +301,10 @@ def _simulate_case(index: int, cid: str, inputs: dict, fault_exit=frozenset(), s
             sim = {**sim, "q0": start[0], "v0": start[1]}
         t0 = time.perf_counter()
         result = simulate(design, gait, **sim)
-        metrics = steady_metrics(result, **metric_kwargs).as_dict()
+        steady = steady_metrics(result, **metric_kwargs)
+        if "metrics.extrapolate" in inputs and steady.extrapolated is None:  # extrapolate = false: the column, False
+            steady = dataclasses.replace(steady, extrapolated=False)
+        metrics = steady.as_dict()
         if "task" in inputs:  # a spec with tasks: task metrics in every row (empty for a case without one)
             metrics.update((task_metrics(result) if result.task is not None else failed_task_metrics()).as_dict())
         if "metrics.stop_when_steady" in inputs:

@@ -413,14 +413,16 @@ def actuator_param(name: str) -> tuple[str, int] | None:
     return (m.group(1), int(m.group(2))) if m else None
 
 
-# Metric options: every keyword of steady_metrics, so the spec follows the metrics module.
+# Metric options: every keyword of steady_metrics, so the spec follows the metrics module;
+# those that add a column are opt-in parameters of their own (below).
+_OPT_IN_METRIC_OPTIONS = ("extrapolate",)
 _METRIC_SUFFIX_UNITS = (("_deg", "deg"), ("_s", "s"), ("_m", "m"), ("_hz", "Hz"))
 
 
 def _metric_params() -> dict[str, Param]:
     out = {}
     for name, p in inspect.signature(steady_metrics).parameters.items():
-        if p.kind is not inspect.Parameter.KEYWORD_ONLY:
+        if p.kind is not inspect.Parameter.KEYWORD_ONLY or name in _OPT_IN_METRIC_OPTIONS:
             continue
         default = None if p.default is inspect.Parameter.empty else p.default
         kind = (
@@ -447,6 +449,16 @@ PARAMETERS["metrics.stop_when_steady"] = Param(
     "bool",
     "",
     "end each run once steady by the metrics' settling rule (duration is then the longest it may run)",
+    "metrics",
+)
+# steady_metrics' extrapolate, without a default for the same reason: it adds the
+# ``extrapolated`` column (and with stop_when_steady also ends a run once its limits are known).
+PARAMETERS["metrics.extrapolate"] = Param(
+    "metrics.extrapolate",
+    "bool",
+    "",
+    "where a run has not settled, report its metrics extrapolated to their limit when known to settle_tol "
+    "(column extrapolated); with stop_when_steady, end it then",
     "metrics",
 )
 

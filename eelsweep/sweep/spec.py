@@ -458,6 +458,11 @@ class Spec:
         return any(c.name == "metrics.stop_when_steady" for c in self.columns)
 
     @property
+    def extrapolates(self) -> bool:
+        """Whether the metrics may be extrapolated (the table then has ``extrapolated``)."""
+        return any(c.name == "metrics.extrapolate" for c in self.columns)
+
+    @property
     def has_task(self) -> bool:
         """Whether the cases run closed-loop tasks (the table then has task metric columns)."""
         return any(c.name == "task" for c in self.columns)

@@ -128,7 +128,9 @@ def build_schema(spec: Spec) -> pa.Schema:
     out += [_field(c.name, c.kind, c.unit, "input", c.doc) for c in spec.columns]
     out += [
         _field(name, kind, unit, "metric")
-        for name, unit, kind in metric_columns(tasks=spec.has_task, stop=spec.stops_when_steady)
+        for name, unit, kind in metric_columns(
+            tasks=spec.has_task, stop=spec.stops_when_steady, extrapolate=spec.extrapolates
+        )
         if name != "status"
     ]
     if spec.warm_start != "none":  # a column of warm-start tables only: other schemas stay valid
