@@ -121,9 +121,7 @@ def main(argv=None) -> int:
     for model, c_o, amps in sample:
         name = f"{model[:3]} c_o={c_o:g} A={''.join(map(str, amps))}"
         gait = dataclasses.replace(gait_preset("paper"), amplitudes_nm=tuple(AMPLITUDE_NM * a for a in amps), c_o=c_o)
-        run = simulate(
-            design, gait, duration=REF_DURATION, dt=DT, model=model, stop=SteadyStop(MIN_TIME_S, REF_TOL)
-        )
+        run = simulate(design, gait, duration=REF_DURATION, dt=DT, model=model, stop=SteadyStop(MIN_TIME_S, REF_TOL))
         ref = steady_metrics(run, min_time_s=MIN_TIME_S, settle_tol=REF_TOL)
         if not (run.ok and ref.steady):
             skipped.append(f"{name}: reference {run.status}, steady {ref.steady} at {run.simulated_s:g} s")
@@ -135,14 +133,17 @@ def main(argv=None) -> int:
         new = steady_metrics(cut(run, t_new), min_time_s=MIN_TIME_S, extrapolate=True)
         assert new.steady and bool(new.extrapolated) == rule.extrapolated, name  # the metrics see what the watch saw
         d = differences(new, ref, design.length_m)
-        actual = abs(rule.speed / ref.speed_m_s - 1) if rule.extrapolated else math.nan
+        d_old = differences(old, ref, design.length_m) if old is not None else {}
+        actual = abs(d["speed"]) if rule.extrapolated else math.nan
         estimated = rule.speed_error / abs(rule.speed) if rule.extrapolated else math.nan
         rows.append(
             dict(
                 name=name,
                 ref_s=run.simulated_s,
                 old_s=t_old if t_old is not None else run.simulated_s,
-                old_speed=(old.speed_m_s / ref.speed_m_s - 1) if old is not None else math.nan,
+                old_speed=d_old.get("speed", math.nan),
+                old_radius=d_old.get("radius", math.nan),
+                old_turn=d_old.get("turn", math.nan),
                 new_s=t_new,
                 extrapolated=rule.extrapolated,
                 est=estimated,
@@ -160,16 +161,23 @@ def main(argv=None) -> int:
         )
     wall = time.perf_counter() - t_wall
 
-    def within(r, keys=("speed", "along", "turn", "radius")):
+    def within(r, keys=("speed", "along", "turn")):
         return all(abs(r[k]) <= tol for k in keys if k in r)
+
+    def size(r, k):
+        return abs(r[k]) if math.isfinite(r.get(k, math.nan)) else 0.0
+
+    def worst_of(rows_, keys):
+        r = max(rows_, key=lambda r: max(size(r, k) for k in keys))
+        k = max(keys, key=lambda k: size(r, k))
+        return f"{r['name']}, {k} {100 * r[k]:+.3f} %"
 
     n = len(rows)
     ex = [r for r in rows if r["extrapolated"]]
     ok = [r for r in rows if within(r)]
     ok_power = [r for r in rows if abs(r["power"]) <= tol]
-    worst = max(rows, key=lambda r: max(abs(r[k]) for k in ("speed", "along", "turn", "radius") if k in r))
-    worst_key = max((k for k in ("speed", "along", "turn", "radius") if k in worst), key=lambda k: abs(worst[k]))
-    worst_power = max(rows, key=lambda r: abs(r["power"]))
+    turning = [r for r in rows if "radius" in r]
+    ok_radius = [r for r in turning if abs(r["radius"]) <= tol]
     honest = [r for r in ex if r["actual"] <= r["est"]]
     ratios = sorted(r["est"] / r["actual"] for r in ex if r["actual"] > 0)
     t_old, t_new = sum(r["old_s"] for r in rows), sum(r["new_s"] for r in rows)
@@ -180,11 +188,16 @@ def main(argv=None) -> int:
         print(f"  left out: {s}")
     print(f"stopped by extrapolation: {len(ex)}, by today's rule (settled first): {n - len(ex)}")
     print(
-        f"within settle_tol ({100 * tol:g} %) in speed, velocity along heading, heading rate and radius:"
-        f" {len(ok)}/{n} ({100 * len(ok) / n:.1f} %); mean power: {len(ok_power)}/{n}"
+        f"within settle_tol ({100 * tol:g} %) in speed, velocity along heading and heading rate (on the rule's"
+        f" turn scale): {len(ok)}/{n} ({100 * len(ok) / n:.1f} %); worst: {worst_of(rows, ('speed', 'along', 'turn'))}"
     )
-    print(f"worst: {worst['name']}, {worst_key} {100 * worst[worst_key]:+.3f} %")
-    print(f"worst mean power: {worst_power['name']}, {100 * worst_power['power']:+.3f} %")
+    print(f"mean power within settle_tol: {len(ok_power)}/{n}; worst: {worst_of(rows, ('power',))}")
+    if turning:
+        print(
+            f"turning radius within settle_tol (relative to itself): {len(ok_radius)}/{len(turning)};"
+            f" worst: {worst_of(turning, ('radius',))}; today's rule: worst"
+            f" {worst_of(turning, ('old_radius',))}, heading rate worst {worst_of(turning, ('old_turn',))}"
+        )
     if ex:
         print(
             f"estimated speed error >= actual in {len(honest)}/{len(ex)} extrapolated cases; estimated/actual:"

@@ -50,10 +50,29 @@ The rule, in order:
      the CoM and turns steadily with the heading (the cycle's time-mean heading, advanced
      at the cycle's mean heading rate).
 
+6. **Extrapolated** (only with ``extrapolate=True``). Where the run has not settled but
+   the limits of its cycle speed U and heading rate W are known to ``settle_tol`` by the
+   extrapolation of :mod:`eelsweep.settling` (a fit of the cycle-averaged surge
+   dynamics), the values are the window's (the last cycles, as for an unsettled run)
+   moved to that limit: ``speed_m_s`` and ``angular_velocity_rad_s`` by U and W minus
+   the window's phase-0 cycle means; ``velocity_along_heading_m_s``, ``mean_power_w``,
+   ``mean_fluid_power_w``, ``mean_damping_power_w`` and ``mean_energy_rate_w`` by the
+   change of their per-cycle series along the approach (a straight line in the cycle
+   speed over the fit's cycles, evaluated at U); ``turning_radius_m`` scales as
+   speed / |heading rate| (R = V / Omega on the circle), so its error is that of both;
+   ``cost_of_transport`` and ``power_balance_error_rel`` follow from those. The rest
+   (``mean_positive_power_w``, amplitudes, ``heading_change_deg``, ``circle_fit_rms_m``,
+   ``path_length_m``, ``cycle_speed_spread_rel``, the window times) are the last
+   cycles'. Such a row has ``steady`` true, since its values are the steady state to
+   ``settle_tol`` (the question a steady row answers), and ``extrapolated`` true; the
+   note names the cycles of the fit and the estimated errors. ``extrapolated`` is a key
+   only of metrics asked to extrapolate (false there when the run settled by itself or
+   could not be extrapolated), so other tables keep their columns.
+
 A run that did not finish ok yields :func:`failed_metrics`: its status and message,
 NaN values, ``steady`` false.
 
-Why ~600 lines: the module is this one rule and its steps (stroboscopic sampling with
+Why ~700 lines: the module is this one rule and its steps (stroboscopic sampling with
 Hermite interpolation, the settling test, phase averaging, lateral amplitudes); the
 circle fits, a concern of their own, are in :mod:`eelsweep.circlefit`.
 """

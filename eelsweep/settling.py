@@ -32,9 +32,42 @@ runs stopped by this rule are within 0.51 % of it (from rest 0.36-0.46 % slow,
 warm-started 0.46-0.51 % off, mostly fast); with the drift test alone, without the window
 term, up to 0.65 % slow and 0.72 % fast (``benchmarks/measure_settling.py``).
 
+**Extrapolation** (opt-in: ``SteadyStop(extrapolate=True)``, ``steady_metrics(...,
+extrapolate=True)``; :func:`_extrapolated`). A weak gait approaches its speed over
+hundreds of seconds (A = [1 1 1 1 1] of the amplitude grid is 7 % short at 240 s), but
+along that slow approach the cycle-averaged motion obeys one autonomous equation,
+``m du/dt = T(u) - D(u)``, thrust minus drag, whose fixed point is the limit. So the
+limit is found from the cycles seen so far, where the run has not settled:
+
+4. **Fit.** The increments ``u[k + 1] - u[k]`` of the cycles after the first
+   ``FIT_SKIP`` of them are fitted as a quadratic in the cycle's mean speed; the limit
+   ``U`` is its first root ahead of the last cycle, and the heading rate's ``W`` is a
+   straight-line fit of ``w`` on ``u`` over the same cycles, at ``U``.
+5. **Error.** The same fit on the first ``PREFIX_RATIO`` and ``PREFIX_RATIO**2`` of the
+   cycles gives two earlier estimates; from the last change of the estimate and the
+   ratio of the last two changes (floored at 0.5, capped at 0.99) the change still to
+   come is summed as a geometric series (as in step 2), plus ``FIT_SIGMAS`` standard
+   errors of the fit at the root. The limits are **known** when that error is within
+   ``tol * |U|`` for the speed and ``tol * max(|W|, |U| / L)`` for the heading rate.
+6. **Trust.** It is tried only from ``MIN_EXTRAPOLATION_CYCLES`` cycles on, on a run
+   whose last three blocks of ``BLOCK_CYCLES`` cycles approach monotonically and ever
+   more slowly, with the root on the side the run moves to, and the limits must be
+   known on ``CONFIRM_CYCLES`` successive cycles (one lucky fit is not enough). Where
+   any of this fails (an oscillating or overshooting approach, too few cycles, an
+   estimate still moving) the run goes on under steps 1-3.
+
+Measured (``benchmarks/measure_extrapolation.py``, output in ``benchmarks/results/``):
+the weakest gaits of the {1, 3, 5}^5 amplitude grid, straight and turning, both models,
+against runs settled to a tenth of the tolerance (up to 900 s) at the same step; the
+figures are in benchmarks/NOTES.md. A quadratic is a model: its error is not bounded by
+the estimate in every case (the extrapolated speeds come out 0.04-0.3 % high; the
+estimate exceeds the actual error in most cases, see the output), which is why the
+confirmation of step 6 is there and why the option is off by default.
+
 ``simulate(..., stop=SteadyStop(...))`` applies the rule inside the time loop after every
 cycle and ends the run the first time it holds (:class:`Watch`), so the metrics of the
-stopped run, which see exactly the cycles the time loop saw, find it steady too.
+stopped run, which see exactly the cycles the time loop saw, find it steady too (with
+``extrapolate``: steady or extrapolated).
 """
 
 from __future__ import annotations

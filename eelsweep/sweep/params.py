@@ -415,14 +415,14 @@ def actuator_param(name: str) -> tuple[str, int] | None:
 
 # Metric options: every keyword of steady_metrics, so the spec follows the metrics module;
 # those that add a column are opt-in parameters of their own (below).
-_OPT_IN_METRIC_OPTIONS = ("extrapolate",)
+OPT_IN_METRIC_OPTIONS = ("extrapolate",)
 _METRIC_SUFFIX_UNITS = (("_deg", "deg"), ("_s", "s"), ("_m", "m"), ("_hz", "Hz"))
 
 
 def _metric_params() -> dict[str, Param]:
     out = {}
     for name, p in inspect.signature(steady_metrics).parameters.items():
-        if p.kind is not inspect.Parameter.KEYWORD_ONLY or name in _OPT_IN_METRIC_OPTIONS:
+        if p.kind is not inspect.Parameter.KEYWORD_ONLY or name in OPT_IN_METRIC_OPTIONS:
             continue
         default = None if p.default is inspect.Parameter.empty else p.default
         kind = (
