@@ -56,13 +56,15 @@ limit is found from the cycles seen so far, where the run has not settled:
    any of this fails (an oscillating or overshooting approach, too few cycles, an
    estimate still moving) the run goes on under steps 1-3.
 
-Measured (``benchmarks/measure_extrapolation.py``, output in ``benchmarks/results/``):
-the weakest gaits of the {1, 3, 5}^5 amplitude grid, straight and turning, both models,
-against runs settled to a tenth of the tolerance (up to 900 s) at the same step; the
-figures are in benchmarks/NOTES.md. A quadratic is a model: its error is not bounded by
-the estimate in every case (the extrapolated speeds come out 0.04-0.3 % high; the
-estimate exceeds the actual error in most cases, see the output), which is why the
-confirmation of step 6 is there and why the option is off by default.
+Measured (``benchmarks/measure_extrapolation.py``, output in ``benchmarks/results/``): 77
+of the weakest gaits of the {1, 3, 5}^5 amplitude grid, straight and turning, both
+models, against runs settled to a tenth of the tolerance (up to 670 s) at the same step:
+speed, velocity along the heading and heading rate within the tolerance in all 77
+(worst 0.39 %), mostly from 21-30 s of run where the rule alone needed 30-500 s. A
+quadratic is a model: the extrapolated speeds come out 0.04-0.39 % high, and the
+estimated error, which measures the fit's convergence and not the model's bias, covers
+the actual error in 57 of 75 cases only (where it does not, the actual one is 0.03-0.19
+%, once 0.39 % against 0.38 %). So it is no bound; the option is off by default.
 
 ``simulate(..., stop=SteadyStop(...))`` applies the rule inside the time loop after every
 cycle and ends the run the first time it holds (:class:`Watch`), so the metrics of the
