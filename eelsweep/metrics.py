@@ -59,7 +59,9 @@ The rule, in order:
    ``mean_fluid_power_w``, ``mean_damping_power_w`` and ``mean_energy_rate_w`` by the
    change of their per-cycle series along the approach (a straight line in the cycle
    speed over the fit's cycles, evaluated at U); ``turning_radius_m`` scales as
-   speed / |heading rate| (R = V / Omega on the circle), so its error is that of both;
+   speed / |heading rate| (R = V / Omega on the circle), so its error is that of both
+   (measured up to 0.54 %, against 0.39 % for the others: the heading rate is known to
+   ``settle_tol`` of max(|W|, U / L), not of |W|);
    ``cost_of_transport`` and ``power_balance_error_rel`` follow from those. The rest
    (``mean_positive_power_w``, amplitudes, ``heading_change_deg``, ``circle_fit_rms_m``,
    ``path_length_m``, ``cycle_speed_spread_rel``, the window times) are the last

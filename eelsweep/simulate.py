@@ -145,7 +145,8 @@ class Result:
     #: The task of a run of ``simulate(design, task)`` (:class:`eelsweep.tasks.Task`).
     task: object = None
     #: The :class:`eelsweep.settling.SteadyStop` the run was given (None: it ran to
-    #: ``duration`` unless it failed), and whether it ended early, steady.
+    #: ``duration`` unless it failed), and whether it ended early, steady (or, with
+    #: ``SteadyStop(extrapolate=True)``, with its limits known by extrapolation).
     stop: object = None
     stopped_steady: bool = False
     extra: dict = field(default_factory=dict)
@@ -431,6 +432,7 @@ def simulate(
     stop : eelsweep.settling.SteadyStop, optional
         End the run as soon as the last schedule segment is steady by the rule of
         :mod:`eelsweep.settling` (checked once per gait cycle, at the recorded samples),
+        or with ``extrapolate`` once its limits are known by extrapolation,
         ``duration`` being the longest it may last; ``Result.stopped_steady`` says whether
         it stopped early and ``Result.simulated_s`` how long it ran. Open loop only.
 
