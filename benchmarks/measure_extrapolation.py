@@ -46,7 +46,6 @@ from eelsweep.settling import DEFAULT_SETTLE_TOL, SteadyStop, settle  # noqa: E4
 
 DT = 2e-3
 MIN_TIME_S = 4.0
-REF_TOL = DEFAULT_SETTLE_TOL / 10
 REF_DURATION = 900.0
 AMPLITUDE_NM = 4.0  # torque amplitude per unit amplitude ratio (the grid's amplitude_scale_nm)
 RECORD_FIELDS = Records._fields
@@ -70,7 +69,7 @@ def cut(result, t_end):
     return dataclasses.replace(result, **{f: getattr(result, f)[:n] for f in RECORD_FIELDS})
 
 
-def stop_time(result, extrapolate: bool):
+def stop_time(result, extrapolate: bool, tol: float):
     """Where the time loop would stop ``result`` (the record after the crossing) and the
     rule's verdict there, or ``(None, None)``."""
     s = _strobes(_Record.of(result), MIN_TIME_S, float(result.t[-1]), [0.0])[0]
@@ -78,7 +77,7 @@ def stop_time(result, extrapolate: bool):
     u = np.hypot(*np.diff(s.com, axis=0).T) / dt
     w = np.diff(s.heading) / dt
     for m in range(1, u.size + 1):
-        rule = settle(u[:m], w[:m], result.design.length_m, DEFAULT_SETTLE_TOL, extrapolate)
+        rule = settle(u[:m], w[:m], result.design.length_m, tol, extrapolate)
         if rule.steady or rule.extrapolated:
             return float(result.t[np.searchsorted(result.t, s.t[m], side="left")]), rule
     return None, None
@@ -104,11 +103,14 @@ def main(argv=None) -> int:
     ap.add_argument("--turning", type=int, default=8)
     ap.add_argument("--linear", type=int, default=6)
     ap.add_argument("--limit", type=int, default=None, help="only the first N cases (a smoke run)")
+    ap.add_argument("--tol", type=float, default=DEFAULT_SETTLE_TOL, help="settle_tol")
+    ap.add_argument("--ref-tol", type=float, default=None, help="the reference's settle_tol (default: a tenth of it)")
     args = ap.parse_args(argv)
     sample = cases(args.other, args.turning, args.linear)[: args.limit]
-    tol = DEFAULT_SETTLE_TOL
+    tol = args.tol
+    ref_tol = tol / 10 if args.ref_tol is None else args.ref_tol
     print(
-        f"# {len(sample)} cases, dt {DT:g} s, reference: stopped at settle_tol {REF_TOL:g} (<= {REF_DURATION:g} s);"
+        f"# {len(sample)} cases, dt {DT:g} s, reference: stopped at settle_tol {ref_tol:g} (<= {REF_DURATION:g} s);"
         f" differences from it in %, settle_tol {100 * tol:g} %"
     )
     print(
@@ -121,16 +123,16 @@ def main(argv=None) -> int:
     for model, c_o, amps in sample:
         name = f"{model[:3]} c_o={c_o:g} A={''.join(map(str, amps))}"
         gait = dataclasses.replace(gait_preset("paper"), amplitudes_nm=tuple(AMPLITUDE_NM * a for a in amps), c_o=c_o)
-        run = simulate(design, gait, duration=REF_DURATION, dt=DT, model=model, stop=SteadyStop(MIN_TIME_S, REF_TOL))
-        ref = steady_metrics(run, min_time_s=MIN_TIME_S, settle_tol=REF_TOL)
+        run = simulate(design, gait, duration=REF_DURATION, dt=DT, model=model, stop=SteadyStop(MIN_TIME_S, ref_tol))
+        ref = steady_metrics(run, min_time_s=MIN_TIME_S, settle_tol=ref_tol)
         if not (run.ok and ref.steady):
             skipped.append(f"{name}: reference {run.status}, steady {ref.steady} at {run.simulated_s:g} s")
             print(f"{name} | reference not settled ({run.status}, {run.simulated_s:g} s): left out", flush=True)
             continue
-        t_old, _ = stop_time(run, False)
-        t_new, rule = stop_time(run, True)
-        old = steady_metrics(cut(run, t_old), min_time_s=MIN_TIME_S) if t_old is not None else None
-        new = steady_metrics(cut(run, t_new), min_time_s=MIN_TIME_S, extrapolate=True)
+        t_old, _ = stop_time(run, False, tol)
+        t_new, rule = stop_time(run, True, tol)
+        old = steady_metrics(cut(run, t_old), min_time_s=MIN_TIME_S, settle_tol=tol) if t_old is not None else None
+        new = steady_metrics(cut(run, t_new), min_time_s=MIN_TIME_S, settle_tol=tol, extrapolate=True)
         assert new.steady and bool(new.extrapolated) == rule.extrapolated, name  # the metrics see what the watch saw
         d = differences(new, ref, design.length_m)
         d_old = differences(old, ref, design.length_m) if old is not None else {}
