@@ -20,7 +20,8 @@ turn scale, max(|W|, U / L)), turning radius and mean power from the reference, 
 extrapolation's estimated speed error against the actual one. Then the share of cases
 within settle_tol, the worst case, and the simulated time to a known answer.
 
-    nice -n 10 python benchmarks/measure_extrapolation.py   # ~10 min on one core
+    nice -n 10 python benchmarks/measure_extrapolation.py   # 77 cases, 65-420 s on one core
+    nice -n 10 python benchmarks/measure_extrapolation.py --tol 0.002 --ref-tol 5e-4 --other 4 --turning 4 --linear 2
 """
 
 from __future__ import annotations
