@@ -149,7 +149,8 @@ class Result:
     #: for a fixed step.
     step_choice: object = None
     #: The :class:`eelsweep.settling.SteadyStop` the run was given (None: it ran to
-    #: ``duration`` unless it failed), and whether it ended early, steady.
+    #: ``duration`` unless it failed), and whether it ended early, steady (or, with
+    #: ``SteadyStop(extrapolate=True)``, with its limits known by extrapolation).
     stop: object = None
     stopped_steady: bool = False
     #: Whether a task run ended early, at the sample that completed its course.
@@ -466,6 +467,7 @@ def simulate(
     stop : eelsweep.settling.SteadyStop, optional
         End the run as soon as the last schedule segment is steady by the rule of
         :mod:`eelsweep.settling` (checked once per gait cycle, at the recorded samples),
+        or with ``extrapolate`` once its limits are known by extrapolation,
         ``duration`` being the longest it may last; ``Result.stopped_steady`` says whether
         it stopped early and ``Result.simulated_s`` how long it ran. Open loop only.
     stop_at_completion : bool

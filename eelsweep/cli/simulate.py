@@ -79,6 +79,7 @@ OPTION_PARAMS = {
     "settle_tol": "metrics.settle_tol",
     "straight_angle": "metrics.straight_angle_deg",
     "stop_when_steady": "metrics.stop_when_steady",
+    "extrapolate": "metrics.extrapolate",
     "task": "task",
 }
 #: Options whose parameter a schedule's segments set.
@@ -236,6 +237,13 @@ def register(subparsers) -> argparse.ArgumentParser:
         action="store_const",
         const=True,
         help="end the run once it is steady by the metrics' rule (--duration is then the longest it may run)",
+    )
+    m.add_argument(
+        "--extrapolate",
+        action="store_const",
+        const=True,
+        help="where the run has not settled, report the metrics extrapolated to their limit when known to "
+        "--settle-tol (flag extrapolated); with --stop-when-steady, end the run then",
     )
 
     o = p.add_argument_group("output")
@@ -483,12 +491,14 @@ _SETTLE_FIX = {
 }
 
 
-def _ending(result) -> str:
-    """How the run ended, when not at ``duration``: steady, or its task's course completed."""
+def _ending(result, extrapolated: bool = False) -> str:
+    """How the run ended, when not at ``duration``: steady (or its steady metrics known by
+    extrapolation), or its task's course completed."""
     if result.stopped_completed:
         return f", course completed: stopped at {result.simulated_s:g} s of the {result.duration:g} s time limit"
     if result.stopped_steady:
-        return f", stopped steady at {result.simulated_s:g} s of {result.duration:g}"
+        how = "extrapolated" if extrapolated else "steady"
+        return f", stopped {how} at {result.simulated_s:g} s of {result.duration:g}"
     if result.task is not None and result.ok:
         return f", time limit {result.duration:g} s reached"
     return ""
@@ -573,7 +583,8 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"{facts['gait']} on design {result.design.head_ratio:.2f}/{result.design.tail_ratio:.2f}, "
             f"{result.model} model, {result.damping.kind} damping: {result.n_steps} steps of {result.dt:g} s "
-            f"in {result.wall_time_s:.2f} s ({rate:.0f} steps/s), status {result.status}{_ending(result)}"
+            f"in {result.wall_time_s:.2f} s ({rate:.0f} steps/s), status {result.status}"
+            f"{_ending(result, values.get('extrapolated'))}"
         )
         choice = result.step_choice
         if choice is not None:
