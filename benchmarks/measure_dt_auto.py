@@ -34,8 +34,8 @@ import numpy as np  # noqa: E402
 from _common import LoadMonitor, fmt, table  # noqa: E402
 
 from eelsweep import Design, Gait, simulate  # noqa: E402
+from eelsweep.handover import start_state  # noqa: E402
 from eelsweep.stepsize import candidate_steps, choose_step, gait_period, metric_scales, probe_means  # noqa: E402
-from eelsweep.warmstart import start_state  # noqa: E402
 
 _TAPER = dict(head_ratio=1.5, tail_ratio=0.5)
 #: name -> (design, gait, model)
@@ -73,7 +73,7 @@ def measure(name, accuracy, duration, window, ladder, warm=False):
     period = gait_period(gait)
     cycles = int(round(duration / period))
     start = warm_start(design, gait, model, cycles * period) if warm else {}
-    choice = choose_step(design, gait, accuracy=accuracy, duration=cycles * period, model=model, **start)
+    choice = choose_step(simulate, design, gait, accuracy=accuracy, duration=cycles * period, model=model, **start)
     ref, _ = cycle_means(design, gait, model, REFERENCE_STEPS_PER_CYCLE, cycles, window, start)
     scale = metric_scales(ref, design.length_m)
     got, run = cycle_means(design, gait, model, choice.steps_per_cycle, cycles, window, start)

@@ -4,7 +4,7 @@ designs 1.5/0.5 and 1/1, both directions, both models, C_A = 1, 0.75, 0.5 in a c
 
 For each case: a 120 s run from rest (the studies' fixed duration), and a 300 s run whose
 last 30 s give the reference speed; a warm start from the previous C_A of the chain
-(``eelsweep.warmstart.start_state`` of it where it stopped). Where the rule stops a run
+(``eelsweep.handover.start_state`` of it where it stopped). Where the rule stops a run
 is found on the full runs: a stopped run is the full one cut at that record, bit for bit
 (tests/test_settling.py). Printed per case, relative to the reference speed:
 
@@ -29,10 +29,10 @@ import numpy as np  # noqa: E402
 
 from eelsweep import Design, simulate  # noqa: E402
 from eelsweep.gait import gait_preset  # noqa: E402
+from eelsweep.handover import start_state  # noqa: E402
 from eelsweep.integrate import Records  # noqa: E402
 from eelsweep.metrics import _Record, _strobes, steady_metrics  # noqa: E402
 from eelsweep.settling import BLOCK_CYCLES, DEFAULT_SETTLE_TOL, MIN_STEADY_CYCLES  # noqa: E402
-from eelsweep.warmstart import start_state  # noqa: E402
 
 MIN_TIME_S = 6.0
 RECORD_FIELDS = Records._fields  # the recorded arrays of a Result

@@ -8,7 +8,7 @@ from . import _jit_cache  # noqa: F401  (first: sets where the kernels are cache
 
 # isort: split
 from .control import Controller
-from .course import Course, task_metrics
+from .course import Course
 from .design import ACTUATOR_LAYOUTS, TAPER_PRESETS, Design, DesignError
 from .errors import EelsweepError
 from .gait import GAIT_PRESETS, Gait, GaitError, Schedule, Segment, actuator_torques, gait_preset
@@ -19,6 +19,7 @@ from .optimize import optimize as run_optimization  # eelsweep.optimize stays th
 from .sensitivity import load_indices, run_sensitivity
 from .simulate import Damping, Fluid, Result, SimulationError, simulate
 from .sweep import SpecError, SweepError, estimate, load, load_spec, run_sweep
+from .taskmetrics import task_metrics
 from .tasks import TASK_PRESETS, Task, task_preset
 
 __version__ = "0.1.0"

@@ -36,6 +36,10 @@ __all__ = [
     "corotational_mass_matrix",
 ]
 
+#: The two rod models' codes in a packed ``Structure`` (the kernels branch on them).
+MODEL_COROTATIONAL = 0
+MODEL_LINEAR = 1
+
 
 def linear_element_mass(mu: float, l: float) -> np.ndarray:
     """Consistent mass of a frame element (paper eq. for m_i), ``mu`` in kg/m."""

@@ -3,7 +3,10 @@
 Taubin's algebraic fit (what the metrics use) and Kasa's linear least-squares fit (the
 simpler one it is checked against); each function's docstring says where they differ.
 Collinear points give an infinite radius, not a huge noisy one. Split out of
-:mod:`eelsweep.metrics`, which re-exports both; errors are its ``MetricsError``.
+:mod:`eelsweep.metrics`, which re-exports both. The metrics' error, ``MetricsError``, is
+defined here, below both of them, and keeps its public name
+``eelsweep.metrics.MetricsError`` (what a results table's ``error`` column has always
+said of it).
 """
 
 from __future__ import annotations
@@ -13,13 +16,17 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["CircleFit", "fit_circle_taubin", "fit_circle_kasa"]
+from .errors import InputError
+
+__all__ = ["CircleFit", "MetricsError", "fit_circle_taubin", "fit_circle_kasa"]
 
 
-def _error(message: str):
-    from .metrics import MetricsError  # here: metrics imports this module
+class MetricsError(InputError):
+    """Invalid arguments to a metrics function; the message names the argument."""
 
-    return MetricsError(message)
+
+# Its home for users and for the tables' error column (eelsweep.metrics re-exports it).
+MetricsError.__module__ = "eelsweep.metrics"
 
 
 class CircleFit(NamedTuple):
@@ -36,11 +43,11 @@ def _points(x, y) -> tuple[np.ndarray, np.ndarray]:
     x = np.asarray(x, dtype=float).ravel()
     y = np.asarray(y, dtype=float).ravel()
     if x.shape != y.shape:
-        raise _error(f"circle fit: x and y must have the same length (got {x.size} and {y.size})")
+        raise MetricsError(f"circle fit: x and y must have the same length (got {x.size} and {y.size})")
     if x.size < 3:
-        raise _error(f"circle fit needs at least 3 points (got {x.size})")
+        raise MetricsError(f"circle fit needs at least 3 points (got {x.size})")
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
-        raise _error("circle fit: x and y must be finite")
+        raise MetricsError("circle fit: x and y must be finite")
     return x, y
 
 
@@ -81,7 +88,7 @@ def fit_circle_taubin(x, y) -> CircleFit:
     z = u * u + v * v
     zm = float(np.mean(z))
     if zm == 0.0:
-        raise _error("circle fit: all points coincide")
+        raise MetricsError("circle fit: all points coincide")
     root = 2.0 * math.sqrt(zm)
     _, _, vt = np.linalg.svd(np.column_stack([(z - zm) / root, u, v]), full_matrices=False)
     p = vt[-1]

@@ -55,6 +55,7 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 from numba import njit
 
+from .beam import MODEL_LINEAR
 from .errors import InputError
 from .gait import DRIVE_CHANNELS, Gait, _driven_phase, _retarget
 
@@ -80,7 +81,6 @@ class ControlError(InputError):
 
 
 SENSOR_POINTS = ("com", "head")
-_MODEL_LINEAR = 1  # integrate.MODEL_LINEAR (integrate imports this module, not the reverse)
 SPEED_CHANNELS = ("c_a", "c_omega", "both")
 #: Entries of each law's memory array.
 MEMORY_SIZE = 4
@@ -473,7 +473,7 @@ def pack_controller(controller: Controller, gait: Gait, duration: float, dt: flo
         float(structure.total_mass),
         SENSOR_POINTS.index(sensor.point),
         bool(sensor.average),
-        structure.model == _MODEL_LINEAR,
+        structure.model == MODEL_LINEAR,
     )
     return ControlTable(
         active=True,

@@ -31,12 +31,16 @@ class                                      raised for                           
 =========================================  ====================================  =====
 
 The classes live beside the code that raises them (so a table's ``error`` column keeps
-naming them as ``eelsweep.design.DesignError``); only the bases live here.
+naming them as ``eelsweep.design.DesignError``; ``MetricsError`` is defined below
+``metrics``, in ``circlefit``, and keeps that name); only the bases live here, with
+:func:`suggest`, the "did you mean" every layer's unknown-name message ends with.
 """
 
 from __future__ import annotations
 
-__all__ = ["EelsweepError", "InputError"]
+import difflib
+
+__all__ = ["EelsweepError", "InputError", "suggest"]
 
 
 class EelsweepError(Exception):
@@ -49,3 +53,10 @@ class InputError(EelsweepError, ValueError):
     """A value someone gave cannot be used; the message names it and the fix."""
 
     exit_code = 2
+
+
+def suggest(name: str, candidates) -> str:
+    """``"; did you mean 'x'?"`` for the closest candidate, or an empty string: the tail
+    of every "unknown name" message, at every layer."""
+    close = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""

@@ -56,7 +56,13 @@ from .banded import (
     _general_blocks_add,
     _symmetric_matvec_add,
 )
-from .beam import _corotational_forces, _corotational_strain_energy, _kelvin_voigt_power
+from .beam import (
+    MODEL_COROTATIONAL,
+    MODEL_LINEAR,
+    _corotational_forces,
+    _corotational_strain_energy,
+    _kelvin_voigt_power,
+)
 from .control import _control_due, _control_sample
 from .course import _finish_record
 from .fluid import _drag_forces, _drag_power
@@ -66,8 +72,6 @@ from .settling import _watch_record
 
 __all__ = ["Structure", "Stepper", "Records", "CODE_OK", "CODE_DIVERGED", "CODE_NEWTON_FAILED"]
 
-MODEL_COROTATIONAL = 0
-MODEL_LINEAR = 1
 CODE_OK = 0
 CODE_DIVERGED = 1
 CODE_NEWTON_FAILED = 2

@@ -87,8 +87,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .circlefit import CircleFit, _taubin_many, fit_circle_kasa, fit_circle_taubin  # noqa: F401 (re-exported)
-from .errors import InputError
+from .circlefit import (  # noqa: F401 (re-exported)
+    CircleFit,
+    MetricsError,
+    _taubin_many,
+    fit_circle_kasa,
+    fit_circle_taubin,
+)
 from .gait import as_schedule
 from .settling import DEFAULT_MIN_TIME_S, DEFAULT_SETTLE_TOL, MIN_STEADY_CYCLES, SPEED_FLOOR_M_S, settle
 
@@ -159,10 +164,6 @@ METRIC_COLUMNS: tuple[str, ...] = tuple(METRIC_UNITS)
 #: only then, so the keys and tables of other runs stay as they were): whether the
 #: values are extrapolated to the limit (module docstring, step 6).
 EXTRAPOLATED_KEY = "extrapolated"
-
-
-class MetricsError(InputError):
-    """Invalid arguments to a metrics function; the message names the argument."""
 
 
 # -------------------------------------------------------------------------- the result

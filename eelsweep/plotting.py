@@ -179,7 +179,7 @@ def plot_path(
     task = getattr(result, "task", None)
     passes: list[float] = []
     if task is not None:
-        from .course import task_passes
+        from .taskmetrics import task_passes
 
         passes = task_passes(result)
         if len(passes) == len(task.course.targets):  # completed: the swim after it is not the task's
@@ -233,7 +233,7 @@ def plot_path(
             f"{result.simulated_s:.3g} s simulated ({result.status})"
         )
         if task is not None:
-            from .course import task_metrics
+            from .taskmetrics import task_metrics
 
             m = task_metrics(result)
             done = (

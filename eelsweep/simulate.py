@@ -214,9 +214,9 @@ def build_structure(
     damping, whose constant Newton matrix is dense and inverted here, once.
     """
     from .banded import to_blocks, to_padded_rows
-    from .beam import corotational_mass_matrix, linear_matrices
+    from .beam import MODEL_COROTATIONAL, MODEL_LINEAR, corotational_mass_matrix, linear_matrices
     from .fluid import drag_coefficients
-    from .integrate import MODEL_COROTATIONAL, MODEL_LINEAR, Structure
+    from .integrate import Structure
     from .modal import kelvin_voigt_coefficient, modal_damping_matrix
 
     M_lin, K = linear_matrices(design)
@@ -374,6 +374,17 @@ def check_time_step(duration: float, dt: float) -> None:
         raise SimulationError(f"dt ({dt:g} s) must be smaller than duration ({duration:g} s)")
 
 
+def check_accuracy(accuracy) -> float:
+    """``accuracy`` (of ``dt = "auto"``) as a float in (0, MAX_ACCURACY], or a SimulationError."""
+    from .stepsize import MAX_ACCURACY
+
+    if isinstance(accuracy, bool) or not isinstance(accuracy, (int, float)) or not 0 < accuracy <= MAX_ACCURACY:
+        raise SimulationError(
+            f"accuracy must be a relative error in (0, {MAX_ACCURACY:g}], e.g. 0.002 for 0.2 % (got {accuracy!r})"
+        )
+    return float(accuracy)
+
+
 def _simulate_auto(kwargs: dict) -> Result:
     """:func:`simulate` with ``dt = "auto"`` (``kwargs``: its arguments): the step from
     :func:`eelsweep.stepsize.simulate_auto`, every run at a fixed step by ``simulate``."""
@@ -385,7 +396,7 @@ def _simulate_auto(kwargs: dict) -> Result:
         if isinstance(dt, str):
             raise SimulationError(f"dt must be a number of seconds or 'auto' (got {dt!r})")
         raise SimulationError(f"accuracy applies to dt='auto' only: drop accuracy or set dt='auto' (got dt={dt!r})")
-    accuracy = stepsize.check_accuracy(stepsize.DEFAULT_ACCURACY if accuracy is None else accuracy)
+    accuracy = check_accuracy(stepsize.DEFAULT_ACCURACY if accuracy is None else accuracy)
     if kwargs["progress"] is not None:
         raise SimulationError("progress needs a fixed dt (its step count is round(duration / dt)); dt='auto' has none")
     design, gait = kwargs.pop("design"), kwargs.pop("gait")
@@ -425,7 +436,7 @@ def simulate(
     gait : Gait, Schedule or eelsweep.tasks.Task, optional
         Control law (default: the paper's Table III gait, swimming straight). A ``Task``
         runs its gait under its controller on its course (``Result.task``;
-        :func:`eelsweep.course.task_metrics` measures how it went).
+        :func:`eelsweep.taskmetrics.task_metrics` measures how it went).
     duration : float
         Simulated time (s); the run takes ``round(duration / dt)`` steps. Required for a
         gait; a task's default is its time limit.

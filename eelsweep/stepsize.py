@@ -76,7 +76,6 @@ __all__ = [
     "probe_means",
     "choose_step",
     "simulate_auto",
-    "check_accuracy",
 ]
 
 #: The value of ``dt`` that asks for the step to be chosen from ``accuracy``.
@@ -206,18 +205,16 @@ def _failed(result) -> bool:
 
 
 def choose_step(
-    design, gait, *, accuracy: float = DEFAULT_ACCURACY, duration: float | None = None, run=None, **sim
+    run, design, gait, *, accuracy: float = DEFAULT_ACCURACY, duration: float | None = None, **sim
 ) -> StepChoice:
     """The step for ``design`` swimming ``gait`` (a Gait, Schedule or Task) with the
     settings ``sim`` (simulate's keywords but ``dt``; ``q0``, ``v0`` the start), by the
     probe of the module docstring; a run shorter than the probe is probed over its whole
-    cycles. ``run`` is the simulate function (default :func:`eelsweep.simulate.simulate`).
+    cycles. ``run`` is the simulate function (:func:`eelsweep.simulate.simulate`, which
+    calls this module, so it is handed down rather than imported).
     When Newton fails at every probe step, the choice is the finest step tried (its
     ``error`` NaN), at which the run then reports its own failure.
     """
-    from .simulate import simulate
-
-    run = simulate if run is None else run
     model = sim.get("model", "corotational")
     p = ORDER[model]
     period = gait_period(gait)
@@ -280,7 +277,7 @@ def simulate_auto(run, design, gait, *, duration, accuracy: float, **sim):
     step, up to :data:`MAX_HALVINGS` times in all. The result carries the choice
     (``Result.step_choice``) and its message says what was halved."""
     probe = {k: v for k, v in sim.items() if k != "stop"}
-    choice = choose_step(design, gait, accuracy=accuracy, duration=duration, run=run, **probe)
+    choice = choose_step(run, design, gait, accuracy=accuracy, duration=duration, **probe)
     while True:
         result = run(design, gait, duration=duration, dt=choice.dt, **sim)
         if result.ok or choice.halvings >= MAX_HALVINGS:
@@ -298,14 +295,3 @@ def simulate_auto(run, design, gait, *, duration, accuracy: float, **sim):
     if choice.note:
         result.message = f"{result.message}; {choice.note}" if result.message else choice.note
     return result
-
-
-def check_accuracy(accuracy) -> float:
-    """``accuracy`` as a float in (0, 1), or :class:`eelsweep.simulate.SimulationError`."""
-    from .simulate import SimulationError
-
-    if isinstance(accuracy, bool) or not isinstance(accuracy, (int, float)) or not 0 < accuracy <= MAX_ACCURACY:
-        raise SimulationError(
-            f"accuracy must be a relative error in (0, {MAX_ACCURACY:g}], e.g. 0.002 for 0.2 % (got {accuracy!r})"
-        )
-    return float(accuracy)

@@ -2,8 +2,8 @@
 
 ``simulate(design, task)`` runs the task's gait under its controller until the course is
 completed, or for its time limit (an impossible course ends there, not completed), and
-``task_metrics(result)`` says how it went (:mod:`eelsweep.course`). Built-in tasks (:data:`TASK_PRESETS`), each with the
-controller tuned once on the paper's robot (1.00/1.00, paper gait, healthy):
+``task_metrics(result)`` says how it went (:mod:`eelsweep.taskmetrics`). Built-in tasks
+(:data:`TASK_PRESETS`), each with the controller tuned once on the paper's robot (1.00/1.00, paper gait, healthy):
 
 ``sprint``
     cross the line x = 10 m, holding heading 0;
@@ -31,8 +31,10 @@ from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 from .control import SENSOR_POINTS, Controller, FixedHeading, HeadingPID, LineOfSight, Sensor, SpeedPI
-from .course import Course, Gate, HeadingGoal, Obstacle, TaskError, Waypoint, task_metrics
+from .course import Course, Gate, HeadingGoal, Obstacle, TaskError, Waypoint
+from .errors import suggest
 from .gait import Gait, Schedule
+from .taskmetrics import task_metrics
 
 __all__ = [
     "Task",
@@ -249,8 +251,6 @@ def apply_task_params(task: Task, waypoints=None, **params) -> Task:
     parts = {"heading": {}, "speed": {}, "guidance": {}, "controller": {}, "sensor": {}}
     for name, value in params.items():
         if name not in TASK_PARAMETERS:
-            from .sweep.params import suggest
-
             raise TaskError(f"unknown task parameter {name!r}{suggest(name, TASK_PARAMETERS)}")
         p = TASK_PARAMETERS[name]
         parts[p.part][p.field] = value
@@ -291,8 +291,6 @@ def task_preset(
     """A built-in task (:data:`TASK_PRESETS`), optionally with its gait, time limit,
     waypoints or controller settings (:data:`TASK_PARAMETERS`) changed."""
     if name not in TASK_PRESETS:
-        from .sweep.params import suggest
-
         raise TaskError(f"unknown task {name!r}{suggest(name, TASK_PRESETS)}; choose one of {', '.join(TASK_PRESETS)}")
     task = TASK_PRESETS[name]()
     if gait is not None:

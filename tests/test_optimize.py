@@ -29,8 +29,8 @@ from eelsweep.optimize import (
     unregister_evaluator,
 )
 from eelsweep.optimize.pareto import shown_once
-from eelsweep.optimize.quantities import peak_torque_nm
 from eelsweep.sweep import SpecError, SweepError, load, run_sweep
+from eelsweep.sweep.quantities import peak_torque_nm
 
 TARGET = (1.0, 2.5, 4.0)
 
@@ -620,7 +620,7 @@ def test_an_optimisation_on_task_metrics_scores_the_worst_scenario(tmp_path):
 
 
 def test_task_time_penalised_ranks_incomplete_runs_after_complete_ones():
-    from eelsweep.optimize.quantities import derived_values
+    from eelsweep.sweep.quantities import derived_values
 
     done = dict(
         task_completed=True, task_completion_time_s=41.0, task_n_targets=5, task_targets_passed=5, duration=80.0

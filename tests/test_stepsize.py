@@ -21,7 +21,8 @@ from eelsweep.stepsize import (
     stiff_mode_step,
 )
 from eelsweep.sweep import SpecError, load_spec, run_sweep, spec_from_dict
-from eelsweep.sweep.store import build_schema, schema_fingerprint
+from eelsweep.sweep.schema import build_schema
+from eelsweep.sweep.store import schema_fingerprint
 
 pytestmark = pytest.mark.usefixtures("compiled_kernels")
 

@@ -8,9 +8,10 @@ import pyarrow.parquet as pq
 import pytest
 
 from eelsweep import cli, load
-from eelsweep.course import TASK_METRIC_UNITS
 from eelsweep.sweep import SpecError, load_spec, run_sweep, spec_from_dict
-from eelsweep.sweep.store import build_schema, schema_fingerprint
+from eelsweep.sweep.schema import build_schema
+from eelsweep.sweep.store import schema_fingerprint
+from eelsweep.taskmetrics import TASK_METRIC_UNITS
 from eelsweep.tasks import TASK_PARAMETERS, task_preset
 
 #: Cases of 4000 steps: reach a waypoint 2 m ahead and 0.5 m to the left (~6 s).

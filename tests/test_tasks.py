@@ -8,17 +8,8 @@ import pytest
 
 from eelsweep import Design, Gait, Schedule, Segment, SimulationError, simulate
 from eelsweep.control import Controller, LineOfSight
-from eelsweep.course import (
-    TASK_METRIC_UNITS,
-    Course,
-    Gate,
-    HeadingGoal,
-    Obstacle,
-    TaskError,
-    Waypoint,
-    task_metrics,
-    task_passes,
-)
+from eelsweep.course import Course, Gate, HeadingGoal, Obstacle, TaskError, Waypoint
+from eelsweep.taskmetrics import TASK_METRIC_UNITS, task_metrics, task_passes
 from eelsweep.tasks import TASK_PRESETS, Task, task_preset
 
 DT = 2e-3

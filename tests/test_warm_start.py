@@ -12,12 +12,12 @@ import pytest
 
 from eelsweep.design import Design
 from eelsweep.gait import Gait
+from eelsweep.handover import centre_of_mass, move_to_rest_pose, sample_index, start_state
 from eelsweep.simulate import simulate
 from eelsweep.sweep import SpecError, SweepError, load, load_spec, parse_spec, run_sweep
 from eelsweep.sweep.case import run_chain
-from eelsweep.sweep.store import build_schema
+from eelsweep.sweep.schema import build_schema
 from eelsweep.sweep.warm import chain_parents, chains, plan_chain, warm_start_parents
-from eelsweep.warmstart import centre_of_mass, move_to_rest_pose, sample_index, start_state
 
 pytestmark = pytest.mark.usefixtures("compiled_kernels")
 

@@ -44,7 +44,7 @@ def optimize_command(args) -> int:
 
 def pareto_command(args) -> int:
     from ..optimize.pareto import pareto_front, plot_pareto
-    from ..sweep.store import load
+    from ..sweep.kinds import load
 
     try:
         x, y = parse_axis_spec(args.x), parse_axis_spec(args.y)

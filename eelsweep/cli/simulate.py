@@ -30,17 +30,17 @@ import threading
 import numpy as np
 
 from .._jit_cache import note_if_cold
-from ..course import TASK_METRIC_UNITS, task_metrics
 from ..design import taper_label
-from ..errors import EelsweepError, InputError
+from ..errors import EelsweepError, InputError, suggest
 from ..gait import GAIT_PRESETS, SCHEDULE_PRESETS
 from ..metrics import METRIC_UNITS, steady_metrics
 from ..simulate import DEFAULT_DURATION_S, check_time_step
 from ..stepsize import AUTO, DEFAULT_ACCURACY, MAX_ACCURACY
 from ..sweep.case import build_objects
-from ..sweep.params import PARAMETERS, check_value, suggest
+from ..sweep.params import PARAMETERS, check_value
 from ..sweep.resources import check_run_memory
 from ..sweep.spec import resolve_inputs
+from ..taskmetrics import TASK_METRIC_UNITS, task_metrics
 from ..tasks import TASK_PARAMETERS, task_preset
 
 __all__ = ["register", "run", "case_inputs", "OPTION_PARAMS", "OptionError"]
@@ -544,7 +544,7 @@ def run(args: argparse.Namespace) -> int:
     task = result.task
     task_values = None
     if task is not None:
-        from ..optimize.quantities import derived_values
+        from ..sweep.quantities import derived_values
 
         task_values = task_metrics(result).as_dict()
         penalised = derived_values({**task_values, "duration": result.duration})["task_time_penalised_s"]

@@ -17,12 +17,13 @@ import math
 import signal
 import sys
 
+from ..errors import suggest
 from ..metrics import METRIC_UNITS
-from ..sweep.params import AMPLITUDE_RATIO_RANGE, PARAMETERS, suggest
+from ..sweep.kinds import load
+from ..sweep.params import AMPLITUDE_RATIO_RANGE, PARAMETERS
 from ..sweep.resources import check_memory, format_bytes, long_run_warning
 from ..sweep.runner import BACKENDS, RETRY_STATUSES, WORKER_WAIT_S, cap_jobs, estimate, run_sweep
 from ..sweep.spec import load_spec
-from ..sweep.store import load
 
 __all__ = [
     "register",

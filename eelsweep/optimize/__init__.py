@@ -16,10 +16,11 @@ Every evaluation lands in a Parquet table with the sweep's columns
 ``[pareto]`` table adds a two-objective front (:mod:`eelsweep.optimize.pareto`).
 """
 
+from ..sweep.kinds import load_evaluations
+from ..sweep.quantities import EVALUATORS, QUANTITIES, register_evaluator, unregister_evaluator
 from .pareto import pareto_front, plot_pareto
-from .quantities import EVALUATORS, QUANTITIES, register_evaluator, unregister_evaluator
 from .run import OptimizationResult, StageResult, optimize
-from .search import SEARCH_COLUMNS, load_evaluations
+from .search import SEARCH_COLUMNS
 from .spec import OptimizationSpec, load_optimization_spec, parse_optimization_spec
 
 __all__ = [

@@ -15,7 +15,8 @@ import math
 
 import numpy as np
 
-from .quantities import QUANTITIES, derived_values
+from ..errors import suggest
+from ..sweep.quantities import QUANTITIES, derived_values
 
 __all__ = ["pareto_front", "plot_pareto", "parse_axis_spec", "shown_once"]
 
@@ -30,8 +31,6 @@ def parse_axis_spec(text) -> tuple[str, str]:
     if goal is None:
         raise ValueError(f"{text!r}: write QUANTITY:max or QUANTITY:min, e.g. speed_m_s:max")
     if q not in QUANTITIES:
-        from ..sweep.params import suggest
-
         raise ValueError(f"{text!r}: unknown quantity {q!r}{suggest(q, QUANTITIES)}")
     return q, goal
 
@@ -42,7 +41,7 @@ def _with_derived(df):
         extra = df.apply(lambda r: derived_values(r.to_dict()), axis=1, result_type="expand")
         df = df.assign(**{q: extra[q] for q in missing})
     if "peak_torque_nm" not in df and "A_1" in df:
-        from .quantities import peak_torque_nm
+        from ..sweep.quantities import peak_torque_nm
 
         inputs = df.attrs.get("inputs") or []
         df = df.assign(peak_torque_nm=[peak_torque_nm({k: r[k] for k in inputs}) for _, r in df.iterrows()])

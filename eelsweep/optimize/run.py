@@ -39,8 +39,9 @@ import numpy as np
 from scipy.optimize import NonlinearConstraint, differential_evolution, minimize
 
 from ..sweep.backends import WORKER_WAIT_S
-from .quantities import derived_values, peak_torque_nm
-from .search import BudgetSpent, Evaluation, Search, load_evaluations
+from ..sweep.kinds import load_evaluations
+from ..sweep.quantities import derived_values, peak_torque_nm
+from .search import BudgetSpent, Evaluation, Search
 from .spec import OptimizationSpec, Stage, load_optimization_spec, parse_optimization_spec
 
 __all__ = ["optimize", "OptimizationResult", "StageResult", "REPORT_METRICS", "REPORT_TASK_METRICS"]

@@ -32,17 +32,18 @@ import uuid
 from dataclasses import dataclass
 
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from ..sweep.backends import WORKER_WAIT_S, cap_jobs, check_run_options, make_backend, note_in_process, run_cases
 from ..sweep.case import failed_row
+from ..sweep.kinds import read_evaluation_rows
+from ..sweep.quantities import derived_values, peak_torque_nm
 from ..sweep.resources import check_memory, planned_dt
 from ..sweep.runner import STEPS_PER_S, STEPS_PER_S_ELEMENTS
-from ..sweep.store import META_KEY, ResultsDir, SweepError, build_schema, file_provenance, provenance
-from .quantities import derived_values, peak_torque_nm
+from ..sweep.schema import build_schema
+from ..sweep.store import META_KEY, ResultsDir, SweepError, provenance
 from .spec import Objective, OptimizationSpec, Stage
 
-__all__ = ["Search", "SEARCH_COLUMNS", "Evaluation", "build_optimization_schema", "load_evaluations", "BudgetSpent"]
+__all__ = ["Search", "SEARCH_COLUMNS", "Evaluation", "build_optimization_schema", "BudgetSpent"]
 
 #: Columns a search adds to the sweep's: (name, kind, unit, description).
 SEARCH_COLUMNS = (
@@ -101,50 +102,6 @@ def build_optimization_schema(spec: OptimizationSpec) -> pa.Schema:
         for name, kind, unit, doc in SEARCH_COLUMNS
     ]
     return pa.schema(list(base) + extra)
-
-
-def _read_rows(store: ResultsDir) -> list[dict]:
-    """Every saved row, each key once (``results.parquet`` first, then parts by name)."""
-    rows, seen = [], set()
-    for f, table in store.read_tables():  # a damaged file or one of another spec is named
-        if "eval_index" not in table.column_names:
-            raise SweepError(f"{f} is a sweep result, not an optimisation's: choose another --out")
-        for row in table.to_pylist():
-            key = (row["eval_index"], row["scenario_index"])
-            if key not in seen:
-                seen.add(key)
-                rows.append(row)
-    rows.sort(key=lambda r: (r["eval_index"], r["scenario_index"]))
-    return rows
-
-
-def load_evaluations(out_dir: str | os.PathLike):
-    """Every evaluation row of an optimisation as a pandas DataFrame, in evaluation order.
-
-    Returns
-    -------
-    pandas.DataFrame
-        One row per (design point, scenario): ``case_id``, the inputs, the metrics, and
-        the search columns (:data:`SEARCH_COLUMNS`). ``df.attrs["units"]`` maps columns
-        to units, ``df.attrs["inputs"]`` lists the input columns,
-        ``df.attrs["variables"]`` the decision variables and ``df.attrs["eelsweep"]``
-        holds the provenance (spec text and hash, package versions, git revision).
-    """
-    import pandas as pd
-
-    store = ResultsDir(out_dir)
-    files = store.result_files()
-    if not files:
-        raise SweepError(f"{out_dir}: no results (no *.parquet written by eelsweep optimize)")
-    rows = _read_rows(store)  # first: a damaged file is named (DamagedFile) before its schema is read
-    schema = pq.read_schema(files[0])
-    df = pd.DataFrame(rows, columns=schema.names)
-    df.attrs["units"] = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in schema}
-    df.attrs["inputs"] = [f.name for f in schema if (f.metadata or {}).get(b"role") == b"input"]
-    info = file_provenance(schema)
-    df.attrs["eelsweep"] = info
-    df.attrs["variables"] = info.get("variables", [])
-    return df
 
 
 class Search:
@@ -209,7 +166,7 @@ class Search:
         self.schema = self.schema.with_metadata({META_KEY: json.dumps(info).encode()})
         self.store.open(spec, self.schema, info, restart=self.restart)
         self._opened = True
-        for row in _read_rows(self.store):
+        for row in read_evaluation_rows(self.store):
             ran = not row["cached"] and row["status"] != "infeasible"
             self.saved[(row["eval_index"], row["scenario_index"])] = (row["case_id"], ran)
             if row["status"] != "infeasible":
@@ -231,7 +188,7 @@ class Search:
         """Write the remaining rows and merge every part into ``results.parquet``."""
         self.flush()
         if any(p.name != "results.parquet" for p in self.store.result_files()):
-            self.store.replace_parts(_read_rows(self.store), self.schema)
+            self.store.replace_parts(read_evaluation_rows(self.store), self.schema)
 
     def flush(self) -> None:
         if self._buffer:

@@ -62,18 +62,9 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..control import ControlError
-from ..course import TaskError
-from ..design import DesignError
-from ..gait import GaitError
-from ..simulate import SimulationError
-from ..sweep.case import build_objects
 from ..sweep.grid import Axis
 from ..sweep.params import (
-    PARAMETERS,
-    Param,
     SpecError,
-    actuator_param,
     check_value,
     expect_choice,
     expect_int,
@@ -81,12 +72,12 @@ from ..sweep.params import (
     expect_number,
     expect_table,
     kind_name,
-    lookup,
     suggest,
-    unknown_param,
 )
+from ..sweep.quantities import EVALUATORS, QUANTITIES, check_task_quantities
 from ..sweep.spec import Spec, parse_base, read_spec_text, spec_from_dict
-from .quantities import EVALUATORS, QUANTITIES, check_task_quantities, peak_torque_nm
+from ..sweep.variables import coupled_tail, variable_param
+from .checks import check_corners, check_input_constraints
 
 __all__ = [
     "OptimizationSpec",
@@ -394,50 +385,6 @@ def _term(table, where: str, *, allow_scale=True) -> Term:
 
 
 # ------------------------------------------------------------------ parsing
-def variable_param(
-    name: str,
-    where: str,
-    base: dict,
-    *,
-    what: str = "decision variables",
-    elsewhere: str = "set it in [base] or sweep it with eelsweep run",
-) -> Param:
-    """The parameter a variable called ``name`` varies: a float column of the sweep
-    vocabulary (``taper`` is refused in favour of ``head_ratio``; an actuator beyond
-    ``n_actuators`` of ``base`` too). Shared with the sensitivity specs, whose variables
-    follow the same rules."""
-    p = lookup(name)
-    if p is None:
-        raise unknown_param(name, where)
-    if name == "taper":
-        raise SpecError(
-            f"{where}: taper is a list of presets; make head_ratio a variable instead "
-            "(tail_ratio follows as 2 - head_ratio, as in Table IV)",
-            path=where,
-        )
-    if p.kind != "float" or not p.column:
-        raise SpecError(f"{where}: only float parameters can be {what} ({name} is {p.kind}); {elsewhere}", path=where)
-    n_act = base.get("n_actuators", PARAMETERS["n_actuators"].default)
-    act = actuator_param(name)
-    if act and act[1] > n_act:
-        raise SpecError(f"{where}: {name} names actuator {act[1]} but the design has n_actuators = {n_act}", path=where)
-    return p
-
-
-def coupled_tail(names, base: dict, head_high: float | None = None, where: str = "variables.head_ratio") -> bool:
-    """Whether ``tail_ratio`` follows as ``2 - head_ratio`` (Table IV keeps the mean radius):
-    head_ratio is a variable and tail_ratio is neither a variable nor set in ``base``.
-    ``head_high``, the largest head_ratio the variable takes, must then stay below 2."""
-    coupled = "head_ratio" in names and "tail_ratio" not in names and "tail_ratio" not in base
-    if coupled and head_high is not None and head_high >= 2.0:
-        raise SpecError(
-            f"{where}: the upper bound ({head_high:g}) must be < 2, because "
-            "tail_ratio = 2 - head_ratio must stay positive",
-            path=where,
-        )
-    return coupled
-
-
 def _parse_variables(table, base: dict) -> list[Variable]:
     table = expect_table(table, "variables", "[variables] with A_1 = [0.0, 5.0]")
     if not table:
@@ -811,87 +758,11 @@ def parse_optimization_spec(text: str, source: str = "<string>") -> Optimization
                 f"{de['popsize']} x {len(variables)} variables, at least 5); raise it or lower popsize",
                 path="optimize.max_evaluations",
             )
-    _check_corners(spec)
-    _check_input_constraints(spec)
+    check_corners(spec)
+    check_input_constraints(spec)
     canonical = json.dumps(doc, sort_keys=True, default=str)
     spec.hash = hashlib.sha256(f"{_HASH_VERSION}:{canonical}:{base_spec.hash}".encode()).hexdigest()[:16]
     return spec
-
-
-def _check_corners(spec: OptimizationSpec) -> None:
-    """Resolve and build the cases at the lower and upper bounds in every scenario, so a
-    bound the Design or Gait rejects is reported now rather than as failed evaluations."""
-    scenarios = list(dict.fromkeys(sc for st in spec.stages for sc in st.objective.scenarios))
-    for corner, x in (("lower", [v.low for v in spec.variables]), ("upper", [v.high for v in spec.variables])):
-        ids: dict[str, int] = {}
-        for i, sc in enumerate(scenarios):
-            try:
-                cid, inputs = spec.resolve(spec.assignment(x), sc)
-                if cid in ids:
-                    raise SpecError(
-                        f"objective.scenarios[{i}]: resolves to the same case as scenarios[{ids[cid]}] "
-                        "(its overrides repeat [base] values); remove one",
-                        path=f"objective.scenarios[{i}]",
-                    )
-                ids[cid] = i
-                build_objects(inputs)
-            except SpecError as exc:
-                if str(exc).startswith("objective.scenarios"):
-                    raise
-                raise SpecError(
-                    f"variables: at their {corner} bounds ({sc.label}): {str(exc).removeprefix('case 0: ')}",
-                    path="variables",
-                ) from None
-            except (DesignError, GaitError, SimulationError, TaskError, ControlError) as exc:
-                raise SpecError(
-                    f"variables: at their {corner} bounds ({sc.label}) the case is invalid: {exc}; narrow the bounds",
-                    path="variables",
-                ) from None
-
-
-def _check_input_constraints(spec: OptimizationSpec) -> None:
-    """Refuse constraints on the inputs (peak_torque_nm) that no design within the bounds meets.
-
-    The peak torque is ``max_j e_j (|C_A A_j| + |C_O O_j|)`` times the amplitude scale:
-    non-decreasing in the magnitude of every parameter it depends on. Over the box of the
-    variables it is least with each variable at its value nearest 0 and largest with each
-    farthest from 0, and (continuous on a connected box) takes every value in between. So
-    the range is exact, and a limit outside it is infeasible from the spec alone: refused
-    here rather than found after a search that evaluates only infeasible points.
-    """
-    cons = [c for c in spec.constraints if c.input_only]
-    if not cons:
-        return
-    nearest = [min(max(0.0, v.low), v.high) for v in spec.variables]
-    farthest = [v.low if abs(v.low) > abs(v.high) else v.high for v in spec.variables]
-    try:
-        least, most = (peak_torque_nm(spec.resolve(spec.assignment(x))[1]) for x in (nearest, farthest))
-    except (DesignError, GaitError, SimulationError, TaskError, ControlError):
-        return  # a point inside the corners that does not build: its evaluations say why
-    for c in cons:
-        if c.high is not None and c.high < least:
-            raise SpecError(
-                f"{c.where}: no design within the variables' bounds meets {c.label}: the least peak torque "
-                f"they allow is {least:.4g} N m (each variable at its bound nearest 0, the rest as in [base]); "
-                f"raise the limit to at least {least:.4g} N m or widen the bounds",
-                path=c.where,
-            )
-        if c.low is not None and c.low > most:
-            raise SpecError(
-                f"{c.where}: no design within the variables' bounds meets {c.label}: the largest peak torque "
-                f"they allow is {most:.4g} N m; lower min to at most {most:.4g} N m or widen the bounds",
-                path=c.where,
-            )
-    lows = [c for c in cons if c.low is not None]
-    highs = [c for c in cons if c.high is not None]
-    if lows and highs:
-        lo, hi = max(lows, key=lambda c: c.low), min(highs, key=lambda c: c.high)
-        if lo.low > hi.high:
-            raise SpecError(
-                f"{lo.where}: {lo.label} and {hi.where}: {hi.label} leave no peak torque between them; "
-                "remove or relax one",
-                path=lo.where,
-            )
 
 
 def load_optimization_spec(path: str | os.PathLike) -> OptimizationSpec:

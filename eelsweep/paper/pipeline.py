@@ -68,7 +68,7 @@ def _run_spec(spec, dest: Path, opt: _Options):
     """Run (or resume) one sweep into ``dest``; return its table. The spec's text is kept
     in ``DIR/specs/`` (refinement rounds are generated, so that is where to read them)."""
     from ..sweep import SweepError, load, run_sweep
-    from ..sweep.spec import text_suffix
+    from ..sweep.store import text_suffix
 
     (opt.out / "specs").mkdir(parents=True, exist_ok=True)
     stem = dest.relative_to(opt.out / "sweeps").as_posix().replace("/", "__")

@@ -33,12 +33,16 @@ import math
 import os
 import uuid
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
+from ..sweep.kinds import CASES_DIR, SUMMARY_FILE, is_sensitivity_dir, load, report_file
 from ..sweep.store import META_DIR, SweepError
-from .run import CASES_DIR, SensitivityResult
+
+if TYPE_CHECKING:  # annotations only: run.py calls this module to write its report
+    from .run import SensitivityResult
 
 __all__ = [
     "write_report",
@@ -55,7 +59,6 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-SUMMARY_FILE = "sensitivity.json"
 #: The files :func:`write_report` writes into ``DIR/_eelsweep/``.
 REPORT_FILES = ("indices.csv", "indices.png", "samples.csv", "failures.csv", SUMMARY_FILE)
 _SOBOL = ("S1", "S1_conf", "ST", "ST_conf")
@@ -276,7 +279,6 @@ def _write_text(path: Path, text: str) -> None:
 def write_report(result: SensitivityResult) -> None:
     """Write every file of the directory (module docstring), each atomically; fills
     ``result.indices``, ``result.failures`` and ``result.files``."""
-    from ..sweep.store import load
 
     out, spec = result.out_dir, result.spec
     result.indices = indices_frame(result)
@@ -342,18 +344,6 @@ def write_report(result: SensitivityResult) -> None:
 
 
 # ------------------------------------------------------------------ reading back
-def report_file(out_dir, name: str) -> Path:
-    """Where the report file ``name`` of a sensitivity directory is: ``DIR/_eelsweep/name``,
-    or ``DIR/name`` in a directory an older version wrote."""
-    out = Path(out_dir)
-    legacy = out / name
-    return legacy if legacy.is_file() and not (out / META_DIR / name).is_file() else out / META_DIR / name
-
-
-def is_sensitivity_dir(path) -> bool:
-    return report_file(path, SUMMARY_FILE).is_file()
-
-
 def load_indices(out_dir) -> pd.DataFrame:
     """``indices.csv`` of a sensitivity directory; ``df.attrs["sensitivity"]`` holds its
     ``sensitivity.json`` (spec, statuses, revision)."""

@@ -31,12 +31,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..optimize.quantities import QUANTITIES, derived_values, peak_torque_nm
 from ..sweep.backends import check_run_options
+from ..sweep.kinds import CASES_DIR, is_sensitivity_dir, load
 from ..sweep.params import SpecError, check_value
+from ..sweep.quantities import QUANTITIES, derived_values, peak_torque_nm
 from ..sweep.runner import WORKER_WAIT_S, RunSummary, run_sweep
 from ..sweep.spec import Spec, spec_from_dict
-from ..sweep.store import SweepError, load
+from ..sweep.store import SweepError
 from .spec import Output, SensitivitySpec, load_sensitivity_spec, no_spec_warnings, parse_sensitivity_spec
 
 __all__ = [
@@ -47,11 +48,7 @@ __all__ = [
     "evaluation_spec",
     "analyse",
     "run_sensitivity",
-    "CASES_DIR",
 ]
-
-#: Where the evaluation sweep's results directory lives inside a sensitivity directory.
-CASES_DIR = "cases"
 
 
 @dataclass
@@ -433,7 +430,6 @@ def check_bootstrap_memory(spec: SensitivitySpec, available: int | None = None) 
 def _check_out(out: Path) -> None:
     """Refuse an ``out_dir`` that holds something other than a sensitivity analysis."""
     from ..sweep.store import SweepInputError
-    from .report import is_sensitivity_dir
 
     if out.is_file():
         raise SweepInputError(f"--out {out} is a file, not a directory: choose a directory (created if missing)")

@@ -29,7 +29,7 @@ A spec (``sweeps/sensitivity/*.toml`` are commented examples)::
     youngs_modulus_pa = {dist = "logunif", low = 0.5, high = 2.0, relative = true}   # x0.5 .. x2 of [base]
 
 **Variables** are float parameters of the sweep vocabulary (``eelsweep params``), under the
-optimiser's rules (:func:`eelsweep.optimize.spec.variable_param`): ``head_ratio`` makes
+optimiser's rules (:func:`eelsweep.sweep.variables.variable_param`): ``head_ratio`` makes
 ``tail_ratio = 2 - head_ratio`` unless ``tail_ratio`` is set, ``taper`` is refused in its
 favour. A distribution is one of SALib's, with named parameters: ``unif`` and ``logunif``
 (``low``, ``high``), ``triang`` (``low``, ``high``, ``peak``), ``norm`` (``mean``, ``sd``),
@@ -81,8 +81,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..optimize.quantities import QUANTITIES, check_task_quantities
-from ..optimize.spec import coupled_tail, variable_param
 from ..sweep.backends import EVALUATORS
 from ..sweep.case import EVALUATOR_OUTPUTS
 from ..sweep.checks import STIFF_MODE_QUANTITIES
@@ -98,7 +96,9 @@ from ..sweep.params import (
     kind_name,
     suggest,
 )
+from ..sweep.quantities import QUANTITIES, check_task_quantities
 from ..sweep.spec import parse_base, read_spec_text, spec_from_dict
+from ..sweep.variables import coupled_tail, variable_param
 
 __all__ = [
     "SensitivitySpec",

@@ -9,10 +9,11 @@ axis forms, :mod:`eelsweep.sweep.params` for every parameter name, and
 :mod:`eelsweep.sweep.runner` for parallelism, resume and crash handling.
 """
 
+from .kinds import load
 from .params import PARAMETERS, SpecError
 from .runner import BACKENDS, Estimate, RunSummary, estimate, run_sweep
 from .spec import Case, Spec, load_spec, parse_spec, spec_from_dict
-from .store import SweepError, load
+from .store import SweepError
 
 __all__ = [
     "BACKENDS",

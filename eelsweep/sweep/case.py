@@ -9,7 +9,7 @@ last line of the traceback in ``error``.
 
 A warm-start spec (``warm_start = "nearest"``) sends chains instead of single cases
 (:class:`~eelsweep.sweep.warm.ChainPlan`): :func:`run_chain` runs a chain's cases in
-order and starts each child from its parent's :func:`~eelsweep.warmstart.start_state`,
+order and starts each child from its parent's :func:`~eelsweep.handover.start_state`,
 keeping a state only while a later case of the chain needs it.
 
 What evaluates a case is named by the task: ``"simulate"``, a registered analytic
@@ -29,14 +29,14 @@ import traceback
 from dataclasses import dataclass
 from typing import Callable
 
-from ..course import TASK_METRIC_UNITS, failed_task_metrics, task_metrics
 from ..design import Design
 from ..gait import SCHEDULE_PRESETS, Gait, Schedule, Segment
+from ..handover import start_state
 from ..metrics import EXTRAPOLATED_KEY, METRIC_UNITS, failed_metrics, steady_metrics
 from ..settling import SteadyStop
 from ..simulate import Damping, Fluid, simulate
 from ..stepsize import AUTO
-from ..warmstart import start_state
+from ..taskmetrics import TASK_METRIC_UNITS, failed_task_metrics, task_metrics
 from .params import DESIGN_COLUMNS
 from .warm import ChainPlan
 
@@ -219,7 +219,7 @@ def metric_columns(
     """``(name, unit, kind)`` of every metric column; kind is float, int, bool or str.
 
     ``tasks``: the table of a spec with closed-loop tasks also has the task metrics
-    (:data:`eelsweep.course.TASK_METRIC_UNITS`), after the steady ones; ``stop``: that of
+    (:data:`eelsweep.taskmetrics.TASK_METRIC_UNITS`), after the steady ones; ``stop``: that of
     a spec with ``metrics.stop_when_steady`` has ``simulated_s``, the time each run
     lasted; ``auto``: that of a spec with ``dt = "auto"`` has ``chosen_dt_s``, the step
     each run was taken at (:data:`CHOSEN_DT_COLUMN`); ``extrapolate``: that of a spec
@@ -379,7 +379,7 @@ def _simulate_case(index: int, cid: str, inputs: dict, in_worker=None, start=Non
 
 def run_chain(chain: ChainPlan, in_worker: Callable | None = None) -> list[dict]:
     """Simulate the cases of ``chain`` in order, each child from its parent's
-    :func:`~eelsweep.warmstart.start_state`; the rows of the cases to write.
+    :func:`~eelsweep.handover.start_state`; the rows of the cases to write.
 
     Only the states that later cases of the chain still need are kept. A child whose
     parent failed starts from rest: its ``warm_start_from`` is "" and its message says why.

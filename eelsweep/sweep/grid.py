@@ -32,7 +32,8 @@ import itertools
 import math
 from dataclasses import dataclass
 
-from .params import SpecError, check_value, lookup, suggest, unknown_param
+from ..errors import suggest
+from .params import SpecError, check_value, lookup, unknown_param
 
 __all__ = ["Axis", "parse_axis", "expand", "grid_size", "check_case_count", "MAX_CASES"]
 

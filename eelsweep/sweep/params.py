@@ -13,7 +13,6 @@ course may be replaced by ``waypoints``.
 
 from __future__ import annotations
 
-import difflib
 import inspect
 import math
 import re
@@ -29,7 +28,7 @@ from ..design import (
     DesignError,
     taper_label,
 )
-from ..errors import InputError
+from ..errors import InputError, suggest
 from ..gait import DIRECTIONS, GAIT_PRESETS, SCHEDULE_PRESETS
 from ..metrics import steady_metrics
 from ..simulate import DAMPING_KINDS, DEFAULT_DURATION_S, FRAMES, INTEGRATORS, MODELS, Damping, Fluid, simulate
@@ -543,12 +542,6 @@ def lookup(name: str) -> Param | None:
     unit, doc, lo, hi = _ACTUATOR_KIND[letter]
     why = _AMPLITUDE_WHY if letter == "A" else ""
     return Param(name, "float", unit, doc.format(j=j), "gait", low=lo, high=hi, why=why)
-
-
-def suggest(name: str, candidates) -> str:
-    """``"; did you mean 'x'?"`` for the closest candidate, or an empty string."""
-    close = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
-    return f"; did you mean {close[0]!r}?" if close else ""
 
 
 def _param_names_for_suggestion() -> list[str]:

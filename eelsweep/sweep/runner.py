@@ -45,8 +45,9 @@ from .backends import (
 )
 from .case import WORKER_EVALUATORS, _warm_up, build_objects
 from .resources import check_memory, long_run_warning, planned_dt
+from .schema import build_schema
 from .spec import Spec, load_spec
-from .store import META_KEY, ResultsDir, SweepInputError, build_schema, provenance, read_result
+from .store import META_KEY, ResultsDir, SweepInputError, provenance, read_result
 from .warm import chains, plan_chain
 
 __all__ = [

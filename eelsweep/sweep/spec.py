@@ -80,6 +80,7 @@ from .params import (
     unknown_param,
 )
 from .resources import case_memory_bytes, case_memory_reason, planned_dt
+from .store import text_suffix
 from .warm import WARM_START_CHOICES
 
 __all__ = [
@@ -635,12 +636,6 @@ def spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: str | None = N
     if warning:
         log.warning("%s: %s", spec.name, warning)
     return spec
-
-
-def text_suffix(text: str) -> str:
-    """The file suffix of a :attr:`Spec.text`: ``.json`` for a spec built in code (a
-    TOML document never starts with ``{``), ``.toml`` for a spec file."""
-    return ".json" if text.lstrip().startswith("{") else ".toml"
 
 
 def spec_from_text(text: str, source: str = "<string>") -> Spec:

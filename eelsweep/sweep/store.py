@@ -1,4 +1,7 @@
-"""The results directory: Parquet part files, a reserved ``_eelsweep/`` folder, and :func:`load`.
+"""The results directory: Parquet part files and a reserved ``_eelsweep/`` folder.
+
+Reading one back is :func:`eelsweep.sweep.kinds.load` (any kind of directory); the
+schema of its rows is :mod:`eelsweep.sweep.schema`.
 
 Layout of ``DIR``::
 
@@ -20,7 +23,7 @@ leaves every visible row valid; a rerun computes the missing ``case_id``s and ru
 those. Compaction writes ``results.parquet`` first in ``tmp/``, moves the parts into
 ``compacting/`` and only then moves the new file in: plain pandas may briefly see fewer
 rows, never a row twice. A run that finds ``compacting/`` (an interrupted compaction)
-moves back what ``results.parquet`` lacks and drops the rest; :func:`load` reads it too.
+moves back what ``results.parquet`` lacks and drops the rest; ``load`` reads it too.
 
 A run surveys the directory before it changes anything. Every result file carries the
 hash of the spec that wrote it (its Parquet metadata): a readable file of another spec is
@@ -29,7 +32,7 @@ readable file is this spec's, a file that is unreadable (truncated, empty, overw
 named, moved to ``quarantine/`` and its cases, now missing, run again; a manifest that is
 missing or unreadable is rebuilt from the files (they all carry this spec's hash).
 
-The module is longer than most (~740 lines) because each of those guarantees (atomic
+The module is longer than most (~640 lines) because each of those guarantees (atomic
 parts, crash-safe compaction, whose each file is, quarantine, the lock, the rebuilt
 manifest) is a small piece of the one lifecycle of a directory, and reads best beside
 the others.
@@ -50,13 +53,15 @@ import subprocess
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import EelsweepError
-from .case import WARM_START_COLUMN, metric_columns
-from .spec import Spec, text_suffix
+
+if TYPE_CHECKING:  # only annotations: the spec module sits above this one
+    from .spec import Spec
 
 __all__ = [
     "SweepError",
@@ -65,8 +70,7 @@ __all__ = [
     "ForeignFile",
     "ResultsNotFound",
     "ResultsDir",
-    "load",
-    "build_schema",
+    "text_suffix",
     "provenance",
     "read_result",
     "PACKAGES",
@@ -83,15 +87,6 @@ META_DIR = "_eelsweep"
 _LEGACY_SIDECARS = ("summary.json", "pareto.csv", "pareto.png")
 #: What a manifest must hold to be one (else it is damaged, and rebuilt from the tables).
 _MANIFEST_FIELDS = {"spec_hash": str, "schema": str, "n_cases": int, "runs": list}
-_ARROW = {
-    "float": pa.float64(),
-    "int": pa.int64(),
-    "str": pa.string(),
-    "bool": pa.bool_(),
-    "floats": pa.list_(pa.float64()),
-    "segments": pa.string(),
-    "points": pa.string(),
-}
 
 log = logging.getLogger(__name__)
 
@@ -140,45 +135,11 @@ class ResultsNotFound(SweepInputError, FileNotFoundError):
     """A results directory that does not exist (a usage error, exit 2)."""
 
 
-def _field(name: str, kind: str, unit: str, role: str, doc: str = "") -> pa.Field:
-    meta = {"unit": unit, "role": role}
-    if doc:
-        meta["description"] = doc
-    return pa.field(name, _ARROW[kind], metadata=meta)
-
-
-def build_schema(spec: Spec, evaluator: str = "simulate") -> pa.Schema:
-    """Arrow schema of the results table; every field's metadata holds its ``unit``. An
-    analytic ``evaluator`` adds the float columns it declared (``register_evaluator``)."""
-    from .case import EVALUATOR_OUTPUTS
-
-    out = [
-        _field("case_id", "str", "", "id", "SHA-256 (16 hex digits) of the case's resolved inputs"),
-        _field("case_index", "int", "1", "id", "position in the grid (last axis fastest)"),
-        _field("status", "str", "", "status", "ok, diverged, newton_failed, error or worker_died"),
-        _field("error", "str", "", "status", "last line of the traceback of a case that raised"),
-    ]
-    out += [_field(c.name, c.kind, c.unit, "input", c.doc) for c in spec.columns]
-    out += [
-        _field(name, kind, unit, "metric")
-        for name, unit, kind in metric_columns(
-            tasks=spec.has_task, stop=spec.stops_when_steady, auto=spec.auto_dt, extrapolate=spec.extrapolates
-        )
-        if name != "status"
-    ]
-    out += [_field(name, "float", unit, "metric", doc) for name, unit, doc in EVALUATOR_OUTPUTS.get(evaluator, ())]
-    if spec.warm_start != "none":  # a column of warm-start tables only: other schemas stay valid
-        out.append(
-            _field(
-                WARM_START_COLUMN,
-                "str",
-                "",
-                "warm_start",
-                "case_id of the case whose state this case started from ('' = from rest)",
-            )
-        )
-    out.append(_field("wall_time_s", "float", "s", "timing", "wall time of simulate + metrics in the worker"))
-    return pa.schema(out)
+def text_suffix(text: str) -> str:
+    """The file suffix of a :attr:`Spec.text` (``_eelsweep/spec.toml`` or ``spec.json``):
+    ``.json`` for a spec built in code (a TOML document never starts with ``{``), ``.toml``
+    for a spec file."""
+    return ".json" if text.lstrip().startswith("{") else ".toml"
 
 
 def schema_fingerprint(schema: pa.Schema) -> str:
@@ -315,7 +276,7 @@ class ResultsDir:
     # ------------------------------------------------------------------ reading
     def result_files(self) -> list[Path]:
         """Result files: ``results.parquet`` first, then parts by name, then the parts of
-        an interrupted compaction (read by :func:`load`, resolved by the next run)."""
+        an interrupted compaction (read by ``load``, resolved by the next run)."""
         if not self.path.is_dir():
             return []
         files = sorted(p for p in self.path.iterdir() if p.is_file() and _is_result_file(p))
@@ -674,72 +635,3 @@ def _merge(tables: list[pa.Table]) -> pa.Table:
     keep = [i for i, cid in enumerate(ids) if not (cid in seen or seen.add(cid))]
     table = table.take(keep)
     return table.sort_by("case_index")
-
-
-def load(out_dir: str | os.PathLike):
-    """The results of a sweep as a pandas DataFrame, one row per case in case order.
-
-    Every results directory loads with this one function: an optimisation's (``eelsweep
-    optimize``) comes back as :func:`eelsweep.optimize.load_evaluations` gives it, one
-    row per (design point, scenario) in evaluation order, with the search columns; a
-    sensitivity analysis's (``eelsweep sensitivity``) as its cases, those of ``DIR/cases``.
-
-    Parameters
-    ----------
-    out_dir : path
-        The ``--out`` directory of ``eelsweep run`` / :func:`eelsweep.sweep.run_sweep`
-        (or of ``eelsweep optimize``).
-
-    Returns
-    -------
-    pandas.DataFrame
-        Columns ``case_id``, ``case_index``, ``status``, ``error``, the inputs, the
-        metrics and ``wall_time_s``. ``df.attrs["units"]`` maps columns to units,
-        ``df.attrs["inputs"]`` lists the input columns, ``df.attrs["eelsweep"]`` holds the
-        provenance (spec text and hash, package versions, git revision) and
-        ``df.attrs["n_cases"]`` the size of the grid (more than ``len(df)`` while the sweep
-        is incomplete).
-
-    Raises
-    ------
-    ResultsNotFound
-        ``out_dir`` does not exist (a ``FileNotFoundError``).
-    SweepError
-        No results in ``out_dir``; :class:`DamagedFile` names a result file that cannot
-        be read (a rerun of the sweep moves it aside and runs its cases again);
-        :class:`ForeignFile` one of another spec than the directory's.
-    """
-    store = ResultsDir(out_dir)
-    if not os.path.lexists(store.path):
-        raise ResultsNotFound(
-            f"{out_dir}: no such directory: give the --out directory of eelsweep run, optimize or sensitivity"
-        )
-    from ..sensitivity.report import CASES_DIR, is_sensitivity_dir  # its rows are a sweep in DIR/cases
-
-    if is_sensitivity_dir(out_dir):
-        return load(store.path / CASES_DIR)
-    files = store.result_files()
-    if not files:
-        raise SweepError(f"{out_dir}: no results (no *.parquet written by eelsweep run)")
-    if results_kind(store) == "optimization":
-        from ..optimize.search import load_evaluations
-
-        return load_evaluations(out_dir)
-    table = _merge([t for _, t in store.read_tables()])
-    df = table.to_pandas()
-    df.attrs["units"] = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in table.schema}
-    df.attrs["inputs"] = [f.name for f in table.schema if (f.metadata or {}).get(b"role") == b"input"]
-    df.attrs["eelsweep"] = file_provenance(table.schema)
-    manifest = store.manifest() or {}
-    df.attrs["n_cases"] = manifest.get("n_cases", df.attrs["eelsweep"].get("n_cases", len(df)))
-    return df
-
-
-def results_kind(store: ResultsDir) -> str:
-    """``"sweep"`` or ``"optimization"``: what wrote the directory (its files' provenance)."""
-    files = store.result_files()
-    try:
-        info = file_provenance(pq.read_schema(files[0])) if files else {}
-    except (OSError, ValueError, pa.ArrowException):
-        return "sweep"  # the sweep reader names the damaged file
-    return info.get("kind", "sweep")

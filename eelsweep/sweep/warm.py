@@ -1,6 +1,6 @@
 """The warm-start graph of a sweep (``[sweep] warm_start = "nearest"``), from the grid alone.
 
-A case may start from the state an earlier case ended in (:mod:`eelsweep.warmstart`)
+A case may start from the state an earlier case ended in (:mod:`eelsweep.handover`)
 instead of from rest, so it swims through less of the start-up transient. Which case
 starts from which must never depend on the order in which workers finish (the table is
 then the same for any ``--jobs`` and backend, and a resume rebuilds the same states), so

@@ -1,4 +1,5 @@
-"""What objectives and constraints are built from: metrics, derived quantities, evaluators.
+"""What objectives, constraints and sensitivity outputs are built from: metrics, derived
+quantities, evaluators (shared by :mod:`eelsweep.optimize` and :mod:`eelsweep.sensitivity`).
 
 A *quantity* is a number known for one case after it ran: every numeric column of
 :func:`eelsweep.metrics.steady_metrics` (``speed_m_s``, ``mean_power_w``,
@@ -19,7 +20,7 @@ future work need but the metrics do not hold directly:
     those the one that got further scores better: an objective differential evolution
     can climb, where the completion time alone is NaN (a failed point) off the course.
     The task metrics themselves (``task_collisions``, ``task_energy_j``, ...;
-    :data:`eelsweep.course.TASK_METRIC_UNITS`) are quantities too, for a spec with a task.
+    :data:`eelsweep.taskmetrics.TASK_METRIC_UNITS`) are quantities too, for a spec with a task.
 ``peak_torque_nm``
     ``max_j max_t |tau_j(t)| = max over segments and actuators of e_j (|C_A A'_j| + |C_O O_j|)``
     (N m) with A'_j the torque amplitude (reversed head <-> tail in a braking segment):
@@ -44,9 +45,9 @@ from typing import Callable
 import numpy as np
 
 from ..gait import pack_gait
-from ..sweep.case import build_objects, metric_columns
-from ..sweep.params import SpecError
 from ..tasks import TASK_PRESETS, Task
+from .case import build_objects, metric_columns
+from .params import SpecError
 
 __all__ = [
     "Quantity",

@@ -1,4 +1,4 @@
-"""The state a run hands to the next: where a warm-started case starts (issue 14).
+"""The hand-over: the state a run hands to the next, where a warm-started case starts.
 
 A warm-started case (``[sweep] warm_start = "nearest"``, :mod:`eelsweep.sweep.warm`)
 starts from a state its parent swam through instead of from rest. :func:`start_state`
