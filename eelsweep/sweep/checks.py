@@ -21,6 +21,7 @@ from ..design import DesignError
 from ..gait import SCHEDULE_PRESETS, GaitError
 from ..simulate import SimulationError
 from ..stepsize import AUTO, STEPS_PER_CYCLE
+from .case import build_objects
 from .params import PARAMETERS, SpecError
 
 __all__ = [
@@ -204,7 +205,6 @@ def stiff_mode_warning(designs: dict) -> str | None:
     model's energy budget does not close at large amplitude whatever the step (docs/model.md).
     """
     from ..modal import modal_frequencies
-    from .case import build_objects
 
     limit = tolerances.MAX_STIFF_MODE_OMEGA_DT
     coarse = []  # (omega_max * dt, omega_max, dt, case)

@@ -64,6 +64,7 @@ from ..gait import GAIT_PRESETS, SCHEDULE_PRESETS, Gait, GaitError
 from ..simulate import Damping, SimulationError, check_time_step
 from ..stepsize import AUTO, DEFAULT_ACCURACY
 from ..tasks import TASK_PARAMETERS, TASK_PRESETS, task_param_values, task_preset
+from .case import build_objects
 from .checks import STIFF_MODE_DESIGNS, check_case, check_sampling, design_key, segment_rates, stiff_mode_warning
 from .grid import Axis, check_case_count, expand, grid_size, parse_axis
 from .params import (
@@ -689,8 +690,6 @@ def _validate_cases(spec: Spec) -> dict[tuple, tuple[float, Case]]:
     spec.n_steps = steps
     spec.n_element_steps = element_steps
     spec.peak_case_reason = case_memory_reason(spec.case(spec.peak_case_index).inputs)
-    from .case import build_objects  # here, not at import: case.py imports this module
-
     try:
         build_objects(first.inputs)
     except (DesignError, GaitError, SimulationError, TaskError, ControlError) as exc:
