@@ -5,11 +5,12 @@ directory through the one registry (eelsweep.sweep.kinds)."""
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import pandas as pd
 import pytest
-from importlinter.cli import lint_imports
 
 from eelsweep.circlefit import fit_circle_taubin
 from eelsweep.metrics import MetricsError
@@ -21,14 +22,23 @@ from eelsweep.sweep.case import _last_line
 from eelsweep.sweep.kinds import RESULT_KINDS
 
 REPO = Path(__file__).resolve().parents[1]
+LINT = (
+    "import sys; from importlinter.cli import lint_imports; "
+    "sys.exit(lint_imports(config_filename=sys.argv[1], no_cache=True, no_logo=True))"
+)
 TINY_BASE = {"model": "linear", "duration": 2.0, "dt": 2e-3, "metrics": {"min_time_s": 0.5}}
 
 
-def test_every_import_goes_down_the_layers(capsys):
+def test_every_import_goes_down_the_layers():
     # What `lint-imports` checks in the README's test command, here too so the fast tier
     # catches an import that goes up or in a circle (a function's own import included).
-    code = lint_imports(config_filename=str(REPO / "pyproject.toml"), no_cache=True, no_logo=True)
-    assert code == 0, capsys.readouterr().out
+    # In a subprocess: run in this one, import-linter leaves logging and warnings capture
+    # broken for the tests after it (about 1 s).
+    run = subprocess.run(
+        [sys.executable, "-c", LINT, str(REPO / "pyproject.toml")], capture_output=True, text=True, timeout=120
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "Contracts: 6 kept, 0 broken." in run.stdout
 
 
 def test_the_metrics_error_keeps_the_name_result_tables_give_it():
