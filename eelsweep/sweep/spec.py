@@ -64,6 +64,7 @@ from ..gait import GAIT_PRESETS, SCHEDULE_PRESETS, Gait, GaitError
 from ..simulate import Damping, SimulationError, check_time_step
 from ..stepsize import AUTO, DEFAULT_ACCURACY
 from ..tasks import TASK_PARAMETERS, TASK_PRESETS, task_param_values, task_preset
+from .case import build_objects
 from .checks import STIFF_MODE_DESIGNS, check_case, check_sampling, design_key, segment_rates, stiff_mode_warning
 from .grid import Axis, check_case_count, expand, grid_size, parse_axis
 from .params import (
@@ -80,6 +81,7 @@ from .params import (
     unknown_param,
 )
 from .resources import case_memory_bytes, case_memory_reason, planned_dt
+from .store import text_suffix
 from .warm import WARM_START_CHOICES
 
 __all__ = [
@@ -637,12 +639,6 @@ def spec_from_dict(doc: Mapping, source: str = "<dict>", *, text: str | None = N
     return spec
 
 
-def text_suffix(text: str) -> str:
-    """The file suffix of a :attr:`Spec.text`: ``.json`` for a spec built in code (a
-    TOML document never starts with ``{``), ``.toml`` for a spec file."""
-    return ".json" if text.lstrip().startswith("{") else ".toml"
-
-
 def spec_from_text(text: str, source: str = "<string>") -> Spec:
     """The spec of a :attr:`Spec.text` as results files record it: TOML (a spec file) or
     JSON (a spec built in code). A TOML document never starts with ``{``."""
@@ -694,8 +690,6 @@ def _validate_cases(spec: Spec) -> dict[tuple, tuple[float, Case]]:
     spec.n_steps = steps
     spec.n_element_steps = element_steps
     spec.peak_case_reason = case_memory_reason(spec.case(spec.peak_case_index).inputs)
-    from .case import build_objects  # here, not at import: case.py imports this module
-
     try:
         build_objects(first.inputs)
     except (DesignError, GaitError, SimulationError, TaskError, ControlError) as exc:
