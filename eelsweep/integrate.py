@@ -427,18 +427,32 @@ def _accept(sp, q, v, a, d, h):
 
 
 @njit(cache=True, inline="always")
+def _save_state(q, v, a, saved):
+    """``saved`` = ``(q, v, a)``, the start of the next step, for a cut-back. Element by
+    element: a slice assignment (``saved[0, :] = q``) makes Numba compile its shape
+    check's error message, string formatting that cost seconds of every first run."""
+    for k in range(q.shape[0]):
+        saved[0, k] = q[k]
+        saved[1, k] = v[k]
+        saved[2, k] = a[k]
+
+
+@njit(cache=True, inline="always")
 def _restart_step(q, v, a, works, powers, saved, saved_works, level):
     """Put back the state, works and powers of the step's start, to take the step again
     as sub-steps after a failure at ``level`` (works and powers are saved at the first
     failure: the failed step added no work)."""
     if level == 0:
-        saved_works[:3] = works
-        saved_works[3:] = powers
-    works[:] = saved_works[:3]
-    powers[:] = saved_works[3:]
-    q[:] = saved[0]
-    v[:] = saved[1]
-    a[:] = saved[2]
+        for k in range(3):
+            saved_works[k] = works[k]
+            saved_works[3 + k] = powers[k]
+    for k in range(3):
+        works[k] = saved_works[k]
+        powers[k] = saved_works[3 + k]
+    for k in range(q.shape[0]):
+        q[k] = saved[0, k]
+        v[k] = saved[1, k]
+        a[k] = saved[2, k]
 
 
 @njit(cache=True, nogil=True)
@@ -446,11 +460,14 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
     """Advance ``n_steps`` from state ``(q, v)`` (model coordinates; ``pose`` for linear).
 
     ``ctl`` is a controller (:mod:`eelsweep.control`), asked after every accepted step
-    whether to sample and steer ``gait.drive``, or ``control.INACTIVE`` for the open loop.
+    whether to sample and steer ``gait.drive``, or None for the open loop.
     ``watch`` (:class:`eelsweep.settling.Watch`) ends the run, ok, at the first record at
-    which the run is steady; ``settling.INACTIVE_WATCH`` never does. ``finish``
-    (:class:`eelsweep.course.Finish`) ends it the same way at the record that completes
-    a task's course; ``course.INACTIVE_FINISH`` never does.
+    which the run is steady; None never does. ``finish`` (:class:`eelsweep.course.Finish`)
+    ends it the same way at the record that completes a task's course; None never does.
+    None, not an inactive table, because Numba prunes a branch on an argument that is
+    None before it types the body: a run compiles only the controller, settling watch
+    and course kernels it uses (each combination is its own signature of ``_run``), and
+    a plain run compiles about half the code (:data:`eelsweep._jit_cache.COLD_COMPILE_S`).
     ``progress[0]`` is set to the number of steps done after every step: the kernel
     releases the GIL, so another thread can read it to show progress while it runs.
 
@@ -532,7 +549,11 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
 
     # initial acceleration from M a0 = f_ext - f_int - f_damp
     _torques(gait, 0.0, tau)
-    _forces(st, q, v, tau, f_int, f_damp, f_ext, tangent, 0.0, 0.0, False, geometry, normals)
+    # np.bool_(False) and np.int64(0) below, not bare constants: Numba compiles a kernel
+    # called with a literal (False, 0, or the 1 a loop counter starts at) as a
+    # specialization of its own, beside the one for the loop's bool or int64: seconds
+    # of every first run for nothing.
+    _forces(st, q, v, tau, f_int, f_damp, f_ext, tangent, 0.0, 0.0, np.bool_(False), geometry, normals)
     for k in range(n):
         a[k] = f_ext[k] - f_int[k] - f_damp[k]
     mass_factor = st.mass.copy()
@@ -542,11 +563,10 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
     powers[0], powers[1], powers[2] = _powers(st, v, tau, geometry, normals, mv)
     if modal:
         powers[2] = _dot(f_damp, v)
-    _record(st, rec, 0, 0.0, q, v, pose, gait, tau, works, mv)
-    saved[0, :] = q
-    saved[1, :] = v
-    saved[2, :] = a
-    n_rec = 1
+    n_rec = np.int64(0)
+    _record(st, rec, n_rec, 0.0, q, v, pose, gait, tau, works, mv)
+    _save_state(q, v, a, saved)
+    n_rec += 1
     iterations = 0
     cut_back = 0
     history = 0  # consecutive full steps behind d1, d2, d3
@@ -608,7 +628,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
                             # stale tangent contracts slowly); otherwise modified Newton
                             refresh = it == 0 or previous_step > sp.refresh_step
                             if refresh:
-                                tangent[:] = constant_tangent
+                                _blocks_set(tangent, constant_tangent, 1.0)
                             _forces(
                                 st,
                                 qf,
@@ -709,17 +729,15 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
         if linear:
             _rezero_frame(st, q, v, a, pose)
         progress[0] = step + 1
-        if ctl.active and _control_due(ctl.sense, q, pose, step + 1):  # closed loop: a sample
+        if ctl is not None and _control_due(ctl.sense, q, pose, step + 1):  # closed loop: a sample
             _control_sample(ctl, gait, q, pose, step + 1)
         if (step + 1) % record_every == 0:
             _record(st, rec, n_rec, (step + 1) * dt, q, v, pose, gait, tau, works, mv)
             n_rec += 1
-            if (watch.active and _watch_record(watch, rec, n_rec - 1)) or (
-                finish.active and _finish_record(finish, rec, n_rec - 1)
-            ):
+            if watch is not None and _watch_record(watch, rec, n_rec - 1):
+                return CODE_OK, step + 1, n_rec, iterations, cut_back
+            if finish is not None and _finish_record(finish, rec, n_rec - 1):
                 return CODE_OK, step + 1, n_rec, iterations, cut_back
         if level == 0:  # keep the start of the next step, for a cut-back
-            saved[0, :] = q
-            saved[1, :] = v
-            saved[2, :] = a
+            _save_state(q, v, a, saved)
     return CODE_OK, n_steps, n_rec, iterations, cut_back

@@ -166,7 +166,8 @@ def _settled_window(u, w, m, length_m, tol, scratch):
     ``scratch`` (>= m floats) is overwritten (the medians sort it)."""
     if m < 1:
         return 0, False
-    scratch[:m] = u[:m]
+    for k in range(m):  # not scratch[:m] = u[:m]: its shape check compiles seconds of string formatting
+        scratch[k] = u[k]
     speed_scale = max(np.median(scratch[:m]), SPEED_FLOOR_M_S)
     for k in range(m):
         scratch[k] = abs(w[k])

@@ -355,6 +355,12 @@ def _allocate_records(n_rec: int, n_nodes: int, n_act: int):
     )
 
 
+def _if_active(table):
+    """``table`` (a controller, watch or finish) for the time loop, None if inactive:
+    Numba then prunes its branch and compiles none of its kernels (``integrate._run``)."""
+    return table if table.active else None
+
+
 def _watch(stop: SteadyStop | None, gait, table, duration: float, length_m: float):
     """The time loop's :class:`eelsweep.settling.Watch` of ``stop``: from the last
     segment's start plus ``stop.min_time_s``, with room for every cycle of the run."""
@@ -595,9 +601,9 @@ def simulate(
         int(record_every),
         records,
         progress,
-        ctl,
-        watch,
-        finish,
+        _if_active(ctl),
+        _if_active(watch),
+        _if_active(finish),
     )
     wall = time.perf_counter() - start
     status = STATUSES[int(code)]
