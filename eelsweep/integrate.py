@@ -456,7 +456,7 @@ def _restart_step(q, v, a, works, powers, saved, saved_works, level):
 
 
 @njit(cache=True, nogil=True)
-def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, watch, finish):
+def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, watch, finish, linear, modal):
     """Advance ``n_steps`` from state ``(q, v)`` (model coordinates; ``pose`` for linear).
 
     ``ctl`` is a controller (:mod:`eelsweep.control`), asked after every accepted step
@@ -468,6 +468,9 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
     None before it types the body: a run compiles only the controller, settling watch
     and course kernels it uses (each combination is its own signature of ``_run``), and
     a plain run compiles about half the code (:data:`eelsweep._jit_cache.COLD_COMPILE_S`).
+    ``linear`` and ``modal`` are switches of the same kind: ``()`` for the linear model
+    and for its modal damping (``st.inverse_axial`` non-empty), None otherwise, so a
+    corotational run compiles none of the floating frame's and modal damping's kernels.
     ``progress[0]`` is set to the number of steps done after every step: the kernel
     releases the GIL, so another thread can read it to show progress while it runs.
 
@@ -496,8 +499,6 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
     af_ = sp.alpha_f
     k_scale = 1.0 - af_
     ca = 0.5 / sp.beta - 1.0
-    linear = st.model == MODEL_LINEAR
-    modal = st.inverse_axial.shape[0] > 0
     n_nodes = st.x_ref.shape[0]
     # Newton's tangent S (general blocks, factored in place by block LU) is rebuilt from
     # its constant part, set up here for dt, and the state-dependent part that _forces
@@ -526,7 +527,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
     # modal damping: the step's constant right-hand side, the damping force in it, the
     # right-hand side of the last solve, drag now and at the last iteration; a vector in
     # axial and lateral blocks; the structural part of S (eelsweep/modal_step.py)
-    n_modal = n if modal else 0
+    n_modal = n if modal is not None else 0
     rhs = np.zeros(n_modal)
     cw = np.zeros(n_modal)
     b = np.zeros(n_modal)
@@ -535,7 +536,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
     blk_ax = np.zeros(st.inverse_axial.shape[1])
     blk_lat = np.zeros(st.inverse_lateral.shape[1])
     structural = np.zeros_like(st.mass)
-    if modal:
+    if modal is not None:
         _blocks_set(structural, st.mass, (1.0 - sp.alpha_m) / (sp.beta * dt * dt))
         _blocks_add(structural, st.stiffness, k_scale)
     geometry = np.zeros((st.axial_stiffness.shape[0], 3))  # element directions, for _powers
@@ -544,7 +545,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
     works = np.zeros(3)  # actuator work, fluid and damping dissipation (J)
     powers = np.zeros(3)  # and the powers (W) at the last accepted state
 
-    if linear:
+    if linear is not None:
         _rezero_frame(st, q, v, a, pose)
 
     # initial acceleration from M a0 = f_ext - f_int - f_damp
@@ -561,7 +562,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
         return CODE_DIVERGED, 0, 0, 0, 0
     _block_ldlt_solve(mass_factor, a)
     powers[0], powers[1], powers[2] = _powers(st, v, tau, geometry, normals, mv)
-    if modal:
+    if modal is not None:
         powers[2] = _dot(f_damp, v)
     n_rec = np.int64(0)
     _record(st, rec, n_rec, 0.0, q, v, pose, gait, tau, works, mv)
@@ -589,7 +590,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
             for sub in range(n_sub):
                 t_s = t0 + sub * h
                 _torques(gait, t_s + k_scale * h, tau)
-                if modal:
+                if modal is not None:
                     _linear_step_rhs(st, sp, h, q, v, a, tau, rhs, cw, dq, res, blk_ax, blk_lat)
                 # Predictor: quadratic extrapolation of the last three increments (error
                 # ~1e-8 m at dt = 1e-3), constant velocity before there are three. Not
@@ -615,7 +616,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
                             qf[k] = q[k] + k_scale * d[k]
                             vf[k] = k_scale * vk + af_ * v[k]
                             a_m[k] = (1.0 - sp.alpha_m) * ak + sp.alpha_m * a[k]
-                        if modal:  # the linear model with modal damping needs no residual
+                        if modal is not None:  # the linear model with modal damping needs no residual
                             refresh = False
                             step_max = _linear_iterate(
                                 st, it, qf, vf, d, rhs, b, drag, drag_last, tangent, normals, blk_ax, blk_lat
@@ -700,7 +701,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
                 if af_ != 0.0:  # generalized-alpha took the torques at t_{n+1-alpha_f}
                     _torques(gait, t_s + h, tau)
                 p_act, p_fluid, p_damp = _powers(st, v, tau, geometry, normals, mv)
-                if modal:
+                if modal is not None:
                     p_damp = _linear_damping_power(st, sp, h, v, d, b, cw, structural, f_damp, blk_ax, blk_lat)
                 works[0] += 0.5 * h * (powers[0] + p_act)
                 works[1] += 0.5 * h * (powers[1] + p_fluid)
@@ -711,7 +712,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
             if not failed:
                 break
             # cut back: start the step again as twice as many sub-steps
-            if modal or level == sp.max_cutbacks:
+            if modal is not None or level == sp.max_cutbacks:
                 return first_code, step, n_rec, iterations, cut_back
             _restart_step(q, v, a, works, powers, saved, saved_works, level)
             level += 1
@@ -726,7 +727,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
             _set_constant_tangent(st, sp, dt, constant_tangent)
             cut_back += 1
             history = 0  # the increments before the cut-back are not this step size's
-        if linear:
+        if linear is not None:
             _rezero_frame(st, q, v, a, pose)
         progress[0] = step + 1
         if ctl is not None and _control_due(ctl.sense, q, pose, step + 1):  # closed loop: a sample

@@ -492,7 +492,7 @@ def simulate(
     if isinstance(dt, str) or accuracy is not None:
         return _simulate_auto(locals())  # its arguments: nothing else is bound yet
     from .control import INACTIVE, Controller, ControlLog, pack_controller
-    from .integrate import _run
+    from .integrate import MODEL_LINEAR, _run
     from .tasks import Task
 
     design = Design() if design is None else design
@@ -604,6 +604,8 @@ def simulate(
         _if_active(ctl),
         _if_active(watch),
         _if_active(finish),
+        () if structure.model == MODEL_LINEAR else None,  # switches: see integrate._run
+        () if structure.inverse_axial.shape[0] > 0 else None,
     )
     wall = time.perf_counter() - start
     status = STATUSES[int(code)]
