@@ -398,7 +398,11 @@ def settle(
     extrapolation where the run itself has not settled."""
     u = np.ascontiguousarray(cycle_speed, dtype=float)
     w = np.ascontiguousarray(cycle_turn, dtype=float)
-    out = _settle(u, w, u.size, float(length_m), float(tol), bool(extrapolate), np.empty(max(u.size, 1)))
+    scratch = np.empty(max(u.size, 1))
+    if not extrapolate:  # _settle's answer, without compiling the extrapolation's kernels for it
+        k0, steady = _settled_window(u, w, u.size, float(length_m), float(tol), scratch)
+        return Settling(int(k0), bool(steady), False, math.nan, math.nan, math.nan, math.nan, 0)
+    out = _settle(u, w, u.size, float(length_m), float(tol), True, scratch)
     k0, steady, known, u_inf, w_inf, u_err, w_err, k1 = out
     return Settling(int(k0), bool(steady), bool(known), u_inf, w_inf, u_err, w_err, int(k1))
 
