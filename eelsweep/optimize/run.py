@@ -36,7 +36,6 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import NonlinearConstraint, differential_evolution, minimize
 
 from ..sweep.backends import WORKER_WAIT_S
 from .quantities import derived_values, peak_torque_nm
@@ -233,6 +232,8 @@ def _local_stop(res, method: str, budget: int) -> _Stop:
 
 
 def _seed_kwargs(seed: int) -> dict:
+    from scipy.optimize import differential_evolution  # here: `import eelsweep` needs no scipy.optimize
+
     # scipy 1.15 renamed seed to rng (a Generator); the project allows scipy >= 1.11.
     params = inspect.signature(differential_evolution).parameters
     return {"rng": seed} if "rng" in params else {"seed": seed}
@@ -240,6 +241,8 @@ def _seed_kwargs(seed: int) -> dict:
 
 def _input_constraint(spec: OptimizationSpec):
     """The spec's input-only constraints as one NonlinearConstraint for DE (or None)."""
+    from scipy.optimize import NonlinearConstraint  # here: `import eelsweep` needs no scipy.optimize
+
     cons = [c for c in spec.constraints if c.input_only]
     if not cons:
         return ()
@@ -257,6 +260,8 @@ def _input_constraint(spec: OptimizationSpec):
 def _run_de(search: Search, spec: OptimizationSpec, stage: Stage, start: int) -> tuple[_Stop, np.ndarray]:
     """DE on ``stage``: how it stopped, and its best point (the least infeasible one if
     no point it tried met the input constraints, which then were never evaluated)."""
+    from scipy.optimize import differential_evolution  # here: `import eelsweep` needs no scipy.optimize
+
     de = spec.de
     n = len(spec.variables)
     pop = max(5, de["popsize"] * n)
@@ -305,6 +310,8 @@ def _best_note(search: Search, stage: Stage) -> str:
 
 def _run_local(search: Search, spec: OptimizationSpec, stage: Stage, method: str, x_start, budget: int) -> _Stop:
     """A local method from ``x_start`` on the variables scaled to [0, 1], at most ``budget`` evaluations."""
+    from scipy.optimize import minimize  # here: `import eelsweep` needs no scipy.optimize
+
     lo = np.array([v.low for v in spec.variables])
     span = np.array([v.high - v.low for v in spec.variables])
     n = len(lo)

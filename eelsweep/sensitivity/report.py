@@ -33,12 +33,15 @@ import math
 import os
 import uuid
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from ..sweep.store import META_DIR, SweepError
 from .run import CASES_DIR, SensitivityResult
+
+if TYPE_CHECKING:  # imported where a frame is made: `import eelsweep` (and every sweep worker) needs no pandas
+    import pandas as pd
 
 __all__ = [
     "write_report",
@@ -69,6 +72,8 @@ def _key(method: str) -> tuple[str, str]:
 
 def indices_frame(result: SensitivityResult) -> pd.DataFrame:
     """The rows of ``indices.csv`` (module docstring)."""
+    import pandas as pd
+
     spec = result.spec
     cols = _SOBOL + (("S2", "S2_conf") if spec.second_order else ()) if spec.method == "sobol" else _MORRIS
     key, conf = _key(spec.method)
@@ -136,6 +141,8 @@ def _finite(x: float) -> float:
 
 def failures_frame(result: SensitivityResult) -> pd.DataFrame:
     """Every (output, sample) without a usable value: ``failures.csv``."""
+    import pandas as pd
+
     spec, samples = result.spec, result.samples
     rows = []
     for a in result.analyses:
@@ -154,6 +161,8 @@ def failures_frame(result: SensitivityResult) -> pd.DataFrame:
 
 def samples_frame(result: SensitivityResult, case_ids: dict[int, str]) -> pd.DataFrame:
     """SALib's samples and the case each scenario ran them as: ``samples.csv``."""
+    import pandas as pd
+
     spec, samples = result.spec, result.samples
     df = pd.DataFrame(samples.X, columns=list(spec.names))
     df.insert(0, "group", samples.groups)
@@ -357,6 +366,8 @@ def is_sensitivity_dir(path) -> bool:
 def load_indices(out_dir) -> pd.DataFrame:
     """``indices.csv`` of a sensitivity directory; ``df.attrs["sensitivity"]`` holds its
     ``sensitivity.json`` (spec, statuses, revision)."""
+    import pandas as pd
+
     out = Path(out_dir)
     try:
         summary = json.loads(report_file(out, SUMMARY_FILE).read_text(encoding="utf-8"))
