@@ -29,11 +29,13 @@ import traceback
 from dataclasses import dataclass
 from typing import Callable
 
+import numpy as np
+
 from ..course import TASK_METRIC_UNITS, failed_task_metrics, task_metrics
 from ..design import Design
 from ..gait import SCHEDULE_PRESETS, Gait, Schedule, Segment
 from ..metrics import EXTRAPOLATED_KEY, METRIC_UNITS, failed_metrics, steady_metrics
-from ..settling import SteadyStop
+from ..settling import SteadyStop, settle
 from ..simulate import Damping, Fluid, simulate
 from ..stepsize import AUTO
 from ..warmstart import start_state
@@ -325,10 +327,17 @@ def unit_failed_rows(unit, status: str, error: str) -> list[dict]:
 _WARM: set = set()
 
 
-def _warm_up(design, gait, sim: dict) -> None:
-    """Run three steps once per process and kernel variant so Numba compiles (or loads
-    its cache) outside any case's timing."""
+def _warm_up(design, gait, sim: dict, metric_kwargs: dict) -> None:
+    """Run three steps and the steady rule once per process and kernel variant so Numba
+    compiles (or loads its cache) outside any case's timing: the coordinator before the
+    workers start (runner._compile_here_first), so that they load every kernel a case
+    uses rather than each compile the ones it missed, side by side."""
+    extrapolate = bool(metric_kwargs.get("extrapolate", False))
+    # the time loop's variants: model, damping, integrator, fluid, and which of the
+    # controller, settling watch and course it runs with (integrate._run)
     key = (sim["model"], sim["integrator"], sim["damping"].kind, sim["fluid"] is None)
+    task = getattr(gait, "course", None) is not None  # a Task: its course, and its controller if it has one
+    key += (task, task and gait.controller is not None, sim.get("stop") is not None, extrapolate)
     if key in _WARM:
         return
     _WARM.add(key)
@@ -336,6 +345,7 @@ def _warm_up(design, gait, sim: dict) -> None:
     fixed = {k: v for k, v in sim.items() if k != "accuracy"}
     try:
         simulate(design, gait, **{**fixed, "dt": dt, "duration": 3 * dt, "record_every": 1})
+        settle(np.zeros(1), np.zeros(1), 1.0, extrapolate=extrapolate)  # steady_metrics' kernels
     except Exception:  # the case itself will report whatever is wrong
         pass
 
@@ -356,7 +366,7 @@ def _simulate_case(index: int, cid: str, inputs: dict, in_worker=None, start=Non
         return in_worker(index, dict(inputs), lambda: _simulate_case(index, cid, inputs, None, start, warm_from))
     try:
         design, gait, sim, metric_kwargs = build_objects(inputs)
-        _warm_up(design, gait, sim)
+        _warm_up(design, gait, sim, metric_kwargs)
         if start is not None:
             sim = {**sim, "q0": start[0], "v0": start[1]}
         t0 = time.perf_counter()

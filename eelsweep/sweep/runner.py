@@ -291,10 +291,10 @@ def _compile_here_first(spec: Spec) -> None:
     if first is None:
         return
     try:
-        design, gait, sim, _ = build_objects(first.inputs)
+        design, gait, sim, metric_kwargs = build_objects(first.inputs)
     except Exception:  # the case itself will report whatever is wrong
         return
-    _warm_up(design, gait, sim)
+    _warm_up(design, gait, sim, metric_kwargs)
 
 
 def _all_ids(spec: Spec) -> set[str]:
