@@ -411,8 +411,9 @@ def _torques(table, t, out):
     if table.drive.shape[0]:
         # Closed loop: corrections of zero leave every product and sum below as the open
         # loop's (x + 0 * u == x), so a controller with zero gains repeats it bit for bit.
-        da = _drive_value(table.drive, 0, t)
-        do = _drive_value(table.drive, 2, t)
+        # np.int64: a literal channel would compile _drive_value once per channel
+        da = _drive_value(table.drive, np.int64(0), t)
+        do = _drive_value(table.drive, np.int64(2), t)
         for j in range(out.shape[0]):
             out[j] = (table.amplitude[s, j] + da * table.unit_amplitude[j]) * math.sin(big_phi + table.phase[s, j]) + (
                 table.offset[s, j] + do * table.unit_offset[j]
