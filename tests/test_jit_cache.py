@@ -19,7 +19,7 @@ import pytest
 
 PLAIN_RUN = """
 from eelsweep import simulate, steady_metrics
-steady_metrics(simulate(duration=0.3, dt=2e-3), min_time_s=0.0)
+steady_metrics(simulate(duration=3.0, dt=5e-3), min_time_s=0.0)
 """
 
 
