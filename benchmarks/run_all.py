@@ -35,6 +35,7 @@ BENCHMARKS = (
     ("workers", "bench_workers.py", "Sweep throughput on 1 and 2 workers, per-case overhead"),
     ("dt", "bench_dt.py", "The step size a user needs"),
     ("control", "bench_control.py", "Closed-loop overhead: controllers in the time loop against the open loop"),
+    ("startup", "bench_startup.py", "Fixed costs: import, first-run compile, a sweep's time outside its cases"),
 )
 #: Sections whose script can also rewrite them alone (``--doc docs/BENCHMARKS.md``): written
 #: between generated-block markers named ``bench-<name>``.
@@ -88,7 +89,7 @@ def _target_rows(data: dict) -> list[str]:
     for name, _, _ in BENCHMARKS:
         for t in data[name].get("targets", []):
             target = fmt(t["target"], ",.0f") if t["target"] >= 100 else fmt(t["target"], "g")
-            spec = ">= " + target if "overhead" not in t["name"] else "< " + target
+            spec = "< " + target if t.get("lower_is_better", "overhead" in t["name"]) else ">= " + target
             digits = ",.0f" if (t.get("median") or 0) >= 100 else ".2f"
             cpu = fmt(t.get("per_cpu_s"), digits)
             rows.append(
@@ -146,6 +147,14 @@ def _noise_lines(data: dict, waits: dict) -> list[str]:
             f"- closed loop: (max - min) / median over the repeats of one case ranged {100 * min(spreads):.0f} % "
             f"to {100 * max(spreads):.0f} %; other work used {c['load']['timed_runs']['other_cores']:.2f} CPUs."
         )
+    st = data["startup"]
+    loads = st["import"]["load_1min"] + [
+        x for c in ("simulate", "quickstart") for r in st[c].values() for x in r["load_1min"]
+    ]
+    lines.append(
+        f"- fixed costs: load average (1 min) {min(loads):.1f} to {max(loads):.1f} over its commands; CPU seconds "
+        "(user + sys, workers included) are printed beside each wall time."
+    )
     return lines
 
 
@@ -192,6 +201,16 @@ def _highlights(data: dict) -> list[str]:
             f"Per-case overhead, jobs=1: {w['per_jobs']['1']['overhead_pct']['median']:.1f} %, of which "
             f"steady_metrics {metrics_pct:.1f} %."
         )
+    su = data["startup"]
+    sim = su["simulate"]
+    cold = sim.get("cold")
+    lines.append(
+        f"- fixed costs: `import eelsweep` {su['import']['wall_s']['median']:.2f} s; `eelsweep simulate --duration 5` "
+        + (f"cold {cold['wall_s']['median']:.1f} s (CPU {cold['cpu_s']['median']:.1f} s), " if cold else "")
+        + f"warm {sim['warm']['wall_s']['median']:.2f} s; a sweep's time outside its cases "
+        f"{su['fixed_overhead']['overhead_s']['median']:.2f} s ({su['fixed_overhead']['n_cases']} cases, "
+        f"--jobs {su['fixed_overhead']['jobs']})."
+    )
     return lines
 
 

@@ -9,7 +9,10 @@ starts a fresh cache, and two versions of eelsweep never share one; editing a mo
 without kernels keeps the cache. ``NUMBA_CACHE_DIR``, when set, is respected.
 
 A cold cache (a fresh install, or an edited kernel) costs the first run about
-:data:`COLD_COMPILE_S` of compiling; :func:`note_if_cold` says so before it starts.
+:data:`COLD_COMPILE_S` of compiling; :func:`note_if_cold` says so before it starts. Each
+variant of the time loop (with or without a controller, a settling watch, a course, the
+linear model) is its own signature of ``_run`` in the same cache, compiled the first
+time a run needs it.
 """
 
 from __future__ import annotations
@@ -21,9 +24,12 @@ import pathlib
 
 import numba
 
-#: Seconds the first run spends compiling every kernel on a cold cache (measured
-#: 18.4-18.8 s on the project's 2-core machine; a warm cache loads them in ~0.2 s).
-COLD_COMPILE_S = 20
+#: Seconds the first run spends compiling its kernels on a cold cache: ``eelsweep
+#: simulate --duration 5`` took 20.0-24.2 s (median 21.2 s, CPU the same) at load 0.7-0.9
+#: on the project's 2-core machine, ``benchmarks/bench_startup.py``; a warm cache loads
+#: them in ~0.5 s. A run compiles only the kernels it uses (``integrate._run``): a
+#: controller, a course or stop-when-steady adds its own, a few seconds each, once.
+COLD_COMPILE_S = 21
 
 
 def _configure() -> None:

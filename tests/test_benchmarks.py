@@ -50,7 +50,10 @@ def quick_run(tmp_path_factory):
         timeout=600,
     )
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
-    data = {name: json.loads((out / f"{name}.json").read_text()) for name in ("steps", "workers", "dt", "control")}
+    data = {
+        name: json.loads((out / f"{name}.json").read_text())
+        for name in ("steps", "workers", "dt", "control", "startup")
+    }
     return out, data, (out / "BENCHMARKS.md").read_text()
 
 
@@ -239,6 +242,23 @@ def test_control_json(quick_run):
 
 
 @pytest.mark.slow
+def test_startup_json(quick_run):
+    _, data, md = quick_run
+    d = data["startup"]
+    assert d["repeats"] == 1 and d["jobs"] == 2
+    # --quick: warm figures only (a cold compile takes too long for a smoke test)
+    assert set(d["simulate"]) == {"warm"} and set(d["quickstart"]) == {"warm"}
+    for s in (d["import"], d["simulate"]["warm"], d["quickstart"]["warm"]):
+        assert _positive(s["wall_s"]["median"]) and _positive(s["cpu_s"]["median"]) and len(s["load_1min"]) == 1
+    f = d["fixed_overhead"]
+    assert f["n_cases"] == 2 and _positive(f["cases_s_per_job"]["median"])
+    # the overhead is defined from the same sweep's figures: its wall minus its cases' time per job
+    assert f["overhead_s"]["median"] == pytest.approx(f["wall_s"]["median"] - f["cases_s_per_job"]["median"])
+    assert [(t["name"], t["target"]) for t in d["targets"]] == [("per-sweep fixed overhead (s)", 1.0)]
+    assert "| per-sweep fixed overhead (s) | < 1 |" in md
+
+
+@pytest.mark.slow
 def test_markdown_has_machine_commands_and_every_table(quick_run):
     out, data, md = quick_run
     for heading in (
@@ -250,7 +270,8 @@ def test_markdown_has_machine_commands_and_every_table(quick_run):
         "## 2. Sweep throughput",
         "## 3. The step size",
         "## 4. Closed-loop overhead",
-        "## 5. Whole studies",
+        "## 5. Fixed costs",
+        "## 6. Whole studies",
     ):
         assert heading in md, heading
     # the whole-study block is bench_studies.py's to write: kept, or a pointer to it
@@ -258,10 +279,10 @@ def test_markdown_has_machine_commands_and_every_table(quick_run):
     meta = data["steps"]["meta"]
     assert meta["cpu"] in md and meta["numba"] in md and data["steps"]["meta"]["git_revision"].split("+")[0] in md
     assert "python benchmarks/run_all.py --quick" in md
-    for name in ("steps", "workers", "dt", "control"):
+    for name in ("steps", "workers", "dt", "control", "startup"):
         first_line = data[name]["table"].splitlines()[0]
         assert first_line in md, name
-    assert md.count("```text") == 4
+    assert md.count("```text") == 5
     assert "quick mode" in md
 
 
