@@ -25,11 +25,12 @@ import pathlib
 import numba
 
 #: Seconds the first run spends compiling its kernels on a cold cache: ``eelsweep
-#: simulate --duration 5`` took 20.0-24.2 s (median 21.2 s, CPU the same) at load 0.7-0.9
-#: on the project's 2-core machine, ``benchmarks/bench_startup.py``; a warm cache loads
-#: them in ~0.5 s. A run compiles only the kernels it uses (``integrate._run``): a
-#: controller, a course or stop-when-steady adds its own, a few seconds each, once.
-COLD_COMPILE_S = 21
+#: simulate --duration 5`` took 20.0-24.2 s (medians of 3: 21.2 and 22.9 s, CPU the
+#: same) at load 0.7-1.0 on the project's 2-core machine (``benchmarks/bench_startup.py``;
+#: 75 s before only the kernels a run uses were compiled); a warm cache loads them in
+#: ~0.5 s. A run compiles only the kernels it uses (``integrate._run``): a controller, a
+#: course or stop-when-steady adds its own, a few seconds each, once.
+COLD_COMPILE_S = 22
 
 
 def _configure() -> None:
