@@ -431,30 +431,50 @@ def _accept(sp, q, v, a, d, h):
 
 
 @njit(cache=True, inline="always")
+def _save_state(q, v, a, saved):
+    """``saved`` = ``(q, v, a)``, the start of the next step, for a cut-back. Element by
+    element: a slice assignment (``saved[0, :] = q``) makes Numba compile its shape
+    check's error message, string formatting that cost seconds of every first run."""
+    for k in range(q.shape[0]):
+        saved[0, k] = q[k]
+        saved[1, k] = v[k]
+        saved[2, k] = a[k]
+
+
+@njit(cache=True, inline="always")
 def _restart_step(q, v, a, works, powers, saved, saved_works, level):
     """Put back the state, works and powers of the step's start, to take the step again
     as sub-steps after a failure at ``level`` (works and powers are saved at the first
     failure: the failed step added no work)."""
     if level == 0:
-        saved_works[:3] = works
-        saved_works[3:] = powers
-    works[:] = saved_works[:3]
-    powers[:] = saved_works[3:]
-    q[:] = saved[0]
-    v[:] = saved[1]
-    a[:] = saved[2]
+        for k in range(3):
+            saved_works[k] = works[k]
+            saved_works[3 + k] = powers[k]
+    for k in range(3):
+        works[k] = saved_works[k]
+        powers[k] = saved_works[3 + k]
+    for k in range(q.shape[0]):
+        q[k] = saved[0, k]
+        v[k] = saved[1, k]
+        a[k] = saved[2, k]
 
 
 @njit(cache=True, nogil=True)
-def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, watch, finish):
+def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, watch, finish, linear, modal):
     """Advance ``n_steps`` from state ``(q, v)`` (model coordinates; ``pose`` for linear).
 
     ``ctl`` is a controller (:mod:`eelsweep.control`), asked after every accepted step
-    whether to sample and steer ``gait.drive``, or ``control.INACTIVE`` for the open loop.
+    whether to sample and steer ``gait.drive``, or None for the open loop.
     ``watch`` (:class:`eelsweep.settling.Watch`) ends the run, ok, at the first record at
-    which the run is steady; ``settling.INACTIVE_WATCH`` never does. ``finish``
-    (:class:`eelsweep.course.Finish`) ends it the same way at the record that completes
-    a task's course; ``course.INACTIVE_FINISH`` never does.
+    which the run is steady; None never does. ``finish`` (:class:`eelsweep.course.Finish`)
+    ends it the same way at the record that completes a task's course; None never does.
+    None, not an inactive table, because Numba prunes a branch on an argument that is
+    None before it types the body: a run compiles only the controller, settling watch
+    and course kernels it uses (each combination is its own signature of ``_run``), and
+    a plain run compiles about half the code (:data:`eelsweep._jit_cache.COLD_COMPILE_S`).
+    ``linear`` and ``modal`` are switches of the same kind: ``()`` for the linear model
+    and for its modal damping (``st.inverse_axial`` non-empty), None otherwise, so a
+    corotational run compiles none of the floating frame's and modal damping's kernels.
     ``progress[0]`` is set to the number of steps done after every step: the kernel
     releases the GIL, so another thread can read it to show progress while it runs.
 
@@ -483,8 +503,6 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
     af_ = sp.alpha_f
     k_scale = 1.0 - af_
     ca = 0.5 / sp.beta - 1.0
-    linear = st.model == MODEL_LINEAR
-    modal = st.inverse_axial.shape[0] > 0
     n_nodes = st.x_ref.shape[0]
     # Newton's tangent S (general blocks, factored in place by block LU) is rebuilt from
     # its constant part, set up here for dt, and the state-dependent part that _forces
@@ -513,7 +531,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
     # modal damping: the step's constant right-hand side, the damping force in it, the
     # right-hand side of the last solve, drag now and at the last iteration; a vector in
     # axial and lateral blocks; the structural part of S (eelsweep/modal_step.py)
-    n_modal = n if modal else 0
+    n_modal = n if modal is not None else 0
     rhs = np.zeros(n_modal)
     cw = np.zeros(n_modal)
     b = np.zeros(n_modal)
@@ -522,7 +540,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
     blk_ax = np.zeros(st.inverse_axial.shape[1])
     blk_lat = np.zeros(st.inverse_lateral.shape[1])
     structural = np.zeros_like(st.mass)
-    if modal:
+    if modal is not None:
         _blocks_set(structural, st.mass, (1.0 - sp.alpha_m) / (sp.beta * dt * dt))
         _blocks_add(structural, st.stiffness, k_scale)
     geometry = np.zeros((st.axial_stiffness.shape[0], 3))  # element directions, for _powers
@@ -531,12 +549,16 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
     works = np.zeros(3)  # actuator work, fluid and damping dissipation (J)
     powers = np.zeros(3)  # and the powers (W) at the last accepted state
 
-    if linear:
+    if linear is not None:
         _rezero_frame(st, q, v, a, pose)
 
     # initial acceleration from M a0 = f_ext - f_int - f_damp
     _torques(gait, 0.0, tau)
-    _forces(st, q, v, tau, f_int, f_damp, f_ext, tangent, 0.0, 0.0, False, geometry, normals)
+    # np.bool_(False) and np.int64(0) below, not bare constants: Numba compiles a kernel
+    # called with a literal (False, 0, or the 1 a loop counter starts at) as a
+    # specialization of its own, beside the one for the loop's bool or int64: seconds
+    # of every first run for nothing.
+    _forces(st, q, v, tau, f_int, f_damp, f_ext, tangent, 0.0, 0.0, np.bool_(False), geometry, normals)
     for k in range(n):
         a[k] = f_ext[k] - f_int[k] - f_damp[k]
     mass_factor = st.mass.copy()
@@ -544,13 +566,12 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
         return CODE_DIVERGED, 0, 0, 0, 0
     _block_ldlt_solve(mass_factor, a)
     powers[0], powers[1], powers[2] = _powers(st, v, tau, geometry, normals, mv)
-    if modal:
+    if modal is not None:
         powers[2] = _dot(f_damp, v)
-    _record(st, rec, 0, 0.0, q, v, pose, gait, tau, works, mv)
-    saved[0, :] = q
-    saved[1, :] = v
-    saved[2, :] = a
-    n_rec = 1
+    n_rec = np.int64(0)
+    _record(st, rec, n_rec, 0.0, q, v, pose, gait, tau, works, mv)
+    _save_state(q, v, a, saved)
+    n_rec += 1
     iterations = 0
     cut_back = 0
     history = 0  # consecutive full steps behind d1, d2, d3
@@ -573,7 +594,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
             for sub in range(n_sub):
                 t_s = t0 + sub * h
                 _torques(gait, t_s + k_scale * h, tau)
-                if modal:
+                if modal is not None:
                     _linear_step_rhs(st, sp, h, q, v, a, tau, rhs, cw, dq, res, blk_ax, blk_lat)
                 # Predictor: quadratic extrapolation of the last three increments (error
                 # ~1e-8 m at dt = 1e-3), constant velocity before there are three. Not
@@ -599,7 +620,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
                             qf[k] = q[k] + k_scale * d[k]
                             vf[k] = k_scale * vk + af_ * v[k]
                             a_m[k] = (1.0 - sp.alpha_m) * ak + sp.alpha_m * a[k]
-                        if modal:  # the linear model with modal damping needs no residual
+                        if modal is not None:  # the linear model with modal damping needs no residual
                             refresh = False
                             step_max = _linear_iterate(
                                 st, it, qf, vf, d, rhs, b, drag, drag_last, tangent, normals, blk_ax, blk_lat
@@ -612,7 +633,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
                             # stale tangent contracts slowly); otherwise modified Newton
                             refresh = it == 0 or previous_step > sp.refresh_step
                             if refresh:
-                                tangent[:] = constant_tangent
+                                _blocks_set(tangent, constant_tangent, 1.0)
                             _forces(
                                 st,
                                 qf,
@@ -684,7 +705,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
                 if af_ != 0.0:  # generalized-alpha took the torques at t_{n+1-alpha_f}
                     _torques(gait, t_s + h, tau)
                 p_act, p_fluid, p_damp = _powers(st, v, tau, geometry, normals, mv)
-                if modal:
+                if modal is not None:
                     p_damp = _linear_damping_power(st, sp, h, v, d, b, cw, structural, f_damp, blk_ax, blk_lat)
                 works[0] += 0.5 * h * (powers[0] + p_act)
                 works[1] += 0.5 * h * (powers[1] + p_fluid)
@@ -695,7 +716,7 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
             if not failed:
                 break
             # cut back: start the step again as twice as many sub-steps
-            if modal or level == sp.max_cutbacks:
+            if modal is not None or level == sp.max_cutbacks:
                 return first_code, step, n_rec, iterations, cut_back
             _restart_step(q, v, a, works, powers, saved, saved_works, level)
             level += 1
@@ -710,20 +731,18 @@ def _run(st, sp, gait, q, v, pose, n_steps, record_every, rec, progress, ctl, wa
             _set_constant_tangent(st, sp, dt, constant_tangent)
             cut_back += 1
             history = 0  # the increments before the cut-back are not this step size's
-        if linear:
+        if linear is not None:
             _rezero_frame(st, q, v, a, pose)
         progress[0] = step + 1
-        if ctl.active and _control_due(ctl.sense, q, pose, step + 1):  # closed loop: a sample
+        if ctl is not None and _control_due(ctl.sense, q, pose, step + 1):  # closed loop: a sample
             _control_sample(ctl, gait, q, pose, step + 1)
         if (step + 1) % record_every == 0:
             _record(st, rec, n_rec, (step + 1) * dt, q, v, pose, gait, tau, works, mv)
             n_rec += 1
-            if (watch.active and _watch_record(watch, rec, n_rec - 1)) or (
-                finish.active and _finish_record(finish, rec, n_rec - 1)
-            ):
+            if watch is not None and _watch_record(watch, rec, n_rec - 1):
+                return CODE_OK, step + 1, n_rec, iterations, cut_back
+            if finish is not None and _finish_record(finish, rec, n_rec - 1):
                 return CODE_OK, step + 1, n_rec, iterations, cut_back
         if level == 0:  # keep the start of the next step, for a cut-back
-            saved[0, :] = q
-            saved[1, :] = v
-            saved[2, :] = a
+            _save_state(q, v, a, saved)
     return CODE_OK, n_steps, n_rec, iterations, cut_back
