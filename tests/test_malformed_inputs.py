@@ -287,7 +287,7 @@ def assert_refused(kind: str, text: str, options: list[str] = ()) -> None:
 def test_the_generator_starts_from_valid_specs(kind):
     # the mutations alone make the specs invalid: each base spec passes as it is
     for doc in SPECS[kind]:
-        _PARSERS[kind](to_toml(doc))
+        assert _PARSERS[kind](to_toml(doc)).n_cases >= 1  # raises on an invalid base spec
 
 
 @pytest.mark.parametrize("kind", sorted(SPECS))
