@@ -12,6 +12,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+from conftest import TINY_BASE
 
 from eelsweep.cli import main as cli_main
 from eelsweep.optimize import optimize, register_evaluator, unregister_evaluator
@@ -286,20 +287,7 @@ def test_a_damaged_manifest_is_rebuilt_from_the_results(write_spec, tmp_path, da
 
 # ------------------------------------------------------- whose the files are
 #: GRID warm-started and stopped when steady: two more columns than GRID's table.
-WARM_STOP = (
-    """
-[sweep]
-warm_start = "nearest"
-[base]
-model = "linear"
-duration = 2.0
-dt = 2e-3
-[base.metrics]
-min_time_s = 0.5
-stop_when_steady = true
-"""
-    + GRID
-)
+WARM_STOP = '\n[sweep]\nwarm_start = "nearest"\n' + TINY_BASE + "stop_when_steady = true\n" + GRID
 
 
 def test_a_readable_table_of_another_spec_is_refused_and_left_where_it_is(analytic, write_spec, tmp_path, capsys):
