@@ -43,33 +43,16 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from _common import ROOT, background_load, fmt, provenance, publish, summary, table, verdict  # noqa: E402
+from bench_workers import grid_spec  # noqa: E402  (the same taper x offset grid)
 
 #: Issue 21 targets: first-run compile below 10 s (quiet 2-core box), per-sweep fixed overhead below 1 s.
 TARGET_COLD_S = 10.0
 TARGET_FIXED_S = 1.0
 
-TAPERS = ["1.50/0.50", "1.40/0.60", "1.30/0.70", "1.20/0.80", "1.10/0.90", "1.00/1.00"]
-
 
 def overhead_spec(n_tapers: int, n_offsets: int) -> str:
     """Short cases (3 s at 10 ms): a sweep whose time outside the cases shows."""
-    tapers = ", ".join(f'"{t}"' for t in TAPERS[:n_tapers])
-    offsets = ", ".join(repr(round(0.75 * k / max(n_offsets - 1, 1), 6)) for k in range(n_offsets))
-    return f"""
-[sweep]
-name = "bench-startup-overhead"
-[base]
-duration = 3.0
-dt = 0.01
-[base.metrics]
-min_time_s = 1.0
-[[axes]]
-param = "taper"
-values = [{tapers}]
-[[axes]]
-param = "c_o"
-values = [{offsets}]
-"""
+    return grid_spec(n_tapers, n_offsets, duration=3.0, dt=0.01, min_time_s=1.0, model="corotational")
 
 
 def timed(cmd: list[str], env: dict) -> dict:
