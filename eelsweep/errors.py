@@ -27,6 +27,8 @@ class                                      raised for                           
                                            (also a ``FileNotFoundError``)
 ``sweep.store.SweepError``                 a run that cannot go on               1
 ``sweep.store.DamagedFile``                an unreadable results file            1
+``paper.OverrideError``                    a ``reproduce --set``/``--layout``    2
+                                           override (also a ``ReproduceError``)
 ``paper.ReproduceError``                   the paper pipeline as asked           1
 =========================================  ====================================  =====
 

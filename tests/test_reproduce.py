@@ -351,6 +351,70 @@ def test_layout_override_reaches_every_study_but_the_layout_study():
         reproduce("unused", layout="spiral")
 
 
+WET = {"added_mass_coefficient": 1.0}
+
+
+@pytest.mark.parametrize("reduced", [True, False], ids=["reduced", "full"])
+def test_no_override_leaves_every_spec_its_file_text_and_hash(reduced):
+    for name in STUDIES:
+        path = SPECS / ("reduced" if reduced else "") / f"{name}.toml"
+        plain = parse_spec(path.read_text(), str(path))
+        # the layout study sweeps actuator_layout: an override of it leaves the spec alone
+        for overrides in (None, *([{"actuator_layout": "end_couple"}] if name == "actuator_layouts" else [])):
+            spec = study_spec(name, reduced=reduced, overrides=overrides)
+            assert spec.text == path.read_text() and spec.hash == plain.hash, name
+
+
+def test_an_override_reaches_every_study_and_the_runs_simulated_outside_the_sweeps():
+    from eelsweep.paper.refine import _refine_spec
+    from eelsweep.sweep.case import build_objects
+
+    for name in STUDIES:
+        dry, wet = study_spec(name, reduced=True), study_spec(name, reduced=True, overrides=WET)
+        assert wet.hash != dry.hash, name
+        assert {c.inputs["added_mass_coefficient"] for c in wet.cases()} == {1.0}, name
+        # the refinement rounds are built from the coarse spec's [base]
+        if name in ("amplitude_search", "offset_search"):
+            sub = _refine_spec(wet.doc, name, "linear", "t", [(1.0, 2.0, 3.0, 4.0, 5.0)], "test")
+            assert {c.inputs["added_mass_coefficient"] for c in sub.cases()} == {1.0}
+    # the demo trajectories and the brake study rerun the demo sweeps' case inputs
+    case = next(iter(study_spec("demo2", reduced=True, overrides=WET).cases()))
+    assert build_objects(case.inputs)[2]["fluid"].added_mass_coefficient == 1.0
+
+
+def test_an_override_a_study_sweeps_leaves_that_study_alone():
+    base = study_spec("amplitude_search", reduced=True)
+    spec = study_spec("amplitude_search", reduced=True, overrides={"A_2": 0.5, **WET})
+    assert [c.inputs["A_2"] for c in spec.cases()] == [c.inputs["A_2"] for c in base.cases()]
+    assert {c.inputs["A_2"] for c in study_spec("designs", reduced=True, overrides={"A_2": 0.5}).cases()} == {0.5}
+
+
+@pytest.mark.parametrize(
+    "option, message",
+    [
+        (["--set", "added_mass=1"], "--set added_mass: unknown parameter 'added_mass'"),
+        (["--set", "added_mass_coefficient=-1"], "--set added_mass_coefficient: added_mass_coefficient must be >= 0"),
+        (["--set", "added_mass_coefficient=wet"], "added_mass_coefficient must be a number (got a string 'wet')"),
+        (["--set", "added_mass_coefficient"], "--set takes KEY=VALUE with KEY a sweep parameter"),
+        (["--set", "added_mass_coefficient=1", "--set", "added_mass_coefficient=2"], "given twice"),
+        (["--set", "model=linear"], "choose them with --models"),
+        (["--set", "actuator_layout=spiral"], "actuator_layout 'spiral' is not one of authors"),
+        (["--layout", "spiral"], "layout must be one of authors, symmetric_pairs, end_couple"),
+        (["--layout", "authors", "--set", "actuator_layout=end_couple"], "the layout is given twice"),
+        (["--set", "actuator_layout=end_couple", "--only", "actuator_layouts"], "would change nothing"),
+        (["--set", "dt=0.5"], "study demo1 with dt=0.5: case 0: dt = 0.5 s gives 1.33 steps per gait cycle"),
+    ],
+)
+def test_a_bad_override_is_refused_before_anything_runs(option, message, tmp_path, capsys):
+    from eelsweep.cli import main
+
+    out = tmp_path / "out"
+    assert main(["reproduce", "--out", str(out), "--reduced", *option]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("eelsweep: error: ") and message in err, err
+    assert not out.exists()
+
+
 @pytest.mark.slow
 def test_degradation_tables_cover_actuators_and_levels(reduced_run):
     sym = pd.read_csv(reduced_run / "tables" / "degradation_symmetric.csv")

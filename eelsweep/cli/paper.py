@@ -3,8 +3,10 @@
 Exit codes: 0 done, 1 a reproduction that cannot run as asked (another spec's results
 in ``--out``, a missing spec, a notebook that failed, a document whose generated blocks
 do not fit: :class:`~eelsweep.paper.ReproduceError`, which reaches
-:func:`eelsweep.cli.main`, which prints its one line), 2 a bad option, 130 interrupted
-(finished cases are saved; rerun the same command to resume).
+:func:`eelsweep.cli.main`, which prints its one line), 2 a bad option (a ``--set``
+override or ``--layout`` a study cannot take among them, refused before anything runs:
+:class:`~eelsweep.paper.OverrideError`), 130 interrupted (finished cases are saved;
+rerun the same command to resume).
 """
 
 from __future__ import annotations
@@ -12,13 +14,14 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..paper import MODELS, REDUCED_ENV, STUDIES, ReproduceError, reproduce, reproduction_blocks
+from ..paper import MODELS, REDUCED_ENV, STUDIES, ReproduceError, parse_overrides, reproduce, reproduction_blocks
 from .sweep import positive_int
 
 __all__ = ["register", "reproduce_command"]
 
 
 def reproduce_command(args) -> int:
+    overrides = parse_overrides(args.set)  # a bad one is refused here, before anything runs
     try:
         record = reproduce(
             args.out,
@@ -33,6 +36,7 @@ def reproduce_command(args) -> int:
             notebook_dir=args.notebooks,
             log=sys.stderr,
             layout=args.layout,
+            overrides=overrides,
         )
         if args.doc:
             from ..docblocks import DocBlockError, fill_file
@@ -84,7 +88,19 @@ def register(subparsers) -> None:
     p.add_argument("--specs", metavar="DIR", help="directory of the paper specs (default sweeps/paper of the checkout)")
     p.add_argument("--notebooks", metavar="DIR", help="directory of the notebook scripts (default notebooks/)")
     p.add_argument(
-        "--layout", metavar="NAME", help="actuator layout of every study but the layout study (default: authors)"
+        "--set",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
+        help="set a sweep parameter (eelsweep params) in every study that does not sweep it, and so in all "
+        "the run simulates, e.g. --set added_mass_coefficient=1 for the water's inertia (repeatable; VALUE "
+        "as in a spec)",
+    )
+    p.add_argument(
+        "--layout",
+        metavar="NAME",
+        help="actuator layout of every study but the layout study (default: authors); "
+        "the same as --set actuator_layout=NAME",
     )
     p.add_argument(
         "--doc",

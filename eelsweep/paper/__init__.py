@@ -42,13 +42,21 @@ from .claims import CLAIMS, evaluate_claims
 from .notebooks import FIGURES, OUT_ENV, expected_figures, notebook_setup, run_notebooks
 from .pipeline import reproduce
 from .refine import SEARCH_REFINE, SEARCHES, Refine
-from .studies import LAYOUT_STUDY, MODELS, REDUCED_ENV, STUDIES, ReproduceError, reduced_from_env, study_spec
+from .studies import (
+    MODELS,
+    REDUCED_ENV,
+    STUDIES,
+    OverrideError,
+    ReproduceError,
+    parse_overrides,
+    reduced_from_env,
+    study_spec,
+)
 from .tables import degradation_table, demo_table, designs_table, layouts_table, search_best, search_table
 from .trajectories import load_trajectories
 
 __all__ = [
     "STUDIES",
-    "LAYOUT_STUDY",
     "MODELS",
     "SEARCHES",
     "SEARCH_REFINE",
@@ -60,6 +68,8 @@ __all__ = [
     "SCHEDULE_BRAKE_S",
     "BRAKE_DURATIONS_S",
     "ReproduceError",
+    "OverrideError",
+    "parse_overrides",
     "reproduce",
     "reduced_from_env",
     "study_spec",

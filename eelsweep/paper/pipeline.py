@@ -8,6 +8,12 @@ the tables (:mod:`.tables`) and the claims (:mod:`.claims`); the notebooks
 (:mod:`.notebooks`). ``DIR/reproduce.json`` records the options, the stage wall times,
 the machine's load, the versions and the git revision, and keeps the records of earlier
 runs into the same directory.
+
+Every study's spec is built (and checked) before anything runs, so that an override of
+``[base]`` (``overrides``, ``--set``) a study cannot take is refused before any work. The
+override reaches everything the run simulates: the refinement rounds are generated from
+their coarse spec's ``[base]``, and the demo trajectories, the brake study and the layout
+table's Demo 2 rerun the inputs of the demo sweeps' cases.
 """
 
 from __future__ import annotations
@@ -28,10 +34,13 @@ from .studies import (
     MODELS,
     RECORD_FILE,
     STUDIES,
+    OverrideError,
     ReproduceError,
+    check_overrides,
     parse_models,
     reduced_from_env,
     study_spec,
+    swept_params,
 )
 from .tables import degradation_table, demo_table, designs_table, layouts_table, search_best, search_table
 from .trajectories import save_trajectories
@@ -57,7 +66,6 @@ class _Options:
     backend: str
     timings: dict = field(default_factory=dict)
     log: object = None
-    layout: str | None = None
 
     def say(self, msg: str) -> None:
         if self.log is not None:
@@ -97,6 +105,7 @@ def reproduce(
     backend: str | None = None,
     log=None,
     layout: str | None = None,
+    overrides=None,
 ) -> dict:
     """Regenerate every study, table and figure of the paper into ``out``.
 
@@ -128,6 +137,12 @@ def reproduce(
     layout : str, optional
         Actuator layout of every study but the layout study (default: the Design
         default, ``authors``); e.g. ``symmetric_pairs`` to see what the layout changes.
+        The same as ``overrides={"actuator_layout": layout}``.
+    overrides : mapping, optional
+        ``{parameter: value}`` set in the ``[base]`` of every study that does not sweep
+        the parameter (``eelsweep reproduce --set KEY=VALUE``), e.g.
+        ``{"added_mass_coefficient": 1.0}`` for the water's inertia; checked as a spec's
+        values are. Recorded in the run record (``overrides``).
 
     Returns
     -------
@@ -137,6 +152,9 @@ def reproduce(
 
     Raises
     ------
+    OverrideError
+        An override (or layout) no study can take, refused before anything runs (a
+        :class:`ReproduceError`, and an input error: exit 2 on the command line).
     ReproduceError
         Bad options, a missing spec, results of another spec in ``out`` (use
         ``restart``), or a notebook that failed.
@@ -148,10 +166,7 @@ def reproduce(
     for name in only:
         if name not in STUDIES:
             raise ReproduceError(f"unknown study {name!r}; choose from {', '.join(STUDIES)}")
-    from ..design import ACTUATOR_LAYOUTS
-
-    if layout is not None and layout not in ACTUATOR_LAYOUTS:
-        raise ReproduceError(f"layout must be one of {', '.join(ACTUATOR_LAYOUTS)} (got {layout!r})")
+    overrides = _overrides(overrides, layout)
     opt = _Options(
         out=Path(out),
         jobs=jobs,
@@ -163,8 +178,8 @@ def reproduce(
         notebook_dir=Path(notebook_dir) if notebook_dir else DEFAULT_NOTEBOOK_DIR,
         backend=backend or ("serial" if jobs == 1 else "loky"),
         log=log,
-        layout=layout,
     )
+    specs = _study_specs(only, opt, overrides)
     fresh = restart or not any((opt.out / "sweeps").glob("*/*.parquet"))
     for sub in _OUTPUT_FOLDERS:
         if restart and (opt.out / sub).is_dir():
@@ -181,14 +196,18 @@ def reproduce(
         "models": list(opt.models),
         "studies": list(only),
         "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "actuator_layout": layout or "authors",
+        "actuator_layout": overrides.get("actuator_layout", "authors"),
+        "overrides": {k: list(v) if isinstance(v, tuple) else v for k, v in overrides.items()},
+        "overrides_left_to_axes": {
+            name: keys for name, spec in specs.items() if (keys := sorted(set(overrides) & swept_params(spec.doc)))
+        },
         "fresh_start": fresh,
         "load_average_start": [round(x, 2) for x in os.getloadavg()],
         "cpus": len(os.sched_getaffinity(0)),
     }
     _write_record(opt, record)  # the notebooks read it (reduced flag) even mid-run
 
-    _run_studies(only, opt)
+    _run_studies(specs, opt)
 
     t0 = time.perf_counter()
     for demo in _DEMOS:
@@ -230,12 +249,52 @@ def reproduce(
     return record
 
 
-def _run_studies(only, opt: _Options) -> None:
+def _overrides(overrides, layout: str | None) -> dict:
+    """The checked overrides of ``[base]``, ``layout`` among them as ``actuator_layout``."""
+    from ..design import ACTUATOR_LAYOUTS
+
+    overrides = check_overrides(overrides or {})
+    if layout is not None:
+        if layout not in ACTUATOR_LAYOUTS:
+            raise OverrideError(f"layout must be one of {', '.join(ACTUATOR_LAYOUTS)} (got {layout!r})")
+        if overrides.get("actuator_layout", layout) != layout:
+            raise OverrideError(
+                f"the layout is given twice (--layout {layout}, --set actuator_layout="
+                f"{overrides['actuator_layout']}); give it once"
+            )
+        overrides["actuator_layout"] = layout
+    return overrides
+
+
+def _study_specs(only, opt: _Options, overrides: dict) -> dict:
+    """Every study's spec with the overrides, built (and so checked) before anything runs."""
+    from ..sweep.params import SpecError
+
+    specs = {}
+    for name in only:
+        try:
+            specs[name] = study_spec(
+                name, reduced=opt.reduced, models=opt.models, spec_dir=opt.spec_dir, overrides=overrides
+            )
+        except SpecError as exc:
+            if not overrides:
+                raise
+            given = ", ".join(f"{k}={v}" for k, v in overrides.items())
+            raise OverrideError(f"study {name} with {given}: {exc}") from None
+    for key in overrides:
+        if all(key in swept_params(spec.doc) for spec in specs.values()):
+            raise OverrideError(
+                f"--set {key}: every study run ({', '.join(specs)}) sweeps {key}, so the override would change "
+                "nothing; drop it"
+            )
+    return specs
+
+
+def _run_studies(specs: dict, opt: _Options) -> None:
     """Each study's sweep, and the searches' refinement rounds (timed per study)."""
     refine = SEARCH_REFINE["reduced" if opt.reduced else "full"]
-    for name in only:
+    for name, spec in specs.items():
         t0 = time.perf_counter()
-        spec = study_spec(name, reduced=opt.reduced, models=opt.models, spec_dir=opt.spec_dir, layout=opt.layout)
         opt.say(f"{name}: {spec.n_cases} case(s) - {STUDIES[name]}")
         df = _run_spec(spec, opt.out / "sweeps" / name, opt)
         if name in SEARCHES:

@@ -4,6 +4,12 @@ A study is a spec of ``sweeps/paper/`` (full size) and its twin in
 ``sweeps/paper/reduced/`` (tiny grids, short runs, for CI). The specs and the
 notebooks live in the source checkout and are installed with the package
 (``eelsweep/_paper_specs``, ``eelsweep/_notebooks``): a checkout's own copies win.
+
+A run may override parameters of every study's ``[base]`` (``eelsweep reproduce --set
+KEY=VALUE``; ``--layout NAME`` is ``--set actuator_layout=NAME``): the water's inertia
+(``added_mass_coefficient``), another layout. A study that sweeps the parameter keeps its
+own values (in a spec the axis wins over ``[base]``), and its spec is then left as it is;
+with no override every spec is its file's text, so its hash and case ids do not change.
 """
 
 from __future__ import annotations
@@ -12,12 +18,12 @@ import os
 import tomllib
 from pathlib import Path
 
-from ..errors import EelsweepError
+from ..errors import EelsweepError, InputError
 
 __all__ = [
     "ReproduceError",
+    "OverrideError",
     "STUDIES",
-    "LAYOUT_STUDY",
     "MODELS",
     "REDUCED_ENV",
     "RECORD_FILE",
@@ -25,12 +31,20 @@ __all__ = [
     "DEFAULT_NOTEBOOK_DIR",
     "reduced_from_env",
     "study_spec",
+    "swept_params",
+    "parse_overrides",
+    "check_overrides",
     "parse_models",
 ]
 
 
 class ReproduceError(EelsweepError, RuntimeError):
     """The paper's reproduction cannot run as asked; the message says what to change."""
+
+
+class OverrideError(InputError, ReproduceError):
+    """An override of the studies' ``[base]`` (``--set``, ``--layout``) that cannot be used:
+    a bad option (exit 2), refused before anything runs; still a :class:`ReproduceError`."""
 
 
 #: Environment variable that switches on reduced mode (``1``, ``true``, ``yes``).
@@ -64,9 +78,6 @@ STUDIES: dict[str, str] = {
     "paper and authors' gaits, straight, turning and the Demo 2 brake",
 }
 
-#: The study that sweeps the actuator layouts itself (``--layout`` leaves it alone).
-LAYOUT_STUDY = "actuator_layouts"
-
 #: The structural models every study runs, in the order tables and blocks list them.
 MODELS = ("corotational", "linear")
 
@@ -76,7 +87,15 @@ def reduced_from_env() -> bool:
     return os.environ.get(REDUCED_ENV, "").strip().lower() in ("1", "true", "yes", "on")
 
 
-def study_spec(name: str, *, reduced: bool = False, models=MODELS, spec_dir=None, layout: str | None = None):
+def study_spec(
+    name: str,
+    *,
+    reduced: bool = False,
+    models=MODELS,
+    spec_dir=None,
+    layout: str | None = None,
+    overrides=None,
+):
     """The validated :class:`~eelsweep.sweep.Spec` of study ``name``, limited to ``models``.
 
     Parameters
@@ -90,23 +109,74 @@ def study_spec(name: str, *, reduced: bool = False, models=MODELS, spec_dir=None
     spec_dir : path, optional
         Directory of the full-size specs (default: ``sweeps/paper`` of the checkout).
     layout : str, optional
-        Run the study with this actuator layout (``[base] actuator_layout``) instead of
-        the default; the layout study, which sweeps the layouts, is left as it is.
+        The actuator layout: the same as ``overrides={"actuator_layout": layout}``.
+    overrides : mapping, optional
+        ``{parameter: value}`` set in the spec's ``[base]`` (checked by
+        :func:`check_overrides`), except those the study sweeps, which keep its axes' values.
+        Without any that apply the spec is its file's, text and hash.
     """
     from ..sweep import parse_spec, spec_from_dict
 
     path = _spec_path(name, reduced, spec_dir)
     text = path.read_text(encoding="utf-8")
     models = tuple(models)
-    override_layout = layout is not None and name != LAYOUT_STUDY
-    if set(models) == set(MODELS) and not override_layout:
-        return parse_spec(text, str(path))
+    overrides = check_overrides({**(overrides or {}), **({"actuator_layout": layout} if layout is not None else {})})
     doc = tomllib.loads(text)
+    apply = {k: v for k, v in overrides.items() if k not in swept_params(doc)}
+    if set(models) == set(MODELS) and not apply:
+        return parse_spec(text, str(path))
     if set(models) != set(MODELS):
         _limit_models(doc, models, path)
-    if override_layout:
-        doc.setdefault("base", {})["actuator_layout"] = layout
+    doc.setdefault("base", {}).update({k: list(v) if isinstance(v, tuple) else v for k, v in apply.items()})
     return spec_from_dict(doc, str(path))
+
+
+def swept_params(doc) -> set[str]:
+    """The parameters the axes of a spec document (a TOML dict) vary."""
+    from ..sweep.grid import parse_axis
+
+    return {p for i, axis in enumerate(doc.get("axes", [])) for p in parse_axis(axis, f"axes[{i}]").params}
+
+
+def parse_overrides(items) -> dict:
+    """``eelsweep reproduce --set KEY=VALUE`` options as ``{parameter: checked value}``.
+
+    VALUE is read as in a spec (a TOML value: ``1``, ``0.5``, ``true``, ``[1, 1, 0.5, 1,
+    1]``, ``"x"``), or as a plain string when it is none (``actuator_layout=end_couple``).
+    """
+    raw = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise OverrideError(
+                f"--set takes KEY=VALUE with KEY a sweep parameter (eelsweep params), e.g. "
+                f"--set added_mass_coefficient=1 (got {item!r})"
+            )
+        if key in raw:
+            raise OverrideError(f"--set {key} is given twice; give each parameter once")
+        try:
+            raw[key] = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            raw[key] = text.strip()
+    return check_overrides(raw, option="--set")
+
+
+def check_overrides(overrides, option: str = "overrides") -> dict:
+    """``{parameter: value}`` checked as a spec's ``[base]`` value is (the registry's
+    :func:`~eelsweep.sweep.params.check_value`); :class:`OverrideError` names the key."""
+    from ..sweep.params import SpecError, check_value
+
+    out = {}
+    for key, value in overrides.items():
+        if key == "model":
+            raise OverrideError(f"{option} model: every study sweeps the models; choose them with --models")
+        try:
+            out[key] = check_value(key, value, f"{option} {key}")
+        except SpecError as exc:
+            hint = " (eelsweep params lists them)" if exc.problem.startswith("unknown parameter") else ""
+            raise OverrideError(f"{exc}{hint}") from None
+    return out
 
 
 def _spec_path(name: str, reduced: bool, spec_dir) -> Path:
