@@ -415,6 +415,123 @@ def test_a_bad_override_is_refused_before_anything_runs(option, message, tmp_pat
     assert not out.exists()
 
 
+@pytest.fixture(scope="module")
+def wet_run(tmp_path_factory):
+    """A reduced reproduction with the water's inertia, linear model, no figures (~15 s)."""
+    out = tmp_path_factory.mktemp("paper-wet")
+    reproduce(out, reduced=True, models="linear", figures=False, overrides=WET)
+    return out
+
+
+def _table_rows(block: str, first: str) -> list[list[str]]:
+    """The rows of the Markdown table of ``block`` whose header starts with ``| first |``."""
+    lines = block.split("\n")
+    start = next(i for i, line in enumerate(lines) if line.startswith(f"| {first} |"))
+    rows = []
+    for line in lines[start + 2 :]:
+        if not line.startswith("|"):
+            break
+        rows.append([c.strip() for c in line.strip("|").split(" | ")])
+    return rows
+
+
+@pytest.mark.slow
+def test_the_override_reaches_every_sweep_the_brake_study_and_the_record(wet_run, reduced_run):
+    import json
+
+    from eelsweep.paper.trajectories import demo_cases
+
+    record = json.loads((wet_run / "reproduce.json").read_text())
+    assert record["overrides"] == WET and record["overrides_left_to_axes"] == {}
+    folders = [d for d in (wet_run / "sweeps").glob("*") if not d.name.endswith("_refine")]
+    folders += list((wet_run / "sweeps").glob("*_refine/*"))
+    assert len(folders) == len(STUDIES) + 4  # each search: the paper's point and one round
+    for folder in folders:
+        assert (load(folder)["added_mass_coefficient"] == 1.0).all(), folder
+    assert demo_cases(wet_run, "demo2")["linear"]["added_mass_coefficient"] == 1.0
+    # the brake study ran in the water: other speeds than the dry run's
+    wet = pd.read_csv(wet_run / "tables" / "demo2_brake.csv").set_index("brake_s")
+    dry = pd.read_csv(reduced_run / "tables" / "demo2_brake.csv").query("model == 'linear'").set_index("brake_s")
+    assert (wet["u_after_brake_m_s"] - dry["u_after_brake_m_s"]).abs().min() > 1e-3
+
+
+@pytest.mark.slow
+def test_the_comparison_block_lists_both_runs_verdicts_for_every_claim(wet_run, reduced_run, tmp_path):
+    import json
+    import shutil
+
+    from eelsweep.paper import CLAIMS, comparison_blocks
+
+    block = comparison_blocks(reduced_run, compare=wet_run)["override-change"]
+    assert block.startswith("**Reduced runs**")
+    assert "verdict, added_mass_coefficient = 0 | verdict, added_mass_coefficient = 1" in block
+    rows = _table_rows(block, "#")
+    verdicts = {"agrees", "partly", "disagrees"}
+    by_claim = {(r[1], r[2]): r for r in rows}
+    for claim in CLAIMS:
+        dry_and_wet = by_claim[claim.id, "linear"]
+        assert dry_and_wet[3] in verdicts and dry_and_wet[4] in verdicts, dry_and_wet
+        assert dry_and_wet[5] and dry_and_wet[6]  # the deciding numbers of both
+        assert dry_and_wet[7] == ("" if dry_and_wet[3] == dry_and_wet[4] else "**changed**")
+        dry_only = by_claim[claim.id, "corotational"]  # the wet run ran the linear model only
+        assert dry_only[3] in verdicts and dry_only[4] == "not run", dry_only
+    rankings = _table_rows(block.split("Rankings")[1], "#")
+    ranked = {r[1] for r in rankings}
+    assert {"amplitude-ratio", "offset-ratio", "rob1-speed", "rob1-turning", "recommend-1.25"} <= ranked
+    assert all(r[3].startswith("best ") for r in rankings if r[1] == "amplitude-ratio")
+    assert all(r[3].startswith("fwd ") and " > " in r[3] for r in rankings if r[1] == "rob1-speed")
+    # a reduced run beside a full-size one is refused
+    full = tmp_path / "full"
+    shutil.copytree(wet_run, full)
+    rec = json.loads((full / "reproduce.json").read_text())
+    (full / "reproduce.json").write_text(json.dumps({**rec, "reduced": False}))
+    with pytest.raises(ReproduceError, match="compare runs of one size"):
+        comparison_blocks(reduced_run, compare=full)
+
+
+def test_a_ranking_change_tells_the_first_places_from_the_order_below():
+    from eelsweep.paper.blocks import _TOP_KEPT, _ranking_change
+
+    assert _ranking_change("fwd 2 > 1 > 3; rev 3 > 1 > 2", "fwd 2 > 1 > 3; rev 3 > 1 > 2") == ""
+    assert _ranking_change("fwd 2 > 1 > 3; rev 3 > 1 > 2", "fwd 2 > 3 > 1; rev 3 > 2 > 1") == _TOP_KEPT
+    assert _ranking_change("fwd 2 > 1 > 3; rev 3 > 1 > 2", "fwd 2 > 1 > 3; rev 1 > 3 > 2") == "**reordered**"
+    assert _ranking_change("best 1.00 0.60", "best 0.60 1.00") == "**reordered**"
+
+
+def test_the_compared_runs_are_named_by_what_they_differ_in():
+    from eelsweep.paper.blocks import _labels
+
+    dry = {"actuator_layout": "authors"}  # a record of before --set: no overrides
+    wet = {"actuator_layout": "authors", "overrides": {"added_mass_coefficient": 1.0}}
+    assert _labels(dry, wet) == ("added_mass_coefficient = 0", "added_mass_coefficient = 1")
+    other = {"actuator_layout": "end_couple", "overrides": {"actuator_layout": "end_couple"}}
+    assert _labels(dry, other) == ("actuator_layout = authors", "actuator_layout = end_couple")
+    assert _labels(dry, dry) == ("this run", "the other run")
+
+
+@pytest.mark.parametrize(
+    "option, message",
+    [
+        (["--compare", "x"], "--compare compares runs in a document's blocks: give --doc FILE.md too"),
+        (["--baseline", "x"], "--baseline compares runs in a document's blocks: give --doc FILE.md too"),
+        (["--compare", "nowhere", "--doc", "d.md"], "--compare nowhere: no reproduction there (no reproduce.json)"),
+        (["--compare", "full", "--doc", "d.md"], "--compare full holds a full-size run and this one is a reduced run"),
+    ],
+)
+def test_a_comparison_without_its_document_or_run_is_refused_before_the_run(
+    option, message, tmp_path, capsys, monkeypatch
+):
+    from eelsweep.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "reproduce.json").write_text('{"reduced": false}')
+    assert main(["reproduce", "--out", "out", "--reduced", *option]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert not (tmp_path / "out").exists()
+
+
 @pytest.mark.slow
 def test_degradation_tables_cover_actuators_and_levels(reduced_run):
     sym = pd.read_csv(reduced_run / "tables" / "degradation_symmetric.csv")
@@ -485,6 +602,18 @@ def test_claims_cover_every_claim_for_both_models(reduced_run):
     assert ids <= set(claims["claim"])
     assert claims.groupby("claim")["model"].apply(lambda m: sorted(m) == ["corotational", "linear"]).all()
     assert set(claims["verdict"]) <= {"agrees", "partly", "disagrees"}  # no "n/a": every check ran
+    assert claims["deciding"].notna().all() and (claims["deciding"].str.len() > 0).all()
+    ranked = set(claims.dropna(subset=["ranking"])["claim"])  # the claims about an order give it
+    assert ranked == {
+        "amplitude-ratio",
+        "offset-ratio",
+        "rob1-speed",
+        "rob1-turning",
+        "recommend-1.25",
+        "nonsym-speed",
+        "nonsym-turning",
+        "conclusion-front-back",
+    }
     text = (reduced_run / "claims.md").read_text()
     assert text.startswith("# Claims of the paper against eelsweep") and "**Reduced run**" in text
 
@@ -530,7 +659,7 @@ def test_the_simulation_speed_claim_counts_the_steps_taken_not_duration_over_dt(
     # A run stopped when steady simulates less than its duration: claim 20's steps per
     # second must divide the steps it took (simulated_s / dt) by its wall time (it divided
     # duration / dt, 2.7x too many here, and "1,091,652" in REPRODUCTION.md).
-    from eelsweep.paper.claims import _check_speed
+    from eelsweep.paper.checks import check_speed
     from eelsweep.sweep import run_sweep
 
     base = {"n_elements": 10, "c_o": 1.0, "duration": 40.0, "dt": 4e-3}
@@ -538,7 +667,8 @@ def test_the_simulation_speed_claim_counts_the_steps_taken_not_duration_over_dt(
     run_sweep(spec_from_dict({"base": base}), tmp_path / "sweeps" / "designs", jobs=1)
     row = load(tmp_path / "sweeps" / "designs").iloc[0]
     assert row["simulated_s"] < 0.5 * row["duration"]
-    finding, verdict = _check_speed(None, tmp_path, "corotational")
+    outcome = check_speed(None, tmp_path, "corotational")
     steps_per_s = row["simulated_s"] / row["dt"] / row["wall_time_s"]
-    assert finding.startswith(f"median {steps_per_s:,.0f} time steps per second per worker")
-    assert "dt = 4 ms" in finding and verdict == "agrees"
+    assert outcome.finding.startswith(f"median {steps_per_s:,.0f} time steps per second per worker")
+    assert "dt = 4 ms" in outcome.finding and outcome.verdict == "agrees"
+    assert outcome.deciding == f"{steps_per_s:,.0f} steps/s"

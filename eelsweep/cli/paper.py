@@ -11,17 +11,50 @@ rerun the same command to resume).
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
-from ..paper import MODELS, REDUCED_ENV, STUDIES, ReproduceError, parse_overrides, reproduce, reproduction_blocks
+from ..paper import (
+    MODELS,
+    RECORD_FILE,
+    REDUCED_ENV,
+    STUDIES,
+    ReproduceError,
+    parse_overrides,
+    reduced_from_env,
+    reproduce,
+    reproduction_blocks,
+)
+from .simulate import OptionError
 from .sweep import positive_int
 
 __all__ = ["register", "reproduce_command"]
 
 
+def _check_comparisons(args) -> None:
+    """``--baseline``/``--compare`` name finished reproductions, and come with ``--doc``:
+    checked before the run, not after it."""
+    for flag, other in (("--baseline", args.baseline), ("--compare", args.compare)):
+        if other is None:
+            continue
+        if not args.doc:
+            raise OptionError(f"{flag} compares runs in a document's blocks: give --doc FILE.md too")
+        if not (Path(other) / RECORD_FILE).is_file():
+            raise OptionError(
+                f"{flag} {other}: no reproduction there (no {RECORD_FILE}); run eelsweep reproduce --out {other} first"
+            )
+        reduced = bool(args.reduced or reduced_from_env())
+        if json.loads((Path(other) / RECORD_FILE).read_text(encoding="utf-8")).get("reduced", False) != reduced:
+            sizes = ("a full-size", "a reduced") if reduced else ("a reduced", "a full-size")
+            raise OptionError(
+                f"{flag} {other} holds {sizes[0]} run and this one is {sizes[1]} run: compare runs of one size"
+            )
+
+
 def reproduce_command(args) -> int:
     overrides = parse_overrides(args.set)  # a bad one is refused here, before anything runs
+    _check_comparisons(args)
     try:
         record = reproduce(
             args.out,
@@ -42,7 +75,7 @@ def reproduce_command(args) -> int:
             from ..docblocks import DocBlockError, fill_file
 
             try:
-                fill_file(args.doc, reproduction_blocks(args.out, baseline=args.baseline))
+                fill_file(args.doc, reproduction_blocks(args.out, baseline=args.baseline, compare=args.compare))
             except (DocBlockError, OSError) as exc:  # the run is done: a document that does not fit fails it (1)
                 raise ReproduceError(str(exc)) from None
             print(f"eelsweep: wrote the generated blocks of {args.doc}", file=sys.stderr)
@@ -111,5 +144,11 @@ def register(subparsers) -> None:
         "--baseline",
         metavar="DIR",
         help="with --doc: a run with another --layout, compared claim by claim ('layout-change' block)",
+    )
+    p.add_argument(
+        "--compare",
+        metavar="DIR",
+        help="with --doc: a run with other --set overrides (the water's inertia: --set added_mass_coefficient=1), "
+        "compared claim by claim: verdicts, deciding numbers and rankings ('override-change' block)",
     )
     p.set_defaults(func=reproduce_command)

@@ -36,7 +36,7 @@ blocks of REPRODUCTION.md). The command, ``eelsweep reproduce``, is
 :mod:`eelsweep.cli.paper`.
 """
 
-from .blocks import reproduction_blocks
+from .blocks import comparison_blocks, reproduction_blocks
 from .brake import BRAKE_DURATIONS_S, SCHEDULE_BRAKE_S, brake_table
 from .claims import CLAIMS, evaluate_claims
 from .notebooks import FIGURES, OUT_ENV, expected_figures, notebook_setup, run_notebooks
@@ -44,6 +44,7 @@ from .pipeline import reproduce
 from .refine import SEARCH_REFINE, SEARCHES, Refine
 from .studies import (
     MODELS,
+    RECORD_FILE,
     REDUCED_ENV,
     STUDIES,
     OverrideError,
@@ -64,6 +65,7 @@ __all__ = [
     "FIGURES",
     "CLAIMS",
     "REDUCED_ENV",
+    "RECORD_FILE",
     "OUT_ENV",
     "SCHEDULE_BRAKE_S",
     "BRAKE_DURATIONS_S",
@@ -83,6 +85,7 @@ __all__ = [
     "load_trajectories",
     "evaluate_claims",
     "reproduction_blocks",
+    "comparison_blocks",
     "expected_figures",
     "run_notebooks",
     "notebook_setup",

@@ -4,8 +4,11 @@
 time, machine load), ``studies`` (cases, ok and steady per study), ``claims`` (one row
 a claim, both models' findings and verdicts), ``criteria``, ``brake`` (the brake-length
 study), ``layouts`` (the layout study) and, against a run with another ``--layout``,
-``layout-change``. Only a full-size run writes them: a reduced run's numbers are not
-the reproduction.
+``layout-change``; against a run with other ``--set`` overrides (the water's inertia,
+``--set added_mass_coefficient=1``), ``override-change``: per claim and model both runs'
+verdicts, the numbers that decide them and the rankings. Only a full-size run writes the
+run's own blocks (a reduced run's numbers are not the reproduction);
+:func:`comparison_blocks` also sets two reduced runs side by side, and says so.
 """
 
 from __future__ import annotations
@@ -16,28 +19,29 @@ from pathlib import Path
 import numpy as np
 
 from .brake import SCHEDULE_BRAKE_S, zero_crossing
-from .claims import fmt
+from .checks import fmt
 from .refine import refine_dir
 from .studies import MODELS, RECORD_FILE, ReproduceError
 
-__all__ = ["reproduction_blocks"]
+__all__ = ["reproduction_blocks", "comparison_blocks"]
 
 
-def reproduction_blocks(out, baseline=None) -> dict[str, str]:
+def reproduction_blocks(out, baseline=None, compare=None) -> dict[str, str]:
     """The generated blocks of REPRODUCTION.md (:mod:`eelsweep.docblocks`) from a finished
     full run in ``out``: ``run`` (revisions, wall time, machine load), ``studies`` (cases,
     ok and steady per study), ``claims`` (one row a
     claim, both models' findings and verdicts), ``criteria``, ``brake`` (the brake-length
     study) and ``layouts`` (the layout study); with ``baseline``, the output of a run with
-    another layout (``--layout``), also ``layout-change``: every claim's verdicts in both.
+    another layout (``--layout``), also ``layout-change``: every claim's verdicts in both;
+    with ``compare``, a run with other overrides (``--set``), ``override-change``
+    (:func:`comparison_blocks`).
     """
     import pandas as pd
 
     out = Path(out)
-    record = json.loads((out / RECORD_FILE).read_text(encoding="utf-8"))
+    record, claims = _finished_run(out)
     if record.get("reduced"):
         raise ReproduceError(f"{out} holds a reduced run; REPRODUCTION.md is written from a full run only")
-    claims = pd.read_csv(out / "tables" / "claims.csv", keep_default_na=False)
     blocks = {
         "run": _run_block(record, out),
         "studies": _studies_block(out, record["studies"]),
@@ -46,12 +50,51 @@ def reproduction_blocks(out, baseline=None) -> dict[str, str]:
         "brake": _brake_block(pd.read_csv(out / "tables" / "demo2_brake.csv")),
         "layouts": _layouts_block(pd.read_csv(out / "tables" / "actuator_layouts.csv")),
     }
-    if baseline is not None:
-        base = Path(baseline)
-        base_record = json.loads((base / RECORD_FILE).read_text(encoding="utf-8"))
-        base_claims = pd.read_csv(base / "tables" / "claims.csv", keep_default_na=False)
-        blocks["layout-change"] = _change_block(claims, base_claims, record, base_record)
+    return {**blocks, **comparison_blocks(out, baseline=baseline, compare=compare)}
+
+
+def comparison_blocks(out, *, baseline=None, compare=None) -> dict[str, str]:
+    """The blocks that set the run in ``out`` beside another: ``layout-change`` against
+    ``baseline`` (a run with another ``--layout``: every claim's verdicts in both) and
+    ``override-change`` against ``compare`` (a run with other ``--set`` overrides, e.g.
+    the water's inertia: per claim and model the verdicts, the numbers that decide them
+    and the rankings side by side). The runs must be of one size; two reduced runs give a
+    block that says it is reduced (the machinery checked, not the paper's numbers).
+    """
+    runs = {"out": _finished_run(out)}
+    for key, other in (("baseline", baseline), ("compare", compare)):
+        if other is not None:
+            runs[key] = _finished_run(other)
+            if runs[key][0].get("reduced", False) != runs["out"][0].get("reduced", False):
+                size = lambda r: "a reduced run" if r.get("reduced") else "a full-size run"  # noqa: E731
+                raise ReproduceError(
+                    f"{other} holds {size(runs[key][0])}, {out} {size(runs['out'][0])}: compare runs of one size"
+                )
+    (record, claims), blocks = runs["out"], {}
+    if "baseline" in runs:
+        blocks["layout-change"] = _change_block(claims, runs["baseline"][1], record, runs["baseline"][0])
+    if "compare" in runs:
+        for d, c in ((out, claims), (compare, runs["compare"][1])):
+            if "deciding" not in c:
+                raise ReproduceError(
+                    f"{d}/tables/claims.csv has no deciding numbers (an older eelsweep wrote it): rerun eelsweep "
+                    f"reproduce --out {d} with the options it ran with (reproduce.json) to rewrite its tables"
+                )
+        blocks["override-change"] = _override_block(claims, runs["compare"][1], record, runs["compare"][0])
     return blocks
+
+
+def _finished_run(out) -> tuple[dict, object]:
+    """The run record and the claims table of a reproduction."""
+    import pandas as pd
+
+    out = Path(out)
+    if not (out / "tables" / "claims.csv").is_file():
+        raise ReproduceError(
+            f"{out}: no finished reproduction there (no tables/claims.csv): run eelsweep reproduce first"
+        )
+    record = json.loads((out / RECORD_FILE).read_text(encoding="utf-8"))
+    return record, pd.read_csv(out / "tables" / "claims.csv", keep_default_na=False)
 
 
 def _revision(record: dict) -> str:
@@ -154,13 +197,12 @@ def _change_block(claims, base, record: dict, base_record: dict) -> str:
     from ..docblocks import markdown_table
 
     def verdicts(df, cid):
-        c = df[df["claim"] == cid].set_index("model")["verdict"]
-        return " / ".join(c.get(m, "n/a") for m in MODELS)
+        return " / ".join(_cell(df, cid, m, "verdict", "n/a") for m in MODELS)
 
     rows = []
     for k, cid in enumerate(_claim_order(claims), 1):
         now, before = verdicts(claims, cid), verdicts(base, cid)
-        rows.append([k, cid, now, before, "" if now == before else "**changed**"])
+        rows.append([k, cid, now, before, _changed(now, before)])
     header = [
         f"layout `{record.get('actuator_layout', 'authors')}` ({_revision(record)})",
         f"layout `{base_record.get('actuator_layout', '?')}` ({_revision(base_record)})",
@@ -170,6 +212,95 @@ def _change_block(claims, base, record: dict, base_record: dict) -> str:
         markdown_table(["#", "claim", *header, ""], rows)
         + f"\n\n{n_changed} of {len(rows)} claims change verdict in at least one model (verdicts corot. / linear)."
     )
+
+
+def _cell(claims, cid: str, model: str, column: str, missing: str = "not run") -> str:
+    """One claim's ``column`` for one model of a claims table (``missing`` if not run)."""
+    c = claims[(claims["claim"] == cid) & (claims["model"] == model)]
+    return str(c[column].iloc[0]) if len(c) else missing
+
+
+def _changed(a: str, b: str, word: str = "changed") -> str:
+    return "" if a == b else f"**{word}**"
+
+
+def _settings(record: dict) -> dict:
+    """The parameters a run overrode (its layout always among them)."""
+    return {"actuator_layout": record.get("actuator_layout", "authors"), **record.get("overrides", {})}
+
+
+def _labels(a: dict, b: dict) -> tuple[str, str]:
+    """Two runs named by the settings in which they differ (a parameter a run did not
+    override at its default), e.g. ``added_mass_coefficient = 0`` and ``... = 1``."""
+    from ..sweep.params import lookup
+
+    sa, sb = _settings(a), _settings(b)
+
+    def value(s, k):
+        v = s.get(k, lookup(k).default if lookup(k) else None)
+        return f"{v:g}" if isinstance(v, float) else str(v)
+
+    keys = [k for k in dict.fromkeys([*sa, *sb]) if value(sa, k) != value(sb, k)]
+    if not keys:
+        return "this run", "the other run"
+    return tuple(", ".join(f"{k} = {value(s, k)}" for k in keys) for s in (sa, sb))
+
+
+def _override_block(claims, other, record: dict, other_record: dict) -> str:
+    """Per claim and model: both runs' verdicts and deciding numbers; then the rankings."""
+    from ..docblocks import markdown_table
+
+    la, lb = _labels(record, other_record)
+    models = [m for m in (*MODELS, "-") if m in set(claims["model"]) | set(other["model"])]
+    rows, rankings, kept = [], [], 0
+    for k, cid in enumerate(_claim_order(claims), 1):
+        same = True
+        for m in models:
+            va, vb = _cell(claims, cid, m, "verdict"), _cell(other, cid, m, "verdict")
+            if va == vb == "not run":
+                continue
+            same &= va == vb
+            rows.append([k, cid, m, va, vb, _cell(claims, cid, m, "deciding"), _cell(other, cid, m, "deciding")])
+            rows[-1].append(_changed(va, vb))
+            ra, rb = _cell(claims, cid, m, "ranking", ""), _cell(other, cid, m, "ranking", "")
+            if ra or rb:
+                rankings.append([k, cid, m, ra or "not run", rb or "not run", _ranking_change(ra, rb)])
+        kept += same
+    reduced = record.get("reduced") and (
+        "**Reduced runs** (`--reduced`: tiny grids, 4 s runs): the numbers check the comparison, not the "
+        "paper's claims; two full-size runs rewrite this block.\n\n"
+    )
+    head = ["#", "claim", "model", f"verdict, {la}", f"verdict, {lb}", f"deciding numbers, {la}"]
+    head += [f"deciding numbers, {lb}", ""]
+    n_same = sum(1 for r in rankings if not r[-1])
+    n_top = sum(1 for r in rankings if r[-1] == _TOP_KEPT)
+    return (
+        (reduced or "")
+        + f"Runs compared: {la}, its tables written at {_revision(record)}; {lb}, at {_revision(other_record)}.\n\n"
+        + markdown_table(head, rows)
+        + f"\n\n{kept} of {len(_claim_order(claims))} claims keep their verdict in every model.\n\n"
+        + "Rankings (actuators numbered from the head, by their effect when failed, largest first; the best "
+        "ratio per largest entry; the recommended design's rank among the designs):\n\n"
+        + markdown_table(["#", "claim", "model", la, lb, ""], rankings)
+        + f"\n\n{n_same} of {len(rankings)} rankings (claim and model) are the same in both runs, and {n_top} more "
+        "keep what comes first (the most important actuator of each case) with the order below it changed."
+    )
+
+
+#: A ranking whose first places stay while the order below them changes.
+_TOP_KEPT = "first kept, below reordered"
+
+
+def _ranking_change(a: str, b: str) -> str:
+    """How a ranking changed between runs: not at all (empty), only below the first place
+    of each of its orders ("fwd 3 > 2 > ...; rev ..."), or in what comes first."""
+    if a == b:
+        return ""
+
+    def firsts(r):
+        return [part.split(" > ")[0] for part in r.split("; ")]
+
+    return _TOP_KEPT if " > " in a and firsts(a) == firsts(b) else "**reordered**"
 
 
 def _brake_block(b) -> str:
