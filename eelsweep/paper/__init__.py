@@ -13,8 +13,9 @@
 4. every notebook script of ``notebooks/`` (jupytext "percent" scripts), which read
    the Parquet results with pandas and draw ``DIR/figures/*.png``.
 
-``DIR/reproduce.json`` records the options, the wall time of every stage and the
-package versions. Rerunning the same command resumes: finished sweeps are not run
+``DIR/reproduce.json`` records the options (the ``overrides`` of ``--set KEY=VALUE``,
+which set a parameter in every study that does not sweep it, among them), the wall
+time of every stage and the package versions. Rerunning the same command resumes: finished sweeps are not run
 again (``restart=True`` discards them).
 
 **Reduced mode** (``--reduced``, or the environment variable ``EELSWEEP_REDUCED=1``)
