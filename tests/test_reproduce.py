@@ -509,6 +509,16 @@ def test_the_compared_runs_are_named_by_what_they_differ_in():
     assert _labels(dry, dry) == ("this run", "the other run")
 
 
+def test_the_run_block_names_the_overrides_of_the_run(tmp_path):
+    from eelsweep.paper.blocks import _run_block
+
+    record = {"started_utc": "t", "total_s": 60.0, "jobs": 2, "backend": "loky", "timings_s": {"sweep demo1": 1.0}}
+    (tmp_path / "sweeps").mkdir()
+    assert "`--set" not in _run_block(record, tmp_path)  # a record of before --set
+    wet = {**record, "actuator_layout": "end_couple", "overrides": {"actuator_layout": "end_couple", **WET}}
+    assert "actuator layout `end_couple`, `--set added_mass_coefficient=1.0`, " in _run_block(wet, tmp_path)
+
+
 @pytest.mark.parametrize(
     "option, message",
     [

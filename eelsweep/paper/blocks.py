@@ -155,6 +155,7 @@ def _run_block(record: dict, out: Path) -> str:
         f"({record['backend']}) on {record.get('cpus', '?')} cores"
         f"{', from an empty output directory' if record.get('fresh_start') else ', resuming earlier results'}, "
         f"actuator layout `{record.get('actuator_layout', 'authors')}`"
+        + "".join(f", `--set {k}={v}`" for k, v in record.get("overrides", {}).items() if k != "actuator_layout")
         + (f", load average {load[0]:.2f} at the start (a machine shared with other work)" if load else "")
         + f". Stages: {stages}."
     )
