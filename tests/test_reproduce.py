@@ -516,7 +516,7 @@ def test_the_run_block_names_the_overrides_of_the_run(tmp_path):
     (tmp_path / "sweeps").mkdir()
     assert "`--set" not in _run_block(record, tmp_path)  # a record of before --set
     wet = {**record, "actuator_layout": "end_couple", "overrides": {"actuator_layout": "end_couple", **WET}}
-    assert "actuator layout `end_couple`, `--set added_mass_coefficient=1.0`, " in _run_block(wet, tmp_path)
+    assert "actuator layout `end_couple`, `--set added_mass_coefficient=1.0`. " in _run_block(wet, tmp_path)
 
 
 @pytest.mark.parametrize(
