@@ -351,6 +351,197 @@ def test_layout_override_reaches_every_study_but_the_layout_study():
         reproduce("unused", layout="spiral")
 
 
+WET = {"added_mass_coefficient": 1.0}
+
+
+@pytest.mark.parametrize("reduced", [True, False], ids=["reduced", "full"])
+def test_no_override_leaves_every_spec_its_file_text_and_hash(reduced):
+    for name in STUDIES:
+        path = SPECS / ("reduced" if reduced else "") / f"{name}.toml"
+        plain = parse_spec(path.read_text(), str(path))
+        # the layout study sweeps actuator_layout: an override of it leaves the spec alone
+        for overrides in (None, *([{"actuator_layout": "end_couple"}] if name == "actuator_layouts" else [])):
+            spec = study_spec(name, reduced=reduced, overrides=overrides)
+            assert spec.text == path.read_text() and spec.hash == plain.hash, name
+
+
+def test_an_override_reaches_every_study_and_the_runs_simulated_outside_the_sweeps():
+    from eelsweep.paper.refine import _refine_spec
+    from eelsweep.sweep.case import build_objects
+
+    for name in STUDIES:
+        dry, wet = study_spec(name, reduced=True), study_spec(name, reduced=True, overrides=WET)
+        assert wet.hash != dry.hash, name
+        assert {c.inputs["added_mass_coefficient"] for c in wet.cases()} == {1.0}, name
+        # the refinement rounds are built from the coarse spec's [base]
+        if name in ("amplitude_search", "offset_search"):
+            sub = _refine_spec(wet.doc, name, "linear", "t", [(1.0, 2.0, 3.0, 4.0, 5.0)], "test")
+            assert {c.inputs["added_mass_coefficient"] for c in sub.cases()} == {1.0}
+    # the demo trajectories and the brake study rerun the demo sweeps' case inputs
+    case = next(iter(study_spec("demo2", reduced=True, overrides=WET).cases()))
+    assert build_objects(case.inputs)[2]["fluid"].added_mass_coefficient == 1.0
+
+
+def test_an_override_a_study_sweeps_leaves_that_study_alone():
+    base = study_spec("amplitude_search", reduced=True)
+    spec = study_spec("amplitude_search", reduced=True, overrides={"A_2": 0.5, **WET})
+    assert [c.inputs["A_2"] for c in spec.cases()] == [c.inputs["A_2"] for c in base.cases()]
+    assert {c.inputs["A_2"] for c in study_spec("designs", reduced=True, overrides={"A_2": 0.5}).cases()} == {0.5}
+
+
+@pytest.mark.parametrize(
+    "option, message",
+    [
+        (["--set", "added_mass=1"], "--set added_mass: unknown parameter 'added_mass'"),
+        (["--set", "added_mass_coefficient=-1"], "--set added_mass_coefficient: added_mass_coefficient must be >= 0"),
+        (["--set", "added_mass_coefficient=wet"], "added_mass_coefficient must be a number (got a string 'wet')"),
+        (["--set", "added_mass_coefficient"], "--set takes KEY=VALUE with KEY a sweep parameter"),
+        (["--set", "added_mass_coefficient=1", "--set", "added_mass_coefficient=2"], "given twice"),
+        (["--set", "model=linear"], "choose them with --models"),
+        (["--set", "actuator_layout=spiral"], "actuator_layout 'spiral' is not one of authors"),
+        (["--layout", "spiral"], "layout must be one of authors, symmetric_pairs, end_couple"),
+        (["--layout", "authors", "--set", "actuator_layout=end_couple"], "the layout is given twice"),
+        (["--set", "actuator_layout=end_couple", "--only", "actuator_layouts"], "would change nothing"),
+        (["--set", "dt=0.5"], "study demo1 with dt=0.5: case 0: dt = 0.5 s gives 1.33 steps per gait cycle"),
+    ],
+)
+def test_a_bad_override_is_refused_before_anything_runs(option, message, tmp_path, capsys):
+    from eelsweep.cli import main
+
+    out = tmp_path / "out"
+    assert main(["reproduce", "--out", str(out), "--reduced", *option]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("eelsweep: error: ") and message in err, err
+    assert not out.exists()
+
+
+@pytest.fixture(scope="module")
+def wet_run(tmp_path_factory):
+    """A reduced reproduction with the water's inertia, linear model, no figures (~15 s)."""
+    out = tmp_path_factory.mktemp("paper-wet")
+    reproduce(out, reduced=True, models="linear", figures=False, overrides=WET)
+    return out
+
+
+def _table_rows(block: str, first: str) -> list[list[str]]:
+    """The rows of the Markdown table of ``block`` whose header starts with ``| first |``."""
+    lines = block.split("\n")
+    start = next(i for i, line in enumerate(lines) if line.startswith(f"| {first} |"))
+    rows = []
+    for line in lines[start + 2 :]:
+        if not line.startswith("|"):
+            break
+        rows.append([c.strip() for c in line.strip("|").split(" | ")])
+    return rows
+
+
+@pytest.mark.slow
+def test_the_override_reaches_every_sweep_the_brake_study_and_the_record(wet_run, reduced_run):
+    import json
+
+    from eelsweep.paper.trajectories import demo_cases
+
+    record = json.loads((wet_run / "reproduce.json").read_text())
+    assert record["overrides"] == WET and record["overrides_left_to_axes"] == {}
+    folders = [d for d in (wet_run / "sweeps").glob("*") if not d.name.endswith("_refine")]
+    folders += list((wet_run / "sweeps").glob("*_refine/*"))
+    assert len(folders) == len(STUDIES) + 4  # each search: the paper's point and one round
+    for folder in folders:
+        assert (load(folder)["added_mass_coefficient"] == 1.0).all(), folder
+    assert demo_cases(wet_run, "demo2")["linear"]["added_mass_coefficient"] == 1.0
+    # the brake study ran in the water: other speeds than the dry run's
+    wet = pd.read_csv(wet_run / "tables" / "demo2_brake.csv").set_index("brake_s")
+    dry = pd.read_csv(reduced_run / "tables" / "demo2_brake.csv").query("model == 'linear'").set_index("brake_s")
+    assert (wet["u_after_brake_m_s"] - dry["u_after_brake_m_s"]).abs().min() > 1e-3
+
+
+@pytest.mark.slow
+def test_the_comparison_block_lists_both_runs_verdicts_for_every_claim(wet_run, reduced_run, tmp_path):
+    import json
+    import shutil
+
+    from eelsweep.paper import CLAIMS, comparison_blocks
+
+    block = comparison_blocks(reduced_run, compare=wet_run)["override-change"]
+    assert block.startswith("**Reduced runs**")
+    assert "verdict, added_mass_coefficient = 0 | verdict, added_mass_coefficient = 1" in block
+    rows = _table_rows(block, "#")
+    verdicts = {"agrees", "partly", "disagrees"}
+    by_claim = {(r[1], r[2]): r for r in rows}
+    for claim in CLAIMS:
+        dry_and_wet = by_claim[claim.id, "linear"]
+        assert dry_and_wet[3] in verdicts and dry_and_wet[4] in verdicts, dry_and_wet
+        assert dry_and_wet[5] and dry_and_wet[6]  # the deciding numbers of both
+        assert dry_and_wet[7] == ("" if dry_and_wet[3] == dry_and_wet[4] else "**changed**")
+        dry_only = by_claim[claim.id, "corotational"]  # the wet run ran the linear model only
+        assert dry_only[3] in verdicts and dry_only[4] == "not run", dry_only
+    rankings = _table_rows(block.split("Rankings")[1], "#")
+    ranked = {r[1] for r in rankings}
+    assert {"amplitude-ratio", "offset-ratio", "rob1-speed", "rob1-turning", "recommend-1.25"} <= ranked
+    assert all(r[3].startswith("best ") for r in rankings if r[1] == "amplitude-ratio")
+    assert all(r[3].startswith("fwd ") and " > " in r[3] for r in rankings if r[1] == "rob1-speed")
+    # a reduced run beside a full-size one is refused
+    full = tmp_path / "full"
+    shutil.copytree(wet_run, full)
+    rec = json.loads((full / "reproduce.json").read_text())
+    (full / "reproduce.json").write_text(json.dumps({**rec, "reduced": False}))
+    with pytest.raises(ReproduceError, match="compare runs of one size"):
+        comparison_blocks(reduced_run, compare=full)
+
+
+def test_a_ranking_change_tells_the_first_places_from_the_order_below():
+    from eelsweep.paper.blocks import _TOP_KEPT, _ranking_change
+
+    assert _ranking_change("fwd 2 > 1 > 3; rev 3 > 1 > 2", "fwd 2 > 1 > 3; rev 3 > 1 > 2") == ""
+    assert _ranking_change("fwd 2 > 1 > 3; rev 3 > 1 > 2", "fwd 2 > 3 > 1; rev 3 > 2 > 1") == _TOP_KEPT
+    assert _ranking_change("fwd 2 > 1 > 3; rev 3 > 1 > 2", "fwd 2 > 1 > 3; rev 1 > 3 > 2") == "**reordered**"
+    assert _ranking_change("best 1.00 0.60", "best 0.60 1.00") == "**reordered**"
+
+
+def test_the_compared_runs_are_named_by_what_they_differ_in():
+    from eelsweep.paper.blocks import _labels
+
+    dry = {"actuator_layout": "authors"}  # a record of before --set: no overrides
+    wet = {"actuator_layout": "authors", "overrides": {"added_mass_coefficient": 1.0}}
+    assert _labels(dry, wet) == ("added_mass_coefficient = 0", "added_mass_coefficient = 1")
+    other = {"actuator_layout": "end_couple", "overrides": {"actuator_layout": "end_couple"}}
+    assert _labels(dry, other) == ("actuator_layout = authors", "actuator_layout = end_couple")
+    assert _labels(dry, dry) == ("this run", "the other run")
+
+
+def test_the_run_block_names_the_overrides_of_the_run(tmp_path):
+    from eelsweep.paper.blocks import _run_block
+
+    record = {"started_utc": "t", "total_s": 60.0, "jobs": 2, "backend": "loky", "timings_s": {"sweep demo1": 1.0}}
+    (tmp_path / "sweeps").mkdir()
+    assert "`--set" not in _run_block(record, tmp_path)  # a record of before --set
+    wet = {**record, "actuator_layout": "end_couple", "overrides": {"actuator_layout": "end_couple", **WET}}
+    assert "actuator layout `end_couple`, `--set added_mass_coefficient=1.0`. " in _run_block(wet, tmp_path)
+
+
+@pytest.mark.parametrize(
+    "option, message",
+    [
+        (["--compare", "x"], "--compare compares runs in a document's blocks: give --doc FILE.md too"),
+        (["--baseline", "x"], "--baseline compares runs in a document's blocks: give --doc FILE.md too"),
+        (["--compare", "nowhere", "--doc", "d.md"], "--compare nowhere: no reproduction there (no reproduce.json)"),
+        (["--compare", "full", "--doc", "d.md"], "--compare full holds a full-size run and this one is a reduced run"),
+    ],
+)
+def test_a_comparison_without_its_document_or_run_is_refused_before_the_run(
+    option, message, tmp_path, capsys, monkeypatch
+):
+    from eelsweep.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "reproduce.json").write_text('{"reduced": false}')
+    assert main(["reproduce", "--out", "out", "--reduced", *option]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert not (tmp_path / "out").exists()
+
+
 @pytest.mark.slow
 def test_degradation_tables_cover_actuators_and_levels(reduced_run):
     sym = pd.read_csv(reduced_run / "tables" / "degradation_symmetric.csv")
@@ -421,6 +612,18 @@ def test_claims_cover_every_claim_for_both_models(reduced_run):
     assert ids <= set(claims["claim"])
     assert claims.groupby("claim")["model"].apply(lambda m: sorted(m) == ["corotational", "linear"]).all()
     assert set(claims["verdict"]) <= {"agrees", "partly", "disagrees"}  # no "n/a": every check ran
+    assert claims["deciding"].notna().all() and (claims["deciding"].str.len() > 0).all()
+    ranked = set(claims.dropna(subset=["ranking"])["claim"])  # the claims about an order give it
+    assert ranked == {
+        "amplitude-ratio",
+        "offset-ratio",
+        "rob1-speed",
+        "rob1-turning",
+        "recommend-1.25",
+        "nonsym-speed",
+        "nonsym-turning",
+        "conclusion-front-back",
+    }
     text = (reduced_run / "claims.md").read_text()
     assert text.startswith("# Claims of the paper against eelsweep") and "**Reduced run**" in text
 
@@ -466,7 +669,7 @@ def test_the_simulation_speed_claim_counts_the_steps_taken_not_duration_over_dt(
     # A run stopped when steady simulates less than its duration: claim 20's steps per
     # second must divide the steps it took (simulated_s / dt) by its wall time (it divided
     # duration / dt, 2.7x too many here, and "1,091,652" in REPRODUCTION.md).
-    from eelsweep.paper.claims import _check_speed
+    from eelsweep.paper.checks import check_speed
     from eelsweep.sweep import run_sweep
 
     base = {"n_elements": 10, "c_o": 1.0, "duration": 40.0, "dt": 4e-3}
@@ -474,7 +677,8 @@ def test_the_simulation_speed_claim_counts_the_steps_taken_not_duration_over_dt(
     run_sweep(spec_from_dict({"base": base}), tmp_path / "sweeps" / "designs", jobs=1)
     row = load(tmp_path / "sweeps" / "designs").iloc[0]
     assert row["simulated_s"] < 0.5 * row["duration"]
-    finding, verdict = _check_speed(None, tmp_path, "corotational")
+    outcome = check_speed(None, tmp_path, "corotational")
     steps_per_s = row["simulated_s"] / row["dt"] / row["wall_time_s"]
-    assert finding.startswith(f"median {steps_per_s:,.0f} time steps per second per worker")
-    assert "dt = 4 ms" in finding and verdict == "agrees"
+    assert outcome.finding.startswith(f"median {steps_per_s:,.0f} time steps per second per worker")
+    assert "dt = 4 ms" in outcome.finding and outcome.verdict == "agrees"
+    assert outcome.deciding == f"{steps_per_s:,.0f} steps/s"

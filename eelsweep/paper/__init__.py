@@ -13,8 +13,9 @@
 4. every notebook script of ``notebooks/`` (jupytext "percent" scripts), which read
    the Parquet results with pandas and draw ``DIR/figures/*.png``.
 
-``DIR/reproduce.json`` records the options, the wall time of every stage and the
-package versions. Rerunning the same command resumes: finished sweeps are not run
+``DIR/reproduce.json`` records the options (the ``overrides`` of ``--set KEY=VALUE``,
+which set a parameter in every study that does not sweep it, among them), the wall
+time of every stage and the package versions. Rerunning the same command resumes: finished sweeps are not run
 again (``restart=True`` discards them).
 
 **Reduced mode** (``--reduced``, or the environment variable ``EELSWEEP_REDUCED=1``)
@@ -36,19 +37,28 @@ blocks of REPRODUCTION.md). The command, ``eelsweep reproduce``, is
 :mod:`eelsweep.cli.paper`.
 """
 
-from .blocks import reproduction_blocks
+from .blocks import comparison_blocks, reproduction_blocks
 from .brake import BRAKE_DURATIONS_S, SCHEDULE_BRAKE_S, brake_table
 from .claims import CLAIMS, evaluate_claims
 from .notebooks import FIGURES, OUT_ENV, expected_figures, notebook_setup, run_notebooks
 from .pipeline import reproduce
 from .refine import SEARCH_REFINE, SEARCHES, Refine
-from .studies import LAYOUT_STUDY, MODELS, REDUCED_ENV, STUDIES, ReproduceError, reduced_from_env, study_spec
+from .studies import (
+    MODELS,
+    RECORD_FILE,
+    REDUCED_ENV,
+    STUDIES,
+    OverrideError,
+    ReproduceError,
+    parse_overrides,
+    reduced_from_env,
+    study_spec,
+)
 from .tables import degradation_table, demo_table, designs_table, layouts_table, search_best, search_table
 from .trajectories import load_trajectories
 
 __all__ = [
     "STUDIES",
-    "LAYOUT_STUDY",
     "MODELS",
     "SEARCHES",
     "SEARCH_REFINE",
@@ -56,10 +66,13 @@ __all__ = [
     "FIGURES",
     "CLAIMS",
     "REDUCED_ENV",
+    "RECORD_FILE",
     "OUT_ENV",
     "SCHEDULE_BRAKE_S",
     "BRAKE_DURATIONS_S",
     "ReproduceError",
+    "OverrideError",
+    "parse_overrides",
     "reproduce",
     "reduced_from_env",
     "study_spec",
@@ -73,6 +86,7 @@ __all__ = [
     "load_trajectories",
     "evaluate_claims",
     "reproduction_blocks",
+    "comparison_blocks",
     "expected_figures",
     "run_notebooks",
     "notebook_setup",
