@@ -26,6 +26,8 @@ from .registry import declared, param
 
 __all__ = [
     "Gait",
+    "GaitChange",
+    "ChangingGait",
     "GaitError",
     "Segment",
     "SCHEDULED_FIELDS",
@@ -192,6 +194,66 @@ class Segment:
             raise GaitError(f"Segment.direction must be one of {', '.join(DIRECTIONS)} (got {self.direction!r})")
 
 
+@dataclass(frozen=True)
+class GaitChange:
+    """From ``time_s`` on, the gait's amplitude and offset ratios and functionality are
+    these (None: as before): a fault (the functionality drops) or a re-plan (new ratios)."""
+
+    time_s: float
+    amplitudes_nm: tuple[float, ...] | None = None
+    offsets_nm: tuple[float, ...] | None = None
+    functionality: tuple[float, ...] | None = None
+
+    def __post_init__(self):
+        t = _finite("GaitChange", "time_s", self.time_s)
+        if not t > 0.0:
+            raise GaitError(f"GaitChange.time_s must be positive (got {self.time_s!r})")
+        object.__setattr__(self, "time_s", t)
+        for name, low, high in (("amplitudes_nm", None, None), ("offsets_nm", None, None), ("functionality", 0.0, 1.0)):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _vector("GaitChange", name, value, low=low, high=high))
+
+
+@dataclass(frozen=True)
+class ChangingGait(Gait):
+    """A gait whose actuators change at given times: ``changes``, in time order, each a
+    :class:`GaitChange` of the ratios and functionality (frequency, phase step,
+    multipliers and direction stay). It is a ``Gait``, so a controller steers it as one:
+    the controller's corrections reach each actuator through its ratios and functionality
+    of the moment (``unit_amplitude``, ``unit_offset`` of :class:`GaitTable`, per segment).
+    """
+
+    changes: tuple[GaitChange, ...] = ()
+
+    def __post_init__(self):
+        super().__post_init__()
+        changes = tuple(self.changes)
+        if not all(isinstance(c, GaitChange) for c in changes):
+            raise GaitError("ChangingGait.changes must be a sequence of GaitChange")
+        times = [c.time_s for c in changes]
+        if any(b <= a for a, b in zip(times, times[1:])):
+            raise GaitError(f"ChangingGait.changes must be in increasing time order (got times {times})")
+        n = self.n_actuators
+        for c in changes:
+            for name in ("amplitudes_nm", "offsets_nm", "functionality"):
+                value = getattr(c, name)
+                if value is not None and len(value) != n:
+                    raise GaitError(
+                        f"GaitChange.{name} at t = {c.time_s:g} s has {len(value)} values; the gait has {n}"
+                    )
+        object.__setattr__(self, "changes", changes)
+
+    def at(self, t: float) -> Gait:
+        """The plain gait swum at time ``t`` (s)."""
+        names = ("amplitudes_nm", "offsets_nm", "functionality")
+        values = {k: getattr(self, k) for k in names}
+        for c in self.changes:
+            if c.time_s <= t:
+                values.update({k: getattr(c, k) for k in values if getattr(c, k) is not None})
+        return Gait(**{f.name: getattr(self, f.name) for f in fields(Gait)} | values)
+
+
 #: The Gait fields a schedule's segments set (a spec or option may not set them beside one).
 SCHEDULED_FIELDS = tuple(f.name for f in fields(Segment) if f.name in {p.field for p in declared(Gait)})
 
@@ -331,8 +393,9 @@ class GaitTable(NamedTuple):
     the plan of the corrections ``dC_A``, ``dC_omega``, ``dC_O`` the controller adds to the
     gait's own multipliers (see :func:`_retarget`); the torque is then
     ``(amplitude + dC_A unit_amplitude) sin(Phi + phi_j) + offset + dC_O unit_offset`` with
-    ``Phi`` advanced at ``omega + dC_omega unit_omega``: ``unit_amplitude = e_j A_j`` (head
-    <-> tail flipped when braking), ``unit_offset = e_j O_j``, ``unit_omega = 2 pi f``.
+    ``Phi`` advanced at ``omega + dC_omega unit_omega``: ``unit_amplitude[s] = e_j A_j`` (head
+    <-> tail flipped when braking), ``unit_offset[s] = e_j O_j`` (n_seg, n_act: the ratios and
+    functionality of the segment, which a :class:`ChangingGait` changes), ``unit_omega = 2 pi f``.
     Open loop, ``drive`` is empty and the kernels take the schedule path alone.
     """
 
@@ -370,26 +433,22 @@ def pack_gait(gait: Gait | Schedule, *, driven: bool = False) -> GaitTable:
             "trim the controller corrects)"
         )
     base = schedule.gait
-    A = np.asarray(base.amplitudes_nm)
-    O = np.asarray(base.offsets_nm)
-    e = np.asarray(base.functionality)
+    pieces = _pieces(schedule)
     j = np.arange(base.n_actuators)
-    n_seg = len(schedule.segments)
-    t_start = schedule.boundaries_s[:-1].copy()
-    omega = np.array([2.0 * math.pi * base.frequency_hz * s.c_omega for s in schedule.segments])
-    durations = np.diff(schedule.boundaries_s)
-    phase_start = np.concatenate([[0.0], np.cumsum(omega[:-1] * durations[:-1])])
-    amplitude = np.empty((n_seg, base.n_actuators))
-    phase = np.empty_like(amplitude)
-    offset = np.empty_like(amplitude)
-    for s, seg in enumerate(schedule.segments):
+    n_seg = len(pieces)
+    t_start = np.array([t for t, _, _ in pieces])
+    omega = np.array([2.0 * math.pi * base.frequency_hz * seg.c_omega for _, seg, _ in pieces])
+    phase_start = np.concatenate([[0.0], np.cumsum(omega[:-1] * np.diff(t_start))])
+    amplitude, phase, offset, unit_amplitude, unit_offset = (np.empty((n_seg, base.n_actuators)) for _ in range(5))
+    for s, (_, seg, g) in enumerate(pieces):
+        A, O, e = np.asarray(g.amplitudes_nm), np.asarray(g.offsets_nm), np.asarray(g.functionality)
         sign = 1.0 if seg.direction == "forward" else -1.0
         ratio = A[::-1] if seg.direction == "brake" else A
         amplitude[s] = e * seg.c_a * ratio
         phase[s] = -sign * j * base.phase_step_rad
         offset[s] = e * seg.c_o * O
-    last = schedule.segments[-1]
-    unit_amplitude = e * (A[::-1] if last.direction == "brake" else A)
+        unit_amplitude[s] = e * ratio
+        unit_offset[s] = e * O
     drive = np.zeros(DRIVE_SIZE if driven else 0)
     return GaitTable(
         t_start,
@@ -399,10 +458,23 @@ def pack_gait(gait: Gait | Schedule, *, driven: bool = False) -> GaitTable:
         phase,
         offset,
         unit_amplitude,
-        e * O,
+        unit_offset,
         2.0 * math.pi * base.frequency_hz,
         drive,
     )
+
+
+def _pieces(schedule: Schedule) -> list[tuple[float, Segment, Gait]]:
+    """The kernel's segments: ``(start time, schedule segment, plain gait)``, one per
+    schedule segment, and for a :class:`ChangingGait` one more per change."""
+    base = schedule.gait
+    starts = schedule.boundaries_s[:-1]
+    if not isinstance(base, ChangingGait) or not base.changes:
+        return [(float(t), seg, base) for t, seg in zip(starts, schedule.segments)]
+    if len(schedule.segments) != 1:
+        raise GaitError("a ChangingGait is one gait: swim it alone (or under a controller), not as a schedule's base")
+    seg = schedule.segments[0]
+    return [(0.0, seg, base.at(0.0))] + [(c.time_s, seg, base.at(c.time_s)) for c in base.changes]
 
 
 def actuator_torques(gait: Gait | Schedule, t) -> np.ndarray:
@@ -446,9 +518,9 @@ def _torques(table, t, out):
         da = _drive_value(table.drive, np.int64(0), t)
         do = _drive_value(table.drive, np.int64(2), t)
         for j in range(out.shape[0]):
-            out[j] = (table.amplitude[s, j] + da * table.unit_amplitude[j]) * math.sin(big_phi + table.phase[s, j]) + (
-                table.offset[s, j] + do * table.unit_offset[j]
-            )
+            out[j] = (table.amplitude[s, j] + da * table.unit_amplitude[s, j]) * math.sin(
+                big_phi + table.phase[s, j]
+            ) + (table.offset[s, j] + do * table.unit_offset[s, j])
         return s
     for j in range(out.shape[0]):
         out[j] = table.amplitude[s, j] * math.sin(big_phi + table.phase[s, j]) + table.offset[s, j]

@@ -188,3 +188,46 @@ def test_functionality_scales_each_actuator():
 def test_error_messages_name_the_field(call, message):
     with pytest.raises(GaitError, match=message):
         call()
+
+
+# --------------------------------------------------------------- a gait that changes in time
+def test_a_changing_gait_swims_each_of_its_gaits_in_turn():
+    from eelsweep.gait import ChangingGait, GaitChange
+
+    g = Gait()
+    fault = (1.0, 1.0, 0.0, 1.0, 1.0)
+    replan = (20.0, 20.0, 16.0, 12.0, 12.0)
+    cg = ChangingGait(changes=(GaitChange(1.0, functionality=fault), GaitChange(2.0, amplitudes_nm=replan)))
+    t = np.array([0.0, 0.5, 0.99, 1.0, 1.5, 2.0, 2.7])
+    got = actuator_torques(cg, t)
+    want = np.concatenate(
+        [
+            actuator_torques(g, t[:3]),
+            actuator_torques(g.replace(functionality=fault), t[3:5]),
+            actuator_torques(g.replace(functionality=fault, amplitudes_nm=replan), t[5:]),
+        ]
+    )
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    assert cg.at(2.5) == g.replace(functionality=fault, amplitudes_nm=replan)
+    with pytest.raises(GaitError, match="increasing time order"):
+        ChangingGait(changes=(GaitChange(2.0), GaitChange(1.0)))
+    with pytest.raises(GaitError, match="has 2 values"):
+        ChangingGait(changes=(GaitChange(1.0, functionality=(1.0, 0.0)),))
+
+
+def test_a_failed_actuator_of_a_changing_gait_takes_no_correction_of_the_controller():
+    """Closed loop, the heading law's C_O correction reaches each actuator through the
+    functionality of the moment: the failed one produces no torque at all from its fault."""
+    from eelsweep.control import Controller, FixedHeading
+    from eelsweep.design import Design
+    from eelsweep.gait import ChangingGait, GaitChange
+    from eelsweep.simulate import simulate
+
+    fault = (1.0, 1.0, 0.0, 1.0, 1.0)
+    cg = ChangingGait(changes=(GaitChange(1.0, functionality=fault),))
+    ctl = Controller(guidance=FixedHeading(0.5), every_steps=10)
+    r = simulate(Design(n_elements=5), cg, duration=2.0, dt=5e-3, record_every=1, controller=ctl)
+    assert r.ok and np.max(np.abs(r.control.c_o)) > 0.1  # the controller does steer
+    after = r.t > 1.0 + 1e-9
+    assert np.all(r.torque[after, 2] == 0.0)
+    assert np.max(np.abs(r.torque[~after, 2])) > 1.0

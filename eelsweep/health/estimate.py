@@ -116,10 +116,13 @@ class FilterSettings:
                 raise HealthError(f"FilterSettings.{name} must be a positive finite number (got {value!r})")
 
 
-def make_filter(model, suite: SensorSuite, settings: FilterSettings = FilterSettings()) -> BatchUKF:
+def make_filter(model, suite: SensorSuite, settings: FilterSettings = FilterSettings(), command=None) -> BatchUKF:
     """The filter for ``model`` (:func:`eelsweep.health.process.build_process`) read by
     ``suite``, at rest with every health at ``settings.health_guess``; its ``step(z, R,
-    due, t=...)`` predicts from time ``t`` and updates with the readings due."""
+    due, t=...)`` predicts from time ``t`` and updates with the readings due.
+
+    ``command``: ``t -> process.Command``, the torques the robot commands over the step
+    from ``t`` when a controller steers the gait (None: the model's open-loop gait)."""
     d = model.design
     n_dof, n_act = 3 * d.n_nodes, d.n_actuators
     imu = np.asarray(suite.imu, dtype=int)
@@ -131,7 +134,8 @@ def make_filter(model, suite: SensorSuite, settings: FilterSettings = FilterSett
         out = sigmas.copy()
         if n_imu:  # the IMU nodes' velocity before the step
             out[:, 2 * n_dof + n_act :] = np.stack([v[:, 3 * imu], v[:, 3 * imu + 1]], axis=2).reshape(len(sigmas), -1)
-        codes = advance(model, q, v, sigmas[:, 2 * n_dof : 2 * n_dof + n_act], t)
+        step = None if command is None else command(t)
+        codes = advance(model, q, v, sigmas[:, 2 * n_dof : 2 * n_dof + n_act], t, step)
         if np.any(codes):
             raise HealthError(
                 f"the process model failed for {int(np.count_nonzero(codes))} sigma point(s) at t = {t:g} s "

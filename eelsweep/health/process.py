@@ -36,7 +36,7 @@ from ..gait import Gait, pack_gait
 from ..integrate import _run
 from ..simulate import Damping, Fluid, _allocate_records, _cached_structure, build_stepper
 
-__all__ = ["ProcessModel", "HealthError", "build_process", "advance"]
+__all__ = ["ProcessModel", "HealthError", "Command", "build_process", "advance"]
 
 
 class HealthError(InputError):
@@ -95,20 +95,37 @@ def initial_state(design: Design) -> tuple[np.ndarray, np.ndarray]:
     return q, np.zeros(3 * design.n_nodes)
 
 
-def advance(model: ProcessModel, q: np.ndarray, v: np.ndarray, health: np.ndarray, t: float) -> np.ndarray:
+class Command(NamedTuple):
+    """The torques commanded over one step, when they are not the open-loop gait's (a
+    controller steers it): ``amplitude`` ``C_A A_j`` and ``offset`` ``C_O O_j`` (healthy,
+    paper order), the gait phase ``phase`` at the step's start and its rate ``omega`` (rad/s)."""
+
+    amplitude: np.ndarray
+    offset: np.ndarray
+    phase: float
+    omega: float
+
+
+def advance(
+    model: ProcessModel, q: np.ndarray, v: np.ndarray, health: np.ndarray, t: float, command: Command | None = None
+) -> np.ndarray:
     """Advance every state one step ``model.dt`` from time ``t``, in place.
 
     ``q``, ``v``: ``(n_points, 3 n_nodes)`` C-contiguous float arrays; ``health``:
-    ``(n_points, n_actuators)``. Returns the kernel's status code per state (0 = ok).
+    ``(n_points, n_actuators)``. ``command``: the step's commanded torques (default: the
+    model's open-loop gait at ``t``). Returns the kernel's status code per state (0 = ok).
     """
+    if command is None:
+        command = Command(model.amplitude, model.offset, model.omega * t, model.omega)
+    model.table.omega[0] = command.omega
     return _advance(
         *model.structure,  # rod, corotational, linear, modal, water, as simulate() passes them
         model.terms,
         model.stepper,
         model.table,
-        model.amplitude,
-        model.offset,
-        model.omega * t,
+        np.ascontiguousarray(command.amplitude, dtype=float),
+        np.ascontiguousarray(command.offset, dtype=float),
+        float(command.phase),
         q,
         v,
         np.ascontiguousarray(health, dtype=float),
