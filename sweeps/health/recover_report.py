@@ -99,6 +99,9 @@ def compare_block(runs, cost: dict, revision: str, command: str, fault_time: flo
         rows.append(cells)
     seeds = sorted({int(s) for s in runs[runs.robot == "estimate"].seed})
     per = cost["compare_s"] / max(cost["n_comparisons"], 1)
+    est = runs[runs.robot == "estimate"]
+    rate = float(np.median(est.filter_wall_s / est.filtered_s))  # filter wall s per simulated s
+    longest = float(runs[runs.robot == "none"].groupby("task").completion_time_s.max().max())
     step = f"{cost['dt']:g}"
     ref = "; ".join(
         f"{task} {times[step]:.1f} s ({times['0.002']:.1f} s at the task study's 2 ms)"
@@ -110,7 +113,10 @@ def compare_block(runs, cost: dict, revision: str, command: str, fault_time: flo
         f"{', '.join(map(str, seeds))}: a range is min-max over them, [k/n] how many completed). "
         f"Completion time, or the gates passed when not completed; collisions: buoy hits. "
         f"{len(runs)} runs, {cost['compare_s']:.0f} s of wall ({per:.0f} s a three-robot comparison), "
-        f"one process. The healthy robot at this step (dt = {cost['dt']:g} s, the filter's): {ref}.\n\n"
+        f"one process. The healthy robot at this step (dt = {cost['dt']:g} s, the filter's): {ref}. "
+        f"The filter ran over {est.filtered_s.min():.2f}-{est.filtered_s.max():.2f} s of each run "
+        f"(from 1 s before the fault to the detection) at {rate:.2f} s of wall a simulated s (median); "
+        f"over a whole run ({longest:.0f} s, the longest here) that would be ~{rate * longest:.0f} s a seed.\n\n"
     )
     header = ["task", "failed"]
     for robot in ROBOTS:
