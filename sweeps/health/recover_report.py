@@ -79,7 +79,7 @@ def _cell(group, column, fmt) -> str:
     return f"{fmt(finite.min())}-{fmt(finite.max())}"
 
 
-def compare_block(runs, cost: dict, revision: str, command: str, fault_time: float, suite: str) -> str:
+def compare_block(runs, cost: dict, revision: str, command: str, fault_time: float, suite: str, labels: dict) -> str:
     rows = []
     for (task, actuator), group in runs.groupby(["task", "actuator"], sort=False):
         cells = [task, f"A{actuator}"]
@@ -95,7 +95,7 @@ def compare_block(runs, cost: dict, revision: str, command: str, fault_time: flo
         est = group[group.robot == "estimate"]
         cells.append(_cell(est, "delay_s", lambda v: f"{v:.2f}"))
         for_ = sorted({int(v) for v in est.replanned_for})
-        cells.append(", ".join("none" if v < 0 else str(v) for v in for_))
+        cells.append(", ".join("none" if v < 0 else labels[v] for v in for_))
         rows.append(cells)
     seeds = sorted({int(s) for s in runs[runs.robot == "estimate"].seed})
     per = cost["compare_s"] / max(cost["n_comparisons"], 1)
@@ -121,14 +121,16 @@ def compare_block(runs, cost: dict, revision: str, command: str, fault_time: flo
     header = ["task", "failed"]
     for robot in ROBOTS:
         header += [f"{LABELS[robot]}: completion", "hits"]
-    header += ["detection delay (s)", "re-planned for scenario"]
+    header += ["detection delay (s)", "estimate re-planned for"]
     return head + markdown_table(header, rows)
 
 
 def blocks(table, runs, cost, *, revision: str, command: str, fault_time: float, suite: str) -> dict[str, str]:
+    n = sum(1 for c in table.columns if c.startswith("health_"))
+    labels = {int(i): _scenario(g.iloc[0], n) for i, g in table.groupby("scenario")}
     return {
         "health-recover-map": map_block(table, cost["map_s"], revision, command),
-        "health-recover": compare_block(runs, cost, revision, command, fault_time, suite),
+        "health-recover": compare_block(runs, cost, revision, command, fault_time, suite, labels),
     }
 
 
