@@ -140,3 +140,11 @@ def test_the_recovery_study_writes_its_map_runs_and_blocks(tmp_path, capsys):
     assert list(runs.robot) == ["none", "true", "estimate"]
     out = capsys.readouterr().out
     assert "--- health-recover-map" in out and "--- health-recover\n" in out
+
+
+def test_the_estimate_raises_no_alarm_on_a_healthy_run():
+    task = task_preset("sprint", time_limit_s=3.0)
+    no_fault = Fault(3, 1.0, 1.0)  # "fails" to full health
+    d = detect(swim(SMALL, task, no_fault), SensorSuite.parse("imu:5", SMALL), no_fault, filter_from_s=0.5, wait_s=1.5)
+    assert math.isnan(d.time_s) and d.filtered_s == pytest.approx(2.0)
+    assert min(d.health) > 0.5

@@ -9,6 +9,8 @@ over the rod's state and each actuator's health, and the authors' scoring of a f
 * :mod:`~eelsweep.health.estimate`: the filter over the rod and its health, and
   :func:`estimate`, one simulated fault run filtered.
 * :mod:`~eelsweep.health.score`: rise time, RMS over the last 100 steps, the 3/2/1 score.
+* :mod:`~eelsweep.health.recover`: swim on after a fault: the recovery map, the re-plan
+  from the true or the estimated health, the three robots on a task.
 """
 
 from .estimate import EstimateResult, Fault, FilterSettings, estimate, parse_fault
