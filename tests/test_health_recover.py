@@ -86,6 +86,13 @@ def test_every_candidate_keeps_the_produced_amplitude_within_the_rating():
                 assert produced == pytest.approx(A.sum()) or np.all(a[gained] == A.max())
 
 
+def test_the_lost_amplitude_goes_to_actuators_of_zero_amplitude_too():
+    g = Gait(amplitudes_nm=(20.0, 20.0, 16.0, 0.0, 0.0))
+    spread = np.asarray(candidates(g, (0.0, 1.0, 1.0, 1.0, 1.0))["spread"])
+    assert np.dot((0.0, 1.0, 1.0, 1.0, 1.0), spread) == pytest.approx(56.0)  # the budget: 20 lost, 20 moved
+    np.testing.assert_allclose(spread, (20.0, 20.0, 20.0, 8.0, 8.0))
+
+
 def test_the_replayed_command_is_the_torque_a_healthy_closed_loop_run_produced():
     task = task_preset("slalom", time_limit_s=4.0)
     r = swim(SMALL, task, Fault(3, 1.0, 3.0))  # "fails" to full health: a healthy run

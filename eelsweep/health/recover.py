@@ -96,11 +96,13 @@ def map_scenarios(n_actuators: int, partial: float = 0.5) -> list[tuple[float, .
 
 def _give(a: np.ndarray, lost: float, to: np.ndarray, cap: float) -> np.ndarray:
     """``a`` with ``lost`` amplitude added to the actuators ``to`` in proportion to their
-    own, none above ``cap``; what a capped one cannot take goes to the others."""
+    own (equally if theirs are all 0), none above ``cap``; what a capped one cannot take
+    goes to the others."""
     a = a.copy()
-    to = list(to)
+    to = [j for j in to if a[j] < cap - 1e-12]
     while lost > 1e-12 and to:
-        share = a[to] / max(float(np.sum(a[to])), 1e-12)
+        total = float(np.sum(a[to]))
+        share = a[to] / total if total > 0 else np.full(len(to), 1.0 / len(to))
         add = lost * share
         room = cap - a[to]
         took = np.minimum(add, room)
