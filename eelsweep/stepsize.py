@@ -22,11 +22,20 @@ start state) by a **step-doubling probe**:
    (The linear model's energy budget does not close at large amplitude whatever the
    step, so the cap never applies to it.)
 2. **Probe.** A few gait cycles (:data:`PROBE_CYCLES`) from the run's own start state
-   at the coarsest candidate ``h`` and at ``h / 2``; their means over the last cycles
-   (:func:`probe_means`: centre-of-mass speed between cycle starts, heading rate,
-   actuator power) give Richardson's error estimate at ``h / 2``,
-   ``|m(h) - m(h / 2)| / (2**p - 1)`` with the model's order ``p`` (:data:`ORDER`), and
-   the error model ``err(k) = C k**p`` for any step ``k``.
+   at **levels** ``h, h / 2, h / 4, ...`` from the coarsest candidate ``h``; their means
+   over the last cycles (:func:`probe_means`: centre-of-mass speed between cycle starts,
+   heading rate, actuator power) give Richardson's error estimate at the finest level,
+   ``|m(h) - m(h / 2)| / (2**p - 1)``, and the error model ``err(k) = C k**p`` for any
+   step ``k`` (:func:`error_model`). The corotational model runs two levels at its order
+   ``p = 2`` (:data:`ORDER`; asymptotic from T / 40 on, measured). The linear model's
+   first pair is not in the asymptotic range, so its probe **walks down**
+   (:data:`PROBE_LEVELS`): a level more until the last two differences of every metric
+   fall at least about as fast as its order ``p = 1`` says (a metric falling faster is
+   extrapolated at its observed order ``log2`` of the ratio, at most
+   :data:`MAX_OBSERVED_ORDER`; differences within :data:`NEGLIGIBLE` of the budget need
+   no agreement), the step then chosen from the agreeing levels or finer. Where the walk
+   ends (T / 640) without agreement, a level's error is taken as its distance from the
+   finest level plus the finest level's estimate at order ``p``.
 3. **Choice.** The coarsest candidate whose estimated error is within
    ``SAFETY * accuracy`` for all three metrics, each relative to its scale (speed; the
    heading rate, at least speed per body length; power).
@@ -39,10 +48,11 @@ start state) by a **step-doubling probe**:
    (cut-backs, ``Result.cut_back_steps``, the message says how many), as at a fixed step:
    rerunning the whole case for them would cost a run for a few steps taken finer.
 
-The probe costs ``2 * (40 + 80) = 240`` steps for the corotational model and
-``12 * 120 = 1440`` for the linear one (more after halvings), a few per cent of a 30 s
-run at the chosen step. Measured against fine-step references (``T / 2560``, 0.26 ms at
-1.5 Hz) by ``benchmarks/measure_dt_auto.py``; figures in benchmarks/NOTES.md.
+The probe costs ``2 * (40 + 80) = 240`` steps for the corotational model and from
+``12 * (40 + 80 + 160) = 3360`` to ``12 * 1240 = 14880`` for the linear one (more after
+halvings), recording 10 samples a cycle. Measured against fine-step references
+(``T / 2560``, 0.26 ms at 1.5 Hz) by ``benchmarks/measure_dt_auto.py``; figures in
+benchmarks/NOTES.md.
 
 The choice lives here alone: :func:`eelsweep.simulate.simulate` hands ``dt = "auto"`` to
 :func:`simulate_auto`, which calls ``simulate`` at fixed steps, so the time loop
@@ -73,6 +83,8 @@ __all__ = [
     "STEPS_PER_CYCLE",
     "PROBE_CYCLES",
     "SAFETY",
+    "PROBE_LEVELS",
+    "error_model",
     "MAX_HALVINGS",
     "RECORDS_PER_CYCLE",
     "StepChoice",
@@ -110,6 +122,30 @@ STEPS_PER_CYCLE = (40, 60, 80, 120, 160, 240, 320, 480, 640, 960, 1280, 1920, 25
 #: after the start for ~8 cycles, and its error over cycles 2-3 is 10-50 times the steady
 #: one (a step 10 times too small), over cycles 9-12 1-5 times (benchmarks/NOTES.md).
 PROBE_CYCLES = {"corotational": (2, 1), "linear": (12, 4)}
+#: Levels of the probe per model, ``(fewest, most)``: each level halves the step of the
+#: last, from the coarsest candidate. The corotational model's pair T / 40, T / 80 is
+#: in the asymptotic range (errors 4 times smaller per halving from T / 40 on, the
+#: dt-convergence study), so it runs two. The linear model's is not: from rest its speed
+#: error falls 6-10 times from T / 40 to T / 80 and changes sign near T / 240, and a
+#: first-order estimate from the first pair asked for steps 10-30 times finer than
+#: needed. Its probe walks down until the last three levels' differences fall at the
+#: model's order (:func:`error_model`), at most to T / 640 (benchmarks/NOTES.md).
+PROBE_LEVELS = {"corotational": (2, 2), "linear": (3, 5)}
+#: The ratio of two successive differences at which a metric agrees with a model of
+#: order p: at least this fraction of ``2**p`` ...
+ORDER_AGREEMENT = 0.75
+#: ... and at most this (a larger one is a difference collapsing at a crossing of zero).
+MAX_RATIO = 32.0
+#: The highest observed order an error model uses: a metric falling faster than its
+#: model's order (the linear model's power is second order) is extrapolated at its own
+#: rate up to this.
+MAX_OBSERVED_ORDER = 2.0
+#: A metric whose last two probe differences are both within this fraction of the
+#: chosen step's error budget (``SAFETY * accuracy``) needs no agreement (a straight
+#: swimmer's heading rate is round-off).
+NEGLIGIBLE = 0.5
+#: Records a gait cycle the probe takes (only the cycle starts are read).
+PROBE_RECORDS_PER_CYCLE = 10
 #: The chosen step's estimated error is at most this fraction of ``accuracy``.
 SAFETY = 0.5
 #: Times the step is halved when the probe or the run fails at it, before giving up.
@@ -154,6 +190,8 @@ class StepChoice:
     #: Whether ``omega_max dt <= MAX_STIFF_MODE_OMEGA_DT`` at ``dt`` (module docstring,
     #: item 1): the damping power and the energy balance are then resolved too.
     stiff_modes_resolved: bool = True
+    #: Levels the probe ran (steps ``probe_dt``, ``probe_dt / 2``, ...; :data:`PROBE_LEVELS`).
+    probe_levels: int = 2
 
 
 def gait_period(gait) -> float:
@@ -226,6 +264,36 @@ def _failed(result) -> bool:
     return not result.ok or result.cut_back_steps > 0
 
 
+def error_model(means: list[np.ndarray], scale: np.ndarray, order: int, check: bool, negligible: float):
+    """The error model of a probe from its levels' means (``means[i]`` at ``T / (n_0 2**i)``,
+    coarsest first): per metric the order ``p_j`` and the estimated error at the finest
+    level, Richardson's ``|m(h) - m(h / 2)| / (2**p_j - 1)`` on the finest pair, relative
+    to ``scale``; and whether that pair is **asymptotic** (item 2 of the module docstring).
+
+    Without ``check`` the pair is taken as asymptotic at the model's ``order``. With it
+    (three levels or more) the ratio ``r`` of the last two differences says: a metric
+    agrees with the model when both differences have the same sign and ``r >=
+    ORDER_AGREEMENT * 2**order`` (falling at least about as fast as the model's order
+    says; a faster fall is a higher observed order, ``log2 r``, used up to
+    :data:`MAX_OBSERVED_ORDER`) and ``r <= MAX_RATIO`` (a difference that collapses is a
+    crossing of zero, not convergence); a metric whose last two differences are both
+    within ``negligible`` needs no agreement. Returns ``(orders, errors, asymptotic)``.
+    """
+    diffs = [(means[i] - means[i + 1]) / scale for i in range(len(means) - 1)]
+    last = diffs[-1]
+    orders = np.full(last.shape, float(order))
+    if not check:
+        return orders, np.abs(last) / (2.0**order - 1.0), True
+    prev = diffs[-2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = prev / last
+    agrees = (ratio >= ORDER_AGREEMENT * 2.0**order) & (ratio <= MAX_RATIO)
+    small = np.maximum(np.abs(prev), np.abs(last)) <= negligible
+    observed = np.log2(np.where(agrees, ratio, 2.0**order))
+    orders = np.where(agrees, np.clip(observed, order, MAX_OBSERVED_ORDER), order)
+    return orders, np.abs(last) / (2.0**orders - 1.0), bool(np.all(agrees | small))
+
+
 def choose_step(
     run,
     design,
@@ -251,42 +319,84 @@ def choose_step(
     stiff_limit = stiff_mode_step(design, model)
     candidates = candidate_steps(gait, stiff_limit if resolve_stiff_modes else math.inf)
     probe_cycles, probe_measured = PROBE_CYCLES[model]
+    fewest, most = PROBE_LEVELS[model]
     cycles = probe_cycles if duration is None else max(1, min(probe_cycles, int(duration / period + 1e-9)))
     measured = min(probe_measured, cycles)
-    sim = {**sim, "record_every": 1, "stop": None}
+    sim = {**sim, "stop": None}
     t0 = time.perf_counter()
     steps = 0
-    for halvings in range(MAX_HALVINGS + 1):
-        n = STEPS_PER_CYCLE[0] * 2**halvings  # steps per cycle of the probe's coarse step
-        means = []
-        for k in (n, 2 * n):
-            r = run(design, gait, duration=cycles * period, dt=period / k, **sim)
+    runs = {}  # steps per cycle -> the level's means, or None where Newton failed
+
+    def level(k: int):
+        nonlocal steps
+        if k not in runs:
+            every = k // PROBE_RECORDS_PER_CYCLE  # k is 40 * 2**i: whole records a cycle
+            r = run(design, gait, duration=cycles * period, dt=period / k, **{**sim, "record_every": every})
             steps += r.n_steps
-            if _failed(r):
+            runs[k] = None if _failed(r) else probe_means(r, PROBE_RECORDS_PER_CYCLE, measured)
+        return runs[k]
+
+    for halvings in range(MAX_HALVINGS + 1):
+        n = STEPS_PER_CYCLE[0] * 2**halvings  # steps per cycle of the probe's coarsest level
+        means = []
+        while len(means) < most:
+            m = level(n * 2 ** len(means))
+            if m is None:
                 break
-            means.append(probe_means(r, k, measured))
-        if len(means) < 2:
+            means.append(m)
+            if len(means) < max(2, fewest):
+                continue
+            scale = metric_scales(means[-1], design.length_m)
+            orders, errors, asymptotic = error_model(
+                means, scale, p, check=fewest > 2, negligible=NEGLIGIBLE * SAFETY * accuracy
+            )
+            if asymptotic:
+                break
+        if len(means) < 2 or m is None:
             continue
-        scale = metric_scales(means[1], design.length_m)
-        fine_error = float(np.max(np.abs(means[0] - means[1]) / scale)) / (2.0**p - 1.0)
-        coefficient = fine_error / (period / (2 * n)) ** p  # err(k) = C k**p
-        usable = [(m, k) for m, k in candidates if m >= n] or [candidates[-1]]
-        n_c, k = next(((m, k) for m, k in usable if coefficient * k**p <= SAFETY * accuracy), usable[-1])
-        note = (
-            f"dt = auto: Newton failed at the probe step {period / STEPS_PER_CYCLE[0]:g} s; "
-            f"halved {halvings} time(s), to {period / n:g} s"
-        )
+        levels = len(means)
+        finest_n = n * 2 ** (levels - 1)
+        finest = period / finest_n
+        if not asymptotic:  # the walk's end: the finest pair at the model's own order
+            orders, errors, _ = error_model(means, scale, p, check=False, negligible=0.0)
+        coefficients = errors / finest**orders  # err_j(k) = C_j k**p_j beyond the finest level
+
+        def estimate(k):
+            if asymptotic or k <= finest:
+                return float(np.max(coefficients * k**orders))
+            # not asymptotic: a level's error is its distance from the finest level plus
+            # the finest level's own estimate; between levels, the finer level's
+            i = min(levels - 1, math.ceil(math.log2(k / finest) - 1e-9))
+            return float(np.max(np.abs(means[levels - 1 - i] - means[-1]) / scale + errors))
+
+        # the coarsest trusted level: the first of the agreeing three (the corotational
+        # pair: its first), or any level at the walk's end
+        coarsest_trusted = n * 2 ** (levels - 3) if asymptotic and fewest > 2 else n
+        usable = [(m_, k) for m_, k in candidates if m_ >= coarsest_trusted] or [candidates[-1]]
+        n_c, k = next(((m_, k) for m_, k in usable if estimate(k) <= SAFETY * accuracy), usable[-1])
+        notes = []
+        if halvings:
+            notes.append(
+                f"dt = auto: Newton failed at the probe step {period / STEPS_PER_CYCLE[0]:g} s; "
+                f"halved {halvings} time(s), to {period / n:g} s"
+            )
+        if not asymptotic:
+            notes.append(
+                f"dt = auto: the probe's differences did not fall at the model's order down to {finest:g} s; "
+                "the step is from its finest pair"
+            )
         return StepChoice(
             dt=k,
             steps_per_cycle=n_c,
-            error=coefficient * k**p,
+            error=estimate(k),
             accuracy=accuracy,
             probe_dt=period / n,
             probe_steps=steps,
             probe_wall_s=time.perf_counter() - t0,
             halvings=halvings,
-            note=note if halvings else "",
+            note="; ".join(notes),
             stiff_modes_resolved=k <= stiff_limit,
+            probe_levels=levels,
         )
     # Nothing converged: the run is taken at the finest step tried and reports how it fails.
     return StepChoice(

@@ -263,3 +263,49 @@ def test_an_auto_run_records_enough_samples_a_cycle_for_its_amplitudes():
     assert np.isclose(period / (coarse.t[1] - coarse.t[0]), per_cycle)  # record_every is a bound
     fine = simulate(SMALL, TURNING, duration=6 * period, dt="auto", accuracy=0.05, record_every=1)
     assert fine.t[1] - fine.t[0] == fine.dt
+
+
+def test_error_model_trusts_a_pair_only_where_the_differences_fall_at_the_models_order():
+    from eelsweep.stepsize import error_model
+
+    scale = np.ones(3)
+    # errors 10, 1, 0.25 % (falling 9x, then 4x: pre-asymptotic, then second order), a
+    # first-order metric (2, 1, 0.5) and a negligible one
+    means = [np.array([10.0, 2.0, 1e-4]), np.array([1.0, 1.0, -1e-4]), np.array([0.25, 0.5, 1e-4])]
+    orders, errors, asymptotic = error_model(means, scale, 1, check=True, negligible=1e-3)
+    assert asymptotic
+    assert orders[0] == 2.0  # observed log2(9 / 0.75) = 3.6, used up to MAX_OBSERVED_ORDER
+    assert orders[1] == pytest.approx(1.0) and errors[1] == pytest.approx(0.5)
+    assert errors[0] == pytest.approx(0.75 / 3)  # second order: |d| / 3, not |d| / 1
+    # a difference that changes sign (a crossing of zero) is not convergence
+    crossing = [np.array([1.0, 0, 0]), np.array([0.1, 0, 0]), np.array([0.3, 0, 0])]
+    assert not error_model(crossing, scale, 1, check=True, negligible=1e-3)[2]
+    # without the check (the corotational pair) the model's own order
+    orders, errors, asymptotic = error_model(means[:2], scale, 2, check=False, negligible=0.0)
+    assert asymptotic and np.all(orders == 2.0) and errors[0] == pytest.approx(9.0 / 3)
+
+
+def test_the_linear_probe_walks_past_a_pre_asymptotic_pair_to_a_coarser_honest_step(monkeypatch):
+    # Warm-started linear swimmer, A = [3 1 1 3 1]: the first pair's speed difference is
+    # pre-asymptotic, and a first-order estimate from it alone (the probe as it was: two
+    # levels) asks for a step several times finer than the walk's, which holds the accuracy.
+    from eelsweep import stepsize
+    from eelsweep.handover import start_state
+
+    gait = Gait(amplitudes_nm=(12.0, 4.0, 4.0, 12.0, 4.0))
+    period = gait_period(gait)
+    parent = simulate(SMALL, gait.replace(c_a=0.9), duration=20 * period, dt=period / 320, model="linear")
+    q0, v0 = start_state(parent)
+    kw = dict(accuracy=0.002, duration=16 * period, model="linear", q0=q0, v0=v0)
+    walked = stepsize.choose_step(simulate, SMALL, gait, **kw)
+    monkeypatch.setitem(stepsize.PROBE_LEVELS, "linear", (2, 2))
+    pair_only = stepsize.choose_step(simulate, SMALL, gait, **kw)
+    assert walked.probe_levels >= 3 and walked.steps_per_cycle * 2 <= pair_only.steps_per_cycle
+    means = []
+    for n in (walked.steps_per_cycle, 2560):
+        r = simulate(
+            SMALL, gait, duration=16 * period, dt=period / n, model="linear", record_every=n // 10, q0=q0, v0=v0
+        )
+        means.append(probe_means(r, 10, 4))
+    error = np.abs(means[0] - means[1]) / metric_scales(means[1], SMALL.length_m)
+    assert np.all(error <= 0.002), error
