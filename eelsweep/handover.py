@@ -32,6 +32,11 @@ from .design import Design
 
 __all__ = ["start_state", "sample_index", "move_to_rest_pose", "centre_of_mass"]
 
+#: Phase (in cycles) within which a sample counts as at a multiple of 2 pi: far above the
+#: round-off of a phase summed over a run (~1e-15 of it), far below one step (T / 5120 is
+#: 2e-4 of a cycle).
+_PHASE_ROUND_OFF_CYCLES = 1e-9
+
 
 def sample_index(phase: np.ndarray) -> int:
     """The record at or just after the last crossing of a multiple of 2 pi by ``phase``
@@ -39,7 +44,11 @@ def sample_index(phase: np.ndarray) -> int:
     phase = np.asarray(phase, dtype=float)
     if phase.size < 2:
         return max(phase.size - 1, 0)
-    cycle = np.floor(phase / (2.0 * math.pi))
+    # A run that ends on a whole cycle at a step that does not divide its duration exactly
+    # (dt = "auto": 5760 steps of T / 960 end at 3.9999999999999996 s) ends a round-off
+    # short of 2 pi k; without the tolerance its last crossing was a cycle earlier, and the
+    # child started from a state one cycle less warmed (speeds 8 % off in a 4 s study).
+    cycle = np.floor(phase / (2.0 * math.pi) + _PHASE_ROUND_OFF_CYCLES)
     crossed = np.flatnonzero(cycle[1:] != cycle[:-1])
     return int(crossed[-1] + 1) if crossed.size else phase.size - 1
 

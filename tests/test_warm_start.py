@@ -162,6 +162,17 @@ def test_the_start_state_is_at_a_whole_cycle_with_heading_zero_at_the_rest_centr
     np.testing.assert_array_equal(v0[:, 2], result.nodes_rate[k, :, 2])
 
 
+def test_a_run_ending_a_round_off_short_of_a_whole_cycle_hands_over_its_last_state():
+    # 5760 steps of T / 960 end at 3.9999999999999996 s, the phase a round-off short of
+    # 6 cycles: the hand-over is the last record, not one a cycle earlier (3.34 s).
+    from eelsweep.stepsize import gait_period
+
+    period = gait_period(Gait())
+    result = simulate(_design(), Gait(), duration=4.0, dt=period / 960, model="linear")
+    assert result.phase[-1] < 12 * math.pi  # the round-off the test is about
+    assert sample_index(result.phase) == len(result.t) - 1
+
+
 def test_a_run_from_the_moved_state_swims_as_from_the_state_itself():
     """The corotational model is invariant under a rigid motion: the same speed and
     turning rate from the rotated and translated start state as from the original."""
