@@ -439,7 +439,9 @@ def _simulate_auto(kwargs: dict) -> Result:
     design, gait = kwargs.pop("design"), kwargs.pop("gait")
     design = Design() if design is None else design
     gait = Gait() if gait is None else gait
-    return stepsize.simulate_auto(simulate, design, gait, accuracy=accuracy, **kwargs)
+    from .handover import move_to_rest_pose
+
+    return stepsize.simulate_auto(simulate, design, gait, accuracy=accuracy, rest_pose=move_to_rest_pose, **kwargs)
 
 
 def simulate(

@@ -71,7 +71,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import tolerances
-from .gait import as_schedule
+from .gait import Gait, as_schedule
 from .settling import SPEED_FLOOR_M_S
 
 __all__ = [
@@ -84,6 +84,7 @@ __all__ = [
     "PROBE_CYCLES",
     "SAFETY",
     "PROBE_LEVELS",
+    "PROBE_WARM_UP_CYCLES",
     "error_model",
     "MAX_HALVINGS",
     "RECORDS_PER_CYCLE",
@@ -144,6 +145,17 @@ MAX_OBSERVED_ORDER = 2.0
 #: chosen step's error budget (``SAFETY * accuracy``) needs no agreement (a straight
 #: swimmer's heading rate is round-off).
 NEGLIGIBLE = 0.5
+#: Gait cycles that a probe from rest of a run that stops when steady (``stop``, whose
+#: row is the steady state or its extrapolated limit, or says it is not steady) first
+#: swims at its coarsest level, per model; it then probes from that state, moved to the
+#: rest pose, so it measures the steady state's error. From rest the linear model's probe
+#: window (cycles 9-12) is the start-up: weak gaits at a third of their steady speed, the
+#: heading drifting, the speed's error changing sign between levels; its walk ended
+#: without agreement and chose 0.13-1 ms where the steady state allows 4 ms. A run that
+#: does not stop when steady reports its last cycles, start-up or not, and is probed
+#: from rest (benchmarks/NOTES.md). The corotational probe from rest already sees at
+#: least the steady error.
+PROBE_WARM_UP_CYCLES = {"corotational": 0, "linear": 12}
 #: Records a gait cycle the probe takes (only the cycle starts are read).
 PROBE_RECORDS_PER_CYCLE = 10
 #: The chosen step's estimated error is at most this fraction of ``accuracy``.
@@ -302,6 +314,7 @@ def choose_step(
     accuracy: float = DEFAULT_ACCURACY,
     duration: float | None = None,
     resolve_stiff_modes: bool = False,
+    rest_pose=None,
     **sim,
 ) -> StepChoice:
     """The step for ``design`` swimming ``gait`` (a Gait, Schedule or Task) with the
@@ -309,7 +322,9 @@ def choose_step(
     probe of the module docstring; a run shorter than the probe is probed over its whole
     cycles; ``resolve_stiff_modes``: no step beyond the stiff-mode limit (item 1). ``run``
     is the simulate function (:func:`eelsweep.simulate.simulate`, which calls this
-    module, so it is handed down rather than imported).
+    module, so it is handed down rather than imported); ``rest_pose`` likewise
+    :func:`eelsweep.handover.move_to_rest_pose`, given when the run stops when steady: a
+    probe from rest then first warms up (:data:`PROBE_WARM_UP_CYCLES`).
     When Newton fails at every probe step, the choice is the finest step tried (its
     ``error`` NaN), at which the run then reports its own failure.
     """
@@ -325,6 +340,14 @@ def choose_step(
     sim = {**sim, "stop": None}
     t0 = time.perf_counter()
     steps = 0
+    warm_up = PROBE_WARM_UP_CYCLES[model] if rest_pose is not None else 0
+    if warm_up and sim.get("v0") is None and sim.get("controller") is None and isinstance(gait, Gait):
+        k = STEPS_PER_CYCLE[0]
+        r = run(design, gait, duration=warm_up * period, dt=period / k, **{**sim, "record_every": k})
+        steps += r.n_steps
+        if not _failed(r):  # else the probe starts from rest, as the run does
+            q0, v0 = rest_pose(r.nodes[-1], r.nodes_rate[-1], design, model)
+            sim = {**sim, "q0": q0, "v0": v0}
     runs = {}  # steps per cycle -> the level's means, or None where Newton failed
 
     def level(k: int):
@@ -414,16 +437,26 @@ def choose_step(
     )
 
 
-def simulate_auto(run, design, gait, *, duration, accuracy: float, resolve_stiff_modes: bool = False, **sim):
+def simulate_auto(
+    run, design, gait, *, duration, accuracy: float, resolve_stiff_modes: bool = False, rest_pose=None, **sim
+):
     """:func:`choose_step`, then the run at the chosen step (``run`` is the simulate
     function); a run that fails at it (Newton, divergence) is run again at half the
     step, up to :data:`MAX_HALVINGS` times in all. The run records at least
     :data:`RECORDS_PER_CYCLE` samples a cycle, or every step (``record_every`` lowered
     where it would take fewer). The result carries the choice (``Result.step_choice``) and its message
-    says what was halved."""
+    says what was halved. ``rest_pose`` (:func:`choose_step`) is used only for a run with a
+    ``stop``."""
     probe = {k: v for k, v in sim.items() if k != "stop"}
     choice = choose_step(
-        run, design, gait, accuracy=accuracy, duration=duration, resolve_stiff_modes=resolve_stiff_modes, **probe
+        run,
+        design,
+        gait,
+        accuracy=accuracy,
+        duration=duration,
+        resolve_stiff_modes=resolve_stiff_modes,
+        rest_pose=rest_pose if sim.get("stop") is not None else None,
+        **probe,
     )
     while True:
         every = max(1, min(sim.get("record_every", 10), choice.steps_per_cycle // RECORDS_PER_CYCLE))

@@ -309,3 +309,29 @@ def test_the_linear_probe_walks_past_a_pre_asymptotic_pair_to_a_coarser_honest_s
         means.append(probe_means(r, 10, 4))
     error = np.abs(means[0] - means[1]) / metric_scales(means[1], SMALL.length_m)
     assert np.all(error <= 0.002), error
+
+
+def test_a_probe_from_rest_of_a_run_that_stops_when_steady_measures_the_steady_state():
+    # Linear swimmer from rest, A = [3 1 1 3 1]: over the probe's cycles 9-12 from rest it
+    # is still starting up and the walk finds no asymptotic range (a step several times
+    # finer than the steady state needs). A run that stops when steady reports the steady
+    # state, so its probe first warms up; the step then holds the accuracy there.
+    from eelsweep import stepsize
+    from eelsweep.handover import start_state
+    from eelsweep.settling import SteadyStop
+
+    gait = Gait(amplitudes_nm=(12.0, 4.0, 4.0, 12.0, 4.0))
+    period = gait_period(gait)
+    steady = simulate(SMALL, gait, duration=16 * period, dt="auto", model="linear", stop=SteadyStop())
+    cold = stepsize.choose_step(simulate, SMALL, gait, duration=16 * period, model="linear")
+    assert steady.step_choice.steps_per_cycle * 4 <= cold.steps_per_cycle, (steady.step_choice, cold)
+    parent = simulate(SMALL, gait, duration=30 * period, dt=period / 320, model="linear")
+    q0, v0 = start_state(parent)
+    means = []
+    for n in (steady.step_choice.steps_per_cycle, 1280):
+        r = simulate(
+            SMALL, gait, duration=16 * period, dt=period / n, model="linear", record_every=n // 10, q0=q0, v0=v0
+        )
+        means.append(probe_means(r, 10, 4))
+    error = np.abs(means[0] - means[1]) / metric_scales(means[1], SMALL.length_m)
+    assert np.all(error <= stepsize.DEFAULT_ACCURACY), error
