@@ -35,7 +35,9 @@ start state) by a **step-doubling probe**:
    :data:`MAX_OBSERVED_ORDER`; differences within :data:`NEGLIGIBLE` of the budget need
    no agreement), the step then chosen from the agreeing levels or finer. Where the walk
    ends (T / 640) without agreement, a level's error is taken as its distance from the
-   finest level plus the finest level's estimate at order ``p``.
+   finest level plus the finest level's estimate at order ``p``. A probe from rest of a
+   run that stops when steady (whose row is the steady state) first warms up at the
+   coarsest level and probes from there (:data:`PROBE_WARM_UP_CYCLES`).
 3. **Choice.** The coarsest candidate whose estimated error is within
    ``SAFETY * accuracy`` for all three metrics, each relative to its scale (speed; the
    heading rate, at least speed per body length; power).
