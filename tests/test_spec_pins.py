@@ -9,7 +9,10 @@ task with waypoints) must give them still.
 
 Moved on purpose since: the 19 paper and optimisation specs that now run at the study
 options (dt = "auto" and/or extrapolation; see benchmarks/NOTES.md), re-pinned with the
-values the pre-registry code (s2-throughput's base) computes for the same files.
+values the pre-registry code (s2-throughput's base) computes for the same files; then the
+six steady paper studies (sweeps/paper/*.toml but the demos) moved to dt = "auto" once the
+linear model's probe walked down to its order (benchmarks/NOTES.md), re-pinned with the
+values of that revision.
 """
 
 import logging
@@ -95,38 +98,38 @@ PINNED = {
     ],
     "sweeps/paper/actuator_layouts.toml": [
         "sweep",
-        "ac8567cc530c3cb8",
+        "b31615bc1ee1067f",
         [
-            "c5fc96874563292a",
-            "66f6b6bc07b45513",
-            "c45baddc701b7d2e"
+            "c767687309e0714d",
+            "309234a23f800e39",
+            "599f2bcfa902a07f"
         ]
     ],
     "sweeps/paper/amplitude_search.toml": [
         "sweep",
-        "ba58f64d46a122f1",
+        "f6ed184bef35fda7",
         [
-            "3c7845dd7372addc",
-            "6db590f0a42c2704",
-            "193f596abcf4a06c"
+            "589894acc310c322",
+            "9db8411439623a77",
+            "910705792878eb9c"
         ]
     ],
     "sweeps/paper/degradation_designs.toml": [
         "sweep",
-        "f3602da440831e8d",
+        "29dbe6f269d5c36a",
         [
-            "ed918f1e75a15cc3",
-            "dec1993350652535",
-            "b8efa23bdb33ff3c"
+            "5004d14b69f69fd2",
+            "0bd647194479863c",
+            "cde4991156bd6f71"
         ]
     ],
     "sweeps/paper/degradation_symmetric.toml": [
         "sweep",
-        "3a39a9436bac85a0",
+        "79c7a5c37bfb2212",
         [
-            "d7af1a06f5fec81c",
-            "642596fc71aba312",
-            "b8efa23bdb33ff3c"
+            "aa6860b76aff1d0b",
+            "b2ad4b3e095106b1",
+            "cde4991156bd6f71"
         ]
     ],
     "sweeps/paper/demo1.toml": [
@@ -149,20 +152,20 @@ PINNED = {
     ],
     "sweeps/paper/designs.toml": [
         "sweep",
-        "84fcfe0de4ddc940",
+        "08ae09a8e3a501d0",
         [
-            "2c226b402e58fe60",
-            "d305a6206075f15a",
-            "b9348d7a64d90cf7"
+            "a86367595b8b0416",
+            "27dc597b08d977c6",
+            "b8909af944dd748d"
         ]
     ],
     "sweeps/paper/offset_search.toml": [
         "sweep",
-        "fa343e77bdddb302",
+        "cc6fdd4a7e1cad7a",
         [
-            "01121e5898531f64",
-            "d9bd6f4873b07e35",
-            "703cd17d62b37b92"
+            "72d894e6628e74b2",
+            "33d8e623406cf4ea",
+            "ec40512439dd3d0b"
         ]
     ],
     "sweeps/paper/reduced/actuator_layouts.toml": [
