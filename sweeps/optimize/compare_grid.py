@@ -105,13 +105,21 @@ def tables(grid, bests, runs, args) -> str:
     reach_table = markdown_table(["", *(f"reached the {k} best" for k in bests), "DE alone"], reach_rows)
     revisions = sorted({grid.attrs["eelsweep"]["git_revision"][:7], *(r["revision"] for r in runs.values())})
     command = (
-        f"python sweeps/optimize/compare_grid.py --grid {args.grid} --spec {args.spec} --tag {args.tag} "
+        f"python sweeps/optimize/compare_grid.py --grid {args.grid} --spec {_shown(args.spec)} --tag {args.tag} "
         f"--seeds {' '.join(map(str, runs))} --jobs {args.jobs}"
     )
     return (
         f"{main_table}\n\nSimulations needed to reach each grid's best:\n\n{reach_table}\n\n"
         f"Measured at revision {', '.join(f'`{r}`' for r in revisions)} by `{command}`."
     )
+
+
+def _shown(path) -> str:
+    """``path`` as a command typed at the repository root would give it (the default is absolute)."""
+    try:
+        return Path(path).resolve().relative_to(HERE.parents[1]).as_posix()
+    except ValueError:
+        return str(path)
 
 
 def main(argv=None) -> int:
