@@ -1,6 +1,6 @@
 """Structural model: element matrices, the two rod models and their assembly.
 
-Two models of the same rod (FORMULATION section 2):
+Two models of the same rod (docs/model.md, "Two structural models"):
 
 * **linear** (the paper's): constant consistent mass and Euler-Bernoulli frame stiffness
   (the paper's ``m_i`` and ``k_i``), written in a floating body frame that is re-zeroed
@@ -135,7 +135,7 @@ def _wrap_angle(a):
 def _corotational_forces(rod, q, v, f_int, f_damp, blocks, scales, with_tangent, geometry):
     """Internal and Kelvin-Voigt forces of the corotational rod; optionally its tangent.
 
-    Per element (Crisfield; FORMULATION section 2), with chord length ``ell`` and angle
+    Per element (Crisfield; docs/model.md, "Two structural models"), with chord length ``ell`` and angle
     ``beta``: ``u = (ell^2 - l^2) / (ell + l)``, ``tb_k = wrap(theta_k - beta)``,
     ``[N, M1, M2] = D [u, tb1, tb2]`` with ``D = diag(EA/l, EI/l [[4, 2], [2, 4]])`` and
     ``f = B^T [N, M1, M2]``. Kelvin-Voigt damping acts on the local deformation rates

@@ -180,7 +180,7 @@ def fit_circle_kasa(x, y) -> CircleFit:
     """Kasa algebraic circle fit: least squares of x^2 + y^2 + b x + c y + d = 0.
 
     Kept for comparison: it is biased towards small radii on partial arcs
-    (FORMULATION section 7), so the metrics use :func:`fit_circle_taubin`.
+    (docs/model.md, "Metrics"), so the metrics use :func:`fit_circle_taubin`.
     """
     x, y = _points(x, y)
     xm, ym = float(np.mean(x)), float(np.mean(y))

@@ -1,6 +1,6 @@
 """Robot geometry and materials: the per-element arrays the structural model needs.
 
-Conventions (FORMULATION section 1): ``n_elements`` Euler-Bernoulli elements of equal
+Conventions (docs/model.md, "The body"): ``n_elements`` Euler-Bernoulli elements of equal
 length ``l = L / n_elements``; node 0 is the **tail**, node ``n_elements`` the **head**;
 the undeformed body lies on the x axis, centred on the origin, head towards +x.
 Element ``e`` joins nodes ``e`` and ``e + 1``. Actuator 1 (index 0 in arrays) is at the
@@ -57,7 +57,7 @@ def taper_label(label: str) -> str:
     return key
 
 
-#: How an actuator's internal torque couple reaches the nodes (FORMULATION section 5).
+#: How an actuator's internal torque couple reaches the nodes (docs/model.md, "Actuation and gait").
 #: Bending moment over the section's quarters, tail to head, for a torque ``tau``:
 #:
 #: ``authors`` (the default; the authors' code): +tau at 0 and 1/4 of the section, -tau at
@@ -131,7 +131,7 @@ class Design:
         (paper Table I: 1 m, 0.05 m, 1200 kg/m^3, 1e6 Pa).
     head_ratio, tail_ratio : float
         Radius factors at the head and at the tail; the radius tapers linearly between
-        them along the body (paper Table IV, FORMULATION section 1). Each element takes
+        them along the body (paper Table IV, docs/model.md, "The body"). Each element takes
         the radius at its midpoint.
     element_radius_m, element_density_kg_m3, element_youngs_modulus_pa : sequence, optional
         Per-element values (tail to head, ``n_elements`` long) that override the uniform

@@ -1,7 +1,7 @@
 """Hydrodynamics: quadratic normal drag on every node and axial drag on the head (a force term,
 :mod:`eelsweep.forces`).
 
-FORMULATION section 4 (paper eqs. for F_Dside and F_Dhead)::
+docs/model.md, "The water" (paper eqs. for F_Dside and F_Dhead)::
 
     node i:  F_i = -c_i sign(V_i . n_i) (V_i . n_i)^2 n_i,   n_i = (-sin th_i, cos th_i)
     head:    F_h = -c_h sign(V_h . e_r) (V_h . e_r)^2 e_r,   e_r = (cos th_h, sin th_h)

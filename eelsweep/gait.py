@@ -1,7 +1,7 @@
 """Control law: the travelling torque wave with offset, its presets and schedules.
 
-For actuator ``j`` (0 = head, paper order) in schedule segment ``s`` (FORMULATION
-section 5)::
+For actuator ``j`` (0 = head, paper order) in schedule segment ``s`` (docs/model.md,
+"Actuation and gait")::
 
     tau_j(t) = e_j * (C_A[s] * A_j * sin(Phi(t) + phi_j[s]) + C_O[s] * O_j)
     Phi(t)   = 2 pi f * integral_0^t C_omega(t') dt'
@@ -305,7 +305,7 @@ _AUTHORS = dict(
     offsets_nm=(1.5, 5.5, 6.5, 6.5, 3.5),
 )
 
-#: Named gaits: the paper's Table III set and the authors' code set (FORMULATION section 5).
+#: Named gaits: the paper's Table III set and the authors' code set (docs/model.md, "Actuation and gait").
 GAIT_PRESETS: dict[str, dict] = {
     "paper": dict(_PAPER),
     "paper_turning": dict(_PAPER, c_o=1.0),

@@ -1,4 +1,4 @@
-"""Steady-swimming metrics of a simulated run: speed, turning, power (FORMULATION section 7).
+"""Steady-swimming metrics of a simulated run: speed, turning, power (docs/model.md, "Metrics").
 
 The rule, in order:
 
@@ -491,7 +491,7 @@ def steady_metrics(
     n_phases: int = DEFAULT_N_PHASES,
     extrapolate: bool = False,
 ) -> SteadyMetrics:
-    """Steady-swimming metrics of a simulated run (FORMULATION section 7).
+    """Steady-swimming metrics of a simulated run (docs/model.md, "Metrics").
 
     Parameters
     ----------

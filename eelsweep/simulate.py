@@ -56,7 +56,7 @@ class SimulationError(InputError):
 
 @dataclass(frozen=True)
 class Fluid:
-    """Quadratic normal drag on every node plus axial drag on the head (FORMULATION s. 4),
+    """Quadratic normal drag on every node plus axial drag on the head (docs/model.md, "The water"),
     and optionally the water's inertia.
 
     ``drag_coefficient`` C_D (paper: 0.167) and ``density_kg_m3`` rho_f (water, 1000).
@@ -92,7 +92,7 @@ class Fluid:
 
 @dataclass(frozen=True)
 class Damping:
-    """Structural damping (FORMULATION section 3); never acts on rigid-body motion.
+    """Structural damping (docs/model.md, "Damping"); never acts on rigid-body motion.
 
     ``kind``: ``"modal"`` (damping ratio ``zeta`` on every elastic mode; linear model
     only), ``"kelvin_voigt"`` (material damping proportional to the local deformation
@@ -495,7 +495,7 @@ def simulate(
         speed, heading rate and actuator power (:mod:`eelsweep.stepsize`, item 1); a
         finer step, about 2.5x on the paper's robot. Not allowed with a fixed dt.
     model : {"corotational", "linear"}
-        Structural model (FORMULATION section 2).
+        Structural model (docs/model.md, "Two structural models").
     frame : {"consistent", "authors_published"}
         Linear model only: how the floating frame is re-zeroed after each step
         (:data:`FRAMES`); ``authors_published`` reproduces the authors' code, which leaves

@@ -1,11 +1,11 @@
 """Slow, obvious, dense NumPy version of the simulator: the reference the fast kernels are checked against.
 
-Written from FORMULATION.md alone (not from the Numba kernels), so that agreement between
+Written from the model's formulation (docs/model.md) alone (not from the Numba kernels), so that agreement between
 the two is evidence rather than a copy checking itself. Everything is dense
 ``3 (n_e + 1)`` square matrices, ``numpy.linalg.solve`` and plain Python loops; nothing
 here is meant to be fast.
 
-Conventions (FORMULATION sections 1-6)
+Conventions (docs/model.md)
 --------------------------------------
 * DOF ``3 i, 3 i + 1, 3 i + 2`` = ``x_i, y_i, theta_i``; node 0 = tail at ``x = -L/2``,
   node ``n_e`` = head at ``+L/2``; element ``e`` joins nodes ``e`` and ``e + 1``.
@@ -198,7 +198,7 @@ def corotational_mass(design) -> np.ndarray:
 
 
 def corotational_element(qe: np.ndarray, l: float, EA: float, EI: float):
-    """One corotational element (FORMULATION section 2).
+    """One corotational element (docs/model.md, "Two structural models").
 
     Parameters
     ----------
@@ -242,7 +242,7 @@ def corotational_element(qe: np.ndarray, l: float, EA: float, EI: float):
 
 
 def fluid_force(theta: np.ndarray, vel: np.ndarray, c_side: np.ndarray, c_head: float):
-    """Quadratic drag on every node plus axial drag on the head (FORMULATION section 4).
+    """Quadratic drag on every node plus axial drag on the head (docs/model.md, "The water").
 
     Parameters
     ----------
@@ -404,7 +404,7 @@ class _Linear:
 def actuator_matrix(design) -> np.ndarray:
     """Nodal moments per unit actuator torque, (n_nodes, n_act), column 0 = head actuator.
 
-    Written from FORMULATION section 5 and the authors' index rule, not from
+    Written from docs/model.md, "Actuation and gait" and the authors' index rule, not from
     ``Design.actuator_matrix``. ``authors``: section ``s`` (from the tail) of ``m``
     elements puts +1 at its nodes ``s m`` and ``s m + m/4`` and -1 at ``s m + m/2`` and
     ``s m + 3m/4`` (m = 4: its first four nodes, +1 +1 -1 -1, as the authors'

@@ -220,7 +220,7 @@ def test_published_frame_case_is_not_the_consistent_one():
 
 
 def test_naive_has_three_rigid_modes_and_closed_form_first_bending_mode():
-    """The reference's own linear model: 16.1466 rad/s at 20 elements (FORMULATION s. 8)."""
+    """The reference's own linear model: 16.1466 rad/s at 20 elements (docs/model.md, "Checked against closed form")."""
     from naive import first_elastic_omega, linear_modes
 
     w2, _ = linear_modes(Design())

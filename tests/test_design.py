@@ -79,7 +79,7 @@ def test_actuators_are_internal_couples(layout, n_elements):
     assert set(np.flatnonzero(head)) <= set(range(4 * m, 5 * m + 1))
 
 
-# The authors' code (FORMULATION section 5): section s (from the tail) of m = 4 elements
+# The authors' code (docs/model.md, "Actuation and gait"): section s (from the tail) of m = 4 elements
 # owns nodes 4s .. 4s+3 (never its head-end node 4s+4); th_idx[:m//2] = nodes 4s, 4s+1 get
 # +1 and th_idx[(m+1)//2:] = nodes 4s+2, 4s+3 get -1. Actuator 1 (column 0) is the head
 # section s = 4. Written out node by node, not computed:

@@ -1,4 +1,4 @@
-"""Gait law, presets and schedules (FORMULATION section 5; paper Tables III, V, VI)."""
+"""Gait law, presets and schedules (docs/model.md, "Actuation and gait"; paper Tables III, V, VI)."""
 
 import math
 

@@ -135,7 +135,7 @@ def test_wrap_angle():
 
 
 def naive_corotational(q, v, l, ea, ei, alpha):
-    """The obvious per-element version of FORMULATION section 2, with NumPy matrices."""
+    """The obvious per-element version of docs/model.md, "Two structural models", with NumPy matrices."""
     n = q.size
     f_int, f_damp, energy = np.zeros(n), np.zeros(n), 0.0
     for e in range(ea.size):

@@ -1,4 +1,4 @@
-"""Steady-swimming metrics (FORMULATION section 7): circle fits, the stroboscopic rule on
+"""Steady-swimming metrics (docs/model.md, "Metrics"): circle fits, the stroboscopic rule on
 known kinematics, invariances, and physics checks on short real simulations."""
 
 import dataclasses
@@ -49,7 +49,7 @@ def test_exact_points_give_the_circle(fit, degrees):
 
 
 def test_taubin_is_nearly_unbiased_on_a_short_noisy_arc_where_kasa_is_small():
-    # FORMULATION section 7: a 34-degree arc of radius 2 with 1 % (of the radius) noise.
+    # A 34-degree arc of radius 2 with 1 % (of the radius) noise: a partial arc, where the Kasa fit is biased.
     rng = np.random.default_rng(20240607)
     taubin, kasa = [], []
     for _ in range(200):

@@ -1,4 +1,4 @@
-"""Free-free modal analysis against the Euler-Bernoulli closed form (FORMULATION s. 8)."""
+"""Free-free modal analysis against the Euler-Bernoulli closed form (docs/model.md, "Checked against closed form")."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""The simulator against conservation laws and closed-form results (FORMULATION s. 8)."""
+"""The simulator against conservation laws and closed-form results (docs/model.md, "Checked against closed form")."""
 
 import math
 
