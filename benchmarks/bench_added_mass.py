@@ -116,6 +116,7 @@ def measure(args) -> dict:
                 best=None,
                 verdict=verdict(on["cost_pct"], TARGET_COST_PCT, at_least=False) if ok else "failed",
                 per_cpu_s=on["cost_cpu_pct"] if ok else None,
+                lower_is_better=True,  # a cost: the targets table prints "< 15", not ">= 15"
             )
         )
     return dict(
