@@ -140,7 +140,8 @@ def morris_block(result, keep, straight, turn) -> str:
         f"{len(result.samples.X)} samples ({result.spec.n} trajectories of {len(result.spec.variables) + 1}) per "
         f"gait, {result.sweep.n_cases} simulations; {100 * steady.get(False, math.nan):.0f} % of the straight "
         f"and {100 * steady.get(True, math.nan):.0f} % of the turning runs reached the strict steady state "
-        "within the run (every output is the mean over the second half, steady or not).",
+        "within the run (an output is the mean over the settled window after min_time_s, or over the last cycles, "
+        "at least nine, of a run that has not settled).",
         "",
     ]
     outputs = [a.output.label for a in result.analyses]
