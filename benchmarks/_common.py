@@ -32,13 +32,25 @@ _CLK_TCK = os.sysconf("SC_CLK_TCK")
 
 # ------------------------------------------------------------------- provenance
 def git_revision() -> str:
-    """Short revision of the checkout, ``+dirty`` if tracked files differ from it."""
+    """Short revision of the checkout, ``+dirty`` if tracked files other than the outputs
+    differ from it. The results (``benchmarks/results/``) and the documents (``docs/``) are
+    what benchmarks write: ``run_all.py`` rewrites the tracked JSON of each benchmark as it
+    goes, which made every later benchmark of a clean checkout say ``+dirty``."""
     try:
         out = subprocess.run(
             ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=10
         )
         dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
+            [
+                "git",
+                "status",
+                "--porcelain",
+                "--untracked-files=no",
+                "--",
+                ".",
+                ":(exclude)benchmarks/results",
+                ":(exclude)docs",
+            ],
             cwd=ROOT,
             capture_output=True,
             text=True,
