@@ -95,6 +95,8 @@ WORKER_WAIT_S = 10.0
 POLL_S = 1.0
 
 log = logging.getLogger(__name__)
+#: distributed's loggers of the client side whose notes below ERROR are not the user's.
+_CLIENT_LOGS = ("distributed.client", "distributed.batched")
 
 
 class WorkerDied(Exception):
@@ -288,10 +290,13 @@ class _Dask:
         self.workers = max(1, sum(w.get("nthreads", 1) for w in info.values()))
         self.max_in_flight = 2 * self.workers
         # The client's notes (a result it could not fetch from a dead worker, which it
-        # reschedules) are the retry policy's business, not the user's.
-        self._client_log = logging.getLogger("distributed.client")
-        self._client_log_level = self._client_log.level
-        self._client_log.setLevel(logging.ERROR)
+        # reschedules) are the retry policy's business, not the user's; so is its batched
+        # stream's "Batched Comm Closed" traceback (INFO) when the scheduler goes away,
+        # which the user is told in one line (ClusterLost).
+        self._quieted = {name: logging.getLogger(name) for name in _CLIENT_LOGS}
+        self._quieted_levels = {name: log.level for name, log in self._quieted.items()}
+        for log in self._quieted.values():
+            log.setLevel(logging.ERROR)
         _ignore_abandoned_gathers(self.client.loop.asyncio_loop, distributed.client.AllExit)
         self.address = scheduler or self.cluster.scheduler_address
         self.worker_wait_s = worker_wait_s
@@ -363,7 +368,8 @@ class _Dask:
                 self.cluster.close()
         finally:
             logging.disable(logging.NOTSET)
-            self._client_log.setLevel(self._client_log_level)
+            for name, log in self._quieted.items():
+                log.setLevel(self._quieted_levels[name])
 
 
 def _ignore_abandoned_gathers(loop, all_exit) -> None:
