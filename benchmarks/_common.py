@@ -230,6 +230,84 @@ def summary(values: list[float], *, higher_is_better: bool = True) -> dict:
     )
 
 
+# ------------------------------------------------------ timed simulate() calls
+def time_simulate(**kwargs) -> dict:
+    """One ``simulate(**kwargs)`` call, timed: the time loop's wall time (``loop_s``), the
+    whole call's wall and CPU time, its steps, Newton iterations and controller samples;
+    ``status`` and ``message`` when the run fails."""
+    from eelsweep.simulate import simulate
+
+    c0, t0 = time.process_time(), time.perf_counter()
+    r = simulate(**kwargs)
+    call, cpu = time.perf_counter() - t0, time.process_time() - c0
+    if not r.ok:
+        return dict(status=r.status, message=r.message)
+    return dict(
+        status="ok",
+        loop_s=r.wall_time_s,
+        call_s=call,
+        call_cpu_s=cpu,
+        n_steps=int(r.n_steps),
+        iterations=int(r.newton_iterations),
+        samples=len(r.control) if r.control is not None else 0,
+    )
+
+
+def time_round_robin(cases: dict[str, dict], rows: dict[str, dict], *, duration: float, dt: float, repeats: int):
+    """Time each case (name -> ``simulate`` keyword arguments) ``repeats`` times, round-robin
+    (A, B, C, A, B, C, ...) after a short warm-up run of each that compiles or loads its
+    kernels outside any timing, so that a burst of other work moves every case alike.
+
+    ``rows`` (name -> the case's row, with ``status`` and ``message``) gets the failure of
+    a case that fails, or ``n_steps``, ``steps_per_s``, ``loop_us_per_step``,
+    ``cpu_us_per_step`` (summaries) and ``iterations_per_step``. Returns the first timed
+    run of each case that ran (for figures of its own, such as controller samples) and the
+    machine's load over the timed runs (:class:`LoadMonitor`)."""
+    from eelsweep.simulate import simulate
+
+    runs = {name: [] for name in cases}
+    for name, kw in cases.items():
+        w = simulate(duration=20 * dt, dt=dt, **kw)
+        if not w.ok:
+            rows[name].update(status=w.status, message=w.message)
+    with LoadMonitor() as load:
+        for _ in range(repeats):
+            for name, kw in cases.items():
+                if rows[name]["status"] != "ok":
+                    continue
+                got = time_simulate(duration=duration, dt=dt, **kw)
+                if got["status"] != "ok":
+                    rows[name].update(status=got["status"], message=got["message"])
+                else:
+                    runs[name].append(got)
+    first = {}
+    for name, row in rows.items():
+        if row["status"] != "ok" or not runs[name]:
+            continue
+        done = runs[name]
+        n = done[0]["n_steps"]
+        row.update(
+            n_steps=n,
+            steps_per_s=summary([r["n_steps"] / r["loop_s"] for r in done]),
+            loop_us_per_step=summary([1e6 * r["loop_s"] / n for r in done], higher_is_better=False),
+            cpu_us_per_step=summary([1e6 * r["call_cpu_s"] / n for r in done], higher_is_better=False),
+            iterations_per_step=done[0]["iterations"] / n,
+        )
+        first[name] = done[0]
+    return first, load
+
+
+def relative_cost(row: dict, base: dict) -> tuple[float, float, float]:
+    """How much more a step of ``row`` costs than one of ``base`` (rows of
+    :func:`time_round_robin`), in %: on the median loop time, on the median CPU time, and
+    per Newton iteration. A ratio of medians: a burst of load in one round moves one pair,
+    and the medians ignore it (a median over the paired rounds would be noisier)."""
+    loop, cpu = row["loop_us_per_step"]["median"], row["cpu_us_per_step"]["median"]
+    base_loop, base_cpu = base["loop_us_per_step"]["median"], base["cpu_us_per_step"]["median"]
+    per_iteration = (loop / row["iterations_per_step"]) / (base_loop / base["iterations_per_step"])
+    return 100.0 * (loop / base_loop - 1.0), 100.0 * (cpu / base_cpu - 1.0), 100.0 * (per_iteration - 1.0)
+
+
 # ------------------------------------------------------------------------ output
 def table(columns: list[tuple[str, int]], rows: list[list[str]]) -> str:
     """A plain fixed-width table: ``columns`` = [(header, width)], first column left-aligned."""
@@ -253,6 +331,26 @@ def verdict(value, target: float, *, at_least: bool = True) -> str:
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "-"
     return "met" if (value >= target if at_least else value < target) else "MISSED"
+
+
+def targets_and_load(out: dict, heading: str) -> list[str]:
+    """The end of a round-robin benchmark's report: its targets (lower is better) under
+    ``heading``, the machine's load during the timed runs, and each failed case."""
+    ld = out["load"]["timed_runs"]
+    lines = [
+        heading,
+        table(
+            [("figure", 38), ("target", 7), ("median", 7), ("verdict", 7), ("per CPU", 8)],
+            [
+                [t["name"], f"<= {t['target']:g}", fmt(t["median"], "+.1f"), t["verdict"], fmt(t["per_cpu_s"], "+.1f")]
+                for t in out["targets"]
+            ],
+        ),
+        "",
+        f"Machine load during the timed runs: {ld['busy_cores']:.2f} CPUs busy, of which other work "
+        f"{ld['other_cores']:.2f} (this benchmark {ld['own_cores']:.2f}).",
+    ]
+    return lines + [f"{r['case']}: {r['message']}" for r in out["results"] if r["status"] != "ok"]
 
 
 def _jsonable(x):

@@ -30,14 +30,21 @@ import _common  # noqa: F401  (first: pins the thread pools before numpy/numba l
 
 import argparse  # noqa: E402
 import sys  # noqa: E402
-import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from _common import LoadMonitor, fmt, measure_and_publish, summary, table, verdict  # noqa: E402
+from _common import (  # noqa: E402
+    fmt,
+    measure_and_publish,
+    relative_cost,
+    table,
+    targets_and_load,
+    time_round_robin,
+    verdict,
+)
 
 from eelsweep.design import Design  # noqa: E402
 from eelsweep.gait import Gait  # noqa: E402
-from eelsweep.simulate import Fluid, simulate  # noqa: E402
+from eelsweep.simulate import Fluid  # noqa: E402
 
 #: Issue 23: the option on costs at most this much (%) over off, per model.
 TARGET_COST_PCT = 15.0
@@ -46,68 +53,23 @@ MODELS = ("corotational", "linear")
 CASES = {f"{model}, C_a = {ca:g}": (model, ca) for model in MODELS for ca in (0.0, 1.0)}
 
 
-def time_once(design, gait, model: str, ca: float, duration: float, dt: float) -> dict:
-    c0, t0 = time.process_time(), time.perf_counter()
-    r = simulate(design, gait, duration=duration, dt=dt, model=model, fluid=Fluid(added_mass_coefficient=ca))
-    call, cpu = time.perf_counter() - t0, time.process_time() - c0
-    if not r.ok:
-        return dict(status=r.status, message=r.message)
-    return dict(
-        status="ok",
-        loop_s=r.wall_time_s,
-        call_s=call,
-        call_cpu_s=cpu,
-        n_steps=int(r.n_steps),
-        iterations=int(r.newton_iterations),
-    )
-
-
 def measure(args) -> dict:
     design, gait = Design(), Gait()
-    rows = {
-        name: dict(case=name, model=m, added_mass_coefficient=ca, status="ok", message="", _runs=[])
+    cases = {
+        name: dict(design=design, gait=gait, model=m, fluid=Fluid(added_mass_coefficient=ca))
         for name, (m, ca) in CASES.items()
     }
-    for name, (model, ca) in CASES.items():  # warm-up: compile or load the kernels outside any timing
-        w = simulate(
-            design, gait, duration=20 * args.dt, dt=args.dt, model=model, fluid=Fluid(added_mass_coefficient=ca)
-        )
-        if not w.ok:
-            rows[name].update(status=w.status, message=w.message)
-    with LoadMonitor() as load:
-        for _ in range(args.repeats):
-            for name, (model, ca) in CASES.items():
-                if rows[name]["status"] != "ok":
-                    continue
-                got = time_once(design, gait, model, ca, args.duration, args.dt)
-                if got["status"] != "ok":
-                    rows[name].update(status=got["status"], message=got["message"])
-                else:
-                    rows[name]["_runs"].append(got)
-    for row in rows.values():
-        runs = row.pop("_runs")
-        if row["status"] != "ok" or not runs:
-            continue
-        n = runs[0]["n_steps"]
-        row.update(
-            n_steps=n,
-            steps_per_s=summary([r["n_steps"] / r["loop_s"] for r in runs]),
-            loop_us_per_step=summary([1e6 * r["loop_s"] / n for r in runs], higher_is_better=False),
-            cpu_us_per_step=summary([1e6 * r["call_cpu_s"] / n for r in runs], higher_is_better=False),
-            iterations_per_step=runs[0]["iterations"] / n,
-        )
+    rows = {
+        name: dict(case=name, model=m, added_mass_coefficient=ca, status="ok", message="")
+        for name, (m, ca) in CASES.items()
+    }
+    _, load = time_round_robin(cases, rows, duration=args.duration, dt=args.dt, repeats=args.repeats)
     targets = []
     for model in MODELS:
         off, on = rows[f"{model}, C_a = 0"], rows[f"{model}, C_a = 1"]
         ok = off["status"] == "ok" and on["status"] == "ok"
         if ok:
-            # ratio of medians: one burst of load in one round moves one pair; the medians ignore it
-            on["cost_pct"] = 100.0 * (on["loop_us_per_step"]["median"] / off["loop_us_per_step"]["median"] - 1.0)
-            on["cost_cpu_pct"] = 100.0 * (on["cpu_us_per_step"]["median"] / off["cpu_us_per_step"]["median"] - 1.0)
-            per_it = on["loop_us_per_step"]["median"] / on["iterations_per_step"]
-            on["cost_per_iteration_pct"] = 100.0 * (
-                per_it / (off["loop_us_per_step"]["median"] / off["iterations_per_step"]) - 1.0
-            )
+            on["cost_pct"], on["cost_cpu_pct"], on["cost_per_iteration_pct"] = relative_cost(on, off)
         targets.append(
             dict(
                 name=f"added mass on over off %, {model}",
@@ -162,7 +124,6 @@ def report(out: dict, meta: dict) -> str:
                 fmt(r.get("cost_per_iteration_pct"), "+.1f") + "%" if "cost_pct" in r else "",
             ]
         )
-    ld = out["load"]["timed_runs"]
     text = [
         f"The water's inertia on against off: paper robot (20 elements) and gait, dt = {out['dt'] * 1e3:g} ms, "
         f"{out['duration_s']:g} s simulated per timed run, {out['repeats']} runs per case round-robin after a "
@@ -174,21 +135,8 @@ def report(out: dict, meta: dict) -> str:
         "changes the motion); cost: the model's median time with C_a = 1 over its median with C_a = 0 (per CPU: "
         "the same on CPU time; per iteration: divided by Newton iterations first).",
         "",
-        f"Target (issue 23, the option on within {TARGET_COST_PCT:g} % of off, on the median):",
-        table(
-            [("figure", 38), ("target", 7), ("median", 7), ("verdict", 7), ("per CPU", 8)],
-            [
-                [t["name"], f"<= {t['target']:g}", fmt(t["median"], "+.1f"), t["verdict"], fmt(t["per_cpu_s"], "+.1f")]
-                for t in out["targets"]
-            ],
-        ),
-        "",
-        f"Machine load during the timed runs: {ld['busy_cores']:.2f} CPUs busy, of which other work "
-        f"{ld['other_cores']:.2f} (this benchmark {ld['own_cores']:.2f}).",
+        *targets_and_load(out, f"Target (issue 23, the option on within {TARGET_COST_PCT:g} % of off, on the median):"),
     ]
-    for r in out["results"]:
-        if r["status"] != "ok":
-            text.append(f"{r['case']}: {r['message']}")
     return "\n".join(text)
 
 

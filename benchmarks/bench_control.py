@@ -35,14 +35,20 @@ import _common  # noqa: F401  (first: pins the thread pools before numpy/numba l
 
 import argparse  # noqa: E402
 import sys  # noqa: E402
-import time  # noqa: E402
 
-from _common import LoadMonitor, fmt, measure_and_publish, summary, table, verdict  # noqa: E402
+from _common import (  # noqa: E402
+    fmt,
+    measure_and_publish,
+    relative_cost,
+    table,
+    targets_and_load,
+    time_round_robin,
+    verdict,
+)
 
 from eelsweep.control import Controller, FixedHeading, HeadingPID, Sensor, SpeedPI  # noqa: E402
 from eelsweep.design import Design  # noqa: E402
 from eelsweep.gait import Gait  # noqa: E402
-from eelsweep.simulate import simulate  # noqa: E402
 from eelsweep.tasks import task_preset  # noqa: E402
 
 #: Issue 12: closed loop at most this much (%) over the open loop of the same length.
@@ -66,65 +72,19 @@ def cases() -> dict[str, Controller | None]:
     }
 
 
-def time_once(design, gait, controller, duration: float, dt: float) -> dict:
-    c0, t0 = time.process_time(), time.perf_counter()
-    r = simulate(design, gait, duration=duration, dt=dt, controller=controller)
-    call, cpu = time.perf_counter() - t0, time.process_time() - c0
-    if not r.ok:
-        return dict(status=r.status, message=r.message)
-    return dict(
-        status="ok",
-        loop_s=r.wall_time_s,
-        call_s=call,
-        call_cpu_s=cpu,
-        n_steps=int(r.n_steps),
-        iterations=int(r.newton_iterations),
-        samples=len(r.control) if r.control is not None else 0,
-    )
-
-
 def measure(args) -> dict:
     design, gait = Design(), Gait()
     ctls = cases()
-    rows = {name: dict(case=name, status="ok", message="", _runs=[]) for name in ctls}
-    for name, ctl in ctls.items():  # warm-up: compile or load the kernels outside any timing
-        w = simulate(design, gait, duration=20 * args.dt, dt=args.dt, controller=ctl)
-        if not w.ok:
-            rows[name].update(status=w.status, message=w.message)
-    with LoadMonitor() as load:
-        for _ in range(args.repeats):
-            for name, ctl in ctls.items():
-                if rows[name]["status"] != "ok":
-                    continue
-                got = time_once(design, gait, ctl, args.duration, args.dt)
-                if got["status"] != "ok":
-                    rows[name].update(status=got["status"], message=got["message"])
-                else:
-                    rows[name]["_runs"].append(got)
-    for name, row in rows.items():
-        runs = row.pop("_runs")
-        if row["status"] != "ok" or not runs:
-            continue
-        n = runs[0]["n_steps"]
-        row.update(
-            n_steps=n,
-            loop_us_per_step=summary([1e6 * r["loop_s"] / n for r in runs], higher_is_better=False),
-            cpu_us_per_step=summary([1e6 * r["call_cpu_s"] / n for r in runs], higher_is_better=False),
-            iterations_per_step=runs[0]["iterations"] / n,
-            controller_samples=runs[0]["samples"],
-        )
+    rows = {name: dict(case=name, status="ok", message="") for name in ctls}
+    runs = {name: dict(design=design, gait=gait, controller=ctl) for name, ctl in ctls.items()}
+    first, load = time_round_robin(runs, rows, duration=args.duration, dt=args.dt, repeats=args.repeats)
+    for name, run in first.items():
+        rows[name]["controller_samples"] = run["samples"]
     base = rows["open loop"]
     for name, row in rows.items():
         if row["status"] != "ok" or base["status"] != "ok":
             continue
-        # median over the paired rounds would be noisier than the ratio of medians here:
-        # one burst of load in one round moves one pair; the medians ignore it
-        row["overhead_pct"] = 100.0 * (row["loop_us_per_step"]["median"] / base["loop_us_per_step"]["median"] - 1.0)
-        row["overhead_cpu_pct"] = 100.0 * (row["cpu_us_per_step"]["median"] / base["cpu_us_per_step"]["median"] - 1.0)
-        per_it = row["loop_us_per_step"]["median"] / row["iterations_per_step"]
-        row["overhead_per_iteration_pct"] = 100.0 * (
-            per_it / (base["loop_us_per_step"]["median"] / base["iterations_per_step"]) - 1.0
-        )
+        row["overhead_pct"], row["overhead_cpu_pct"], row["overhead_per_iteration_pct"] = relative_cost(row, base)
     targets = []
     for name in JUDGED:
         r = rows[name]
@@ -182,7 +142,6 @@ def report(out: dict, meta: dict) -> str:
                 fmt(r.get("overhead_per_iteration_pct"), "+.1f") + "%",
             ]
         )
-    ld = out["load"]["timed_runs"]
     text = [
         f"Closed loop against open loop: paper robot (20 elements) and gait, dt = {out['dt'] * 1e3:g} ms, "
         f"{out['duration_s']:g} s simulated per timed run, {out['repeats']} runs per case round-robin after a "
@@ -194,22 +153,12 @@ def report(out: dict, meta: dict) -> str:
         "(a closed loop swims another path); samples: controller samples in the run; overhead: median time over "
         "the open loop's (per CPU: the same on CPU time; per iteration: divided by Newton iterations first).",
         "",
-        f"Target (issue 12, closed loop <= {TARGET_OVERHEAD_PCT:g} % over the open loop of the same length, on the "
-        "median):",
-        table(
-            [("figure", 38), ("target", 7), ("median", 7), ("verdict", 7), ("per CPU", 8)],
-            [
-                [t["name"], f"<= {t['target']:g}", fmt(t["median"], "+.1f"), t["verdict"], fmt(t["per_cpu_s"], "+.1f")]
-                for t in out["targets"]
-            ],
+        *targets_and_load(
+            out,
+            f"Target (issue 12, closed loop <= {TARGET_OVERHEAD_PCT:g} % over the open loop of the same length, on "
+            "the median):",
         ),
-        "",
-        f"Machine load during the timed runs: {ld['busy_cores']:.2f} CPUs busy, of which other work "
-        f"{ld['other_cores']:.2f} (this benchmark {ld['own_cores']:.2f}).",
     ]
-    for r in out["results"]:
-        if r["status"] != "ok":
-            text.append(f"{r['case']}: {r['message']}")
     return "\n".join(text)
 
 
